@@ -7,9 +7,11 @@ validity** of the data (simulation time in lockstep), not the time of publicatio
 
 QoS: everything is reliable (lockstep determinism tolerates no loss) and volatile except the DDS-only
 ``ros_discovery_info`` (transient-local, depth 1, as every ROS 2 RMW publishes it). ``/clock`` is
-reliable depth 10 although ROS' own default for ``/clock`` is best-effort depth 1: a lost clock tick
-would stall the lockstep barrier. Streams get depth 100 so that a 200 Hz topic can buffer 0.5 s of
-burst (a late subscriber or a stalled process) without dropping. The nominal rates are informational
+reliable depth 100 although ROS' own default for ``/clock`` is best-effort depth 1: the recorder of a
+lockstep run may lag the graph by up to ``recorder_max_lag_ticks`` (config/ros/plant_sim.yaml) and must
+lose nothing. Streams get depth 100 so that a 200 Hz topic can buffer 0.5 s of burst (a late subscriber
+or a stalled process) without dropping: a reliable keep-last writer drops its oldest unacknowledged
+sample when the history is full. The nominal rates are informational
 (docs, monitors); the authoritative rates live in the components' YAML files.
 """
 
@@ -44,7 +46,8 @@ FRAME_RANGE = "range_link"  # ultrasound beam along +x, pointing down (sensor_ms
 
 # Depths (keep-last history) — derivations, see the module docstring and docs/messages.md.
 _DEPTH_STREAM = 100  # 0.5 s at the 200 Hz plant/IMU rate (Table 2 time unit 5 ms)
-_DEPTH_CLOCK = 10  # lockstep: one tick in flight, ten is ample (ROS' SystemDefaultsQoS depth for /clock is 1)
+_DEPTH_CLOCK = 100  # one per control tick: covers the recorder's lag bound (config/ros/plant_sim.yaml
+#                     recorder_max_lag_ticks) with room; ROS' SystemDefaultsQoS depth for /clock is 1
 _DEPTH_COMMAND = 10  # operator setpoints are sporadic; rclpy's default depth
 _DEPTH_DISCOVERY = 1  # rmw_dds_common: only the latest ParticipantEntitiesInfo matters
 
@@ -53,7 +56,8 @@ _RATE_PLANT_HZ = 200.0  # paper Table 2: time unit 5 ms (plant step, IMU, /clock
 _RATE_CONTROL_HZ = 50.0  # paper Table 2: control time unit T = 20 ms (navigation, guidance, control)
 _RATE_STATUS_HZ = 1.0  # diagnostic_updater's default period of 1 s
 
-PUBLISHERS = ("plant_sim", "sensors", "navigation", "guidance", "control", "mavlink_bridge", "user", "all")
+PUBLISHERS = ("plant_sim", "sensors", "navigation", "guidance", "control", "mavlink_bridge", "recorder",
+              "user", "all")
 
 
 @dataclass(frozen=True)
@@ -211,6 +215,9 @@ _TABLE: tuple[TopicSpec, ...] = (
     _spec("/borea/truth/batch", "borea_msgs/msg/PlantTruthBatch", QOS_STREAM, _RATE_CONTROL_HZ, "plant_sim",
           "Internal (lockstep graph): the PlantTruth of every plant step of one control tick, for the "
           "sensor models."),
+    _spec("/borea/recorder/progress", "rosgraph_msgs/msg/Clock", QOS_CLOCK, None, "recorder",
+          "Internal (lockstep graph): sim time up to which the runner's recorder has every stream; "
+          "plant_sim stays at most recorder_max_lag_ticks ahead of it (no message lost to a slow recorder)."),
 )
 
 

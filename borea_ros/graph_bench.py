@@ -3,12 +3,12 @@
 Latency (IMU → rotor command): for each control tick ``i``, the DDS *source timestamp* of the
 ``/borea/cmd/rotors`` stamped ``t_i`` (the wall time control wrote it) minus the source timestamp of the
 ``/borea/imu`` sample stamped ``t_i`` (the wall time sensors wrote the last sample navigation needs for
-that tick): sensors → navigation → guidance → control, both stamps from the same host clock, so the
-recorder's own scheduling does not enter. The probe-arrival difference is reported too.
+that tick): sensors → navigation (→ guidance in realtime) → control, both stamps from the same host clock,
+so the recorder's own scheduling does not enter. The probe-arrival difference is reported too.
 
 Messages lost: for every stamped topic, the samples the recorder should have (fixed-rate topics:
-``last stamp / period + 1``; sensor topics: the cumulative counts of the last ``/borea/sensors/sync``)
-minus the samples it received.
+``last stamp / period + 1``, in a completed lockstep run up to the final tick; sensor topics: the
+cumulative counts of the last ``/borea/sensors/sync``) minus the samples it received.
 """
 
 from __future__ import annotations
@@ -31,10 +31,17 @@ _SENSOR_TOPICS = ("/borea/imu", "/borea/gps/fix", "/borea/range", "/borea/mag")
 
 
 def lost_messages(received: dict[str, int], last_stamp: dict[str, int], sync_counts: tuple[int, ...] | None,
-                  control_dt_ns: int, plant_dt_ns: int, realtime: bool = False) -> dict[str, int]:
-    """Samples missing per topic (only topics with a loss are listed); see the module docstring."""
+                  control_dt_ns: int, plant_dt_ns: int, realtime: bool = False,
+                  final_stamp_ns: int | None = None) -> dict[str, int]:
+    """Samples missing per topic (only topics with a loss are listed); see the module docstring.
+
+    ``final_stamp_ns`` (a completed lockstep run: the last tick's stamp) makes the fixed-rate topics
+    expected up to that tick, so that a loss at the end of the run counts too.
+    """
     lost: dict[str, int] = {}
     expected = {n: last_stamp[n] // control_dt_ns + 1 for n in _CONTROL_RATE if n in last_stamp}
+    if final_stamp_ns is not None:
+        expected = {n: final_stamp_ns // control_dt_ns + 1 for n in _CONTROL_RATE}
     if "/borea/truth/batch" in last_stamp:  # lockstep: one per control tick; realtime: one per plant step
         expected["/borea/truth/batch"] = last_stamp["/borea/truth/batch"] // (
             plant_dt_ns if realtime else control_dt_ns) + 1
@@ -88,8 +95,9 @@ def bench_graph(duration_s: float, realtime: bool) -> dict:
         run._on_raw = probe
         code = run.run()
     timing = run.cfg.gnc.timing
+    final = run.n_steps * timing.control_dt_ns if (code == 0 and not realtime and run.n_steps) else None
     lost = lost_messages(received, last_stamp, run.last_sync[1] if run.last_sync else None,
-                         timing.control_dt_ns, timing.plant_dt_ns, realtime)
+                         timing.control_dt_ns, timing.plant_dt_ns, realtime, final)
     run_s = (run.t_end - t0[0]) if t0 and run.t_end else 0.0
     cpu_run = {k: v - cpu0.get(k, 0.0) for k, v in run.cpu_s.items()}
 

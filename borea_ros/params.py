@@ -15,7 +15,7 @@ import yaml
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
 
-__all__ = ["NODE_NAMES", "NodeParams", "load_node_params", "params_file", "parse_override"]
+__all__ = ["NODE_NAMES", "NodeParams", "PlantSimParams", "load_node_params", "params_file", "parse_override"]
 
 #: The simulation graph, in start order (plant_sim last: it starts the clock once the others are ready).
 NODE_NAMES = ("sensors", "navigation", "guidance", "control", "plant_sim")
@@ -49,6 +49,15 @@ class NodeParams:
         return Path(self.config_dir) if self.config_dir else config_dir()
 
 
+@dataclass(frozen=True, kw_only=True)
+class PlantSimParams(NodeParams):
+    """:class:`NodeParams` plus ``recorder_max_lag_ticks``: in a lockstep run with a recorder, the plant
+    steps control tick ``i`` only once the recorder reports every stream up to tick
+    ``i - recorder_max_lag_ticks`` (``/borea/recorder/progress``)."""
+
+    recorder_max_lag_ticks: int = spec(ge=1)
+
+
 def params_file(node_name: str) -> Path:
     """The shipped params-file of a node: ``config/ros/<node>.yaml``."""
     return config_dir() / "ros" / f"{node_name}.yaml"
@@ -65,9 +74,10 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ConfigError(f"parameter override {text!r}: value is not valid YAML") from None
 
 
-def load_node_params(path: str | Path | None, node_name: str,
-                     overrides: list[str] | None = None) -> NodeParams:
-    """Read ``node_name``'s ``ros__parameters`` from ``path`` (or ``/**``), apply overrides, validate.
+def load_node_params(path: str | Path | None, node_name: str, overrides: list[str] | None = None,
+                     params_type: type[NodeParams] = NodeParams) -> Any:
+    """Read ``node_name``'s ``ros__parameters`` from ``path`` (or ``/**``), apply overrides, validate
+    as ``params_type`` (e.g. :class:`PlantSimParams`).
 
     Raises
     ------
@@ -85,4 +95,4 @@ def load_node_params(path: str | Path | None, node_name: str,
         values[k] = v
     if values.get("wait_for") is None:
         values["wait_for"] = []
-    return load_dataclass(NodeParams, values, f"{p}:{node_name}")
+    return load_dataclass(params_type, values, f"{p}:{node_name}")

@@ -6,6 +6,10 @@ The runner is itself a small participant ("recorder"): it subscribes raw to ever
 ``summary.json`` and figures as ``borea sim``. plant_sim is told to wait for the recorder too, so no
 message of the run is missed. A node that dies is named, the others are stopped, the exit code is 1.
 Children get ``PR_SET_PDEATHSIG`` so that even a killed runner leaves no orphans.
+
+Lockstep: the nodes run at ``SCHED_BATCH``, pinned by :func:`lockstep_cpu_layout`; the recorder at
+``SCHED_IDLE`` reports its progress on ``/borea/recorder/progress`` and plant_sim stays at most
+``recorder_max_lag_ticks`` ahead of it; at the end the recorder drains what is still in flight.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,12 +31,12 @@ from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticSta
 from borea_msgs_schema.topics import TOPICS, TopicSpec
 from borea_ros import convert
 from borea_ros.middleware.base import make_backend, resolve_domain_id
-from borea_ros.params import NODE_NAMES, params_file
+from borea_ros.params import NODE_NAMES, PlantSimParams, load_node_params, params_file
 from borea_sim.flight_log import FlightLog
 from borea_sim.scenario import Scenario, load_scenario
 from borea_sim.simulation import load_sim_config
 
-__all__ = ["GraphRun", "RunOptions", "node_command", "run_graph"]
+__all__ = ["LOCKSTEP_CHAIN", "GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run_graph"]
 
 _log = logging.getLogger(__name__)
 RECORDER = "recorder"
@@ -42,6 +47,11 @@ STALL_TIMEOUT_S = 30.0
 #: Longest a lockstep graph may take from launch to its first logged control tick (s): start-up and DDS
 #: discovery take 1-3 s here; a graph that has not started by then waits for something that never comes.
 STARTUP_TIMEOUT_S = 60.0
+#: End of a run: the recorder keeps taking samples until none (status aside) came for DRAIN_QUIET_S, at
+#: most DRAIN_MAX_S (s). In lockstep nothing is produced after the last tick; 0.2 s is hundreds of
+#: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.
+DRAIN_QUIET_S = 0.2
+DRAIN_MAX_S = 2.0
 _GRAPH_PUBLISHERS = set(NODE_NAMES)
 _PR_SET_PDEATHSIG = 1
 
@@ -67,6 +77,51 @@ def _pdeathsig() -> None:  # runs in the child between fork and exec
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+#: The lockstep critical path, in order (guidance runs beside it: ``borea_ros.nodes.guidance``).
+LOCKSTEP_CHAIN = ("plant_sim", "sensors", "navigation", "control")
+
+
+def lockstep_cpu_layout(cpus: Iterable[int]) -> dict[str, int]:
+    """The CPU each node is pinned to in lockstep: neighbours on the chain on different CPUs.
+
+    Each node of :data:`LOCKSTEP_CHAIN` wakes the next with its critical write and then still writes its
+    viewer topics; on another CPU the next node starts at once instead of waiting, and every node keeps
+    its caches warm on one CPU. The chain is a cycle (control wakes the plant): with fewer CPUs than
+    chain nodes it alternates over two. Guidance runs while the sensors do: on a CPU left over, else on
+    navigation's (it is done before navigation starts). With one CPU, nothing is pinned (empty layout).
+    """
+    cpus = sorted(cpus)
+    if len(cpus) < 2:
+        return {}
+    used = len(LOCKSTEP_CHAIN) if len(cpus) >= len(LOCKSTEP_CHAIN) else 2
+    layout = {name: cpus[k % used] for k, name in enumerate(LOCKSTEP_CHAIN)}
+    spare = cpus[used:]
+    layout["guidance"] = spare[0] if spare else layout["navigation"]
+    return layout
+
+
+def _lockstep_child(cpu: int | None) -> Callable[[], None]:
+    """The ``preexec_fn`` of a lockstep node: ``_pdeathsig``, ``SCHED_BATCH`` and the CPU of its layout.
+
+    Policy and affinity are inherited by every thread the node then creates (Cyclone's receive threads
+    included). ``SCHED_BATCH`` removes wake-up preemption only: a node that wakes the next one finishes its
+    tick and blocks before the woken threads take its CPU (2 cores, ~6 runnable threads per write); CPU
+    shares are unchanged. Measured on the paper mission (docs/node_graph.md, round 4): 21x -> 23x real time
+    with ``SCHED_BATCH``, -> 27-28x with the pinning of :func:`lockstep_cpu_layout`. Not used with
+    ``--realtime``, where a node must run as soon as its input arrives.
+    """
+
+    def setup() -> None:
+        _pdeathsig()
+        with contextlib.suppress(OSError, AttributeError):
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        if cpu is not None:
+            with contextlib.suppress(OSError, AttributeError):
+                os.sched_setaffinity(0, {cpu})
+
+    return setup
+
+
 def node_command(name: str, domain_id: int, overrides: list[str]) -> list[str]:
     """The command line of one node process (its node name is on it, visible in ``ps``)."""
     cmd = [sys.executable, "-m", f"borea_ros.nodes.{name}", "--node-name", name,
@@ -79,7 +134,7 @@ def node_command(name: str, domain_id: int, overrides: list[str]) -> list[str]:
 def _idle_priority() -> dict[int, int]:
     """Move every thread of this process (recorder, Cyclone's receive threads) to SCHED_IDLE.
 
-    The recorder is not on the control-tick chain (plant → sensors → navigation → guidance → control),
+    The recorder is not on the control-tick chain (plant → sensors → navigation → control),
     but on 2 cores its wake-ups (one per message) took CPU from the next node of the chain: 16.5x → 20x
     real time in lockstep (docs/node_graph.md). With SCHED_IDLE it runs only on a core the nodes leave idle
     (they are started before this and keep the normal policy); reliable readers lose nothing. Returns the
@@ -151,9 +206,17 @@ class GraphRun:
         self.bag: _Bag | None = None
         self.t_start = self.t_first = self.t_end = None
         self.cpu_s: dict[str, float] = {}
-        self.last_progress = time.monotonic()
+        self.last_progress = self.last_data = time.monotonic()
         self.received: dict[str, int] = {}  # samples per topic (loss accounting, graph_bench)
         self.last_sync: tuple[int, tuple[int, int, int, int]] | None = None
+        # lockstep flow control (plant_sim holds the graph while the recorder lags): the tick last
+        # reported on /borea/recorder/progress, and the report period (4 reports per allowed lag)
+        self.progress_pub = None
+        self.progress_tick = -1
+        if not opts.realtime and "plant_sim" in self.node_names:
+            lag = load_node_params(None, "plant_sim", opts.extra_params.get("plant_sim", []),
+                                   PlantSimParams).recorder_max_lag_ticks
+            self.progress_every = max(1, lag // 4)
 
     # --- graph messages ------------------------------------------------------------------------------
     def _on_raw(self, spec: TopicSpec, data: bytes, recv_ns: int) -> None:
@@ -163,6 +226,8 @@ class GraphRun:
             self.bag.write(spec, recv_ns, data)
         name = spec.name
         self.received[name] = self.received.get(name, 0) + 1
+        if name != "/borea/status":
+            self.last_data = time.monotonic()
         if name == "/borea/truth/state":
             t = convert.stamp_from_cdr(data)
             if t % self.dt_ns == 0:
@@ -198,6 +263,9 @@ class GraphRun:
                 return
             tr, ref, nav, cmd = (self.rows[k].pop(s) for k in ("truth", "ref", "nav", "cmd"))
             self.log.record(tr, ref, nav, cmd)
+            if self.progress_pub is not None and self.next_tick - self.progress_tick >= self.progress_every:
+                self.progress_tick = self.next_tick
+                self.progress_pub.publish_cdr(convert.clock_cdr(s))
             self.next_tick += 1
             self.last_progress = time.monotonic()
 
@@ -209,6 +277,14 @@ class GraphRun:
             st = self.status.get("plant_sim")
             return st is not None and any(kv.key == "finished" and kv.value == "true" for kv in st.values)
         return self.log.n >= self.n_steps + 1
+
+    def _drain(self) -> None:
+        """After the last logged tick: take what is still in flight (the viewer topics that follow the
+        flight-log streams of the final ticks) before the nodes are stopped, so the bag is complete."""
+        start = time.monotonic()
+        while (time.monotonic() - self.last_data < DRAIN_QUIET_S
+               and time.monotonic() - start < DRAIN_MAX_S and not self.failed):
+            self.backend.spin_once(DRAIN_QUIET_S / 4)
 
     # --- lifecycle -----------------------------------------------------------------------------------
     def _overrides(self, name: str) -> list[str]:
@@ -226,10 +302,11 @@ class GraphRun:
 
     def _start_nodes(self) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
         for name in self.node_names:
             cmd = node_command(name, self.domain, self._overrides(name))
-            self.procs[name] = subprocess.Popen(cmd, env=env,
-                                                preexec_fn=_pdeathsig, stdin=subprocess.DEVNULL)
+            setup = _pdeathsig if self.opts.realtime else _lockstep_child(layout.get(name))
+            self.procs[name] = subprocess.Popen(cmd, env=env, preexec_fn=setup, stdin=subprocess.DEVNULL)
 
     def _check_recorder(self, subs) -> None:
         if not self.recorder_ready and all(s.matched_count >= 1 for s in subs):
@@ -280,6 +357,8 @@ class GraphRun:
         specs = list(TOPICS.values())
         backend = self.backend = make_backend("borea_runner", self.domain)
         self.status_pub = backend.create_publisher(TOPICS["/borea/status"])
+        if not o.realtime and "plant_sim" in self.node_names:
+            self.progress_pub = backend.create_publisher(TOPICS["/borea/recorder/progress"])
         if o.record_bag and o.out_dir is not None:
             bag_path = Path(o.out_dir) / "bag"
             if bag_path.exists():
@@ -315,6 +394,8 @@ class GraphRun:
                         self.failed = (f"the graph did not start within {STARTUP_TIMEOUT_S:g} s "
                                        f"(recorder ready: {str(self.recorder_ready).lower()})")
             self.t_end = time.perf_counter()
+            if self.done:
+                self._drain()
         finally:
             _restore_priority(priorities)
             self.stop_requested = True

@@ -98,26 +98,55 @@ class Guidance:
         return t
 
     # ------------------------------------------------------------------ update
-    def update(self, stamp_ns: int, nav: NavEstimate) -> GuidanceState:
-        """The reference at ``stamp_ns``; starts manoeuvres when a new target was accepted."""
+    def needs_estimate(self, stamp_ns: int) -> bool:
+        """Whether :meth:`update` at ``stamp_ns`` reads the navigation estimate.
+
+        It does when a manoeuvre starts (a new target), on the ground (IDLE follows the estimate) and,
+        on a landing target with both channels in HOLD, for the touchdown test. Otherwise the reference
+        is a function of time alone, and ``update(stamp_ns, None)`` returns exactly what
+        ``update(stamp_ns, nav)`` would: a node graph can then publish it without waiting for the
+        estimate of the same tick (``borea_ros.nodes.guidance``).
+        """
+        if self._new_target or self.target is None or self.idle:
+            return True
+        if self.target[2] > self.params.landing_altitude_m:
+            return False
+        v_phase, h_phase = self._phases(stamp_ns * 1e-9)
+        return v_phase == PHASE_HOLD and h_phase == PHASE_HOLD
+
+    def _phases(self, t: float) -> tuple[int, int]:
+        """(vertical, horizontal) phase at ``t`` of the manoeuvres under way (not IDLE)."""
+        assert self._vertical is not None
+        v_phase = PHASE_MANOEUVRE if t < self._vertical.t0 + self._vertical.duration else PHASE_HOLD
+        m = self._h.manoeuvre
+        h_phase = PHASE_MANOEUVRE if m is not None and t < m.t0 + m.t_m else PHASE_HOLD
+        return v_phase, h_phase
+
+    def update(self, stamp_ns: int, nav: NavEstimate | None) -> GuidanceState:
+        """The reference at ``stamp_ns``; starts manoeuvres when a new target was accepted.
+
+        ``nav`` may be ``None`` only when :meth:`needs_estimate` says so.
+        """
         t = stamp_ns * 1e-9
+        if nav is None and self.needs_estimate(stamp_ns):
+            raise ValueError(f"the reference at {stamp_ns} ns needs the navigation estimate")
         if self._new_target and self.target is not None:
+            assert nav is not None
             self._start(t, nav)
             self._new_target = False
         if self.target is None or self.idle:
+            assert nav is not None
             px, py, pz = nav.position_m
             return GuidanceState(stamp_ns, (px, py, min(pz, 0.0) if self.target is None else pz),
                                  (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                                  nav.yaw_rad, self.target or (px, py, pz), PHASE_IDLE, PHASE_IDLE, 0.0)
-        # vertical
         assert self._vertical is not None
         z, vz, az = self._vertical.evaluate(t)
-        v_phase = PHASE_MANOEUVRE if t < self._vertical.t0 + self._vertical.duration else PHASE_HOLD
-        # horizontal
+        v_phase, h_phase = self._phases(t)
         m = self._h.manoeuvre
-        if m is not None and t < m.t0 + m.t_m:
+        if h_phase == PHASE_MANOEUVRE:
+            assert m is not None
             s0, s1 = m.evaluate(t).tolist()
-            h_phase = PHASE_MANOEUVRE
             pos = (s0[4], s1[4])
             vel = (s0[3], s1[3])
             acc = (s0[2], s1[2])
@@ -125,15 +154,16 @@ class Guidance:
             snap = (s0[0], s1[0])
             t_m = m.t_m
         else:
-            h_phase = PHASE_HOLD
             pos = self._h.hold
             vel = acc = jerk = snap = (0.0, 0.0)
             t_m = 0.0 if m is None else m.t_m
         self._last_acc = (float(acc[0]), float(acc[1]))
         self._last_jerk = (float(jerk[0]), float(jerk[1]))
         landing = self.target[2] <= self.params.landing_altitude_m
-        if landing and v_phase == PHASE_HOLD and h_phase == PHASE_HOLD and nav.position_m[2] < 0.05:
-            self.idle = True  # touched down: motors to idle until the next setpoint
+        if landing and v_phase == PHASE_HOLD and h_phase == PHASE_HOLD:
+            assert nav is not None  # needs_estimate() is True here
+            if nav.position_m[2] < self.params.landing_altitude_m:  # estimated on the ground
+                self.idle = True  # touched down: motors to idle until the next setpoint
         return GuidanceState(
             stamp_ns,
             (float(pos[0]), float(pos[1]), z), (float(vel[0]), float(vel[1]), vz),

@@ -106,3 +106,42 @@ def test_bad_setpoints_rejected_and_last_valid_kept(bad):
     assert g.target == (1.0, 2.0, 3.0) and g.rejections == 1
     with pytest.raises(SetpointRejected):
         validate_setpoint(bad, GNC.guidance)
+
+
+def test_needs_estimate_exactly_when_update_reads_it():
+    """Where ``needs_estimate`` is False, the reference without the estimate equals the one with it.
+
+    A simulated flight (take-off, a horizontal move, a retarget during the manoeuvre, a landing, touchdown
+    to IDLE, a second take-off) with a drifting estimate: the graph's guidance serves those ticks on
+    /clock before the estimate of the tick exists (borea_ros/nodes/guidance.py).
+    """
+    import copy
+
+    dt = 0.02
+    g = Guidance(GNC.guidance, 9.80665, dt, 30.0)
+    targets = {0: (0.0, 0.0, 3.0), 150: (4.0, -2.0, 3.0), 260: (1.0, 1.0, 2.5), 700: (1.0, 1.0, 0.0),
+               1400: (0.0, 0.0, 1.0)}
+    pos = [0.0, 0.0, 0.0]
+    free = needed = 0
+    phases = set()
+    for i in range(1800):
+        stamp = round(i * dt * 1e9)
+        if i in targets:
+            g.set_target(targets[i])
+        nav = _nav(tuple(pos), stamp)
+        if g.needs_estimate(stamp):
+            needed += 1
+            with pytest.raises(ValueError, match="needs the navigation estimate"):
+                copy.deepcopy(g).update(stamp, None)
+            ref = g.update(stamp, nav)
+        else:
+            free += 1
+            alone = copy.deepcopy(g).update(stamp, None)
+            ref = g.update(stamp, nav)
+            assert alone == ref, i
+        phases.add((ref.phase_horizontal, ref.phase_vertical))
+        # the vehicle follows the reference with a lag (the estimate is not the reference)
+        pos = [p + 0.2 * (r - p) for p, r in zip(pos, ref.position_m, strict=True)]
+    assert g.idle is False and PHASE_IDLE in {v for _, v in phases}   # landed once, then took off again
+    assert (PHASE_MANOEUVRE, PHASE_MANOEUVRE) in phases and (PHASE_HOLD, PHASE_HOLD) in phases
+    assert free > 0.6 * 1800 and needed > 0   # in flight, ticks are served early (IDLE on the ground is not)

@@ -381,6 +381,7 @@ EXPECTED_TOPICS = {  # the fixed interface: name → (ROS type, publisher)
     "/borea/sensors/sync": ("borea_msgs/msg/LockstepSync", "sensors|mavlink_bridge"),
     "/borea/truth/state": ("borea_msgs/msg/PlantTruth", "plant_sim"),
     "/borea/truth/batch": ("borea_msgs/msg/PlantTruthBatch", "plant_sim"),
+    "/borea/recorder/progress": ("rosgraph_msgs/msg/Clock", "recorder"),
 }
 
 
@@ -409,7 +410,7 @@ def test_topic_spec_consistency(name, store):
 
 
 def test_special_qos():
-    assert topic("/clock").qos == QosSpec("reliable", "volatile", 10)
+    assert topic("/clock").qos == QosSpec("reliable", "volatile", 100)  # test_lockstep_flow: lag bound
     assert topic("/borea/setpoint").qos == QosSpec("reliable", "volatile", 10)
     assert topic("/borea/imu").qos.depth >= 100
     info = topic("ros_discovery_info")

@@ -7,6 +7,11 @@ one DDS message per tick on the lockstep critical path) and, after it, ``/borea/
 ``/clock`` and ``/borea/truth/odometry`` of the control tick. ``realtime``: step on a wall-clock
 timer with the latest command held, a one-truth batch per step.
 
+Lockstep with the runner's recorder (``recorder``): a tick is stepped only once
+``/borea/recorder/progress`` reports every stream up to ``recorder_max_lag_ticks`` ticks earlier, so a
+recorder that falls behind (it runs at idle priority) holds the graph instead of losing samples; the
+ticks held are counted in the status value ``recorder_waits``.
+
 The simulated board arms itself at start (a bare setpoint flies it) and answers ``/borea/cmd/arm``
 like the flight board: disarm always acked (rotors stop), arm acked only on the ground, else denied; the
 answer is in the status values ``arm_request_id`` / ``arm_result`` / ``armed``.
@@ -21,13 +26,13 @@ import numpy as np
 
 from borea_ros import convert
 from borea_ros.node import ERROR, BoreaNode, run_node
-from borea_ros.params import NodeParams
+from borea_ros.params import PlantSimParams
 from borea_sim.scenario import Scenario, load_scenario
 from borea_sim.simulation import build_plant, load_sim_config
 
 
 class PlantSimNode(BoreaNode):
-    params_type = NodeParams
+    params_type = PlantSimParams
     hardware_id = "borea_sim"
 
     def __init__(self, name, backend, params) -> None:
@@ -52,6 +57,12 @@ class PlantSimNode(BoreaNode):
         self.p_clock = self.pub("/clock")
         self.p_odom = self.pub("/borea/truth/odometry")
         self.sub_cdr("/borea/cmd/rotors", self.on_command)
+        self.flow_control = params.recorder and not params.realtime
+        self.recorded_tick = -1  # newest tick the recorder has complete (flow control)
+        self.recorder_waits = 0
+        self.step_due = False  # a command for self.tick arrived and the tick is not stepped yet
+        if self.flow_control:
+            self.sub_cdr("/borea/recorder/progress", self.on_progress)
         self.sub("/borea/status", self.on_status, need=0)
         self.sub("/borea/cmd/arm", self.on_arm, need=0)
 
@@ -103,6 +114,21 @@ class PlantSimNode(BoreaNode):
         if self.n_steps is not None and self.tick >= self.n_steps:
             self.finish()
             return
+        self.step_due = True
+        self.step_lockstep()
+        self.recorder_waits += self.step_due  # held until the recorder reports progress
+
+    def on_progress(self, data: bytes) -> None:
+        self.recorded_tick = convert.stamp_from_cdr(data) // self.timing.control_dt_ns
+        self.step_lockstep()
+
+    def step_lockstep(self) -> None:
+        """Step the due tick with the command's voltages, unless the recorder is too far behind."""
+        if not self.step_due:
+            return
+        if self.flow_control and self.tick - self.recorded_tick > self.params.recorder_max_lag_ticks:
+            return
+        self.step_due = False
         truths = []
         for _ in range(self.k_sub):
             self.plant.step(self.volts)
@@ -131,7 +157,7 @@ class PlantSimNode(BoreaNode):
         return {"sim_time_s": f"{t.stamp_ns * 1e-9:.3f}", "finished": str(self.finished).lower(),
                 "altitude_m": f"{t.position_L[2]:.2f}",
                 "speed_m_s": f"{math.sqrt(float(np.dot(t.velocity_L, t.velocity_L))):.2f}",
-                "armed": str(self.armed).lower(), **self.arm_ack}
+                "armed": str(self.armed).lower(), "recorder_waits": str(self.recorder_waits), **self.arm_ack}
 
 
 def main(argv=None) -> int:

@@ -14,3 +14,10 @@ plant_sim:
     status_period_s: 0.5    # /borea/status period; 2x diagnostic_updater's 1 s default for a livelier CLI
     ready_poll_s: 0.02      # discovery check period before start (one control step, 20 ms)
     wait_for: [sensors, navigation, guidance, control]   # lockstep: start the clock once these are ready
+    # Lockstep with a recorder: step tick i only once the recorder has every stream up to tick i - 16. The
+    # recorder runs at idle priority (borea_ros/runner.py) and may fall behind; a reliable keep-last writer
+    # drops its oldest unacknowledged sample once its history is full, and the smallest history in ticks is
+    # /borea/imu's: depth 100 at 4 samples per tick = 25 ticks (borea_msgs_schema/topics.py). 16 ticks plus
+    # the recorder's report period (16 / 4 = 4 ticks) stay below that; in wall time 16 ticks are ~11 ms at
+    # 28x real time, several recorder wake-ups.
+    recorder_max_lag_ticks: 16
