@@ -137,8 +137,10 @@ def _idle_priority() -> dict[int, int]:
     The recorder is not on the control-tick chain (plant → sensors → navigation → control),
     but on 2 cores its wake-ups (one per message) took CPU from the next node of the chain: 16.5x → 20x
     real time in lockstep (docs/node_graph.md). With SCHED_IDLE it runs only on a core the nodes leave idle
-    (they are started before this and keep the normal policy); reliable readers lose nothing. Returns the
-    previous policies for :func:`_restore_priority`; no effect where the policy cannot be set.
+    (they are separate processes with their own policy, ``_lockstep_child``). It may then fall behind: the
+    plant's flow control (``/borea/recorder/progress``) bounds the lag below the writers' histories, so
+    nothing is lost. Returns the previous policies for :func:`_restore_priority`; no effect where the
+    policy cannot be set.
     """
     policy = getattr(os, "SCHED_IDLE", None)
     old: dict[int, int] = {}
