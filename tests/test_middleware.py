@@ -185,6 +185,39 @@ def test_pubsub_values_order_and_ros2_bytes(pair):
                                    "sensor_msgs/msg/Imu") == ref
 
 
+def test_matched_count_while_endpoints_join(pair):
+    """``matched_count`` is one atomic status read: polling it while readers and writers keep
+    matching never raises (the handle-list API raced: IndexError in CI) and it ends exact."""
+    a, b = pair
+    spec = _spec("joining")
+    pub = a.create_publisher(spec)
+    first = b.create_subscription(spec, lambda m: None)
+    errors: list[BaseException] = []
+    seen: list[int] = []
+    stop = threading.Event()
+
+    def poll() -> None:
+        while not stop.is_set():
+            try:
+                seen.append(pub.matched_count + first.matched_count)
+            except BaseException as exc:  # any raise is the failure under test
+                errors.append(exc)
+                return
+
+    poller = threading.Thread(target=poll)
+    poller.start()
+    try:
+        for _ in range(20):
+            b.create_subscription(spec, lambda m: None)
+            a.create_publisher(spec)
+    finally:
+        assert _wait_for(lambda: pub.matched_count == 21 and first.matched_count == 21)
+        stop.set()
+        poller.join()
+    assert errors == [] and len(seen) > 20
+    assert max(seen) == 42
+
+
 def test_publish_rejects_wrong_type(pair):
     a, _ = pair
     pub = a.create_publisher(_spec("typed"))

@@ -259,8 +259,13 @@ class DdsPublisher:
 
     @property
     def matched_count(self) -> int:
-        """Number of matched readers (QoS-compatible subscriptions) right now."""
-        return len(self._writer.get_matched_subscriptions())
+        """Number of matched readers (QoS-compatible subscriptions) right now.
+
+        Read from the PUBLICATION_MATCHED status in one call. ``get_matched_subscriptions``
+        asks Cyclone twice (count, then handles) and raises ``IndexError`` when a reader
+        matches between the two calls (seen in CI while the bridge's nodes were starting).
+        """
+        return int(self._writer.get_publication_matched_status().current_count)
 
 
 @dataclass(eq=False)
@@ -282,8 +287,9 @@ class DdsSubscription:
 
     @property
     def matched_count(self) -> int:
-        """Number of matched writers right now."""
-        return len(self.reader.get_matched_publications())
+        """Number of matched writers right now (SUBSCRIPTION_MATCHED status, one call;
+        see :attr:`DdsPublisher.matched_count` for why not the handle list)."""
+        return int(self.reader.get_subscription_matched_status().current_count)
 
 
 @dataclass(eq=False)
