@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import math
 
+from borea_ros.middleware.base import MAX_DOMAIN_ID
+
 __all__ = ["domain_id", "finite_float", "non_negative_float", "non_negative_int", "positive_float",
            "probability"]
-
-#: The largest ROS 2 domain id (DDS port arithmetic, REP-2005 / ROS 2 "domain ID" documentation).
-MAX_DOMAIN_ID = 232
 
 
 def finite_float(text: str) -> float:

@@ -76,20 +76,15 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
         backend.create_subscription(topic("/borea/status"), on_status)
         pub = backend.create_publisher(topic("/borea/setpoint"))
         deadline = time.monotonic() + timeout_s
-        while pub.matched_count < 1 and time.monotonic() < deadline:
-            backend.spin_once(0.05)
-        if pub.matched_count < 1:
+        if not backend.spin_until(lambda: pub.matched_count >= 1, deadline):
             return 1, f"no guidance node answered within {timeout_s:g} s (is `borea run sim` running?)"
         # The first matched reader may be another tool (e.g. the bag recorder) and guidance may match a
         # moment later: resend the same stamped setpoint until guidance acknowledges it (guidance applies
         # a given stamp once and only re-acknowledges repeats).
         msg = convert.setpoint_msg(stamp, target)
-        next_send = 0.0
         while not ack and time.monotonic() < deadline:
-            if time.monotonic() >= next_send:
-                pub.publish(msg)
-                next_send = time.monotonic() + SETPOINT_RESEND_S
-            backend.spin_once(0.05)
+            pub.publish(msg)
+            backend.spin_until(lambda: bool(ack), min(deadline, time.monotonic() + SETPOINT_RESEND_S))
     finally:
         backend.shutdown()
     if not ack:

@@ -148,16 +148,13 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
         pub = backend.create_publisher(topic("/borea/cmd/arm"))
         deadline = time.monotonic() + timeout_s
         # the recorder of `borea run` matches at once: wait for a board node's status (its reader exists)
-        while not (boards and pub.matched_count >= 1) and time.monotonic() < deadline:
-            backend.spin_once(0.05)
-        settle = time.monotonic() + _MATCH_SETTLE_S
-        while time.monotonic() < min(settle, deadline):
-            backend.spin_once(0.02)
+        # and let the match settle; an arm request is sent once (a MAVLink arm command is not idempotent)
+        backend.spin_until(lambda: bool(boards) and pub.matched_count >= 1, deadline)
+        backend.spin_until(lambda: False, min(time.monotonic() + _MATCH_SETTLE_S, deadline))
         if not boards or pub.matched_count < 1:
             return 1, f"{what}: no board node answered within {timeout_s:g} s (is `borea run` running?)"
         pub.publish(ArmCommand(header=header(time.time_ns(), ""), arm=arm, request_id=request_id))
-        while not answer and time.monotonic() < deadline:
-            backend.spin_once(0.05)
+        backend.spin_until(lambda: bool(answer), deadline)
     finally:
         backend.shutdown()
     if not answer:

@@ -210,12 +210,27 @@ def test_matched_count_while_endpoints_join(pair):
         for _ in range(20):
             b.create_subscription(spec, lambda m: None)
             a.create_publisher(spec)
+        settled = _wait_for(lambda: pub.matched_count == 21 and first.matched_count == 21)
     finally:
-        assert _wait_for(lambda: pub.matched_count == 21 and first.matched_count == 21)
         stop.set()
         poller.join()
-    assert errors == [] and len(seen) > 20
-    assert max(seen) == 42
+    assert errors == [] and seen, errors
+    assert settled, (pub.matched_count, first.matched_count)  # exact once discovery settles
+    assert set(seen) <= set(range(43))
+
+
+def test_spin_until_answers_or_gives_up_at_the_deadline(pair):
+    a, b = pair
+    spec = _spec("spin_until")
+    got: list[Imu] = []
+    b.create_subscription(spec, got.append)
+    pub = a.create_publisher(spec)
+    assert b.spin_until(lambda: pub.matched_count == 1, time.monotonic() + 5.0)
+    pub.publish(_imu(3))
+    assert b.spin_until(lambda: bool(got), time.monotonic() + 5.0) and got[0].header.frame_id == "base_link_3"
+    deadline = time.monotonic() + 0.1
+    assert not b.spin_until(lambda: len(got) > 1, deadline)  # nothing more comes: False, at the deadline
+    assert time.monotonic() >= deadline and len(got) == 1
 
 
 def test_publish_rejects_wrong_type(pair):

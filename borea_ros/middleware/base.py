@@ -17,6 +17,7 @@ import abc
 import logging
 import os
 import re
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -130,6 +131,15 @@ class Backend(abc.ABC):
     @abc.abstractmethod
     def spin_once(self, timeout_s: float) -> bool:
         """Dispatch at most one callback, waiting up to ``timeout_s``; True if one ran."""
+
+    def spin_until(self, done: Callable[[], bool], deadline: float, step_s: float = 0.05) -> bool:
+        """Dispatch callbacks until ``done()`` or the ``time.monotonic()`` ``deadline``; return ``done()``.
+
+        For one-shot tools (``borea setpoint``, ``borea arm``) that wait for a match or an answer.
+        """
+        while not done() and (left := deadline - time.monotonic()) > 0.0:
+            self.spin_once(min(step_s, left))
+        return done()
 
     @abc.abstractmethod
     def shutdown(self) -> None:
