@@ -118,7 +118,7 @@ def cmd_run_hw(args: argparse.Namespace) -> int:
 
     opts = HwOptions(mavlink_url=args.mavlink, signing_key=args.signing_key, out_dir=args.out,
                      domain_id=args.domain_id, config_dir=args.config, duration_s=args.duration,
-                     show=not args.quiet)
+                     show=not args.quiet, insecure=args.insecure)
     code, run = run_hw(opts)
     s = getattr(run, "summary", None)
     if s is not None and not args.quiet:
@@ -129,7 +129,8 @@ def cmd_run_hw(args: argparse.Namespace) -> int:
 def cmd_arm(args: argparse.Namespace) -> int:
     from borea_ros.hw_runner import send_arm
 
-    code, message = send_arm(args.arm, args.domain_id, args.timeout)
+    code, message = send_arm(args.arm, args.domain_id, args.timeout,
+                             progress=lambda line: print(line, file=sys.stderr, flush=True))
     print(message if code == 0 else f"borea: error: {message}", file=sys.stdout if code == 0 else sys.stderr)
     return code
 
@@ -168,6 +169,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     hw.add_argument("--mavlink", required=True, metavar="URL",
                     help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or /dev/X[,BAUD]")
     hw.add_argument("--signing-key", metavar="FILE", help="32-byte MAVLink 2 signing key file")
+    hw.add_argument("--insecure", action="store_true",
+                    help="allow an unsigned link on a non-loopback address (a warning is logged)")
     hw.add_argument("--out", default="out/hw", help="output directory: bag/, summary.json")
     hw.add_argument("--duration", type=positive_float, help="stop after S seconds (default: until Ctrl-C)")
     hw.add_argument("--config", help="config directory (default: the repository's config/)")

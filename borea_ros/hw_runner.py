@@ -7,8 +7,14 @@ management, rosbag2 recording of every topic, live status, clean stop), on the w
 ``summary.json`` with every node's last status. Navigation takes the home O from the first good GNSS
 fix (as PX4 does) unless ``config/mavlink.yaml`` ``hw.home: site`` pins it to config/site.yaml.
 
+The raw MAVLink link is recorded beside the bag as ``<out>/mavlink.tlog`` (every frame received,
+accepted or rejected, and every frame sent; pymavlink's ``mavutil.mavlink_connection`` reads it). An
+unsigned link on a non-loopback address is refused unless ``insecure`` (``--insecure``) is given.
+
 ``send_arm`` publishes one ``borea_msgs/ArmCommand`` on /borea/cmd/arm and waits for the board node
 (mavlink_bridge, or plant_sim in simulation) to report the outcome of that request id on /borea/status.
+An arm issued before the vehicle link is up waits for it in the bridge (``arm_link_wait_s``); the CLI
+says so once and waits too.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import json
 import logging
 import secrets
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,9 +37,12 @@ _log = logging.getLogger(__name__)
 HW_NODE_NAMES = ("mavlink_bridge", "navigation", "guidance", "control")
 #: Nodes that play the flight board and answer /borea/cmd/arm.
 BOARD_NODES = ("mavlink_bridge", "plant_sim")
-#: How long ``borea arm`` waits (s): the bridge's worst case is ack_timeout_s x (1 + ack_retries) =
-#: 2 s (config/mavlink.yaml), plus DDS discovery of a fresh participant (~1 s) and margin.
-ARM_TIMEOUT_S = 5.0
+#: How long ``borea arm`` waits (s): the bridge may wait arm_link_wait_s = 5 s for the link, then
+#: ack_timeout_s x (1 + ack_retries) = 2 s (config/mavlink.yaml), plus DDS discovery of a fresh
+#: participant (~1 s) and margin.
+ARM_TIMEOUT_S = 10.0
+#: The tlog's name in the output directory.
+TLOG_NAME = "mavlink.tlog"
 #: After the board's status is seen, time for our writer to match its reader (DDS discovery, loopback).
 _MATCH_SETTLE_S = 0.2
 
@@ -47,6 +57,7 @@ class HwOptions:
     duration_s: float | None = None
     show: bool = True
     record_bag: bool = True
+    insecure: bool = False
 
 
 class HwRun(GraphRun):
@@ -57,13 +68,16 @@ class HwRun(GraphRun):
     def __init__(self, hw: HwOptions) -> None:
         from borea_ros.mavlink.config import load_mavlink_config
         from borea_ros.mavlink.signing import load_signing_key
-        from borea_ros.mavlink.url import parse_url
+        from borea_ros.nodes.mavlink_bridge import check_link_security
 
         self.mavlink_config = str(Path(hw.config_dir).resolve() / "mavlink.yaml") if hw.config_dir else ""
         cfg = load_mavlink_config(self.mavlink_config or None)
-        parse_url(hw.mavlink_url, cfg.link.serial_default_baud)  # a bad URL fails here, in one line
         if hw.signing_key:
             load_signing_key(hw.signing_key)
+        refusal = check_link_security(hw.mavlink_url, bool(hw.signing_key), hw.insecure,
+                                      cfg.link.serial_default_baud)  # also: a bad URL fails here, in one line
+        if refusal:
+            raise ValueError(refusal)
         super().__init__(RunOptions(out_dir=hw.out_dir, realtime=True, domain_id=hw.domain_id,
                                     config_dir=hw.config_dir, show=hw.show, record_bag=hw.record_bag,
                                     figures=False))
@@ -75,8 +89,10 @@ class HwRun(GraphRun):
         out = super()._overrides(name)
         if name == "mavlink_bridge":
             key = str(Path(self.hw.signing_key).resolve()) if self.hw.signing_key else ""
+            tlog = str(Path(self.opts.out_dir).resolve() / TLOG_NAME) if self.opts.out_dir is not None else ""
             out += [f"mavlink_url:={json.dumps(self.hw.mavlink_url)}", f"signing_key:={json.dumps(key)}",
-                    f"mavlink_config:={json.dumps(self.mavlink_config)}"]
+                    f"mavlink_config:={json.dumps(self.mavlink_config)}",
+                    f"insecure:={str(self.hw.insecure).lower()}", f"tlog:={json.dumps(tlog)}"]
         if name == "navigation":
             out.append(f"home:={self.home}")
         return out
@@ -116,8 +132,11 @@ def run_hw(hw: HwOptions) -> tuple[int, HwRun]:
     return run.run(), run
 
 
-def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIMEOUT_S) -> tuple[int, str]:
+def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIMEOUT_S,
+             progress: Callable[[str], None] | None = None) -> tuple[int, str]:
     """Ask the board to arm/disarm and wait for its answer on /borea/status.
+
+    ``progress`` gets one line when the bridge reports that the arm waits for the vehicle link.
 
     Returns
     -------
@@ -133,12 +152,17 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
     request_id = secrets.randbelow(2**32 - 1) + 1
     answer: dict[str, str] = {}
     boards: set[str] = set()
+    sent = [False]
+    told = [False]
 
     def on_status(msg: Any) -> None:
         for st in msg.status:
             values = {kv.key: kv.value for kv in st.values}
             if st.name in BOARD_NODES:
                 boards.add(st.name)
+            if sent[0] and not told[0] and values.get("arm_waiting") == "true" and progress is not None:
+                told[0] = True
+                progress(f"{what}: waiting for the vehicle link ({st.message})")
             if st.name in BOARD_NODES and values.get("arm_request_id") == str(request_id):
                 answer.update(values, board=st.name, message=st.message)
 
@@ -154,6 +178,7 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
         if not boards or pub.matched_count < 1:
             return 1, f"{what}: no board node answered within {timeout_s:g} s (is `borea run` running?)"
         pub.publish(ArmCommand(header=header(time.time_ns(), ""), arm=arm, request_id=request_id))
+        sent[0] = True
         backend.spin_until(lambda: bool(answer), deadline)
     finally:
         backend.shutdown()

@@ -25,8 +25,18 @@ link:
   reconnect_period_s: 1.0       # TCP client reconnect attempts at most this often
   open_timeout_s: 5.0           # bound on a blocking open() (TCP connect)
   max_messages_per_recv: 2000   # bound on one recv() drain: 10 s of the 200 Hz IMU
-  max_udp_peers: 4              # udpin replies to at most this many authenticated peers (bounded memory)
-  serial_default_baud: 115200   # pymavlink mavlink_connection() default when the URL has no ",BAUD"
+  max_rx_bytes_per_poll: 65536  # bound on the bytes one recv() reads (the rest waits in the kernel): at the
+                                # framer's worst junk rate (~40 MB/s, docs/mavlink.md) about 2 ms of work,
+                                # so the bridge publishes at least every few ms under any flood
+  max_datagram_bytes: 4096      # larger UDP datagrams are dropped unparsed: MAVProxy sends one frame per
+                                # datagram and mavlink-router packs frames up to the 1500 B Ethernet MTU
+  max_frames_per_datagram: 128  # 1500 B MTU / 13 B (smallest MAVLink 2 frame) = 115, rounded up
+  serial_default_baud: 921600   # when the URL has no ",BAUD": a 200 Hz HIGHRES_IMU (75 B frames, 10 bits
+                                # a byte on the wire) alone needs 150 kbit/s, more than 115200 carries;
+                                # 921600 is PX4's TELEM/companion default (MAV_x_RATE, ser_baud) and FTDI-safe
+  arm_link_wait_s: 5.0          # an arm request while the link is down waits this long for it, then `refused`
+  stream_retry_s: 1.0           # SET_MESSAGE_INTERVAL resent if not ACKed (or the stream not seen) this long
+  stream_retries: 5             # resends per stream before it is reported missing (ERROR on /borea/status)
 
 streams:                  # MAV_CMD_SET_MESSAGE_INTERVAL (511) requests sent on first contact
   highres_imu_s: 0.005          # 200 Hz: IMU at the plant rate (Table 2 time unit 5 ms); mag rides along
@@ -34,6 +44,15 @@ streams:                  # MAV_CMD_SET_MESSAGE_INTERVAL (511) requests sent on 
   distance_sensor_s: 0.1        # 10 Hz: MaxBotix MB1242 ranging rate (~10 Hz, datasheet)
   battery_status_s: 1.0         # 1 Hz: slow-changing, as PX4/ArduPilot stream it by default
   esc_telemetry_s: 0.1          # 10 Hz: ArduPilot streams ESC_TELEMETRY_1_TO_4 at up to 10 Hz
+
+plausibility:             # a frame reporting more than a sensor can measure is rejected (counted `implausible`)
+  accel_max_m_s2: 157.0         # ±16 g full scale (InvenSense ICM-42688-P, ICM-20602 datasheets): 16 x 9.80665
+  gyro_max_rad_s: 34.91         # ±2000 deg/s full scale (same datasheets)
+  mag_max_gauss: 16.0           # ±16 gauss full scale (ST LIS3MDL datasheet); Earth's field is < 0.7 gauss
+  altitude_min_m: -500.0        # ellipsoid/MSL altitude: Dead Sea shore -430 m MSL; geoid-ellipsoid separation
+                                # is within -106..+85 m (EGM96), so -500 m is below any place on land
+  altitude_max_m: 10000.0       # far above the Borea's ceiling (a quadrotor of eq. 1; no oxygen for its pilot)
+  battery_voltage_max_V: 60.0   # a 14S LiPo full is 58.8 V (4.2 V/cell); above that no pack we fly exists
 
 signing:
   gnc_link_id: 1                # our outgoing signature link id (MAVLink 2 signing spec)

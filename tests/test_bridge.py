@@ -134,8 +134,10 @@ def test_wrong_signing_key_never_arms(tmp_path):
     veh = Vehicle(f"udpout:127.0.0.1:{port}", key=k2.read_bytes())
     try:
         time.sleep(1.5)
-        code, msg = send_arm(True, domain, timeout_s=5.0)
+        waited: list[str] = []
+        code, msg = send_arm(True, domain, progress=waited.append)  # waits arm_link_wait_s for the link
         assert code == 1 and "refused" in msg, msg                      # the link never became healthy
+        assert waited and "waiting for the vehicle link" in waited[0], waited
         assert veh.emu.counters["arms"] == 0 and veh.link.counters["bad_signature"] == 0
     finally:
         veh.close()

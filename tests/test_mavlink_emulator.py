@@ -156,7 +156,9 @@ def test_streams_decode_to_the_sim_signals(world):
     assert 195 <= len(imu) <= 200 and len(mag) == 20 and len(gps) == 10 and len(rng) == 10
     assert all(np.array_equal(i.accel_B, np.float32([0.0, 0.0, G]).astype(float)) for i in imu)  # +g up
     assert np.allclose(imu[0].gyro_B, [0.01, -0.02, 0.03], rtol=1e-6)
-    assert [i.stamp_ns for i in imu[:3]] == [5_000_000, 10_000_000, 15_000_000]   # vehicle spacing kept
+    # vehicle spacing kept; the 5 ms sample came before the vehicle's first heartbeat pinned its address
+    assert [i.stamp_ns for i in imu[:3]] == [10_000_000, 15_000_000, 20_000_000]
+    assert world.gnc.link.counters["unpinned"] == 1
     assert gps[0].stamp_ns == 50_000_000 and gps[0].status == 2 and gps[0].h_std_m == 0.01  # validity time
     assert rng[0].range_m == float(np.float32(1.23)) and rng[0].stamp_ns == 100_000_000
     assert np.allclose(mag[0].field_B, [2.1e-5, 0.0, -4.2e-5], rtol=1e-6)
@@ -171,8 +173,10 @@ def test_streams_decode_to_the_sim_signals(world):
     assert world.gnc.status().level == 0 and world.gnc.link.counters["bad_data"] == 0
 
 
-def test_set_message_interval_decimates_and_disables(world):
-    world.run(2)
+def test_set_message_interval_decimates_and_disables():
+    # the supervisor re-requests a stream silent for stream_retry_s: keep it out of this test's 2 s
+    world = make_world(cfg=dataclasses.replace(CFG, link=dataclasses.replace(CFG.link, stream_retry_s=10.0)))
+    world.run(20)                                               # the supervisor's own requests are done
     link = world.gnc.link
     link.send(commands.message_interval_command(m.MAVLINK_MSG_ID_GPS_RAW_INT, 0.5, CFG.vehicle))
     link.send(commands.message_interval_command(m.MAVLINK_MSG_ID_DISTANCE_SENSOR, -1e-6, CFG.vehicle))
@@ -182,6 +186,7 @@ def test_set_message_interval_decimates_and_disables(world):
     world.run(400)
     assert len(of(world.samples, GpsSample)) == 4 and of(world.samples, RangeSample) == []
     assert world.emu.counters["unsupported_commands"] == 1
+    world.close()
 
 
 # -- arming and rotor commands ------------------------------------------------------------------------
@@ -286,11 +291,12 @@ def test_signed_world_arms():
 
 @pytest.mark.parametrize("gnc_listens", [True, False])
 def test_wrong_key_never_arms(gnc_listens):
-    w = make_world(KEY, bytes(range(1, 33)), gnc_listens=gnc_listens)
+    quick = dataclasses.replace(CFG, link=dataclasses.replace(CFG.link, arm_link_wait_s=0.02))
+    w = make_world(KEY, bytes(range(1, 33)), gnc_listens=gnc_listens, cfg=quick)
     try:
         w.run(100)
         w.gnc.request_arm(True)
-        w.run(5)
+        w.run(8)                                                # the arm waits 20 ms for the link
         assert [o.outcome for o in w.outcomes] == ["refused"]   # the GNC never saw a valid vehicle
         for c in range(4):                                      # and forcing the command does nothing
             w.gnc.link.send(commands.arm_disarm_command(True, CFG.vehicle, c))

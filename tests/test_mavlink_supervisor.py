@@ -51,7 +51,7 @@ def test_health_from_heartbeat_timeout_and_stale_imu():
     assert not sup.update(0.0).link_healthy
     out = healthy(sup, 0.0)
     assert out.link_healthy
-    assert [a.message_name for a in of(out, SendMessageInterval)] == list(CFG.streams.by_message_name())
+    assert [a.message_name for a in of(out, SendMessageInterval)] == ["HIGHRES_IMU"]  # one in flight
     assert of(out, SendHeartbeat)                               # we answer a new vehicle at once
     assert of(out, SendMessageInterval)[0].interval_s == CFG.streams.highres_imu_s
     # IMU alone going stale (heartbeat fine) makes the link unhealthy after 100 ms
@@ -66,7 +66,8 @@ def test_health_from_heartbeat_timeout_and_stale_imu():
     assert not sup.update(hb_timeout + 1e-4, [ImuSeen()]).link_healthy  # heartbeat timeout
     assert sup.counts["link_lost"] == 2
     # contact regained → streams requested again
-    assert len(of(sup.update(hb_timeout + 0.5, [HeartbeatSeen(False), ImuSeen()]), SendMessageInterval)) == 5
+    again = of(sup.update(hb_timeout + 0.5, [HeartbeatSeen(False), ImuSeen()]), SendMessageInterval)
+    assert [a.message_name for a in again] == ["HIGHRES_IMU"]   # the first of the five, asked again
 
 
 def test_arm_acked():
@@ -128,7 +129,7 @@ def test_denied_in_progress_and_temporarily_rejected():
 
 
 def test_arming_refused_while_unhealthy_but_disarm_always_sent():
-    sup = make()
+    sup = make(arm_link_wait_s=0.0)
     out = sup.update(0.0, [ArmRequest(True)])
     assert of(out, ArmOutcome) == [ArmOutcome(True, "refused", 0)] and not of(out, SendArmCommand)
     sup.update(0.1, [HeartbeatSeen(True)])                     # heartbeat but no IMU yet: still unhealthy
@@ -136,6 +137,21 @@ def test_arming_refused_while_unhealthy_but_disarm_always_sent():
     assert of(out, ArmOutcome)[0].outcome == "refused"
     out = sup.update(0.3, [ArmRequest(False)])
     assert of(out, SendArmCommand) == [SendArmCommand(False, 0)]
+
+
+def test_arm_before_the_link_is_up_waits_for_it_bounded():
+    sup = make(arm_link_wait_s=2.0)
+    out = sup.update(0.0, [ArmRequest(True)])
+    assert not of(out, ArmOutcome) and not of(out, SendArmCommand) and sup.arm_waiting
+    assert "arm waits for the link" in sup.status().message
+    out = healthy(sup, 1.5)                                     # the vehicle appears: the arm goes out
+    assert of(out, SendArmCommand) == [SendArmCommand(True, 0)] and not sup.arm_waiting
+    out = sup.update(1.6, [AckSeen(ARM, m.MAV_RESULT_ACCEPTED), ImuSeen()])
+    assert of(out, ArmOutcome)[0].outcome == "acked"
+    late = make(arm_link_wait_s=2.0)
+    late.update(0.0, [ArmRequest(True)])
+    assert not of(late.update(1.9), ArmOutcome)
+    assert of(late.update(2.0), ArmOutcome) == [ArmOutcome(True, "refused", 0)]   # never came: refused
 
 
 def test_superseded_request_and_stray_ack():
@@ -162,9 +178,77 @@ def test_failsafe_on_link_loss_while_armed(mode):
     assert st.level == ERROR and mode in st.message
     out = healthy(sup, 0.3, armed=True)                        # link back: failsafe stays latched
     assert out.failsafe == mode
-    assert of(sup.update(0.31, [ArmRequest(True)]), ArmOutcome)[0].outcome == "refused"
-    out = healthy(sup, 0.4, armed=False)                       # vehicle reports disarmed: cleared
-    assert out.failsafe == "none" and not out.rotors_allowed and sup.counts["failsafes"] == 1
+    out = healthy(sup, 0.4, armed=False)                       # a "disarmed" heartbeat never clears it
+    assert out.failsafe == mode and sup.counts["failsafes"] == 1
+    out = sup.update(0.41, [ArmRequest(True), ImuSeen()])      # the operator does: `borea arm`
+    assert out.failsafe == "none" and of(out, SendArmCommand) == [SendArmCommand(True, 0)]
+    assert sup.counts["failsafes_cleared"] == 1
+
+
+def test_failsafe_cleared_by_an_accepted_operator_disarm_and_battery_request():
+    from borea_ros.mavlink.supervisor import FailsafeRequest
+
+    sup = make(failsafe="cut")
+    healthy(sup, 0.0, armed=True)
+    out = sup.update(0.01, [FailsafeRequest("descend", "battery low"), ImuSeen()])
+    assert out.failsafe == "descend" and out.rotors_allowed and "battery low" in sup.status().message
+    sup.update(0.02, [ArmRequest(False), ImuSeen()])
+    out = sup.update(0.03, [AckSeen(ARM, m.MAV_RESULT_ACCEPTED), ImuSeen()])
+    assert out.failsafe == "none" and not out.vehicle_armed
+
+
+def _answer_streams(sup, t, result=m.MAV_RESULT_ACCEPTED, seen=frozenset(), steps=20):
+    """Let the supervisor request every stream; ACK each with ``result``; ``seen`` streams arrive."""
+    from borea_ros.mavlink.supervisor import MessagesSeen
+
+    asked, acks = [], []
+    for _ in range(steps):
+        t += 0.01
+        out = sup.update(t, [HeartbeatSeen(False), ImuSeen(), MessagesSeen(frozenset(seen)), *acks])
+        acks = [AckSeen(m.MAV_CMD_SET_MESSAGE_INTERVAL, result) for _ in of(out, SendMessageInterval)]
+        asked += [a.message_name for a in of(out, SendMessageInterval)]
+    return asked, t
+
+
+def test_streams_requested_one_at_a_time_until_acked_and_seen():
+    sup = make()
+    names = list(CFG.streams.by_message_name())
+    asked, _ = _answer_streams(sup, 0.0, seen=frozenset(names))
+    assert asked == names                                       # each once, in order, one in flight
+    assert all(v == "ok" for k, v in sup.status().values if k.startswith("stream."))
+    assert sup.status().level == OK
+
+
+def test_lost_ack_is_retried_and_missing_stream_is_an_error_naming_it():
+    from borea_ros.mavlink.supervisor import MessagesSeen
+
+    sup = make(stream_retry_s=0.2, stream_retries=2)
+    names = list(CFG.streams.by_message_name())
+    seen = frozenset(n for n in names if n != "GPS_RAW_INT")   # the vehicle never sends GPS
+    t, requests, acks = 0.0, [], []
+    for _ in range(400):
+        t += 0.01
+        out = sup.update(t, [HeartbeatSeen(False), ImuSeen(), MessagesSeen(seen), *acks])
+        asked = [a.message_name for a in of(out, SendMessageInterval)]
+        requests += asked
+        acks = [AckSeen(m.MAV_CMD_SET_MESSAGE_INTERVAL, m.MAV_RESULT_ACCEPTED)] * len(asked)
+        if requests == ["HIGHRES_IMU"]:                         # the very first ACK is lost
+            acks = []
+    assert requests.count("HIGHRES_IMU") == 2                   # lost ACK: asked again
+    assert requests.count("GPS_RAW_INT") == 3                   # 1 + stream_retries, then given up
+    st = sup.status()
+    assert st.level == ERROR and "GPS_RAW_INT missing" in st.message
+    values = dict(st.values)
+    assert values["stream.GPS_RAW_INT"] == "missing" and values["stream.HIGHRES_IMU"] == "ok"
+    sup.update(t + 0.01, [HeartbeatSeen(False), ImuSeen(), MessagesSeen(frozenset({"GPS_RAW_INT"}))])
+    assert sup.status().level == OK                             # it showed up after all
+
+
+def test_denied_stream_is_an_error_naming_it():
+    sup = make()
+    _answer_streams(sup, 0.0, result=m.MAV_RESULT_DENIED)
+    st = sup.status()
+    assert st.level == ERROR and "stream HIGHRES_IMU denied" in st.message
 
 
 def test_no_failsafe_when_disarmed_and_status_values():

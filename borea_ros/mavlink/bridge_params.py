@@ -16,10 +16,14 @@ __all__ = ["BridgeParams"]
 
 @dataclass(frozen=True, kw_only=True)
 class BridgeParams(NodeParams):
-    """``mavlink_url`` (pymavlink style), ``signing_key`` (key file, "" = unsigned), ``mavlink_config``
-    ("" = config/mavlink.yaml), ``poll_period_s`` (longest idle wait of the MAVLink loop)."""
+    """``mavlink_url`` (pymavlink style), ``signing_key`` (key file, "" = unsigned), ``insecure`` (allow
+    an unsigned link on a non-loopback address), ``mavlink_config`` ("" = config/mavlink.yaml),
+    ``tlog`` (raw link recording path, "" = none), ``poll_period_s`` (longest idle wait of the MAVLink
+    loop)."""
 
     mavlink_url: str
     signing_key: str
+    insecure: bool
     mavlink_config: str
+    tlog: str
     poll_period_s: float = spec(gt=0.0, le=0.1)

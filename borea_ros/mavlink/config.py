@@ -19,6 +19,7 @@ __all__ = [
     "LinkParams",
     "MavlinkConfig",
     "NodeId",
+    "PlausibilityLimits",
     "SigningParams",
     "StreamIntervals",
     "TimeSyncParams",
@@ -51,8 +52,13 @@ class LinkParams:
     reconnect_period_s: float = spec(gt=0.0, le=60.0)
     open_timeout_s: float = spec(gt=0.0, le=60.0)
     max_messages_per_recv: int = spec(ge=1, le=100_000)
-    max_udp_peers: int = spec(ge=1, le=64)
+    max_rx_bytes_per_poll: int = spec(ge=280, le=16_777_216)
+    max_datagram_bytes: int = spec(ge=280, le=65_535)
+    max_frames_per_datagram: int = spec(ge=1, le=10_000)
     serial_default_baud: int = spec(ge=50, le=4_000_000)
+    arm_link_wait_s: float = spec(ge=0.0, le=60.0)
+    stream_retry_s: float = spec(gt=0.0, le=60.0)
+    stream_retries: int = spec(ge=0, le=100)
 
     def __post_init__(self) -> None:
         if self.heartbeat_timeout_s <= self.heartbeat_period_s:
@@ -80,6 +86,18 @@ class StreamIntervals:
             "BATTERY_STATUS": self.battery_status_s,
             "ESC_TELEMETRY_1_TO_4": self.esc_telemetry_s,
         }
+
+
+@dataclass(frozen=True)
+class PlausibilityLimits:
+    """Largest values a real sensor of the vehicle can report; a frame beyond them is rejected."""
+
+    accel_max_m_s2: float = spec(gt=0.0, le=10_000.0)
+    gyro_max_rad_s: float = spec(gt=0.0, le=1_000.0)
+    mag_max_gauss: float = spec(gt=0.0, le=1_000.0)
+    altitude_min_m: float = spec(ge=-10_000.0, le=0.0)
+    altitude_max_m: float = spec(gt=0.0, le=100_000.0)
+    battery_voltage_max_V: float = spec(gt=0.0, le=1_000.0)
 
 
 @dataclass(frozen=True)
@@ -130,6 +148,7 @@ class MavlinkConfig:
     vehicle: NodeId
     link: LinkParams
     streams: StreamIntervals
+    plausibility: PlausibilityLimits
     signing: SigningParams
     time_sync: TimeSyncParams
     emulator: EmulatorParams

@@ -10,8 +10,10 @@ The node maps ``PollResult.samples`` to /borea/imu, /borea/mag, /borea/gps/fix, 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -23,7 +25,8 @@ from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSa
 from . import commands, convert
 from .config import MavlinkConfig
 from .dialect import MSG_ID
-from .link import MavLink
+from .link import REJECT_KEYS, MavLink
+from .plausibility import implausible
 from .samples import BatteryStateSample, EscSample
 from .supervisor import (
     AckSeen,
@@ -32,6 +35,7 @@ from .supervisor import (
     Event,
     HeartbeatSeen,
     ImuSeen,
+    MessagesSeen,
     SendArmCommand,
     SendHeartbeat,
     SendMessageInterval,
@@ -58,7 +62,12 @@ class PollResult:
 
 
 class GncLink:
-    """GNC-side link core (one thread owns it).
+    """GNC-side link core.
+
+    Threads: one thread calls :meth:`poll` (receive, supervise); :meth:`send_rotors` may be called
+    from another (the rotor-command path): it reads the supervisor's last decision (one attribute read)
+    and sends through the link's short transmit lock, so input handling never blocks it.
+    :meth:`request_arm` may be called from any thread.
 
     Parameters
     ----------
@@ -80,10 +89,12 @@ class GncLink:
         self._stamp_clock = stamp_clock_ns
         self.supervisor = Supervisor(cfg.link, cfg.streams)
         self.timesync = TimeSync(cfg.time_sync.policy, round(cfg.time_sync.resync_threshold_s * NS_PER_S))
-        self._requests: list[ArmRequest] = []
+        self._requests: deque[ArmRequest] = deque()
         self._last = SupervisorOutput((), False, False, "none", False)
         self.counters: dict[str, int] = dict.fromkeys(
-            ("ignored", "rejected", "rotor_commands_sent", "rotor_zeros_sent", "rotor_commands_blocked"), 0)
+            ("ignored", "rejected", "implausible", "rotor_commands_sent", "rotor_zeros_sent",
+             "rotor_commands_blocked"), 0)
+        self.last_rejection = ""
 
     def _now_s(self) -> float:
         return self._mono() / NS_PER_S
@@ -98,21 +109,37 @@ class GncLink:
         msgs = self.link.recv(timeout_s)
         local_ns = self._stamp_clock()
         events: list[Event] = []
-        samples: list[Sample] = []
+        samples: list[tuple[Any, Sample]] = []
+        seen: set[str] = set()
         for msg in msgs:
+            seen.add(msg.get_type())
             try:
                 self._decode(msg, local_ns, events, samples)
             except ValueError as exc:
                 self.counters["rejected"] += 1
-                log.debug("rejected %s: %s", msg.get_type(), exc)
-        events.extend(self._requests)
-        self._requests.clear()
+                self.last_rejection = f"{msg.get_type()}: {exc}"
+                log.debug("rejected %s", self.last_rejection)
+        good: list[Sample] = []
+        for msg, s in samples:
+            why = implausible(s, self._cfg.plausibility)
+            if why is None:  # stamped only now: a rejected frame must not move the time sync
+                good.append(dataclasses.replace(s, stamp_ns=self._stamp(msg, local_ns)))
+                if isinstance(s, ImuSample):
+                    events.append(ImuSeen())
+            else:
+                self.counters["implausible"] += 1
+                self.last_rejection = why
+                log.debug("implausible: %s", why)
+        if seen:
+            events.append(MessagesSeen(frozenset(seen)))
+        while self._requests:
+            events.append(self._requests.popleft())
         out = self.supervisor.update(self._now_s(), events)
         self._last = out
         for action in out.actions:
             self._act(action)
         outcomes = tuple(a for a in out.actions if isinstance(a, ArmOutcome))
-        return PollResult(tuple(samples), outcomes, out)
+        return PollResult(tuple(good), outcomes, out)
 
     def send_rotors(self, cmd: RotorCommand) -> bool:
         """Forward a rotor command as #139 if allowed; zeros under a ``cut`` failsafe. True if sent."""
@@ -137,8 +164,11 @@ class GncLink:
 
     def status(self) -> Status:
         """/borea/status content: supervisor state + link and decode counters."""
-        counters = {f"link.{k}": v for k, v in self.link.counters.items()}
+        lc = self.link.counters
+        counters = {f"link.{k}": v for k, v in lc.items()}
         counters.update({f"bridge.{k}": v for k, v in self.counters.items()})
+        counters["rejected_total"] = (sum(lc[k] for k in REJECT_KEYS) + self.counters["rejected"]
+                                      + self.counters["implausible"])
         counters["bridge.timesync_resyncs"] = self.timesync.resyncs
         return self.supervisor.status(counters)
 
@@ -147,31 +177,29 @@ class GncLink:
         t = convert.vehicle_time_ns(msg)
         return self.timesync.stamp_untimed(local_ns) if t is None else self.timesync.stamp(t, local_ns)
 
-    def _decode(self, msg: Any, local_ns: int, events: list[Event], samples: list[Sample]) -> None:
+    def _decode(self, msg: Any, local_ns: int, events: list[Event], samples: list[tuple[Any, Sample]]
+                ) -> None:
+        """Events and (message, sample) pairs of one message; samples are stamped after the checks."""
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             events.append(HeartbeatSeen(commands.heartbeat_armed(msg)))
         elif kind in ("HIGHRES_IMU", "HIL_SENSOR"):
-            imu, mag = convert.imu_mag_from_highres(msg, self._stamp(msg, local_ns))
-            if imu is not None:
-                samples.append(imu)
-                events.append(ImuSeen())
-            if mag is not None:
-                samples.append(mag)
+            imu, mag = convert.imu_mag_from_highres(msg, 0)
+            samples += [(msg, s) for s in (imu, mag) if s is not None]
         elif kind == "GPS_RAW_INT":
-            samples.append(convert.gps_from_gps_raw_int(msg, self._stamp(msg, local_ns)))
+            samples.append((msg, convert.gps_from_gps_raw_int(msg, 0)))
         elif kind == "HIL_GPS":
-            samples.append(convert.gps_from_hil_gps(msg, self._stamp(msg, local_ns)))
+            samples.append((msg, convert.gps_from_hil_gps(msg, 0)))
         elif kind == "DISTANCE_SENSOR":
-            r = convert.range_from_distance_sensor(msg, self._stamp(msg, local_ns))
+            r = convert.range_from_distance_sensor(msg, 0)
             if r is None:
                 self.counters["ignored"] += 1
             else:
-                samples.append(r)
+                samples.append((msg, r))
         elif kind == "BATTERY_STATUS":
-            samples.append(convert.battery_from_battery_status(msg, self._stamp(msg, local_ns)))
+            samples.append((msg, convert.battery_from_battery_status(msg, 0)))
         elif kind == "ESC_TELEMETRY_1_TO_4":
-            samples.append(convert.esc_from_esc_telemetry(msg, self._stamp(msg, local_ns)))
+            samples.append((msg, convert.esc_from_esc_telemetry(msg, 0)))
         elif kind == "COMMAND_ACK":
             events.append(AckSeen(int(msg.command), int(msg.result)))
         else:

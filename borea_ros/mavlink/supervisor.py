@@ -3,19 +3,27 @@
 What it decides (docs/mavlink.md, "Supervision"):
 
 * **Link health** — healthy iff a vehicle HEARTBEAT arrived within ``heartbeat_timeout_s`` *and* an
-  IMU sample within ``imu_stale_timeout_s``. On (re)contact it asks for the sensor streams
-  (MAV_CMD_SET_MESSAGE_INTERVAL, one request per stream) and sends its own heartbeat at once.
+  IMU sample within ``imu_stale_timeout_s``. On (re)contact it sends its own heartbeat at once and asks
+  for the sensor streams (MAV_CMD_SET_MESSAGE_INTERVAL), one request outstanding at a time (the ACK
+  names only the command, so it belongs to the one request in flight). A stream is *ok* once its request
+  was ACCEPTED and the message was seen (:class:`MessagesSeen`); a lost ACK, a TEMPORARILY_REJECTED or
+  a stream not seen ``stream_retry_s`` after its ACK (plus three intervals) is requested again, up to
+  ``stream_retries`` times; a DENIED/UNSUPPORTED/FAILED answer or the retries used up make the stream
+  ``denied``/``missing``: an ERROR naming the message (it recovers by itself if the message shows up).
 * **Arming state** — from the vehicle heartbeats (``base_mode`` bit 128) and, between heartbeats, from an
   accepted ARM/DISARM ACK.
 * **Arm/disarm requests** — COMMAND_LONG 400 with ``confirmation`` 0, resent with ``confirmation``
   +1 every ``ack_timeout_s`` up to ``ack_retries`` times; outcome ``acked`` (MAV_RESULT_ACCEPTED),
   ``denied`` (any other final result; IN_PROGRESS only extends the wait; TEMPORARILY_REJECTED is retried
   like a lost ACK and becomes ``denied`` when the retries are used up), ``timeout``, ``refused`` (arming
-  asked while the link is unhealthy or a failsafe is latched: nothing is sent) or ``superseded`` (a newer
-  request replaced it). Disarm is never refused.
+  asked while the link stayed down for ``arm_link_wait_s``: an arm request while the link is down
+  *waits* that long for it; nothing is sent meanwhile) or ``superseded`` (a newer request replaced it).
+  Disarm is never refused or delayed.
 * **Failsafe** — if the link becomes unhealthy while the vehicle is armed: ``cut`` (rotor commands
-  replaced by zeros) or ``descend`` (control keeps flying, descending on its last estimate). Latched
-  until the vehicle reports disarmed.
+  replaced by zeros) or ``descend`` (control keeps flying, descending on its last estimate); a
+  :class:`FailsafeRequest` (battery low: ``descend``) latches one too. Latched until the *operator*
+  clears it: an arm request on a healthy link, or an accepted disarm request. A vehicle heartbeat never
+  clears it (a spoofed or rebooted "disarmed" heartbeat must not hand control back).
 * **Heartbeat pacing** — a ``SendHeartbeat`` action every ``heartbeat_period_s``.
 """
 
@@ -36,8 +44,10 @@ __all__ = [
     "AckSeen",
     "ArmOutcome",
     "ArmRequest",
+    "FailsafeRequest",
     "HeartbeatSeen",
     "ImuSeen",
+    "MessagesSeen",
     "SendArmCommand",
     "SendHeartbeat",
     "SendMessageInterval",
@@ -82,7 +92,22 @@ class ArmRequest:
     arm: bool
 
 
-Event = HeartbeatSeen | ImuSeen | AckSeen | ArmRequest
+@dataclass(frozen=True)
+class MessagesSeen:
+    """Names of the vehicle messages accepted since the last update (stream supervision)."""
+
+    names: frozenset[str]
+
+
+@dataclass(frozen=True)
+class FailsafeRequest:
+    """A condition outside the link (battery) asks for a failsafe; ``reason`` goes to the status."""
+
+    mode: Literal["cut", "descend"]
+    reason: str
+
+
+Event = HeartbeatSeen | ImuSeen | AckSeen | ArmRequest | MessagesSeen | FailsafeRequest
 
 
 # -- actions (outputs) -----------------------------------------------------------------------------
@@ -148,6 +173,23 @@ class _Pending:
     last_result: int | None = None
 
 
+@dataclass
+class _Stream:
+    """Supervision of one requested stream."""
+
+    name: str
+    interval_s: float
+    state: Literal["pending", "requested", "acked", "ok", "denied", "missing"] = "pending"
+    attempts: int = 0
+    due_s: float = 0.0            # next request (pending) / ACK deadline (requested) / seen deadline (acked)
+    last_seen_s: float | None = None
+    result: int | None = None
+
+
+_STREAM_FINAL_DENY = (m.MAV_RESULT_DENIED, m.MAV_RESULT_UNSUPPORTED, m.MAV_RESULT_FAILED)
+_SEEN_INTERVALS = 3.0     # a stream is "seen late" after its ACK by stream_retry_s + 3 intervals
+
+
 class Supervisor:
     """The GNC end's link/arming/failsafe state machine (see module docstring).
 
@@ -161,7 +203,8 @@ class Supervisor:
 
     def __init__(self, link: LinkParams, streams: StreamIntervals) -> None:
         self._p = link
-        self._streams = streams.by_message_name()
+        self._stream_intervals = streams.by_message_name()
+        self.streams: dict[str, _Stream] = {}
         self._last_hb: float | None = None
         self._last_imu: float | None = None
         self._last_hb_sent: float | None = None
@@ -170,12 +213,15 @@ class Supervisor:
         self._was_healthy = False
         self._armed = False
         self._failsafe: Failsafe = "none"
+        self._failsafe_reason = ""
         self._pending: _Pending | None = None
+        self._arm_wait_until: float | None = None
         self._last_outcome: ArmOutcome | None = None
         self._now = 0.0
         self.counts: dict[str, int] = dict.fromkeys(
             ("heartbeats", "imu", "arm_commands_sent", "acked", "denied", "timeouts", "refused",
-             "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes"), 0)
+             "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes",
+             "failsafes_cleared", "arm_waits"), 0)
 
     # -- queries -------------------------------------------------------------------------------
     @property
@@ -222,24 +268,33 @@ class Supervisor:
                 self._contact = True
                 actions.append(SendHeartbeat())  # let the vehicle know us at once (arming needs it)
                 self._last_hb_sent = now_s
-                for name, interval in self._streams.items():
-                    actions.append(SendMessageInterval(name, interval))
-                    c["stream_requests"] += 1
-            self._armed = ev.armed
-            if not ev.armed and self._failsafe != "none":
-                self._failsafe = "none"
+                self.streams = {name: _Stream(name, iv, due_s=now_s)
+                                for name, iv in self._stream_intervals.items()}
+            self._armed = ev.armed           # never clears a latched failsafe (the operator does)
         elif isinstance(ev, ImuSeen):
             c["imu"] += 1
             self._last_imu = now_s
+        elif isinstance(ev, MessagesSeen):
+            for name in ev.names:
+                st = self.streams.get(name)
+                if st is not None:
+                    st.last_seen_s = now_s
+                    if st.state in ("acked", "missing"):
+                        st.state = "ok"
         elif isinstance(ev, AckSeen):
             self._on_ack(now_s, ev, actions)
         elif isinstance(ev, ArmRequest):
             self._on_request(now_s, ev, actions)
+        elif isinstance(ev, FailsafeRequest) and (
+                self._failsafe == "none" or (self._failsafe == "descend" and ev.mode == "cut")):
+            self._failsafe, self._failsafe_reason = ev.mode, ev.reason
+            c["failsafes"] += 1
 
     def _on_ack(self, now_s: float, ev: AckSeen, actions: list[Action]) -> None:
         c = self.counts
         if ev.command == MAV_CMD_SET_MESSAGE_INTERVAL:
             c["stream_acks"] += 1
+            self._on_stream_ack(now_s, ev.result)
             return
         if ev.command != MAV_CMD_COMPONENT_ARM_DISARM or self._pending is None:
             c["stray_acks"] += 1
@@ -254,7 +309,7 @@ class Supervisor:
         if ev.result == m.MAV_RESULT_ACCEPTED:
             self._armed = p.arm
             if not p.arm:
-                self._failsafe = "none"
+                self._clear_failsafe()
             self._finish(actions, ArmOutcome(p.arm, "acked", p.attempts, ev.result), "acked")
         else:
             self._finish(actions, ArmOutcome(p.arm, "denied", p.attempts, ev.result), "denied")
@@ -263,13 +318,93 @@ class Supervisor:
         if self._pending is not None:
             old = self._pending
             self._finish(actions, ArmOutcome(old.arm, "superseded", old.attempts), "superseded")
+        self._arm_wait_until = None
         hb_ok, imu_ok = self._health(now_s)
-        if ev.arm and (not (hb_ok and imu_ok) or self._failsafe != "none"):
-            self._finish(actions, ArmOutcome(True, "refused", 0), "refused")
+        if ev.arm and not (hb_ok and imu_ok):
+            if self._p.arm_link_wait_s <= 0.0:
+                self._finish(actions, ArmOutcome(True, "refused", 0), "refused")
+                return
+            self._arm_wait_until = now_s + self._p.arm_link_wait_s  # sent once the link is up
+            self.counts["arm_waits"] += 1
             return
-        self._pending = _Pending(ev.arm, 1, now_s + self._p.ack_timeout_s)
-        actions.append(SendArmCommand(ev.arm, 0))
+        self._send_request(now_s, ev.arm, actions)
+
+    def _send_request(self, now_s: float, arm: bool, actions: list[Action]) -> None:
+        if arm:
+            self._clear_failsafe()            # the operator takes the vehicle back
+        self._pending = _Pending(arm, 1, now_s + self._p.ack_timeout_s)
+        actions.append(SendArmCommand(arm, 0))
         self.counts["arm_commands_sent"] += 1
+
+    def _clear_failsafe(self) -> None:
+        if self._failsafe != "none":
+            self._failsafe, self._failsafe_reason = "none", ""
+            self.counts["failsafes_cleared"] += 1
+
+    @property
+    def arm_waiting(self) -> bool:
+        """An arm request is waiting for the link to come up."""
+        return self._arm_wait_until is not None
+
+    # -- streams ---------------------------------------------------------------------------------
+    def _stream_in_flight(self) -> _Stream | None:
+        return next((st for st in self.streams.values() if st.state == "requested"), None)
+
+    def _on_stream_ack(self, now_s: float, result: int) -> None:
+        st = self._stream_in_flight()
+        if st is None:
+            self.counts["stray_acks"] += 1
+            return
+        st.result = result
+        if result == m.MAV_RESULT_ACCEPTED:
+            seen_recently = st.last_seen_s is not None and now_s - st.last_seen_s <= self._seen_window(st)
+            st.state = "ok" if seen_recently else "acked"
+            st.due_s = now_s + self._seen_window(st)
+        elif result in _STREAM_FINAL_DENY:
+            st.state = "denied"
+        else:                                  # TEMPORARILY_REJECTED, IN_PROGRESS...: ask again later
+            self._stream_retry(st, now_s)
+
+    def _seen_window(self, st: _Stream) -> float:
+        return self._p.stream_retry_s + _SEEN_INTERVALS * st.interval_s
+
+    def _stream_retry(self, st: _Stream, now_s: float) -> None:
+        if st.attempts > self._p.stream_retries:
+            st.state = "missing"
+        else:
+            st.state, st.due_s = "pending", now_s + self._p.stream_retry_s
+
+    def _stream_timers(self, now_s: float, actions: list[Action]) -> None:
+        if not self._contact:
+            return
+        for st in self.streams.values():
+            if st.state == "requested" and now_s >= st.due_s:
+                self._stream_retry(st, now_s)          # ACK lost
+            elif st.state == "acked" and now_s >= st.due_s:
+                self._stream_retry(st, now_s)          # ACKed but the message never came
+            elif st.state == "ok" and st.last_seen_s is not None \
+                    and now_s - st.last_seen_s > self._seen_window(st):
+                st.attempts = 0                        # it stopped (vehicle reset?): ask again
+                st.state, st.due_s = "pending", now_s
+        if self._stream_in_flight() is not None:
+            return
+        for st in self.streams.values():
+            if st.state == "pending" and now_s >= st.due_s:
+                st.state, st.attempts = "requested", st.attempts + 1
+                st.due_s = now_s + self._p.ack_timeout_s
+                actions.append(SendMessageInterval(st.name, st.interval_s))
+                self.counts["stream_requests"] += 1
+                return
+
+    def stream_problems(self) -> list[str]:
+        """One line per denied or missing stream (ERROR on /borea/status)."""
+        out = []
+        for st in self.streams.values():
+            if st.state == "denied":
+                out.append(f"stream {st.name} denied by the vehicle (MAV_RESULT {st.result})")
+            elif st.state == "missing":
+                out.append(f"stream {st.name} missing after {st.attempts} request(s)")
+        return out
 
     def _finish(self, actions: list[Action], outcome: ArmOutcome, key: str) -> None:
         actions.append(outcome)
@@ -278,6 +413,15 @@ class Supervisor:
         self.counts[key] += 1
 
     def _on_timers(self, now_s: float, actions: list[Action]) -> None:
+        if self._arm_wait_until is not None:
+            hb_ok, imu_ok = self._health(now_s)
+            if hb_ok and imu_ok:
+                self._arm_wait_until = None
+                self._send_request(now_s, True, actions)
+            elif now_s >= self._arm_wait_until:
+                self._arm_wait_until = None
+                self._finish(actions, ArmOutcome(True, "refused", 0), "refused")
+        self._stream_timers(now_s, actions)
         p = self._pending
         if p is not None and now_s >= p.deadline_s:
             if p.attempts <= self._p.ack_retries:
@@ -302,7 +446,7 @@ class Supervisor:
         if self._healthy and not healthy:
             self.counts["link_lost"] += 1
             if self._armed and self._failsafe == "none":
-                self._failsafe = self._p.failsafe
+                self._failsafe, self._failsafe_reason = self._p.failsafe, "link lost while armed"
                 self.counts["failsafes"] += 1
         if not hb_ok:
             self._contact = False
@@ -313,10 +457,13 @@ class Supervisor:
     def status(self, counters: Mapping[str, int] | None = None) -> Status:
         """Level (OK/WARN/ERROR), message and key/values for /borea/status."""
         hb_ok, _ = self._health(self._now)
+        problems = self.stream_problems() if self._contact else []
         if self._failsafe != "none":
-            level, msg = ERROR, f"failsafe {self._failsafe}: link lost while armed"
+            level, msg = ERROR, f"failsafe {self._failsafe}: {self._failsafe_reason}"
         elif not self._healthy and self._armed:
             level, msg = ERROR, "link lost while armed"
+        elif problems:
+            level, msg = ERROR, "; ".join(problems)
         elif not self._healthy:
             if self._last_hb is None:
                 what = "waiting for vehicle heartbeat"
@@ -324,6 +471,8 @@ class Supervisor:
                 what = "vehicle heartbeat lost"
             else:
                 what = "IMU stream stale" if self._last_imu is not None else "waiting for IMU stream"
+            if self._arm_wait_until is not None:
+                what += f"; arm waits for the link (up to {self._p.arm_link_wait_s:g} s)"
             level, msg = WARN, what
         elif self._last_outcome is not None and self._last_outcome.outcome in _BAD_OUTCOMES:
             o = self._last_outcome
@@ -334,7 +483,9 @@ class Supervisor:
             ("link_healthy", str(self._healthy).lower()), ("vehicle_armed", str(self._armed).lower()),
             ("failsafe", self._failsafe), ("failsafe_mode", self._p.failsafe),
             ("last_arm_outcome", self._last_outcome.outcome if self._last_outcome else "none"),
+            ("arm_waiting", str(self._arm_wait_until is not None).lower()),
         ]
+        values += [(f"stream.{st.name}", st.state) for st in self.streams.values()]
         values += [(k, str(v)) for k, v in self.counts.items()]
         if counters:
             values += [(k, str(v)) for k, v in counters.items()]

@@ -23,13 +23,13 @@ from typing import Protocol
 
 from .url import Endpoint
 
-__all__ = ["LinkOpenError", "Transport", "make_transport", "wait_readable"]
+__all__ = ["Address", "LinkOpenError", "Transport", "make_transport", "wait_readable"]
 
 log = logging.getLogger(__name__)
 
 _UDP_MAX = 65535      # largest UDP payload
 _STREAM_CHUNK = 65536  # bytes per stream read() call
-_READ_BURST = 256     # datagrams / reads drained per read() call before yielding
+_READ_BURST = 16      # datagrams / reads per read() call (the link checks its byte budget between calls)
 _RETRYABLE = (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINTR)
 _TX_STALL_S = 0.05    # longest a write may wait on a full kernel buffer (then the frame is dropped)
 _TX_POLL_S = 0.005    # select() granularity while waiting on a full buffer
@@ -51,6 +51,7 @@ class Transport(Protocol):
     def read(self) -> list[tuple[bytes, Address | None]]: ...
     def write(self, data: bytes) -> bool: ...
     def note_peer(self, source: Address | None) -> None: ...
+    def reconnected(self) -> bool: ...
     def close(self) -> None: ...
     def local_address(self) -> Address | None: ...
 
@@ -99,6 +100,9 @@ class _Udp:
     def filenos(self) -> list[int]:
         return [self._sock.fileno()] if self._sock is not None else []
 
+    def reconnected(self) -> bool:
+        return False
+
     def read(self) -> list[tuple[bytes, Address | None]]:
         """Up to a burst of datagrams, each with its source (None where the kernel filters the peer)."""
         out: list[tuple[bytes, Address | None]] = []
@@ -122,12 +126,11 @@ class _Udp:
 
 
 class UdpIn(_Udp):
-    """``udpin:HOST:PORT``: bound socket; replies go to the authenticated peers heard from."""
+    """``udpin:HOST:PORT``: bound socket; replies go to the one peer the link pinned (``note_peer``)."""
 
-    def __init__(self, ep: Endpoint, max_peers: int) -> None:
+    def __init__(self, ep: Endpoint) -> None:
         super().__init__(ep)
-        self._max_peers = max_peers
-        self.peers: list[Address] = []
+        self.peer: Address | None = None
 
     def open(self, timeout_s: float) -> None:
         self._open("bind", "bind")
@@ -141,24 +144,18 @@ class UdpIn(_Udp):
         return False
 
     def note_peer(self, source: Address | None) -> None:
-        if source is None:
-            return
-        if source in self.peers:
-            self.peers.remove(source)
-        self.peers.insert(0, source)
-        del self.peers[self._max_peers:]
+        if source is not None:
+            self.peer = source
 
     def write(self, data: bytes) -> bool:
-        if self._sock is None or not self.peers:
+        if self._sock is None or self.peer is None:
             return False
-        ok = False
-        for addr in self.peers:
-            try:
-                self._sock.sendto(data, addr)
-                ok = True
-            except OSError as exc:
-                log.debug("udpin send to %s failed: %s", addr, exc)
-        return ok
+        try:
+            self._sock.sendto(data, self.peer)
+            return True
+        except OSError as exc:
+            log.debug("udpin send to %s failed: %s", self.peer, exc)
+            return False
 
 
 class UdpOut(_Udp):
@@ -234,6 +231,11 @@ class _Stream:
     def note_peer(self, source: Address | None) -> None:
         return None
 
+    def reconnected(self) -> bool:
+        """True once after the stream was replaced (the framer must drop a partial frame)."""
+        flag, self._new_stream = getattr(self, "_new_stream", False), False
+        return flag
+
 
 class TcpClient(_Stream):
     """``tcp:HOST:PORT``: TCP client; reconnects lazily (non-blocking) after EOF/reset."""
@@ -266,6 +268,7 @@ class TcpClient(_Stream):
         s.setblocking(False)
         s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = s
+        self._new_stream = True
 
     def _try_reconnect(self) -> None:
         now = time.monotonic()
@@ -361,6 +364,7 @@ class TcpServer(_Stream):
         c.setblocking(False)
         c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = c
+        self._new_stream = True
 
     def filenos(self) -> list[int]:
         fds = [self._listen.fileno()] if self._listen is not None else []
@@ -392,20 +396,33 @@ class TcpServer(_Stream):
         return self._listen.getsockname() if self._listen is not None else None
 
 
+_UNPLUGGED = (errno.EIO, errno.ENXIO, errno.ENODEV, errno.EBADF, errno.ENOENT)
+
+
 class SerialPort:
-    """``/dev/DEVICE,BAUD``: raw 8N1 termios serial port (works on a pty slave too)."""
+    """``/dev/DEVICE,BAUD``: raw 8N1 termios serial port (works on a pty slave too).
+
+    An unplugged device (USB adapter pulled, pty master closed: reads or writes fail with EIO/ENXIO/
+    ENODEV, or the port hangs up) is closed and reopened under the same path at most every
+    ``reconnect_period_s``, without blocking; ``disconnects`` counts the losses.
+    """
 
     datagram = False
 
-    def __init__(self, ep: Endpoint) -> None:
+    def __init__(self, ep: Endpoint, reconnect_period_s: float = 1.0) -> None:
         self._ep = ep
         speed = getattr(termios, f"B{ep.baud}", None)
         if speed is None:
             raise ValueError(f"bad MAVLink URL '{ep}': unsupported baud rate {ep.baud}")
         self._speed = speed
         self._fd = -1
+        self._reconnect_period_s = reconnect_period_s
+        self._last_attempt = 0.0
+        self._opened_once = False
+        self._new_stream = False
+        self.disconnects = 0
 
-    def open(self, timeout_s: float) -> None:
+    def _open_fd(self) -> int:
         try:
             fd = os.open(self._ep.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         except OSError as exc:
@@ -419,21 +436,59 @@ class SerialPort:
         except termios.error as exc:
             os.close(fd)
             raise LinkOpenError(f"{self._ep}: not a serial device ({exc.args[-1]})") from None
-        self._fd = fd
+        return fd
+
+    def open(self, timeout_s: float) -> None:
+        self._fd = self._open_fd()
+        self._opened_once = True
+
+    def _unplugged(self, exc: OSError) -> None:
+        log.warning("%s: serial device lost (%s); reopening every %g s", self._ep, exc.strerror or exc,
+                    self._reconnect_period_s)
+        self._drop()
+
+    def _drop(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+            self.disconnects += 1
+            self._last_attempt = time.monotonic()
+
+    def _try_reopen(self) -> None:
+        now = time.monotonic()
+        if not self._opened_once or now - self._last_attempt < self._reconnect_period_s:
+            return
+        self._last_attempt = now
+        try:
+            self._fd = self._open_fd()
+        except LinkOpenError:
+            return
+        self._new_stream = True
+        log.warning("%s: serial device back", self._ep)
 
     def filenos(self) -> list[int]:
         return [self._fd] if self._fd >= 0 else []
 
+    def reconnected(self) -> bool:
+        flag, self._new_stream = self._new_stream, False
+        return flag
+
     def read(self) -> list[tuple[bytes, Address | None]]:
         out: list[tuple[bytes, Address | None]] = []
         if self._fd < 0:
+            self._try_reopen()
             return out
         for _ in range(_READ_BURST):
             try:
                 data = os.read(self._fd, _STREAM_CHUNK)
-            except OSError:  # EAGAIN, or EIO when a pty master has gone
+            except BlockingIOError:
                 break
-            if not data:
+            except OSError as exc:
+                if exc.errno in _UNPLUGGED:
+                    self._unplugged(exc)
+                break
+            if not data:  # end of file: the other end hung up (a pty master closed)
+                self._unplugged(OSError(errno.EIO, "hang-up"))
                 break
             out.append((data, None))
         return out
@@ -443,6 +498,7 @@ class SerialPort:
 
     def write(self, data: bytes) -> bool:
         if self._fd < 0:
+            self._try_reopen()
             return False
         view = memoryview(data)
         deadline = time.monotonic() + _TX_STALL_S
@@ -453,7 +509,9 @@ class SerialPort:
                 if time.monotonic() > deadline:
                     return False
                 select.select([], [self._fd], [], _TX_POLL_S)
-            except OSError:
+            except OSError as exc:
+                if exc.errno in _UNPLUGGED:
+                    self._unplugged(exc)
                 return False
         return True
 
@@ -461,19 +519,20 @@ class SerialPort:
         if self._fd >= 0:
             os.close(self._fd)
             self._fd = -1
+        self._opened_once = False
 
     def local_address(self) -> Address | None:
         return None
 
 
-def make_transport(ep: Endpoint, *, max_udp_peers: int, reconnect_period_s: float) -> Transport:
+def make_transport(ep: Endpoint, *, reconnect_period_s: float) -> Transport:
     """The transport for a parsed endpoint (nothing is opened yet)."""
     if ep.kind == "udpin":
-        return UdpIn(ep, max_udp_peers)
+        return UdpIn(ep)
     if ep.kind == "udpout":
         return UdpOut(ep)
     if ep.kind == "tcp":
         return TcpClient(ep, reconnect_period_s)
     if ep.kind == "tcpin":
         return TcpServer(ep)
-    return SerialPort(ep)
+    return SerialPort(ep, reconnect_period_s)

@@ -12,11 +12,12 @@ Accepted forms (a subset of pymavlink's; everything else is a one-line :class:`V
 
 from __future__ import annotations
 
+import ipaddress
 import re
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["URL_FORMS", "Endpoint", "parse_url"]
+__all__ = ["URL_FORMS", "Endpoint", "is_loopback", "parse_url"]
 
 Kind = Literal["udpin", "udpout", "tcp", "tcpin", "serial"]
 
@@ -107,3 +108,16 @@ def _parse_serial(url: str, default_baud: int) -> Endpoint:
     else:
         baud = default_baud
     return Endpoint(kind="serial", device=device, baud=baud)
+
+
+def is_loopback(ep: Endpoint) -> bool:
+    """True if nobody off this machine can reach the link: a loopback UDP/TCP address, or a serial line
+    (point to point, no address). ``0.0.0.0`` and host names other than ``localhost`` are not loopback."""
+    if ep.kind == "serial":
+        return True
+    if ep.host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(ep.host).is_loopback
+    except ValueError:
+        return False

@@ -15,8 +15,12 @@ mavlink_bridge:
     ready_poll_s: 0.02      # discovery check period (one control step, 20 ms)
     wait_for: []
     # --- bridge (borea_ros/mavlink/bridge_params.py BridgeParams) ---
-    mavlink_url: "udpin:127.0.0.1:14550"   # pymavlink-style URL; 14550 = the conventional MAVLink GCS/companion UDP port
+    mavlink_url: "udpin:127.0.0.1:14540"   # pymavlink-style URL; 14540 = the offboard-API port (PX4's
+                            # onboard/MAVSDK link), not QGroundControl's 14550: a GCS on the same host
+                            # must not receive (or send) our rotor link
     signing_key: ""         # path of the 32-byte MAVLink 2 signing key file; "" = unsigned link
+    insecure: false         # an unsigned link on a non-loopback address is refused unless this is true
     mavlink_config: ""      # "" = config/mavlink.yaml (ids, supervision timeouts, stream intervals)
+    tlog: ""                # raw link recording (.tlog, pymavlink-readable); `borea run hw` sets <out>/mavlink.tlog
     poll_period_s: 0.02     # longest wait of the MAVLink loop without input: one control step (Table 2, 20 ms),
                             # bounds the arm-request and heartbeat-timer latency; input wakes it at once
