@@ -37,10 +37,10 @@ _log = logging.getLogger(__name__)
 HW_NODE_NAMES = ("mavlink_bridge", "navigation", "guidance", "control")
 #: Nodes that play the flight board and answer /borea/cmd/arm.
 BOARD_NODES = ("mavlink_bridge", "plant_sim")
-#: How long ``borea arm`` waits (s): the bridge may wait arm_link_wait_s = 5 s for the link, then
+#: How long ``borea arm`` waits (s): the bridge may wait arm_link_wait_s = 10 s for the link, then
 #: ack_timeout_s x (1 + ack_retries) = 2 s (config/mavlink.yaml), plus DDS discovery of a fresh
 #: participant (~1 s) and margin.
-ARM_TIMEOUT_S = 10.0
+ARM_TIMEOUT_S = 15.0
 #: The tlog's name in the output directory.
 TLOG_NAME = "mavlink.tlog"
 #: After the board's status is seen, time for our writer to match its reader (DDS discovery, loopback).

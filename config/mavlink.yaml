@@ -31,10 +31,15 @@ link:
   max_datagram_bytes: 4096      # larger UDP datagrams are dropped unparsed: MAVProxy sends one frame per
                                 # datagram and mavlink-router packs frames up to the 1500 B Ethernet MTU
   max_frames_per_datagram: 128  # 1500 B MTU / 13 B (smallest MAVLink 2 frame) = 115, rounded up
+  max_input_age_s: 0.05         # a UDP datagram that waited longer in the kernel is dropped unparsed (load
+                                # shedding, `stale_input`): 10 IMU samples, 2.5 control periods (Table 2) old;
+                                # under overload latency stays bounded instead of growing with the backlog
   serial_default_baud: 921600   # when the URL has no ",BAUD": a 200 Hz HIGHRES_IMU (75 B frames, 10 bits
                                 # a byte on the wire) alone needs 150 kbit/s, more than 115200 carries;
                                 # 921600 is PX4's TELEM/companion default (MAV_x_RATE, ser_baud) and FTDI-safe
-  arm_link_wait_s: 5.0          # an arm request while the link is down waits this long for it, then `refused`
+  arm_link_wait_s: 10.0         # an arm request while the link is down waits this long for it, then `refused`:
+                                # a board that boots while the operator types needs its boot time plus the
+                                # heartbeat handshake (up to 2 heartbeat periods each way)
   stream_retry_s: 1.0           # SET_MESSAGE_INTERVAL resent if not ACKed (or the stream not seen) this long
   stream_retries: 5             # resends per stream before it is reported missing (ERROR on /borea/status)
 

@@ -21,10 +21,10 @@ the short mission on both graphs.
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -35,8 +35,8 @@ from borea_sim.signals import ImuSample, RotorCommand
 
 from . import commands, convert
 from .config import MavlinkConfig, load_mavlink_config
+from .fakeboard import CMD_SEQ_SCALE, IMU_SEQ_SCALE
 from .link import MavLink
-from .transport import wait_readable
 
 __all__ = ["bench_bridge", "bridge_latency", "run_bench"]
 
@@ -46,10 +46,12 @@ _BURST = 200       # frames queued per burst (well below the default socket buff
 _TIMEOUT_S = 1.0   # bound on any single wait
 _WARMUP_S = 3.0    # bridge start-up + DDS discovery + link healthy (the e2e tests wait as long)
 _WINDOW_S = 10.0   # measurement window: 2000 IMU frames, 500 rotor commands
-_IMU_SEQ_SCALE = 1e-3   # xacc = seq * scale (m/s^2): exact through float32 for seq < 10^4
-_CMD_SEQ_SCALE = 1e-4   # normalized[0] = seq * scale, in [0, 1) for seq < 10^4
 _BENCH_DOMAIN = 187     # DDS domain of the benchmark graph (away from the tests' 141..177)
 _BENCH_PORT = 25187     # its loopback MAVLink port
+#: nice level of the bridge, the board and the probe while measuring, where permitted (root): on a
+#: shared machine the figures should describe the bridge, not the other processes' load. The hardware
+#: graph itself gets its priorities from the runner.
+_BENCH_NICE = -10
 
 
 def _pair(cfg: MavlinkConfig, key: bytes | None) -> tuple[MavLink, MavLink]:
@@ -136,107 +138,142 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-class _ScriptedVehicle:
-    """Armed heartbeat at its period, HIGHRES_IMU at the stream rate, #139 receive times by sequence."""
+def _udp_rcvbuf_errors() -> int:
+    """Datagrams the kernel dropped for a full socket buffer (this network namespace, /proc/net/snmp)."""
+    try:
+        text = Path("/proc/net/snmp").read_text()
+        lines = [ln.split() for ln in text.splitlines() if ln.startswith("Udp:")]
+        return int(lines[1][lines[0].index("RcvbufErrors")])
+    except (OSError, ValueError, IndexError):
+        return -1
 
-    def __init__(self, url: str, cfg: MavlinkConfig) -> None:
-        self.cfg = cfg
-        self.link = MavLink.for_vehicle(url, cfg).open()
-        self.imu_sent: dict[int, int] = {}
-        self.cmd_rx: dict[int, int] = {}
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._run, name="bench-vehicle", daemon=True)
 
-    def _run(self) -> None:
-        period = self.cfg.streams.highres_imu_s
-        hb_every = round(self.cfg.emulator.heartbeat_period_s / period)
-        t0 = time.perf_counter()
-        k = 0
-        while not self.stop.is_set():
-            if k % hb_every == 0:
-                self.link.send(commands.vehicle_heartbeat(True))
-            imu = ImuSample(k * round(period * 1e9), np.array([k * _IMU_SEQ_SCALE, 0.0, 9.81]), np.zeros(3))
-            frame = convert.highres_imu_from_samples(imu, None)
-            self.imu_sent[k] = time.time_ns()
-            self.link.send(frame)
-            k += 1
-            while (left := t0 + k * period - time.perf_counter()) > 0.0:  # until the next frame: receive
-                wait_readable(self.link.filenos(), left)
-                self._receive()
-
-    def _receive(self) -> None:
-        for msg in self.link.recv(0.0):
-            kind = msg.get_type()
-            if kind == "SET_ACTUATOR_CONTROL_TARGET":
-                seq = round(float(convert.rotor_normalized_from_actuator_target(msg)[0]) / _CMD_SEQ_SCALE)
-                self.cmd_rx.setdefault(seq, time.time_ns())
-            elif kind == "COMMAND_LONG":
-                self.link.send(commands.command_ack(int(msg.command), 0, self.cfg.gnc))
-
-    def close(self) -> None:
-        self.stop.set()
-        self.thread.join(timeout=2.0)
-        self.link.close()
+def _boost(pid: int) -> bool:
+    """Give a measured process a better nice level (``_BENCH_NICE``) where permitted (root)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, _BENCH_NICE)
+        return True
+    except (OSError, PermissionError):
+        return False
 
 
 def bridge_latency(domain_id: int = _BENCH_DOMAIN, port: int = _BENCH_PORT, window_s: float = _WINDOW_S,
-                   cfg: MavlinkConfig | None = None) -> dict[str, float]:
-    """Latency of the live bridge both ways and its CPU (see the module docstring); values in ms / %."""
+                   cfg: MavlinkConfig | None = None, flood_bps: float = 0.0, spoof_from: str | None = None,
+                   signing_key_file: str | None = None, boost: bool = True) -> dict[str, Any]:
+    """Latency of the live bridge both ways, its CPU, the #139 rate and its counters (module docstring).
+
+    The board is :mod:`.fakeboard` in its own process, optionally flooding the link with ``flood_bps``
+    bytes/s of junk and absurd frames and spoofing from ``spoof_from``. Values in ms, %, Hz; the
+    bridge's last /borea/status values are returned under ``status``.
+    """
+    import json
+    import tempfile
+
     from borea_msgs_schema.topics import topic
     from borea_ros import convert as ros_convert
     from borea_ros.middleware.base import make_backend
 
     cfg = cfg or load_mavlink_config()
     url = f"udpin:127.0.0.1:{port}"
-    bridge = subprocess.Popen([sys.executable, "-m", "borea_ros.nodes.mavlink_bridge", "--domain-id",
-                               str(domain_id), "-p", f'mavlink_url:="{url}"'],
-                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    vehicle = _ScriptedVehicle(f"udpout:127.0.0.1:{port}", cfg)
+    cmd = [sys.executable, "-m", "borea_ros.nodes.mavlink_bridge", "--domain-id", str(domain_id),
+           "-p", f'mavlink_url:="{url}"']
+    if signing_key_file:
+        cmd += ["-p", f'signing_key:="{signing_key_file}"']
+    bridge = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE)
+    out_json = Path(tempfile.mkstemp(suffix=".json", prefix="borea_fakeboard_")[1])
+    board_cmd = [sys.executable, "-m", "borea_ros.mavlink.fakeboard", "--url", f"udpout:127.0.0.1:{port}",
+                 "--seconds", str(_WARMUP_S + window_s + 0.5), "--out", str(out_json),
+                 "--flood-bps", str(flood_bps)]
+    if spoof_from:
+        board_cmd += ["--spoof-from", spoof_from]
+    if signing_key_file:
+        board_cmd += ["--signing-key", signing_key_file]
+    board = subprocess.Popen(board_cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE)
+    boosted = boost and all([_boost(bridge.pid), _boost(board.pid), _boost(os.getpid())])
     imu_rx: dict[int, int] = {}
+    status: dict[str, str] = {}
+    level = [-1]
+    drops0 = _udp_rcvbuf_errors()
+
+    status_seen: list[int] = []
+
+    def on_status(msg: Any) -> None:
+        for st in msg.status:
+            if st.name == "mavlink_bridge":
+                status_seen.append(1)
+                status.clear()
+                status.update({kv.key: kv.value for kv in st.values})
+                level[0] = int(st.level)
+
     be = make_backend("bench_bridge_probe", domain_id)
     try:
         be.create_raw_subscription(topic("/borea/imu"), lambda data, _t: imu_rx.setdefault(
-            round(float(ros_convert.imu_from_cdr(data).accel_B[0]) / _IMU_SEQ_SCALE), time.time_ns()))
+            round(float(ros_convert.imu_from_cdr(data).accel_B[0]) / IMU_SEQ_SCALE), time.time_ns()))
+        be.create_subscription(topic("/borea/status"), on_status)
         pub = be.create_publisher(topic("/borea/cmd/rotors"))
-        vehicle.thread.start()
         cmd_sent: dict[int, int] = {}
         period_s = 1.0 / cfg.link.control_rate_hz
         t_start = time.perf_counter()
         t_window, t_end = t_start + _WARMUP_S, t_start + _WARMUP_S + window_s
         cpu0 = wall0 = None
+        first_cmd = 0
         n = 0
         while (now := time.perf_counter()) < t_end:
             if now >= t_start + n * period_s:
-                u = np.array([n * _CMD_SEQ_SCALE, 0.5, 0.5, 0.5])
+                u = np.array([n * CMD_SEQ_SCALE, 0.5, 0.5, 0.5])
                 cmd_sent[n] = time.time_ns()
                 pub.publish(ros_convert.rotor_to_msg(RotorCommand(cmd_sent[n], np.zeros(4), u, True)))
                 n += 1
             if cpu0 is None and now >= t_window:
-                cpu0, wall0 = _cpu_s(bridge.pid), now
-                first_imu, first_cmd = len(vehicle.imu_sent), n
+                cpu0, wall0, first_cmd, t_window_ns = _cpu_s(bridge.pid), now, n, time.time_ns()
             be.spin_once(0.001)
         cpu_pct = (_cpu_s(bridge.pid) - cpu0) / (time.perf_counter() - wall0) * 100.0
-        be.spin_once(0.1)
+        t_end_ns = time.time_ns()
+        status_window, level_window = dict(status), level[0]   # while the board was still there
+        deadline = time.monotonic() + _WARMUP_S + window_s + 30
+        while board.poll() is None and time.monotonic() < deadline:
+            be.spin_once(0.05)
+        status_before = len(status_seen)
+        # two fresh statuses after the board stopped: its counters include everything it sent
+        be.spin_until(lambda: len(status_seen) >= status_before + 2, time.monotonic() + 3.0)
     finally:
-        vehicle.close()
         be.shutdown()
-        bridge.terminate()
-        try:
-            bridge.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            bridge.kill()
-            bridge.wait()
-    sent = list(vehicle.imu_sent.items())[first_imu:]
+        for p in (board, bridge):
+            if p.poll() is None:
+                p.terminate()
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    bridge_err = bridge.stderr.read().decode(errors="replace") if bridge.stderr else ""
+    rec = json.loads(out_json.read_text())
+    out_json.unlink()
+    imu_sent = {int(k): v for k, v in rec["imu_sent"].items()}
+    cmd_rx = {int(k): v for k, v in rec["cmd_rx"].items()}
+    sent = [(k, t) for k, t in imu_sent.items() if t_window_ns <= t <= t_end_ns - 50_000_000]
     imu_ms = [(imu_rx[k] - t) * MS_PER_NS for k, t in sent if k in imu_rx]
-    cmd_ms = [(vehicle.cmd_rx[k] - t) * MS_PER_NS for k, t in cmd_sent.items() if k >= first_cmd
-              and k in vehicle.cmd_rx]
+    win_cmds = [k for k in cmd_sent if first_cmd <= k < n - 2]
+    cmd_ms = [(cmd_rx[k] - cmd_sent[k]) * MS_PER_NS for k in win_cmds if k in cmd_rx]
+    rx_times = sorted(cmd_rx[k] for k in win_cmds if k in cmd_rx)
+    gaps = np.diff(rx_times) * MS_PER_NS if len(rx_times) > 1 else np.array([math.inf])
     imu_med, imu_p99 = _percentiles(imu_ms)
     cmd_med, cmd_p99 = _percentiles(cmd_ms)
-    n_imu, n_cmd = len(vehicle.imu_sent) - first_imu, n - first_cmd
+    window = (t_end_ns - t_window_ns) / 1e9
     return {"imu_latency_median_ms": imu_med, "imu_latency_p99_ms": imu_p99,
-            "imu_delivered_pct": 100.0 * len(imu_ms) / max(n_imu, 1),
+            "imu_delivered_pct": 100.0 * len(imu_ms) / max(len(sent), 1),
             "cmd_latency_median_ms": cmd_med, "cmd_latency_p99_ms": cmd_p99,
-            "cmd_delivered_pct": 100.0 * len(cmd_ms) / max(n_cmd, 1), "bridge_cpu_pct": cpu_pct}
+            "cmd_delivered_pct": 100.0 * len(cmd_ms) / max(len(win_cmds), 1),
+            "cmd_rate_hz": sum(t_window_ns <= t <= t_end_ns for t in cmd_rx.values()) / window,
+            "cmd_max_gap_ms": float(np.max(gaps)), "bridge_cpu_pct": cpu_pct,
+            "flood_MB_s": rec["flood_bytes"] / max(rec["flood_s"], 1e-9) / 1e6,
+            "absurd_sent": rec["absurd_sent"], "junk_sent": rec["junk_sent"],
+            "spoof_frames": rec["spoof_frames"], "kernel_drops": _udp_rcvbuf_errors() - drops0,
+            "status_level": level_window, "status_window": status_window, "status": dict(status),
+            "bridge_stderr": bridge_err[-2000:],
+            "boosted": boosted, "board_link": rec["link"], "imu_sent_n": len(imu_sent)}
 
 
 def bench_bridge() -> dict[str, Any]:

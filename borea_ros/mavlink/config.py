@@ -55,6 +55,7 @@ class LinkParams:
     max_rx_bytes_per_poll: int = spec(ge=280, le=16_777_216)
     max_datagram_bytes: int = spec(ge=280, le=65_535)
     max_frames_per_datagram: int = spec(ge=1, le=10_000)
+    max_input_age_s: float = spec(gt=0.0, le=10.0)
     serial_default_baud: int = spec(ge=50, le=4_000_000)
     arm_link_wait_s: float = spec(ge=0.0, le=60.0)
     stream_retry_s: float = spec(gt=0.0, le=60.0)

@@ -5,7 +5,10 @@ transport (bounded by ``open_timeout_s``). Received bytes go through :class:`~.f
 independent parse per UDP datagram, a persistent one for TCP/serial streams; CRC-checked, not decoded),
 then, cheapest first, through
 
-1. size: a datagram over ``max_datagram_bytes`` is dropped unparsed (``oversized``);
+1. size and age: a datagram over ``max_datagram_bytes`` is dropped unparsed (``oversized``), and so is
+   one that waited in the kernel longer than ``max_input_age_s`` (``stale_input``, enabled by
+   :meth:`MavLink.shed_stale_input`: the bridge does): when input arrives faster than the bridge gets CPU
+   for it, old datagrams are shed instead of queueing latency;
 2. signing (if a key is set): unsigned, wrongly signed and replayed frames are dropped and counted;
 3. the source filter: only frames from the configured peer (system, component; component 0 = any) pass;
 4. address pinning (``udpin``): the address of the peer's first HEARTBEAT is pinned; frames under the
@@ -42,13 +45,14 @@ from .url import Endpoint, parse_url
 __all__ = ["COUNTER_KEYS", "REJECT_KEYS", "MavLink"]
 
 COUNTER_KEYS = (
-    "rx_chunks", "rx_bytes", "rx_frames", "accepted", *FRAMER_COUNTER_KEYS, "oversized", "rx_budget_hits",
+    "rx_chunks", "rx_bytes", "rx_frames", "accepted", *FRAMER_COUNTER_KEYS, "oversized", "stale_input",
+    "rx_budget_hits",
     "unsigned", "bad_signature", "replayed", "foreign_source", "unpinned", "wrong_address", "repinned",
     "undecodable", "not_for_us", "tx_frames", "tx_bytes", "tx_failed",
 )
 #: Counters of frames (or datagrams) received and dropped; their sum is what /borea/status calls rejected.
-REJECT_KEYS = ("oversized", "bad_crc", "frames_capped", "unsigned", "bad_signature", "replayed",
-               "foreign_source", "unpinned", "wrong_address", "undecodable", "not_for_us")
+REJECT_KEYS = ("oversized", "stale_input", "bad_crc", "frames_capped", "unsigned", "bad_signature",
+               "replayed", "foreign_source", "unpinned", "wrong_address", "undecodable", "not_for_us")
 _HEARTBEAT_ID = 0
 
 
@@ -93,6 +97,7 @@ class MavLink:
         self.pinned: Address | None = None
         self._pinned_seen = 0.0
         self._pin_timeout_s = params.heartbeat_timeout_s
+        self._max_age_ns: int | None = None   # load shedding off unless shed_stale_input() (the bridge)
         self._mav = mavlink2.MAVLink(None, own.system_id, own.component_id)
         self._mav.robust_parsing = True
         self._signing: SigningState | None = None
@@ -159,6 +164,11 @@ class MavLink:
     def encoder(self) -> Any:
         """The pymavlink ``MAVLink`` object (for ``*_encode`` helpers; do not ``send`` through it)."""
         return self._mav
+
+    def shed_stale_input(self, max_age_s: float) -> None:
+        """Drop UDP datagrams that waited longer than ``max_age_s`` in the kernel, unparsed (a realtime
+        consumer that fell behind sheds load instead of queueing latency; counted ``stale_input``)."""
+        self._max_age_ns = round(max_age_s * 1e9)
 
     # -- sending -------------------------------------------------------------------------------
     def pack(self, msg: Any) -> bytes:
@@ -231,12 +241,16 @@ class MavLink:
             chunks = self._transport.read()
             if not chunks:
                 break
-            for data, source in chunks:
+            now_ns = time.time_ns()
+            for data, source, rx_ns in chunks:
                 used += len(data)
                 self.counters["rx_chunks"] += 1
                 self.counters["rx_bytes"] += len(data)
                 if datagram and len(data) > p.max_datagram_bytes:
                     self.counters["oversized"] += 1
+                    continue
+                if rx_ns is not None and self._max_age_ns is not None and now_ns - rx_ns > self._max_age_ns:
+                    self.counters["stale_input"] += 1    # load shedding: we are behind; skip unparsed
                     continue
                 frames = self._framer.feed_datagram(data) if datagram else self._framer.feed_stream(data)
                 now = time.monotonic()

@@ -5,8 +5,10 @@ sockets are non-blocking after :meth:`Transport.open`; only ``open`` may block, 
 ``timeout_s``. No transport prints or retries forever (unlike pymavlink's ``mavutil`` classes, which
 print and sleep in their reconnect loops); failures are counted by the link.
 
-``read()`` returns a list of ``(data, source)`` chunks: for UDP one chunk per datagram (the link parses
-each datagram with its own framer state), for streams whatever bytes have arrived (``source`` None).
+``read()`` returns a list of ``(data, source, rx_ns)`` chunks: for UDP one chunk per datagram (the link
+parses each datagram with its own framer state) with its kernel receive time (``SO_TIMESTAMPNS``), so
+the link can shed datagrams that waited too long; for streams whatever bytes have arrived (``source``
+and ``rx_ns`` None).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import logging
 import os
 import select
 import socket
+import struct
 import termios
 import time
 import tty
@@ -23,11 +26,17 @@ from typing import Protocol
 
 from .url import Endpoint
 
-__all__ = ["Address", "LinkOpenError", "Transport", "make_transport", "wait_readable"]
+__all__ = ["Address", "Chunk", "LinkOpenError", "Transport", "make_transport", "wait_readable"]
 
 log = logging.getLogger(__name__)
 
 _UDP_MAX = 65535      # largest UDP payload
+#: UDP receive buffer asked for (SO_RCVBUFFORCE as root, else SO_RCVBUF capped by net.core.rmem_max):
+#: 4 MiB hold ~3 s of a 1.2 MB/s junk flood, so a bridge descheduled for a moment on a busy companion
+#: computer loses no IMU frame to a full buffer (the 212 KiB Linux default holds 0.17 s of it).
+UDP_RCVBUF_BYTES = 4 << 20
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)   # Linux asm-generic value (also SCM_TIMESTAMPNS)
+_TIMESPEC = struct.Struct("qq")
 _STREAM_CHUNK = 65536  # bytes per stream read() call
 _READ_BURST = 16      # datagrams / reads per read() call (the link checks its byte budget between calls)
 _RETRYABLE = (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINTR)
@@ -35,6 +44,8 @@ _TX_STALL_S = 0.05    # longest a write may wait on a full kernel buffer (then t
 _TX_POLL_S = 0.005    # select() granularity while waiting on a full buffer
 
 Address = tuple[str, int]
+#: One read: (bytes, source address or None, kernel receive time in ns since the epoch or None).
+Chunk = tuple[bytes, "Address | None", "int | None"]
 
 
 class LinkOpenError(OSError):
@@ -48,7 +59,7 @@ class Transport(Protocol):
 
     def open(self, timeout_s: float) -> None: ...
     def filenos(self) -> list[int]: ...
-    def read(self) -> list[tuple[bytes, Address | None]]: ...
+    def read(self) -> list[Chunk]: ...
     def write(self, data: bytes) -> bool: ...
     def note_peer(self, source: Address | None) -> None: ...
     def reconnected(self) -> bool: ...
@@ -87,10 +98,36 @@ class _Udp:
         except OSError as exc:
             s.close()
             raise LinkOpenError(f"{self._ep}: cannot {what} ({exc.strerror or exc})") from None
+        for opt in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+            if opt is None:
+                continue
+            try:
+                s.setsockopt(socket.SOL_SOCKET, opt, UDP_RCVBUF_BYTES)
+                break
+            except OSError:  # not root (FORCE) or no such option: the next, or the default
+                continue
+        try:
+            s.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+            self._stamped = True
+        except OSError:
+            self._stamped = False
         s.setblocking(False)
         self._sock = s
 
-    def _recv(self, sock: socket.socket) -> tuple[bytes, Address | None]:
+    def _recv_stamped(self, sock: socket.socket) -> Chunk:
+        """One datagram with its source and kernel receive time."""
+        if not getattr(self, "_stamped", False):
+            data, addr = sock.recvfrom(_UDP_MAX)
+            return data, addr, None
+        data, anc, _flags, addr = sock.recvmsg(_UDP_MAX, 64)
+        rx_ns = None
+        for level, kind, payload in anc:
+            if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(payload) >= _TIMESPEC.size:
+                sec, nsec = _TIMESPEC.unpack_from(payload)
+                rx_ns = sec * 1_000_000_000 + nsec
+        return data, addr, rx_ns
+
+    def _recv(self, sock: socket.socket) -> Chunk:
         raise NotImplementedError
 
     def _recv_error(self, exc: OSError) -> bool:
@@ -103,9 +140,9 @@ class _Udp:
     def reconnected(self) -> bool:
         return False
 
-    def read(self) -> list[tuple[bytes, Address | None]]:
+    def read(self) -> list[Chunk]:
         """Up to a burst of datagrams, each with its source (None where the kernel filters the peer)."""
-        out: list[tuple[bytes, Address | None]] = []
+        out: list[Chunk] = []
         if self._sock is None:
             return out
         for _ in range(_READ_BURST):
@@ -135,8 +172,8 @@ class UdpIn(_Udp):
     def open(self, timeout_s: float) -> None:
         self._open("bind", "bind")
 
-    def _recv(self, sock: socket.socket) -> tuple[bytes, Address | None]:
-        return sock.recvfrom(_UDP_MAX)
+    def _recv(self, sock: socket.socket) -> Chunk:
+        return self._recv_stamped(sock)
 
     def _recv_error(self, exc: OSError) -> bool:
         if exc.errno not in _RETRYABLE and exc.errno != errno.ECONNREFUSED:
@@ -164,8 +201,9 @@ class UdpOut(_Udp):
     def open(self, timeout_s: float) -> None:
         self._open("connect", "resolve/connect")
 
-    def _recv(self, sock: socket.socket) -> tuple[bytes, Address | None]:
-        return sock.recv(_UDP_MAX), None
+    def _recv(self, sock: socket.socket) -> Chunk:
+        data, _addr, rx_ns = self._recv_stamped(sock)
+        return data, None, rx_ns
 
     def _recv_error(self, exc: OSError) -> bool:
         return exc.errno == errno.ECONNREFUSED  # ICMP port unreachable from an earlier send: read on
@@ -189,9 +227,9 @@ class _Stream:
     datagram = False
     _sock: socket.socket | None
 
-    def _read_sock(self) -> tuple[list[tuple[bytes, Address | None]], bool]:
+    def _read_sock(self) -> tuple[list[Chunk], bool]:
         """Drain the socket; returns (chunks, eof)."""
-        out: list[tuple[bytes, Address | None]] = []
+        out: list[Chunk] = []
         if self._sock is None:
             return out, False
         for _ in range(_READ_BURST):
@@ -203,7 +241,7 @@ class _Stream:
                 return out, True
             if not data:
                 return out, True
-            out.append((data, None))
+            out.append((data, None, None))
         return out, False
 
     def _write_sock(self, data: bytes) -> bool:
@@ -296,7 +334,7 @@ class TcpClient(_Stream):
     def filenos(self) -> list[int]:
         return [self._sock.fileno()] if self._sock is not None else []
 
-    def read(self) -> list[tuple[bytes, Address | None]]:
+    def read(self) -> list[Chunk]:
         if self._sock is None:
             self._try_reconnect()
             return []
@@ -372,7 +410,7 @@ class TcpServer(_Stream):
             fds.append(self._sock.fileno())
         return fds
 
-    def read(self) -> list[tuple[bytes, Address | None]]:
+    def read(self) -> list[Chunk]:
         self._accept()
         chunks, eof = self._read_sock()
         if eof and self._sock is not None:
@@ -473,8 +511,8 @@ class SerialPort:
         flag, self._new_stream = self._new_stream, False
         return flag
 
-    def read(self) -> list[tuple[bytes, Address | None]]:
-        out: list[tuple[bytes, Address | None]] = []
+    def read(self) -> list[Chunk]:
+        out: list[Chunk] = []
         if self._fd < 0:
             self._try_reopen()
             return out
@@ -490,7 +528,7 @@ class SerialPort:
             if not data:  # end of file: the other end hung up (a pty master closed)
                 self._unplugged(OSError(errno.EIO, "hang-up"))
                 break
-            out.append((data, None))
+            out.append((data, None, None))
         return out
 
     def note_peer(self, source: Address | None) -> None:

@@ -89,7 +89,9 @@ class MavlinkBridgeNode(BoreaNode):
             self.log.warning("INSECURE: unsigned MAVLink link on %s (--insecure)", bridge.mavlink_url)
         self.cfg = cfg
         self.tlog = TlogWriter(bridge.tlog) if bridge.tlog else None
-        self.gnc = GncLink(MavLink.for_gnc(bridge.mavlink_url, cfg, key, tlog=self.tlog), cfg)
+        link = MavLink.for_gnc(bridge.mavlink_url, cfg, key, tlog=self.tlog)
+        link.shed_stale_input(cfg.link.max_input_age_s)   # realtime: old input is shed, not queued
+        self.gnc = GncLink(link, cfg)
         self.dt_ns, self.poll_s = gnc.timing.control_dt_ns, bridge.poll_period_s
         self.lock = threading.Lock()     # status snapshot, arm bookkeeping, sync counts: never held long
         topics = {ImuSample: "/borea/imu", MagSample: "/borea/mag", GpsSample: "/borea/gps/fix",
@@ -106,6 +108,10 @@ class MavlinkBridgeNode(BoreaNode):
         self.state: tuple | None = None
         self.last_sync = -1
         self._last_refresh = 0.0
+        self._last_service: float | None = None
+        # longest poll (wall, CPU of the thread) and gap between two polls since the start: a long wall
+        # time at a short CPU time is the OS (or the GIL), not the input handling
+        self._poll_max_s = self._poll_cpu_max_s = self._gap_max_s = 0.0
         self._stop = threading.Event()
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_r, False)
@@ -113,6 +119,7 @@ class MavlinkBridgeNode(BoreaNode):
         self.message = f"opening {bridge.mavlink_url}"
         sys.setswitchinterval(_GIL_SWITCH_S)
         backend.create_timer(self.dt_ns * 1e-9, self.publish_sync)
+        self.publish_status()  # creates the status writer here: the mavlink thread must create no entity
         self.thread = threading.Thread(target=self.loop, name="mavlink", daemon=True)
         self.thread.start()
 
@@ -157,6 +164,7 @@ class MavlinkBridgeNode(BoreaNode):
 
     def service(self) -> None:
         """Poll the link, publish its samples, answer arm requests; status at once on a change."""
+        t0, c0 = time.perf_counter(), time.thread_time()
         res = self.gnc.poll(0.0)
         for s in res.samples:
             kind = type(s)
@@ -173,6 +181,12 @@ class MavlinkBridgeNode(BoreaNode):
         state = (out.link_healthy, out.failsafe, out.vehicle_armed, self.gnc.supervisor.arm_waiting)
         changed, self.state = state != self.state or bool(res.outcomes), state
         now = time.monotonic()
+        t1 = time.perf_counter()
+        self._poll_max_s = max(self._poll_max_s, t1 - t0)
+        self._poll_cpu_max_s = max(self._poll_cpu_max_s, time.thread_time() - c0)
+        if self._last_service is not None:
+            self._gap_max_s = max(self._gap_max_s, t0 - self._last_service)
+        self._last_service = t1
         if changed or now - self._last_refresh >= _STATUS_REFRESH_S:
             self._refresh_status()
             self._last_refresh = now
@@ -182,7 +196,10 @@ class MavlinkBridgeNode(BoreaNode):
     def _refresh_status(self) -> None:
         """Snapshot the link's status for publishing from any thread (taken in the mavlink thread)."""
         st, out = self.gnc.status(), self.gnc.output
-        values = {**dict(st.values), "armed": str(out.vehicle_armed).lower()}
+        values = {**dict(st.values), "armed": str(out.vehicle_armed).lower(),
+                  "poll_max_ms": f"{self._poll_max_s * 1e3:.2f}",
+                  "poll_cpu_max_ms": f"{self._poll_cpu_max_s * 1e3:.2f}",
+                  "poll_gap_max_ms": f"{self._gap_max_s * 1e3:.2f}"}
         if self.gnc.last_rejection:
             values["last_rejection"] = self.gnc.last_rejection
         with self.lock:
