@@ -59,6 +59,20 @@ plausibility:             # a frame reporting more than a sensor can measure is 
   altitude_max_m: 10000.0       # far above the Borea's ceiling (a quadrotor of eq. 1; no oxygen for its pilot)
   battery_voltage_max_V: 60.0   # a 14S LiPo full is 58.8 V (4.2 V/cell); above that no pack we fly exists
 
+inputs:                   # what the GNC flies on
+  imu_id: 0                     # HIGHRES_IMU.id of the IMU to use (other instances are ignored, counted)
+  distance_sensor_id: 0         # DISTANCE_SENSOR.id of the down-looking ultrasound
+  battery_id: 0                 # BATTERY_STATUS.id of the flight pack
+  gps_uere_m: 5.0               # fallback 1-σ = DOP x UERE when GPS_RAW_INT has no h_acc/v_acc (eph/epv are
+                                # DOP x 100, common.xml): ~5 m 1-σ user-equivalent range error of standalone
+                                # single-frequency GPS (Misra & Enge, "Global Positioning System", ch. 7)
+
+battery:                  # BATTERY_STATUS → battery failsafe: land (the `descend` failsafe), latched
+  land_cell_voltage_V: 3.5      # LiPo under load: PX4 BAT1_V_EMPTY 3.6 V/cell at rest; 3.5 V/cell loaded is
+                                # where the discharge curve turns steep (ASSUMPTION for the Borea pack)
+  land_remaining: 0.15          # PX4 BAT_LOW_THR 15 % (its BAT_CRIT_THR 7 %): land while there is margin
+  debounce_s: 2.0               # below a threshold this long (a climb's voltage sag is shorter)
+
 signing:
   gnc_link_id: 1                # our outgoing signature link id (MAVLink 2 signing spec)
   vehicle_link_id: 2            # the emulator's outgoing link id (distinct: separate replay streams)
@@ -68,6 +82,11 @@ signing:
 time_sync:
   policy: first_sample_offset   # first_sample_offset | passthrough (docs/mavlink.md "Timestamps")
   resync_threshold_s: 0.5       # re-derive the offset if a sample disagrees by more (vehicle reboot, clock jump)
+  timesync_period_s: 1.0        # TIMESYNC (#111) request period (PX4 answers every request; MAVROS asks at 10 Hz)
+  timesync_max_rtt_s: 0.01      # a TIMESYNC round trip longer than this is discarded (queueing, not the clock)
+  timesync_window: 16           # offset + drift fitted over the last 16 good round trips (16 s at 1 Hz)
+  max_drift_ppm: 200.0          # without TIMESYNC the receive-time offset may grow this fast (a crystal is
+                                # within ±100 ppm, x2 margin): a vehicle clock slower than ours is tracked
 
 emulator:                 # the vehicle side (borea vehicle-emulator); plant step: config/gnc.yaml timing
   command_timeout_s: 0.25       # rotors zeroed when #139 stops for > 250 ms (12.5 control periods)

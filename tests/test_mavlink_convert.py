@@ -136,14 +136,42 @@ def test_gps_round_trip():
 
 
 def test_gps_accuracy_fallbacks_and_hil_gps():
-    # no h_acc/v_acc: eph/epv read as cm; UINT16_MAX → unknown
+    # h_acc/v_acc (mm) win over eph/epv; without them eph/epv are HDOP/VDOP x 100: σ = DOP x UERE
+    both = m.MAVLink_gps_raw_int_message(0, 3, 1, 2, 5000, 150, 90, 0, 0, 10, 0, 800, 1200, 0, 0, 0)
+    s = convert.gps_from_gps_raw_int(wire(both), 0)
+    assert (s.h_std_m, s.v_std_m) == (0.8, 1.2)
     msg = m.MAVLink_gps_raw_int_message(0, 3, 1, 2, 5000, 150, 65535, 0, 0, 10, 0, 0, 0, 0, 0, 0)
-    s = convert.gps_from_gps_raw_int(wire(msg), 0)
-    assert s.h_std_m == 1.5 and math.isnan(s.v_std_m) and s.altitude_m == 5.0 and s.status == 0
+    s = convert.gps_from_gps_raw_int(wire(msg), 0, uere_m=4.0)
+    assert s.h_std_m == pytest.approx(1.5 * 4.0) and math.isnan(s.v_std_m) and s.altitude_m == 5.0
+    assert s.status == 0
     hil = wire(m.MAVLink_hil_gps_message(10, 6, 450000000, 76000000, 240000, 2, 4, 0, 0, 0, 0, 0, 12, 0, 0))
-    h = convert.gps_from_hil_gps(hil, 1)
+    h = convert.gps_from_hil_gps(hil, 1, uere_m=5.0)
     assert (h.latitude_deg, h.longitude_deg, h.altitude_m, h.h_std_m, h.v_std_m, h.status) == (
-        45.0, 7.6, 240.0, 0.02, 0.04, 2)
+        45.0, 7.6, 240.0, 0.1, 0.2, 2)
+
+
+def test_2d_fix_is_no_fix_for_navigation_and_home():
+    for fix, status in ((m.GPS_FIX_TYPE_2D_FIX, -1), (m.GPS_FIX_TYPE_3D_FIX, 0), (m.GPS_FIX_TYPE_NO_FIX, -1)):
+        msg = m.MAVLink_gps_raw_int_message(0, fix, 1, 2, 5000, 150, 90, 0, 0, 10, 0, 800, 1200, 0, 0, 0)
+        assert convert.gps_from_gps_raw_int(wire(msg), 0).status == status
+
+
+def test_one_altitude_reference_for_the_whole_flight():
+    def fix(alt_mm, ell_mm, fix_type=3):
+        return wire(m.MAVLink_gps_raw_int_message(0, fix_type, 1, 2, alt_mm, 100, 100, 0, 0, 10, ell_mm,
+                                                  500, 800, 0, 0, 0))
+
+    ref = convert.AltitudeReference()
+    assert ref.altitude_m(fix(240_000, 0, fix_type=1)) == 240.0 and ref.reference is None  # no fix: no latch
+    assert ref.altitude_m(fix(240_000, 287_500)) == 287.5 and ref.reference == "ellipsoid"
+    assert ref.altitude_m(fix(241_000, 0)) == pytest.approx(288.5)   # MSL only: + the geoid separation
+    msl = convert.AltitudeReference()
+    assert msl.altitude_m(fix(240_000, 0)) == 240.0 and msl.reference == "msl"
+    assert msl.altitude_m(fix(240_500, 288_000)) == 240.5            # stays on MSL
+    fresh = convert.AltitudeReference()
+    fresh.reference = "ellipsoid"
+    with pytest.raises(ValueError, match="geoid separation unknown"):
+        fresh.altitude_m(fix(240_000, 0))
 
 
 # -- range ---------------------------------------------------------------------------------------------

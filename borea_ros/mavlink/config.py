@@ -14,8 +14,10 @@ from typing import Literal
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
 
 __all__ = [
+    "BatteryFailsafeParams",
     "EmulatorParams",
     "HwParams",
+    "InputParams",
     "LinkParams",
     "MavlinkConfig",
     "NodeId",
@@ -102,6 +104,25 @@ class PlausibilityLimits:
 
 
 @dataclass(frozen=True)
+class InputParams:
+    """Which sensor instances the GNC flies on, and the GNSS accuracy fallback."""
+
+    imu_id: int = spec(ge=0, le=255)
+    distance_sensor_id: int = spec(ge=0, le=255)
+    battery_id: int = spec(ge=0, le=255)
+    gps_uere_m: float = spec(gt=0.0, le=100.0)
+
+
+@dataclass(frozen=True)
+class BatteryFailsafeParams:
+    """BATTERY_STATUS thresholds of the battery failsafe (land = ``descend``)."""
+
+    land_cell_voltage_V: float = spec(gt=0.0, le=5.0)
+    land_remaining: float = spec(ge=0.0, le=1.0)
+    debounce_s: float = spec(ge=0.0, le=60.0)
+
+
+@dataclass(frozen=True)
 class SigningParams:
     """MAVLink 2 signing (the key itself comes from a 32-byte file given on the command line)."""
 
@@ -117,6 +138,10 @@ class TimeSyncParams:
 
     policy: Literal["first_sample_offset", "passthrough"]
     resync_threshold_s: float = spec(gt=0.0, le=3600.0)
+    timesync_period_s: float = spec(gt=0.0, le=60.0)
+    timesync_max_rtt_s: float = spec(gt=0.0, le=10.0)
+    timesync_window: int = spec(ge=2, le=1000)
+    max_drift_ppm: float = spec(ge=0.0, le=10_000.0)
 
 
 @dataclass(frozen=True)
@@ -150,6 +175,8 @@ class MavlinkConfig:
     link: LinkParams
     streams: StreamIntervals
     plausibility: PlausibilityLimits
+    inputs: InputParams
+    battery: BatteryFailsafeParams
     signing: SigningParams
     time_sync: TimeSyncParams
     emulator: EmulatorParams

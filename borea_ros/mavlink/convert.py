@@ -27,9 +27,11 @@ from .frames_ned import flu_to_frd, frd_to_flu
 from .samples import BatteryStateSample, EscSample
 
 __all__ = [
+    "DEFAULT_UERE_M",
     "GAUSS_TO_TESLA",
     "IMU_FIELDS",
     "MAG_FIELDS",
+    "AltitudeReference",
     "actuator_target_from_rotor",
     "battery_from_battery_status",
     "battery_status_from_sample",
@@ -67,8 +69,14 @@ _STATUS_TO_FIX = {-1: m.GPS_FIX_TYPE_NO_FIX, 0: m.GPS_FIX_TYPE_3D_FIX, 1: m.GPS_
                   2: m.GPS_FIX_TYPE_RTK_FIXED}
 
 
+#: 1-σ user-equivalent range error of a standalone single-frequency GNSS receiver: the fallback
+#: accuracy is DOP x UERE when h_acc/v_acc are not reported (config/mavlink.yaml inputs.gps_uere_m).
+DEFAULT_UERE_M = 5.0
+
+
 def _fix_to_status(fix_type: int) -> int:
-    if fix_type < m.GPS_FIX_TYPE_2D_FIX:
+    """GPS_FIX_TYPE → NavSatStatus.status; a 2D fix has no altitude: not a fix for navigation or home."""
+    if fix_type < m.GPS_FIX_TYPE_3D_FIX:
         return -1
     if fix_type == m.GPS_FIX_TYPE_DGPS:
         return 1
@@ -139,40 +147,76 @@ def highres_imu_from_samples(imu: ImuSample | None, mag: MagSample | None) -> An
 
 
 # -- GNSS (GPS_RAW_INT #24, HIL_GPS #113) -----------------------------------------------------------
-def _accuracy_m(acc_mm: int, dop_cm: int) -> float:
-    """1-σ accuracy: the mm field if reported (> 0), else the eph/epv field read as cm (PX4 HIL use)."""
+def _accuracy_m(acc_mm: int, dop_x100: int, uere_m: float) -> float:
+    """1-σ accuracy: ``h_acc``/``v_acc`` (mm) if reported (> 0); else the documented fallback
+    DOP x UERE, ``eph``/``epv`` being HDOP/VDOP x 100 (common.xml); NaN if neither is known."""
     if acc_mm > 0:
         return acc_mm / M_TO_MM
-    if dop_cm != UINT16_MAX:
-        return dop_cm / M_TO_CM
+    if dop_x100 != UINT16_MAX:
+        return dop_x100 / 100.0 * uere_m
     return math.nan
 
 
-def gps_from_gps_raw_int(msg: Any, stamp_ns: int) -> GpsSample:
-    """GPS_RAW_INT → GpsSample (degE7 → deg; altitude = ``alt_ellipsoid`` if set, else ``alt``)."""
-    alt_mm = msg.alt_ellipsoid if msg.alt_ellipsoid != 0 else msg.alt
+def gps_from_gps_raw_int(msg: Any, stamp_ns: int, uere_m: float = DEFAULT_UERE_M,
+                         altitude_m: float | None = None) -> GpsSample:
+    """GPS_RAW_INT → GpsSample (degE7 → deg). ``altitude_m``: the altitude on the flight's one reference
+    (:class:`AltitudeReference`); default ``alt_ellipsoid`` if set, else ``alt``."""
+    if altitude_m is None:
+        altitude_m = (msg.alt_ellipsoid if msg.alt_ellipsoid != 0 else msg.alt) / M_TO_MM
     return GpsSample(
         stamp_ns=stamp_ns,
         latitude_deg=msg.lat / DEG_TO_DEGE7,
         longitude_deg=msg.lon / DEG_TO_DEGE7,
-        altitude_m=alt_mm / M_TO_MM,
+        altitude_m=altitude_m,
         status=_fix_to_status(int(msg.fix_type)),
-        h_std_m=_accuracy_m(int(msg.h_acc), int(msg.eph)),
-        v_std_m=_accuracy_m(int(msg.v_acc), int(msg.epv)),
+        h_std_m=_accuracy_m(int(msg.h_acc), int(msg.eph), uere_m),
+        v_std_m=_accuracy_m(int(msg.v_acc), int(msg.epv), uere_m),
     )
 
 
-def gps_from_hil_gps(msg: Any, stamp_ns: int) -> GpsSample:
-    """HIL_GPS → GpsSample (``eph``/``epv`` read as cm 1-σ, the PX4 HIL convention)."""
+def gps_from_hil_gps(msg: Any, stamp_ns: int, uere_m: float = DEFAULT_UERE_M) -> GpsSample:
+    """HIL_GPS → GpsSample (MSL altitude; ``eph``/``epv`` are HDOP/VDOP x 100: σ = DOP x UERE)."""
     return GpsSample(
         stamp_ns=stamp_ns,
         latitude_deg=msg.lat / DEG_TO_DEGE7,
         longitude_deg=msg.lon / DEG_TO_DEGE7,
         altitude_m=msg.alt / M_TO_MM,
         status=_fix_to_status(int(msg.fix_type)),
-        h_std_m=_accuracy_m(0, int(msg.eph)),
-        v_std_m=_accuracy_m(0, int(msg.epv)),
+        h_std_m=_accuracy_m(0, int(msg.eph), uere_m),
+        v_std_m=_accuracy_m(0, int(msg.epv), uere_m),
     )
+
+
+class AltitudeReference:
+    """One altitude reference for the whole flight (GPS_RAW_INT ``alt`` is MSL, ``alt_ellipsoid`` WGS-84).
+
+    The first 3D fix latches the reference: ``ellipsoid`` if it carries ``alt_ellipsoid`` (≠ 0), else
+    ``msl``. A later fix on the other reference is converted with the geoid separation
+    ``alt_ellipsoid − alt`` of the last fix that had both; without one it is rejected (ValueError): an
+    altitude that jumps by the geoid undulation (up to ~100 m) mid-flight must never reach navigation.
+    """
+
+    def __init__(self) -> None:
+        self.reference: str | None = None
+        self.separation_m: float | None = None
+
+    def altitude_m(self, msg: Any) -> float:
+        msl = msg.alt / M_TO_MM
+        ell = msg.alt_ellipsoid / M_TO_MM if msg.alt_ellipsoid != 0 else None
+        if ell is not None:
+            self.separation_m = ell - msl
+        if self.reference is None:
+            if int(msg.fix_type) < m.GPS_FIX_TYPE_3D_FIX:
+                return ell if ell is not None else msl        # not a fix: nobody navigates on it
+            self.reference = "ellipsoid" if ell is not None else "msl"
+        if self.reference == "msl":
+            return msl
+        if ell is not None:
+            return ell
+        if self.separation_m is not None:
+            return msl + self.separation_m
+        raise ValueError("GPS_RAW_INT without alt_ellipsoid on an ellipsoid-referenced flight, "
+                         "geoid separation unknown")
 
 
 def gps_raw_int_from_sample(s: GpsSample, satellites: int = UINT8_MAX) -> Any:
@@ -180,8 +224,11 @@ def gps_raw_int_from_sample(s: GpsSample, satellites: int = UINT8_MAX) -> Any:
     _finite("GpsSample", s.latitude_deg, s.longitude_deg, s.altitude_m)
     alt_mm = round(s.altitude_m * M_TO_MM)
     alt_mm = alt_mm if alt_mm != 0 else 1  # 0 would read as "alt_ellipsoid not set"
-    eph = UINT16_MAX if not math.isfinite(s.h_std_m) else _clip_int(s.h_std_m * M_TO_CM, 0, UINT16_MAX - 1)
-    epv = UINT16_MAX if not math.isfinite(s.v_std_m) else _clip_int(s.v_std_m * M_TO_CM, 0, UINT16_MAX - 1)
+    # eph/epv are HDOP/VDOP x 100; the emulator derives a DOP from its 1-σ (σ / UERE) for the fallback
+    eph = UINT16_MAX if not math.isfinite(s.h_std_m) else _clip_int(
+        s.h_std_m / DEFAULT_UERE_M * 100.0, 0, UINT16_MAX - 1)
+    epv = UINT16_MAX if not math.isfinite(s.v_std_m) else _clip_int(
+        s.v_std_m / DEFAULT_UERE_M * 100.0, 0, UINT16_MAX - 1)
     h_acc = 0 if not math.isfinite(s.h_std_m) else _clip_int(s.h_std_m * M_TO_MM, 1, 2**32 - 1)
     v_acc = 0 if not math.isfinite(s.v_std_m) else _clip_int(s.v_std_m * M_TO_MM, 1, 2**32 - 1)
     fix = _STATUS_TO_FIX.get(int(s.status), m.GPS_FIX_TYPE_NO_FIX)

@@ -196,6 +196,8 @@ class VehicleEmulator:
             self._last_gnc_hb_ns = t
         elif kind == "COMMAND_LONG":
             self._on_command(msg, t)
+        elif kind == "TIMESYNC" and int(msg.tc1) == 0:  # answer with the vehicle (boot) time, ns
+            self._emit(m.MAVLink_timesync_message(t, int(msg.ts1)))
         elif kind == "SET_ACTUATOR_CONTROL_TARGET":
             if not self.armed:
                 self.counters["commands_ignored_disarmed"] += 1

@@ -25,6 +25,7 @@ from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSa
 from . import commands, convert
 from .config import MavlinkConfig
 from .dialect import MSG_ID
+from .dialect import mavlink2 as m
 from .link import REJECT_KEYS, MavLink
 from .plausibility import implausible
 from .samples import BatteryStateSample, EscSample
@@ -33,6 +34,7 @@ from .supervisor import (
     ArmOutcome,
     ArmRequest,
     Event,
+    FailsafeRequest,
     HeartbeatSeen,
     ImuSeen,
     MessagesSeen,
@@ -43,9 +45,17 @@ from .supervisor import (
     Supervisor,
     SupervisorOutput,
 )
-from .timesync import TimeSync
+from .timesync import TimeSync, TimesyncEstimator
 
 __all__ = ["GncLink", "PollResult", "Sample"]
+
+_LANDED = {m.MAV_LANDED_STATE_UNDEFINED: "undefined", m.MAV_LANDED_STATE_ON_GROUND: "on_ground",
+           m.MAV_LANDED_STATE_IN_AIR: "in_air", m.MAV_LANDED_STATE_TAKEOFF: "takeoff",
+           m.MAV_LANDED_STATE_LANDING: "landing"}
+#: MAV_SEVERITY → logging level (EMERGENCY..ERROR are errors; NOTICE and INFO are info).
+_SEVERITY_TO_LOG = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR,
+                    4: logging.WARNING, 5: logging.INFO, 6: logging.INFO, 7: logging.DEBUG}
+_STATUSTEXT_CHUNK = 50      # STATUSTEXT.text length: a full chunk means more may follow
 
 log = logging.getLogger(__name__)
 
@@ -88,13 +98,21 @@ class GncLink:
         self._mono = monotonic_ns
         self._stamp_clock = stamp_clock_ns
         self.supervisor = Supervisor(cfg.link, cfg.streams)
-        self.timesync = TimeSync(cfg.time_sync.policy, round(cfg.time_sync.resync_threshold_s * NS_PER_S))
+        ts = cfg.time_sync
+        self.timesync = TimeSync(ts.policy, round(ts.resync_threshold_s * NS_PER_S), ts.max_drift_ppm)
+        self.timesync.timesync = self.clock = TimesyncEstimator(round(ts.timesync_max_rtt_s * NS_PER_S),
+                                                                ts.timesync_window)
+        self._next_timesync_s = 0.0
+        self.altitude = convert.AltitudeReference()
+        self.vehicle_info: dict[str, str] = {"landed_state": "unknown"}
+        self._battery_low_since: float | None = None
         self._requests: deque[ArmRequest] = deque()
         self._last = SupervisorOutput((), False, False, "none", False)
         self.counters: dict[str, int] = dict.fromkeys(
-            ("ignored", "rejected", "implausible", "rotor_commands_sent", "rotor_zeros_sent",
-             "rotor_commands_blocked"), 0)
+            ("ignored", "rejected", "implausible", "other_instance", "statustext", "rotor_commands_sent",
+             "rotor_zeros_sent", "rotor_commands_blocked"), 0)
         self.last_rejection = ""
+        self._texts: dict[int, str] = {}
 
     def _now_s(self) -> float:
         return self._mono() / NS_PER_S
@@ -132,12 +150,17 @@ class GncLink:
                 log.debug("implausible: %s", why)
         if seen:
             events.append(MessagesSeen(frozenset(seen)))
+        now_s = self._now_s()
+        events += self._battery_check(now_s, good)
         while self._requests:
             events.append(self._requests.popleft())
-        out = self.supervisor.update(self._now_s(), events)
+        out = self.supervisor.update(now_s, events)
         self._last = out
         for action in out.actions:
             self._act(action)
+        if self.supervisor.link_healthy and now_s >= self._next_timesync_s:
+            self._next_timesync_s = now_s + self._cfg.time_sync.timesync_period_s
+            self.link.send(m.MAVLink_timesync_message(0, self._stamp_clock()))
         outcomes = tuple(a for a in out.actions if isinstance(a, ArmOutcome))
         return PollResult(tuple(good), outcomes, out)
 
@@ -145,6 +168,8 @@ class GncLink:
         """Forward a rotor command as #139 if allowed; zeros under a ``cut`` failsafe. True if sent."""
         out = self._last
         target = self._cfg.vehicle
+        if self.clock.ready:  # #139 time_usec on the vehicle's clock (TIMESYNC), else on ours
+            cmd = dataclasses.replace(cmd, stamp_ns=max(0, self.clock.to_vehicle_ns(cmd.stamp_ns)))
         if out.rotors_allowed and cmd.armed:
             self.link.send(convert.actuator_target_from_rotor(cmd, target))
             self.counters["rotor_commands_sent"] += 1
@@ -170,7 +195,16 @@ class GncLink:
         counters["rejected_total"] = (sum(lc[k] for k in REJECT_KEYS) + self.counters["rejected"]
                                       + self.counters["implausible"])
         counters["bridge.timesync_resyncs"] = self.timesync.resyncs
-        return self.supervisor.status(counters)
+        counters["bridge.timesync_round_trips"] = self.clock.accepted
+        counters["bridge.timesync_rejected"] = self.clock.rejected
+        st = self.supervisor.status(counters)
+        extra = dict(self.vehicle_info)
+        if self.clock.ready:
+            extra["timesync_offset_ms"] = f"{self.clock.offset_ns(self._stamp_clock()) / 1e6:.3f}"
+            extra["timesync_drift_ppm"] = f"{self.clock.drift_ppm:.1f}"
+            extra["timesync_rtt_ms"] = f"{(self.clock.rtt_ns or 0) / 1e6:.3f}"
+        extra["altitude_reference"] = self.altitude.reference or "none"
+        return dataclasses.replace(st, values=st.values + tuple(extra.items()))
 
     # -- internals ---------------------------------------------------------------------------------
     def _stamp(self, msg: Any, local_ns: int) -> int:
@@ -183,27 +217,99 @@ class GncLink:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             events.append(HeartbeatSeen(commands.heartbeat_armed(msg)))
+        elif kind in ("HIGHRES_IMU", "HIL_SENSOR") and not self._instance_ok(msg, self._cfg.inputs.imu_id):
+            return
         elif kind in ("HIGHRES_IMU", "HIL_SENSOR"):
             imu, mag = convert.imu_mag_from_highres(msg, 0)
             samples += [(msg, s) for s in (imu, mag) if s is not None]
         elif kind == "GPS_RAW_INT":
-            samples.append((msg, convert.gps_from_gps_raw_int(msg, 0)))
+            uere = self._cfg.inputs.gps_uere_m
+            samples.append((msg, convert.gps_from_gps_raw_int(msg, 0, uere, self.altitude.altitude_m(msg))))
         elif kind == "HIL_GPS":
-            samples.append((msg, convert.gps_from_hil_gps(msg, 0)))
+            samples.append((msg, convert.gps_from_hil_gps(msg, 0, self._cfg.inputs.gps_uere_m)))
+        elif kind == "DISTANCE_SENSOR" and not self._instance_ok(msg, self._cfg.inputs.distance_sensor_id):
+            return
         elif kind == "DISTANCE_SENSOR":
             r = convert.range_from_distance_sensor(msg, 0)
             if r is None:
                 self.counters["ignored"] += 1
             else:
                 samples.append((msg, r))
+        elif kind == "BATTERY_STATUS" and not self._instance_ok(msg, self._cfg.inputs.battery_id):
+            return
         elif kind == "BATTERY_STATUS":
             samples.append((msg, convert.battery_from_battery_status(msg, 0)))
         elif kind == "ESC_TELEMETRY_1_TO_4":
             samples.append((msg, convert.esc_from_esc_telemetry(msg, 0)))
         elif kind == "COMMAND_ACK":
             events.append(AckSeen(int(msg.command), int(msg.result)))
+        elif kind == "TIMESYNC":
+            self._on_timesync(msg, local_ns)
+        elif kind == "STATUSTEXT":
+            self._on_statustext(msg)
+        elif kind == "SYS_STATUS":
+            self._on_sys_status(msg)
+        elif kind == "EXTENDED_SYS_STATE":
+            self.vehicle_info["landed_state"] = _LANDED.get(int(msg.landed_state), "unknown")
         else:
             self.counters["ignored"] += 1
+
+    def _instance_ok(self, msg: Any, wanted: int) -> bool:
+        if int(getattr(msg, "id", 0)) == wanted:
+            return True
+        self.counters["other_instance"] += 1
+        return False
+
+    def _on_timesync(self, msg: Any, local_ns: int) -> None:
+        """TIMESYNC: a reply (tc1 != 0) feeds the estimator; a request from the vehicle is answered."""
+        if int(msg.tc1) == 0:
+            self.link.send(m.MAVLink_timesync_message(self._stamp_clock(), int(msg.ts1)))
+        else:
+            self.clock.observe(int(msg.ts1), int(msg.tc1), local_ns)
+
+    def _on_statustext(self, msg: Any) -> None:
+        """STATUSTEXT → the node log at its severity (chunks of one ``id`` are joined)."""
+        self.counters["statustext"] += 1
+        text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
+        text = text.rstrip("\x00")
+        key = int(getattr(msg, "id", 0))
+        if key:
+            self._texts[key] = self._texts.get(key, "") + text
+            if len(text) == _STATUSTEXT_CHUNK:          # more chunks follow
+                return
+            text = self._texts.pop(key)
+        level = _SEVERITY_TO_LOG.get(int(msg.severity), logging.INFO)
+        log.log(level, "vehicle: %s", text)
+        self.vehicle_info["last_statustext"] = text
+
+    def _on_sys_status(self, msg: Any) -> None:
+        """SYS_STATUS: unhealthy enabled sensors, load and comm drop rate to /borea/status."""
+        enabled = int(msg.onboard_control_sensors_enabled) & int(msg.onboard_control_sensors_present)
+        bad = enabled & ~int(msg.onboard_control_sensors_health)
+        self.vehicle_info["vehicle_sensors_unhealthy"] = f"0x{bad:08x}"
+        self.vehicle_info["vehicle_load_pct"] = f"{int(msg.load) / 10:.1f}"
+        self.vehicle_info["vehicle_drop_rate_pct"] = f"{int(msg.drop_rate_comm) / 100:.2f}"
+
+    def _battery_check(self, now_s: float, samples: list[Sample]) -> list[Event]:
+        """BATTERY_STATUS below the land thresholds for ``debounce_s`` → a latched ``descend`` failsafe."""
+        p = self._cfg.battery
+        for s in samples:
+            if not isinstance(s, BatteryStateSample):
+                continue
+            cells = s.cell_voltage_V or ()
+            low_v = bool(cells) and min(cells) < p.land_cell_voltage_V
+            low_pct = not np.isnan(s.percentage) and s.percentage < p.land_remaining
+            if not (low_v or low_pct):
+                self._battery_low_since = None
+                continue
+            if self._battery_low_since is None:
+                self._battery_low_since = now_s
+            if now_s - self._battery_low_since >= p.debounce_s and self.supervisor.vehicle_armed:
+                why = (f"battery low: cell {min(cells):.2f} V < {p.land_cell_voltage_V:g} V" if low_v
+                       else f"battery low: {s.percentage:.0%} < {p.land_remaining:.0%}")
+                self.vehicle_info["battery"] = why
+                return [FailsafeRequest("descend", why + " (landing)")]
+        return []
 
     def _act(self, action: Any) -> None:
         target = self._cfg.vehicle
