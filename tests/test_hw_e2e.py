@@ -54,12 +54,24 @@ def test_killing_the_vehicle_triggers_the_failsafe_within_the_timeout(tmp_path):
         assert modes[0] == 0 and modes[-1] in (1, 2)             # NONE before, CUT/DESCEND after
         ctl = [s for a in result["/borea/status"] for s in a.status if s.name == "control"]
         assert ctl and ctl[-1].level == 2 and "failsafe" in ctl[-1].message
-        code, msg = send_arm(True, domain, timeout_s=4.0)
-        assert code == 1 and "refused" in msg, msg               # arming refused while the link is down
+        waited: list[str] = []
+        code, msg = send_arm(True, domain, timeout_s=4.0, progress=waited.append)
+        assert code == 1 and waited, msg                         # the arm waits for the link, never sent
+        assert veh.emu.counters["arms"] == 1
     finally:
         veh.close()
         err = stop(hw)
     assert "Traceback" not in err
+    import os
+
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tmp_path / "hw" / "mavlink.tlog"), dialect="ardupilotmega")
+    kinds = set()
+    while (m := log.recv_match()) is not None:
+        kinds.add(m.get_type())
+    assert {"HEARTBEAT", "HIGHRES_IMU", "SET_ACTUATOR_CONTROL_TARGET", "COMMAND_ACK"} <= kinds
 
 
 def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,

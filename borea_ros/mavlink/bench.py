@@ -276,11 +276,29 @@ def bridge_latency(domain_id: int = _BENCH_DOMAIN, port: int = _BENCH_PORT, wind
             "boosted": boosted, "board_link": rec["link"], "imu_sent_n": len(imu_sent)}
 
 
-def bench_bridge() -> dict[str, Any]:
-    """``borea bench --only bridge``: :func:`bridge_latency` then the HIL parity flights (~1 min)."""
-    from .hil_parity import hil_parity
+_SUMMARY = ("imu_latency_median_ms", "imu_latency_p99_ms", "imu_delivered_pct", "cmd_latency_median_ms",
+            "cmd_latency_p99_ms", "cmd_delivered_pct", "cmd_rate_hz", "cmd_max_gap_ms", "bridge_cpu_pct",
+            "flood_MB_s", "kernel_drops", "boosted")
+FLOOD_BPS = 1.2e6   # issue 10: >= 1 MB/s of random bytes, 0xFE/0xFD runs and valid-CRC absurd frames
 
-    return {**bridge_latency(), **hil_parity()}
+
+def bench_bridge(hil: bool = True) -> dict[str, Any]:
+    """``borea bench --only bridge``: :func:`bridge_latency` without and with the junk flood (both
+    directions' latency, #139 rate, the bridge's rejection counters), then the HIL parity flights."""
+    out: dict[str, Any] = {}
+    for name, flood in (("", 0.0), ("flood_", FLOOD_BPS)):
+        r = bridge_latency(flood_bps=flood)
+        out.update({f"{name}{k}": r[k] for k in _SUMMARY})
+        st = r["status"]
+        out[f"{name}rejected_total"] = int(st.get("rejected_total", -1))
+        out[f"{name}stale_input"] = int(st.get("link.stale_input", -1))
+        out[f"{name}poll_cpu_max_ms"] = float(st.get("poll_cpu_max_ms", "nan"))
+        out[f"{name}link_healthy_in_window"] = r["status_window"].get("link_healthy") == "true"
+    if hil:
+        from .hil_parity import hil_parity
+
+        out.update(hil_parity())
+    return out
 
 
 if __name__ == "__main__":  # pragma: no cover
