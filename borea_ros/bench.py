@@ -22,16 +22,18 @@ GROUPS = ("batch", "graph", "realtime", "bridge")
 def bench_batch() -> dict[str, Any]:
     """Paper mission, batch simulator: wall time, real-time factor and accuracy, both sensor sets."""
     from borea_sim.config import config_dir
-    from borea_sim.flight_log import COLUMNS
-    from borea_sim.metrics import mission_metrics
-    from borea_sim.plant import benchmark_step
-    from borea_sim.scenario import load_scenario
+    from borea_sim.mission.flight_log import COLUMNS
+    from borea_sim.mission.metrics import mission_metrics
+    from borea_sim.mission.scenario import load_scenario
+    from borea_sim.plant.dynamics import benchmark_step
+    from borea_sim.sensors.suite import benchmark_sample
     from borea_sim.simulation import load_sim_config, run_batch
 
     cfg = load_sim_config()
     sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")
     run_batch(cfg, sc, duration_s=1.0)  # warm-up: numba compilation / cache load
-    out: dict[str, Any] = {"plant_step_us": benchmark_step(cfg.vehicle, cfg.environment)}
+    out: dict[str, Any] = {"plant_step_us": benchmark_step(cfg.vehicle, cfg.environment),
+                           "sensor_sample_us": benchmark_sample(cfg.sensors, cfg.site)}
     for label, ideal in (("ideal", True), ("datasheet", False)):
         walls = []
         for _ in range(3):
@@ -66,6 +68,7 @@ def _table(results: dict[str, Any]) -> str:
     b = results.get("batch")
     if b:
         lines.append(f"plant RK4 step                      {b['plant_step_us']:8.2f} us")
+        lines.append(f"sensor suite sample (CPU time)      {b['sensor_sample_us']:8.2f} us")
         for label in ("ideal", "datasheet"):
             r = b[label]
             fmt = " ".join(f"{v:.3f}" for v in r["tracking_rms_m"])

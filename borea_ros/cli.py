@@ -32,8 +32,8 @@ class CliError(Exception):
 def cmd_sim(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from borea_sim.report import write_outputs
-    from borea_sim.scenario import load_scenario
+    from borea_sim.mission.report import write_outputs
+    from borea_sim.mission.scenario import load_scenario
     from borea_sim.simulation import load_sim_config, run_batch
 
     scenario = load_scenario(args.scenario)

@@ -58,7 +58,7 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
     from borea_ros import convert
     from borea_ros.middleware.base import make_backend
     from borea_sim.gnc_params import load_gnc
-    from borea_sim.guidance import validate_setpoint
+    from borea_sim.guidance.planner import validate_setpoint
 
     gnc = load_gnc(None if config_dir is None else Path(config_dir) / "gnc.yaml")
     target = validate_setpoint(target, gnc.guidance)

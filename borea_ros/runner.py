@@ -32,8 +32,8 @@ from borea_msgs_schema.topics import TOPICS, TopicSpec
 from borea_ros import convert
 from borea_ros.middleware.base import make_backend, resolve_domain_id
 from borea_ros.params import NODE_NAMES, PlantSimParams, load_node_params, params_file
-from borea_sim.flight_log import FlightLog
-from borea_sim.scenario import Scenario, load_scenario
+from borea_sim.mission.flight_log import FlightLog
+from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.simulation import load_sim_config
 
 __all__ = ["LOCKSTEP_CHAIN", "GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run_graph"]
@@ -425,7 +425,7 @@ class GraphRun:
         return self.t_end - self.t_first
 
     def write_outputs(self) -> dict:
-        from borea_sim.report import write_outputs
+        from borea_sim.mission.report import write_outputs
 
         flown = (self.log.n - 1) * self.dt_ns * 1e-9
         sc = self.scenario or Scenario("live", "setpoints from /borea/setpoint", max(flown, 1e-3), self.seed)

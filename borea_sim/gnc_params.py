@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from .ahrs import AhrsParams
-from .config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.navigation.ahrs import AhrsParams
 
 __all__ = [
     "ControlParams",

@@ -20,17 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .control import Controller, thrust_envelope
-from .flight_log import FlightLog
-from .gnc_params import GncParams, load_gnc
-from .guidance import Guidance, SetpointRejected
-from .navigation import Navigation
-from .plant import Plant
-from .scenario import Scenario
-from .sensors import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
-from .signals import SensorSample
-from .vehicle import VehicleParams, load_vehicle
-from .wind import EnvironmentParams, load_environment
+from borea_sim.control.emc import Controller, thrust_envelope
+from borea_sim.gnc_params import GncParams, load_gnc
+from borea_sim.guidance.planner import Guidance, SetpointRejected
+from borea_sim.mission.flight_log import FlightLog
+from borea_sim.mission.scenario import Scenario
+from borea_sim.navigation.fusion import Navigation
+from borea_sim.plant.dynamics import Plant
+from borea_sim.plant.vehicle import VehicleParams, load_vehicle
+from borea_sim.plant.wind import EnvironmentParams, load_environment
+from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
+from borea_sim.signals import SensorSample
 
 __all__ = ["BatchResult", "SimConfig", "Stack", "build_control", "build_guidance", "build_navigation",
            "build_plant", "build_stack", "load_sim_config", "run_batch"]

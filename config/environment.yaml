@@ -1,4 +1,4 @@
-# Environment of the Borea plant simulator: gravity, air, wind (borea_sim/wind.py).
+# Environment of the Borea plant simulator: gravity, air, wind (borea_sim/plant/wind.py).
 # Frames: wind vectors are in L = ENU (x east, y north, z up), the velocity of the air w.r.t. ground.
 
 # Standard gravity g_n (CGPM 1901, ISO 80000-3). The paper's g in eq. (3) is "local gravity"; replace

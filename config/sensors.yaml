@@ -1,4 +1,4 @@
-# Sensor models of the Borea quadrotor (borea_sim.imu / gps / ultrasound / magnetometer).
+# Sensor models of the Borea quadrotor (borea_sim.sensors.imu / gps / ultrasound / magnetometer).
 # SI units throughout; each value names its source: a datasheet (DS), a derivation, or an
 # ASSUMPTION with its reasoning. Unit conversions use g0 = 9.80665 m/s^2 (standard gravity).
 # Datasheet figures are "typical" values; a "typ. ±x" offset/tolerance is read as a 1-sigma spread

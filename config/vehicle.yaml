@@ -1,4 +1,4 @@
-# Borea quadrotor: primitives of the nonlinear plant (borea_sim/vehicle.py derives c_f, c_m, J_r, q, b, c_w).
+# Borea quadrotor: primitives of the nonlinear plant (borea_sim/plant/vehicle.py derives c_f, c_m, J_r, q, b, c_w).
 # Body frame B = FLU, "+" layout (eq. 9): rotor 1 front (+x), 2 left (+y), 3 rear (-x), 4 right (-y).
 
 mass_kg: 1.49                       # Table 1, row 0

@@ -9,7 +9,7 @@ import pytest
 from borea_ros.mavlink.bridge_params import BridgeParams
 from borea_ros.node import load_params_file
 from borea_sim.config import ConfigError, load_dataclass
-from borea_sim.failsafe import DescentOnset, FailsafeDescent, descent_reference
+from borea_sim.guidance.failsafe import DescentOnset, FailsafeDescent, descent_reference
 from borea_sim.signals import PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, NavEstimate
 
 

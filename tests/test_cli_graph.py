@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from borea_sim.flight_log import read_log
+from borea_sim.mission.flight_log import read_log
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from borea_sim.config import config_dir
-from borea_sim.figures import FIGURES
-from borea_sim.flight_log import read_log
+from borea_sim.mission.figures import FIGURES
+from borea_sim.mission.flight_log import read_log
 
 PAPER = str(config_dir() / "scenarios" / "paper.yaml")
 REQUIRED = ["t", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw", "x_ref",

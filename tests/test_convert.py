@@ -7,6 +7,7 @@ import pytest
 
 from borea_msgs_schema.cdr import deserialize, serialize
 from borea_ros import convert
+from borea_sim.sensors.ultrasound import Ultrasound
 from borea_sim.signals import (
     EmcCommand,
     GpsSample,
@@ -19,7 +20,6 @@ from borea_sim.signals import (
     Truth,
 )
 from borea_sim.simulation import load_sim_config
-from borea_sim.ultrasound import Ultrasound
 
 
 def _eq(a, b) -> bool:
@@ -65,7 +65,7 @@ def test_sensor_samples_roundtrip_exactly(seed):
 def test_range_sample_from_the_model_survives_float32():
     cfg = load_sim_config()
     us = Ultrasound(cfg.sensors.ultrasound, np.random.default_rng(1))
-    from borea_sim.plant import Plant
+    from borea_sim.plant.dynamics import Plant
 
     plant = Plant(cfg.vehicle, cfg.environment, cfg.gnc.timing.plant_dt_s, 1)
     plant.reset((0.0, 0.0, 0.0), 0.0)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from borea_sim.dispatch import Dispatcher
-from borea_sim.vehicle import load_vehicle
+from borea_sim.control.dispatch import Dispatcher
+from borea_sim.plant.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="module")

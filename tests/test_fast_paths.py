@@ -12,13 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from borea_sim.ahrs import Ahrs, _rot
-from borea_sim.control import Controller
-from borea_sim.dispatch import Dispatcher
+from borea_sim.control.dispatch import Dispatcher
+from borea_sim.control.emc import Controller
 from borea_sim.frames import matrix_to_euler123, quat_to_euler123, quat_to_matrix
-from borea_sim.horizontal_guidance import PolynomialManoeuvre, chain_state
-from borea_sim.imu import _adc
-from borea_sim.rotor import propagate_speed, speed_for_thrust, voltage_for_speed
+from borea_sim.guidance.horizontal import PolynomialManoeuvre, chain_state
+from borea_sim.navigation.ahrs import Ahrs, _rot
+from borea_sim.plant.rotor import propagate_speed, speed_for_thrust, voltage_for_speed
+from borea_sim.sensors.imu import _adc
 from borea_sim.simulation import load_sim_config
 
 

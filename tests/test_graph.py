@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from borea_sim.flight_log import read_log
+from borea_sim.mission.flight_log import read_log
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "config" / "scenarios" / "paper.yaml"
@@ -24,8 +24,8 @@ def _domain(k: int) -> int:
 @pytest.fixture(scope="module")
 def graph_and_batch(tmp_path_factory):
     from borea_ros.runner import RunOptions, run_graph
-    from borea_sim.report import write_outputs
-    from borea_sim.scenario import load_scenario
+    from borea_sim.mission.report import write_outputs
+    from borea_sim.mission.scenario import load_scenario
     from borea_sim.simulation import load_sim_config, run_batch
 
     out = tmp_path_factory.mktemp("graph")

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 from borea_sim.gnc_params import load_gnc
-from borea_sim.guidance import Guidance, SetpointRejected, validate_setpoint
-from borea_sim.horizontal_guidance import (
+from borea_sim.guidance.horizontal import (
     PolynomialManoeuvre,
     chain_state,
     choose_manoeuvre_time,
     solve_coefficients,
 )
+from borea_sim.guidance.planner import Guidance, SetpointRejected, validate_setpoint
+from borea_sim.guidance.vertical import plan_minimum_time
 from borea_sim.signals import PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, NavEstimate
-from borea_sim.vertical_guidance import plan_minimum_time
 
 GNC = load_gnc()
 

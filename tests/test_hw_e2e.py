@@ -67,7 +67,7 @@ def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,
     """Arm and fly config/scenarios/hil_short.yaml (L about the home); (truth - start at the end, summary)."""
     from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
     from borea_sim.config import config_dir
-    from borea_sim.scenario import load_scenario
+    from borea_sim.mission.scenario import load_scenario
 
     sc = replace(load_scenario(config_dir() / MISSION), initial_position_m=start_m)
     port = 25000 + domain
@@ -100,7 +100,7 @@ def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,
 
 def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path):
     from borea_sim.geodesy import geodetic_to_enu
-    from borea_sim.sensors import load_site
+    from borea_sim.sensors.suite import load_site
 
     start = (2.0, -1.0, 0.0)                                      # landed 2 m east, 1 m south of the site
     _, summary = fly_short_mission(162, tmp_path, start_m=start)  # targets reached relative to the fix

@@ -16,7 +16,7 @@ from borea_ros.params import PlantSimParams, load_node_params
 from borea_ros.runner import LOCKSTEP_CHAIN, lockstep_cpu_layout
 from borea_sim.config import config_dir
 from borea_sim.gnc_params import load_gnc
-from borea_sim.scenario import load_scenario
+from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, RotorCommand
 from borea_sim.simulation import build_guidance, load_sim_config
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from borea_sim.config import config_dir
-from borea_sim.flight_log import COLUMNS
-from borea_sim.metrics import mission_metrics
-from borea_sim.scenario import load_scenario
+from borea_sim.mission.flight_log import COLUMNS
+from borea_sim.mission.metrics import mission_metrics
+from borea_sim.mission.scenario import load_scenario
 from borea_sim.simulation import load_sim_config, run_batch
 
 SCENARIO = load_scenario(config_dir() / "scenarios" / "paper.yaml")

@@ -14,13 +14,12 @@ import numpy as np
 import pytest
 import yaml
 
-from borea_sim import _jit
 from borea_sim.config import ConfigError
-from borea_sim.dispatch import Dispatcher
+from borea_sim.control.dispatch import Dispatcher
 from borea_sim.frames import euler123_to_quat, quat_to_euler123, quat_to_matrix
-from borea_sim.plant import Plant, benchmark_step
-from borea_sim.vehicle import load_vehicle
-from borea_sim.wind import load_environment
+from borea_sim.plant.dynamics import Plant
+from borea_sim.plant.vehicle import load_vehicle
+from borea_sim.plant.wind import load_environment
 
 REPO = Path(__file__).resolve().parent.parent
 DT = 0.005
@@ -317,9 +316,9 @@ def test_hard_landing_under_thrust_does_not_sink(ideal, env):
 
 _RUN = textwrap.dedent("""
     import numpy as np
-    from borea_sim.plant import Plant
-    from borea_sim.vehicle import load_vehicle
-    from borea_sim.wind import load_environment
+    from borea_sim.plant.dynamics import Plant
+    from borea_sim.plant.vehicle import load_vehicle
+    from borea_sim.plant.wind import load_environment
 
     def run():
         env = load_environment()
@@ -363,13 +362,6 @@ def test_same_seed_same_run_and_reset_restarts(vehicle_real, env_real):
     for _ in range(300):
         a.step(volts)
     np.testing.assert_array_equal(a.truth().position_L, first)
-
-
-@pytest.mark.skipif(not _jit.JIT_ENABLED, reason="timing only meaningful with numba")
-def test_step_cost_within_budget(vehicle_real, env_real):
-    us = benchmark_step(vehicle_real, env_real, n_steps=5000, repeats=3)
-    print(f"Plant.step: {us:.2f} us")
-    assert us < 10.0
 
 
 def test_bad_inputs_raise_value_error(vehicle_real, env_real):

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from borea_sim import rotor as rt
-from borea_sim.plant import Plant
-from borea_sim.vehicle import (
+from borea_sim.plant import rotor as rt
+from borea_sim.plant.dynamics import Plant
+from borea_sim.plant.vehicle import (
     AerodynamicsSpec,
     MotorSpec,
     PropellerSpec,
@@ -18,7 +18,7 @@ from borea_sim.vehicle import (
     derive_vehicle,
     load_vehicle,
 )
-from borea_sim.wind import load_environment
+from borea_sim.plant.wind import load_environment
 
 SPEC = VehicleSpec(
     mass_kg=1.49, inertia_kg_m2=(0.017, 0.018, 0.027), frame_diameter_m=0.5, spin_sign=(-1, 1, -1, 1),

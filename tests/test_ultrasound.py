@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from borea_sim.frames import euler123_to_quat
-from borea_sim.sensors import load_sensors
+from borea_sim.sensors.suite import load_sensors
+from borea_sim.sensors.ultrasound import Ultrasound, UltrasoundParams, slant_range, tilt_angle
 from borea_sim.signals import RangeSample, Truth
-from borea_sim.ultrasound import Ultrasound, UltrasoundParams, slant_range, tilt_angle
 
 
 def make_truth(z: float, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0, stamp_ns: int = 0) -> Truth:

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from borea_sim.plant import Plant
-from borea_sim.vehicle import load_vehicle
-from borea_sim.wind import (
+from borea_sim.plant.dynamics import Plant
+from borea_sim.plant.vehicle import load_vehicle
+from borea_sim.plant.wind import (
     GaussMarkov,
     GustParams,
     WindField,

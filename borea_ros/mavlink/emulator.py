@@ -54,7 +54,7 @@ _STREAMED = ("HIGHRES_IMU", "GPS_RAW_INT", "DISTANCE_SENSOR", "BATTERY_STATUS", 
 
 
 class PlantLike(Protocol):
-    """What the emulator needs from ``borea_sim.plant.Plant``."""
+    """What the emulator needs from ``borea_sim.plant.dynamics.Plant``."""
 
     dt_ns: int
 
@@ -63,7 +63,7 @@ class PlantLike(Protocol):
 
 
 class SensorSuiteLike(Protocol):
-    """What the emulator needs from ``borea_sim.sensors.SensorSuite``."""
+    """What the emulator needs from ``borea_sim.sensors.suite.SensorSuite``."""
 
     def sample(self, truth: Truth) -> list[SensorSample]: ...
 

@@ -79,9 +79,9 @@ def build_world(cfg: MavlinkConfig, seed: int | None, scenario_path: str | Path 
     ``scenario_path`` None means scenario-free (landed at O, heading 0, seed default 0).
     """
     try:
-        from borea_sim.plant import Plant
-        from borea_sim.scenario import load_scenario
-        from borea_sim.sensors import SensorSuite
+        from borea_sim.mission.scenario import load_scenario
+        from borea_sim.plant.dynamics import Plant
+        from borea_sim.sensors.suite import SensorSuite
         from borea_sim.simulation import load_sim_config
     except ImportError as exc:
         raise ValueError(f"plant/sensor models not available: {exc}") from None

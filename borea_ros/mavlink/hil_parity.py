@@ -118,7 +118,7 @@ def fly(mode: str, domain_id: int, out_dir: Path, scenario_path: Path | None = N
     """Fly the mission in ``mode`` (``"hw"`` or ``"sim"``); reference and truth samples (stamp, x, y, z)."""
     from borea_msgs_schema.topics import topic
     from borea_ros.middleware.base import make_backend
-    from borea_sim.scenario import load_scenario
+    from borea_sim.mission.scenario import load_scenario
 
     sc = load_scenario(scenario_path or config_dir() / MISSION)
     limit = f"{_WARMUP_S + sc.duration_s + 30.0:g}"  # the graph stops itself if we die

@@ -1,10 +1,11 @@
-"""control node: EMC control laws + dispatching (``borea_sim.control.Controller``).
+"""control node: EMC control laws + dispatching (``borea_sim.control.emc.Controller``).
 
 On ``/borea/nav/state`` and ``/borea/guidance/state`` of the same tick: ``control.update`` →
 ``/borea/control/emc_command`` (to navigation) then ``/borea/cmd/rotors`` (to the plant / ESCs).
 The simulated board arms itself (``armed = True``). ``/borea/failsafe`` (hardware mode, from the
 mavlink_bridge) overrides: CUT → zero rotor command; DESCEND → the reference of
-``borea_sim.failsafe.FailsafeDescent`` (hold the estimated horizontal position, descend, idle on touchdown).
+``borea_sim.guidance.failsafe.FailsafeDescent``
+(hold the estimated horizontal position, descend, idle on touchdown).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from borea_msgs_schema.idl.borea_msgs import Failsafe
 from borea_ros import convert
 from borea_ros.node import ERROR, OK, BoreaNode, run_node
 from borea_ros.params import NodeParams
-from borea_sim.failsafe import FailsafeDescent
+from borea_sim.guidance.failsafe import FailsafeDescent
 from borea_sim.simulation import build_control, load_sim_config
 
 

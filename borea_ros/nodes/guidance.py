@@ -1,4 +1,4 @@
-"""guidance node: reference generator (``borea_sim.guidance.Guidance``).
+"""guidance node: reference generator (``borea_sim.guidance.planner.Guidance``).
 
 Tick ``i``: apply the scenario setpoints due at its stamp, then ``guidance.update`` →
 ``/borea/guidance/state`` and ``/borea/guidance/reference``. A tick is served on its ``/borea/nav/state``,
@@ -20,8 +20,8 @@ from borea_msgs_schema.cdr import stamp_ns
 from borea_ros import convert
 from borea_ros.node import OK, WARN, BoreaNode, run_node
 from borea_ros.params import NodeParams
-from borea_sim.guidance import SetpointRejected
-from borea_sim.scenario import load_scenario
+from borea_sim.guidance.planner import SetpointRejected
+from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, s_to_ns
 from borea_sim.simulation import build_guidance, load_sim_config
 

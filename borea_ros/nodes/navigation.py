@@ -1,4 +1,4 @@
-"""navigation node: EMC state predictors + AHRS (``borea_sim.navigation.Navigation``).
+"""navigation node: EMC state predictors + AHRS (``borea_sim.navigation.fusion.Navigation``).
 
 Samples are ingested as they arrive. A control tick ``i`` is estimated when its ``/borea/sensors/sync``
 has arrived, every sample it counts has been received and (lockstep, ``i > 0``) the EmcCommand of tick

@@ -1,4 +1,4 @@
-"""plant_sim node: the nonlinear plant (``borea_sim.plant``); owns ``/clock``.
+"""plant_sim node: the nonlinear plant (``borea_sim.plant.dynamics``); owns ``/clock``.
 
 Lockstep (default): publish the truth after reset, then on each ``/borea/cmd/rotors`` of the current
 control tick apply ``normalized · v_max`` (if armed) for ``steps_per_control`` plant steps, then
@@ -27,7 +27,7 @@ import numpy as np
 from borea_ros import convert
 from borea_ros.node import ERROR, BoreaNode, run_node
 from borea_ros.params import PlantSimParams
-from borea_sim.scenario import Scenario, load_scenario
+from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.simulation import build_plant, load_sim_config
 
 

@@ -1,4 +1,4 @@
-"""sensors node: IMU, GNSS, ultrasound and magnetometer models (``borea_sim.sensors.SensorSuite``).
+"""sensors node: IMU, GNSS, ultrasound and magnetometer models (``borea_sim.sensors.suite.SensorSuite``).
 
 On each ``/borea/truth/batch`` (the truths of one control tick, internal): for every truth in step
 order ``SensorSuite.sample(truth)`` → one message per sample on ``/borea/imu``, ``/borea/gps/fix``
@@ -13,7 +13,7 @@ import sys
 from borea_ros import convert
 from borea_ros.node import BoreaNode, run_node
 from borea_ros.params import NodeParams
-from borea_sim.sensors import SensorSuite
+from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
 from borea_sim.simulation import load_sim_config
 

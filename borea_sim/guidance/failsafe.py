@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .signals import NS_PER_S, PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
+from borea_sim.signals import NS_PER_S, PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
 
 __all__ = ["DescentOnset", "FailsafeDescent", "descent_reference"]
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from .pole_placement import _check_eigenvalues, s_polynomial
-from .signals import GuidanceState, NavEstimate
+from borea_sim.pole_placement import _check_eigenvalues, s_polynomial
+from borea_sim.signals import GuidanceState, NavEstimate
 
 __all__ = ["HorizontalLaw"]
 

@@ -3,7 +3,7 @@
 Model: ``m_meas = Q( sat( S R_LBᵀ m_L + h + n ) )`` where
 
 * ``m_L``: the site's Earth field in ENU (tesla), from WMM (``config/site.yaml``,
-  :meth:`borea_sim.sensors.SiteParams.magnetic_field_L`);
+  :meth:`borea_sim.sensors.suite.SiteParams.magnetic_field_L`);
 * ``R_LBᵀ``: L → B rotation of the body-to-L quaternion;
 * ``S``: soft-iron matrix (symmetric, near identity), ``h``: hard-iron offset (tesla) — either
   configured, or drawn once per seed from the configured σ (residuals after a compass calibration);

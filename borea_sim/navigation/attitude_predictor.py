@@ -10,13 +10,14 @@ angle ``y_q`` and rate ``y_Ω`` every control step:
 
 (the input matrix of (25) as printed pairs ``m0`` with the gyro; the angle error is meant, which is what
 makes the error polynomial ``s³ + l0 s² + m0 s + m1``.) The angle measurement comes from the attitude
-filter (:mod:`borea_sim.ahrs`: gyro integration corrected by the accelerometer and, at its lower rate,
+filter (:mod:`borea_sim.navigation.ahrs`:
+gyro integration corrected by the accelerometer and, at its lower rate,
 the magnetometer); the rate measurement from the gyro through (14).
 """
 
 from __future__ import annotations
 
-from .pole_placement import AttitudePredictorGains
+from borea_sim.pole_placement import AttitudePredictorGains
 
 __all__ = ["AttitudePredictor"]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import ConfigError, load_dataclass, load_yaml, spec
+from borea_sim.config import ConfigError, load_dataclass, load_yaml, spec
 
 __all__ = ["Scenario", "Setpoint", "load_scenario"]
 

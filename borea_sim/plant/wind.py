@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import lfilter
 
-from .config import config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import config_dir, load_dataclass, load_yaml, spec
 
 __all__ = [
     "EnvironmentParams",

@@ -6,11 +6,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .figures import write_figures
-from .flight_log import COLUMNS, FlightLog
-from .gnc_params import TimingParams
-from .metrics import mission_metrics
-from .scenario import Scenario
+from borea_sim.gnc_params import TimingParams
+from borea_sim.mission.figures import write_figures
+from borea_sim.mission.flight_log import COLUMNS, FlightLog
+from borea_sim.mission.metrics import mission_metrics
+from borea_sim.mission.scenario import Scenario
 
 __all__ = ["write_outputs"]
 

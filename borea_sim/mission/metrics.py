@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .scenario import Scenario
+from borea_sim.mission.scenario import Scenario
 
 __all__ = ["error_stats", "mission_metrics"]
 

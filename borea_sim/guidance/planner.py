@@ -15,10 +15,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .gnc_params import GuidanceParams
-from .horizontal_guidance import PolynomialManoeuvre, choose_manoeuvre_time
-from .signals import PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
-from .vertical_guidance import MinimumTimeProfile, plan_minimum_time
+from borea_sim.gnc_params import GuidanceParams
+from borea_sim.guidance.horizontal import PolynomialManoeuvre, choose_manoeuvre_time
+from borea_sim.guidance.vertical import MinimumTimeProfile, plan_minimum_time
+from borea_sim.signals import PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
 
 __all__ = ["Guidance", "SetpointRejected", "validate_setpoint"]
 

@@ -25,10 +25,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import njit
+from borea_sim._jit import njit
 
 if TYPE_CHECKING:
-    from .vehicle import RotorModel
+    from borea_sim.plant.vehicle import RotorModel
 
 __all__ = [
     "dc_motor_steady_speed",

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .config import spec
-from .frames import matrix_to_quat
+from borea_sim.config import spec
+from borea_sim.frames import matrix_to_quat
 
 __all__ = ["Ahrs", "AhrsParams"]
 

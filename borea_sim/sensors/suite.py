@@ -13,7 +13,9 @@ changes another sensor's noise. ``ideal=True`` gives exact truth at the same rat
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,17 +24,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
-from borea_sim.gps import Gps, GpsParams
-from borea_sim.imu import Imu, ImuParams
-from borea_sim.magnetometer import Magnetometer, MagnetometerParams
+from borea_sim.sensors.gps import Gps, GpsParams
+from borea_sim.sensors.imu import Imu, ImuParams
+from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
+from borea_sim.sensors.ultrasound import Ultrasound, UltrasoundParams
 from borea_sim.signals import NS_PER_S, GpsSample, SensorSample, Truth
-from borea_sim.ultrasound import Ultrasound, UltrasoundParams
 
 __all__ = [
     "SensorCovariances",
     "SensorParams",
     "SensorSuite",
     "SiteParams",
+    "benchmark_sample",
     "load_sensors",
     "load_site",
 ]
@@ -223,3 +226,21 @@ class SensorSuite:
         if step % self._div_mag == 0:
             out.append(self.magnetometer.measure(truth))
         return out
+
+
+def benchmark_sample(params: SensorParams, site: SiteParams, dt_ns: int = 5_000_000, n_steps: int = 20000,
+                     repeats: int = 5) -> float:
+    """Best-of-``repeats`` CPU cost of :meth:`SensorSuite.sample` in µs, hovering at 1 m (``borea bench``)."""
+    truth = Truth(stamp_ns=0, position_L=np.array([0.0, 0.0, 1.0]), velocity_L=np.zeros(3),
+                  quat_LB=np.array([1.0, 0.0, 0.0, 0.0]), omega_B=np.zeros(3), rotor_speed=np.full(4, 400.0),
+                  rotor_thrust=np.full(4, 3.7), specific_force_B=np.array([0.0, 0.0, 9.81]),
+                  wind_L=np.zeros(3), on_ground=False)
+    truths = [dataclasses.replace(truth, stamp_ns=k * dt_ns) for k in range(n_steps)]
+    best = math.inf
+    for attempt in range(repeats):
+        suite = SensorSuite(params, site, dt_ns, seed=attempt)
+        t0 = time.process_time()
+        for tr in truths:
+            suite.sample(tr)
+        best = min(best, (time.process_time() - t0) / n_steps)
+    return best * 1e6

@@ -12,7 +12,7 @@ Model, per ENU axis ``i`` of the antenna position (the antenna is assumed at the
   ``σ √(2 ln 2) ≈ 1.1774 σ``), vertical ``σ_v = ratio × σ_h``.
 
 The fix is valid at ``t_v`` (the sample's ``stamp_ns``, the receiver's time of validity) and is
-handed over ``latency_s`` later by :class:`borea_sim.sensors.SensorSuite`. Output is WGS-84
+handed over ``latency_s`` later by :class:`borea_sim.sensors.suite.SensorSuite`. Output is WGS-84
 latitude/longitude/ellipsoidal height of the measured position about the home point.
 """
 
@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from borea_sim.config import spec
 from borea_sim.geodesy import Home, ecef_to_geodetic, local_tangent_plane
-from borea_sim.noise import gauss_markov_phi, gauss_markov_series
+from borea_sim.sensors.noise import gauss_markov_phi, gauss_markov_series
 from borea_sim.signals import GpsSample, Truth
 
 __all__ = ["CEP_PER_SIGMA", "Gps", "GpsErrorProcess", "GpsParams"]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from ._jit import njit
+from borea_sim._jit import njit
 
 __all__ = ["parasitic_drag", "rotor_drag", "rotor_drag_coefficient"]
 

@@ -15,7 +15,7 @@ Dynamics (paper eqs. 2–7, body axes B = FLU)::
     w_k' = -q w_k + q b V_k,  V_k in [0, V_max]
 
 with ``h_r = J_r sum_k sigma_k w_k v_k`` the rotor angular momentum (``sigma_k = -s_k``), ``d_k`` the
-rotor drag (:mod:`borea_sim.aerodynamics`) and the last Euler term the reaction torque of accelerating
+rotor drag (:mod:`borea_sim.plant.aerodynamics`) and the last Euler term the reaction torque of accelerating
 rotors (switchable, ``VehicleParams.rotor_reaction_torque``). Integration: fixed-step RK4, voltages and
 wind held over the step (zero-order hold), quaternion renormalised after each step.
 
@@ -36,13 +36,13 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._jit import njit
-from .aerodynamics import parasitic_drag, rotor_drag
-from .frames import quat_to_euler123
-from .rotor import speed_rate
-from .signals import NS_PER_S, Truth, s_to_ns
-from .vehicle import VehicleParams
-from .wind import EnvironmentParams, WindField
+from borea_sim._jit import njit
+from borea_sim.frames import quat_to_euler123
+from borea_sim.plant.aerodynamics import parasitic_drag, rotor_drag
+from borea_sim.plant.rotor import speed_rate
+from borea_sim.plant.vehicle import VehicleParams
+from borea_sim.plant.wind import EnvironmentParams, WindField
+from borea_sim.signals import NS_PER_S, Truth, s_to_ns
 
 __all__ = ["N_STATE", "Plant", "benchmark_step", "pack_params"]
 

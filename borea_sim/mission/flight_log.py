@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .frames import quat_to_euler123
-from .signals import GuidanceState, NavEstimate, RotorCommand, Truth
+from borea_sim.frames import quat_to_euler123
+from borea_sim.signals import GuidanceState, NavEstimate, RotorCommand, Truth
 
 __all__ = ["COLUMNS", "FlightLog", "read_log"]
 

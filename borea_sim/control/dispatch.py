@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .vehicle import VehicleParams
+from borea_sim.plant.vehicle import VehicleParams
 
 __all__ = ["Dispatcher"]
 

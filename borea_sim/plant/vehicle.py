@@ -2,8 +2,8 @@
 
 The YAML holds what a datasheet or the paper gives (mass, inertia, frame diameter, propeller C_T/C_P,
 motor KV/R, battery voltage ...). :func:`derive_vehicle` turns them into the SI coefficients the plant and
-the GNC use (:class:`RotorModel`), with the pure functions of :mod:`borea_sim.rotor` and
-:mod:`borea_sim.aerodynamics`. Layout (eq. 9): "+" configuration, rotor 1 at ``(+d/2, 0, 0)`` (front,
+the GNC use (:class:`RotorModel`), with the pure functions of :mod:`borea_sim.plant.rotor` and
+:mod:`borea_sim.plant.aerodynamics`. Layout (eq. 9): "+" configuration, rotor 1 at ``(+d/2, 0, 0)`` (front,
 +x body), 2 at ``(0, +d/2, 0)``, 3 at ``(-d/2, 0, 0)``, 4 at ``(0, -d/2, 0)``.
 """
 
@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from . import rotor as _rotor
-from .aerodynamics import rotor_drag_coefficient
-from .config import ConfigError, config_dir, load_dataclass, load_yaml, spec
-from .wind import EnvironmentParams, load_environment
+from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.plant import rotor as _rotor
+from borea_sim.plant.aerodynamics import rotor_drag_coefficient
+from borea_sim.plant.wind import EnvironmentParams, load_environment
 
 __all__ = [
     "AerodynamicsSpec",
@@ -179,7 +179,7 @@ class VehicleParams:
 
 
 def derive_rotor(spec_: VehicleSpec, environment: EnvironmentParams) -> RotorModel:
-    """Rotor coefficients from the primitives (formulas in :mod:`borea_sim.rotor`, ``docs/plant.md``).
+    """Rotor coefficients from the primitives (formulas in :mod:`borea_sim.plant.rotor`, ``docs/plant.md``).
 
     Raises
     ------

@@ -19,19 +19,19 @@ import math
 
 import numpy as np
 
-from .dispatch import Dispatcher
-from .feedback_linearisation import (
+from borea_sim.control.dispatch import Dispatcher
+from borea_sim.control.feedback_linearisation import (
     body_angular_acceleration,
     euler_accelerations,
     euler_rates,
     torque_from_acceleration,
 )
-from .frames import quat_to_euler123
-from .gnc_params import ControlParams
-from .horizontal_control import HorizontalLaw
-from .pole_placement import chain2_feedback
-from .signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
-from .vehicle import VehicleParams
+from borea_sim.control.horizontal import HorizontalLaw
+from borea_sim.frames import quat_to_euler123
+from borea_sim.gnc_params import ControlParams
+from borea_sim.plant.vehicle import VehicleParams
+from borea_sim.pole_placement import chain2_feedback
+from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 __all__ = ["Controller", "paper_axes", "thrust_envelope", "vertical_law"]
 
@@ -153,8 +153,9 @@ class Controller:
     def _rotor_command(self, stamp: int, f: list[float], armed: bool) -> RotorCommand:
         """Speeds for the thrusts ``f`` and the voltages that reach them in one step against the model.
 
-        Scalar form of :func:`~borea_sim.rotor.speed_for_thrust`, :func:`~borea_sim.rotor.voltage_for_speed`
-        and :func:`~borea_sim.rotor.propagate_speed` (same operations in the same order).
+        Scalar form of :func:`~borea_sim.plant.rotor.speed_for_thrust`,
+        :func:`~borea_sim.plant.rotor.voltage_for_speed` and :func:`~borea_sim.plant.rotor.propagate_speed`
+        (same operations in the same order).
         """
         rotor = self.vehicle.rotor
         c_f, b, v_max, decay = rotor.c_f, rotor.b_rad_per_s_per_V, rotor.v_max_V, self._decay

@@ -27,14 +27,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .ahrs import Ahrs, _floats3
-from .attitude_predictor import AttitudePredictor
-from .feedback_linearisation import euler_rates, tilt_from_euler, tilt_rate_from_body_rate
-from .geodesy import geodetic_to_enu
-from .gnc_params import NavigationParams, TimingParams
-from .pole_placement import attitude_predictor_gains, lifted_predictor_gains
-from .position_predictor import PositionPredictor
-from .signals import (
+from borea_sim.control.feedback_linearisation import euler_rates, tilt_from_euler, tilt_rate_from_body_rate
+from borea_sim.geodesy import geodetic_to_enu
+from borea_sim.gnc_params import NavigationParams, TimingParams
+from borea_sim.navigation.ahrs import Ahrs, _floats3
+from borea_sim.navigation.attitude_predictor import AttitudePredictor
+from borea_sim.navigation.position_predictor import PositionPredictor
+from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
+from borea_sim.signals import (
     EmcCommand,
     GpsSample,
     ImuSample,

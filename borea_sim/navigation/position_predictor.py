@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .pole_placement import PredictorGains
+from borea_sim.pole_placement import PredictorGains
 
 __all__ = ["PositionPredictor", "PredictorState"]
 

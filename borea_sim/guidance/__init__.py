@@ -1,0 +1,1 @@
+"""Guidance (paper §4): minimum-time vertical and polynomial horizontal reference generators (18)–(22)."""
