@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from borea_msgs_schema.graph import NODE_NAMES
 from borea_msgs_schema.idl import IDL_TYPES, idl_type_for
 from borea_msgs_schema.naming import check_ros_topic_name, dds_topic_name, dds_type_name
 
@@ -56,8 +57,9 @@ _RATE_PLANT_HZ = 200.0  # paper Table 2: time unit 5 ms (plant step, IMU, /clock
 _RATE_CONTROL_HZ = 50.0  # paper Table 2: control time unit T = 20 ms (navigation, guidance, control)
 _RATE_STATUS_HZ = 1.0  # diagnostic_updater's default period of 1 s
 
-PUBLISHERS = ("plant_sim", "sensors", "navigation", "guidance", "control", "mavlink_bridge", "recorder",
-              "user", "all")
+#: Who may publish: the graph's nodes (``borea_msgs_schema.graph``), the runner's recorder, an operator
+#: (CLI, any ROS tool) and "all" (every node).
+PUBLISHERS = (*NODE_NAMES, "recorder", "user", "all")
 
 
 @dataclass(frozen=True)

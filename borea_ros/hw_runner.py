@@ -21,15 +21,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from borea_msgs_schema.graph import BOARD_NODES
 from borea_ros.runner import GraphRun, RunOptions
 
-__all__ = ["ARM_TIMEOUT_S", "BOARD_NODES", "HW_NODE_NAMES", "HwOptions", "HwRun", "run_hw", "send_arm"]
+__all__ = ["ARM_TIMEOUT_S", "HwOptions", "HwRun", "run_hw", "send_arm"]
 
 _log = logging.getLogger(__name__)
-#: The hardware graph, in start order: the bridge first (it binds the MAVLink port).
-HW_NODE_NAMES = ("mavlink_bridge", "navigation", "guidance", "control")
-#: Nodes that play the flight board and answer /borea/cmd/arm.
-BOARD_NODES = ("mavlink_bridge", "plant_sim")
 #: How long ``borea arm`` waits (s): the bridge's worst case is ack_timeout_s x (1 + ack_retries) =
 #: 2 s (config/mavlink.yaml), plus DDS discovery of a fresh participant (~1 s) and margin.
 ARM_TIMEOUT_S = 5.0
@@ -52,7 +49,7 @@ class HwOptions:
 class HwRun(GraphRun):
     """One run of the hardware graph (see the module docstring)."""
 
-    node_names = HW_NODE_NAMES
+    graph = "hw"  # the bridge first (it binds the MAVLink port): its start="first" in the registry
 
     def __init__(self, hw: HwOptions) -> None:
         from borea_ros.mavlink.config import load_mavlink_config

@@ -33,16 +33,15 @@ from types import MappingProxyType
 from typing import Any
 
 from borea_ros.middleware.base import Backend, make_backend, validate_node_name
-from borea_sim.config import ConfigError, load_dataclass, load_yaml
+from borea_ros.params import NodeParams
 
-__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "GraphNode", "load_params_file", "main",
+__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "GraphNode", "SimNode", "main",
            "parse_args", "run_node"]
 
 #: diagnostic_msgs/DiagnosticStatus levels (OK, WARN, ERROR, STALE).
 DIAGNOSTIC_LEVELS = {"ok": 0, "warn": 1, "error": 2, "stale": 3}
 OK, WARN, ERROR = 0, 1, 2
 _LOG_FORMAT = "%(asctime)s [%(name)s] %(levelname)s: %(message)s"
-_WILDCARDS = ("/**", "**")
 
 
 class BoreaNode:
@@ -202,40 +201,18 @@ class BoreaNode:
 GraphNode = BoreaNode
 
 
-def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
-    """This node's parameters from a ROS 2 params file.
+class SimNode(BoreaNode):
+    """A graph node built on the simulator's configuration: ``self.cfg`` is
+    ``borea_sim.simulation.load_sim_config(params.config_path())`` (vehicle, sensors, site, GNC, timing)."""
 
-    The file is ``{node: {ros__parameters: {...}}}`` where ``node`` is the node name, ``/name``,
-    ``/namespace/name`` or the wildcard ``/**``; wildcard entries apply first, the node's own entry
-    overrides them key by key. A file without an entry for the node gives ``{}``.
+    params_type: type | None = NodeParams
+    hardware_id = "borea_sim"
 
-    Raises
-    ------
-    ConfigError
-        Missing/malformed file or a section that is not ``ros__parameters: {mapping}`` (one line).
-    """
-    data = load_yaml(path)
-    merged: dict[str, Any] = {}
-    own: dict[str, Any] = {}
-    for key, section in data.items():
-        if not isinstance(key, str):
-            raise ConfigError(f"{path}: node key {key!r} is not a string")
-        if not isinstance(section, Mapping) or set(section) != {"ros__parameters"}:
-            raise ConfigError(f"{path}: '{key}' must contain exactly 'ros__parameters:'")
-        params = section["ros__parameters"]
-        if params is None:
-            params = {}
-        if not isinstance(params, Mapping):
-            raise ConfigError(
-                f"{path}: '{key}.ros__parameters' must be a mapping, got {type(params).__name__}")
-        if key in _WILDCARDS:
-            merged.update(params)
-        elif key.rsplit("/", 1)[-1] == node_name:
-            own.update(params)
-    if not own and not merged:
-        logging.getLogger(__name__).warning("%s: no parameters for node '%s'", path, node_name)
-    merged.update(own)
-    return merged
+    def __init__(self, name: str, backend: Backend, params: NodeParams) -> None:
+        from borea_sim.simulation import load_sim_config
+
+        super().__init__(name, backend, params)
+        self.cfg = load_sim_config(params.config_path())
 
 
 def _split_ros_args(argv: list[str]) -> list[str]:
@@ -289,35 +266,21 @@ def parse_args(argv: Sequence[str] | None, default_name: str) -> argparse.Namesp
 
 
 def load_node_parameters(node_cls: type[BoreaNode], args: argparse.Namespace, default_name: str) -> Any:
-    """The node's parameters: params files (+ ``-p`` overrides), typed by ``node_cls.params_type``.
-
-    A typed node without ``--params`` reads its shipped file (``config/ros/<default_name>.yaml``).
+    """The node's parameters: ``--params`` files (default: its shipped ones) and ``-p`` overrides, typed by
+    ``node_cls.params_type`` (:func:`borea_ros.params.load_node_params`, the one params loader).
 
     Raises
     ------
     ConfigError
         Bad file, unknown key or bad value (one line).
     """
-    from borea_ros.params import parse_override
+    from borea_ros.params import load_node_params, parse_override
 
-    typed = node_cls.params_type
-    files = list(args.params or [])
-    values: dict[str, Any] = {}
-    if not files and typed is not None:
-        from borea_ros.params import params_file
-
-        values.update(load_params_file(params_file(default_name), default_name))
-    for f in files:
-        values.update(load_params_file(f, args.node_name))
-    for text in args.param:
-        k, v = parse_override(text)
-        values[k] = v
-    if typed is None:
-        return values
-    if "wait_for" in {f.name for f in dataclasses.fields(typed)} and values.get("wait_for") is None:
-        values["wait_for"] = []
-    where = f"{files[-1] if files else default_name}:{args.node_name}"
-    return load_dataclass(typed, values, where)
+    files = list(args.params or []) or None
+    if files is None and node_cls.params_type is None:  # an untyped node (tests, tools): only -p values
+        return dict(parse_override(text) for text in args.param)
+    return load_node_params(args.node_name, files, args.param, node_cls.params_type,
+                            shipped_as=default_name)
 
 
 def main(node_cls: type[BoreaNode], argv: Sequence[str] | None = None,

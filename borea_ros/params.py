@@ -7,6 +7,7 @@ syntax ``-p key:=value`` (value parsed as YAML). Unknown keys are rejected (:cla
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -15,10 +16,12 @@ import yaml
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
 
-__all__ = ["NODE_NAMES", "NodeParams", "PlantSimParams", "load_node_params", "params_file", "parse_override"]
+__all__ = ["COMMON_PARAMS_FILE", "NodeParams", "PlantSimParams", "load_node_params", "load_params_file",
+           "params_files", "parse_override"]
 
-#: The simulation graph, in start order (plant_sim last: it starts the clock once the others are ready).
-NODE_NAMES = ("sensors", "navigation", "guidance", "control", "plant_sim")
+#: Parameters every graph node shares, in the ROS wildcard section ``/**`` (read before the node's own file).
+COMMON_PARAMS_FILE = "ros/common.yaml"
+_WILDCARDS = ("/**", "**")
 
 
 @dataclass(frozen=True)
@@ -58,9 +61,12 @@ class PlantSimParams(NodeParams):
     recorder_max_lag_ticks: int = spec(ge=1)
 
 
-def params_file(node_name: str) -> Path:
-    """The shipped params-file of a node: ``config/ros/<node>.yaml``."""
-    return config_dir() / "ros" / f"{node_name}.yaml"
+def params_files(node_name: str) -> list[Path]:
+    """The shipped params-files of a node: ``config/ros/common.yaml``, then its own
+    (:attr:`borea_msgs_schema.graph.NodeSpec.params_file`). Raises ValueError for an unknown node."""
+    from borea_msgs_schema.graph import node_spec
+
+    return [config_dir() / COMMON_PARAMS_FILE, config_dir() / node_spec(node_name).params_file]
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -74,25 +80,62 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ConfigError(f"parameter override {text!r}: value is not valid YAML") from None
 
 
-def load_node_params(path: str | Path | None, node_name: str, overrides: list[str] | None = None,
-                     params_type: type[NodeParams] = NodeParams) -> Any:
-    """Read ``node_name``'s ``ros__parameters`` from ``path`` (or ``/**``), apply overrides, validate
-    as ``params_type`` (e.g. :class:`PlantSimParams`).
+def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
+    """This node's parameters from one ROS 2 params file.
+
+    The file is ``{node: {ros__parameters: {...}}}`` where ``node`` is the node name, ``/name``,
+    ``/namespace/name`` or the wildcard ``/**``; wildcard entries apply first, the node's own entry
+    overrides them key by key. A file without an entry for the node gives ``{}``.
 
     Raises
     ------
     ConfigError
-        Missing/malformed file, no section for the node, unknown key or bad value (one line).
+        Missing/malformed file or a section that is not ``ros__parameters: {mapping}`` (one line).
     """
-    p = Path(path) if path is not None else params_file(node_name)
-    data = load_yaml(p)
-    section = data.get(node_name, data.get("/**"))
-    if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
-        raise ConfigError(f"{p}: no '{node_name}: ros__parameters:' mapping")
-    values = dict(section["ros__parameters"])
+    data = load_yaml(path)
+    merged: dict[str, Any] = {}
+    own: dict[str, Any] = {}
+    for key, section in data.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"{path}: node key {key!r} is not a string")
+        if not isinstance(section, Mapping) or set(section) != {"ros__parameters"}:
+            raise ConfigError(f"{path}: '{key}' must contain exactly 'ros__parameters:'")
+        params = section["ros__parameters"]
+        if params is None:
+            params = {}
+        if not isinstance(params, Mapping):
+            raise ConfigError(
+                f"{path}: '{key}.ros__parameters' must be a mapping, got {type(params).__name__}")
+        if key in _WILDCARDS:
+            merged.update(params)
+        elif key.rsplit("/", 1)[-1] == node_name:
+            own.update(params)
+    merged.update(own)
+    return merged
+
+
+def load_node_params(node_name: str, files: list[str | Path] | None = None,
+                     overrides: list[str] | None = None, params_type: type | None = NodeParams, *,
+                     shipped_as: str | None = None) -> Any:
+    """``node_name``'s parameters: ``files`` in order (default: the shipped :func:`params_files` of
+    ``shipped_as`` or ``node_name``; later files win key by key), then ``-p`` ``overrides``, validated as
+    ``params_type`` (e.g. :class:`PlantSimParams`; None: the plain mapping). The one params loader of
+    the project: nodes, runners and tests all read params-files through it.
+
+    Raises
+    ------
+    ConfigError
+        Missing/malformed file, unknown key or bad value (one line).
+    """
+    paths = [Path(f) for f in files] if files else params_files(shipped_as or node_name)
+    values: dict[str, Any] = {}
+    for p in paths:
+        values.update(load_params_file(p, node_name))
+    if not values:
+        raise ConfigError(f"{', '.join(map(str, paths))}: no parameters for node '{node_name}'")
     for text in overrides or []:
         k, v = parse_override(text)
         values[k] = v
-    if values.get("wait_for") is None:
-        values["wait_for"] = []
-    return load_dataclass(params_type, values, f"{p}:{node_name}")
+    if params_type is None:
+        return values
+    return load_dataclass(params_type, values, f"{paths[-1]}:{node_name}")

@@ -27,16 +27,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from borea_msgs_schema.cdr import header
+from borea_msgs_schema.graph import LOCKSTEP_CHAIN, NODES, graph_nodes, node_spec
 from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from borea_msgs_schema.topics import TOPICS, TopicSpec
 from borea_ros import convert
 from borea_ros.middleware.base import make_backend, resolve_domain_id
-from borea_ros.params import NODE_NAMES, PlantSimParams, load_node_params, params_file
+from borea_ros.params import PlantSimParams, load_node_params, params_files
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.simulation import load_sim_config
 
-__all__ = ["LOCKSTEP_CHAIN", "GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run_graph"]
+__all__ = ["GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run_graph"]
 
 _log = logging.getLogger(__name__)
 RECORDER = "recorder"
@@ -52,7 +53,6 @@ STARTUP_TIMEOUT_S = 60.0
 #: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.
 DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
-_GRAPH_PUBLISHERS = set(NODE_NAMES)
 _PR_SET_PDEATHSIG = 1
 
 
@@ -77,26 +77,26 @@ def _pdeathsig() -> None:  # runs in the child between fork and exec
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-#: The lockstep critical path, in order (guidance runs beside it: ``borea_ros.nodes.guidance``).
-LOCKSTEP_CHAIN = ("plant_sim", "sensors", "navigation", "control")
-
-
 def lockstep_cpu_layout(cpus: Iterable[int]) -> dict[str, int]:
     """The CPU each node is pinned to in lockstep: neighbours on the chain on different CPUs.
 
     Each node of :data:`LOCKSTEP_CHAIN` wakes the next with its critical write and then still writes its
     viewer topics; on another CPU the next node starts at once instead of waiting, and every node keeps
     its caches warm on one CPU. The chain is a cycle (control wakes the plant): with fewer CPUs than
-    chain nodes it alternates over two. Guidance runs while the sensors do: on a CPU left over, else on
-    navigation's (it is done before navigation starts). With one CPU, nothing is pinned (empty layout).
+    chain nodes it alternates over two. A node off the chain with ``pin_beside`` (guidance: it runs while
+    the sensors do, and is done before navigation starts) gets a CPU left over, else its partner's. The
+    chain and the partners are the registry's (``borea_msgs_schema.graph``). With one CPU, nothing is
+    pinned (empty layout).
     """
     cpus = sorted(cpus)
     if len(cpus) < 2:
         return {}
     used = len(LOCKSTEP_CHAIN) if len(cpus) >= len(LOCKSTEP_CHAIN) else 2
     layout = {name: cpus[k % used] for k, name in enumerate(LOCKSTEP_CHAIN)}
-    spare = cpus[used:]
-    layout["guidance"] = spare[0] if spare else layout["navigation"]
+    spare = iter(cpus[used:])
+    for n in NODES:
+        if n.lockstep_stage is None and n.pin_beside in layout:
+            layout[n.name] = next(spare, layout[n.pin_beside])
     return layout
 
 
@@ -124,8 +124,9 @@ def _lockstep_child(cpu: int | None) -> Callable[[], None]:
 
 def node_command(name: str, domain_id: int, overrides: list[str]) -> list[str]:
     """The command line of one node process (its node name is on it, visible in ``ps``)."""
-    cmd = [sys.executable, "-m", f"borea_ros.nodes.{name}", "--node-name", name,
-           "--params", str(params_file(name)), "--domain-id", str(domain_id)]
+    cmd = [sys.executable, "-m", node_spec(name).module, "--node-name", name, "--domain-id", str(domain_id)]
+    for f in params_files(name):
+        cmd += ["--params", str(f)]
     for o in overrides:
         cmd += ["-p", o]
     return cmd
@@ -183,11 +184,15 @@ class _Bag:
 class GraphRun:
     """One run of the simulation graph (see the module docstring)."""
 
-    #: The node processes, in start order (``borea_ros.hw_runner.HwRun`` starts the hardware graph).
-    node_names: tuple[str, ...] = NODE_NAMES
+    #: The graph of the registry it runs (``borea_ros.hw_runner.HwRun`` runs ``"hw"``).
+    graph = "sim"
 
     def __init__(self, opts: RunOptions) -> None:
         self.opts = opts
+        nodes = graph_nodes(self.graph)
+        self.node_names = tuple(n.name for n in nodes)  # start order
+        #: The node that starts the clock (lockstep flow control talks to it); None in hardware mode.
+        self.clock_node = next((n.name for n in nodes if n.start == "last"), None)
         self.cfg = load_sim_config(opts.config_dir)
         self.scenario = load_scenario(opts.scenario) if opts.scenario else None
         sc = self.scenario
@@ -215,8 +220,8 @@ class GraphRun:
         # reported on /borea/recorder/progress, and the report period (4 reports per allowed lag)
         self.progress_pub = None
         self.progress_tick = -1
-        if not opts.realtime and "plant_sim" in self.node_names:
-            lag = load_node_params(None, "plant_sim", opts.extra_params.get("plant_sim", []),
+        if not opts.realtime and self.clock_node is not None:
+            lag = load_node_params(self.clock_node, None, opts.extra_params.get(self.clock_node, []),
                                    PlantSimParams).recorder_max_lag_ticks
             self.progress_every = max(1, lag // 4)
 
@@ -297,8 +302,8 @@ class GraphRun:
             out.append(f"scenario:={Path(o.scenario).resolve()}")
         if o.config_dir:
             out.append(f"config_dir:={Path(o.config_dir).resolve()}")
-        if name == "plant_sim":
-            others = [n for n in NODE_NAMES if n != "plant_sim"] + [RECORDER]
+        if node_spec(name).start == "last":  # it starts the clock: once every other node is ready
+            others = [n for n in self.node_names if n != name] + [RECORDER]
             out.append("wait_for:=[" + ",".join(others) + "]")
         return out + o.extra_params.get(name, [])
 
@@ -359,7 +364,7 @@ class GraphRun:
         specs = list(TOPICS.values())
         backend = self.backend = make_backend("borea_runner", self.domain)
         self.status_pub = backend.create_publisher(TOPICS["/borea/status"])
-        if not o.realtime and "plant_sim" in self.node_names:
+        if not o.realtime and self.clock_node is not None:
             self.progress_pub = backend.create_publisher(TOPICS["/borea/recorder/progress"])
         if o.record_bag and o.out_dir is not None:
             bag_path = Path(o.out_dir) / "bag"
@@ -369,7 +374,7 @@ class GraphRun:
         subs = []
         for spec in specs:
             sub = backend.create_raw_subscription(spec, lambda d, t, s=spec: self._on_raw(s, d, t))
-            if not _GRAPH_PUBLISHERS.isdisjoint(spec.publishers):
+            if not set(self.node_names).isdisjoint(spec.publishers):  # a writer of this graph
                 subs.append(sub)
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         display = _Display(o.show)

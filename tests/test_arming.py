@@ -7,7 +7,7 @@ import math
 import pytest
 
 from borea_ros.mavlink.bridge_params import BridgeParams
-from borea_ros.node import load_params_file
+from borea_ros.params import load_node_params
 from borea_sim.config import ConfigError, load_dataclass
 from borea_sim.guidance.failsafe import DescentOnset, FailsafeDescent, descent_reference
 from borea_sim.signals import PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, NavEstimate
@@ -49,7 +49,7 @@ def test_failsafe_descent_latches_onset_and_touchdown():
 
 
 def test_bridge_params_file_loads_and_rejects_unknown_keys(tmp_path):
-    values = load_params_file("config/ros/mavlink_bridge.yaml", "mavlink_bridge")
+    values = load_node_params("mavlink_bridge", params_type=None)  # config/ros/common.yaml + its own file
     p = load_dataclass(BridgeParams, values, "x")
     assert p.realtime and p.poll_period_s == 0.02 and p.mavlink_url.startswith("udpin:")
     with pytest.raises(ConfigError, match="unknown"):

@@ -7,13 +7,14 @@ from dataclasses import replace
 
 from test_nav_node_realtime import FakeBackend
 
+from borea_msgs_schema.graph import LOCKSTEP_CHAIN
 from borea_msgs_schema.topics import TOPICS
 from borea_ros import convert
 from borea_ros.graph_bench import lost_messages
 from borea_ros.nodes.guidance import GuidanceNode
 from borea_ros.nodes.plant_sim import PlantSimNode
 from borea_ros.params import PlantSimParams, load_node_params
-from borea_ros.runner import LOCKSTEP_CHAIN, lockstep_cpu_layout
+from borea_ros.runner import lockstep_cpu_layout
 from borea_sim.config import config_dir
 from borea_sim.gnc_params import load_gnc
 from borea_sim.mission.scenario import load_scenario
@@ -26,7 +27,7 @@ PAPER = str(config_dir() / "scenarios" / "paper.yaml")
 
 
 def _plant(lag: int, recorder: bool = True) -> tuple[PlantSimNode, FakeBackend]:
-    params = replace(load_node_params(None, "plant_sim", params_type=PlantSimParams), recorder=recorder,
+    params = replace(load_node_params("plant_sim", params_type=PlantSimParams), recorder=recorder,
                      realtime=False, wait_for=(), recorder_max_lag_ticks=lag, scenario=PAPER)
     be = FakeBackend()
     node = PlantSimNode("plant_sim", be, params)
@@ -68,7 +69,7 @@ def test_no_flow_control_without_a_recorder():
 def test_recorder_lag_bound_fits_every_writer_history():
     """A reliable keep-last writer drops its oldest unacknowledged sample once ``depth`` are waiting: the
     recorder's allowed lag plus its report period must stay below every lockstep topic's depth in ticks."""
-    lag = load_node_params(None, "plant_sim", params_type=PlantSimParams).recorder_max_lag_ticks
+    lag = load_node_params("plant_sim", params_type=PlantSimParams).recorder_max_lag_ticks
     worst_ticks = lag + max(1, lag // 4) + 1
     control_hz = 1e9 / DT
     for spec in TOPICS.values():
@@ -105,7 +106,7 @@ def _nav(stamp: int, z: float) -> NavEstimate:
 def test_guidance_node_serves_ticks_on_the_clock_in_order():
     """Lockstep: a tick that does not read the estimate is published on its /clock; the outputs equal a
     plain ``Guidance`` fed every estimate, whatever the arrival order."""
-    params = replace(load_node_params(None, "guidance"), realtime=False, scenario=PAPER)
+    params = replace(load_node_params("guidance"), realtime=False, scenario=PAPER)
     be = FakeBackend()
     GuidanceNode("guidance", be, params)
     ref = build_guidance(load_sim_config(None))

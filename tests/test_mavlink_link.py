@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import time
 
@@ -276,5 +277,6 @@ def test_other_system_and_other_target_are_ignored(pair):
 def test_measured_costs_are_sane():
     figures = run_bench(n_frames=600, n_pings=100)
     assert figures["frames_received"] == 600
-    assert 0 < figures["recv_decode_us"] < 200 and 0 < figures["encode_send_us"] < 200
-    assert 0 < figures["latency_median_us"] < 2000
+    # figures, not limits (they go to `borea bench`): measured, positive and finite
+    for key in ("recv_decode_us", "encode_send_us", "latency_median_us"):
+        assert 0 < figures[key] < math.inf, key

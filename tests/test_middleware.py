@@ -39,7 +39,8 @@ from borea_ros.middleware.rclpy_backend import (
     ros_to_idl,
 )
 from borea_ros.middleware.topic_tools import discover_topics, echo, format_message, list_topics
-from borea_ros.node import BoreaNode, load_params_file, main
+from borea_ros.node import BoreaNode, main
+from borea_ros.params import load_node_params, load_params_file
 from borea_sim.config import ConfigError
 
 REPO = Path(__file__).resolve().parent.parent
@@ -434,7 +435,7 @@ def test_echo(capsys):
 
 
 # --- node base and main -------------------------------------------------------------------------------
-def test_params_file(tmp_path, caplog):
+def test_params_file(tmp_path):
     p = tmp_path / "p.yaml"
     p.write_text(textwrap.dedent("""\
         /**:
@@ -452,7 +453,8 @@ def test_params_file(tmp_path, caplog):
     only_other = tmp_path / "o.yaml"
     only_other.write_text("control:\n  ros__parameters: {a: 1}\n")
     assert load_params_file(only_other, "sensors") == {}
-    assert "no parameters for node 'sensors'" in caplog.text
+    with pytest.raises(ConfigError, match="no parameters for node 'sensors'"):
+        load_node_params("sensors", [only_other])
     bad = {
         "navigation: [1, 2\n": "malformed YAML",
         "navigation:\n  params: {a: 1}\n": "must contain exactly 'ros__parameters:'",
@@ -739,19 +741,24 @@ def test_ros_args_and_typed_params(tmp_path):
     """`ros2 run`/launch argument form; later params files win; typed NodeParams; -p overrides."""
     from borea_ros.node import load_node_parameters, parse_args
     from borea_ros.nodes.guidance import GuidanceNode
-    from borea_ros.params import params_file
+    from borea_ros.params import params_files
 
     launch = tmp_path / "launch_params.yaml"
     launch.write_text("/**:\n  ros__parameters: {seed: 7, scenario: ''}\n")
-    argv = ["--ros-args", "-r", "__node:=guidance2", "--params-file", str(params_file("guidance")),
+    shipped = [x for f in params_files("guidance") for x in ("--params-file", str(f))]
+    argv = ["--ros-args", "-r", "__node:=guidance2", *shipped,
             "--params-file", str(launch), "-p", "duration_s:=3.5", "--log-level", "WARN"]
     args = parse_args(argv, "guidance")
-    assert args.node_name == "guidance2" and args.log_level == "warning" and len(args.params) == 2
-    # the shipped file has no 'guidance2' section: only the launch wildcard and -p apply to that name
-    with pytest.raises(ConfigError, match="guidance2"):
-        load_node_parameters(GuidanceNode, args, "guidance")
-    args = parse_args(["--ros-args", "--params-file", str(params_file("guidance")), "--params-file",
-                       str(launch), "-p", "duration_s:=3.5"], "guidance")
+    assert args.node_name == "guidance2" and args.log_level == "warning" and len(args.params) == 3
+    # a remapped name gets the wildcard sections (common.yaml's, then the launch file's) and -p
+    p = load_node_parameters(GuidanceNode, args, "guidance")
+    assert (p.seed, p.duration_s, p.realtime, p.wait_for) == (7, 3.5, False, ())
+    own_file = str(params_files("guidance")[1])
+    only_own = parse_args(["--node-name", "guidance2", "--params", own_file], "guidance")
+    with pytest.raises(ConfigError, match="guidance2"):  # its own file has no section for that name
+        load_node_parameters(GuidanceNode, only_own, "guidance")
+    args = parse_args(["--ros-args", *shipped, "--params-file", str(launch), "-p", "duration_s:=3.5"],
+                      "guidance")
     p = load_node_parameters(GuidanceNode, args, "guidance")
     assert (p.seed, p.duration_s, p.realtime, p.wait_for) == (7, 3.5, False, ())
     with pytest.raises(ConfigError, match="no_such_key"):

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import logging
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import FakeBackend
 
 from borea_ros import convert
 from borea_ros.nodes.navigation import NavigationNode
@@ -19,56 +19,9 @@ IMU_DT = 5_000_000       # IMU period (config/sensors.yaml imu.rate_hz)
 T0 = 1_800_000_000 * 10**9  # a wall-clock-like stamp, on the control grid
 
 
-class _Endpoint:
-    matched_count = 1
-
-    def __init__(self, log: list | None = None) -> None:
-        self.log = log
-
-    def publish(self, msg) -> None:
-        if self.log is not None:
-            self.log.append(msg)
-
-    def publish_cdr(self, data: bytes) -> None:
-        if self.log is not None:
-            self.log.append(data)
-
-    def cancel(self) -> None:
-        pass
-
-
-class FakeBackend:
-    """Just enough of a middleware backend to drive one node by hand."""
-
-    logger = logging.getLogger("test_nav_node")
-
-    def __init__(self) -> None:
-        self.raw: dict[str, object] = {}
-        self.out: dict[str, list] = {}
-
-    def create_publisher(self, spec):
-        return _Endpoint(self.out.setdefault(spec.name, []))
-
-    def create_subscription(self, spec, callback):
-        return _Endpoint()
-
-    def create_raw_subscription(self, spec, callback):
-        self.raw[spec.name] = callback
-        return _Endpoint()
-
-    def create_timer(self, period_s, callback):
-        return _Endpoint()
-
-    def now_ns(self) -> int:
-        return T0
-
-    def deliver(self, name: str, data: bytes) -> None:
-        self.raw[name](data, 0)
-
-
 def make_node(realtime: bool, home: str = "site") -> tuple[NavigationNode, FakeBackend]:
-    params = replace(load_node_params(None, "navigation"), realtime=realtime, home=home)
-    be = FakeBackend()
+    params = replace(load_node_params("navigation"), realtime=realtime, home=home)
+    be = FakeBackend(T0)
     return NavigationNode("navigation", be, params), be
 
 
@@ -138,4 +91,4 @@ def test_home_from_the_first_good_fix(home):
 
 def test_home_parameter_is_checked():
     with pytest.raises(ConfigError, match="home"):
-        load_node_params(None, "navigation", ["home:=launch_pad"])
+        load_node_params("navigation", None, ["home:=launch_pad"])

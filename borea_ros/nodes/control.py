@@ -14,19 +14,15 @@ import sys
 
 from borea_msgs_schema.idl.borea_msgs import Failsafe
 from borea_ros import convert
-from borea_ros.node import ERROR, OK, BoreaNode, run_node
-from borea_ros.params import NodeParams
+from borea_ros.node import ERROR, OK, SimNode, run_node
 from borea_sim.guidance.failsafe import FailsafeDescent
-from borea_sim.simulation import build_control, load_sim_config
+from borea_sim.simulation import build_control
 
 
-class ControlNode(BoreaNode):
-    params_type = NodeParams
-    hardware_id = "borea_sim"
-
+class ControlNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
-        cfg = load_sim_config(params.config_path())
+        cfg = self.cfg
         self.control = build_control(cfg)
         c = cfg.gnc.control
         self.failsafe = Failsafe.MODE_NONE

@@ -18,21 +18,17 @@ import sys
 
 from borea_msgs_schema.cdr import stamp_ns
 from borea_ros import convert
-from borea_ros.node import OK, WARN, BoreaNode, run_node
-from borea_ros.params import NodeParams
+from borea_ros.node import OK, WARN, SimNode, run_node
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, s_to_ns
-from borea_sim.simulation import build_guidance, load_sim_config
+from borea_sim.simulation import build_guidance
 
 
-class GuidanceNode(BoreaNode):
-    params_type = NodeParams
-    hardware_id = "borea_sim"
-
+class GuidanceNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
-        cfg = load_sim_config(params.config_path())
+        cfg = self.cfg
         self.guidance = build_guidance(cfg)
         scenario = load_scenario(params.scenario) if params.scenario else None
         points = () if scenario is None else scenario.setpoints

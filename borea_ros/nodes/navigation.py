@@ -23,22 +23,18 @@ import sys
 from collections import deque
 
 from borea_ros import convert
-from borea_ros.node import BoreaNode, run_node
-from borea_ros.params import NodeParams
-from borea_sim.simulation import build_navigation, load_sim_config
+from borea_ros.node import SimNode, run_node
+from borea_sim.simulation import build_navigation
 
 #: Realtime, IMU silent: how many newer ticks may be queued before a tick stops waiting for its samples
 #: (one tick of DDS/scheduling slack; see the module docstring).
 _STALE_TICKS = 2
 
 
-class NavigationNode(BoreaNode):
-    params_type = NodeParams
-    hardware_id = "borea_sim"
-
+class NavigationNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
-        cfg = load_sim_config(params.config_path())
+        cfg = self.cfg
         self.nav = build_navigation(cfg)
         self.dt_ns = cfg.gnc.timing.control_dt_ns
         self.received = {"imu": 0, "gps": 0, "range": 0, "mag": 0}

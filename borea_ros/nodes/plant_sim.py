@@ -25,19 +25,18 @@ import sys
 import numpy as np
 
 from borea_ros import convert
-from borea_ros.node import ERROR, BoreaNode, run_node
+from borea_ros.node import ERROR, SimNode, run_node
 from borea_ros.params import PlantSimParams
 from borea_sim.mission.scenario import Scenario, load_scenario
-from borea_sim.simulation import build_plant, load_sim_config
+from borea_sim.simulation import build_plant
 
 
-class PlantSimNode(BoreaNode):
+class PlantSimNode(SimNode):
     params_type = PlantSimParams
-    hardware_id = "borea_sim"
 
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
-        cfg = load_sim_config(params.config_path())
+        cfg = self.cfg
         scenario = (load_scenario(params.scenario) if params.scenario
                     else Scenario("none", "", 1.0, params.seed))
         self.timing = cfg.gnc.timing

@@ -11,20 +11,15 @@ from __future__ import annotations
 import sys
 
 from borea_ros import convert
-from borea_ros.node import BoreaNode, run_node
-from borea_ros.params import NodeParams
+from borea_ros.node import SimNode, run_node
 from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
-from borea_sim.simulation import load_sim_config
 
 
-class SensorsNode(BoreaNode):
-    params_type = NodeParams
-    hardware_id = "borea_sim"
-
+class SensorsNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
-        cfg = load_sim_config(params.config_path())
+        cfg = self.cfg
         self.timing = cfg.gnc.timing
         self.suite = SensorSuite(cfg.sensors, cfg.site, self.timing.plant_dt_ns, params.seed,
                                  ideal=params.ideal_sensors)

@@ -17,7 +17,9 @@ Cols = Mapping[str, NDArray[np.float64]]
 
 
 def error_stats(err: NDArray[np.float64]) -> dict[str, list[float]]:
-    """Per-axis RMS and max-abs of an ``(n, 3)`` error array."""
+    """Per-axis RMS and max-abs of an ``(n, 3)`` error array (NaN where it has no rows: e.g. no flight)."""
+    if len(err) == 0:
+        return {"rms": [math.nan] * err.shape[1], "max": [math.nan] * err.shape[1]}
     return {"rms": [float(v) for v in np.sqrt(np.mean(err ** 2, axis=0))],
             "max": [float(v) for v in np.max(np.abs(err), axis=0)]}
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -35,8 +36,20 @@ def write_outputs(out_dir: str | Path, log: FlightLog, scenario: Scenario, *, se
     summary.update(mission_metrics(cols, scenario))
     if extra:
         summary.update(extra)
-    (d / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    (d / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n",
+                                    encoding="utf-8")
     if figures:
         write_figures(cols, d)
     return summary
 
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float as ``None`` (strict JSON: jq and browsers reject NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value

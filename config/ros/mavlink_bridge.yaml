@@ -1,19 +1,10 @@
-# ROS 2 params-file of the mavlink_bridge node (borea_ros/nodes/mavlink_bridge.py). The first block is the
-# common graph-node parameters (borea_ros/params.py NodeParams); the second the bridge's own
-# (borea_ros/mavlink/bridge_params.py BridgeParams). `borea run hw` overrides mavlink_url, signing_key,
-# config_dir with -p key:=value. The MAVLink contract's numbers (ids, timeouts, streams) are config/mavlink.yaml.
+# ROS 2 params-file of the mavlink_bridge node (borea_ros/nodes/mavlink_bridge.py): only what differs from
+# config/ros/common.yaml, which is read first (fields: borea_ros/mavlink/bridge_params.py BridgeParams).
+# `borea run hw` overrides mavlink_url, signing_key, config_dir with -p key:=value. The MAVLink contract's
+# numbers (ids, timeouts, streams) are config/mavlink.yaml.
 mavlink_bridge:
   ros__parameters:
-    config_dir: ""          # "" = the repository's config/ (gnc.yaml: control rate, failsafe mode)
-    scenario: ""            # unused by the bridge (the vehicle flies no scenario; setpoints come live)
-    seed: 1                 # unused by the bridge
-    duration_s: 0.0         # 0 = run until stopped
-    ideal_sensors: false    # unused by the bridge
     realtime: true          # hardware is wall-clock by nature
-    recorder: false         # true when `borea run hw` records: its reader must be matched before ready
-    status_period_s: 0.5    # /borea/status period; 2x diagnostic_updater's 1 s default for a livelier CLI
-    ready_poll_s: 0.02      # discovery check period (one control step, 20 ms)
-    wait_for: []
     # --- bridge (borea_ros/mavlink/bridge_params.py BridgeParams) ---
     mavlink_url: "udpin:127.0.0.1:14550"   # pymavlink-style URL; 14550 = the conventional MAVLink GCS/companion UDP port
     signing_key: ""         # path of the 32-byte MAVLink 2 signing key file; "" = unsigned link

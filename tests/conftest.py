@@ -1,0 +1,86 @@
+"""Shared test fakes: a middleware backend that records what a node creates and lets a test drive it."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+
+class FakeEndpoint:
+    """Publisher / subscription / timer stand-in: always matched, keeps what is published."""
+
+    matched_count = 1
+
+    def __init__(self, log: list | None = None) -> None:
+        self.log = log
+
+    def publish(self, msg: Any) -> None:
+        if self.log is not None:
+            self.log.append(msg)
+
+    def publish_cdr(self, data: bytes) -> None:
+        if self.log is not None:
+            self.log.append(data)
+
+    def flush(self) -> None:
+        pass
+
+    def cancel(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class FakeBackend:
+    """Just enough of a :class:`borea_ros.middleware.base.Backend` to build a node and drive it by hand.
+
+    ``out[topic]`` holds what the node published there; ``subscribed`` the topics it subscribed to;
+    :meth:`deliver` hands CDR bytes to a raw subscription, :meth:`deliver_msg` a message to a typed one.
+    """
+
+    logger = logging.getLogger("fake_backend")
+    is_shutdown = True  # a node's own threads see a stopped backend and return at once
+
+    def __init__(self, now_ns: int = 0) -> None:
+        self.raw: dict[str, Callable[[bytes, int], None]] = {}
+        self.typed: dict[str, Callable[[Any], None]] = {}
+        self.out: dict[str, list] = {}
+        self.subscribed: set[str] = set()
+        self._now_ns = now_ns
+
+    def create_publisher(self, spec, batch: bool = False) -> FakeEndpoint:
+        return FakeEndpoint(self.out.setdefault(spec.name, []))
+
+    def create_subscription(self, spec, callback) -> FakeEndpoint:
+        self.subscribed.add(spec.name)
+        self.typed[spec.name] = callback
+        return FakeEndpoint()
+
+    def create_raw_subscription(self, spec, callback) -> FakeEndpoint:
+        self.subscribed.add(spec.name)
+        self.raw[spec.name] = callback
+        return FakeEndpoint()
+
+    def create_timer(self, period_s, callback) -> FakeEndpoint:
+        return FakeEndpoint()
+
+    def now_ns(self) -> int:
+        return self._now_ns
+
+    def shutdown(self) -> None:
+        pass
+
+    def deliver(self, name: str, data: bytes) -> None:
+        self.raw[name](data, 0)
+
+    def deliver_msg(self, name: str, msg: Any) -> None:
+        self.typed[name](msg)
+
+
+@pytest.fixture
+def fake_backend() -> FakeBackend:
+    return FakeBackend()
