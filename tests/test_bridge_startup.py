@@ -69,7 +69,7 @@ class FakeBackend:
 
 
 def bridge(url: str) -> tuple[MavlinkBridgeNode, FakeBackend]:
-    params = replace(load_node_params(None, "mavlink_bridge", params_type=MavlinkBridgeNode.params_type),
+    params = replace(load_node_params("mavlink_bridge", params_type=MavlinkBridgeNode.params_type),
                      mavlink_url=url)
     be = FakeBackend()
     return MavlinkBridgeNode("mavlink_bridge", be, params), be

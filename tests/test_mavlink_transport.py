@@ -30,7 +30,7 @@ def test_serial_default_is_921600_and_udp_default_port_is_14540():
     from borea_ros.mavlink.bridge_params import BridgeParams
     from borea_ros.params import load_node_params
 
-    bridge = load_node_params(None, "mavlink_bridge", params_type=BridgeParams)
+    bridge = load_node_params("mavlink_bridge", params_type=BridgeParams)
     assert bridge.mavlink_url.endswith(":14540")
     readme = (Path(__file__).parents[1] / "README.md").read_text()
     assert "14550" not in readme.replace("QGroundControl's 14550", "") and ":14540" in readme
