@@ -31,9 +31,10 @@ link:
   max_datagram_bytes: 4096      # larger UDP datagrams are dropped unparsed: MAVProxy sends one frame per
                                 # datagram and mavlink-router packs frames up to the 1500 B Ethernet MTU
   max_frames_per_datagram: 128  # 1500 B MTU / 13 B (smallest MAVLink 2 frame) = 115, rounded up
-  max_input_age_s: 0.05         # a UDP datagram that waited longer in the kernel is dropped unparsed (load
-                                # shedding, `stale_input`): 10 IMU samples, 2.5 control periods (Table 2) old;
-                                # under overload latency stays bounded instead of growing with the backlog
+  max_input_age_s: 0.2          # a UDP datagram that waited longer in the kernel is dropped unparsed (load
+                                # shedding, `stale_input`): twice the IMU stale timeout, 10 control periods
+                                # (Table 2) old, useless for control; a shorter stall (a busy CPU) loses
+                                # nothing, a flood the bridge cannot keep up with costs bounded latency
   serial_default_baud: 921600   # when the URL has no ",BAUD": a 200 Hz HIGHRES_IMU (75 B frames, 10 bits
                                 # a byte on the wire) alone needs 150 kbit/s, more than 115200 carries;
                                 # 921600 is PX4's TELEM/companion default (MAV_x_RATE, ser_baud) and FTDI-safe

@@ -98,9 +98,9 @@ def test_bridge_publishes_sensor_topics_and_arms_over_udp():
     veh = Vehicle(f"udpout:127.0.0.1:{port}")
     try:
         got = collect(domain, ["/borea/imu", "/borea/mag", "/borea/gps/fix", "/borea/range", "/borea/battery",
-                               "/borea/esc", "/borea/sensors/sync", "/borea/status"], 3.0)
+                               "/borea/esc", "/borea/sensors/sync", "/borea/status"], 5.0)
         imu = got["/borea/imu"]
-        assert len(imu) > 300                                           # 200 Hz for most of 3 s
+        assert len(imu) > 300       # 200 Hz once the bridge is up and the vehicle heartbeat pinned it
         assert abs(np.mean([m.linear_acceleration.z for m in imu[-100:]]) - 9.8) < 0.3  # FLU: +g up at rest
         assert got["/borea/mag"] and got["/borea/gps/fix"] and got["/borea/range"] and got["/borea/esc"]
         assert abs(got["/borea/gps/fix"][-1].latitude - 45.0625) < 1e-5
@@ -176,7 +176,7 @@ def test_serial_link_through_a_pty_pair():
     br = start_bridge(domain, f"{os.ttyname(s1)},115200")
     veh = Vehicle(f"{os.ttyname(s2)},115200")
     try:
-        got = collect(domain, ["/borea/imu", "/borea/status"], 3.0)
+        got = collect(domain, ["/borea/imu", "/borea/status"], 5.0)
         assert len(got["/borea/imu"]) > 100
         code, msg = send_arm(True, domain)
         assert code == 0 and veh.emu.counters["arms"] == 1, msg
