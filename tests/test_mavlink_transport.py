@@ -119,3 +119,22 @@ def test_tlog_records_accepted_and_rejected_frames_and_pymavlink_reads_it(tmp_pa
     assert [s[:3] for s in seen] == [("HEARTBEAT", 1, 1), ("HEARTBEAT", 7, 1), ("HIGHRES_IMU", 1, 1),
                                      ("HEARTBEAT", 1, 191)]
     assert all(abs(s[3] - time.time()) < 60 for s in seen)               # receive/send times, Unix s
+
+
+def test_unsigned_non_loopback_link_needs_insecure(tmp_path):
+    import subprocess
+    import sys
+
+    from borea_ros.nodes.mavlink_bridge import check_link_security
+
+    baud = CFG.link.serial_default_baud
+    assert check_link_security("udpin:127.0.0.1:14540", False, False, baud) is None
+    assert check_link_security("/dev/ttyACM0", False, False, baud) is None       # point to point
+    assert check_link_security("udpin:0.0.0.0:14540", True, False, baud) is None  # signed
+    assert check_link_security("udpin:0.0.0.0:14540", False, True, baud) is None  # --insecure
+    assert "--insecure" in check_link_security("udpout:192.168.1.20:14540", False, False, baud)
+    cmd = [sys.executable, "-m", "borea_ros.cli", "run", "hw", "--mavlink", "udpin:0.0.0.0:14540",
+           "--out", str(tmp_path / "hw")]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=Path(__file__).parents[1])
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "--insecure" in p.stderr
