@@ -12,8 +12,9 @@
 process; a scripted board (:mod:`.fakeboard`, its own process) streams HIGHRES_IMU at the configured IMU
 rate (200 Hz, ``streams.highres_imu_s``) with an armed heartbeat — without, then with a 1.2 MB/s junk
 flood on the same socket — and a DDS probe in this process publishes /borea/cmd/rotors at the control
-rate (50 Hz, ``link.control_rate_hz``). ``cmd_rate_hz`` is the #139 rate seen by the board. Each IMU frame carries its sequence number in
-``xacc`` and each rotor command in ``normalized[0]``, so every sample is matched to its send time
+rate (50 Hz, ``link.control_rate_hz``); ``cmd_rate_hz`` is the #139 rate seen by the board. Each IMU
+frame carries its sequence number in ``xacc`` and each rotor command in ``normalized[0]``, so every
+sample is matched to its send time
 (one host clock): ``imu_latency_*`` = HIGHRES_IMU sent → /borea/imu received, ``cmd_latency_*`` =
 /borea/cmd/rotors published → #139 received. ``bridge_cpu_pct`` is the bridge process' user + system
 time over the window, in % of one core. Then :func:`borea_ros.mavlink.hil_parity.hil_parity` flies
