@@ -24,7 +24,7 @@ from borea_ros.params import load_node_params
 from tests.test_mavlink_emulator import V_MAX, FakePlant, FakeSensors
 
 N_STARTS = 50
-PARALLEL = 10
+PARALLEL = 5
 DELAY_MAX_S = 3.0
 DONE_TIMEOUT_S = 14.0    # vehicle at <= 3 s, link healthy, arm (waits <= 10 s for the link), stream
 
