@@ -110,6 +110,7 @@ def run(url: str, seconds: float, flood_bps: float = 0.0, spoof_from: str | None
     cmd_rx: dict[int, int] = {}
     absurd_sent = flood_bytes = junk_sent = n_spoof = 0
     heard, t_heard = False, 0.0
+    t_budget = time.perf_counter()
     budget = 0.0
     j = 0
     t0 = time.perf_counter()
@@ -128,7 +129,9 @@ def run(url: str, seconds: float, flood_bps: float = 0.0, spoof_from: str | None
         if link.send_raw(glue + frame) and glue:
             flood_bytes += len(glue)
             junk_sent += len(glue)
-        budget += flood_bps * period if hostile else 0.0
+        now = time.perf_counter()
+        budget += flood_bps * (now - t_budget) if hostile else 0.0   # wall time: the rate holds when late
+        t_budget = now
         while pool and budget >= _JUNK_DATAGRAM:
             data, n_absurd = pool[j % len(pool)]
             j += 1
