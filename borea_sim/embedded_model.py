@@ -15,7 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["StateSpace", "alpha_from_thrust", "horizontal_model", "spin_model", "vertical_model"]
+__all__ = [
+    "StateSpace",
+    "alpha_from_thrust",
+    "attitude_model",
+    "horizontal_model",
+    "position_model",
+    "spin_model",
+    "vertical_model",
+]
 
 Mat = NDArray[np.float64]
 
@@ -75,6 +83,33 @@ def horizontal_model(alpha: float) -> StateSpace:
     C = np.zeros((3, 6))
     C[0, 0] = C[1, 2] = C[2, 3] = 1.0
     return StateSpace(A, B, G, C, ("x", "v_x", "q_x", "Omega_x", "x_d", "x_q"))
+
+
+def _sub(m: StateSpace, states: tuple[int, ...], inputs_row: int | None,
+         names: tuple[str, ...]) -> StateSpace:
+    """The subsystem of ``m`` on ``states``; its input is the column of ``m.B`` (or the unit vector on
+    row ``inputs_row`` of the subsystem when the sub-block is driven by a coupling term of ``m``)."""
+    idx = np.array(states)
+    A = m.A[np.ix_(idx, idx)]
+    if inputs_row is None:
+        B = m.B[idx, :]
+    else:
+        B = np.zeros((len(idx), 1))
+        B[inputs_row, 0] = 1.0
+    return StateSpace(A, B, np.eye(len(idx))[:, 1:], np.eye(len(idx))[:1, :], names)
+
+
+def position_model() -> StateSpace:
+    """The position part of (16) (and all of (15)): ``[x, v_x, x_d]``, driven in the velocity row by the
+    known input (``u_z`` in (15), ``α q̂`` in (16)); ``y = x``. The model of the predictors (24)/(26)."""
+    return _sub(horizontal_model(1.0), (0, 1, 4), 1, ("x", "v_x", "x_d"))
+
+
+def attitude_model() -> StateSpace:
+    """The attitude part of (16): ``[q_x, Ω_x, x_q]`` driven by ``u_x`` in the ``Ω`` row; ``y = q``. The
+    model of the attitude predictor (25) (the rate ``Ω`` is measured too: its second output)."""
+    m = _sub(horizontal_model(1.0), (2, 3, 5), None, ("q_x", "Omega_x", "x_q"))
+    return StateSpace(m.A, m.B, m.G, np.eye(3)[:2, :], m.names)
 
 
 def spin_model() -> StateSpace:

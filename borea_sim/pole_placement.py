@@ -18,6 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
+from borea_sim.embedded_model import attitude_model, horizontal_model, position_model, vertical_model
+
 __all__ = [
     "AttitudePredictorGains",
     "PolePlacementError",
@@ -73,8 +75,9 @@ def chain2_feedback(eigenvalues: Sequence[complex]) -> tuple[float, float]:
 
 
 def chain2_closed_loop(k_z: float, k_v: float) -> NDArray[np.float64]:
-    """Closed-loop tracking-error matrix of (15) with (27)."""
-    return np.array([[1.0, 1.0], [-k_z, 1.0 - k_v]])
+    """Closed-loop tracking-error matrix of (15) with (27): ``A − B k`` on the controllable ``[z, v]``."""
+    m = vertical_model()
+    return m.A[:2, :2] - m.B[:2] @ np.array([[k_z, k_v]])
 
 
 def chain4_feedback(eigenvalues: Sequence[complex], alpha: float) -> tuple[float, float, float, float]:
@@ -94,13 +97,8 @@ def chain4_feedback(eigenvalues: Sequence[complex], alpha: float) -> tuple[float
 
 def chain4_closed_loop(gains: Sequence[float], alpha: float) -> NDArray[np.float64]:
     """Closed-loop tracking-error matrix of the controllable part of (16)."""
-    kx, kv, kq, kw = gains
-    return np.array([
-        [1.0, 1.0, 0.0, 0.0],
-        [0.0, 1.0, alpha, 0.0],
-        [0.0, 0.0, 1.0, 1.0],
-        [-kx, -kv, -kq, 1.0 - kw],
-    ])
+    m = horizontal_model(alpha)
+    return m.A[:4, :4] - m.B[:4] @ np.array([list(gains)], dtype=float)
 
 
 # --------------------------------------------------------------------------- state predictors
@@ -126,14 +124,14 @@ class AttitudePredictorGains:
 def predictor_error_matrix(g: PredictorGains) -> NDArray[np.float64]:
     """Error dynamics of (24)/(26), state ``[ε_z, ε_v, ε_d, p]``, corrected every step.
 
-    ``p(i+1) = (1-β)p + e``, ``v̂ += l0 e + m0 p``, ``d̂ += m1 p`` with ``e = ε_z`` (eq. 23).
+    ``p(i+1) = (1-β)p + e``, ``v̂ += l0 e + m0 p``, ``d̂ += m1 p`` with ``e = ε_z`` (eq. 23): the embedded
+    model :func:`~borea_sim.embedded_model.position_model` ``(A, C)`` closed by the noise estimator,
+    ``[[A − L C, −M], [C, 1 − β]]`` with ``L = (0, l0, 0)``, ``M = (0, m0, m1)``.
     """
-    return np.array([
-        [1.0, 1.0, 0.0, 0.0],
-        [-g.l0, 1.0, 1.0, -g.m0],
-        [0.0, 0.0, 1.0, -g.m1],
-        [1.0, 0.0, 0.0, 1.0 - g.beta],
-    ])
+    m = position_model()
+    L = np.array([[0.0], [g.l0], [0.0]])
+    M = np.array([[0.0], [g.m0], [g.m1]])
+    return np.block([[m.A - L @ m.C, -M], [m.C, np.array([[1.0 - g.beta]])]])
 
 
 def predictor_gains(eigenvalues: Sequence[complex]) -> PredictorGains:
@@ -147,12 +145,8 @@ def predictor_gains(eigenvalues: Sequence[complex]) -> PredictorGains:
     return PredictorGains(beta=float(c1), l0=float(c2), m0=float(c3 - c2 * c1), m1=float(c4))
 
 
-_OPEN_LOOP_4 = np.array([
-    [1.0, 1.0, 0.0, 0.0],
-    [0.0, 1.0, 1.0, 0.0],
-    [0.0, 0.0, 1.0, 0.0],
-    [0.0, 0.0, 0.0, 1.0],
-])
+#: Between measurements: the embedded model open loop, the filter state ``p`` frozen.
+_OPEN_LOOP_4 = np.block([[position_model().A, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
 
 
 def lifted_predictor_matrix(g: PredictorGains, n_steps: int) -> NDArray[np.float64]:
@@ -201,12 +195,12 @@ def lifted_predictor_gains(eigenvalues: Sequence[complex], n_steps: int) -> Pred
 
 
 def attitude_predictor_error_matrix(g: AttitudePredictorGains) -> NDArray[np.float64]:
-    """Error dynamics of (25), state ``[ε_q, ε_Ω, ε_d]``, angle and rate measured every step."""
-    return np.array([
-        [1.0, 1.0, 0.0],
-        [-g.m0, 1.0 - g.l0, 1.0],
-        [-g.m1, 0.0, 1.0],
-    ])
+    """Error dynamics of (25), state ``[ε_q, ε_Ω, ε_d]``, angle and rate measured every step: the
+    embedded model :func:`~borea_sim.embedded_model.attitude_model` closed by ``A − L C`` with
+    ``L = [[0, 0], [m0, l0], [m1, 0]]`` (angle error, rate error)."""
+    m = attitude_model()
+    L = np.array([[0.0, 0.0], [g.m0, g.l0], [g.m1, 0.0]])
+    return m.A - L @ m.C
 
 
 def attitude_predictor_gains(eigenvalues: Sequence[complex]) -> AttitudePredictorGains:

@@ -91,3 +91,37 @@ def test_embedded_models_structure():
 def test_bad_eigenvalues_rejected(bad):
     with pytest.raises(PolePlacementError):
         predictor_gains(bad)
+
+
+def test_predictors_run_the_embedded_models():
+    """The scalar predictors (24)-(26) are the embedded models (15)-(16) closed by their noise estimators:
+    one step of each equals ``A x + B u + L e (+ M p)`` built from borea_sim.embedded_model."""
+    from borea_sim.embedded_model import attitude_model, position_model
+    from borea_sim.navigation.attitude_predictor import AttitudePredictor
+    from borea_sim.navigation.position_predictor import PositionPredictor
+    from borea_sim.pole_placement import AttitudePredictorGains, PredictorGains
+
+    rng = np.random.default_rng(3)
+    pg = PredictorGains(beta=0.3, l0=0.4, m0=0.05, m1=0.01)
+    pos, m = PositionPredictor(pg), position_model()
+    x = np.array([0.7, -0.2, 0.05])
+    pos.reset(*x)
+    p = 0.0
+    for _ in range(20):
+        u, y = rng.normal(), rng.normal()
+        e = pos.measure(pos.tick, y)
+        pos.propagate(u)
+        x, p = (m.A @ x + m.B[:, 0] * u + np.array([0.0, pg.l0, 0.0]) * e + np.array([0.0, pg.m0, pg.m1]) * p,
+                (1.0 - pg.beta) * p + e)
+        np.testing.assert_allclose([pos.state.z, pos.state.v, pos.state.d, pos.state.p], [*x, p], atol=1e-12)
+    ag = AttitudePredictorGains(l0=0.5, m0=0.1, m1=0.02)
+    att, a = AttitudePredictor(ag), attitude_model()
+    x = np.array([0.01, 0.002, 0.0])
+    att.reset(*x)
+    L = np.array([[0.0, 0.0], [ag.m0, ag.l0], [ag.m1, 0.0]])
+    for _ in range(20):
+        u, yq, yw = rng.normal(size=3) * 1e-3
+        e = np.array(att.measure(yq, yw))
+        att.propagate(u)
+        x = a.A @ x + a.B[:, 0] * u + L @ e
+        np.testing.assert_allclose([att.q, att.w, att.d], x, atol=1e-15)
