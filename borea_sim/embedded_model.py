@@ -15,15 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = [
-    "StateSpace",
-    "alpha_from_thrust",
-    "attitude_model",
-    "horizontal_model",
-    "position_model",
-    "spin_model",
-    "vertical_model",
-]
+__all__ = ["StateSpace", "alpha_from_thrust", "attitude_model", "horizontal_model", "position_model",
+           "spin_model", "vertical_model"]
 
 Mat = NDArray[np.float64]
 

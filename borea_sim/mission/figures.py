@@ -19,6 +19,14 @@ FIGURES = ("fig2_vertical_reference.png", "fig3_horizontal_reference.png", "fig4
            "fig5_positions.png", "fig6_3d_motion.png")
 
 
+def _save(fig: plt.Figure, path: Path, tight: bool = True) -> None:
+    """Lay out (unless ``tight=False``: 3-D axes), write at 110 dpi and release the figure."""
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _fig2(c: Cols, path: Path) -> None:
     fig, ax = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
     ax[0].plot(c["t"], c["z_ref"], label="reference")
@@ -31,9 +39,7 @@ def _fig2(c: Cols, path: Path) -> None:
     ax[2].set_ylabel("vertical accel. [m/s²]")
     ax[2].set_xlabel("time [s]")
     fig.suptitle("Fig. 2 — vertical reference profiles (minimum time)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _fig3(c: Cols, path: Path) -> None:
@@ -45,9 +51,7 @@ def _fig3(c: Cols, path: Path) -> None:
         a.set_ylabel(label)
     ax[-1].set_xlabel("time [s]")
     fig.suptitle("Fig. 3 — horizontal reference (east axis): angular acceleration ... displacement")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _fig4(c: Cols, path: Path) -> None:
@@ -57,9 +61,7 @@ def _fig4(c: Cols, path: Path) -> None:
         a.set_ylabel(f"{label} [cm]")
     ax[-1].set_xlabel("time [s]")
     fig.suptitle("Fig. 4 — position model error (23) of the predictors (24), (26)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _fig5(c: Cols, path: Path) -> None:
@@ -72,9 +74,7 @@ def _fig5(c: Cols, path: Path) -> None:
     ax[0].legend(loc="best")
     ax[-1].set_xlabel("time [s]")
     fig.suptitle("Fig. 5 — vehicle positions (L = ENU)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _fig6(c: Cols, path: Path) -> None:
@@ -87,8 +87,7 @@ def _fig6(c: Cols, path: Path) -> None:
     ax.set_zlabel("up [m]")
     ax.legend()
     fig.suptitle("Fig. 6 — 3D vehicle motion")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, tight=False)
 
 
 def write_figures(cols: Cols, out_dir: str | Path) -> list[Path]:
