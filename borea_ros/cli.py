@@ -44,11 +44,12 @@ def cmd_sim(args: argparse.Namespace) -> int:
     with tqdm(total=n_steps, desc=f"borea sim {scenario.name}", unit="step", leave=False,
               disable=args.quiet, mininterval=0.5) as bar:
         result = run_batch(cfg, scenario, seed=seed, duration_s=duration, ideal_sensors=args.ideal_sensors,
-                           progress=lambda i: bar.update(i - bar.n))
+                           progress=lambda i: bar.update(i - bar.n), controller=args.controller)
         bar.update(n_steps - bar.n)
     summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration,
                             timing=cfg.gnc.timing, wall_s=result.wall_s,
                             extra={"ideal_sensors": args.ideal_sensors, "mode": "batch",
+                                   "controller": args.controller or cfg.gnc.control.law,
                                    "rejected_setpoints": result.rejected_setpoints})
     _print_summary(summary, args.out)
     return 0
@@ -90,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=positive_float, help="seconds to fly (default: the scenario's)")
     s.add_argument("--ideal-sensors", action="store_true", help="noise-free, bias-free sensors")
     s.add_argument("--config", help="config directory (default: the repository's config/)")
+    s.add_argument("--controller", metavar="LAW",
+                   help="control law: emc | pid (default: config/gnc.yaml control.law)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_sim)
 

@@ -15,6 +15,7 @@ __all__ = [
     "GuidanceParams",
     "HorizontalGuidanceParams",
     "NavigationParams",
+    "PidParams",
     "TimingParams",
     "VerticalGuidanceParams",
     "load_gnc",
@@ -98,8 +99,31 @@ class GuidanceParams:
 
 
 @dataclass(frozen=True)
+class PidParams:
+    """The cascaded-PID baseline (``borea_sim.control.pid``; rule and numbers in docs/gnc.md §7).
+
+    Its proportional gains are not configured: they follow from EMC's control eigenvalues (the same
+    loop bandwidths). Configured here: the integrator eigenvalues (z-plane, at the control period),
+    the rate-loop D, and the limits.
+    """
+
+    velocity_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
+    rate_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
+    yaw_rate_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
+    rate_d: float = spec(ge=0.0)
+    rate_d_cutoff_hz: float = spec(gt=0.0)
+    max_rate_rad_s: tuple[float, float, float] = spec(gt=0.0)
+    velocity_integrator_limit_m_s2: float = spec(gt=0.0)
+    rate_integrator_limit_rad_s2: float = spec(gt=0.0)
+
+
+@dataclass(frozen=True)
 class ControlParams:
-    """State-feedback eigenvalues (27) and the horizontal law, thrust/tilt envelope, failsafe."""
+    """State-feedback eigenvalues (27) and the horizontal law, thrust/tilt envelope, failsafe.
+
+    ``law`` names the control law (``borea_sim.control.base.CONTROL_LAWS``: ``emc`` | ``pid``);
+    ``pid`` configures the cascaded-PID baseline, whose loop bandwidths are these eigenvalues too.
+    """
 
     vertical_eigenvalues: Eigs2 = spec(gt=-1.0, lt=1.0)
     horizontal_eigenvalues: Eigs4 = spec(gt=-1.0, lt=1.0)
@@ -109,6 +133,8 @@ class ControlParams:
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
     failsafe: Literal["cut", "descend"] = "descend"
     failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
+    law: str = "emc"
+    pid: PidParams | None = None
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from borea_sim.control.emc import Controller, thrust_envelope
+from borea_sim.control.base import Controller, build_controller
+from borea_sim.control.emc import thrust_envelope
 from borea_sim.gnc_params import GncParams, load_gnc
 from borea_sim.guidance.planner import Guidance, SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
@@ -83,14 +84,14 @@ def build_guidance(cfg: SimConfig) -> Guidance:
     return Guidance(cfg.gnc.guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s, a_max)
 
 
-def build_control(cfg: SimConfig) -> Controller:
-    """The control unit."""
-    return Controller(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s)
+def build_control(cfg: SimConfig, law: str | None = None) -> Controller:
+    """The control unit: law ``law`` (``"emc"`` | ``"pid"``), default ``config/gnc.yaml`` ``control.law``."""
+    return build_controller(cfg.gnc.control.law if law is None else law, cfg)
 
 
-def build_stack(cfg: SimConfig) -> Stack:
+def build_stack(cfg: SimConfig, law: str | None = None) -> Stack:
     """All three GNC units of one vehicle (the batch simulator; each graph node builds only its own)."""
-    return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg))
+    return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg, law))
 
 
 def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
@@ -108,10 +109,12 @@ class BatchResult:
 
 
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
-              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None) -> BatchResult:
+              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None,
+              controller: str | None = None) -> BatchResult:
     """Fly ``scenario`` in lockstep; returns the log and timing.
 
-    ``progress`` (optional) is called with the number of control steps done, every 50 steps.
+    ``progress`` (optional) is called with the number of control steps done, every 50 steps;
+    ``controller`` names the control law (default ``config/gnc.yaml`` ``control.law``).
     """
     seed = scenario.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
@@ -120,7 +123,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     k_sub = timing.steps_per_control
     plant = build_plant(cfg, scenario, seed)
     sensors = SensorSuite(cfg.sensors, cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
-    stack = build_stack(cfg)
+    stack = build_stack(cfg, controller)
     nav, guidance, control = stack.navigation, stack.guidance, stack.control
     log = FlightLog(n_steps + 1)
     v_max = cfg.vehicle.rotor.v_max_V

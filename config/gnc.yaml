@@ -74,3 +74,29 @@ control:
   max_thrust_ratio: 0.9      # leave 10 % for attitude control
   failsafe: descend          # cut | descend (on link loss in hardware mode)
   failsafe_descent_m_s: 0.5
+  # The control law: emc (paper section 6) | pid (the cascaded-PID baseline structured as PX4's
+  # multicopter stack). `borea sim --controller` and the control node's `controller` parameter override it.
+  law: emc
+  pid:
+    # Proportional gains are not set here: they are the unique cascade gains whose linear closed loop
+    # (design model of (15)/(16) at hover) has exactly the eigenvalues above plus one eigenvalue per
+    # integrator (docs/gnc.md section 7: rule, derivation and the resulting numbers).
+    # Integrator eigenvalues exp(-w*0.02). A cascaded PI cannot keep EMC's eigenvalues with a faster
+    # integrator (no real solution above w ~ 0.45 rad/s vertically, docs/gnc.md), so:
+    velocity_integrator_eigenvalue: 0.9940   # w = 0.3 rad/s, horizontal and vertical velocity loops
+    rate_integrator_eigenvalue: 0.9802       # w = 1.0 rad/s, roll/pitch rate loops
+    yaw_rate_integrator_eigenvalue: 0.9940   # w = 0.3 rad/s, yaw rate loop
+    # Rate-loop D on the measured rate (PX4 MC_ROLLRATE_D form: torque -= k_d * d(omega)/dt, i.e.
+    # dimensionless here). 0 by the rule: on the design model (pure inertia behind the shared rotor
+    # inverse) a D on the measurement only rescales the rate gain by 1/(1 + k_d); it is kept for plants
+    # with residual actuator lag. Its derivative passes a first-order low-pass (PX4 MC_DTERM_CUTOFF
+    # role), at 10 Hz: below the 25 Hz Nyquist of the 50 Hz control rate.
+    rate_d: 0.0
+    rate_d_cutoff_hz: 10.0
+    # Body-rate setpoint limits: PX4 defaults MC_ROLLRATE_MAX = MC_PITCHRATE_MAX = 220 deg/s,
+    # MC_YAWRATE_MAX = 200 deg/s.
+    max_rate_rad_s: [3.84, 3.84, 3.49]
+    # Integrator clamps: 2 m/s^2 = 20 % of g (a disturbance beyond that is a different vehicle);
+    # 20 rad/s^2 x J_x = 0.34 N m, ~20 % of the roll authority at hover (d/2 x 2 x m g/4 = 1.8 N m).
+    velocity_integrator_limit_m_s2: 2.0
+    rate_integrator_limit_rad_s2: 20.0

@@ -1,4 +1,7 @@
-"""control node: EMC control laws + dispatching (``borea_sim.control.emc.Controller``).
+"""control node: the control law + dispatching (``borea_sim.control.base.Controller``).
+
+The law is chosen by configuration, never here: the ``controller`` parameter (``emc`` | ``pid``; ""
+= ``config/gnc.yaml`` ``control.law``) is handed to ``borea_sim.control.base.build_controller``.
 
 On ``/borea/nav/state`` and ``/borea/guidance/state`` of the same tick: ``control.update`` →
 ``/borea/control/emc_command`` (to navigation) then ``/borea/cmd/rotors`` (to the plant / ESCs).
@@ -11,6 +14,7 @@ mavlink_bridge) overrides: CUT → zero rotor command; DESCEND → the reference
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 
 from borea_msgs_schema.idl.borea_msgs import Failsafe
 from borea_ros import convert
@@ -20,14 +24,22 @@ from borea_sim.guidance.failsafe import FailsafeDescent
 from borea_sim.simulation import build_control, load_sim_config
 
 
+@dataclass(frozen=True, kw_only=True)
+class ControlNodeParams(NodeParams):
+    """:class:`NodeParams` plus ``controller``: the control law (``emc`` | ``pid``; "" = gnc.yaml's)."""
+
+    controller: str = ""
+
+
 class ControlNode(BoreaNode):
-    params_type = NodeParams
+    params_type = ControlNodeParams
     hardware_id = "borea_sim"
 
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = load_sim_config(params.config_path())
-        self.control = build_control(cfg)
+        self.law = params.controller or cfg.gnc.control.law
+        self.control = build_control(cfg, self.law)
         c = cfg.gnc.control
         self.failsafe = Failsafe.MODE_NONE
         self.descent = FailsafeDescent(c.failsafe_descent_m_s, cfg.gnc.guidance.landing_altitude_m)
@@ -74,6 +86,7 @@ class ControlNode(BoreaNode):
     def status_values(self) -> dict[str, str]:
         c = self.last
         out = {"saturation_pct": f"{100 * self.control.saturation_fraction:.1f}",
+               "controller": self.law,
                "failsafe": ("none", "cut", "descend")[min(self.failsafe, 2)]}
         if c is not None:
             out.update(sim_time_s=f"{c.stamp_ns * 1e-9:.3f}", armed=str(c.armed).lower())

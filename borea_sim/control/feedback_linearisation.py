@@ -18,9 +18,12 @@ from __future__ import annotations
 import math
 
 __all__ = [
+    "acceleration_from_torque",
     "body_angular_acceleration",
     "euler_accelerations",
+    "euler_accelerations_from_body",
     "euler_rates",
+    "tilt_accelerations",
     "tilt_from_euler",
     "tilt_rate_from_body_rate",
     "torque_from_acceleration",
@@ -84,3 +87,43 @@ def torque_from_acceleration(inertia: V3, omega_B: V3, omega_dot_B: V3, rotor_mo
     return (Jx * omega_dot_B[0] + wy * hz - wz * hy,
             Jy * omega_dot_B[1] + wz * hx - wx * hz,
             Jz * omega_dot_B[2] + wx * hy - wy * hx)
+
+
+# ---------------------------------------------------------------------------------- forward direction
+# What a law that commands torque directly (the PID baseline) reports to navigation: the tilt and spin
+# accelerations its torque produces, i.e. the inverses of the three functions above.
+
+def acceleration_from_torque(inertia: V3, omega_B: V3, torque_B: V3, rotor_momentum_z: float) -> V3:
+    """Euler's equation (7), ``ω̇ = J⁻¹ (M − ω × (J ω + h_r b3))``: the inverse of
+    :func:`torque_from_acceleration`."""
+    Jx, Jy, Jz = inertia
+    wx, wy, wz = omega_B
+    hx, hy, hz = Jx * wx, Jy * wy, Jz * wz + rotor_momentum_z
+    return ((torque_B[0] - (wy * hz - wz * hy)) / Jx,
+            (torque_B[1] - (wz * hx - wx * hz)) / Jy,
+            (torque_B[2] - (wx * hy - wy * hx)) / Jz)
+
+
+def euler_accelerations_from_body(theta: float, psi: float, rates: V3, omega_dot_B: V3) -> V3:
+    """``(φ̈, θ̈, ψ̈)`` from the body angular acceleration (inverse of :func:`body_angular_acceleration`)."""
+    dphi, dtheta, dpsi = rates
+    st, ct = math.sin(theta), math.cos(theta)
+    ws0, ws1 = ct * dphi, dtheta
+    c, s = math.cos(psi), math.sin(psi)
+    # ω̇ = Zᵀ ω̇_s + ψ̇ (dZᵀ/dψ) ω_s  ⇒  ω̇_s = Z (ω̇ − ψ̇ (dZᵀ/dψ) ω_s)
+    r0 = omega_dot_B[0] - dpsi * (-s * ws0 + c * ws1)
+    r1 = omega_dot_B[1] - dpsi * (-c * ws0 - s * ws1)
+    dws0, dws1, dws2 = c * r0 - s * r1, s * r0 + c * r1, omega_dot_B[2]
+    ddtheta = dws1
+    ddphi = (dws0 + st * dtheta * dphi) / ct
+    return ddphi, ddtheta, dws2 - st * ddphi - ct * dtheta * dphi
+
+
+def tilt_accelerations(phi: float, theta: float, rates: V3, accels: V3) -> tuple[float, float]:
+    """``(q̈_x, q̈_y)`` of (10) from Euler rates and accelerations (inverse of :func:`euler_accelerations`)."""
+    dphi, dtheta, _ = rates
+    ddphi, ddtheta, _ = accels
+    sp, cp, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+    return (cp * ct * ddphi - sp * st * ddtheta - sp * ct * (dphi * dphi + dtheta * dtheta)
+            - 2.0 * cp * st * dphi * dtheta,
+            ct * ddtheta - st * dtheta * dtheta)

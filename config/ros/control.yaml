@@ -9,6 +9,7 @@ control:
     seed: 1                 # noise seed; config/scenarios/paper.yaml uses 1
     duration_s: 0.0         # 0 = run until stopped
     ideal_sensors: false
+    controller: ""          # control law: emc | pid; "" = config/gnc.yaml control.law
     realtime: false         # false = lockstep sim time (plant waits for each control command)
     recorder: false         # true when `borea run sim` records: its reader must be matched before start
     status_period_s: 0.5    # /borea/status period; 2x diagnostic_updater's 1 s default for a livelier CLI

@@ -1,0 +1,128 @@
+"""What every control law shares after its torque and thrust demand: dispatching (8)–(9) with
+saturation priorities, the yaw reaction-torque correction, rotor speeds ``ω = √(f/c_f)`` and the inverse
+of the rotor dynamics (6) over one control step against an internal rotor-speed model.
+
+A control law (EMC, the cascaded-PID baseline, ...) derives from :class:`RotorActuation` and calls
+:meth:`RotorActuation._actuate` with its collective thrust and body torque, so two laws compared on the
+same vehicle differ only in the law, never in the mixer or in the rotor-command inversion.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from borea_sim.control.dispatch import Dispatcher
+from borea_sim.plant.vehicle import VehicleParams
+from borea_sim.signals import EmcCommand, RotorCommand
+
+__all__ = ["RotorActuation"]
+
+
+class RotorActuation:
+    """Dispatching, reaction-torque correction and rotor-command inversion of one vehicle.
+
+    Attributes
+    ----------
+    omega_model : (4,) internal model of the rotor speeds (6), rad/s.
+    saturated_steps, steps : control steps with a saturated dispatch / all control steps.
+    """
+
+    def __init__(self, vehicle: VehicleParams, control_dt_s: float) -> None:
+        self.vehicle = vehicle
+        self.T = control_dt_s
+        self.dispatcher = Dispatcher(vehicle)
+        self.omega_model = np.zeros(4)   # internal model of the rotor speeds (6)
+        self.inertia = tuple(float(v) for v in vehicle.inertia_kg_m2)
+        self.sigma = -np.asarray(vehicle.spin_sign, dtype=float)  # rotor spin directions
+        self.saturated_steps = 0
+        self.steps = 0
+        self.w_hover = vehicle.hover_speed_rad_s
+        # constants of the per-step scalar paths (same values the array functions of :mod:`rotor` use)
+        self._sigma = tuple(float(v) for v in self.sigma)
+        self._spin = tuple(-v for v in self._sigma)
+        self._decay = math.exp(-vehicle.rotor.q_per_s * control_dt_s)
+        if not control_dt_s > 0.0:
+            raise ValueError(f"control_dt_s must be > 0, got {control_dt_s}")
+
+    def reset(self) -> None:
+        """Rotors at rest, counters cleared (a new flight)."""
+        self.omega_model = np.zeros(4)
+        self.saturated_steps = 0
+        self.steps = 0
+
+    def rotor_momentum(self, omega: list[float]) -> float:
+        """``h_r = J_r Σ σ_k ω_k``: the rotors' angular momentum along b3 (Euler equation (7))."""
+        s0, s1, s2, s3 = self._sigma
+        return self.vehicle.rotor.J_r * (s0 * omega[0] + s1 * omega[1] + s2 * omega[2] + s3 * omega[3])
+
+    def _actuate(self, stamp: int, thrust_N: float, torque: tuple[float, float, float],
+                 omega: list[float]) -> RotorCommand:
+        """Collective thrust and body torque → rotor command: reaction correction, dispatching with
+        saturation priorities (counted in :attr:`saturated_steps`), inverse of (6).
+        ``omega`` is :attr:`omega_model` as floats (read before this step's command)."""
+        tx, ty, tz = self._with_reaction(torque, omega)
+        f, saturated = self.dispatcher.thrust_list(thrust_N, tx, ty, tz)
+        if saturated:
+            self.saturated_steps += 1
+        return self._rotor_command(stamp, f, True)
+
+    def _with_reaction(self, torque: tuple[float, float, float], omega: list[float]
+                       ) -> tuple[float, float, float]:
+        """Yaw torque demand corrected for the reaction torque of accelerating rotors.
+
+        Over one step the rotors' reaction ``J_r Σ s_k ω̇_k`` adds to the drag torque ``κ Σ s_k f_k``.
+        Linearising ``ω⁺ − ω ≈ (f⁺ − f)/(2 c_f ω)`` (deadbeat inverse of (6)), the yaw row becomes
+        ``Σ s_k κ_eff f_k⁺ = M_z + (J_r / (2 c_f ω T)) Σ s_k f_k`` with ``κ_eff = κ + J_r/(2 c_f ω T)``;
+        the dispatcher (yaw coefficient κ) is given the equivalent demand scaled by ``κ/κ_eff``.
+        ``omega`` is the rotor-speed model (:attr:`omega_model`) as floats.
+        """
+        rotor = self.vehicle.rotor
+        w_min = 0.25 * self.w_hover
+        k2, T, c_f, J_r = 2.0 * rotor.c_f, self.T, rotor.c_f, rotor.J_r
+        c_sum = 0.0
+        cf_sum = 0.0
+        for w, s in zip(omega, self._spin, strict=True):
+            c = J_r / (k2 * max(w, w_min) * T)                      # per rotor
+            c_sum += c
+            cf_sum += s * c * (c_f * (w * w))
+        kappa = rotor.kappa_m
+        kappa_eff = kappa + c_sum / 4.0
+        m_z = (torque[2] + cf_sum) * kappa / kappa_eff
+        return torque[0], torque[1], m_z
+
+    def _rotor_command(self, stamp: int, f: list[float], armed: bool) -> RotorCommand:
+        """Speeds for the thrusts ``f`` and the voltages that reach them in one step against the model.
+
+        Scalar form of :func:`~borea_sim.plant.rotor.speed_for_thrust`,
+        :func:`~borea_sim.plant.rotor.voltage_for_speed` and :func:`~borea_sim.plant.rotor.propagate_speed`
+        (same operations in the same order).
+        """
+        rotor = self.vehicle.rotor
+        c_f, b, v_max, decay = rotor.c_f, rotor.b_rad_per_s_per_V, rotor.v_max_V, self._decay
+        den = b * (1.0 - decay)
+        target, normalized, omega_next = [], [], []
+        for fk, wk in zip(f, self.omega_model.tolist(), strict=True):
+            tk = math.sqrt(max(fk, 0.0) / c_f)
+            v = (tk - wk * decay) / den
+            if v != v or v < 0.0:      # saturation to [0, v_max], NaN -> 0 (rotor._saturate)
+                v = 0.0
+            elif v > v_max:
+                v = v_max
+            bv = b * v
+            target.append(tk)
+            normalized.append(v / v_max)
+            omega_next.append(bv + (wk - bv) * decay)
+        self.omega_model = np.array(omega_next)
+        return RotorCommand(stamp, np.array(target), np.array(normalized), armed)
+
+    def _idle(self, stamp: int, armed: bool) -> tuple[RotorCommand, EmcCommand]:
+        """Motors stopped: no thrust, and the embedded models are told the vehicle is supported (the
+        ground reaction cancels gravity, ``u_z = 0``); navigation reads ``a = 0`` as "at rest"."""
+        cmd = self._rotor_command(stamp, [0.0, 0.0, 0.0, 0.0], armed)
+        return cmd, EmcCommand(stamp, 0.0, 0.0, (0.0, 0.0), 0.0)
+
+    @property
+    def saturation_fraction(self) -> float:
+        return self.saturated_steps / self.steps if self.steps else 0.0
