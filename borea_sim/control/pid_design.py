@@ -21,9 +21,15 @@ The PID of :mod:`borea_sim.control.pid`, with every reference zero (error dynami
 
 Each loop's characteristic polynomial has as many coefficients as the loop has gains, so the gains
 that give a requested eigenvalue set are found by solving ``charpoly(A_cl(K)) = Π(λ − λ_k)``
-(:func:`place`, Newton/least squares, verified to 1e-9). Without integrators and D the solution is the
-closed form ``K_n = c_n / c_{n−1}`` of the s-polynomial (the cascade is then exactly EMC's state feedback
-``k_Ω = K_ω T, k_q = K_q K_ω T², α k_v = …``).
+(:func:`place`: least squares on the s-plane polynomial, verified on the eigenvalues to 1e-9).
+Without integrators and D the solution is the closed form ``K_n = c_n / c_{n−1}`` of the
+s-polynomial: the cascade is then exactly EMC's state feedback (``k_Ω = K_ω T``, ``k_q = K_q K_ω T²``,
+``α k_v = K_v K_q K_ω T³``, ``α k_x = K_x K_v K_q K_ω T⁴``).
+
+Why the integrators are slow: a cascaded PI has no more gains than its loop has eigenvalues, but not
+every eigenvalue set is reachable. Vertically (continuous form) the gains solve
+``K_v = c_1, K_v K_z + K_i = c_2, K_i K_z = c_3``, real only when ``c_2² ≥ 4 c_1 c_3``: with EMC's
+poles at 1.5 and 2.5 rad/s the integrator pole must lie below ~0.48 rad/s (or above ~30 rad/s).
 """
 
 from __future__ import annotations
@@ -149,29 +155,33 @@ def yaw_closed_loop(k: AxisGains, T: float) -> Mat:
     return _two_level_closed_loop(k, T)
 
 
-def _coeffs(eigenvalues: Sequence[complex]) -> NDArray[np.float64]:
-    return np.real(np.poly(np.asarray(eigenvalues, dtype=complex)))[1:]
-
-
 def place(build: Callable[[NDArray[np.float64]], Mat], x0: Sequence[float],
-          eigenvalues: Sequence[complex], what: str) -> NDArray[np.float64]:
+          eigenvalues: Sequence[complex], T: float, what: str) -> NDArray[np.float64]:
     """Gains ``x`` with ``eig(build(x)) = eigenvalues``, starting from ``x0``.
+
+    Matched on the s-plane polynomial of ``(A − I)/T`` (roots ≈ ``−w``, well conditioned; the z-plane
+    polynomial's roots all crowd near 1, where a 1e-10 coefficient error moves them by 1e-3), with
+    relative residuals, and verified on the eigenvalues themselves.
 
     Raises
     ------
     PlacementError
-        The characteristic polynomial is not matched to 1e-9.
+        The eigenvalues are not matched to 1e-9.
     """
-    target = _coeffs(eigenvalues)
+    want = np.asarray(eigenvalues, dtype=complex)
+    n = len(want)
+    target = np.real(np.poly((want - 1.0) / T))[1:]
+    scale = np.maximum(np.abs(target), 1e-12)
 
     def residual(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.real(np.poly(build(x)))[1:] - target
+        return (np.real(np.poly((build(x) - np.eye(n)) / T))[1:] - target) / scale
 
     sol = least_squares(residual, np.asarray(x0, dtype=float), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    err = float(np.max(np.abs(residual(sol.x))))
-    if not sol.success or err > 1e-9:
-        raise PlacementError(f"{what}: no cascade gains give eigenvalues {list(eigenvalues)} "
-                             f"(residual {err:.1e})")
+    got = np.sort_complex(np.linalg.eigvals(build(sol.x)))
+    err = float(np.max(np.abs(got - np.sort_complex(want))))
+    if err > 1e-9:
+        raise PlacementError(f"{what}: no cascade gains give eigenvalues {[float(np.real(v)) for v in want]} "
+                             f"(closest {err:.1e} away)")
     return sol.x
 
 
@@ -199,7 +209,7 @@ def place_horizontal(control_eigs: Sequence[float], integrator_eigs: tuple[float
 
     w_iv, w_iw = ((1.0 - e) / T for e in integrator_eigs)
     x0 = [k_x, k_v, k_v * w_iv, k_q, k_w, k_w * w_iw] + ([] if d_eig is None else [0.05])
-    x = place(build, x0, eigs, "horizontal PID")
+    x = place(build, x0, eigs, T, "horizontal PID")
     return HorizontalGains(*(float(v) for v in x[:6]), float(x[6]) if d_eig is not None else 0.0)
 
 
@@ -212,7 +222,7 @@ def _place_two_level(control_eigs: Sequence[float], integrator_eig: float, d_eig
         return _two_level_closed_loop(AxisGains(*x[:3], x[3] if d_eig is not None else 0.0), T)
 
     x0 = [k_o, k_p, k_p * (1.0 - integrator_eig) / T] + ([] if d_eig is None else [0.05])
-    x = place(build, x0, eigs, what)
+    x = place(build, x0, eigs, T, what)
     return AxisGains(*(float(v) for v in x[:3]), float(x[3]) if d_eig is not None else 0.0)
 
 
