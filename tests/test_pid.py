@@ -90,8 +90,8 @@ def test_control_node_parameter_selects_the_law():
     from borea_ros.nodes.control import ControlNodeParams
     from borea_ros.params import load_node_params
 
-    assert load_node_params(None, "control", params_type=ControlNodeParams).controller == ""
-    p = load_node_params(None, "control", ["controller:=pid"], params_type=ControlNodeParams)
+    assert load_node_params("control", params_type=ControlNodeParams).controller == ""
+    p = load_node_params("control", None, ["controller:=pid"], params_type=ControlNodeParams)
     assert p.controller == "pid"
 
 

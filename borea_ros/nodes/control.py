@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 from borea_msgs_schema.idl.borea_msgs import Failsafe
 from borea_ros import convert
-from borea_ros.node import ERROR, OK, BoreaNode, run_node
+from borea_ros.node import ERROR, OK, SimNode, run_node
 from borea_ros.params import NodeParams
 from borea_sim.guidance.failsafe import FailsafeDescent
-from borea_sim.simulation import build_control, load_sim_config
+from borea_sim.simulation import build_control
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,13 +31,12 @@ class ControlNodeParams(NodeParams):
     controller: str = ""
 
 
-class ControlNode(BoreaNode):
+class ControlNode(SimNode):
     params_type = ControlNodeParams
-    hardware_id = "borea_sim"
 
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
-        cfg = load_sim_config(params.config_path())
+        cfg = self.cfg
         self.law = params.controller or cfg.gnc.control.law
         self.control = build_control(cfg, self.law)
         c = cfg.gnc.control
