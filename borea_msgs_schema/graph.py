@@ -118,7 +118,7 @@ NODES: tuple[NodeSpec, ...] = (
              "Setpoints to the reference trajectory (18)-(22).", pin_beside="navigation"),
     NodeSpec("control", "borea_ros.nodes.control", ("sim", "hw"),
              ("/borea/nav/state", "/borea/guidance/state", "/borea/failsafe"),
-             "EMC control law (27), feedback linearisation, dispatching, rotor commands.", lockstep_stage=3),
+             "The control law (EMC (27) or the PID baseline, gnc.yaml control.law), dispatching, rotor commands.", lockstep_stage=3),
     NodeSpec("plant_sim", "borea_ros.nodes.plant_sim", ("sim",),
              ("/borea/cmd/rotors", "/borea/recorder/progress", "/borea/status", "/borea/cmd/arm"),
              "The simulated vehicle and board: plant (1)-(14) at 5 ms, /clock.", start="last",
