@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Literal
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.guidance.envelope import WindEnvelopeParams
 from borea_sim.navigation.ahrs import AhrsParams
 
 __all__ = [
@@ -91,6 +92,7 @@ class GuidanceParams:
     min_altitude_m: float = spec(ge=0.0)
     max_altitude_m: float = spec(gt=0.0)
     landing_altitude_m: float = spec(ge=0.0)
+    wind_envelope: WindEnvelopeParams | None = None   # None: no wind-envelope monitor
 
     def __post_init__(self) -> None:
         if self.max_altitude_m <= self.min_altitude_m:
@@ -109,6 +111,8 @@ class ControlParams:
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
     failsafe: Literal["cut", "descend"] = "descend"
     failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
+    #: bound the position loop's tilt demand (not only the reference tilt) to ``max_tilt_deg``
+    limit_total_tilt: bool = False
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,12 @@ class GncParams:
     navigation: NavigationParams
     guidance: GuidanceParams
     control: ControlParams
+
+    def __post_init__(self) -> None:
+        env = self.guidance.wind_envelope
+        if env is not None and env.max_tilt_deg != self.control.max_tilt_deg:
+            raise ConfigError(f"guidance.wind_envelope.max_tilt_deg ({env.max_tilt_deg}) must equal "
+                              f"control.max_tilt_deg ({self.control.max_tilt_deg})")
 
 
 def load_gnc(path: str | Path | None = None) -> GncParams:

@@ -16,6 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "ENVELOPE_EXCEEDED",
+    "ENVELOPE_OK",
+    "ENVELOPE_TILT_LIMITED",
     "NS_PER_S",
     "PHASE_HOLD",
     "PHASE_IDLE",
@@ -194,13 +197,21 @@ PHASE_HOLD = 0
 PHASE_MANOEUVRE = 1
 PHASE_IDLE = 2
 
+#: wind-envelope status (``GuidanceState.envelope``; docs/gnc.md §7): inside the envelope;
+ENVELOPE_OK = 0
+#: the estimated wind uses most of the tilt authority: tracking degrades, the vehicle still holds;
+ENVELOPE_TILT_LIMITED = 1
+#: the wind exceeds what the tilt limit can balance: holding the tilt limit, drifting, landing.
+ENVELOPE_EXCEEDED = 2
+
 
 @dataclass(frozen=True, slots=True)
 class GuidanceState:
     """Guidance reference at ``stamp_ns`` (borea_msgs/GuidanceState), frame L.
 
     ``phase_*`` is :data:`PHASE_HOLD`, :data:`PHASE_MANOEUVRE` or :data:`PHASE_IDLE` (landed, motors
-    idle: before the first setpoint and after landing).
+    idle: before the first setpoint and after landing). ``envelope`` is :data:`ENVELOPE_OK`,
+    :data:`ENVELOPE_TILT_LIMITED` or :data:`ENVELOPE_EXCEEDED` (the wind-envelope monitor).
     """
 
     stamp_ns: int
@@ -214,3 +225,4 @@ class GuidanceState:
     phase_horizontal: int
     phase_vertical: int
     manoeuvre_time_s: float
+    envelope: int = ENVELOPE_OK

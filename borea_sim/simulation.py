@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +30,10 @@ from borea_sim.plant.dynamics import Plant
 from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
-from borea_sim.signals import SensorSample
+from borea_sim.signals import ENVELOPE_OK, SensorSample
 
 __all__ = ["BatchResult", "SimConfig", "Stack", "build_control", "build_guidance", "build_navigation",
-           "build_plant", "build_stack", "load_sim_config", "run_batch"]
+           "build_plant", "build_stack", "load_sim_config", "plant_environment", "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -93,8 +93,24 @@ def build_stack(cfg: SimConfig) -> Stack:
     return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg))
 
 
+def plant_environment(environment: EnvironmentParams, scenario: Scenario) -> EnvironmentParams:
+    """The plant's environment: ``environment`` with the scenario's mean-wind override, if any.
+
+    Only the plant is built from this; navigation, guidance and control keep ``cfg.environment``
+    (they never know the wind). With the wind switched off in the environment file, the override
+    still blows, without turbulence and gusts.
+    """
+    mean = scenario.wind_mean_L_m_s
+    if mean is None:
+        return environment
+    wind = environment.wind
+    if not wind.enabled:
+        wind = replace(wind, enabled=True, turbulence=replace(wind.turbulence, enabled=False), gusts=())
+    return replace(environment, wind=replace(wind, mean_L_m_s=tuple(float(v) for v in mean)))
+
+
 def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
-    plant = Plant(cfg.vehicle, cfg.environment, cfg.gnc.timing.plant_dt_s, seed)
+    plant = Plant(cfg.vehicle, plant_environment(cfg.environment, scenario), cfg.gnc.timing.plant_dt_s, seed)
     plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
     return plant
 
@@ -105,6 +121,9 @@ class BatchResult:
     wall_s: float
     saturation_fraction: float
     rejected_setpoints: list[str]
+    #: worst wind-envelope status of the flight (signals.ENVELOPE_*) and when it was first reached
+    envelope_status: int = 0
+    envelope_time_s: float | None = None
 
 
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
@@ -130,11 +149,15 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     truth = plant.truth()
     samples: list[SensorSample] = sensors.sample(truth)
     dt_ns = timing.control_dt_ns
+    envelope_worst, envelope_t = ENVELOPE_OK, None
     for i in range(n_steps + 1):
         stamp = i * dt_ns
         for s in samples:
             nav.ingest(s)
         est = nav.update(stamp)
+        envelope = guidance.observe(est)
+        if envelope > envelope_worst:
+            envelope_worst, envelope_t = envelope, stamp * 1e-9
         while setpoints and round(setpoints[0].t_s * 1e9) <= stamp:
             try:
                 guidance.set_target(setpoints.pop(0).position_m)
@@ -155,4 +178,4 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         if progress is not None and i % 50 == 0:
             progress(i)
     wall = time.perf_counter() - t_wall
-    return BatchResult(log, wall, control.saturation_fraction, rejected)
+    return BatchResult(log, wall, control.saturation_fraction, rejected, envelope_worst, envelope_t)

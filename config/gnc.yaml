@@ -60,6 +60,16 @@ guidance:
   min_altitude_m: 0.0
   max_altitude_m: 50.0
   landing_altitude_m: 0.05   # a target at or below this altitude is a landing: motors idle on touchdown
+  # Wind-envelope monitor (borea_sim/guidance/envelope.py, docs/gnc.md section 7, eqs. W5-W7): the wind's
+  # share of the horizontal disturbance estimate, a_w = d + k v, against the tilt authority g tan(tilt_max).
+  wind_envelope:
+    enabled: true
+    drag_rate_per_s: 0.35    # nominal hover rotor-drag rate k of config/vehicle.yaml (GNC's model)
+    max_tilt_deg: 20.0       # = control.max_tilt_deg (checked at load)
+    limited_ratio: 0.8       # >= 80 % of the authority: no margin left for manoeuvres/gusts -> TILT_LIMITED
+    exceeded_ratio: 1.0      # the wind alone needs the whole tilt limit ...
+    hold_s: 3.0              # ... for 3 s (longer than a 1-cos gust of MIL-F-8785C length) -> EXCEEDED: land
+    filter_s: 1.0            # low-pass of the utilisation (turbulence at the 1.5 s accel crossover)
 
 control:
   # Vertical law (27) at 0.02 s: exp(-w*0.02) for w = 1.5, 2.5 rad/s.
@@ -70,6 +80,10 @@ control:
   # Spin law: w = 3, 4 rad/s.
   spin_eigenvalues: [0.9418, 0.9231]
   max_tilt_deg: 20.0         # hard bound on the commanded tilt (guidance plans for 10 deg)
+  # Bound the whole tilt demand of the horizontal law (reference + position/velocity feedback), as a
+  # vector, to max_tilt_deg: beyond the wind envelope the vehicle holds the limit and drifts instead of
+  # tilting on into saturation and a flip (docs/gnc.md section 7, eq. W8). Inactive in calm air.
+  limit_total_tilt: true
   min_thrust_ratio: 0.05     # of the 4-rotor maximum thrust: keep the rotors spinning in flight
   max_thrust_ratio: 0.9      # leave 10 % for attitude control
   failsafe: descend          # cut | descend (on link loss in hardware mode)

@@ -73,7 +73,8 @@ class Controller:
         self.a_min, self.a_max = thrust_envelope(params, vehicle)
         self.k_vertical = chain2_feedback(params.vertical_eigenvalues)
         self.k_spin = chain2_feedback(params.spin_eigenvalues)
-        self.horizontal = HorizontalLaw(params.horizontal_eigenvalues, math.radians(params.max_tilt_deg))
+        self.horizontal = HorizontalLaw(params.horizontal_eigenvalues, math.radians(params.max_tilt_deg),
+                                        params.limit_total_tilt)
         self.omega_model = np.zeros(4)   # internal model of the rotor speeds (6)
         self.inertia = tuple(float(v) for v in vehicle.inertia_kg_m2)
         self.sigma = -np.asarray(vehicle.spin_sign, dtype=float)  # rotor spin directions

@@ -29,12 +29,24 @@ __all__ = ["HorizontalLaw"]
 
 
 class HorizontalLaw:
-    """Variable-gain horizontal state feedback for both paper axes."""
+    """Variable-gain horizontal state feedback for both paper axes.
 
-    def __init__(self, eigenvalues: Sequence[float], max_tilt_rad: float) -> None:
+    Tilt limit (docs/gnc.md §7, eqs. W5–W7): the law is written as a cascade, ``u = k_q (q_d − q̂) + …``
+    with the *tilt demand* ``q_d = q_t + (k_x δ_x + k_v δ_v)/k_q``; algebraically the same law. Since
+    ``|q| = sin ϑ`` (ϑ the total tilt), bounding the vector ``q_d`` to ``sin ϑ_max`` bounds the tilt the
+    position loop can ask for, whatever the wind: beyond the envelope the vehicle holds the tilt limit
+    and drifts instead of tilting further into a flip. While the bound is inactive the command is
+    computed by the original expression, term for term (calm-air logs stay bit-identical).
+    """
+
+    def __init__(self, eigenvalues: Sequence[float], max_tilt_rad: float,
+                 limit_total_tilt: bool = True) -> None:
         _check_eigenvalues(eigenvalues, 4, "horizontal control")
         self.c = tuple(float(v) for v in s_polynomial(eigenvalues))
         self.q_max = math.sin(max_tilt_rad)
+        self.limit_total_tilt = limit_total_tilt
+        #: True when the last command was bounded by the tilt limit (diagnostics)
+        self.tilt_limited = False
 
     def gains(self, alpha: float) -> tuple[float, float, float, float]:
         """``(k_x, k_v, k_q, k_Ω)`` for ``α = a T²`` (same as ``chain4_feedback``, precomputed poly)."""
@@ -44,7 +56,8 @@ class HorizontalLaw:
     def command(self, ref: GuidanceState, nav: NavEstimate, a: float, T: float) -> tuple[float, float]:
         """Tilt accelerations ``(q̈_x, q̈_y)`` in 1/s² for the thrust acceleration ``a``."""
         kx, kv, kq, kw = self.gains(a * T * T)
-        out = []
+        terms = []
+        q_d = []
         for axis in (0, 1):
             # paper x = -r_y (L index 1, sign -1); paper y = r_x (L index 0, sign +1)
             li, sg = (1, -1.0) if axis == 0 else (0, 1.0)
@@ -57,11 +70,29 @@ class HorizontalLaw:
             v_h = sg * nav.velocity_m_s[li]
             d_h = sg * nav.accel_disturbance_m_s2[li]
             q_t = max(-self.q_max, min(self.q_max, (a_r - d_h) / a))
-            u = (s_r / a * T * T
-                 + kx * (x_r - x_h)
-                 + kv * (v_r - v_h) * T
-                 + kq * (q_t - nav.tilt[axis])
-                 + kw * (j_r / a - nav.tilt_rate_1_s[axis]) * T
-                 - nav.tilt_disturbance_1_s2[axis] * T * T)
+            terms.append((s_r, x_r - x_h, v_r - v_h, q_t, j_r))
+            q_d.append(q_t + (kx * (x_r - x_h) + kv * (v_r - v_h) * T) / kq)
+        # bound on the tilt demand (vector: |q| = sin of the total tilt)
+        scale = 1.0
+        n = math.hypot(q_d[0], q_d[1])
+        limited = self.limit_total_tilt and n > self.q_max
+        if limited:
+            scale = self.q_max / n
+        dq = (scale * q_d[0] - nav.tilt[0], scale * q_d[1] - nav.tilt[1])
+        self.tilt_limited = limited
+        out = []
+        for axis in (0, 1):
+            s_r, ex, ev, q_t, j_r = terms[axis]
+            rate = kw * (j_r / a - nav.tilt_rate_1_s[axis]) * T
+            dist = nav.tilt_disturbance_1_s2[axis] * T * T
+            if limited:
+                u = s_r / a * T * T + kq * dq[axis] + rate - dist
+            else:
+                u = (s_r / a * T * T
+                     + kx * ex
+                     + kv * ev * T
+                     + kq * (q_t - nav.tilt[axis])
+                     + rate
+                     - dist)
             out.append(u / (T * T))
         return out[0], out[1]

@@ -16,9 +16,18 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from borea_sim.gnc_params import GuidanceParams
+from borea_sim.guidance.envelope import WindEnvelopeMonitor
 from borea_sim.guidance.horizontal import PolynomialManoeuvre, choose_manoeuvre_time
 from borea_sim.guidance.vertical import MinimumTimeProfile, plan_minimum_time
-from borea_sim.signals import PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
+from borea_sim.signals import (
+    ENVELOPE_EXCEEDED,
+    ENVELOPE_OK,
+    PHASE_HOLD,
+    PHASE_IDLE,
+    PHASE_MANOEUVRE,
+    GuidanceState,
+    NavEstimate,
+)
 
 __all__ = ["Guidance", "SetpointRejected", "validate_setpoint"]
 
@@ -77,6 +86,39 @@ class Guidance:
         self.last_rejection = ""
         self._last_acc = (0.0, 0.0)
         self._last_jerk = (0.0, 0.0)
+        env = params.wind_envelope
+        self.envelope = None if env is None else WindEnvelopeMonitor(env, gravity_m_s2, control_dt_s)
+        self.envelope_status = ENVELOPE_OK
+        self._drift = False   # landing where the wind takes the vehicle (envelope exceeded)
+        self.envelope_landed = False   # latched: an envelope landing ends the flight (no re-launch)
+
+    # ------------------------------------------------------------------ wind envelope
+    def observe(self, nav: NavEstimate) -> int:
+        """Feed the wind-envelope monitor with the estimate of this step (before :meth:`update`).
+
+        When the monitor reports :data:`ENVELOPE_EXCEEDED` in flight, guidance lands where it is: the
+        vertical channel plans a descent to the ground, the horizontal reference follows the estimate
+        with zero velocity, so control holds the tilt limit against the wind and the vehicle drifts
+        (docs/gnc.md §7, W7). Returns the status (also in :attr:`envelope_status` and the reference).
+        """
+        if self.envelope is None:
+            return ENVELOPE_OK
+        status = self.envelope.update(nav, flying=not self.idle and self.target is not None)
+        self.envelope_status = status
+        if self.envelope_landed:
+            self.envelope_status = ENVELOPE_EXCEEDED
+            return ENVELOPE_EXCEEDED
+        if status == ENVELOPE_EXCEEDED and not self._drift and not self.idle:
+            self._drift = True
+            px, py, pz = nav.position_m
+            t = nav.stamp_ns * 1e-9
+            vp = self.params.vertical
+            self.target = (px, py, 0.0)
+            self._new_target = False
+            self._vertical = plan_minimum_time(t, pz, nav.velocity_m_s[2], 0.0, vp.max_accel_m_s2,
+                                               vp.max_speed_m_s)
+            self._h = _Horizontal(None, (px, py))
+        return status
 
     # ------------------------------------------------------------------ setpoints
     def set_target(self, target: Sequence[float]) -> tuple[float, float, float]:
@@ -88,6 +130,9 @@ class Guidance:
             With the reason (also kept in :attr:`last_rejection`).
         """
         try:
+            if self._drift or self.envelope_landed:
+                raise SetpointRejected("wind beyond the envelope: landed (or landing) where the wind took "
+                                       "the vehicle; no new targets this flight")
             t = validate_setpoint(target, self.params)
         except SetpointRejected as exc:
             self.rejections += 1
@@ -107,7 +152,7 @@ class Guidance:
         ``update(stamp_ns, nav)`` would: a node graph can then publish it without waiting for the
         estimate of the same tick (``borea_ros.nodes.guidance``).
         """
-        if self._new_target or self.target is None or self.idle:
+        if self._new_target or self.target is None or self.idle or self._drift:
             return True
         if self.target[2] > self.params.landing_altitude_m:
             return False
@@ -139,7 +184,8 @@ class Guidance:
             px, py, pz = nav.position_m
             return GuidanceState(stamp_ns, (px, py, min(pz, 0.0) if self.target is None else pz),
                                  (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                                 nav.yaw_rad, self.target or (px, py, pz), PHASE_IDLE, PHASE_IDLE, 0.0)
+                                 nav.yaw_rad, self.target or (px, py, pz), PHASE_IDLE, PHASE_IDLE, 0.0,
+                                 self.envelope_status)
         assert self._vertical is not None
         z, vz, az = self._vertical.evaluate(t)
         v_phase, h_phase = self._phases(t)
@@ -157,6 +203,10 @@ class Guidance:
             pos = self._h.hold
             vel = acc = jerk = snap = (0.0, 0.0)
             t_m = 0.0 if m is None else m.t_m
+        if self._drift:
+            assert nav is not None  # needs_estimate() is True while drifting
+            pos = (nav.position_m[0], nav.position_m[1])
+            h_phase = PHASE_HOLD
         self._last_acc = (float(acc[0]), float(acc[1]))
         self._last_jerk = (float(jerk[0]), float(jerk[1]))
         landing = self.target[2] <= self.params.landing_altitude_m
@@ -164,11 +214,15 @@ class Guidance:
             assert nav is not None  # needs_estimate() is True here
             if nav.position_m[2] < self.params.landing_altitude_m:  # estimated on the ground
                 self.idle = True  # touched down: motors to idle until the next setpoint
+                if self._drift:
+                    self._drift = False
+                    self.envelope_landed = True
         return GuidanceState(
             stamp_ns,
             (float(pos[0]), float(pos[1]), z), (float(vel[0]), float(vel[1]), vz),
             (float(acc[0]), float(acc[1]), az), (float(jerk[0]), float(jerk[1]), 0.0),
-            (float(snap[0]), float(snap[1]), 0.0), self.yaw_ref, self.target, h_phase, v_phase, t_m)
+            (float(snap[0]), float(snap[1]), 0.0), self.yaw_ref, self.target, h_phase, v_phase, t_m,
+            self.envelope_status)
 
     def _start(self, t: float, nav: NavEstimate) -> None:
         assert self.target is not None

@@ -27,6 +27,9 @@ class Scenario:
     setpoints: tuple[Setpoint, ...] = ()
     initial_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_yaw_deg: float = spec(ge=-180.0, le=180.0, default=0.0)
+    #: overrides ``wind.mean_L_m_s`` of ``config/environment.yaml`` for the *plant* only (L = ENU, m/s,
+    #: the velocity of the air); turbulence and gusts stay as configured. GNC never sees it.
+    wind_mean_L_m_s: tuple[float, float, float] | None = spec(ge=-50.0, le=50.0, default=None)
 
     def __post_init__(self) -> None:
         times = [s.t_s for s in self.setpoints]
