@@ -31,7 +31,7 @@ __all__ = ["HorizontalLaw"]
 class HorizontalLaw:
     """Variable-gain horizontal state feedback for both paper axes.
 
-    Tilt limit (docs/gnc.md §7, eqs. W5–W7): the law is written as a cascade, ``u = k_q (q_d − q̂) + …``
+    Tilt limit (docs/gnc.md §8, eq. W8): the law is written as a cascade, ``u = k_q (q_d − q̂) + …``
     with the *tilt demand* ``q_d = q_t + (k_x δ_x + k_v δ_v)/k_q``; algebraically the same law. Since
     ``|q| = sin ϑ`` (ϑ the total tilt), bounding the vector ``q_d`` to ``sin ϑ_max`` bounds the tilt the
     position loop can ask for, whatever the wind: beyond the envelope the vehicle holds the tilt limit

@@ -1,4 +1,4 @@
-"""Wind envelope: the steady wind the tilt limit and the drag model allow (docs/gnc.md §7, W1–W4).
+"""Wind envelope: the steady wind the tilt limit and the drag model allow (docs/gnc.md §8, W1–W4).
 
 In steady flight at ground velocity ``v`` and acceleration ``a`` in a wind ``w`` the thrust direction
 ``b3`` and the thrust ``T`` balance gravity, inertia and drag (eqs. 2–3 with the rotor drag of

@@ -1,4 +1,4 @@
-"""Wind-envelope monitor: is the tilt limit enough to hold station in the estimated wind? (docs/gnc.md §7)
+"""Wind-envelope monitor: is the tilt limit enough to hold station in the estimated wind? (docs/gnc.md §8)
 
 The horizontal disturbance estimate of navigation is the rotor + body drag at the air-relative velocity
 ``u = v − w``; with the linear rotor-drag model (W2) ``d̂ ≈ −k (v̂ − w)``, so the part due to the wind

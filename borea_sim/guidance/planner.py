@@ -99,7 +99,7 @@ class Guidance:
         When the monitor reports :data:`ENVELOPE_EXCEEDED` in flight, guidance lands where it is: the
         vertical channel plans a descent to the ground, the horizontal reference follows the estimate
         with zero velocity, so control holds the tilt limit against the wind and the vehicle drifts
-        (docs/gnc.md §7, W7). Returns the status (also in :attr:`envelope_status` and the reference).
+        (docs/gnc.md §8, W7). Returns the status (also in :attr:`envelope_status` and the reference).
         """
         if self.envelope is None:
             return ENVELOPE_OK
