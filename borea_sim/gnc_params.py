@@ -139,6 +139,8 @@ class ControlParams:
     pid: PidParams | None = None
     #: bound the position loop's tilt demand (not only the reference tilt) to ``max_tilt_deg``
     limit_total_tilt: bool = False
+    #: bound on the tilt error |q_d - q| the horizontal law acts on (None: unbounded)
+    max_tilt_error_deg: float | None = spec(gt=0.0, lt=60.0, default=None)
 
 
 @dataclass(frozen=True)

@@ -68,7 +68,8 @@ guidance:
     max_tilt_deg: 20.0       # = control.max_tilt_deg (checked at load)
     limited_ratio: 0.8       # >= 80 % of the authority: no margin left for manoeuvres/gusts -> TILT_LIMITED
     exceeded_ratio: 1.0      # the wind alone needs the whole tilt limit ...
-    hold_s: 3.0              # ... for 3 s (longer than a 1-cos gust of MIL-F-8785C length) -> EXCEEDED: land
+    drift_m: 3.0             # ... while it is not holding: horizontal tracking error >= 3 m (30x the RTK-hold error)
+    hold_s: 3.0              # ... both for 3 s (longer than a 1-cos gust of MIL-F-8785C length) -> EXCEEDED: land
     filter_s: 1.0            # low-pass of the utilisation (turbulence at the 1.5 s accel crossover)
 
 control:
@@ -84,6 +85,10 @@ control:
   # vector, to max_tilt_deg: beyond the wind envelope the vehicle holds the limit and drifts instead of
   # tilting on into saturation and a flip (docs/gnc.md section 7, eq. W8). Inactive in calm air.
   limit_total_tilt: true
+  # ... and the tilt error it acts on (eq. W9): k_q sin(8 deg) / T^2 = 63 rad/s^2, ~60 % of the ~100 rad/s^2
+  # the rotors give (d f_hover / J_y), so a take-off into a strong wind (q_d steps by the drag tilt) does
+  # not saturate the attitude loop (at 8 m/s, seed 6 still flipped without it). Inactive in calm air.
+  max_tilt_error_deg: 8.0
   min_thrust_ratio: 0.05     # of the 4-rotor maximum thrust: keep the rotors spinning in flight
   max_thrust_ratio: 0.9      # leave 10 % for attitude control
   failsafe: descend          # cut | descend (on link loss in hardware mode)

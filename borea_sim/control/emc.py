@@ -73,8 +73,9 @@ class EmcController(RotorActuation):
         self.a_min, self.a_max = thrust_envelope(params, vehicle)
         self.k_vertical = chain2_feedback(params.vertical_eigenvalues)
         self.k_spin = chain2_feedback(params.spin_eigenvalues)
-        self.horizontal = HorizontalLaw(params.horizontal_eigenvalues, math.radians(params.max_tilt_deg),
-                                        params.limit_total_tilt)
+        self.horizontal = HorizontalLaw(
+            params.horizontal_eigenvalues, math.radians(params.max_tilt_deg), params.limit_total_tilt,
+            None if params.max_tilt_error_deg is None else math.radians(params.max_tilt_error_deg))
 
     @classmethod
     def from_config(cls, cfg: SimConfig) -> EmcController:

@@ -35,16 +35,20 @@ class HorizontalLaw:
     with the *tilt demand* ``q_d = q_t + (k_x δ_x + k_v δ_v)/k_q``; algebraically the same law. Since
     ``|q| = sin ϑ`` (ϑ the total tilt), bounding the vector ``q_d`` to ``sin ϑ_max`` bounds the tilt the
     position loop can ask for, whatever the wind: beyond the envelope the vehicle holds the tilt limit
-    and drifts instead of tilting further into a flip. While the bound is inactive the command is
-    computed by the original expression, term for term (calm-air logs stay bit-identical).
+    and drifts instead of tilting further into a flip. ``max_tilt_error_rad`` also bounds the tilt
+    error ``|q_d − q̂|`` (W9), i.e. the angular acceleration ``k_q |q_d − q̂| / T²`` one step can demand, to
+    what the rotors deliver: a take-off into a strong wind steps ``q_d`` by the whole drag tilt at once.
+    While no bound is active the command is computed by the original expression, term for term
+    (calm-air logs stay bit-identical).
     """
 
     def __init__(self, eigenvalues: Sequence[float], max_tilt_rad: float,
-                 limit_total_tilt: bool = True) -> None:
+                 limit_total_tilt: bool = True, max_tilt_error_rad: float | None = None) -> None:
         _check_eigenvalues(eigenvalues, 4, "horizontal control")
         self.c = tuple(float(v) for v in s_polynomial(eigenvalues))
         self.q_max = math.sin(max_tilt_rad)
         self.limit_total_tilt = limit_total_tilt
+        self.dq_max = None if max_tilt_error_rad is None else math.sin(max_tilt_error_rad)
         #: True when the last command was bounded by the tilt limit (diagnostics)
         self.tilt_limited = False
 
@@ -79,6 +83,11 @@ class HorizontalLaw:
         if limited:
             scale = self.q_max / n
         dq = (scale * q_d[0] - nav.tilt[0], scale * q_d[1] - nav.tilt[1])
+        if self.dq_max is not None:
+            ne = math.hypot(dq[0], dq[1])
+            if ne > self.dq_max:
+                dq = (dq[0] * self.dq_max / ne, dq[1] * self.dq_max / ne)
+                limited = True
         self.tilt_limited = limited
         out = []
         for axis in (0, 1):

@@ -10,8 +10,10 @@ and the utilisation of the tilt authority is ``ρ = |â_w| / (g tan ϑ_max)`` (W
 (time constant ``filter_s``) and compared with two thresholds:
 
 * ``ρ̄ ≥ limited_ratio`` → :data:`ENVELOPE_TILT_LIMITED` (the margin for manoeuvres and gusts is gone);
-* ``ρ̄ ≥ exceeded_ratio`` for ``hold_s`` → :data:`ENVELOPE_EXCEEDED`, latched until landed: the
-  vehicle cannot hold station; guidance then lands where it is, letting it drift (W7).
+* ``ρ̄ ≥ exceeded_ratio`` *and* a horizontal tracking error above ``drift_m`` (the symptom: it is not
+  holding) for ``hold_s`` → :data:`ENVELOPE_EXCEEDED`, latched: the vehicle cannot hold station;
+  guidance then lands where it is, letting it drift (W7). The error condition keeps slow turbulence
+  excursions that the margins still absorb from ending a flight.
 
 ``k`` is the nominal hover drag rate of ``config/vehicle.yaml`` (GNC's model, not the plant's draw).
 """
@@ -38,6 +40,7 @@ class WindEnvelopeParams:
     exceeded_ratio: float = spec(gt=0.0, le=2.0)
     hold_s: float = spec(ge=0.0)
     filter_s: float = spec(gt=0.0)
+    drift_m: float = spec(ge=0.0, default=3.0)
 
 
 class WindEnvelopeMonitor:
@@ -64,8 +67,11 @@ class WindEnvelopeMonitor:
         d, v = nav.accel_disturbance_m_s2, nav.velocity_m_s
         return d[0] + k * v[0], d[1] + k * v[1]
 
-    def update(self, nav: NavEstimate, flying: bool) -> int:
-        """Status after the estimate ``nav``; on the ground (``flying`` False) the monitor rests."""
+    def update(self, nav: NavEstimate, flying: bool, tracking_error_m: float = math.inf) -> int:
+        """Status after the estimate ``nav``; on the ground (``flying`` False) the monitor rests.
+
+        ``tracking_error_m``: horizontal distance between the reference and the estimate.
+        """
         p = self.params
         if not p.enabled or not nav.valid:
             return self.status
@@ -77,7 +83,7 @@ class WindEnvelopeMonitor:
         self.ratio += self._k_lp * (rho - self.ratio)
         if self.status == ENVELOPE_EXCEEDED:
             return self.status
-        if self.ratio >= p.exceeded_ratio:
+        if self.ratio >= p.exceeded_ratio and tracking_error_m >= p.drift_m:
             self._above_s += self.dt
             if self._above_s >= p.hold_s:
                 self.status = ENVELOPE_EXCEEDED

@@ -91,6 +91,7 @@ class Guidance:
         self.envelope_status = ENVELOPE_OK
         self._drift = False   # landing where the wind takes the vehicle (envelope exceeded)
         self.envelope_landed = False   # latched: an envelope landing ends the flight (no re-launch)
+        self._last_pos = (0.0, 0.0)    # horizontal reference of the last update (for the monitor)
 
     # ------------------------------------------------------------------ wind envelope
     def observe(self, nav: NavEstimate) -> int:
@@ -103,7 +104,9 @@ class Guidance:
         """
         if self.envelope is None:
             return ENVELOPE_OK
-        status = self.envelope.update(nav, flying=not self.idle and self.target is not None)
+        err = math.hypot(self._last_pos[0] - nav.position_m[0], self._last_pos[1] - nav.position_m[1])
+        status = self.envelope.update(nav, flying=not self.idle and self.target is not None,
+                                      tracking_error_m=err)
         self.envelope_status = status
         if self.envelope_landed:
             self.envelope_status = ENVELOPE_EXCEEDED
@@ -209,6 +212,7 @@ class Guidance:
             h_phase = PHASE_HOLD
         self._last_acc = (float(acc[0]), float(acc[1]))
         self._last_jerk = (float(jerk[0]), float(jerk[1]))
+        self._last_pos = (float(pos[0]), float(pos[1]))
         landing = self.target[2] <= self.params.landing_altitude_m
         if landing and v_phase == PHASE_HOLD and h_phase == PHASE_HOLD:
             assert nav is not None  # needs_estimate() is True here
