@@ -108,22 +108,28 @@ class BatchResult:
 
 
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
-              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None) -> BatchResult:
+              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None,
+              plant_cfg: SimConfig | None = None, stack: Stack | None = None) -> BatchResult:
     """Fly ``scenario`` in lockstep; returns the log and timing.
 
-    ``progress`` (optional) is called with the number of control steps done, every 50 steps.
+    ``cfg`` is what the GNC knows (its model of vehicle, environment and sensors: the nominal
+    configuration). ``plant_cfg`` (default ``cfg``) is what the plant and the sensors *are*: a
+    Monte Carlo campaign passes a dispersed copy here, so control, guidance and navigation never see
+    the drawn values. ``stack`` (default ``build_stack(cfg)``) gives pre-built GNC units, e.g. another
+    controller. ``progress`` (optional) is called with the number of control steps done, every 50 steps.
     """
     seed = scenario.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
+    truth_cfg = cfg if plant_cfg is None else plant_cfg
     timing = cfg.gnc.timing
     n_steps = int(round(duration / timing.control_dt_s))
     k_sub = timing.steps_per_control
-    plant = build_plant(cfg, scenario, seed)
-    sensors = SensorSuite(cfg.sensors, cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
-    stack = build_stack(cfg)
+    plant = build_plant(truth_cfg, scenario, seed)
+    sensors = SensorSuite(truth_cfg.sensors, truth_cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
+    stack = build_stack(cfg) if stack is None else stack
     nav, guidance, control = stack.navigation, stack.guidance, stack.control
     log = FlightLog(n_steps + 1)
-    v_max = cfg.vehicle.rotor.v_max_V
+    v_max = truth_cfg.vehicle.rotor.v_max_V
     setpoints = list(scenario.setpoints)
     rejected: list[str] = []
     t_wall = time.perf_counter()

@@ -9,15 +9,18 @@ State (flat ``float64``, length 17)::
 Dynamics (paper eqs. 2–7, body axes B = FLU)::
 
     r' = v
-    v' = -g e3 + R_LB sum_k F_k / m,   F_k = c_f w_k^2 v_k + d_k + (parasitic drag, in sum)
+    v' = -g e3 + R_LB sum_k F_k / m,   F_k = c_f s_f,k w_k^2 v_k + d_k + (parasitic drag, in sum)
     q' = 1/2 q ⊗ (0, omega_B)
     J omega' = -omega x (J omega + h_r) + sum_k (a_k x F_k + s_k c_m w_k^2 v_k) - J_r sum_k sigma_k w_k' v_k
     w_k' = -q w_k + q b V_k,  V_k in [0, V_max]
 
 with ``h_r = J_r sum_k sigma_k w_k v_k`` the rotor angular momentum (``sigma_k = -s_k``), ``d_k`` the
 rotor drag (:mod:`borea_sim.plant.aerodynamics`) and the last Euler term the reaction torque of accelerating
-rotors (switchable, ``VehicleParams.rotor_reaction_torque``). Integration: fixed-step RK4, voltages and
-wind held over the step (zero-order hold), quaternion renormalised after each step.
+rotors (switchable, ``VehicleParams.rotor_reaction_torque``). ``s_f,k`` is a per-rotor thrust scale
+(``VehicleParams.rotor_thrust_scale``, 1 nominal: a weak rotor of a dispersed plant) and the hub
+positions ``a_k`` are taken from the centre of mass (``VehicleParams.com_offset_B_m``). Integration:
+fixed-step RK4, voltages and wind held over the step (zero-order hold), quaternion renormalised after
+each step.
 
 Ground contact: after each step, if ``z <= 0`` the net vertical acceleration of the vehicle standing
 level on its legs (velocity and rate zero, yaw kept) is evaluated; if it is not lifting (``<= 0``) the
@@ -61,7 +64,8 @@ P_DIR = 28          # 4 x 3 thrust directions
 P_S = 40            # 4 moment signs s_k
 P_REACT = 44
 P_DT = 45
-N_PARAMS = 46
+P_FSCALE = 46       # 4 per-rotor thrust scales (1.0 nominal; a weak rotor < 1)
+N_PARAMS = 50
 
 # --- aux (discrete) state -----------------------------------------------------------------------------
 A_ON_GROUND, A_YAW, A_X, A_Y = 0, 1, 2, 3     # contact flag, held yaw and horizontal position
@@ -110,7 +114,7 @@ def _derivative(x, volt, wind, p, dx):
         px, py, pz = p[P_POS + 3 * k], p[P_POS + 3 * k + 1], p[P_POS + 3 * k + 2]
         nx, ny, nz = p[P_DIR + 3 * k], p[P_DIR + 3 * k + 1], p[P_DIR + 3 * k + 2]
         s = p[P_S + k]
-        f = cf * om * om
+        f = cf * om * om * p[P_FSCALE + k]
         # hub air velocity u + omega x a_k, rotor drag on its in-plane part (eq. 2)
         dxk, dyk, dzk = rotor_drag(cw, om, ux + (wy * pz - wz * py), uy + (wz * px - wx * pz),
                                    uz + (wx * py - wy * px), nx, ny, nz)
@@ -240,7 +244,7 @@ def _truth_vector(x, aux, wind, p, ws, out):
     for k in range(4):
         om = x[13 + k]
         out[T_ROT + k] = om
-        out[T_F + k] = p[P_CF] * om * om
+        out[T_F + k] = p[P_CF] * om * om * p[P_FSCALE + k]
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
     r02 = 2.0 * (qx * qz + qw * qy)
     r12 = 2.0 * (qy * qz - qw * qx)
@@ -281,6 +285,7 @@ def pack_params(vehicle: VehicleParams, environment: EnvironmentParams, dt_s: fl
     p[P_S:P_S + 4] = vehicle.spin_sign
     p[P_REACT] = 1.0 if vehicle.rotor_reaction_torque else 0.0
     p[P_DT] = dt_s
+    p[P_FSCALE:P_FSCALE + 4] = vehicle.rotor_thrust_scale
     return p
 
 

@@ -128,6 +128,10 @@ class VehicleParams:
     parasitic_drag_area_m2 : C_d A per body axis.
     rotor_reaction_torque : include -J_r sigma_k omega_k' v_k in the Euler equation.
     gravity_m_s2 : the gravity the hover point was derived for (must match the environment).
+    rotor_thrust_scale : per-rotor factor on ``c_f`` in the plant (1 nominal; a weak rotor < 1).
+    com_offset_B_m : centre of mass w.r.t. the geometric centre of the rotor hubs, in B (0 nominal).
+
+    The last two describe a *dispersed* plant (``borea campaign``): the GNC never reads them.
     """
 
     mass_kg: float
@@ -139,6 +143,8 @@ class VehicleParams:
     parasitic_drag_area_m2: tuple[float, float, float]
     rotor_reaction_torque: bool
     gravity_m_s2: float
+    rotor_thrust_scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    com_offset_B_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def arm_length_m(self) -> float:
@@ -151,9 +157,10 @@ class VehicleParams:
         return tuple(-s for s in self.spin_sign)  # type: ignore[return-value]
 
     def rotor_positions_B(self) -> Vec:
-        """Rotor hub positions ``a_k`` in B, shape (4, 3) — eq. (9) layout."""
+        """Rotor hub positions ``a_k`` in B (from the CoM), shape (4, 3) — eq. (9) layout."""
         a = self.arm_length_m
-        return np.array([[a, 0.0, 0.0], [0.0, a, 0.0], [-a, 0.0, 0.0], [0.0, -a, 0.0]])
+        hubs = np.array([[a, 0.0, 0.0], [0.0, a, 0.0], [-a, 0.0, 0.0], [0.0, -a, 0.0]])
+        return hubs - np.asarray(self.com_offset_B_m, dtype=float)
 
     def thrust_directions_B(self) -> Vec:
         """Unit thrust axes ``v_k = X(phi_k) Y(theta_k) b3`` in B, shape (4, 3)."""

@@ -7,7 +7,7 @@ axis in body frame B (FLU; the IMU is assumed aligned with B at the centre of ma
 
 * ``M = diag(1 + s) + C``: scale-factor errors ``s`` and cross-axis coupling ``C`` (off-diagonal),
   drawn once per seed;
-* ``b_0``: turn-on bias, drawn once per seed;
+* ``b_0``: turn-on bias, drawn once per seed (or given: ``ImuParams.*_turn_on_bias_*``);
 * ``b_GM``: bias instability, a first-order Gauss–Markov process whose Allan-deviation peak equals
   the configured floor (:func:`borea_sim.sensors.noise.gauss_markov_sigma_for_floor`);
 * ``b_RW``: in-run bias random walk (rate random walk; ADEV slope +1/2);
@@ -76,6 +76,9 @@ class ImuParams:
     gyro_turn_on_bias_std_rad_s: float = spec(ge=0.0)
     gyro_scale_factor_std: float = spec(ge=0.0, lt=0.2)
     gyro_cross_axis_std: float = spec(ge=0.0, lt=0.2)
+    #: Turn-on biases given instead of drawn (a dispersed plant sets them; ``None``: drawn from the seed).
+    accel_turn_on_bias_m_s2: tuple[float, float, float] | None = spec(ge=-10.0, le=10.0, default=None)
+    gyro_turn_on_bias_rad_s: tuple[float, float, float] | None = spec(ge=-1.0, le=1.0, default=None)
 
     @property
     def accel_lsb_m_s2(self) -> float:
@@ -157,6 +160,11 @@ class ImuErrorProcess:
         dt = 1.0 / p.rate_hz
         self.turn_on_bias = rng.standard_normal(6) * np.array(
             [p.accel_turn_on_bias_std_m_s2] * 3 + [p.gyro_turn_on_bias_std_rad_s] * 3)
+        # given biases replace the drawn ones after the draw, so the rest of the stream is unchanged
+        if p.accel_turn_on_bias_m_s2 is not None:
+            self.turn_on_bias[:3] = p.accel_turn_on_bias_m_s2
+        if p.gyro_turn_on_bias_rad_s is not None:
+            self.turn_on_bias[3:] = p.gyro_turn_on_bias_rad_s
         self._white_std = np.array(
             [white_noise_std(p.accel_noise_density_m_s2_rthz, p.rate_hz)] * 3
             + [white_noise_std(p.gyro_noise_density_rad_s_rthz, p.rate_hz)] * 3)
