@@ -30,6 +30,12 @@ class CliError(Exception):
 
 # ---------------------------------------------------------------------------------------------- sim
 def cmd_sim(args: argparse.Namespace) -> int:
+    if args.replay:
+        from borea_ros.campaign_cmd import replay_run
+
+        return replay_run(args.replay, args.out, args.quiet)
+    if not args.scenario or not args.out:
+        raise CliError("borea sim needs --scenario and --out (or --replay DIR/runs/<id>.json)")
     from tqdm import tqdm
 
     from borea_sim.mission.report import write_outputs
@@ -84,8 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("sim", help="fly a scenario in the batch (lockstep, no middleware) simulator")
-    s.add_argument("--scenario", required=True, help="scenario YAML (e.g. config/scenarios/paper.yaml)")
-    s.add_argument("--out", required=True, help="output directory")
+    s.add_argument("--scenario", help="scenario YAML (e.g. config/scenarios/paper.yaml)")
+    s.add_argument("--out", help="output directory (with --replay: default DIR/runs/<id>/)")
+    s.add_argument("--replay", metavar="RUN_JSON",
+                   help="fly one campaign run again (DIR/runs/<id>.json): log, figures, row checked")
     s.add_argument("--seed", type=non_negative_int, help="noise seed (default: the scenario's)")
     s.add_argument("--duration", type=positive_float, help="seconds to fly (default: the scenario's)")
     s.add_argument("--ideal-sensors", action="store_true", help="noise-free, bias-free sensors")
@@ -100,6 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run only these benchmark groups (batch, graph, realtime, bridge)")
     b.set_defaults(func=cmd_bench)
 
+    from borea_ros.campaign_cmd import add_campaign_parser
+
+    add_campaign_parser(sub)
     _add_ros_commands(sub)
     return p
 

@@ -1,0 +1,135 @@
+"""``borea campaign`` and ``borea sim --replay``: Monte Carlo campaigns on Dask and single-run replay."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from borea_ros.argtypes import non_negative_int, positive_float
+
+__all__ = ["add_campaign_parser", "cmd_campaign", "replay_run"]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def add_campaign_parser(sub: argparse._SubParsersAction) -> None:
+    c = sub.add_parser("campaign", help="Monte Carlo campaign of dispersed plants on Dask (table + report)")
+    c.add_argument("--scenario", required=True, help="scenario YAML (e.g. config/scenarios/paper.yaml)")
+    c.add_argument("--runs", required=True, type=_positive_int, help="number of drawn plants")
+    c.add_argument("--dispersions", required=True,
+                   help="dispersion YAML (e.g. config/dispersions/default.yaml)")
+    c.add_argument("--out", required=True, help="campaign directory (table, run specs, report)")
+    c.add_argument("--controller", choices=("emc", "pid", "both"), default="emc",
+                   help="controller(s); 'both' flies EMC and PID on the same draws (paired)")
+    c.add_argument("--sensors", choices=("rtk", "gnss", "paper", "all"), default="rtk",
+                   help="sensor grade(s)")
+    c.add_argument("--seed", type=non_negative_int, default=0, help="campaign seed (default 0)")
+    c.add_argument("--duration", type=positive_float, help="seconds per run (default: the scenario's)")
+    c.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786 "
+                                       "(default: a local cluster, one worker process per core)")
+    c.add_argument("--workers", type=_positive_int, help="local cluster size (default: one per core)")
+    c.add_argument("--resume", action="store_true", help="complete the campaign already in --out")
+    c.add_argument("--no-report", action="store_true", help="table only, no report.md/figures")
+    c.add_argument("--config", help="config directory (default: the repository's config/)")
+    c.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(func=cmd_campaign)
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    from borea_ros.cli import CliError
+    from borea_sim.campaign.adapters import CONTROLLERS, SENSOR_GRADES
+    from borea_sim.campaign.engine import CampaignError, plan_campaign, run_campaign
+
+    controllers = list(CONTROLLERS) if args.controller == "both" else [args.controller]
+    grades = list(SENSOR_GRADES) if args.sensors == "all" else [args.sensors]
+    plan = plan_campaign(scenario=args.scenario, dispersions=args.dispersions, runs=args.runs,
+                         out_dir=args.out, controllers=controllers, grades=grades, seed=args.seed,
+                         duration_s=args.duration, config_dir=args.config)
+    try:
+        counts = run_campaign(plan, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                              progress=not args.quiet)
+    except CampaignError as exc:
+        raise CliError(str(exc)) from None
+    except KeyboardInterrupt:
+        from borea_sim.campaign.table import read_table
+
+        table = Path(args.out) / "results.csv"
+        n = len(read_table(table)[1]) if table.exists() else 0
+        print(f"borea campaign: interrupted; {n} of {len(plan.specs)} runs kept in {table}; "
+              f"the same command with --resume completes the rest", file=sys.stderr)
+        return 130
+    report = None
+    if not args.no_report:
+        from borea_sim.campaign.report import write_report
+
+        report = write_report(args.out)
+    print(f"campaign: {counts['total']} runs ({counts['already_done']} already done, "
+          f"{counts['ran']} ran: {counts['failed']} unsuccessful, {counts['errors']} errors, "
+          f"{counts['unavailable']} unavailable); "
+          f"table {Path(args.out) / 'results.csv'}" + (f", report {report}" if report else ""))
+    return 0
+
+
+def replay_run(spec_path: str, out: str | None, quiet: bool = False) -> int:
+    """``borea sim --replay DIR/runs/<id>.json``: fly the run again, write its outputs, compare its row."""
+    from borea_ros.cli import CliError
+    from borea_sim.campaign.run import TIMING_COLUMNS, RunSpec, replay
+    from borea_sim.campaign.table import read_table
+    from borea_sim.mission.report import write_outputs
+    from borea_sim.simulation import load_sim_config
+
+    p = Path(spec_path)
+    spec = RunSpec.load(p)
+    row, result, scen, seed = replay(spec)
+    if result is None:
+        raise CliError(f"run {spec.run_id} did not fly: {row['status']}: {row['message']}")
+    out_dir = Path(out) if out else p.parent / spec.run_id
+    cfg = load_sim_config(spec.config_dir)
+    duration = spec.duration_s if spec.duration_s is not None else scen.duration_s
+    write_outputs(out_dir, result.log, scen, seed=seed, duration_s=duration, timing=cfg.gnc.timing,
+                  wall_s=result.wall_s,
+                  extra={"mode": "replay", "run_id": spec.run_id, "controller": spec.controller,
+                         "sensors": spec.sensors, "draw": spec.draw, "row": _json_row(row)})
+    verdict = "no campaign table to compare with"
+    table = p.parent.parent / "results.csv"
+    if table.exists():
+        _, rows = read_table(table)
+        stored = next((r for r in rows if r["run_id"] == spec.run_id), None)
+        if stored is None:
+            verdict = f"run {spec.run_id} is not in {table} yet"
+        else:
+            diff = [c for c in stored if c not in TIMING_COLUMNS and not _same(stored[c], row.get(c))]
+            if diff:
+                print(f"borea sim --replay: row {spec.run_id} differs from {table} in {', '.join(diff[:5])}",
+                      file=sys.stderr)
+                return 1
+            verdict = f"row {spec.run_id} of {table} reproduced exactly"
+    if not quiet:
+        print(f"replay {spec.run_id} ({spec.controller}, {spec.sensors}): tracking rms 3D "
+              f"{row['track_rms_3d']:.3f} m, max target error {row['target_err_max']:.3f} m, "
+              f"success {int(row['success']) if row['success'] == row['success'] else 'n/a'}; {verdict}; "
+              f"outputs in {out_dir}")
+    return 0
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float | int) and math.isnan(a):
+        return isinstance(b, float) and math.isnan(b)
+    if isinstance(a, int | float) and isinstance(b, int | float):
+        return float(a) == float(b)
+    return str(a) == str(b)
+
+
+def _json_row(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}

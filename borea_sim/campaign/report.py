@@ -1,0 +1,3 @@
+"""placeholder"""
+def write_report(out):
+    return None

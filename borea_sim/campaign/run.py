@@ -1,0 +1,204 @@
+"""One campaign run: its JSON spec (``DIR/runs/00042.json``), the flight, and its table row.
+
+A run is a pure function of its spec: the scenario (embedded, so a remote worker needs no file), the
+drawn plant values, the controller kind, the sensor grade and the duration. :func:`run_row` flies it
+and returns the row; ``borea sim --replay`` calls :func:`replay` on the same spec and gets the same row
+(timing columns aside) plus the flight log for the figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from borea_sim.config import ConfigError, load_dataclass
+
+__all__ = ["ID_COLUMNS", "TIMING_COLUMNS", "RunSpec", "metric_columns", "replay", "run_row"]
+
+#: identity of a row; then the drawn values, the metrics, and last the timing columns
+ID_COLUMNS = ("run_id", "run_index", "controller", "sensors", "status", "message")
+TIMING_COLUMNS = ("wall_s", "real_time_factor")
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """Everything a run depends on (written as ``DIR/runs/<run_id>.json``)."""
+
+    run_id: str
+    run_index: int
+    campaign_seed: int
+    controller: str
+    sensors: str
+    scenario_path: str
+    scenario: dict[str, Any]
+    duration_s: float | None
+    draw: dict[str, float]
+    config_dir: str | None = None
+    dispersions_path: str | None = None
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self), indent=1) + "\n"
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], where: str = "run spec") -> RunSpec:
+        names = {f.name for f in dataclasses.fields(cls)}
+        missing = [f.name for f in dataclasses.fields(cls)
+                   if f.name not in data and f.default is dataclasses.MISSING]
+        if missing:
+            raise ConfigError(f"{where}: not a campaign run spec (missing '{missing[0]}')")
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+    @classmethod
+    def load(cls, path: str | Path) -> RunSpec:
+        p = Path(path)
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{p}: file not found") from None
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ConfigError(f"{p}: not a readable JSON run spec ({exc})") from None
+        if not isinstance(data, dict):
+            raise ConfigError(f"{p}: not a campaign run spec")
+        return cls.from_mapping(data, str(p))
+
+
+def metric_columns(n_targets: int) -> list[str]:
+    """The metric columns of a row (``n_targets``: setpoints of the scenario)."""
+    cols = [f"track_rms_{a}" for a in "xyz"] + ["track_rms_h", "track_rms_3d"]
+    cols += [f"track_max_{a}" for a in "xyz"] + ["track_max_3d"]
+    cols += [f"nav_rms_{a}" for a in "xyz"] + [f"model_rms_{a}" for a in "xyz"] + ["model_rms_h"]
+    cols += ["ratio_h", "ratio_v"]
+    cols += [f"target_err_{k + 1}" for k in range(n_targets)] + ["target_err_max", "targets_checked"]
+    cols += ["max_tilt_deg", "saturation_fraction", "ground_strike", "flipped", "success"]
+    cols += [f"final_{a}" for a in "xyz"]
+    return cols
+
+
+def _scenario(spec: RunSpec) -> Any:
+    from borea_sim.mission.scenario import Scenario
+
+    return load_dataclass(Scenario, spec.scenario, spec.scenario_path)
+
+
+def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str]:
+    """Build the nominal and the dispersed configurations and fly.
+
+    Returns (result, scenario flown, nominal cfg, noise seed, notes for the row's message).
+    """
+    from borea_sim.campaign.adapters import (
+        build_stack_for,
+        load_grade_config,
+        navigation_starts_from_measurements,
+    )
+    from borea_sim.campaign.dispersions import START_POSITION_COLUMNS, apply_draw
+    from borea_sim.simulation import run_batch
+
+    cfg = load_grade_config(spec.sensors, spec.config_dir)
+    scenario = _scenario(spec)
+    draw = dict(spec.draw)
+    notes = []
+    if START_POSITION_COLUMNS[0] in draw and not navigation_starts_from_measurements(
+            cfg, (spec.sensors, spec.config_dir)):
+        for c in START_POSITION_COLUMNS:
+            draw.pop(c)
+        notes.append("start position not dispersed: navigation starts at O")
+    plant_cfg, scen, seed = apply_draw(draw, cfg, scenario)
+    stack = build_stack_for(spec.controller, cfg)
+    seed = scen.seed if seed is None else seed
+    result = run_batch(cfg, scen, seed=seed, duration_s=spec.duration_s, plant_cfg=plant_cfg, stack=stack)
+    return result, scen, cfg, seed, "; ".join(notes)
+
+
+def _metrics(result: Any, scenario: Any, cfg: Any) -> dict[str, float]:
+    from borea_sim.mission.flight_log import COLUMNS
+    from borea_sim.mission.metrics import mission_metrics
+
+    cols = {n: result.log.column(n) for n in COLUMNS}
+    m = mission_metrics(cols, scenario)
+    row: dict[str, float] = {}
+    tr, nav, me = m["tracking_error_m"], m["navigation_error_m"], m["model_error_m"]
+    for k, a in enumerate("xyz"):
+        row[f"track_rms_{a}"] = tr["rms"][k]
+        row[f"track_max_{a}"] = tr["max"][k]
+        row[f"nav_rms_{a}"] = nav["rms"][k]
+        row[f"model_rms_{a}"] = me["rms"][k]
+    row["track_rms_h"] = math.hypot(tr["rms"][0], tr["rms"][1])
+    row["track_rms_3d"] = math.sqrt(sum(v * v for v in tr["rms"]))
+    row["model_rms_h"] = math.hypot(me["rms"][0], me["rms"][1])
+    flying = cols["phase_v"] != 2
+    err = np.column_stack([cols[a] - cols[f"{a}_ref"] for a in "xyz"])[flying]
+    row["track_max_3d"] = float(np.max(np.linalg.norm(err, axis=1))) if len(err) else math.nan
+    ratio = m["tracking_to_model_error_ratio"]
+    row["ratio_h"] = math.nan if ratio["horizontal"] is None else ratio["horizontal"]
+    row["ratio_v"] = math.nan if ratio["vertical"] is None else ratio["vertical"]
+    errs = [t["error_m"] for t in m["targets"]]
+    for k in range(len(scenario.setpoints)):
+        row[f"target_err_{k + 1}"] = errs[k] if k < len(errs) else math.nan
+    row["target_err_max"] = max(errs) if errs else math.nan
+    row["targets_checked"] = len(errs)
+    row["max_tilt_deg"] = m["max_tilt_deg"]
+    row["saturation_fraction"] = m["rotor_saturation_fraction"]
+    # ground strike: back on the ground, after take-off, while guidance still wants altitude
+    z, ground, z_ref = cols["z"], cols["on_ground"] > 0.5, cols["z_ref"]
+    airborne = np.flatnonzero(z > 1.0)
+    strike = bool(airborne.size and np.any(ground[airborne[0]:] & (z_ref[airborne[0]:] > 0.5)))
+    row["ground_strike"] = int(strike)
+    row["flipped"] = int(not m["max_tilt_deg"] < 90.0)
+    tilt_ok = m["max_tilt_deg"] <= cfg.gnc.control.max_tilt_deg
+    reached = all(e < 1.0 for e in errs)  # every checkpoint flown (a short run may check none)
+    row["success"] = int(reached and not strike and tilt_ok)
+    for k, a in enumerate("xyz"):
+        row[f"final_{a}"] = m["final_position_m"][k]
+    return {k: float(v) for k, v in row.items()}
+
+
+def run_row(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
+    """Fly one run and return its table row (identity, drawn values, metrics, timing).
+
+    Never raises for a flight problem: an unavailable controller/grade or an exception in the
+    simulation gives a row with ``status`` ``unavailable`` / ``error`` and NaN metrics.
+    """
+    return _evaluate(spec)[0]
+
+
+def replay(spec: RunSpec) -> tuple[dict[str, Any], Any, Any, int | None]:
+    """Fly ``spec`` again: its row, and the batch result, scenario and noise seed (``None`` when the
+    run did not fly: the row's ``status`` says why)."""
+    return _evaluate(spec)
+
+
+def _evaluate(spec: RunSpec | Mapping[str, Any]) -> tuple[dict[str, Any], Any, Any, int | None]:
+    from borea_sim.campaign.adapters import Unavailable
+
+    if not isinstance(spec, RunSpec):
+        spec = RunSpec.from_mapping(spec)
+    n_targets = len(spec.scenario.get("setpoints", ()))
+    row: dict[str, Any] = {"run_id": spec.run_id, "run_index": spec.run_index, "controller": spec.controller,
+                           "sensors": spec.sensors, "status": "ok", "message": ""}
+    row.update(spec.draw)
+    row.update({c: math.nan for c in metric_columns(n_targets)})
+    t0 = time.perf_counter()
+    result = scen = seed = None
+    try:
+        result, scen, cfg, seed, notes = _fly(spec)
+        row.update(_metrics(result, scen, cfg))
+        row["message"] = notes
+        wall = result.wall_s
+    except Unavailable as exc:
+        row.update(status="unavailable", message=str(exc))
+        wall = time.perf_counter() - t0
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        row.update(status="error", message=f"{type(exc).__name__}: {exc}".replace("\n", " ")[:300],
+                   success=0.0)
+        wall = time.perf_counter() - t0
+    duration = spec.duration_s if spec.duration_s is not None else float(spec.scenario.get("duration_s", 0))
+    row["wall_s"] = wall
+    row["real_time_factor"] = duration / wall if wall > 0 else math.nan
+    return row, result, scen, seed

@@ -1,0 +1,120 @@
+# Monte Carlo dispersions of the Borea plant (borea_sim/campaign/dispersions.py; `borea campaign`).
+# Only the PLANT and the sensors are dispersed: navigation, guidance and control keep the nominal
+# config/*.yaml (run_batch(cfg, ..., plant_cfg=dispersed)). Every entry names the source of its range.
+# Distributions: uniform(low, high), normal(mean, std), truncnormal(mean, std, low, high),
+# rayleigh(scale[, high]), randint(low, high) (inclusive), choice(values), constant(value).
+# Nominal values for reference: m = 1.49 kg, J = (0.017, 0.018, 0.027) kg m^2 (paper Table 1);
+# rotor time constant 1/q = 0.1125 s, c_f = 1.333e-5 N/(rad/s)^2 (derived in borea_sim/plant/vehicle.py).
+
+parameters:
+  mass_kg:
+    dist: uniform
+    low: 1.34
+    high: 1.64
+    source: "+-10 % of Table 1's 1.49 kg: 3S packs of 2200-3300 mAh weigh 175-260 g, plus cabling/payload"
+  inertia_scale:
+    dist: uniform
+    low: 0.85
+    high: 1.15
+    source: "+-15 % per axis: CAD inertia without wiring/battery strap vs bifilar-pendulum identification"
+  rotor_time_constant_scale:
+    dist: uniform
+    low: 0.7
+    high: 1.6
+    source: "ESC firmware (damped light / regenerative braking) and battery sag change the 2212 motor's step response; issue 9 spot check +60 %"
+  thrust_coefficient_scale:
+    dist: truncnormal
+    mean: 1.0
+    std: 0.05
+    low: 0.85
+    high: 1.15
+    source: "UIUC propeller DB: static C_T of the APC 10x7E varies ~5 % over 4000-6500 RPM; air density -10..35 degC is +-8 %"
+  torque_coefficient_scale:
+    dist: truncnormal
+    mean: 1.0
+    std: 0.07
+    low: 0.8
+    high: 1.2
+    source: "UIUC propeller DB: C_P spread over the RPM band is larger than C_T's (~7 %)"
+  weak_rotor:
+    dist: randint
+    low: 1
+    high: 4
+    source: "any one of the four rotors, equally likely"
+  weak_rotor_thrust_scale:
+    dist: uniform
+    low: 0.85
+    high: 1.0
+    source: "ASSUMPTION: a chipped/bent propeller or worn bearing loses up to 15 % of thrust before a pilot notices"
+  rotor_misalignment_rad:
+    dist: truncnormal
+    mean: 0.0
+    std: 0.0087
+    low: -0.026
+    high: 0.026
+    source: "ASSUMPTION: 0.5 deg 1-sigma (1.5 deg max) motor-mount tilt of a carbon-arm frame; config/vehicle.yaml assumes +-0.2 deg"
+  com_offset_m:
+    dist: uniform
+    low: -0.01
+    high: 0.01
+    source: "ASSUMPTION: battery placed on its strap within +-1 cm of the frame centre (x, y, and z)"
+  wind_speed_m_s:
+    dist: uniform
+    low: 0.0
+    high: 13.8
+    source: "calm to Beaufort 6 'strong breeze' (10.8-13.8 m/s, WMO No. 8 Beaufort scale), uniform to cover the envelope (not a site climatology)"
+  wind_from_deg:
+    dist: uniform
+    low: 0.0
+    high: 360.0
+    source: "any direction (meteorological: from, clockwise from north)"
+  turbulence_w20_m_s:
+    dist: uniform
+    low: 0.0
+    high: 15.43
+    source: "MIL-F-8785C sec. 3.7.2 low-altitude model: W20 from none to 'moderate' (30 kt = 15.43 m/s); light = 15 kt"
+  gust_amplitude_m_s:
+    dist: uniform
+    low: 0.0
+    high: 5.0
+    source: "ASSUMPTION: discrete 1-cos gust (MIL-F-8785C sec. 3.7.3 shape) up to ~2 sigma_u of moderate turbulence at 30 m"
+  gust_from_deg:
+    dist: uniform
+    low: 0.0
+    high: 360.0
+    source: "any direction"
+  gust_start_s:
+    dist: uniform
+    low: 5.0
+    high: 95.0
+    source: "anywhere in the paper mission's 100 s (Table 2), after take-off"
+  gust_duration_s:
+    dist: uniform
+    low: 1.0
+    high: 5.0
+    source: "MIL-F-8785C gust lengths d_m of 10-50 m at the mission's few m/s to 10 m/s relative airspeed"
+  noise_seed:
+    dist: randint
+    low: 0
+    high: 2147483647
+    source: "independent sensor noise, bias drift and turbulence realisation per run"
+  accel_bias_m_s2:
+    dist: normal
+    mean: 0.0
+    std: 0.196133
+    source: "BMI088 data sheet zero-g offset +-20 mg typ., as 1-sigma (config/sensors.yaml)"
+  gyro_bias_rad_s:
+    dist: normal
+    mean: 0.0
+    std: 0.01745329
+    source: "BMI088 data sheet zero-rate offset +-1 deg/s typ., as 1-sigma (config/sensors.yaml)"
+  initial_position_m:
+    dist: uniform
+    low: -5.0
+    high: 5.0
+    source: "ASSUMPTION: take-off anywhere on a 10 m x 10 m pad area around the home point O"
+  initial_yaw_deg:
+    dist: uniform
+    low: -180.0
+    high: 180.0
+    source: "any heading at take-off"
