@@ -1,3 +1,278 @@
-"""placeholder"""
-def write_report(out):
-    return None
+"""The campaign report: ``DIR/report.md`` and its PNG figures, from ``DIR/results.csv``.
+
+Per controller × sensor grade: percentiles 50/90/99 of the RMS and maximum tracking error and of the
+target errors, success rate with its 95 % Wilson interval, the tracking/model error ratio (the paper's
+claim "tracking error ≈ model error") with its spread, CDF figures, a sensitivity table (Spearman rank
+correlation of every drawn parameter with the error, :func:`scipy.stats.spearmanr`), the paired EMC−PID
+comparison on the same draws (Wilcoxon signed-rank test) and the five worst runs with replay commands.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from borea_sim.campaign.run import ID_COLUMNS, TIMING_COLUMNS
+from borea_sim.campaign.table import read_table
+
+__all__ = ["group_summary", "sensitivity", "write_report"]
+
+PERCENTILES = (50, 90, 99)
+MIN_SENSITIVITY_RUNS = 10  # below this a rank correlation says nothing (n = 4: |rho| = 1 by chance 1/12)
+METRICS = (("track_rms_3d", "RMS tracking error 3D [m]"), ("track_max_3d", "max tracking error 3D [m]"),
+           ("target_err_max", "worst target error [m]"))
+
+
+def _arr(rows: Sequence[dict[str, Any]], col: str) -> np.ndarray:
+    return np.array([float(r.get(col, math.nan)) for r in rows], dtype=float)
+
+
+def _wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    if n == 0:
+        return math.nan, math.nan
+    p = k / n
+    den = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / den
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return c - h, c + h
+
+
+def _pct(v: np.ndarray) -> list[float]:
+    v = v[np.isfinite(v)]
+    return [float(np.percentile(v, p)) for p in PERCENTILES] if v.size else [math.nan] * len(PERCENTILES)
+
+
+def group_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Figures of one controller × grade group (rows that flew: status ``ok`` or ``error``)."""
+    flown = [r for r in rows if r["status"] in ("ok", "error")]
+    n = len(flown)
+    k = int(sum(1 for r in flown if r.get("success") == 1.0))
+    out: dict[str, Any] = {"n": n, "success": k, "success_rate": k / n if n else math.nan,
+                           "success_ci95": _wilson(k, n),
+                           "errors": sum(1 for r in flown if r["status"] == "error"),
+                           "ground_strikes": int(np.nansum(_arr(flown, "ground_strike"))),
+                           "flips": int(np.nansum(_arr(flown, "flipped")))}
+    for col, _ in (*METRICS, ("track_rms_h", ""), ("max_tilt_deg", "")):
+        out[col] = _pct(_arr(flown, col))
+    ratio = _arr([r for r in flown if r.get("success") == 1.0], "ratio_h")
+    ratio = ratio[np.isfinite(ratio)]
+    out["ratio_h"] = ([float(np.percentile(ratio, p)) for p in (10, 50, 90)] if ratio.size
+                      else [math.nan] * 3)
+    return out
+
+
+def sensitivity(rows: Sequence[dict[str, Any]], draw_cols: Sequence[str], target: str = "track_rms_3d"
+                ) -> list[tuple[str, float, float]]:
+    """``(parameter, Spearman rho, p-value)`` of each drawn column vs ``target``, by decreasing |rho|."""
+    from scipy.stats import spearmanr
+
+    y = _arr(rows, target)
+    ok = np.isfinite(y)
+    out = []
+    for c in draw_cols:
+        x = _arr(rows, c)
+        m = ok & np.isfinite(x)
+        if m.sum() < 4 or np.ptp(x[m]) == 0 or np.ptp(y[m]) == 0:
+            continue
+        res = spearmanr(x[m], y[m])
+        out.append((c, float(res.statistic), float(res.pvalue)))
+    return sorted(out, key=lambda t: -abs(t[1]))
+
+
+def _fmt(v: float, nd: int = 3) -> str:
+    return "n/a" if not math.isfinite(v) else f"{v:.{nd}f}"
+
+
+def _cdf_figure(groups: dict[tuple[str, str], list[dict[str, Any]]], col: str, label: str,
+                path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for (c, g), rows in groups.items():
+        v = np.sort(_arr(rows, col))
+        v = v[np.isfinite(v)]
+        if v.size:
+            ax.step(v, np.arange(1, v.size + 1) / v.size, where="post", label=f"{c} / {g} (n={v.size})")
+    ax.set_xscale("log")
+    ax.axvline(1.0, color="grey", lw=0.8, ls="--")
+    ax.set_xlabel(label)
+    ax.set_ylabel("fraction of runs ≤ x")
+    ax.grid(True, which="both", alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(f"CDF of the {label.split('[')[0].strip()} (controller / sensor grade)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _ratio_figure(groups: dict[tuple[str, str], list[dict[str, Any]]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data, labels = [], []
+    for (c, g), rows in groups.items():
+        v = _arr([r for r in rows if r.get("success") == 1.0], "ratio_h")
+        v = v[np.isfinite(v)]
+        if v.size:
+            data.append(v)
+            labels.append(f"{c}/{g}")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if data:
+        ax.boxplot(data, whis=(5, 95))
+        ax.set_xticks(range(1, len(labels) + 1), labels)
+    ax.axhline(1.0, color="grey", lw=0.8, ls="--")
+    ax.set_ylabel("horizontal tracking RMS / model-error RMS")
+    ax.set_title("Paper's claim 'tracking error ≈ model error' (successful runs; whiskers 5-95 %)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _paired(rows: list[dict[str, Any]], grade: str) -> dict[str, Any] | None:
+    from scipy.stats import wilcoxon
+
+    emc = {r["run_index"]: r for r in rows if r["controller"] == "emc" and r["sensors"] == grade
+           and r["status"] == "ok"}
+    pid = {r["run_index"]: r for r in rows if r["controller"] == "pid" and r["sensors"] == grade
+           and r["status"] == "ok"}
+    common = sorted(set(emc) & set(pid))
+    if len(common) < 2:
+        return None
+    a = np.array([emc[i]["track_rms_3d"] for i in common])
+    b = np.array([pid[i]["track_rms_3d"] for i in common])
+    d = a - b
+    p = float(wilcoxon(a, b).pvalue) if np.any(d != 0) and len(common) >= 6 else math.nan
+    return {"n": len(common), "median_diff": float(np.median(d)), "emc_better": float(np.mean(d < 0)),
+            "emc_success": float(np.mean([emc[i]["success"] for i in common])),
+            "pid_success": float(np.mean([pid[i]["success"] for i in common])), "p": p}
+
+
+def write_report(out_dir: str | Path) -> Path:
+    """Write ``report.md`` and the figures into the campaign directory; returns the report's path."""
+    d = Path(out_dir)
+    columns, rows = read_table(d / "results.csv")
+    meta = json.loads((d / "campaign.json").read_text(encoding="utf-8"))
+    metric_start = columns.index("track_rms_x")
+    draw_cols = [c for c in columns[len(ID_COLUMNS):metric_start] if c not in TIMING_COLUMNS]
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for c in meta["controllers"]:
+        for g in meta["sensors"]:
+            groups[(c, g)] = [r for r in rows if r["controller"] == c and r["sensors"] == g]
+    flying = {k: v for k, v in groups.items() if any(r["status"] != "unavailable" for r in v)}
+    dur = meta.get("duration_s")
+    L: list[str] = [
+        "# Borea Monte Carlo campaign", "",
+        f"Scenario `{meta['scenario']}`{f', {dur:g} s per run' if dur else ''}; dispersions "
+        f"`{meta['dispersions']}`; campaign seed {meta['seed']}; {meta['runs']} drawn plants; "
+        f"controllers {', '.join(meta['controllers'])}; sensor grades {', '.join(meta['sensors'])}. "
+        "The plant and sensors are dispersed, navigation/guidance/control keep the nominal configuration; "
+        "every controller and grade of one run index flies the same draw (paired).", "",
+        "Success = every checkpoint within 1 m, no ground strike, true tilt within the control tilt "
+        "limit.", "",
+        "## Results per controller × sensor grade", "",
+        "| controller | sensors | runs | success [95 % CI] | RMS 3D p50/p90/p99 [m] | max 3D p50/p90/p99 [m] "
+        "| worst target p50/p90/p99 [m] | ratio h p10/p50/p90 |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    summaries = {}
+    for (c, g), grows in groups.items():
+        if not any(r["status"] != "unavailable" for r in grows):
+            continue
+        s = group_summary(grows)
+        summaries[(c, g)] = s
+        lo, hi = s["success_ci95"]
+        pc = lambda v: "/".join(_fmt(x) for x in v)  # noqa: E731
+        L.append(f"| {c} | {g} | {s['n']} | {100 * s['success_rate']:.1f} % "
+                 f"[{100 * lo:.1f}, {100 * hi:.1f}] "
+                 f"| {pc(s['track_rms_3d'])} | {pc(s['track_max_3d'])} | {pc(s['target_err_max'])} "
+                 f"| {'/'.join(_fmt(x, 2) for x in s['ratio_h'])} |")
+    L.append("")
+    for (c, g), s in summaries.items():
+        L.append(f"- {c}/{g}: {s['ground_strikes']} ground strikes, {s['flips']} flips (tilt > 90°), "
+                 f"{s['errors']} simulation errors; max tilt p50/p90/p99 "
+                 f"{'/'.join(_fmt(x, 1) for x in s['max_tilt_deg'])}°.")
+    unavailable = {(c, g): next(r["message"] for r in v) for (c, g), v in groups.items()
+                   if v and all(r["status"] == "unavailable" for r in v)}
+    for (c, g), why in unavailable.items():
+        L.append(f"- {c}/{g}: **unavailable** — {why}")
+    notes = sorted({r["message"] for r in rows if r["status"] == "ok" and r["message"]})
+    for n_ in notes:
+        L.append(f"- note: {n_}")
+    L.append("")
+    figs = []
+    if flying:
+        for col, label in METRICS[:1] + METRICS[2:]:
+            name = f"cdf_{col}.png"
+            _cdf_figure(flying, col, label, d / name)
+            figs.append(name)
+        _ratio_figure(flying, d / "ratio_tracking_model.png")
+        figs.append("ratio_tracking_model.png")
+    L += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
+    # tracking/model ratio
+    L += ["## Tracking error / model error (the paper's claim)", "",
+          "Horizontal tracking RMS divided by the horizontal RMS of the position model error (23), "
+          "successful runs: p10 / median / p90 in the table above (`ratio h`). A ratio of order 1 is "
+          "the paper's 'of the same order'.", ""]
+    # sensitivity
+    L += ["## Sensitivity: which drawn parameter drives the error", "",
+          "Spearman rank correlation of each drawn parameter with the 3D tracking RMS (all flown runs of "
+          "the group; |rho| > 0.2 with p < 0.01 marked **bold**).", ""]
+    for (c, g), grows in flying.items():
+        flown = [r for r in grows if r["status"] in ("ok", "error")]
+        if len(flown) < MIN_SENSITIVITY_RUNS:
+            L += [f"### {c} / {g} (n = {len(flown)}): too few runs for rank correlations "
+                  f"(at least {MIN_SENSITIVITY_RUNS})", ""]
+            continue
+        sens = sensitivity(flown, draw_cols)
+        L += [f"### {c} / {g} (n = {len(flown)})", "", "| parameter | rho | p |", "|---|---|---|"]
+        for name, rho, p in sens[:12]:
+            b = "**" if abs(rho) > 0.2 and p < 0.01 else ""
+            L.append(f"| {b}{name}{b} | {b}{rho:+.2f}{b} | {p:.2g} |")
+        L.append("")
+    # paired EMC - PID
+    if "emc" in meta["controllers"] and "pid" in meta["controllers"]:
+        L += ["## EMC vs PID, paired (same draw, noise and wind)", ""]
+        any_pair = False
+        for g in meta["sensors"]:
+            pr = _paired(rows, g)
+            if pr is None:
+                continue
+            any_pair = True
+            L.append(f"- {g}: {pr['n']} pairs; median RMS 3D difference EMC−PID "
+                     f"{pr['median_diff']:+.3f} m; "
+                     f"EMC better in {100 * pr['emc_better']:.0f} % of pairs "
+                     f"(Wilcoxon p = {_fmt(pr['p'], 3)}); "
+                     f"success EMC {100 * pr['emc_success']:.0f} %, PID {100 * pr['pid_success']:.0f} %.")
+        if not any_pair:
+            L.append("- no pairs: one of the controllers did not fly (see *unavailable* above).")
+        L.append("")
+    # worst runs
+    flown_all = [r for r in rows if r["status"] in ("ok", "error")]
+
+    def badness(r: dict[str, Any]) -> tuple[float, float]:
+        e = r.get("track_max_3d", math.nan)
+        return (r.get("success") == 1.0, -(e if math.isfinite(e) else math.inf))
+
+    worst = sorted(flown_all, key=badness)[:5]
+    L += ["## The five worst runs", "", "| run | controller | sensors | success | RMS 3D [m] | max 3D [m] "
+          "| max tilt [°] | wind [m/s] | replay |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in worst:
+        wind = r.get("wind_speed_m_s", math.nan)
+        L.append(f"| {r['run_id']} | {r['controller']} | {r['sensors']} | {int(r['success'])} "
+                 f"| {_fmt(r['track_rms_3d'])} | {_fmt(r['track_max_3d'])} | {_fmt(r['max_tilt_deg'], 1)} "
+                 f"| {_fmt(wind, 1)} | `borea sim --replay {d / 'runs' / (r['run_id'] + '.json')}` |")
+    L.append("")
+    path = d / "report.md"
+    path.write_text("\n".join(L) + "\n", encoding="utf-8")
+    return path
