@@ -2,7 +2,8 @@
 
 Groups: ``batch`` (the 100 s paper mission in the batch simulator, ideal and datasheet sensors, plus
 the plant step cost), ``graph`` (the lockstep node graph real-time factor), ``realtime`` (IMU-to-rotor
-latency and CPU per node in a wall-clock graph), ``bridge`` (MAVLink bridge latencies and CPU).
+latency and CPU per node in a wall-clock graph), ``bridge`` (MAVLink bridge latencies and CPU),
+``campaign`` (Monte Carlo throughput on Dask, 1 -> 2 workers, as a multiple of a bare Python RK4 loop).
 Groups whose code is not available print why instead of a figure.
 """
 
@@ -16,7 +17,7 @@ from typing import Any
 
 __all__ = ["bench_batch", "run_bench"]
 
-GROUPS = ("batch", "graph", "realtime", "bridge")
+GROUPS = ("batch", "graph", "realtime", "bridge", "campaign")
 
 
 def bench_batch() -> dict[str, Any]:
@@ -75,7 +76,7 @@ def _table(results: dict[str, Any]) -> str:
             fmx = " ".join(f"{v:.3f}" for v in r["tracking_max_m"])
             lines.append(f"batch 100 s mission, {label:9s}     {r['real_time_factor']:8.0f} x real time "
                          f"({r['wall_s']:.2f} s)  tracking rms [{fmt}] max [{fmx}] m")
-    for group in ("graph", "realtime", "bridge"):
+    for group in ("graph", "realtime", "bridge", "campaign"):
         g = results.get(group)
         if g is None:
             continue
@@ -104,6 +105,8 @@ def run_bench(args: argparse.Namespace) -> int:
                                         realtime=True)
     if "bridge" in groups:
         results["bridge"] = _optional("bridge", "borea_ros.mavlink.bench.bench_bridge")
+    if "campaign" in groups:
+        results["campaign"] = _optional("campaign", "borea_sim.campaign.bench.bench_campaign")
     text = json.dumps(results, indent=2)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:

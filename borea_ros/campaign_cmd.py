@@ -47,20 +47,17 @@ def add_campaign_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from borea_ros.cli import CliError
     from borea_sim.campaign.adapters import CONTROLLERS, SENSOR_GRADES
-    from borea_sim.campaign.engine import CampaignError, plan_campaign, run_campaign
+    from borea_sim.campaign.engine import plan_campaign, run_campaign
 
     controllers = list(CONTROLLERS) if args.controller == "both" else [args.controller]
     grades = list(SENSOR_GRADES) if args.sensors == "all" else [args.sensors]
     plan = plan_campaign(scenario=args.scenario, dispersions=args.dispersions, runs=args.runs,
                          out_dir=args.out, controllers=controllers, grades=grades, seed=args.seed,
                          duration_s=args.duration, config_dir=args.config)
-    try:
+    try:  # a CampaignError (a ValueError) is printed as one line by borea_ros.cli.main, exit 2
         counts = run_campaign(plan, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                               progress=not args.quiet)
-    except CampaignError as exc:
-        raise CliError(str(exc)) from None
     except KeyboardInterrupt:
         from borea_sim.campaign.table import read_table
 
@@ -83,9 +80,9 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
 def replay_run(spec_path: str, out: str | None, quiet: bool = False) -> int:
     """``borea sim --replay DIR/runs/<id>.json``: fly the run again, write its outputs, compare its row."""
-    from borea_ros.cli import CliError
     from borea_sim.campaign.run import TIMING_COLUMNS, RunSpec, replay
     from borea_sim.campaign.table import read_table
+    from borea_sim.config import ConfigError
     from borea_sim.mission.report import write_outputs
     from borea_sim.simulation import load_sim_config
 
@@ -93,7 +90,7 @@ def replay_run(spec_path: str, out: str | None, quiet: bool = False) -> int:
     spec = RunSpec.load(p)
     row, result, scen, seed = replay(spec)
     if result is None:
-        raise CliError(f"run {spec.run_id} did not fly: {row['status']}: {row['message']}")
+        raise ConfigError(f"run {spec.run_id} did not fly: {row['status']}: {row['message']}")
     out_dir = Path(out) if out else p.parent / spec.run_id
     cfg = load_sim_config(spec.config_dir)
     duration = spec.duration_s if spec.duration_s is not None else scen.duration_s

@@ -26,7 +26,7 @@ from borea_sim.simulation import load_sim_config, run_batch
 
 PAPER = str(config_dir() / "scenarios" / "paper.yaml")
 DEFAULT = str(config_dir() / "dispersions" / "default.yaml")
-TIMING = ("wall_s", "real_time_factor")
+TIMING = ("wall_s", "real_time_factor", "cpu_s")
 
 
 def borea(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:

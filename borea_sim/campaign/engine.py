@@ -36,8 +36,8 @@ __all__ = ["CampaignError", "CampaignPlan", "plan_campaign", "run_campaign"]
 RETRIES = 2
 
 
-class CampaignError(Exception):
-    """A user-facing problem (bad directory, unreachable scheduler ...): one line."""
+class CampaignError(ValueError):
+    """A user-facing problem (bad directory, unreachable scheduler ...): one line, exit 2 in the CLI."""
 
 
 @dataclass(frozen=True)

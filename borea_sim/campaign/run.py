@@ -24,7 +24,7 @@ __all__ = ["ID_COLUMNS", "TIMING_COLUMNS", "RunSpec", "metric_columns", "replay"
 
 #: identity of a row; then the drawn values, the metrics, and last the timing columns
 ID_COLUMNS = ("run_id", "run_index", "controller", "sensors", "status", "message")
-TIMING_COLUMNS = ("wall_s", "real_time_factor")
+TIMING_COLUMNS = ("wall_s", "real_time_factor", "cpu_s")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -185,6 +185,7 @@ def _evaluate(spec: RunSpec | Mapping[str, Any]) -> tuple[dict[str, Any], Any, A
     row.update(spec.draw)
     row.update({c: math.nan for c in metric_columns(n_targets)})
     t0 = time.perf_counter()
+    c0 = time.process_time()
     result = scen = seed = None
     try:
         result, scen, cfg, seed, notes = _fly(spec)
@@ -201,4 +202,5 @@ def _evaluate(spec: RunSpec | Mapping[str, Any]) -> tuple[dict[str, Any], Any, A
     duration = spec.duration_s if spec.duration_s is not None else float(spec.scenario.get("duration_s", 0))
     row["wall_s"] = wall
     row["real_time_factor"] = duration / wall if wall > 0 else math.nan
+    row["cpu_s"] = time.process_time() - c0  # the whole run (configs, flight, metrics) on its core
     return row, result, scen, seed
