@@ -55,8 +55,13 @@ def cmd_sim(args: argparse.Namespace) -> int:
     summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration,
                             timing=cfg.gnc.timing, wall_s=result.wall_s,
                             extra={"ideal_sensors": args.ideal_sensors, "mode": "batch",
-                                   "rejected_setpoints": result.rejected_setpoints})
-    _print_summary(summary, args.out)
+                                   "rejected_setpoints": result.rejected_setpoints}, figures=False)
+    _print_summary(summary, args.out)  # the result first; the figures do not hold it up
+    sys.stdout.flush()
+    from borea_sim.mission.figures import write_figures
+    from borea_sim.mission.flight_log import COLUMNS
+
+    write_figures({n: result.log.column(n) for n in COLUMNS}, args.out)
     return 0
 
 

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 __all__ = [
     "AttitudePredictorGains",
@@ -188,6 +187,8 @@ def lifted_predictor_gains(eigenvalues: Sequence[complex], n_steps: int) -> Pred
 
     best = None
     for start in (x0, x0 / n_steps, x0 * 0.5):
+        from scipy.optimize import least_squares  # lazy: scipy.optimize is slow to import
+
         sol = least_squares(residual, start, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=20000)
         if best is None or sol.cost < best.cost:
             best = sol

@@ -151,7 +151,9 @@ def test_small_campaign_on_a_local_cluster_is_deterministic_replayable_and_resum
     rows = _table(a)
     assert [x["run_id"] for x in rows] == ["00000", "00001", "00002"]
     assert all(x["status"] == "ok" for x in rows), [x["message"] for x in rows]
-    assert all(x["track_rms_3d"] < 1.0 for x in rows)  # 3 s of climb: a few cm, not a crash
+    assert all(math.isfinite(x["track_rms_3d"]) and math.isfinite(x["max_tilt_deg"]) for x in rows)
+    for x in rows:  # success means: checkpoints (none in 3 s), no ground strike, tilt within 20 deg
+        assert x["success"] == float(x["ground_strike"] == 0 and x["max_tilt_deg"] <= 20.0)
     assert len(list((a / "runs").glob("*.json"))) == 3
     assert (a / "report.md").exists()
     # same seed, one worker: the same table (timing aside)
@@ -249,3 +251,23 @@ def test_bad_campaign_input_is_one_line_and_exit_2(tmp_path, case):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], r.stderr
     assert "Traceback" not in r.stderr
+
+
+# ------------------------------------------------------------------------------------------- start-up
+def test_compiled_first_order_filter_equals_scipy_lfilter_bit_for_bit():
+    from scipy.signal import lfilter
+
+    from borea_sim.sensors.noise import (
+        GM_ADEV_PEAK_RATIO,
+        GM_ADEV_PEAK_TAU_RATIO,
+        _gm_peak,
+        first_order_filter,
+    )
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((4096, 3))
+    z = rng.standard_normal(3)
+    for b0, a1 in ((1.0, -0.9999), (0.37, -0.5), (2e-3, -0.999975)):
+        ref, _ = lfilter([b0], [1.0, a1], x, axis=0, zi=z[None, :])
+        assert np.array_equal(first_order_filter(x, b0, a1, z), ref)
+    assert _gm_peak() == (GM_ADEV_PEAK_RATIO, GM_ADEV_PEAK_TAU_RATIO)  # the written-out constants

@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 from borea_sim.gnc_params import TimingParams
-from borea_sim.mission.figures import write_figures
 from borea_sim.mission.flight_log import COLUMNS, FlightLog
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import Scenario
@@ -37,6 +36,8 @@ def write_outputs(out_dir: str | Path, log: FlightLog, scenario: Scenario, *, se
         summary.update(extra)
     (d / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     if figures:
+        from borea_sim.mission.figures import write_figures  # matplotlib only when figures are drawn
+
         write_figures(cols, d)
     return summary
 

@@ -10,9 +10,9 @@ Turbulence is a first-order Gauss–Markov process per L axis, the discrete-time
 i.e. ``u[k+1] = phi u[k] + sigma sqrt(1 - phi^2) n[k]``, ``phi = exp(-dt/tau)``, started stationary. It is
 the first-order approximation of the Dryden spectrum (same variance and integral time scale
 ``tau = L/V``) with the MIL-F-8785C low-altitude intensities and scale lengths
-(:func:`dryden_low_altitude`). Samples are generated in blocks with a vectorised recursion
-(``scipy.signal.lfilter``) from ``numpy.random.default_rng(seed)``, so a run is reproducible and the
-per-step cost is one array read.
+(:func:`dryden_low_altitude`). Samples are generated in blocks with a compiled recursion
+(:func:`borea_sim.sensors.noise.first_order_filter`, scipy's ``lfilter`` bit for bit) from
+``numpy.random.default_rng(seed)``, so a run is reproducible and the per-step cost is one array read.
 
 References
 ----------
@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 from borea_sim.config import config_dir, load_dataclass, load_yaml, spec
+from borea_sim.sensors.noise import first_order_filter
 
 __all__ = [
     "EnvironmentParams",
@@ -186,8 +186,9 @@ class GaussMarkov:
     def _filter(self, noise: Vec, previous: Vec) -> Vec:
         out = np.empty_like(noise)
         for j in range(noise.shape[1]):  # u[k] = phi u[k-1] + c n[k], initial condition u[-1] = previous
-            y, _ = lfilter([self.gain[j]], [1.0, -self.phi[j]], noise[:, j], zi=[self.phi[j] * previous[j]])
-            out[:, j] = y
+            col = np.ascontiguousarray(noise[:, j:j + 1])
+            out[:, j] = first_order_filter(col, float(self.gain[j]), float(-self.phi[j]),
+                                           np.array([self.phi[j] * previous[j]]))[:, 0]
         return out
 
 

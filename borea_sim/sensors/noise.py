@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize_scalar
-from scipy.signal import lfilter
+
+from borea_sim._jit import njit
 
 __all__ = [
     "GM_ADEV_PEAK_RATIO",
@@ -33,6 +33,7 @@ __all__ = [
     "allan_variance_gauss_markov",
     "allan_variance_random_walk",
     "allan_variance_white",
+    "first_order_filter",
     "gauss_markov_phi",
     "gauss_markov_series",
     "gauss_markov_sigma_for_floor",
@@ -77,8 +78,8 @@ def gauss_markov_series(w: Arr, x0: Arr, phi: float, sigma: Arr | float) -> tupl
     x : (n, m) process values; last : (m,) copy of the final state (the next block's ``x0``).
     """
     q = np.asarray(sigma, dtype=float) * math.sqrt(max(0.0, 1.0 - phi * phi))
-    zi = (phi * np.asarray(x0, dtype=float))[np.newaxis, :]
-    x, _ = lfilter([1.0], [1.0, -phi], w * q, axis=0, zi=zi)
+    zi = phi * np.asarray(x0, dtype=float)
+    x = first_order_filter(np.ascontiguousarray(w * q, dtype=float), 1.0, -phi, zi)
     return x, x[-1].copy()
 
 
@@ -113,6 +114,9 @@ def allan_variance_gauss_markov(tau_s: Arr | float, sigma: float, tc_s: float) -
 
 
 def _gm_peak() -> tuple[float, float]:
+    """The ADEV peak of a unit-σ GM process and its τ/T_c, by bounded scalar maximisation."""
+    from scipy.optimize import minimize_scalar
+
     def neg(u: float) -> float:
         return -float(allan_variance_gauss_markov(u, 1.0, 1.0))
 
@@ -120,8 +124,28 @@ def _gm_peak() -> tuple[float, float]:
     return math.sqrt(-res.fun), float(res.x)
 
 
-#: ADEV peak of a unit-σ GM process (≈ 0.6174) and the τ/T_c where it occurs (≈ 1.893).
-GM_ADEV_PEAK_RATIO, GM_ADEV_PEAK_TAU_RATIO = _gm_peak()
+#: ADEV peak of a unit-σ GM process (≈ 0.6174) and the τ/T_c where it occurs (≈ 1.893): the values of
+#: :func:`_gm_peak`, written out so that importing the sensors does not import and run scipy.optimize
+#: (a test checks they are equal to the last bit).
+GM_ADEV_PEAK_RATIO, GM_ADEV_PEAK_TAU_RATIO = 0.6173642831444414, 1.892617860206025
+
+
+@njit
+def first_order_filter(x: Arr, b0: float, a1: float, z0: Arr) -> Arr:
+    """``scipy.signal.lfilter([b0], [1, a1], x, axis=0, zi=z0[None])[0]`` for 2-D ``x``, bit for bit.
+
+    The same direct-form-II-transposed recursion scipy runs (``y = z + b0 x``, ``z = x·0 − a1 y``),
+    without importing scipy.signal (about half of ``borea sim``'s import time).
+    """
+    n, m = x.shape
+    y = np.empty_like(x)
+    for j in range(m):
+        z = z0[j]
+        for k in range(n):
+            yk = z + b0 * x[k, j]
+            y[k, j] = yk
+            z = x[k, j] * 0.0 - yk * a1
+    return y
 
 
 def gauss_markov_sigma_for_floor(floor: float) -> float:
