@@ -144,6 +144,7 @@ def _campaign(out: Path, *extra: str, runs: int = 3, duration: str = "3") -> sub
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)  # four CLI processes and three local clusters on a shared 2-core machine
 def test_small_campaign_on_a_local_cluster_is_deterministic_replayable_and_resumable(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     r = _campaign(a, "--workers", "2")
