@@ -25,7 +25,7 @@ class Unavailable(Exception):
 
 
 def _build_controller_fn() -> Any:
-    for module in ("borea_sim.control", "borea_sim.simulation"):
+    for module in ("borea_sim.control.base", "borea_sim.control", "borea_sim.simulation"):
         try:
             mod = __import__(module, fromlist=["build_controller"])
         except ImportError:
