@@ -7,8 +7,12 @@ Figures (issue 9 §8):
   with 2 worker processes of a local Dask cluster (started and warmed up before the clock starts),
   and their ratio (``scaling_1_to_2``);
 * ``bare_rk4_rtf`` — the yardstick: a bare scalar-Python RK4 loop of the 17-state plant at 5 ms on one
-  core (the plant kernel itself with numba off, ``BOREA_NO_JIT=1``), measured in the same run, so
-  ``throughput_per_worker / bare_rk4_rtf`` is a machine-independent multiple (target >= 1.5).
+  core (the plant kernel itself with numba off, ``BOREA_NO_JIT=1``), simulated s per *CPU* s, measured
+  in the same run;
+* ``sim_s_per_cpu_s`` — simulated s per CPU s of a campaign run (each row's ``cpu_s``), and
+  ``multiple_of_bare_rk4_cpu`` its ratio to the yardstick: CPU time against CPU time, so the multiple
+  holds on a machine shared with other jobs (target >= 1.5). ``multiple_of_bare_rk4_per_worker``
+  uses the 1-worker wall-clock throughput instead (equal to it on an idle machine).
 """
 
 from __future__ import annotations
