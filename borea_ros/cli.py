@@ -30,6 +30,12 @@ class CliError(Exception):
 
 # ---------------------------------------------------------------------------------------------- sim
 def cmd_sim(args: argparse.Namespace) -> int:
+    if args.replay:
+        from borea_ros.campaign_cmd import replay_run
+
+        return replay_run(args.replay, args.out, args.quiet)
+    if not args.scenario or not args.out:
+        raise CliError("borea sim needs --scenario and --out (or --replay DIR/runs/<id>.json)")
     from tqdm import tqdm
 
     from borea_sim.mission.report import write_outputs
@@ -50,8 +56,13 @@ def cmd_sim(args: argparse.Namespace) -> int:
                             timing=cfg.gnc.timing, wall_s=result.wall_s,
                             extra={"ideal_sensors": args.ideal_sensors, "mode": "batch",
                                    "controller": args.controller or cfg.gnc.control.law,
-                                   "rejected_setpoints": result.rejected_setpoints})
-    _print_summary(summary, args.out)
+                                   "rejected_setpoints": result.rejected_setpoints}, figures=False)
+    _print_summary(summary, args.out)  # the result first; the figures do not hold it up
+    sys.stdout.flush()
+    from borea_sim.mission.figures import write_figures
+    from borea_sim.mission.flight_log import COLUMNS
+
+    write_figures({n: result.log.column(n) for n in COLUMNS}, args.out)
     return 0
 
 
@@ -85,8 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("sim", help="fly a scenario in the batch (lockstep, no middleware) simulator")
-    s.add_argument("--scenario", required=True, help="scenario YAML (e.g. config/scenarios/paper.yaml)")
-    s.add_argument("--out", required=True, help="output directory")
+    s.add_argument("--scenario", help="scenario YAML (e.g. config/scenarios/paper.yaml)")
+    s.add_argument("--out", help="output directory (with --replay: default DIR/runs/<id>/)")
+    s.add_argument("--replay", metavar="RUN_JSON",
+                   help="fly one campaign run again (DIR/runs/<id>.json): log, figures, row checked")
     s.add_argument("--seed", type=non_negative_int, help="noise seed (default: the scenario's)")
     s.add_argument("--duration", type=positive_float, help="seconds to fly (default: the scenario's)")
     s.add_argument("--ideal-sensors", action="store_true", help="noise-free, bias-free sensors")
@@ -100,9 +113,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print the figures as JSON")
     b.add_argument("--out", help="also write the JSON figures to this file")
     b.add_argument("--only", action="append", default=None,
-                   help="run only these benchmark groups (batch, graph, realtime, bridge)")
+                   help="run only these benchmark groups (batch, graph, realtime, bridge, campaign)")
     b.set_defaults(func=cmd_bench)
 
+    from borea_ros.campaign_cmd import add_campaign_parser
+
+    add_campaign_parser(sub)
     _add_ros_commands(sub)
     return p
 
