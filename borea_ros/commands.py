@@ -129,7 +129,7 @@ def cmd_run_hw(args: argparse.Namespace) -> int:
 def cmd_arm(args: argparse.Namespace) -> int:
     from borea_ros.hw_runner import send_arm
 
-    code, message = send_arm(args.arm, args.domain_id, args.timeout)
+    code, message = send_arm(args.arm, args.domain_id, args.timeout, force=getattr(args, "force", False))
     print(message if code == 0 else f"borea: error: {message}", file=sys.stdout if code == 0 else sys.stderr)
     return code
 
@@ -202,6 +202,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         p = sub.add_parser(name, help=f"{name} the vehicle (bridge or plant_sim); exit 0 once acknowledged")
         p.add_argument("--timeout", type=positive_float, default=ARM_TIMEOUT_S,
                        help=f"seconds to wait for the acknowledgement (default {ARM_TIMEOUT_S:g})")
+        if name == "disarm":
+            p.add_argument("--force", action="store_true",
+                           help="disarm even in flight (the motors stop: the vehicle falls); "
+                                "MAV_CMD_COMPONENT_ARM_DISARM param2 = 21196")
         domain(p)
         p.set_defaults(func=cmd_arm, arm=name == "arm")
     if "vehicle-emulator" not in sub.choices:

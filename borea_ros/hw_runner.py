@@ -116,8 +116,12 @@ def run_hw(hw: HwOptions) -> tuple[int, HwRun]:
     return run.run(), run
 
 
-def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIMEOUT_S) -> tuple[int, str]:
+def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIMEOUT_S,
+             force: bool = False) -> tuple[int, str]:
     """Ask the board to arm/disarm and wait for its answer on /borea/status.
+
+    ``force`` (``borea disarm --force``): the board disarms even in flight (MAV_CMD 400 param2 = 21196);
+    without it, a disarm in flight is denied by the board (``borea_sim.board.decide_arm``).
 
     Returns
     -------
@@ -129,7 +133,7 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
     from borea_msgs_schema.topics import topic
     from borea_ros.middleware.base import make_backend
 
-    what = "arm" if arm else "disarm"
+    what = ("arm" if arm else "disarm") + (" --force" if force else "")
     request_id = secrets.randbelow(2**32 - 1) + 1
     answer: dict[str, str] = {}
     boards: set[str] = set()
@@ -153,7 +157,8 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
         backend.spin_until(lambda: False, min(time.monotonic() + _MATCH_SETTLE_S, deadline))
         if not boards or pub.matched_count < 1:
             return 1, f"{what}: no board node answered within {timeout_s:g} s (is `borea run` running?)"
-        pub.publish(ArmCommand(header=header(time.time_ns(), ""), arm=arm, request_id=request_id))
+        pub.publish(ArmCommand(header=header(time.time_ns(), ""), arm=arm, request_id=request_id,
+                               force=force))
         backend.spin_until(lambda: bool(answer), deadline)
     finally:
         backend.shutdown()
@@ -161,5 +166,8 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
         return 1, f"{what}: no answer from the board within {timeout_s:g} s"
     result = answer.get("arm_result", "")
     if result != "acked":
-        return 1, f"{what} {result} by {answer['board']} ({answer['message']})"
+        why = answer.get("arm_reason") or answer["message"]
+        hint = ("; the board refuses to disarm in flight: `borea disarm --force` stops the motors anyway"
+                if not arm and not force and result == "denied" else "")
+        return 1, f"{what} {result} by {answer['board']} ({why}){hint}"
     return 0, f"{what} acknowledged by {answer['board']}"

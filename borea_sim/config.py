@@ -10,6 +10,7 @@ the file and the dotted key, so the CLI can print it and exit 2 without a traceb
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import types
 import typing
@@ -101,6 +102,11 @@ def _convert(tp: Any, value: Any, f: dataclasses.Field | None, where: str) -> An
         if value not in allowed:
             raise ConfigError(f"{where}: must be one of {list(allowed)}, got {value!r}")
         return value
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):  # spelled as the lower-case member name
+        names = [m.name.lower() for m in tp]
+        if not isinstance(value, str) or value.lower() not in names:
+            raise ConfigError(f"{where}: must be one of {names}, got {value!r}")
+        return tp[value.upper()]
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__}")

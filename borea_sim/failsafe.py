@@ -8,16 +8,53 @@ plane of section 2), and idle the motors once the estimate is within the touchdo
 ground. The reference is a ramp ``z_r(t) = max(z_0 - v t, 0)``, ``ż_r = -v`` while above ground;
 higher derivatives are zero, so the vertical law (eq. 27) sees a constant-velocity reference and the
 horizontal law a hold (the HOLD phase of eq. 18-22). ``cut`` needs no reference (rotors zeroed).
+
+:class:`FailsafeMode` is the one encoding of the mode: its values are the ``borea_msgs/Failsafe``
+``MODE_*`` constants (the wire), its lower-case names the config value (config/gnc.yaml
+``control.failsafe``, the one key) and the status text.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
 from .signals import NS_PER_S, PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
 
-__all__ = ["DescentOnset", "FailsafeDescent", "descent_reference"]
+__all__ = ["DescentOnset", "FailsafeDescent", "FailsafeMode", "descent_reference"]
+
+
+class FailsafeMode(enum.IntEnum):
+    """What the GNC does when the link to the board is lost while armed (docs/mavlink.md "Failsafe").
+
+    Values = ``borea_msgs/msg/Failsafe`` ``MODE_NONE/MODE_CUT/MODE_DESCEND``; ``label`` = the config
+    and status spelling (``none``, ``cut``, ``descend``).
+    """
+
+    NONE = 0
+    CUT = 1
+    DESCEND = 2
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+    @classmethod
+    def parse(cls, text: str) -> FailsafeMode:
+        """``"descend"`` → ``DESCEND``; raises a one-line ``ValueError`` for anything else."""
+        try:
+            return cls[str(text).upper()]
+        except KeyError:
+            raise ValueError(f"failsafe mode must be one of {[m.label for m in cls]}, got {text!r}") from None
+
+    @classmethod
+    def from_wire(cls, code: int) -> FailsafeMode:
+        """A ``borea_msgs/Failsafe.mode`` byte; an unknown code is read as DESCEND (the safe side)."""
+        try:
+            return cls(int(code))
+        except ValueError:
+            return cls.DESCEND
 
 _ZERO3 = (0.0, 0.0, 0.0)
 

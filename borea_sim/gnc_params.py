@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from .ahrs import AhrsParams
 from .config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from .failsafe import FailsafeMode
 
 __all__ = [
     "ControlParams",
@@ -107,8 +107,12 @@ class ControlParams:
     max_tilt_deg: float = spec(gt=0.0, lt=60.0)
     min_thrust_ratio: float = spec(ge=0.0, lt=1.0)
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
-    failsafe: Literal["cut", "descend"] = "descend"
+    failsafe: FailsafeMode = FailsafeMode.DESCEND  # the one key of the link failsafe (failsafe.py)
     failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
+
+    def __post_init__(self) -> None:
+        if self.failsafe == FailsafeMode.NONE:
+            raise ConfigError("control.failsafe must be cut or descend (none is a state, not a mode)")
 
 
 @dataclass(frozen=True)

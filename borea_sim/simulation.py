@@ -18,8 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
+from .board import BoardParams, FlightBoard, load_board, rotor_voltages
 from .control import Controller, thrust_envelope
 from .flight_log import FlightLog
 from .gnc_params import GncParams, load_gnc
@@ -32,8 +31,8 @@ from .signals import SensorSample
 from .vehicle import VehicleParams, load_vehicle
 from .wind import EnvironmentParams, load_environment
 
-__all__ = ["BatchResult", "SimConfig", "Stack", "build_control", "build_guidance", "build_navigation",
-           "build_plant", "build_stack", "load_sim_config", "run_batch"]
+__all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
+           "build_navigation", "build_plant", "build_stack", "load_sim_config", "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -93,6 +92,13 @@ def build_stack(cfg: SimConfig) -> Stack:
     return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg))
 
 
+def build_board(cfg: SimConfig, params: BoardParams | None = None, armed: bool = False) -> FlightBoard:
+    """The flight board's rules (config/board.yaml unless ``params``), with the vehicle and the GNC's
+    attitude-filter gains for its fallback."""
+    return FlightBoard(params or load_board(), cfg.vehicle, cfg.gnc.navigation.ahrs,
+                       cfg.environment.gravity_m_s2, armed)
+
+
 def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
     plant = Plant(cfg.vehicle, cfg.environment, cfg.gnc.timing.plant_dt_s, seed)
     plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
@@ -146,7 +152,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         log.record(truth, ref, est, cmd)
         if i == n_steps:
             break
-        volts = np.asarray(cmd.normalized) * v_max if cmd.armed else np.zeros(4)
+        volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
         samples = []
         for _ in range(k_sub):
             plant.step(volts)

@@ -19,9 +19,11 @@ link:
   ack_timeout_s: 0.5            # COMMAND_LONG resend timeout; > loopback RTT by >1000x, < human patience
   ack_retries: 3                # resends after the first try (confirmation 0,1,2,3), MAVLink command protocol
   control_rate_hz: 50.0         # Table 2: control time unit 20 ms
-  failsafe: cut                 # cut | descend (docs/mavlink.md "Failsafe"). The supervisor's default when used
-                                # alone (emulator tests, bench); the mavlink_bridge node takes
-                                # config/gnc.yaml control.failsafe instead (one source for the flying graph)
+  blind_descent_max_s: 1.0      # descend failsafe with the IMU silent: control flies its predictors open loop
+                                # at most this long, then stops commanding and the board's own fallback
+                                # (config/board.yaml, from the board's IMU) takes over after its command
+                                # timeout. 1 s: the predictors' open-loop drift with a 0.2 m/s^2 accel
+                                # error is 0.1 m (1/2 a t^2) -- trusted; 10 s would be 10 m
   reconnect_period_s: 1.0       # TCP client reconnect attempts at most this often
   open_timeout_s: 5.0           # bound on a blocking open() (TCP connect)
   max_messages_per_recv: 2000   # bound on one recv() drain: 10 s of the 200 Hz IMU
@@ -45,8 +47,8 @@ time_sync:
   policy: first_sample_offset   # first_sample_offset | passthrough (docs/mavlink.md "Timestamps")
   resync_threshold_s: 0.5       # re-derive the offset if a sample disagrees by more (vehicle reboot, clock jump)
 
-emulator:                 # the vehicle side (borea vehicle-emulator); plant step: config/gnc.yaml timing
-  command_timeout_s: 0.25       # rotors zeroed when #139 stops for > 250 ms (12.5 control periods)
+emulator:                 # the vehicle side (borea vehicle-emulator); plant step: config/gnc.yaml timing;
+                          # the board's rules (command timeout, fallback): config/board.yaml
   heartbeat_period_s: 1.0       # 1 Hz vehicle heartbeat
   battery_period_s: 1.0         # BATTERY_STATUS at 1 Hz
   esc_period_s: 0.1             # ESC_TELEMETRY_1_TO_4 at 10 Hz

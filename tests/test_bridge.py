@@ -39,11 +39,11 @@ class Vehicle:
         from borea_ros.mavlink.link import MavLink
 
         cfg = load_mavlink_config()
-        self.plant, sensors, v_max, _ = build_world(cfg, 0, None)
+        self.plant, sensors, board, _ = build_world(cfg, 0, None)
         self.plant.reset(start_m, 0.0)  # landed at start_m (L about config/site.yaml), heading 0
         self.link = MavLink.for_vehicle(url, cfg, key).open()
         faults = LinkFaults(drop, 0.0, 0.0)
-        self.emu = VehicleEmulator(self.link, self.plant, sensors, cfg, v_max, faults, seed=0)
+        self.emu = VehicleEmulator(self.link, self.plant, sensors, cfg, board, faults, seed=0)
         self.stop = threading.Event()
         run = lambda: self.emu.run(realtime=True, stop=self.stop)  # noqa: E731
         self.thread = threading.Thread(target=run, daemon=True)

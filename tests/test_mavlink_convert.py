@@ -252,15 +252,15 @@ def test_timesync_passthrough():
 def test_config_loads_and_rejects_bad_values(tmp_path: Path):
     cfg = load_mavlink_config()
     assert cfg.link.heartbeat_timeout_s == 2.5 and cfg.link.imu_stale_timeout_s == 0.1
-    assert cfg.emulator.command_timeout_s == 0.25 and cfg.link.failsafe in ("cut", "descend")
+    assert cfg.emulator.gnc_heartbeat_timeout_s == 2.5 and not hasattr(cfg.link, "failsafe")  # gnc.yaml's key
     text = default_config_path().read_text()
     cases = {
         "unknown key": (text.replace("  ack_retries: 3", "  ack_retries: 3\n  ack_retrys: 3"), "unknown key"),
         "range": (text.replace("ack_timeout_s: 0.5", "ack_timeout_s: -0.5"), "must be >"),
-        "literal": (text.replace("failsafe: cut", "failsafe: hover"), "must be one of"),
+        "literal": (text.replace("policy: first_sample_offset", "policy: hover"), "must be one of"),
         "cross-check": (text.replace("  heartbeat_timeout_s: 2.5", "  heartbeat_timeout_s: 0.5"),
                         "must exceed"),
-        "nan": (text.replace("command_timeout_s: 0.25", "command_timeout_s: .nan"), "finite"),
+        "nan": (text.replace("blind_descent_max_s: 1.0", "blind_descent_max_s: .nan"), "finite"),
     }
     for name, (body, match) in cases.items():
         p = tmp_path / f"{name.replace(' ', '_')}.yaml"

@@ -29,10 +29,17 @@ from borea_ros.mavlink.emulator import LinkFaults, VehicleEmulator
 from borea_ros.mavlink.gnc_link import GncLink
 from borea_ros.mavlink.link import MavLink
 from borea_ros.mavlink.samples import BatteryStateSample, EscSample
+from borea_sim.board import FlightBoard
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, RotorCommand, Truth
+from borea_sim.simulation import build_board, load_sim_config
 
 CFG = load_mavlink_config()
-V_MAX = 11.1
+SIM = load_sim_config()
+V_MAX = SIM.vehicle.rotor.v_max_V
+
+
+def make_board() -> FlightBoard:
+    return build_board(SIM)
 DT_NS = 5_000_000
 G = 9.80665
 KEY = bytes(range(32))
@@ -98,8 +105,8 @@ class World:
             r = self.gnc.poll(0.002)
             self.samples += r.samples
             self.outcomes += r.outcomes
-            if command is not None:
-                self.gnc.send_rotors(command)
+            if command is not None:  # stamped now, as control stamps each tick (the board drops older ones)
+                self.gnc.send_rotors(dataclasses.replace(command, stamp_ns=self.clock.t_ns))
 
     def drain(self) -> None:
         """Collect anything still in flight after the last step (bounded wait)."""
@@ -121,7 +128,7 @@ def make_world(gnc_key=None, vehicle_key=None, faults=None, cfg=CFG, gnc_listens
         gl = MavLink.for_gnc(f"udpout:127.0.0.1:{vl.local_address[1]}", cfg, gnc_key).open()
     clock = Clock()
     plant = FakePlant()
-    emu = VehicleEmulator(vl, plant, FakeSensors(), cfg, V_MAX, faults, seed=3)
+    emu = VehicleEmulator(vl, plant, FakeSensors(), cfg, make_board(), faults, seed=3)
     return World(GncLink(gl, cfg, monotonic_ns=clock, stamp_clock_ns=clock), emu, plant, clock, [], [])
 
 
@@ -204,16 +211,20 @@ def test_arm_with_ack_and_rotor_commands_in_borea_order(world):
     assert [o.outcome for o in world.outcomes] == ["acked", "acked"]
 
 
-def test_rotors_zeroed_when_commands_stop_for_250ms(world):
+def test_board_fallback_when_commands_stop_for_250ms_and_handback(world):
     arm(world)
     world.run(10, rotor_cmd())
     n0 = len(world.plant.voltages)
     world.run(60)                                              # commands stop
     v = world.plant.voltages[n0:]
-    live = [bool(x.any()) for x in v]
-    k = live.index(False)
-    assert 49 <= k <= 51 and not any(live[k:])                 # 250 ms = 50 steps of 5 ms
-    assert world.emu.counters["command_timeouts"] == 1 and world.emu.armed
+    expect = np.float32(U).astype(float) * V_MAX
+    held = [bool(np.allclose(x, expect)) for x in v]
+    k = held.index(False)
+    assert 49 <= k <= 51 and not any(held[k:])                 # 250 ms = 50 steps of 5 ms, then its own law
+    assert all(x.any() for x in v[k:])                         # the fallback flies: the motors are not cut
+    assert world.emu.counters["command_losses"] == 1 and world.emu.armed and world.emu.board.in_fallback
+    world.run(5, rotor_cmd())                                  # commands resume: control handed back
+    assert np.allclose(world.plant.voltages[-1], expect) and world.emu.counters["handbacks"] == 1
 
 
 def test_arm_denied_when_not_on_ground(world):
@@ -340,7 +351,7 @@ def test_cli_bad_input_exits_2_with_one_line(argv, match, capsys):
 
 def test_cli_runs_the_emulator_paced_by_the_wall_clock(monkeypatch, tmp_path: Path):
     monkeypatch.setattr(emulator_cli, "build_world",
-                        lambda cfg, seed, scenario: (FakePlant(), FakeSensors(), V_MAX, 1))
+                        lambda cfg, seed, scenario: (FakePlant(), FakeSensors(), make_board(), 1))
     key = tmp_path / "key"
     key.write_bytes(KEY)
     gnc = MavLink.for_gnc("udpin:127.0.0.1:0", CFG, KEY).open()
@@ -390,7 +401,7 @@ def test_mavproxy_router_carries_heartbeat_arming_and_rotor_commands(tmp_path: P
     gl = MavLink.for_gnc(f"udpin:127.0.0.1:{p2}", CFG).open()
     vl = MavLink.for_vehicle(f"udpout:127.0.0.1:{p1}", CFG).open()
     plant = FakePlant()
-    emu = VehicleEmulator(vl, plant, FakeSensors(), CFG, V_MAX)
+    emu = VehicleEmulator(vl, plant, FakeSensors(), CFG, make_board())
     stop, th = run_realtime(emu)
     gnc = GncLink(gl, CFG)
     outcomes, requested = [], False
@@ -438,7 +449,7 @@ def test_mavsdk_discovers_arms_and_commands_the_emulator():
     assert int(sdk.add_any_connection(f"udpin://127.0.0.1:{port}")) == 0
     vl = MavLink.for_vehicle(f"udpout:127.0.0.1:{port}", CFG).open()
     plant = FakePlant()
-    emu = VehicleEmulator(vl, plant, FakeSensors(), CFG, V_MAX)
+    emu = VehicleEmulator(vl, plant, FakeSensors(), CFG, make_board())
     stop, th = run_realtime(emu)
     try:
         system = sdk.first_autopilot(10.0)
@@ -478,13 +489,14 @@ def test_real_plant_and_sensor_suite_behind_the_link():
     from borea_sim.config import config_dir
 
     scenario = config_dir() / "scenarios" / "paper.yaml"
-    plant, sensors, v_max, seed = emulator_cli.build_world(CFG, None, scenario)
+    plant, sensors, board, seed = emulator_cli.build_world(CFG, None, scenario)
+    v_max = board.v_max_V
     assert seed == 1 and plant.dt_ns == DT_NS
     gl = MavLink.for_gnc("udpin:127.0.0.1:0", CFG).open()
     vl = MavLink.for_vehicle(f"udpout:127.0.0.1:{gl.local_address[1]}", CFG).open()
     clock = Clock()
     w = World(GncLink(gl, CFG, monotonic_ns=clock, stamp_clock_ns=clock),
-              VehicleEmulator(vl, plant, sensors, CFG, v_max), plant, clock, [], [])
+              VehicleEmulator(vl, plant, sensors, CFG, board), plant, clock, [], [])
     try:
         w.run(200)
         imu = of(w.samples, ImuSample)

@@ -23,13 +23,14 @@ from borea_ros.mavlink.supervisor import (
     SendMessageInterval,
     Supervisor,
 )
+from borea_sim.failsafe import FailsafeMode
 
 CFG = load_mavlink_config()
 ARM = m.MAV_CMD_COMPONENT_ARM_DISARM
 
 
-def make(**link_overrides) -> Supervisor:
-    return Supervisor(dataclasses.replace(CFG.link, **link_overrides), CFG.streams)
+def make(failsafe: FailsafeMode = FailsafeMode.CUT, **link_overrides) -> Supervisor:
+    return Supervisor(dataclasses.replace(CFG.link, **link_overrides), CFG.streams, failsafe)
 
 
 def of(out, kind):
@@ -150,31 +151,57 @@ def test_superseded_request_and_stray_ack():
     assert sup.counts["stray_acks"] == 1
 
 
-@pytest.mark.parametrize("mode", ["cut", "descend"])
+@pytest.mark.parametrize("mode", [FailsafeMode.CUT, FailsafeMode.DESCEND])
 def test_failsafe_on_link_loss_while_armed(mode):
     sup = make(failsafe=mode)
     out = healthy(sup, 0.0, armed=True)
-    assert out.rotors_allowed and out.failsafe == "none"
+    assert out.rotors_allowed and out.failsafe == FailsafeMode.NONE
     out = sup.update(0.2)                                      # IMU stale
     assert out.failsafe == mode and not out.link_healthy
-    assert out.rotors_allowed == (mode == "descend")           # cut: zeros; descend: control keeps flying
+    assert out.rotors_allowed == (mode == FailsafeMode.DESCEND)  # cut: zeros; descend: control keeps flying
     st = sup.status()
-    assert st.level == ERROR and mode in st.message
+    assert st.level == ERROR and mode.label in st.message
     out = healthy(sup, 0.3, armed=True)                        # link back: failsafe stays latched
     assert out.failsafe == mode
     assert of(sup.update(0.31, [ArmRequest(True)]), ArmOutcome)[0].outcome == "refused"
     out = healthy(sup, 0.4, armed=False)                       # vehicle reports disarmed: cleared
-    assert out.failsafe == "none" and not out.rotors_allowed and sup.counts["failsafes"] == 1
+    assert out.failsafe == FailsafeMode.NONE and not out.rotors_allowed and sup.counts["failsafes"] == 1
 
 
 def test_no_failsafe_when_disarmed_and_status_values():
     sup = make()
     healthy(sup, 0.0)
     out = sup.update(5.0)
-    assert out.failsafe == "none" and sup.counts["link_lost"] == 1
+    assert out.failsafe == FailsafeMode.NONE and sup.counts["link_lost"] == 1
     st = sup.status({"link.bad_data": 3})
     assert st.level == WARN and st.message == "vehicle heartbeat lost"
     values = dict(st.values)
     assert values["link.bad_data"] == "3" and values["heartbeats"] == "1"
     assert values["link_healthy"] == "false"
     assert make().status().message == "waiting for vehicle heartbeat"
+
+
+def test_descend_stops_commanding_after_the_blind_flight_bound():
+    """IMU silent under DESCEND: control flies its predictors at most blind_descent_max_s, then the rotor
+    commands stop so that the board's own fallback (from its IMU) flies; commands resume with the IMU."""
+    sup = make(FailsafeMode.DESCEND)
+    healthy(sup, 0.0, armed=True)
+    bound = CFG.link.blind_descent_max_s
+    out = sup.update(0.5)                                       # IMU stale: descend, still commanding
+    assert out.failsafe == FailsafeMode.DESCEND and out.rotors_allowed
+    out = sup.update(bound + 0.01)
+    assert not out.rotors_allowed and sup.counts["blind_handovers"] == 1
+    st = sup.status()
+    assert st.level == ERROR and "fallback" in st.message and dict(st.values)["blind"] == "true"
+    out = sup.update(bound + 0.1, [HeartbeatSeen(True), ImuSeen()])  # IMU back: commanding again, latched
+    assert out.rotors_allowed and out.failsafe == FailsafeMode.DESCEND
+    assert FailsafeMode.CUT.label == "cut" and FailsafeMode.parse("descend") == FailsafeMode.DESCEND
+
+
+def test_forced_disarm_is_sent_with_the_force_flag():
+    sup = make()
+    healthy(sup, 0.0, armed=True)
+    out = sup.update(0.01, [ArmRequest(False, force=True)])
+    assert of(out, SendArmCommand) == [SendArmCommand(False, 0, True)]
+    out = sup.update(0.6)                                       # lost ACK: the resend keeps the flag
+    assert of(out, SendArmCommand) == [SendArmCommand(False, 1, True)]

@@ -98,6 +98,7 @@ class ArmCommand(IdlStruct, typename="borea_msgs::msg::dds_::ArmCommand_"):
     header: Header = field(default_factory=Header)
     arm: bool = False
     request_id: t.uint32 = 0
+    force: bool = False
 
 
 @dataclass

@@ -12,7 +12,12 @@ from __future__ import annotations
 from typing import Any
 
 from .config import NodeId
-from .dialect import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL, MAV_MODE_FLAG_SAFETY_ARMED
+from .dialect import (
+    ARM_DISARM_FORCE,
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    MAV_MODE_FLAG_SAFETY_ARMED,
+)
 from .dialect import mavlink2 as m
 
 __all__ = [
@@ -29,10 +34,13 @@ def gnc_heartbeat() -> Any:
                                        m.MAV_STATE_ACTIVE, 3)
 
 
-def vehicle_heartbeat(armed: bool) -> Any:
-    """The vehicle's 1 Hz heartbeat, armed flag in ``base_mode`` bit 128."""
+def vehicle_heartbeat(armed: bool, fallback: bool = False) -> Any:
+    """The vehicle's 1 Hz heartbeat, armed flag in ``base_mode`` bit 128; ``system_status`` CRITICAL
+    while the board flies its own fallback (command loss), else ACTIVE (armed) / STANDBY."""
     base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
     state = m.MAV_STATE_ACTIVE if armed else m.MAV_STATE_STANDBY
+    if armed and fallback:
+        state = m.MAV_STATE_CRITICAL
     return m.MAVLink_heartbeat_message(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_GENERIC, base, 0, state, 3)
 
 
@@ -41,10 +49,12 @@ def heartbeat_armed(msg: Any) -> bool:
     return bool(int(msg.base_mode) & MAV_MODE_FLAG_SAFETY_ARMED)
 
 
-def arm_disarm_command(arm: bool, target: NodeId, confirmation: int) -> Any:
-    """COMMAND_LONG MAV_CMD_COMPONENT_ARM_DISARM (400): param1 = 1 arm, 0 disarm."""
+def arm_disarm_command(arm: bool, target: NodeId, confirmation: int, force: bool = False) -> Any:
+    """COMMAND_LONG MAV_CMD_COMPONENT_ARM_DISARM (400): param1 = 1 arm, 0 disarm; param2 = 21196 forces
+    it (the board then disarms even in flight)."""
     return m.MAVLink_command_long_message(target.system_id, target.component_id, MAV_CMD_COMPONENT_ARM_DISARM,
-                                          confirmation % 256, 1.0 if arm else 0.0, 0, 0, 0, 0, 0, 0)
+                                          confirmation % 256, 1.0 if arm else 0.0,
+                                          ARM_DISARM_FORCE if force else 0.0, 0, 0, 0, 0, 0)
 
 
 def message_interval_command(message_id: int, interval_s: float, target: NodeId,

@@ -26,9 +26,6 @@ __all__ = [
     "load_mavlink_config",
 ]
 
-FailsafeMode = Literal["cut", "descend"]
-
-
 @dataclass(frozen=True)
 class NodeId:
     """A MAVLink (system id, component id) pair; component 0 means "any component" for a target."""
@@ -47,7 +44,7 @@ class LinkParams:
     ack_timeout_s: float = spec(gt=0.0, le=10.0)
     ack_retries: int = spec(ge=0, le=10)
     control_rate_hz: float = spec(gt=0.0, le=1000.0)
-    failsafe: FailsafeMode
+    blind_descent_max_s: float = spec(gt=0.0, le=60.0)
     reconnect_period_s: float = spec(gt=0.0, le=60.0)
     open_timeout_s: float = spec(gt=0.0, le=60.0)
     max_messages_per_recv: int = spec(ge=1, le=100_000)
@@ -104,7 +101,6 @@ class TimeSyncParams:
 class EmulatorParams:
     """The vehicle side (Borea flight board emulator)."""
 
-    command_timeout_s: float = spec(gt=0.0, le=10.0)
     heartbeat_period_s: float = spec(gt=0.0, le=10.0)
     battery_period_s: float = spec(gt=0.0, le=60.0)
     esc_period_s: float = spec(gt=0.0, le=60.0)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 __all__ = [
+    "ARM_DISARM_FORCE",
     "MAV_CMD_COMPONENT_ARM_DISARM",
     "MAV_CMD_SET_MESSAGE_INTERVAL",
     "MAV_MODE_FLAG_SAFETY_ARMED",
@@ -28,6 +29,9 @@ MAVLinkMessage = mavlink2.MAVLink_message
 MAV_CMD_COMPONENT_ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM  # 400
 MAV_CMD_SET_MESSAGE_INTERVAL = mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 MAV_MODE_FLAG_SAFETY_ARMED = mavlink2.MAV_MODE_FLAG_SAFETY_ARMED  # 128
+#: MAV_CMD_COMPONENT_ARM_DISARM param2 that forces the request (common.xml: "21196: force
+#: arming/disarming, e.g. allow arming to override preflight checks and disarming in flight").
+ARM_DISARM_FORCE = 21196.0
 
 #: Start-of-frame markers and frame geometry (MAVLink 2 wire format).
 STX_V1 = 0xFE

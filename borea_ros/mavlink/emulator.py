@@ -1,24 +1,28 @@
-"""``VehicleEmulator``: the vehicle side of the Borea MAVLink contract, as the flight board would do it.
+"""``VehicleEmulator``: the vehicle side of the Borea MAVLink contract, as the flight board does it.
+
+The reference implementation of docs/mavlink.md "The board's side of the contract". The board's rules
+(arming, command scaling, staleness, command loss and the last-resort fallback) are
+:class:`borea_sim.board.FlightBoard`'s, the same object the simulated board (plant_sim) uses.
 
 Each :meth:`VehicleEmulator.step` (one plant step, 5 ms):
 
-1. handles what arrived: GNC HEARTBEAT (kept for the arming check), COMMAND_LONG ARM_DISARM (400) and
-   SET_MESSAGE_INTERVAL (511) answered with COMMAND_ACK, other commands → ``MAV_RESULT_UNSUPPORTED``;
-   #139 SET_ACTUATOR_CONTROL_TARGET (group 0, controls[0..3] = rotors 1..4, 0..1) applied while armed;
-2. applies ``voltage = u · V_max`` to the plant — zero when disarmed or when #139 stopped for more than
-   ``command_timeout_s`` (250 ms);
-3. steps the plant, samples the sensor suite and streams HIGHRES_IMU (IMU + mag), GPS_RAW_INT,
-   DISTANCE_SENSOR as the suite produces them (decimated by any SET_MESSAGE_INTERVAL request), and
-   HEARTBEAT, BATTERY_STATUS, ESC_TELEMETRY_1_TO_4 at their periods.
-
-Arming is **denied** (COMMAND_ACK result) when the GNC heartbeat is older than
-``gnc_heartbeat_timeout_s`` (``TEMPORARILY_REJECTED``: nobody would command the rotors), when the vehicle
-is not on the ground (``DENIED``: the flight board arms only landed), or when param1 is neither 0 nor 1
-(``DENIED``). Disarming is always accepted (it is the safe direction).
+1. takes what arrived through the **uplink** fault channel and handles it: GNC HEARTBEAT (kept for the
+   arming check), COMMAND_LONG ARM_DISARM (400, param2 = 21196 forces) and SET_MESSAGE_INTERVAL (511)
+   answered with COMMAND_ACK, other commands → ``MAV_RESULT_UNSUPPORTED``; #139
+   SET_ACTUATOR_CONTROL_TARGET (group 0, controls[0..3] = rotors 1..4, 0..1) given to the board, which
+   drops it while disarmed and when its ``time_usec`` is not newer than the newest applied (stale,
+   reordered, duplicated);
+2. applies the board's voltages: ``u · V_max`` of a fresh command, the board's own fallback (level
+   hold, descent) once #139 stopped for ``command_timeout_s`` (config/board.yaml), zero when disarmed;
+3. steps the plant, samples the sensor suite, feeds the board's own estimators (IMU, GNSS altitude) and
+   streams HIGHRES_IMU (IMU + mag), GPS_RAW_INT, DISTANCE_SENSOR as the suite produces them (decimated by
+   any SET_MESSAGE_INTERVAL request), and HEARTBEAT (``system_status`` CRITICAL while in the fallback),
+   BATTERY_STATUS, ESC_TELEMETRY_1_TO_4 at their periods, through the **downlink** fault channel.
 
 Vehicle time is simulation time: ``time_usec = truth.stamp_ns / 1000`` (the board boots with the plant).
-Outgoing frames pass a fault stage (:class:`LinkFaults`): drop probability, fixed delay, garbage
-injection (random bytes or a truncated copy of the frame, sent just before it).
+Faults (:class:`LinkFaults`): both directions get a :class:`~.faults.FaultChannel` (outages,
+Gilbert–Elliott bursts, drop, duplication, reordering, delay); the downlink also garbage injection
+(random bytes or a truncated copy of the frame, sent just before it).
 """
 
 from __future__ import annotations
@@ -27,18 +31,25 @@ import logging
 import math
 import threading
 import time
-from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
 
+from borea_sim.board import FlightBoard
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample, SensorSample, Truth
 
 from . import commands, convert
 from .config import MavlinkConfig
-from .dialect import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL, MAX_FRAME_LEN, MSG_ID
+from .dialect import (
+    ARM_DISARM_FORCE,
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    MAX_FRAME_LEN,
+    MSG_ID,
+)
 from .dialect import mavlink2 as m
+from .faults import ChannelFaults, FaultChannel
 from .link import MavLink
 from .samples import BatteryStateSample, EscSample
 
@@ -70,11 +81,21 @@ class SensorSuiteLike(Protocol):
 
 @dataclass(frozen=True)
 class LinkFaults:
-    """Fault injection on the emulator's outgoing frames."""
+    """Fault injection: ``drop_probability``/``delay_s``/``garbage_probability`` on the downlink (the
+    emulator's outgoing frames, as before), ``downlink``/``uplink`` for everything else (outages, bursts,
+    duplication, reordering; the uplink's drop and delay too)."""
 
     drop_probability: float = 0.0
     delay_s: float = 0.0
     garbage_probability: float = 0.0
+    downlink: ChannelFaults = field(default_factory=ChannelFaults)
+    uplink: ChannelFaults = field(default_factory=ChannelFaults)
+
+    def downlink_channel(self) -> ChannelFaults:
+        """The downlink's channel faults, with the flat ``drop_probability``/``delay_s`` folded in."""
+        d = self.downlink
+        return replace(d, drop_probability=d.drop_probability or self.drop_probability,
+                       delay_s=d.delay_s or self.delay_s)
 
     def __post_init__(self) -> None:
         for name in ("drop_probability", "garbage_probability"):
@@ -98,66 +119,77 @@ class VehicleEmulator:
         ``sample(truth) -> list[SensorSample]``.
     cfg : MavlinkConfig
         ``cfg.emulator`` timings, ``cfg.gnc`` (whom ACKs are addressed to).
-    v_max_V : float
-        Battery / maximum motor voltage: voltage = normalised command × ``v_max_V``.
+    board : FlightBoard
+        The board's rules and state (``borea_sim.simulation.build_board``); ``board.v_max_V`` scales.
     faults : LinkFaults
-        Outgoing fault injection.
+        Fault injection, both directions.
     seed : int
-        Seed of the fault-injection random stream.
+        Seed of the fault-injection random streams.
     """
 
     def __init__(self, link: MavLink, plant: PlantLike, sensors: SensorSuiteLike, cfg: MavlinkConfig,
-                 v_max_V: float, faults: LinkFaults | None = None, seed: int = 0) -> None:
-        if not (math.isfinite(v_max_V) and v_max_V > 0.0):
-            raise ValueError(f"v_max_V must be > 0, got {v_max_V!r}")
+                 board: FlightBoard, faults: LinkFaults | None = None, seed: int = 0) -> None:
         self.link = link
         self.plant = plant
         self.sensors = sensors
         self._cfg = cfg
         self._p = cfg.emulator
-        self.v_max_V = float(v_max_V)
+        self.board = board
+        self.v_max_V = board.v_max_V
         self.faults = faults or LinkFaults()
         self._rng = np.random.default_rng(seed)
-        self.armed = False
-        self.command = np.zeros(4)
+        self.uplink = FaultChannel[Any](self.faults.uplink, seed + 1)
+        self.downlink = FaultChannel[bytes](self.faults.downlink_channel(), seed + 2)
         self.voltage_V = np.zeros(4)
-        self._last_cmd_ns: int | None = None
         self._last_gnc_hb_ns: int | None = None
         self.truth: Truth = plant.truth()
         self.t_ns: int = self.truth.stamp_ns
-        self._timeout_ns = round(self._p.command_timeout_s * NS_PER_S)
         self._gnc_timeout_ns = round(self._p.gnc_heartbeat_timeout_s * NS_PER_S)
         self.interval_ns: dict[str, int] = {name: self._default_period_ns(name) for name in _STREAMED}
         self._last_sent: dict[str, int] = {}
-        self._delayed: deque[tuple[int, bytes]] = deque()
         self._esc_count = 0
-        self.counters: dict[str, int] = dict.fromkeys(
-            ("steps", "arms", "disarms", "arm_denied", "commands_applied", "commands_ignored_disarmed",
-             "commands_rejected", "command_timeouts", "unsupported_commands", "frames_sent", "frames_dropped",
-             "garbage_injected", "overruns"), 0)
+        self._own: dict[str, int] = dict.fromkeys(
+            ("steps", "commands_rejected", "unsupported_commands", "frames_sent", "garbage_injected",
+             "overruns"), 0)
+
+    @property
+    def armed(self) -> bool:
+        return self.board.armed
+
+    @property
+    def command(self) -> np.ndarray:
+        return self.board.command_u
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """The emulator's, the board's (``arms``, ``commands_stale``, ``command_losses``, ...) and the
+        fault channels' counters (``uplink.*``, ``downlink.*``; ``frames_dropped`` = downlink losses)."""
+        d = self.downlink.counters
+        out = {**self._own, **self.board.counters,
+               "frames_dropped": d["dropped"] + d["burst_lost"] + d["outage_lost"]}
+        out.update({f"uplink.{k}": v for k, v in self.uplink.counters.items()})
+        out.update({f"downlink.{k}": v for k, v in d.items()})
+        return out
 
     # -- one plant step ----------------------------------------------------------------------------
     def step(self) -> None:
         """Handle input, apply rotor voltages, step the plant, stream sensors and telemetry."""
         t = self.t_ns
+        up = self.uplink
         for msg in self.link.recv(0.0):
+            up.offer(msg, t)
+        for msg in up.due(t):
             self._handle(msg, t)
-        fresh = self._last_cmd_ns is not None and t - self._last_cmd_ns <= self._timeout_ns
-        if self.armed and fresh:
-            self.voltage_V = self.command * self.v_max_V
-        else:
-            if self.armed and self._last_cmd_ns is not None and not fresh:
-                self.counters["command_timeouts"] += 1
-                self._last_cmd_ns = None
-                self.command = np.zeros(4)
-            self.voltage_V = np.zeros(4)
+        self.voltage_V = self.board.voltages(t, self.plant.dt_ns)
         self.plant.step(self.voltage_V)
         self.truth = self.plant.truth()
         self.t_ns = t = self.truth.stamp_ns
-        self.counters["steps"] += 1
-        self._stream_samples(self.sensors.sample(self.truth), t)
+        self._own["steps"] += 1
+        samples = self.sensors.sample(self.truth)
+        self._feed_board(samples)
+        self._stream_samples(samples, t)
         if self._due("HEARTBEAT", t):
-            self._emit(commands.vehicle_heartbeat(self.armed))
+            self._emit(commands.vehicle_heartbeat(self.armed, fallback=self.board.in_fallback))
         if self._due("BATTERY_STATUS", t):
             self._emit(convert.battery_status_from_sample(self._battery_sample(t)))
         if self._due("ESC_TELEMETRY_1_TO_4", t):
@@ -186,7 +218,7 @@ class VehicleEmulator:
                 time.sleep(-lag)
             elif lag > self._p.realtime_max_lag_s:
                 anchor += lag
-                self.counters["overruns"] += 1
+                self._own["overruns"] += 1
         return n
 
     # -- input -------------------------------------------------------------------------------------
@@ -197,52 +229,45 @@ class VehicleEmulator:
         elif kind == "COMMAND_LONG":
             self._on_command(msg, t)
         elif kind == "SET_ACTUATOR_CONTROL_TARGET":
-            if not self.armed:
-                self.counters["commands_ignored_disarmed"] += 1
-                return
             try:
-                self.command = convert.rotor_normalized_from_actuator_target(msg)
+                u = convert.rotor_normalized_from_actuator_target(msg)
             except ValueError as exc:
-                self.counters["commands_rejected"] += 1
+                self._own["commands_rejected"] += 1
                 log.debug("rejected #139: %s", exc)
                 return
-            self._last_cmd_ns = t
-            self.counters["commands_applied"] += 1
+            self.board.command(u, t, int(msg.time_usec) * NS_PER_US)
+
+    def _feed_board(self, samples: list[SensorSample]) -> None:
+        """The board's own estimators see its own sensors (IMU, GNSS altitude), as the real board."""
+        on_ground = bool(self.truth.on_ground)
+        for s in samples:
+            if isinstance(s, ImuSample):
+                self.board.imu(s.accel_B, s.gyro_B, s.stamp_ns, on_ground)
+            elif isinstance(s, GpsSample) and s.status >= 0:
+                self.board.altitude(s.altitude_m, s.stamp_ns)
 
     def _on_command(self, msg: Any, t: int) -> None:
         cmd = int(msg.command)
         if cmd == MAV_CMD_COMPONENT_ARM_DISARM:
-            result = self._arm_disarm(float(msg.param1), t)
+            result = self._arm_disarm(float(msg.param1), float(msg.param2), t)
         elif cmd == MAV_CMD_SET_MESSAGE_INTERVAL:
             result = self._set_interval(float(msg.param1), float(msg.param2))
         else:
-            self.counters["unsupported_commands"] += 1
+            self._own["unsupported_commands"] += 1
             result = m.MAV_RESULT_UNSUPPORTED
         self._emit(commands.command_ack(cmd, result, self._cfg.gnc))
 
-    def _arm_disarm(self, param1: float, t: int) -> int:
-        if param1 == 0.0:
-            if self.armed:
-                self.counters["disarms"] += 1
-            self.armed = False
-            self.command = np.zeros(4)
-            self._last_cmd_ns = None
-            return m.MAV_RESULT_ACCEPTED
-        if param1 != 1.0:
-            self.counters["arm_denied"] += 1
+    def _arm_disarm(self, param1: float, param2: float, t: int) -> int:
+        """MAV_CMD 400 → :meth:`FlightBoard.request_arm` (the shared rule); its result is the ACK's."""
+        if param1 not in (0.0, 1.0):
+            self.board.counters["arm_denied"] += 1
             return m.MAV_RESULT_DENIED
-        if self._last_gnc_hb_ns is None or t - self._last_gnc_hb_ns > self._gnc_timeout_ns:
-            self.counters["arm_denied"] += 1
-            return m.MAV_RESULT_TEMPORARILY_REJECTED
-        if not self.truth.on_ground and not self.armed:
-            self.counters["arm_denied"] += 1
-            return m.MAV_RESULT_DENIED
-        if not self.armed:
-            self.counters["arms"] += 1
-            self.command = np.zeros(4)
-            self._last_cmd_ns = None
-        self.armed = True
-        return m.MAV_RESULT_ACCEPTED
+        present = self._last_gnc_hb_ns is not None and t - self._last_gnc_hb_ns <= self._gnc_timeout_ns
+        verdict = self.board.request_arm(param1 == 1.0, on_ground=bool(self.truth.on_ground),
+                                         force=param2 == ARM_DISARM_FORCE, commander_present=present)
+        if not verdict.accepted:
+            log.info("%s denied: %s", "arm" if param1 == 1.0 else "disarm", verdict.reason)
+        return int(verdict.result)
 
     def _set_interval(self, param1: float, param2: float) -> int:
         names = {v: k for k, v in MSG_ID.items()}
@@ -305,25 +330,27 @@ class VehicleEmulator:
         data = self.link.pack(msg)
         f = self.faults
         if f.garbage_probability > 0.0 and self._rng.random() < f.garbage_probability:
-            self.counters["garbage_injected"] += 1
+            self._own["garbage_injected"] += 1
             if self._rng.random() >= _TRUNCATED_SHARE:
                 junk = self._rng.integers(0, 256, int(self._rng.integers(1, MAX_FRAME_LEN))).astype(np.uint8)
-                self._send(junk.tobytes())
+                self._send(junk.tobytes(), garbage=True)
             else:
-                self._send(data[: int(self._rng.integers(1, len(data)))])
-        if f.drop_probability > 0.0 and self._rng.random() < f.drop_probability:
-            self.counters["frames_dropped"] += 1
-            return
+                self._send(data[: int(self._rng.integers(1, len(data)))], garbage=True)
         self._send(data)
 
-    def _send(self, data: bytes) -> None:
-        if self.faults.delay_s > 0.0:
-            self._delayed.append((self.t_ns + round(self.faults.delay_s * NS_PER_S), data))
+    def _send(self, data: bytes, garbage: bool = False) -> None:
+        if not garbage and self.downlink.faults.active:
+            self.downlink.offer(data, self.t_ns)
+            self._flush_delayed(self.t_ns)
+            return
+        delay = self.downlink.faults.delay_s
+        if delay > 0.0:  # garbage rides with the frame it precedes: same delay, no loss
+            self.downlink._push(self.t_ns + round(delay * NS_PER_S), data)
             return
         self.link.send_raw(data)
-        self.counters["frames_sent"] += 1
+        self._own["frames_sent"] += 1
 
     def _flush_delayed(self, t: int) -> None:
-        while self._delayed and self._delayed[0][0] <= t:
-            self.link.send_raw(self._delayed.popleft()[1])
-            self.counters["frames_sent"] += 1
+        for data in self.downlink.due(t):
+            self.link.send_raw(data)
+            self._own["frames_sent"] += 1

@@ -1,15 +1,22 @@
 """``borea vehicle-emulator``: run the Borea flight-board emulator on a MAVLink link.
 
-    borea vehicle-emulator --mavlink URL [--signing-key FILE] [--drop P] [--delay-ms D] [--garbage P]
-                           [--seed N] [--scenario FILE | --scenario-free] [--config FILE] [--duration S]
+    borea vehicle-emulator --mavlink URL [--signing-key FILE] [--seed N]
+                           [--scenario FILE | --scenario-free] [--config FILE] [--duration S]
+        downlink (vehicle → GNC) faults: [--drop P] [--delay-ms D] [--garbage P] [--burst P,R[,LB[,LG]]]
+                                         [--duplicate P] [--reorder P] [--outage START:DUR ...]
+        uplink (GNC → vehicle) faults:   [--uplink-drop P] [--uplink-delay-ms D] [--uplink-burst P,R]
+                                         [--uplink-duplicate P] [--uplink-reorder P]
+                                         [--uplink-outage START:DUR ...]
 
 The plant and the sensor suite are the real ``borea_sim`` ones, built lazily from the default config
 files (``borea_sim.simulation.load_sim_config``: vehicle, environment, sensors, site, GNC timing for the
 plant step). The vehicle never flies a mission itself (the GNC does); from the scenario
 (default ``config/scenarios/paper.yaml``) it takes only where it starts landed (``initial_position_m``,
 ``initial_yaw_deg``) and the default seed. ``--scenario-free`` uses no scenario at all: landed at O,
-heading 0, seed ``--seed`` (default 0). Bad input (URL, probabilities, key file, config, scenario) →
-one line on stderr and exit status 2.
+heading 0, seed ``--seed`` (default 0). Fault semantics: :mod:`borea_ros.mavlink.faults` (bursts are
+Gilbert–Elliott ``P`` Good→Bad, ``R`` Bad→Good per frame; outages in seconds of simulated time). Bad
+input (URL, probabilities, burst or outage syntax, key file, config, scenario) → one line on stderr and
+exit status 2.
 """
 
 from __future__ import annotations
@@ -24,10 +31,12 @@ from pathlib import Path
 from typing import Any
 
 from borea_ros.argtypes import non_negative_float, probability
+from borea_sim.board import FlightBoard
 from borea_sim.config import ConfigError, config_dir
 
 from .config import MavlinkConfig, load_mavlink_config
 from .emulator import LinkFaults, PlantLike, SensorSuiteLike, VehicleEmulator
+from .faults import ChannelFaults, parse_burst, parse_outage
 from .link import MavLink
 from .signing import load_signing_key
 from .transport import LinkOpenError
@@ -55,10 +64,25 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                    help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or /dev/X[,BAUD]")
     p.add_argument("--signing-key", metavar="FILE", help="32-byte MAVLink 2 signing key file")
     p.add_argument("--drop", type=probability, default=0.0, metavar="P",
-                   help="outgoing frame drop probability")
-    p.add_argument("--delay-ms", type=non_negative_float, default=0.0, metavar="D", help="outgoing delay, ms")
+                   help="downlink (outgoing) frame drop probability")
+    p.add_argument("--delay-ms", type=non_negative_float, default=0.0, metavar="D", help="downlink delay, ms")
     p.add_argument("--garbage", type=probability, default=0.0, metavar="P",
                    help="probability of injecting garbage before an outgoing frame")
+    for prefix, where in (("", "downlink"), ("uplink-", "uplink")):
+        if prefix:
+            p.add_argument("--uplink-drop", type=probability, default=0.0, metavar="P",
+                           help="uplink (incoming) frame drop probability")
+            p.add_argument("--uplink-delay-ms", type=non_negative_float, default=0.0, metavar="D",
+                           help="uplink delay, ms")
+        p.add_argument(f"--{prefix}burst", type=_burst, default=None, metavar="P,R[,LB[,LG]]",
+                       help=f"{where} Gilbert-Elliott burst loss: P good->bad, R bad->good per frame, "
+                            "loss probability in bad (default 1) and good (default 0)")
+        p.add_argument(f"--{prefix}duplicate", type=probability, default=0.0, metavar="P",
+                       help=f"{where} frame duplication probability")
+        p.add_argument(f"--{prefix}reorder", type=probability, default=0.0, metavar="P",
+                       help=f"{where} probability that a frame is held 10 ms and overtaken")
+        p.add_argument(f"--{prefix}outage", type=_outage, action="append", default=[], metavar="START:DUR",
+                       help=f"{where} outage window, seconds of simulated time (repeatable)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed of plant, sensors and faults (default: the scenario's, or 0)")
     where = p.add_mutually_exclusive_group()
@@ -72,9 +96,33 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     return p.parse_args(list(argv))
 
 
+def _burst(text: str):
+    try:
+        return parse_burst(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _outage(text: str):
+    try:
+        return parse_outage(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def faults_from_args(args: argparse.Namespace) -> LinkFaults:
+    """The :class:`LinkFaults` of the command line (values already validated by argparse)."""
+    down = ChannelFaults(duplicate_probability=args.duplicate, reorder_probability=args.reorder,
+                         burst=args.burst, outages=tuple(args.outage))
+    up = ChannelFaults(drop_probability=args.uplink_drop, delay_s=args.uplink_delay_ms / MS_PER_S,
+                       duplicate_probability=args.uplink_duplicate, reorder_probability=args.uplink_reorder,
+                       burst=args.uplink_burst, outages=tuple(args.uplink_outage))
+    return LinkFaults(args.drop, args.delay_ms / MS_PER_S, args.garbage, downlink=down, uplink=up)
+
+
 def build_world(cfg: MavlinkConfig, seed: int | None, scenario_path: str | Path | None
-                ) -> tuple[PlantLike, SensorSuiteLike, float, int]:
-    """The real plant and sensor suite (imported lazily), V_max and the seed used.
+                ) -> tuple[PlantLike, SensorSuiteLike, FlightBoard, int]:
+    """The real plant and sensor suite (imported lazily), the flight board's rules and the seed used.
 
     ``scenario_path`` None means scenario-free (landed at O, heading 0, seed default 0).
     """
@@ -82,7 +130,7 @@ def build_world(cfg: MavlinkConfig, seed: int | None, scenario_path: str | Path 
         from borea_sim.plant import Plant
         from borea_sim.scenario import load_scenario
         from borea_sim.sensors import SensorSuite
-        from borea_sim.simulation import load_sim_config
+        from borea_sim.simulation import build_board, load_sim_config
     except ImportError as exc:
         raise ValueError(f"plant/sensor models not available: {exc}") from None
     sim = load_sim_config()
@@ -96,7 +144,7 @@ def build_world(cfg: MavlinkConfig, seed: int | None, scenario_path: str | Path 
     plant = Plant(sim.vehicle, sim.environment, timing.plant_dt_s, seed)
     plant.reset(position, yaw_rad)
     sensors = SensorSuite(sim.sensors, sim.site, timing.plant_dt_ns, seed, ideal=False)
-    return plant, sensors, float(sim.vehicle.rotor.v_max_V), seed
+    return plant, sensors, build_board(sim), seed
 
 
 def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None) -> int:
@@ -110,17 +158,17 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
     try:
         cfg = load_mavlink_config(args.config)
         key = load_signing_key(args.signing_key) if args.signing_key else None
-        faults = LinkFaults(args.drop, args.delay_ms / MS_PER_S, args.garbage)
+        faults = faults_from_args(args)
         link = MavLink.for_vehicle(args.mavlink, cfg, key)
         scenario = None if args.scenario_free else (args.scenario or config_dir() / DEFAULT_SCENARIO)
-        plant, sensors, v_max, seed = build_world(cfg, args.seed, scenario)
+        plant, sensors, board, seed = build_world(cfg, args.seed, scenario)
         link.open()
     except (ConfigError, ValueError, LinkOpenError) as exc:
         print(f"borea vehicle-emulator: {exc}", file=sys.stderr)
         return 2
-    emulator = VehicleEmulator(link, plant, sensors, cfg, v_max, faults, seed=seed)
-    log.info("vehicle emulator on %s (signed=%s, drop=%g, delay=%g ms, garbage=%g, seed=%d)",
-             args.mavlink, link.signed, args.drop, args.delay_ms, args.garbage, seed)
+    emulator = VehicleEmulator(link, plant, sensors, cfg, board, faults, seed=seed)
+    log.info("vehicle emulator on %s (signed=%s, seed=%d, faults %s)", args.mavlink, link.signed, seed,
+             faults)
     try:
         emulator.run(realtime=True, duration_s=args.duration, stop=stop)
     except KeyboardInterrupt:

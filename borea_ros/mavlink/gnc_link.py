@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from borea_sim.failsafe import FailsafeMode
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample, RotorCommand
 
 from . import commands, convert
@@ -69,19 +70,21 @@ class GncLink:
     monotonic_ns, stamp_clock_ns : callables
         Clock for timeouts (default ``time.monotonic_ns``) and clock of the stamps published to the
         graph (default ``time.time_ns``, the ROS system clock).
+    failsafe : FailsafeMode
+        Link-loss failsafe (the bridge passes config/gnc.yaml ``control.failsafe``).
     """
 
-    def __init__(self, link: MavLink, cfg: MavlinkConfig, *,
+    def __init__(self, link: MavLink, cfg: MavlinkConfig, *, failsafe: FailsafeMode = FailsafeMode.DESCEND,
                  monotonic_ns: Callable[[], int] = time.monotonic_ns,
                  stamp_clock_ns: Callable[[], int] = time.time_ns) -> None:
         self.link = link
         self._cfg = cfg
         self._mono = monotonic_ns
         self._stamp_clock = stamp_clock_ns
-        self.supervisor = Supervisor(cfg.link, cfg.streams)
+        self.supervisor = Supervisor(cfg.link, cfg.streams, failsafe)
         self.timesync = TimeSync(cfg.time_sync.policy, round(cfg.time_sync.resync_threshold_s * NS_PER_S))
         self._requests: list[ArmRequest] = []
-        self._last = SupervisorOutput((), False, False, "none", False)
+        self._last = SupervisorOutput((), False, False, FailsafeMode.NONE, False)
         self.counters: dict[str, int] = dict.fromkeys(
             ("ignored", "rejected", "rotor_commands_sent", "rotor_zeros_sent", "rotor_commands_blocked"), 0)
 
@@ -89,9 +92,10 @@ class GncLink:
         return self._mono() / NS_PER_S
 
     # -- API ---------------------------------------------------------------------------------------
-    def request_arm(self, arm: bool) -> None:
-        """Queue an arm (True) / disarm (False) request; it is sent by the next :meth:`poll`."""
-        self._requests.append(ArmRequest(bool(arm)))
+    def request_arm(self, arm: bool, force: bool = False) -> None:
+        """Queue an arm (True) / disarm (False) request (``force``: disarm even in flight); sent by the
+        next :meth:`poll`."""
+        self._requests.append(ArmRequest(bool(arm), bool(force)))
 
     def poll(self, timeout_s: float = 0.0) -> PollResult:
         """Receive and decode what arrived (waiting up to ``timeout_s``), supervise, act."""
@@ -122,7 +126,7 @@ class GncLink:
             self.link.send(convert.actuator_target_from_rotor(cmd, target))
             self.counters["rotor_commands_sent"] += 1
             return True
-        if out.failsafe == "cut" and out.vehicle_armed:
+        if out.failsafe == FailsafeMode.CUT and out.vehicle_armed:
             zero = RotorCommand(cmd.stamp_ns, np.zeros(4), np.zeros(4), False)
             self.link.send(convert.actuator_target_from_rotor(zero, target))
             self.counters["rotor_zeros_sent"] += 1
@@ -182,7 +186,7 @@ class GncLink:
         if isinstance(action, SendHeartbeat):
             self.link.send(commands.gnc_heartbeat())
         elif isinstance(action, SendArmCommand):
-            self.link.send(commands.arm_disarm_command(action.arm, target, action.confirmation))
+            self.link.send(commands.arm_disarm_command(action.arm, target, action.confirmation, action.force))
         elif isinstance(action, SendMessageInterval):
             self.link.send(commands.message_interval_command(MSG_ID[action.message_name], action.interval_s,
                                                              target))

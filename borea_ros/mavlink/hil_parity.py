@@ -86,10 +86,10 @@ class EmulatorThread:
         from .link import MavLink
 
         cfg = load_mavlink_config()
-        self.plant, sensors, v_max, seed = build_world(cfg, scenario.seed, None)
+        self.plant, sensors, board, seed = build_world(cfg, scenario.seed, None)
         self.plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
         self.link = MavLink.for_vehicle(url, cfg).open()
-        self.emu = VehicleEmulator(self.link, self.plant, sensors, cfg, v_max, LinkFaults(drop), seed=seed)
+        self.emu = VehicleEmulator(self.link, self.plant, sensors, cfg, board, LinkFaults(drop), seed=seed)
         self.truth: list[tuple[int, int, float, float, float]] = []
         step = self.emu.step
 

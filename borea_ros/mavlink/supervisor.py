@@ -15,7 +15,14 @@ What it decides (docs/mavlink.md, "Supervision"):
   request replaced it). Disarm is never refused.
 * **Failsafe** — if the link becomes unhealthy while the vehicle is armed: ``cut`` (rotor commands
   replaced by zeros) or ``descend`` (control keeps flying, descending on its last estimate). Latched
-  until the vehicle reports disarmed.
+  until the vehicle reports disarmed. The mode is :class:`borea_sim.failsafe.FailsafeMode`, given by
+  the caller (the bridge: config/gnc.yaml ``control.failsafe``, the one key).
+* **Blind-flight bound** — under ``descend``, control flies on an estimate without measurements while
+  the IMU is silent. After ``link.blind_descent_max_s`` of IMU silence the rotor commands stop
+  (``rotors_allowed`` false, counted in ``blind_handovers``): the board's own fallback (docs/mavlink.md
+  "The board's side") then flies from its IMU after its command timeout, instead of the GNC flying blind
+  forever. When the IMU comes back, commands resume (the failsafe stays latched: control keeps
+  descending).
 * **Heartbeat pacing** — a ``SendHeartbeat`` action every ``heartbeat_period_s``.
 """
 
@@ -24,6 +31,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal
+
+from borea_sim.failsafe import FailsafeMode
 
 from .config import LinkParams, StreamIntervals
 from .dialect import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL
@@ -50,7 +59,6 @@ __all__ = [
 OK, WARN, ERROR = 0, 1, 2
 
 Outcome = Literal["acked", "denied", "timeout", "refused", "superseded"]
-Failsafe = Literal["none", "cut", "descend"]
 _BAD_OUTCOMES = ("denied", "timeout", "refused")
 
 
@@ -80,6 +88,7 @@ class ArmRequest:
     """Control/operator asks to arm (True) or disarm (False)."""
 
     arm: bool
+    force: bool = False  # disarm in flight (MAV_CMD 400 param2 = 21196)
 
 
 Event = HeartbeatSeen | ImuSeen | AckSeen | ArmRequest
@@ -97,6 +106,7 @@ class SendArmCommand:
 
     arm: bool
     confirmation: int
+    force: bool = False
 
 
 @dataclass(frozen=True)
@@ -127,7 +137,7 @@ class SupervisorOutput:
     actions: tuple[Action, ...]
     link_healthy: bool
     vehicle_armed: bool
-    failsafe: Failsafe
+    failsafe: FailsafeMode
     rotors_allowed: bool
 
 
@@ -146,6 +156,7 @@ class _Pending:
     attempts: int
     deadline_s: float
     last_result: int | None = None
+    force: bool = False
 
 
 class Supervisor:
@@ -154,13 +165,20 @@ class Supervisor:
     Parameters
     ----------
     link : LinkParams
-        Timeouts, retries, failsafe mode, heartbeat period.
+        Timeouts, retries, heartbeat period, blind-flight bound.
     streams : StreamIntervals
         Stream intervals requested on (re)contact.
+    failsafe : FailsafeMode
+        CUT or DESCEND on link loss while armed (the bridge passes config/gnc.yaml
+        ``control.failsafe``; the default is that key's default).
     """
 
-    def __init__(self, link: LinkParams, streams: StreamIntervals) -> None:
+    def __init__(self, link: LinkParams, streams: StreamIntervals,
+                 failsafe: FailsafeMode = FailsafeMode.DESCEND) -> None:
+        if failsafe == FailsafeMode.NONE:
+            raise ValueError("the link failsafe mode must be cut or descend")
         self._p = link
+        self._mode = FailsafeMode(failsafe)
         self._streams = streams.by_message_name()
         self._last_hb: float | None = None
         self._last_imu: float | None = None
@@ -169,13 +187,15 @@ class Supervisor:
         self._healthy = False
         self._was_healthy = False
         self._armed = False
-        self._failsafe: Failsafe = "none"
+        self._failsafe = FailsafeMode.NONE
+        self._blind = False
         self._pending: _Pending | None = None
         self._last_outcome: ArmOutcome | None = None
         self._now = 0.0
         self.counts: dict[str, int] = dict.fromkeys(
             ("heartbeats", "imu", "arm_commands_sent", "acked", "denied", "timeouts", "refused",
-             "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes"), 0)
+             "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes",
+             "blind_handovers"), 0)
 
     # -- queries -------------------------------------------------------------------------------
     @property
@@ -187,7 +207,7 @@ class Supervisor:
         return self._armed
 
     @property
-    def failsafe(self) -> Failsafe:
+    def failsafe(self) -> FailsafeMode:
         return self._failsafe
 
     @property
@@ -208,8 +228,8 @@ class Supervisor:
             self._on_event(now_s, ev, actions)
         self._on_timers(now_s, actions)
         self._on_health(now_s)
-        nominal = self._healthy and self._failsafe == "none"
-        allowed = self._armed and (nominal or self._failsafe == "descend")
+        nominal = self._healthy and self._failsafe == FailsafeMode.NONE
+        allowed = self._armed and (nominal or (self._failsafe == FailsafeMode.DESCEND and not self._blind))
         return SupervisorOutput(tuple(actions), self._healthy, self._armed, self._failsafe, allowed)
 
     def _on_event(self, now_s: float, ev: Event, actions: list[Action]) -> None:
@@ -226,8 +246,8 @@ class Supervisor:
                     actions.append(SendMessageInterval(name, interval))
                     c["stream_requests"] += 1
             self._armed = ev.armed
-            if not ev.armed and self._failsafe != "none":
-                self._failsafe = "none"
+            if not ev.armed and self._failsafe != FailsafeMode.NONE:
+                self._failsafe = FailsafeMode.NONE
         elif isinstance(ev, ImuSeen):
             c["imu"] += 1
             self._last_imu = now_s
@@ -254,7 +274,7 @@ class Supervisor:
         if ev.result == m.MAV_RESULT_ACCEPTED:
             self._armed = p.arm
             if not p.arm:
-                self._failsafe = "none"
+                self._failsafe = FailsafeMode.NONE
             self._finish(actions, ArmOutcome(p.arm, "acked", p.attempts, ev.result), "acked")
         else:
             self._finish(actions, ArmOutcome(p.arm, "denied", p.attempts, ev.result), "denied")
@@ -264,11 +284,11 @@ class Supervisor:
             old = self._pending
             self._finish(actions, ArmOutcome(old.arm, "superseded", old.attempts), "superseded")
         hb_ok, imu_ok = self._health(now_s)
-        if ev.arm and (not (hb_ok and imu_ok) or self._failsafe != "none"):
+        if ev.arm and (not (hb_ok and imu_ok) or self._failsafe != FailsafeMode.NONE):
             self._finish(actions, ArmOutcome(True, "refused", 0), "refused")
             return
-        self._pending = _Pending(ev.arm, 1, now_s + self._p.ack_timeout_s)
-        actions.append(SendArmCommand(ev.arm, 0))
+        self._pending = _Pending(ev.arm, 1, now_s + self._p.ack_timeout_s, force=ev.force)
+        actions.append(SendArmCommand(ev.arm, 0, ev.force))
         self.counts["arm_commands_sent"] += 1
 
     def _finish(self, actions: list[Action], outcome: ArmOutcome, key: str) -> None:
@@ -281,7 +301,7 @@ class Supervisor:
         p = self._pending
         if p is not None and now_s >= p.deadline_s:
             if p.attempts <= self._p.ack_retries:
-                actions.append(SendArmCommand(p.arm, p.attempts))  # confirmation = attempts so far
+                actions.append(SendArmCommand(p.arm, p.attempts, p.force))  # confirmation = attempts so far
                 p.attempts += 1
                 p.deadline_s = now_s + self._p.ack_timeout_s
                 self.counts["arm_commands_sent"] += 1
@@ -301,9 +321,14 @@ class Supervisor:
         healthy = hb_ok and imu_ok
         if self._healthy and not healthy:
             self.counts["link_lost"] += 1
-            if self._armed and self._failsafe == "none":
-                self._failsafe = self._p.failsafe
+            if self._armed and self._failsafe == FailsafeMode.NONE:
+                self._failsafe = self._mode
                 self.counts["failsafes"] += 1
+        blind = (self._failsafe == FailsafeMode.DESCEND and self._last_imu is not None
+                 and now_s - self._last_imu > self._p.blind_descent_max_s)
+        if blind and not self._blind:
+            self.counts["blind_handovers"] += 1
+        self._blind = blind
         if not hb_ok:
             self._contact = False
         self._was_healthy = self._was_healthy or healthy
@@ -313,8 +338,12 @@ class Supervisor:
     def status(self, counters: Mapping[str, int] | None = None) -> Status:
         """Level (OK/WARN/ERROR), message and key/values for /borea/status."""
         hb_ok, _ = self._health(self._now)
-        if self._failsafe != "none":
-            level, msg = ERROR, f"failsafe {self._failsafe}: link lost while armed"
+        if self._failsafe != FailsafeMode.NONE and self._blind:
+            blind_s = self._p.blind_descent_max_s
+            level, msg = ERROR, (f"failsafe {self._failsafe.label}: IMU silent > {blind_s:g} s, rotor "
+                                 "commands stopped: the board's own fallback flies")
+        elif self._failsafe != FailsafeMode.NONE:
+            level, msg = ERROR, f"failsafe {self._failsafe.label}: link lost while armed"
         elif not self._healthy and self._armed:
             level, msg = ERROR, "link lost while armed"
         elif not self._healthy:
@@ -332,7 +361,8 @@ class Supervisor:
             level, msg = OK, "armed" if self._armed else "link healthy, disarmed"
         values: list[tuple[str, str]] = [
             ("link_healthy", str(self._healthy).lower()), ("vehicle_armed", str(self._armed).lower()),
-            ("failsafe", self._failsafe), ("failsafe_mode", self._p.failsafe),
+            ("failsafe", self._failsafe.label), ("failsafe_mode", self._mode.label),
+            ("blind", str(self._blind).lower()),
             ("last_arm_outcome", self._last_outcome.outcome if self._last_outcome else "none"),
         ]
         values += [(k, str(v)) for k, v in self.counts.items()]

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import sys
 
-from borea_msgs_schema.idl.borea_msgs import Failsafe
 from borea_ros import convert
 from borea_ros.node import ERROR, OK, BoreaNode, run_node
 from borea_ros.params import NodeParams
-from borea_sim.failsafe import FailsafeDescent
+from borea_sim.failsafe import FailsafeDescent, FailsafeMode
 from borea_sim.simulation import build_control, load_sim_config
 
 
@@ -28,7 +27,7 @@ class ControlNode(BoreaNode):
         cfg = load_sim_config(params.config_path())
         self.control = build_control(cfg)
         c = cfg.gnc.control
-        self.failsafe = Failsafe.MODE_NONE
+        self.failsafe = FailsafeMode.NONE
         self.descent = FailsafeDescent(c.failsafe_descent_m_s, cfg.gnc.guidance.landing_altitude_m)
         self.nav: dict = {}
         self.ref: dict = {}
@@ -40,15 +39,15 @@ class ControlNode(BoreaNode):
         self.sub("/borea/failsafe", self.on_failsafe, need=0)
 
     def on_failsafe(self, msg) -> None:
-        mode = int(msg.mode)
+        mode = FailsafeMode.from_wire(msg.mode)
         if mode == self.failsafe:
             return
         self.failsafe = mode
-        if mode == Failsafe.MODE_NONE:
+        if mode == FailsafeMode.NONE:
             self.descent.reset()
             self.level, self.message = OK, "running"
         else:
-            self.level, self.message = ERROR, f"failsafe {('', 'cut', 'descend')[min(mode, 2)]}: {msg.reason}"
+            self.level, self.message = ERROR, f"failsafe {mode.label}: {msg.reason}"
             self.log.error(self.message)
         self.publish_status()
 
@@ -57,9 +56,9 @@ class ControlNode(BoreaNode):
         common = sorted(self.nav.keys() & self.ref.keys())
         for stamp in common:
             nav, ref = self.nav.pop(stamp), self.ref.pop(stamp)
-            if self.failsafe == Failsafe.MODE_DESCEND:
+            if self.failsafe == FailsafeMode.DESCEND:
                 ref = self.descent.reference(nav)
-            cmd, emc = self.control.update(nav, ref, armed=self.failsafe != Failsafe.MODE_CUT)
+            cmd, emc = self.control.update(nav, ref, armed=self.failsafe != FailsafeMode.CUT)
             self.last = cmd
             # rotor command first: it is on the lockstep critical path (navigation needs the EmcCommand
             # of tick i only for tick i + 1, after the plant and the sensors ran)
@@ -73,7 +72,7 @@ class ControlNode(BoreaNode):
     def status_values(self) -> dict[str, str]:
         c = self.last
         out = {"saturation_pct": f"{100 * self.control.saturation_fraction:.1f}",
-               "failsafe": ("none", "cut", "descend")[min(self.failsafe, 2)]}
+               "failsafe": self.failsafe.label}
         if c is not None:
             out.update(sim_time_s=f"{c.stamp_ns * 1e-9:.3f}", armed=str(c.armed).lower())
         return out

@@ -8,7 +8,9 @@ the grid), as the sensors node does in simulation, so navigation ticks with no a
 keeps the grid going, 1.5 steps late, while the IMU is silent). /borea/cmd/rotors → ``send_rotors``
 (#139 only while armed); /borea/cmd/arm → ``request_arm``, answered in /borea/status
 (``arm_request_id``, ``arm_result``, ``armed``). The link state goes to /borea/status at once on any
-change, and the failsafe to /borea/failsafe (mode: config/gnc.yaml ``control.failsafe``) for control.
+change, and the failsafe to /borea/failsafe (mode: config/gnc.yaml ``control.failsafe``, the one key;
+``borea_sim.failsafe.FailsafeMode`` is the one encoding) for control. ``ArmCommand.force`` is passed
+on as MAV_CMD 400 param2 = 21196 (disarm in flight).
 """
 
 from __future__ import annotations
@@ -17,7 +19,6 @@ import sys
 import threading
 import time
 from collections import deque
-from dataclasses import replace
 
 from borea_msgs_schema.cdr import header
 from borea_msgs_schema.idl.borea_msgs import Failsafe, LockstepSync
@@ -31,10 +32,10 @@ from borea_ros.mavlink.samples import BatteryStateSample, EscSample
 from borea_ros.mavlink.signing import load_signing_key
 from borea_ros.mavlink.transport import wait_readable
 from borea_ros.node import BoreaNode, run_node
+from borea_sim.failsafe import FailsafeMode
 from borea_sim.gnc_params import load_gnc
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
 
-_MODE = {"none": Failsafe.MODE_NONE, "cut": Failsafe.MODE_CUT, "descend": Failsafe.MODE_DESCEND}
 _CONVERT = {ImuSample: convert.imu_to_msg, MagSample: convert.mag_to_msg, GpsSample: convert.gps_to_msg,
             RangeSample: convert.range_to_msg, BatteryStateSample: battery_to_msg, EscSample: esc_to_msg}
 
@@ -48,10 +49,10 @@ class MavlinkBridgeNode(BoreaNode):
         bridge = params
         gnc = load_gnc(params.config_path() / "gnc.yaml")
         cfg = load_mavlink_config(bridge.mavlink_config or None)
-        cfg = replace(cfg, link=replace(cfg.link, failsafe=gnc.control.failsafe))  # one source: gnc.yaml
         key = load_signing_key(bridge.signing_key) if bridge.signing_key else None
         self.lock = threading.RLock()
-        self.gnc = GncLink(MavLink.for_gnc(bridge.mavlink_url, cfg, key).open(), cfg)
+        self.gnc = GncLink(MavLink.for_gnc(bridge.mavlink_url, cfg, key).open(), cfg,
+                           failsafe=gnc.control.failsafe)
         self.dt_ns, self.poll_s = gnc.timing.control_dt_ns, bridge.poll_period_s
         topics = {ImuSample: "/borea/imu", MagSample: "/borea/mag", GpsSample: "/borea/gps/fix",
                   RangeSample: "/borea/range", BatteryStateSample: "/borea/battery", EscSample: "/borea/esc"}
@@ -105,7 +106,7 @@ class MavlinkBridgeNode(BoreaNode):
     def on_arm(self, msg) -> None:
         with self.lock:
             self.arm_ids.append(int(msg.request_id))
-            self.gnc.request_arm(bool(msg.arm))
+            self.gnc.request_arm(bool(msg.arm), bool(getattr(msg, "force", False)))
         self.service()
 
     def publish_sync(self, now_ns: int | None = None) -> None:
@@ -127,8 +128,8 @@ class MavlinkBridgeNode(BoreaNode):
             armed = self.gnc.output.vehicle_armed
             self.level, self.message = st.level, st.message
             self.values = {**dict(st.values), "armed": str(armed).lower(), **self.arm_ack}
-        self.p_failsafe.publish(Failsafe(header=header(time.time_ns(), ""), mode=_MODE[fs],
-                                         reason=st.message if fs != "none" else ""))
+        self.p_failsafe.publish(Failsafe(header=header(time.time_ns(), ""), mode=int(fs),
+                                         reason=st.message if fs != FailsafeMode.NONE else ""))
         super().publish_status(*args, **kwargs)
 
     def status_values(self) -> dict[str, str]:

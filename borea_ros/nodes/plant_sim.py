@@ -12,9 +12,15 @@ Lockstep with the runner's recorder (``recorder``): a tick is stepped only once
 recorder that falls behind (it runs at idle priority) holds the graph instead of losing samples; the
 ticks held are counted in the status value ``recorder_waits``.
 
-The simulated board arms itself at start (a bare setpoint flies it) and answers ``/borea/cmd/arm``
-like the flight board: disarm always acked (rotors stop), arm acked only on the ground, else denied; the
-answer is in the status values ``arm_request_id`` / ``arm_result`` / ``armed``.
+The simulated board is a :class:`borea_sim.board.FlightBoard`, the same rules as the MAVLink emulator:
+it arms itself at start (a bare setpoint flies it) and answers ``/borea/cmd/arm`` by the shared rule
+(:func:`borea_sim.board.decide_arm`: arm on the ground or when already armed; disarm on the ground, in
+flight only with ``force``); the answer is in the status values ``arm_request_id`` / ``arm_result`` /
+``arm_reason`` / ``armed``. Voltages are ``normalized · v_max`` (:func:`borea_sim.board.rotor_voltages`).
+In ``realtime`` the board also watches the command stream: a command older than the newest is dropped
+(``commands_stale``), and when commands stop for ``command_timeout_s`` (config/board.yaml: control
+starved, a dead node) it flies the board's own fallback (level hold, descent) from an ideal IMU and
+altimeter of the truth until commands resume (``command_losses``, ``handbacks``, ``board_mode``).
 """
 
 from __future__ import annotations
@@ -27,8 +33,9 @@ import numpy as np
 from borea_ros import convert
 from borea_ros.node import ERROR, BoreaNode, run_node
 from borea_ros.params import PlantSimParams
+from borea_sim.board import load_board
 from borea_sim.scenario import Scenario, load_scenario
-from borea_sim.simulation import build_plant, load_sim_config
+from borea_sim.simulation import build_board, build_plant, load_sim_config
 
 
 class PlantSimNode(BoreaNode):
@@ -42,7 +49,7 @@ class PlantSimNode(BoreaNode):
                     else Scenario("none", "", 1.0, params.seed))
         self.timing = cfg.gnc.timing
         self.k_sub = self.timing.steps_per_control
-        self.v_max = cfg.vehicle.rotor.v_max_V
+        self.board = build_board(cfg, load_board(params.config_path() / "board.yaml"), armed=True)
         self.plant = build_plant(cfg, scenario, params.seed)
         d = params.duration_s
         self.n_steps = int(round(d / self.timing.control_dt_s)) if d > 0 else None
@@ -50,7 +57,6 @@ class PlantSimNode(BoreaNode):
         self.volts = np.zeros(4)
         self.started = self.finished = False
         self.seen: set[str] = set()
-        self.armed = True
         self.arm_ack: dict[str, str] = {}
         self.p_batch = self.pub("/borea/truth/batch", need=1)
         self.p_truth = self.pub("/borea/truth/state")
@@ -66,13 +72,17 @@ class PlantSimNode(BoreaNode):
         self.sub("/borea/status", self.on_status, need=0)
         self.sub("/borea/cmd/arm", self.on_arm, need=0)
 
+    @property
+    def armed(self) -> bool:
+        return self.board.armed
+
     def on_arm(self, msg) -> None:
-        ok = not msg.arm or self.plant.truth().on_ground
-        if ok:
-            self.armed = bool(msg.arm)
-            if not self.armed:
-                self.volts = np.zeros(4)
-        self.arm_ack = {"arm_request_id": str(msg.request_id), "arm_result": "acked" if ok else "denied"}
+        truth = self.plant.truth()
+        verdict = self.board.request_arm(bool(msg.arm), on_ground=bool(truth.on_ground),
+                                         force=bool(getattr(msg, "force", False)))
+        self.volts = self.board.voltages(truth.stamp_ns)
+        self.arm_ack = {"arm_request_id": str(msg.request_id),
+                        "arm_result": "acked" if verdict.accepted else "denied", "arm_reason": verdict.reason}
         self.publish_status()
 
     def on_status(self, msg) -> None:
@@ -104,7 +114,9 @@ class PlantSimNode(BoreaNode):
 
     def on_command(self, data: bytes) -> None:
         cmd = convert.rotor_from_cdr(data)
-        self.volts = np.asarray(cmd.normalized) * self.v_max if cmd.armed and self.armed else np.zeros(4)
+        now = self.plant.truth().stamp_ns
+        self.board.command(cmd.normalized, now, cmd.stamp_ns, enabled=cmd.armed)
+        self.volts = self.board.voltages(now)
         if self.params.realtime or not self.started or self.finished:
             return
         if cmd.stamp_ns != self.tick * self.timing.control_dt_ns:
@@ -139,8 +151,14 @@ class PlantSimNode(BoreaNode):
     def step_realtime(self) -> None:
         if self.finished:
             return
+        before = self.plant.truth()
+        self.volts = self.board.voltages(before.stamp_ns, self.plant.dt_ns)
         self.plant.step(self.volts)
         truth = self.plant.truth()
+        # the simulated board's own sensors (for its fallback): an ideal IMU and altimeter of the truth
+        self.board.imu(truth.specific_force_B, truth.omega_B, truth.stamp_ns, bool(truth.on_ground))
+        if truth.stamp_ns % self.timing.control_dt_ns == 0:
+            self.board.altitude(float(truth.position_L[2]), truth.stamp_ns)
         stamp = truth.stamp_ns
         self.publish([truth])  # realtime: one-truth batches, the sensors sample without delay
         self.tick = stamp // self.timing.control_dt_ns
@@ -157,7 +175,10 @@ class PlantSimNode(BoreaNode):
         return {"sim_time_s": f"{t.stamp_ns * 1e-9:.3f}", "finished": str(self.finished).lower(),
                 "altitude_m": f"{t.position_L[2]:.2f}",
                 "speed_m_s": f"{math.sqrt(float(np.dot(t.velocity_L, t.velocity_L))):.2f}",
-                "armed": str(self.armed).lower(), "recorder_waits": str(self.recorder_waits), **self.arm_ack}
+                "armed": str(self.armed).lower(), "recorder_waits": str(self.recorder_waits),
+                "board_mode": self.board.mode,
+                **{k: str(self.board.counters[k]) for k in ("commands_stale", "command_losses", "handbacks")},
+                **self.arm_ack}
 
 
 def main(argv=None) -> int:

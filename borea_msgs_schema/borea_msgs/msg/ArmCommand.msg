@@ -9,3 +9,7 @@ bool arm
 
 # Request id chosen by the requester (e.g. `borea arm`), echoed back as arm_request_id.
 uint32 request_id
+
+# Force the request: a disarm is then executed even in flight (MAVLink MAV_CMD_COMPONENT_ARM_DISARM
+# param2 = 21196, `borea disarm --force`); without it the board refuses to disarm while airborne.
+bool force

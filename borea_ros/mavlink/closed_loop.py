@@ -1,0 +1,177 @@
+"""The whole hardware path in one process, in lockstep: GNC stack ↔ GncLink ↔ UDP ↔ emulator ↔ plant.
+
+What ``borea run hw`` + ``borea vehicle-emulator`` do, without DDS, node processes or the wall clock:
+every control tick the emulator steps the real plant and sensor suite ``steps_per_control`` times
+(frames cross real loopback sockets, through the emulator's fault channels), the GNC end decodes
+and supervises (``GncLink``, time sync ``passthrough`` so that stamps are simulation time), and
+navigation, guidance and control (``borea_sim``, as the graph nodes run them, including the
+``descend`` failsafe of ``borea_sim.failsafe``) compute the command that goes back as #139. The GNC's
+clocks are the emulator's, so every timeout is exact and a run is deterministic for a seed.
+
+Used by the link-loss tests (tests/test_board.py) and ``borea bench --only outage``
+(:func:`outage_survival`): a run is judged by what the plant did (touchdown speed, altitude).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from borea_sim.failsafe import FailsafeDescent, FailsafeMode
+from borea_sim.guidance import SetpointRejected
+from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample
+from borea_sim.simulation import build_stack, load_sim_config
+
+from .config import load_mavlink_config
+from .emulator import LinkFaults, VehicleEmulator
+from .emulator_cli import build_world
+from .faults import ChannelFaults
+from .gnc_link import GncLink
+from .link import MavLink
+
+__all__ = ["ClosedLoop", "FlightOutcome", "fly_outage", "outage_survival"]
+
+_NAV_INPUTS = (ImuSample, MagSample, GpsSample, RangeSample)
+
+
+@dataclass(frozen=True)
+class FlightOutcome:
+    """What the plant did after the outage started."""
+
+    touched_down: bool
+    touchdown_speed_m_s: float      # |vz| at the first ground contact after the outage (nan if none)
+    min_altitude_m: float           # after the outage started
+    final_altitude_m: float
+    final_error_m: float            # |truth - target| at the end
+    board_counters: dict[str, int]
+    gnc_status: str
+
+
+class ClosedLoop:
+    """One vehicle and its GNC, coupled by a real MAVLink link (see the module docstring)."""
+
+    def __init__(self, faults: LinkFaults | None = None, seed: int = 1,
+                 failsafe: FailsafeMode | None = None) -> None:
+        sim = load_sim_config()
+        mcfg = load_mavlink_config()
+        mcfg = replace(mcfg, time_sync=replace(mcfg.time_sync, policy="passthrough"))
+        self.gl = MavLink.for_gnc("udpin:127.0.0.1:0", mcfg).open()
+        self.vl = MavLink.for_vehicle(f"udpout:127.0.0.1:{self.gl.local_address[1]}", mcfg).open()
+        plant, sensors, board, seed = build_world(mcfg, seed, None)
+        self.plant = plant
+        self.emu = VehicleEmulator(self.vl, plant, sensors, mcfg, board, faults, seed=seed)
+        mode = sim.gnc.control.failsafe if failsafe is None else failsafe
+        self.gnc = GncLink(self.gl, mcfg, failsafe=mode, monotonic_ns=lambda: self.emu.t_ns,
+                           stamp_clock_ns=lambda: self.emu.t_ns)
+        stack = build_stack(sim)
+        self.nav, self.guidance, self.control = stack.navigation, stack.guidance, stack.control
+        c = sim.gnc.control
+        self.descent = FailsafeDescent(c.failsafe_descent_m_s, sim.gnc.guidance.landing_altitude_m)
+        self.k_sub = sim.gnc.timing.steps_per_control
+        self.dt_ns = sim.gnc.timing.control_dt_ns
+        self.tick = 0
+
+    def close(self) -> None:
+        self.gl.close()
+        self.vl.close()
+
+    def arm(self, max_ticks: int = 100) -> bool:
+        """Let the link come up, then arm through the supervisor; True once acknowledged."""
+        for _ in range(10):
+            self.step()
+        self.gnc.request_arm(True)
+        for _ in range(max_ticks):
+            if self.step():
+                return True
+        return False
+
+    def step(self, on_tick=None) -> bool:
+        """One control tick; returns True if an arm/disarm request was acknowledged in it."""
+        acked = False
+        for _ in range(self.k_sub):
+            self.emu.step()
+            if on_tick is not None:
+                on_tick(self.emu.truth)
+            res = self.gnc.poll(0.0)
+            acked |= any(o.outcome == "acked" for o in res.outcomes)
+            for s in res.samples:
+                if isinstance(s, _NAV_INPUTS):
+                    self.nav.ingest(s)
+        stamp = self.emu.t_ns // self.dt_ns * self.dt_ns
+        est = self.nav.update(stamp)
+        ref = self.guidance.update(stamp, est)
+        out = self.gnc.output
+        if out.failsafe == FailsafeMode.DESCEND:
+            ref = self.descent.reference(est)
+        elif out.failsafe == FailsafeMode.NONE and self.descent.active:
+            self.descent.reset()
+        cmd, emc = self.control.update(est, ref, armed=out.failsafe != FailsafeMode.CUT)
+        self.nav.set_command(emc)
+        self.gnc.send_rotors(cmd)
+        self.tick += 1
+        return acked
+
+    def set_target(self, target: tuple[float, float, float]) -> None:
+        try:
+            self.guidance.set_target(target)
+        except SetpointRejected as exc:  # pragma: no cover - the callers' targets are in the envelope
+            raise ValueError(str(exc)) from None
+
+
+def fly_outage(outage_start_s: float, outage_s: float, *, altitude_m: float = 15.0, both_ways: bool = False,
+               after_s: float = 40.0, seed: int = 1) -> FlightOutcome:
+    """Climb to ``altitude_m``, lose the uplink (or both directions) for ``outage_s`` from
+    ``outage_start_s`` (simulation time), fly ``after_s`` more; judge by the plant's truth."""
+    window = ((outage_start_s, outage_s),)
+    up = ChannelFaults(outages=window)
+    down = ChannelFaults(outages=window) if both_ways else ChannelFaults()
+    loop = ClosedLoop(LinkFaults(downlink=down, uplink=up), seed=seed)
+    try:
+        if not loop.arm():
+            raise RuntimeError("the emulator did not acknowledge arming")
+        for _ in range(100):  # 2 s armed on the ground, rotors idle: both ends calibrate their gyros
+            loop.step()
+        loop.set_target((0.0, 0.0, altitude_m))
+        t_start_ns = round(outage_start_s * NS_PER_S)
+        end_ns = round((outage_start_s + outage_s + after_s) * NS_PER_S)
+        track = {"down": False, "speed": math.nan, "min_z": math.inf}
+
+        def watch(truth) -> None:
+            if truth.stamp_ns < t_start_ns:
+                return
+            z = float(truth.position_L[2])
+            track["min_z"] = min(track["min_z"], z)
+            if truth.on_ground and not track["down"]:
+                track["down"] = True
+                track["speed"] = abs(float(prev["vz"]))
+            prev["vz"] = float(truth.velocity_L[2])
+
+        prev = {"vz": 0.0}
+        while loop.emu.t_ns < end_ns:
+            loop.step(watch)
+        truth = loop.emu.truth
+        err = float(np.linalg.norm(np.asarray(truth.position_L) - np.array([0.0, 0.0, altitude_m])))
+        return FlightOutcome(track["down"], track["speed"], track["min_z"], float(truth.position_L[2]), err,
+                             dict(loop.emu.board.counters), loop.gnc.status().message)
+    finally:
+        loop.close()
+
+
+def outage_survival(trials: int = 20, seed: int = 7, both_ways: bool = True) -> dict[str, float]:
+    """``trials`` flights at 15 m with a random outage (start 10-20 s, length 0.5-12 s): how many
+    recovered, how many touched down and how hard (``borea bench --only outage``)."""
+    rng = np.random.default_rng(seed)
+    speeds, recovered, crashed = [], 0, 0
+    for k in range(trials):
+        start, length = float(rng.uniform(10.0, 20.0)), float(rng.uniform(0.5, 12.0))
+        o = fly_outage(start, length, both_ways=both_ways, after_s=35.0, seed=k + 1)
+        if o.touched_down:
+            speeds.append(o.touchdown_speed_m_s)
+            crashed += int(o.touchdown_speed_m_s >= 2.0)
+        else:
+            recovered += int(o.final_error_m < 1.0)
+    return {"trials": trials, "recovered": recovered, "touched_down": len(speeds), "hard_landings": crashed,
+            "touchdown_speed_max_m_s": max(speeds) if speeds else math.nan,
+            "touchdown_speed_median_m_s": float(np.median(speeds)) if speeds else math.nan}

@@ -1,0 +1,287 @@
+"""The flight board's rules (borea_sim/board.py), the same through both boards; link faults; command loss.
+
+* one table of arm/disarm cases driven through the pure rule, the simulated board (plant_sim node, fake
+  backend) and the MAVLink emulator (real loopback link): all three agree;
+* the shared command scaling; stale/reordered #139 dropped by the board;
+* the fault channels' statistics (Gilbert–Elliott burst loss, duplication, reordering, outages) and the
+  emulator CLI's validation;
+* command loss at 15 m through the whole hardware path in one process (``closed_loop``): the board's
+  own fallback lands the vehicle softly instead of cutting the motors.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from borea_ros.mavlink import commands, emulator_cli
+from borea_ros.mavlink.config import load_mavlink_config
+from borea_ros.mavlink.dialect import mavlink2 as m
+from borea_ros.mavlink.emulator import LinkFaults, VehicleEmulator
+from borea_ros.mavlink.faults import ChannelFaults, FaultChannel, GilbertElliott, parse_burst, parse_outage
+from borea_ros.mavlink.link import MavLink
+from borea_sim.board import ArmResult, decide_arm, rotor_voltages
+from borea_sim.failsafe import FailsafeMode
+from borea_sim.signals import Truth
+from borea_sim.simulation import build_board, load_sim_config
+
+CFG = load_mavlink_config()
+SIM = load_sim_config()
+
+# (armed, on_ground, arm request, force) -> (result, armed after)
+CASES = [
+    ((False, True, True, False), (ArmResult.ACCEPTED, True)),      # arm on the ground
+    ((False, False, True, False), (ArmResult.DENIED, False)),      # arm in the air: no
+    ((True, False, True, False), (ArmResult.ACCEPTED, True)),      # arm while armed in flight: idempotent
+    ((True, True, True, False), (ArmResult.ACCEPTED, True)),
+    ((True, True, False, False), (ArmResult.ACCEPTED, False)),     # disarm on the ground
+    ((True, False, False, False), (ArmResult.DENIED, True)),       # disarm in flight: refused ...
+    ((True, False, False, True), (ArmResult.ACCEPTED, False)),     # ... unless forced
+    ((False, False, False, False), (ArmResult.ACCEPTED, False)),   # already disarmed
+]
+
+
+@pytest.mark.parametrize("case, expect", CASES)
+def test_arming_rule(case, expect):
+    armed, on_ground, arm, force = case
+    v = decide_arm(arm, armed=armed, on_ground=on_ground, force=force)
+    assert (v.result, v.armed) == expect and v.reason
+    assert decide_arm(True, armed=False, on_ground=True, commander_present=False).result == \
+        ArmResult.TEMPORARILY_REJECTED
+
+
+# -- the same table through both boards --------------------------------------------------------------------
+class _Endpoint:
+    matched_count = 1
+
+    def publish(self, msg) -> None:
+        pass
+
+    def publish_cdr(self, data) -> None:
+        pass
+
+    def cancel(self) -> None:
+        pass
+
+
+class _Backend:
+    logger = logging.getLogger("test_board")
+
+    def create_publisher(self, spec):
+        return _Endpoint()
+
+    def create_subscription(self, spec, callback):
+        return _Endpoint()
+
+    def create_raw_subscription(self, spec, callback):
+        return _Endpoint()
+
+    def create_timer(self, period_s, callback):
+        return _Endpoint()
+
+    def now_ns(self) -> int:
+        return 0
+
+
+class _AirPlant:
+    """A plant whose ground contact the test sets (the emulator only needs truth and steps)."""
+
+    def __init__(self) -> None:
+        self.dt_ns, self.t, self.on_ground = 5_000_000, 0, True
+
+    def step(self, voltage_V) -> None:
+        self.t += self.dt_ns
+
+    def truth(self) -> Truth:
+        z = np.zeros(3)
+        return Truth(self.t, z, z, np.array([1.0, 0.0, 0.0, 0.0]), z, np.zeros(4), np.zeros(4),
+                     np.array([0.0, 0.0, 9.80665]), z, self.on_ground)
+
+
+class _NoSensors:
+    def sample(self, truth):
+        return []
+
+
+def _plant_sim_answer(armed: bool, on_ground: bool, arm: bool, force: bool) -> tuple[bool, bool]:
+    from borea_ros.nodes.plant_sim import PlantSimNode
+    from borea_ros.params import PlantSimParams, load_node_params
+
+    node = PlantSimNode("plant_sim", _Backend(), load_node_params(None, "plant_sim", [], PlantSimParams))
+    node.board.armed = armed
+    if not on_ground:
+        airborne = replace(node.plant.truth(), on_ground=False)
+        node.plant.truth = lambda: airborne
+    node.on_arm(SimpleNamespace(arm=arm, request_id=7, force=force))
+    return node.arm_ack["arm_result"] == "acked", node.armed
+
+
+def _emulator_answer(armed: bool, on_ground: bool, arm: bool, force: bool) -> tuple[int, bool]:
+    gnc = MavLink.for_gnc("udpin:127.0.0.1:0", CFG).open()
+    vl = MavLink.for_vehicle(f"udpout:127.0.0.1:{gnc.local_address[1]}", CFG).open()
+    plant = _AirPlant()
+    emu = VehicleEmulator(vl, plant, _NoSensors(), CFG, build_board(SIM))
+    try:
+        emu.step()
+        gnc.recv(0.2)                                          # learn the vehicle's address
+        gnc.send(commands.gnc_heartbeat())
+        emu.step()
+        emu.board.armed = armed
+        plant.on_ground = on_ground
+        emu.truth = plant.truth()
+        gnc.send(commands.arm_disarm_command(arm, CFG.vehicle, 0, force))
+        acks = []
+        for _ in range(5):
+            emu.step()
+            acks += [x for x in gnc.recv(0.01) if x.get_type() == "COMMAND_ACK"]
+        assert len(acks) == 1
+        return int(acks[0].result), emu.armed
+    finally:
+        gnc.close()
+        vl.close()
+
+
+@pytest.mark.parametrize("case, expect", CASES)
+def test_simulated_board_and_emulator_agree(case, expect):
+    result, armed_after = expect
+    assert _plant_sim_answer(*case) == (result == ArmResult.ACCEPTED, armed_after)
+    assert _emulator_answer(*case) == (int(result), armed_after)
+    assert int(ArmResult.DENIED) == m.MAV_RESULT_DENIED and int(ArmResult.ACCEPTED) == m.MAV_RESULT_ACCEPTED
+
+
+def test_scaling_and_failsafe_encoding_are_shared():
+    from borea_msgs_schema.idl.borea_msgs import Failsafe
+
+    u = np.array([0.1, 0.5, 0.25, 1.0])
+    assert np.array_equal(rotor_voltages(u, 11.1), u * 11.1) and not rotor_voltages(u, 11.1, False).any()
+    assert [int(x) for x in FailsafeMode] == [Failsafe.MODE_NONE, Failsafe.MODE_CUT, Failsafe.MODE_DESCEND]
+    assert SIM.gnc.control.failsafe in (FailsafeMode.CUT, FailsafeMode.DESCEND)
+    assert FailsafeMode.from_wire(99) == FailsafeMode.DESCEND
+    with pytest.raises(ValueError, match="failsafe mode"):
+        FailsafeMode.parse("hover")
+
+
+def test_board_drops_stale_and_reordered_commands():
+    b = build_board(SIM, armed=True)
+    assert b.command(np.full(4, 0.5), 0, stamp_ns=100) == "applied"
+    assert b.command(np.full(4, 0.9), 1, stamp_ns=100) == "stale"            # duplicate
+    assert b.command(np.full(4, 0.9), 2, stamp_ns=60) == "stale"             # reordered (older)
+    assert np.allclose(b.voltages(2), 0.5 * b.v_max_V)
+    assert b.command(np.full(4, 0.2), 3, stamp_ns=140) == "applied"
+    assert b.command(np.full(4, 0.3), 4, stamp_ns=140 - 5 * 10**9) == "applied"  # restarted GNC clock
+    assert b.counters["commands_stale"] == 2
+
+
+# -- fault channels ---------------------------------------------------------------------------------------
+def test_gilbert_elliott_loss_rate_and_burst_length():
+    ge = GilbertElliott(p=0.02, r=0.25)
+    ch = FaultChannel[int](ChannelFaults(burst=ge), seed=5)
+    n = 200_000
+    for k in range(n):
+        ch.offer(k, k)
+    got = {k for k in ch.due(n)}
+    lost = [k not in got for k in range(n)]
+    runs, cur = [], 0
+    for x in lost:
+        if x:
+            cur += 1
+        elif cur:
+            runs.append(cur)
+            cur = 0
+    assert ge.loss_rate == pytest.approx(0.02 / 0.27)
+    assert sum(lost) / n == pytest.approx(ge.loss_rate, rel=0.08)
+    assert np.mean(runs) == pytest.approx(ge.mean_burst_frames, rel=0.08)     # bursts, not independent loss
+    assert ch.counters["burst_lost"] == sum(lost)
+
+
+def test_duplication_reordering_delay_and_outage():
+    f = ChannelFaults(duplicate_probability=0.1, reorder_probability=0.1, reorder_delay_s=0.01,
+                      delay_s=0.002, outages=((1.0, 0.5),))
+    ch = FaultChannel[int](f, seed=1)
+    out = []
+    dt = 5_000_000
+    for k in range(400):                                      # 2 s at 200 Hz
+        ch.offer(k, k * dt)
+        out += ch.due(k * dt)
+    out += ch.due(10**12)
+    c = ch.counters
+    assert c["outage_lost"] == 100 and not any(200 <= k < 300 for k in out)
+    assert len(out) == 300 + c["duplicated"] and 15 < c["duplicated"] < 45
+    inversions = sum(1 for a, b in itertools.pairwise(out) if b < a)
+    assert inversions >= c["reordered"] // 2 > 5                              # later frames overtook
+    with pytest.raises(ValueError, match="r"):
+        GilbertElliott(0.1, 0.0)
+    assert parse_burst("0.01,0.3").p == 0.01 and parse_outage("5:2") == (5.0, 2.0)
+
+
+def test_uplink_duplicates_and_reorders_are_dropped_by_the_board():
+    gnc = MavLink.for_gnc("udpin:127.0.0.1:0", CFG).open()
+    vl = MavLink.for_vehicle(f"udpout:127.0.0.1:{gnc.local_address[1]}", CFG).open()
+    faults = LinkFaults(uplink=ChannelFaults(duplicate_probability=0.3, reorder_probability=0.3,
+                                             reorder_delay_s=0.012))
+    emu = VehicleEmulator(vl, _AirPlant(), _NoSensors(), CFG, build_board(SIM, armed=True), faults, seed=2)
+    try:
+        emu.step()
+        gnc.recv(0.2)
+        for k in range(200):
+            gnc.send(m.MAVLink_set_actuator_control_target_message(k * 5000, 0, 1, 1, [0.5] * 4 + [0] * 4))
+            emu.step()
+        for _ in range(10):
+            emu.step()
+        c = emu.counters
+        assert c["uplink.duplicated"] > 30 and c["uplink.reordered"] > 30
+        assert c["commands_stale"] >= c["uplink.duplicated"]                 # every copy and overtaken frame
+        assert c["commands_applied"] + c["commands_stale"] == c["uplink.delivered"]
+    finally:
+        gnc.close()
+        vl.close()
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--burst", "0.1"], "burst"),
+    (["--uplink-burst", "0.1,0"], "r"),
+    (["--outage", "3"], "START:DURATION"),
+    (["--uplink-outage=-1:2"], "START"),
+    (["--uplink-drop", "1.5"], "probability"),
+    (["--reorder", "nan"], "finite"),
+])
+def test_emulator_fault_flags_are_validated(argv, match, capsys):
+    assert emulator_cli.main(["--mavlink", "udpout:127.0.0.1:1", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and "\n" not in err
+
+
+def test_emulator_fault_flags_build_both_channels():
+    args = emulator_cli.parse_args(["--mavlink", "udpin:127.0.0.1:0", "--burst", "0.01,0.2", "--duplicate",
+                                    "0.1", "--uplink-outage", "12:2", "--uplink-reorder", "0.05"])
+    f = emulator_cli.faults_from_args(args)
+    assert f.downlink.burst == GilbertElliott(0.01, 0.2) and f.downlink.duplicate_probability == 0.1
+    assert f.uplink.outages == ((12.0, 2.0),) and f.uplink.reorder_probability == 0.05
+
+
+# -- command loss at 15 m (the whole hardware path, in one process) ---------------------------------------
+@pytest.mark.slow
+def test_long_uplink_loss_at_15m_lands_softly_on_the_boards_fallback():
+    from borea_ros.mavlink.closed_loop import fly_outage
+
+    o = fly_outage(12.0, 60.0, after_s=0.0)                   # commands never come back
+    assert o.touched_down and o.touchdown_speed_m_s < 2.0, o
+    assert o.board_counters["command_losses"] == 1 and o.board_counters["fallback_landings"] == 1
+    assert o.final_altitude_m < 0.05 and math.isfinite(o.touchdown_speed_m_s)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="hand-back after a short outage: the GNC's predictors integrated "
+                   "commands the board did not apply and diverge when control returns (docs/mavlink.md, "
+                   "'Known gap'); the board needs to report its applied outputs")
+def test_two_second_uplink_outage_at_15m_recovers_or_lands_softly():
+    from borea_ros.mavlink.closed_loop import fly_outage
+
+    o = fly_outage(12.0, 2.0, after_s=20.0)
+    assert (not o.touched_down and o.final_error_m < 1.0) or o.touchdown_speed_m_s < 2.0, o
