@@ -82,10 +82,7 @@ class ClosedLoop:
         for _ in range(10):
             self.step()
         self.gnc.request_arm(True)
-        for _ in range(max_ticks):
-            if self.step():
-                return True
-        return False
+        return any(self.step() for _ in range(max_ticks))
 
     def step(self, on_tick=None) -> bool:
         """One control tick; returns True if an arm/disarm request was acknowledged in it."""
