@@ -18,7 +18,7 @@ The batch simulator uses :func:`rotor_voltages` too. Middleware-free; parameters
   armed and commanded → the board's own last-resort fallback (:class:`FallbackPilot`): level attitude
   hold from its IMU (the GNC's complementary filter, :class:`borea_sim.ahrs.Ahrs`), vertical speed held
   at ``-descent_m_s`` from an IMU-propagated observer corrected by its own GNSS altitude, thrust
-  dispatched by eq. (9) (:class:`borea_sim.dispatch.Dispatcher`). A fresh command hands control back;
+  dispatched by eq. (9) (:class:`borea_sim.control.dispatch.Dispatcher`). A fresh command hands control back;
   once landed (``|vz| < landed_speed_m_s`` for ``landed_time_s``) it stops the motors and disarms.
 """
 
@@ -32,12 +32,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .ahrs import Ahrs, AhrsParams
-from .config import ConfigError, config_dir, load_dataclass, load_yaml, spec
-from .dispatch import Dispatcher
-from .rotor import speed_for_thrust
-from .signals import NS_PER_S
-from .vehicle import VehicleParams
+from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.control.dispatch import Dispatcher
+from borea_sim.navigation.ahrs import Ahrs, AhrsParams
+from borea_sim.plant.rotor import speed_for_thrust
+from borea_sim.plant.vehicle import VehicleParams
+from borea_sim.signals import NS_PER_S
 
 __all__ = ["ArmResult", "ArmVerdict", "BoardParams", "FallbackParams", "FallbackPilot", "FlightBoard",
            "decide_arm", "load_board", "rotor_voltages"]

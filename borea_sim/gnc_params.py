@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from .ahrs import AhrsParams
-from .config import ConfigError, config_dir, load_dataclass, load_yaml, spec
-from .failsafe import FailsafeMode
+from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.guidance.failsafe import FailsafeMode
+from borea_sim.navigation.ahrs import AhrsParams
 
 __all__ = [
     "ControlParams",

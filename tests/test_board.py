@@ -27,7 +27,7 @@ from borea_ros.mavlink.emulator import LinkFaults, VehicleEmulator
 from borea_ros.mavlink.faults import ChannelFaults, FaultChannel, GilbertElliott, parse_burst, parse_outage
 from borea_ros.mavlink.link import MavLink
 from borea_sim.board import ArmResult, decide_arm, rotor_voltages
-from borea_sim.failsafe import FailsafeMode
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import Truth
 from borea_sim.simulation import build_board, load_sim_config
 

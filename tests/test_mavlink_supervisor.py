@@ -23,7 +23,7 @@ from borea_ros.mavlink.supervisor import (
     SendMessageInterval,
     Supervisor,
 )
-from borea_sim.failsafe import FailsafeMode
+from borea_sim.guidance.failsafe import FailsafeMode
 
 CFG = load_mavlink_config()
 ARM = m.MAV_CMD_COMPONENT_ARM_DISARM

@@ -5,7 +5,7 @@ every control tick the emulator steps the real plant and sensor suite ``steps_pe
 (frames cross real loopback sockets, through the emulator's fault channels), the GNC end decodes
 and supervises (``GncLink``, time sync ``passthrough`` so that stamps are simulation time), and
 navigation, guidance and control (``borea_sim``, as the graph nodes run them, including the
-``descend`` failsafe of ``borea_sim.failsafe``) compute the command that goes back as #139. The GNC's
+``descend`` failsafe of ``borea_sim.guidance.failsafe``) compute the command that goes back as #139. The GNC's
 clocks are the emulator's, so every timeout is exact and a run is deterministic for a seed.
 
 Used by the link-loss tests (tests/test_board.py) and ``borea bench --only outage``
@@ -19,8 +19,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from borea_sim.failsafe import FailsafeDescent, FailsafeMode
-from borea_sim.guidance import SetpointRejected
+from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
+from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample
 from borea_sim.simulation import build_stack, load_sim_config
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from borea_sim.failsafe import FailsafeMode
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample, RotorCommand
 
 from . import commands, convert

@@ -15,7 +15,7 @@ What it decides (docs/mavlink.md, "Supervision"):
   request replaced it). Disarm is never refused.
 * **Failsafe** — if the link becomes unhealthy while the vehicle is armed: ``cut`` (rotor commands
   replaced by zeros) or ``descend`` (control keeps flying, descending on its last estimate). Latched
-  until the vehicle reports disarmed. The mode is :class:`borea_sim.failsafe.FailsafeMode`, given by
+  until the vehicle reports disarmed. The mode is :class:`borea_sim.guidance.failsafe.FailsafeMode`, given by
   the caller (the bridge: config/gnc.yaml ``control.failsafe``, the one key).
 * **Blind-flight bound** — under ``descend``, control flies on an estimate without measurements while
   the IMU is silent. After ``link.blind_descent_max_s`` of IMU silence the rotor commands stop
@@ -32,7 +32,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal
 
-from borea_sim.failsafe import FailsafeMode
+from borea_sim.guidance.failsafe import FailsafeMode
 
 from .config import LinkParams, StreamIntervals
 from .dialect import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL

@@ -9,7 +9,7 @@ keeps the grid going, 1.5 steps late, while the IMU is silent). /borea/cmd/rotor
 (#139 only while armed); /borea/cmd/arm → ``request_arm``, answered in /borea/status
 (``arm_request_id``, ``arm_result``, ``armed``). The link state goes to /borea/status at once on any
 change, and the failsafe to /borea/failsafe (mode: config/gnc.yaml ``control.failsafe``, the one key;
-``borea_sim.failsafe.FailsafeMode`` is the one encoding) for control. ``ArmCommand.force`` is passed
+``borea_sim.guidance.failsafe.FailsafeMode`` is the one encoding) for control. ``ArmCommand.force`` is passed
 on as MAV_CMD 400 param2 = 21196 (disarm in flight).
 """
 
@@ -32,8 +32,8 @@ from borea_ros.mavlink.samples import BatteryStateSample, EscSample
 from borea_ros.mavlink.signing import load_signing_key
 from borea_ros.mavlink.transport import wait_readable
 from borea_ros.node import BoreaNode, run_node
-from borea_sim.failsafe import FailsafeMode
 from borea_sim.gnc_params import load_gnc
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
 
 _CONVERT = {ImuSample: convert.imu_to_msg, MagSample: convert.mag_to_msg, GpsSample: convert.gps_to_msg,

@@ -20,7 +20,7 @@ import enum
 import math
 from dataclasses import dataclass
 
-from .signals import NS_PER_S, PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
+from borea_sim.signals import NS_PER_S, PHASE_HOLD, PHASE_IDLE, PHASE_MANOEUVRE, GuidanceState, NavEstimate
 
 __all__ = ["DescentOnset", "FailsafeDescent", "FailsafeMode", "descent_reference"]
 
