@@ -211,7 +211,7 @@ def test_arm_with_ack_and_rotor_commands_in_borea_order(world):
     assert [o.outcome for o in world.outcomes] == ["acked", "acked"]
 
 
-def test_board_fallback_when_commands_stop_for_250ms_and_handback(world):
+def test_board_fallback_after_the_command_timeout_and_handback(world):
     arm(world)
     world.run(10, rotor_cmd())
     n0 = len(world.plant.voltages)
@@ -220,7 +220,8 @@ def test_board_fallback_when_commands_stop_for_250ms_and_handback(world):
     expect = np.float32(U).astype(float) * V_MAX
     held = [bool(np.allclose(x, expect)) for x in v]
     k = held.index(False)
-    assert 49 <= k <= 51 and not any(held[k:])                 # 250 ms = 50 steps of 5 ms, then its own law
+    steps = round(world.emu.board.params.command_timeout_s / 0.005)  # config/board.yaml, in 5 ms steps
+    assert steps - 1 <= k <= steps + 1 and not any(held[k:])   # then the board's own law
     assert all(x.any() for x in v[k:])                         # the fallback flies: the motors are not cut
     assert world.emu.counters["command_losses"] == 1 and world.emu.armed and world.emu.board.in_fallback
     world.run(5, rotor_cmd())                                  # commands resume: control handed back

@@ -64,7 +64,7 @@ DESIGN = {
         ("phase_horizontal", _base("uint8")), ("phase_vertical", _base("uint8")),
         ("manoeuvre_time_s", F64),
     ],
-    "ArmCommand": [HEADER, ("arm", _base("bool")), ("request_id", _base("uint32"))],
+    "ArmCommand": [HEADER, ("arm", _base("bool")), ("request_id", _base("uint32")), ("force", _base("bool"))],
     "Failsafe": [HEADER, ("mode", _base("uint8")), ("reason", (Nodetype.BASE, ("string", 0)))],
     "EscTelemetry": [HEADER, ("rpm", _f64(4)), ("voltage_v", _f64(4)), ("current_a", _f64(4)),
                      ("temperature_c", _f64(4)), ("count", _base("uint32"))],
