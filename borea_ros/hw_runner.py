@@ -104,7 +104,8 @@ class HwRun(GraphRun):
                       "values": {kv.key: kv.value for kv in s.values}} for n, s in self.status.items()}
         summary = {"mode": "hw", "mavlink_url": self.hw.mavlink_url, "signed": bool(self.hw.signing_key),
                    "domain_id": self.domain, "wall_s": self.wall_s, "control_ticks": self.ticks,
-                   "failed": self.failed, "cpu_s": self.cpu_s, "status": status}
+                   "failed": self.failed, "cpu_s": self.cpu_s, "status": status,
+                   "scheduling": self.scheduling, "deadline": self.deadline_report()}
         path = Path(self.opts.out_dir) / "summary.json"
         path.write_text(json.dumps(summary, indent=2, default=str))
         return summary

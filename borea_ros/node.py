@@ -86,6 +86,8 @@ class BoreaNode:
         self._batched: list[Any] = []
         self._status_pub: Any = None
         self._ready_timer: Any = None
+        self.deadline: Any = None  # DeadlineMonitor of a realtime node (watch_deadline)
+        self._deadline_level = 0
         period = getattr(params, "status_period_s", None)
         if period:
             self._status_timer = backend.create_timer(period, self.publish_status)
@@ -148,6 +150,36 @@ class BoreaNode:
     def on_ready(self) -> None:
         """Called once, when every endpoint registered with a ``need`` is matched."""
 
+    # --- control deadlines (realtime graphs) -------------------------------------------------------
+    def watch_deadline(self, period_ns: int) -> None:
+        """Count this node's control-deadline misses (``borea_ros.realtime.DeadlineMonitor``) when the
+        node runs on the wall clock (``realtime`` parameter); no effect in lockstep."""
+        if not getattr(self.params, "realtime", False):
+            return
+        from borea_ros.realtime import DeadlineMonitor, load_realtime
+
+        cfg_dir = self.params.config_path() if hasattr(self.params, "config_path") else None
+        path = cfg_dir / "realtime.yaml" if cfg_dir is not None else None
+        self.deadline = DeadlineMonitor(load_realtime(path).deadline, period_ns)
+
+    def tick_served(self, stamp_ns: int) -> None:
+        """This node served the control tick ``stamp_ns`` now (its output is published)."""
+        d = self.deadline
+        if d is None:
+            return
+        import time
+
+        now = time.monotonic_ns()
+        d.tick(stamp_ns, now)
+        level = d.level(now)
+        if level != self._deadline_level:
+            self._deadline_level = level
+            if level:
+                self.log.warning("control deadline %s: %d of %d ticks missed (worst %.1f ms late)",
+                                 "starved" if level == ERROR else "missed", d.misses, d.ticks,
+                                 d.late_max_ns / 1e6)
+            self.publish_status()
+
     def status_values(self) -> dict[str, str]:
         """Key/values added to every status (override)."""
         return {}
@@ -175,6 +207,7 @@ class BoreaNode:
         from borea_msgs_schema.cdr import header
         from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 
+        default_level = level is None
         level = self.level if level is None else level
         if isinstance(level, str):
             if level.lower() not in DIAGNOSTIC_LEVELS:
@@ -187,6 +220,18 @@ class BoreaNode:
 
             self._status_pub = self.backend.create_publisher(topic("/borea/status"))
         items = {"ready": str(self.ready).lower(), **self.status_values(), **(values or {})}
+        if self.deadline is not None:
+            import time
+
+            from borea_ros.realtime import describe_policy
+
+            dl = self.deadline.level(time.monotonic_ns())
+            items.update(self.deadline.values(), sched=describe_policy(), deadline_level=str(dl))
+            if default_level and dl > level:
+                level = dl
+                what = "starved" if dl == ERROR else "missed"
+                message = f"{self.message if message is None else message}; control deadline {what} " \
+                          f"({self.deadline.misses} misses)"
         kv = [KeyValue(key=str(k), value=str(v)) for k, v in items.items()]
         status = DiagnosticStatus(level=level, name=self.name,
                                   message=self.message if message is None else message,

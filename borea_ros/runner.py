@@ -122,6 +122,21 @@ def _lockstep_child(cpu: int | None) -> Callable[[], None]:
     return setup
 
 
+def _realtime_child(sched) -> Callable[[], None]:
+    """The ``preexec_fn`` of a realtime node (``--realtime``, ``run hw``): ``_pdeathsig`` and the elevated
+    scheduling of config/realtime.yaml (``borea_ros.realtime.elevate``: SCHED_RR as root, else a better
+    nice level). Under load a node at normal priority competes with every busy loop for its CPU share;
+    the control chain then misses its 20 ms ticks and, three busy loops on 2 cores, the vehicle fell
+    (issue 10)."""
+    from borea_ros.realtime import elevate
+
+    def setup() -> None:
+        _pdeathsig()
+        elevate(sched)
+
+    return setup
+
+
 def node_command(name: str, domain_id: int, overrides: list[str]) -> list[str]:
     """The command line of one node process (its node name is on it, visible in ``ps``)."""
     cmd = [sys.executable, "-m", f"borea_ros.nodes.{name}", "--node-name", name,
@@ -202,6 +217,7 @@ class GraphRun:
         self.next_tick = 0
         self.status: dict[str, DiagnosticStatus] = {}
         self.procs: dict[str, subprocess.Popen] = {}
+        self.scheduling: dict[str, str] = {}  # realtime: each node's policy (borea_ros.realtime)
         self.failed: str | None = None
         self.stop_requested = False
         self.recorder_ready = False
@@ -305,10 +321,19 @@ class GraphRun:
     def _start_nodes(self) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
+        sched = None
+        if self.opts.realtime:
+            from borea_ros.realtime import describe_policy, load_realtime
+
+            d = self.opts.config_dir
+            sched = load_realtime(Path(d) / "realtime.yaml" if d else None).scheduling
         for name in self.node_names:
             cmd = node_command(name, self.domain, self._overrides(name))
-            setup = _pdeathsig if self.opts.realtime else _lockstep_child(layout.get(name))
+            setup = _realtime_child(sched) if sched is not None else _lockstep_child(layout.get(name))
             self.procs[name] = subprocess.Popen(cmd, env=env, preexec_fn=setup, stdin=subprocess.DEVNULL)
+            if sched is not None:
+                self.scheduling[name] = describe_policy(self.procs[name].pid)
+                _log.info("node %s runs at %s", name, self.scheduling[name])
 
     def _check_recorder(self, subs) -> None:
         if not self.recorder_ready and all(s.matched_count >= 1 for s in subs):
@@ -415,6 +440,16 @@ class GraphRun:
             self.summary = self.write_outputs()
         return code
 
+    def deadline_report(self) -> dict[str, dict[str, str]]:
+        """Each realtime node's last control-deadline figures from /borea/status (``deadline_*``)."""
+        out = {}
+        for name, st in self.status.items():
+            vals = {kv.key: kv.value for kv in st.values
+                    if kv.key.startswith("deadline_") or kv.key == "sched"}
+            if vals:
+                out[name] = vals
+        return out
+
     def _on_signal(self, signum, frame) -> None:
         self.stop_requested = True
 
@@ -433,7 +468,8 @@ class GraphRun:
                              timing=self.cfg.gnc.timing, wall_s=self.wall_s, figures=self.opts.figures,
                              extra={"ideal_sensors": self.opts.ideal_sensors,
                                     "mode": "graph-realtime" if self.opts.realtime else "graph-lockstep",
-                                    "domain_id": self.domain, "failed": self.failed})
+                                    "domain_id": self.domain, "failed": self.failed,
+                                    "scheduling": self.scheduling, "deadline": self.deadline_report()})
 
 
 class _Display:

@@ -26,6 +26,7 @@ class ControlNode(BoreaNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = load_sim_config(params.config_path())
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.control = build_control(cfg)
         c = cfg.gnc.control
         self.failsafe = FailsafeMode.NONE
@@ -65,6 +66,7 @@ class ControlNode(BoreaNode):
             # of tick i only for tick i + 1, after the plant and the sensors ran)
             self.p_cmd.publish_cdr(convert.rotor_to_cdr(cmd))
             self.p_emc.publish_cdr(convert.emc_to_cdr(emc))
+            self.tick_served(stamp)
         if common:  # drop anything older than the tick just served (realtime: lost partners)
             for d in (self.nav, self.ref):
                 for k in [k for k in d if k < common[-1]]:

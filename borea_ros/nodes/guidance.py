@@ -33,6 +33,7 @@ class GuidanceNode(BoreaNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = load_sim_config(params.config_path())
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.guidance = build_guidance(cfg)
         scenario = load_scenario(params.scenario) if params.scenario else None
         points = () if scenario is None else scenario.setpoints
@@ -106,6 +107,7 @@ class GuidanceNode(BoreaNode):
         self.last = ref
         self.p_state.publish_cdr(convert.guidance_to_cdr(ref))
         self.p_ref.publish_cdr(convert.reference_odometry_cdr(ref))
+        self.tick_served(stamp)
 
     def status_values(self) -> dict[str, str]:
         g = self.guidance

@@ -48,6 +48,7 @@ class MavlinkBridgeNode(BoreaNode):
         super().__init__(name, backend, params)
         bridge = params
         gnc = load_gnc(params.config_path() / "gnc.yaml")
+        self.watch_deadline(gnc.timing.control_dt_ns)  # realtime: deadline misses
         cfg = load_mavlink_config(bridge.mavlink_config or None)
         key = load_signing_key(bridge.signing_key) if bridge.signing_key else None
         self.lock = threading.RLock()
@@ -102,6 +103,7 @@ class MavlinkBridgeNode(BoreaNode):
         cmd = convert.rotor_from_msg(msg)
         with self.lock:
             self.gnc.send_rotors(cmd)
+        self.tick_served(cmd.stamp_ns)  # the hardware graph's command deadline (ROS-time stamp)
 
     def on_arm(self, msg) -> None:
         with self.lock:

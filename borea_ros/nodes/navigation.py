@@ -39,6 +39,7 @@ class NavigationNode(BoreaNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = load_sim_config(params.config_path())
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.nav = build_navigation(cfg)
         self.dt_ns = cfg.gnc.timing.control_dt_ns
         self.received = {"imu": 0, "gps": 0, "range": 0, "mag": 0}
@@ -104,6 +105,7 @@ class NavigationNode(BoreaNode):
             self.p_state.publish_cdr(convert.nav_to_cdr(est))
             self.p_odom.publish_cdr(convert.nav_odometry_cdr(est))
             self.p_err.publish_cdr(convert.model_error_cdr(est))
+            self.tick_served(stamp)
 
     def status_values(self) -> dict[str, str]:
         e = self.last

@@ -45,6 +45,7 @@ class PlantSimNode(BoreaNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = load_sim_config(params.config_path())
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         scenario = (load_scenario(params.scenario) if params.scenario
                     else Scenario("none", "", 1.0, params.seed))
         self.timing = cfg.gnc.timing
@@ -161,6 +162,8 @@ class PlantSimNode(BoreaNode):
             self.board.altitude(float(truth.position_L[2]), truth.stamp_ns)
         stamp = truth.stamp_ns
         self.publish([truth])  # realtime: one-truth batches, the sensors sample without delay
+        if stamp % self.timing.control_dt_ns == 0:
+            self.tick_served(stamp)  # the plant's own clock against the wall: a late timer is a miss too
         self.tick = stamp // self.timing.control_dt_ns
         if self.n_steps is not None and self.tick >= self.n_steps:
             self.finish()

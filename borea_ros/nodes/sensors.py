@@ -25,6 +25,7 @@ class SensorsNode(BoreaNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = load_sim_config(params.config_path())
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.timing = cfg.gnc.timing
         self.suite = SensorSuite(cfg.sensors, cfg.site, self.timing.plant_dt_ns, params.seed,
                                  ideal=params.ideal_sensors)
@@ -61,6 +62,7 @@ class SensorsNode(BoreaNode):
             c = self.counts
             self.p_sync.publish_cdr(convert.sync_to_cdr(truth.stamp_ns, step, c[ImuSample], c[GpsSample],
                                                         c[RangeSample], c[MagSample]))
+            self.tick_served(truth.stamp_ns)
 
     def status_values(self) -> dict[str, str]:
         return {"sim_time_s": f"{max(self.last_stamp, 0) * 1e-9:.3f}",
