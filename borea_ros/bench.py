@@ -16,7 +16,7 @@ from typing import Any
 
 __all__ = ["bench_batch", "run_bench"]
 
-GROUPS = ("batch", "graph", "realtime", "bridge")
+GROUPS = ("batch", "graph", "realtime", "bridge", "outage", "load")
 
 
 def bench_batch() -> dict[str, Any]:
@@ -75,7 +75,7 @@ def _table(results: dict[str, Any]) -> str:
             fmx = " ".join(f"{v:.3f}" for v in r["tracking_max_m"])
             lines.append(f"batch 100 s mission, {label:9s}     {r['real_time_factor']:8.0f} x real time "
                          f"({r['wall_s']:.2f} s)  tracking rms [{fmt}] max [{fmx}] m")
-    for group in ("graph", "realtime", "bridge"):
+    for group in ("graph", "realtime", "bridge", "outage", "load"):
         g = results.get(group)
         if g is None:
             continue
@@ -104,6 +104,10 @@ def run_bench(args: argparse.Namespace) -> int:
                                         realtime=True)
     if "bridge" in groups:
         results["bridge"] = _optional("bridge", "borea_ros.mavlink.bench.bench_bridge")
+    if "outage" in groups:  # 20 flights at 15 m, random link outage both ways (closed_loop.outage_survival)
+        results["outage"] = _optional("outage", "borea_ros.mavlink.closed_loop.outage_survival")
+    if "load" in groups:    # climb_move through `run sim --realtime` beside 3 busy loops, with/without RR
+        results["load"] = _optional("load", "borea_ros.load_check.bench_load")
     text = json.dumps(results, indent=2)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:

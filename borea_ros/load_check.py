@@ -20,7 +20,7 @@ from pathlib import Path
 
 from borea_sim.config import config_dir
 
-__all__ = ["MISSION", "run_under_load"]
+__all__ = ["MISSION", "bench_load", "run_under_load"]
 
 MISSION = "scenarios/climb_move.yaml"
 _BUSY = "import time\nt = time.monotonic() + {limit}\nwhile time.monotonic() < t:\n    pass\n"
@@ -47,10 +47,11 @@ def run_under_load(out: Path, *, busy: int = 3, elevated: bool = True, domain_id
         cmd += ["--duration", str(duration_s)]
     if not elevated:
         cmd += ["--config", str(_config_without_elevation(out))]
-    limit = (duration_s or 40.0) + 60.0  # the loops end by themselves even if this process is killed
+    limit = (duration_s or 40.0) + 120.0  # the loops end by themselves even if this process is killed
     loops = [subprocess.Popen([sys.executable, "-c", _BUSY.format(limit=limit)]) for _ in range(busy)]
     try:
-        run = subprocess.run(cmd, capture_output=True, text=True, timeout=limit + 60)
+        # start-up (imports, JIT) takes 20-30 s on this loaded 2-core machine: generous bound
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=limit + 240)
     finally:
         for p in loops:
             p.kill()
@@ -71,3 +72,20 @@ def run_under_load(out: Path, *, busy: int = 3, elevated: bool = True, domain_id
             "min_altitude_after_climb_m": min(after_climb) if after_climb else math.nan,
             "scheduling": summary.get("scheduling", {}), "deadline": summary.get("deadline", {}),
             "stderr": run.stderr[-2000:]}
+
+
+def bench_load(busy: int = 3) -> dict:
+    """``borea bench --only load``: the mission beside ``busy`` busy loops, elevated and not."""
+    import tempfile
+
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for elevated in (True, False):
+            r = run_under_load(Path(tmp) / str(elevated), busy=busy, elevated=elevated,
+                               domain_id=175 + int(elevated))
+            tag = "elevated" if elevated else "normal"
+            out[f"{tag}_tracking_rms_m"] = r.get("tracking_rms_m", math.nan)
+            out[f"{tag}_min_altitude_after_climb_m"] = r.get("min_altitude_after_climb_m", math.nan)
+            misses = {n: int(v.get("deadline_misses", 0)) for n, v in r.get("deadline", {}).items()}
+            out[f"{tag}_deadline_misses"] = ", ".join(f"{n} {m}" for n, m in misses.items())
+    return out

@@ -7,7 +7,8 @@
   Threads created later (Cyclone's) inherit it. Lockstep runs keep their SCHED_BATCH + pinning.
 * :class:`DeadlineMonitor`: each node feeds the stamp of every control tick it serves and the wall time
   it served it. The best-case latency (minimum of ``now - stamp``, so the clock offset of a simulated
-  clock or a time sync cancels) is the reference; a tick served more than ``late_factor`` control
+  clock or a time sync cancels; it may creep up by a quarter period per tick, so a slow clock drift is
+  absorbed) is the reference; a tick served more than ``late_factor`` control
   periods later than that, or a skipped tick, is a **deadline miss**. Level over the last ``window_s``:
   WARN from ``warn_misses`` misses, ERROR from ``error_fraction`` of the ticks (control starved).
 """
@@ -100,8 +101,13 @@ class DeadlineMonitor:
     def tick(self, stamp_ns: int, now_ns: int) -> bool:
         """Record one served tick; True if it missed its deadline."""
         lat = now_ns - stamp_ns
+        # best-case latency, allowed to rise by a quarter period per tick: a slow drift between the
+        # stamp clock and the wall (a realtime plant that runs a few % slow) is not a miss, a tick
+        # suddenly late by more than a period is
         if self.best_ns is None or lat < self.best_ns:
             self.best_ns = lat
+        else:
+            self.best_ns = min(lat, self.best_ns + self.period_ns // 4)
         late = lat - self.best_ns
         skipped = 0
         if self.last_stamp is not None and stamp_ns > self.last_stamp:
