@@ -2,13 +2,13 @@
 # (plant_sim) and the MAVLink vehicle emulator (the reference implementation of docs/mavlink.md,
 # "The board's side of the contract"). Loaded strictly (unknown keys rejected, ranges checked).
 
-command_timeout_s: 0.07         # no fresh rotor command for 3.5 control periods (Table 2: 20 ms; two lost
-                                # frames in a row tolerated) -> command loss: the board flies its own
-                                # fallback (below). Short on purpose: the last command of an active
-                                # attitude loop carries +-10 % differential thrust; held 250 ms (round 1)
-                                # it spun the vehicle up to 3.5 rad/s before the fallback started
-                                # (closed-loop trace, docs/mavlink.md). PX4's offboard loss is 1 s, but
-                                # PX4 holds setpoints, not motor commands
+command_timeout_s: 0.25         # no fresh rotor command for 12.5 control periods (Table 2: 20 ms) -> command
+                                # loss: the board flies its own fallback (below). Not shorter: at 0.07 s a
+                                # realtime graph's scheduling gaps (up to ~120 ms beside three busy loops)
+                                # sent the board into its fallback during the climb and it landed
+                                # (tests/test_realtime_load.py); the price is that the last command of an
+                                # active attitude loop, held 0.25 s, can spin the vehicle up to ~3 rad/s
+                                # before the fallback levels it (closed-loop trace, docs/mavlink.md)
 stale_window_s: 1.0             # a command stamped older than the newest one applied is stale and dropped
                                 # (reordered or duplicated frames); older by more than this is a GNC
                                 # restart (its clock starts again) and is accepted as a new stream

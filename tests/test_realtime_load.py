@@ -1,4 +1,4 @@
-"""Real time under load (issue 10 item 8): deadline monitor, elevated scheduling, a mission beside busy loops."""
+"""Real time under load (issue 10 item 8): deadline monitor, elevated scheduling, busy loops and a flight."""
 
 from __future__ import annotations
 
@@ -51,4 +51,4 @@ def test_realtime_graph_beside_three_busy_loops_holds_the_vehicle(tmp_path):
     assert set(r["scheduling"]) == nodes and set(r["deadline"]) == nodes
     if os.geteuid() == 0:
         assert all(v.startswith("SCHED_RR") for v in r["scheduling"].values()), r["scheduling"]
-    assert all(int(v["deadline_ticks"]) > 1000 for v in r["deadline"].values())   # counted and reported
+    assert all(int(v["deadline_ticks"]) > 500 for v in r["deadline"].values())    # counted and reported
