@@ -13,19 +13,15 @@ from __future__ import annotations
 import sys
 
 from borea_ros import convert
-from borea_ros.node import ERROR, OK, BoreaNode, run_node
-from borea_ros.params import NodeParams
+from borea_ros.node import ERROR, OK, SimNode, run_node
 from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
-from borea_sim.simulation import build_control, load_sim_config
+from borea_sim.simulation import build_control
 
 
-class ControlNode(BoreaNode):
-    params_type = NodeParams
-    hardware_id = "borea_sim"
-
+class ControlNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
-        cfg = load_sim_config(params.config_path())
+        cfg = self.cfg
         self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.control = build_control(cfg)
         c = cfg.gnc.control
