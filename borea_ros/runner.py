@@ -54,6 +54,9 @@ STARTUP_TIMEOUT_S = 60.0
 DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
 _PR_SET_PDEATHSIG = 1
+#: Status values kept in summary.json ``deadline`` beside the deadline figures (scheduling, and the
+#: simulated board's command-loss counters: did starvation send it into its fallback?)
+_BOARD_KEYS = ("sched", "board_mode", "command_losses", "handbacks", "commands_stale")
 
 
 @dataclass
@@ -450,7 +453,7 @@ class GraphRun:
         out = {}
         for name, st in self.status.items():
             vals = {kv.key: kv.value for kv in st.values
-                    if kv.key.startswith("deadline_") or kv.key == "sched"}
+                    if kv.key.startswith("deadline_") or kv.key in _BOARD_KEYS}
             if vals:
                 out[name] = vals
         return out
