@@ -113,7 +113,7 @@ def _plant_sim_answer(armed: bool, on_ground: bool, arm: bool, force: bool) -> t
     from borea_ros.nodes.plant_sim import PlantSimNode
     from borea_ros.params import PlantSimParams, load_node_params
 
-    node = PlantSimNode("plant_sim", _Backend(), load_node_params(None, "plant_sim", [], PlantSimParams))
+    node = PlantSimNode("plant_sim", _Backend(), load_node_params("plant_sim", None, [], PlantSimParams))
     node.board.armed = armed
     if not on_ground:
         airborne = replace(node.plant.truth(), on_ground=False)
