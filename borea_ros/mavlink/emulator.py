@@ -235,7 +235,8 @@ class VehicleEmulator:
                 self._own["commands_rejected"] += 1
                 log.debug("rejected #139: %s", exc)
                 return
-            self.board.command(u, t, int(msg.time_usec) * NS_PER_US)
+            stamp = int(msg.time_usec) * NS_PER_US or None  # 0 = "not set" (MAVLink): no ordering check
+            self.board.command(u, t, stamp)
 
     def _feed_board(self, samples: list[SensorSample]) -> None:
         """The board's own estimators see its own sensors (IMU, GNSS altitude), as the real board."""
