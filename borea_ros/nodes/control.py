@@ -1,4 +1,7 @@
-"""control node: EMC control laws + dispatching (``borea_sim.control.emc.Controller``).
+"""control node: the control law + dispatching (``borea_sim.control.base.Controller``).
+
+The law is chosen by configuration, never here: the ``controller`` parameter (``emc`` | ``pid``; ""
+= ``config/gnc.yaml`` ``control.law``) is handed to ``borea_sim.control.base.build_controller``.
 
 On ``/borea/nav/state`` and ``/borea/guidance/state`` of the same tick: ``control.update`` →
 ``/borea/control/emc_command`` (to navigation) then ``/borea/cmd/rotors`` (to the plant / ESCs).
@@ -11,19 +14,31 @@ mavlink_bridge) overrides: CUT → zero rotor command; DESCEND → the reference
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 
 from borea_ros import convert
 from borea_ros.node import ERROR, OK, SimNode, run_node
+from borea_ros.params import NodeParams
 from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
 from borea_sim.simulation import build_control
 
 
+@dataclass(frozen=True, kw_only=True)
+class ControlNodeParams(NodeParams):
+    """:class:`NodeParams` plus ``controller``: the control law (``emc`` | ``pid``; "" = gnc.yaml's)."""
+
+    controller: str = ""
+
+
 class ControlNode(SimNode):
+    params_type = ControlNodeParams
+
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
         self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
-        self.control = build_control(cfg)
+        self.law = params.controller or cfg.gnc.control.law
+        self.control = build_control(cfg, self.law)
         c = cfg.gnc.control
         self.failsafe = FailsafeMode.NONE
         self.descent = FailsafeDescent(c.failsafe_descent_m_s, cfg.gnc.guidance.landing_altitude_m)
@@ -71,6 +86,7 @@ class ControlNode(SimNode):
     def status_values(self) -> dict[str, str]:
         c = self.last
         out = {"saturation_pct": f"{100 * self.control.saturation_fraction:.1f}",
+               "controller": self.law,
                "failsafe": self.failsafe.label}
         if c is not None:
             out.update(sim_time_s=f"{c.stamp_ns * 1e-9:.3f}", armed=str(c.armed).lower())
