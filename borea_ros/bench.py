@@ -17,7 +17,18 @@ from typing import Any
 
 __all__ = ["bench_batch", "run_bench"]
 
-GROUPS = ("batch", "graph", "realtime", "bridge", "campaign")
+#: Every group but ``batch``: the function that measures it (imported only when asked for) and its arguments.
+OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
+    "graph": ("borea_ros.graph_bench.bench_graph", {"duration_s": 100.0, "realtime": False}),
+    "realtime": ("borea_ros.graph_bench.bench_graph", {"duration_s": 20.0, "realtime": True}),
+    "bridge": ("borea_ros.mavlink.bench.bench_bridge", {}),
+    "campaign": ("borea_sim.campaign.bench.bench_campaign", {}),
+    # 20 flights at 15 m, random link outage both ways (closed_loop.outage_survival)
+    "outage": ("borea_ros.mavlink.closed_loop.outage_survival", {}),
+    # climb_move through `run sim --realtime` beside 3 busy loops, with and without real-time priority
+    "load": ("borea_ros.load_check.bench_load", {}),
+}
+GROUPS = ("batch", *OPTIONAL)
 
 
 def bench_batch() -> dict[str, Any]:
@@ -76,7 +87,7 @@ def _table(results: dict[str, Any]) -> str:
             fmx = " ".join(f"{v:.3f}" for v in r["tracking_max_m"])
             lines.append(f"batch 100 s mission, {label:9s}     {r['real_time_factor']:8.0f} x real time "
                          f"({r['wall_s']:.2f} s)  tracking rms [{fmt}] max [{fmx}] m")
-    for group in ("graph", "realtime", "bridge", "campaign"):
+    for group in OPTIONAL:
         g = results.get(group)
         if g is None:
             continue
@@ -97,16 +108,9 @@ def run_bench(args: argparse.Namespace) -> int:
     results: dict[str, Any] = {"machine": {"python": sys.version.split()[0], "time": time.strftime("%F %T")}}
     if "batch" in groups:
         results["batch"] = bench_batch()
-    if "graph" in groups:
-        results["graph"] = _optional("graph", "borea_ros.graph_bench.bench_graph", duration_s=100.0,
-                                     realtime=False)
-    if "realtime" in groups:
-        results["realtime"] = _optional("realtime", "borea_ros.graph_bench.bench_graph", duration_s=20.0,
-                                        realtime=True)
-    if "bridge" in groups:
-        results["bridge"] = _optional("bridge", "borea_ros.mavlink.bench.bench_bridge")
-    if "campaign" in groups:
-        results["campaign"] = _optional("campaign", "borea_sim.campaign.bench.bench_campaign")
+    for group, (fn_path, kwargs) in OPTIONAL.items():
+        if group in groups:
+            results[group] = _optional(group, fn_path, **kwargs)
     text = json.dumps(results, indent=2)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:

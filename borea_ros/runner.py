@@ -54,6 +54,9 @@ STARTUP_TIMEOUT_S = 60.0
 DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
 _PR_SET_PDEATHSIG = 1
+#: Status values kept in summary.json ``deadline`` beside the deadline figures (scheduling, and the
+#: simulated board's command-loss counters: did starvation send it into its fallback?)
+_BOARD_KEYS = ("sched", "board_mode", "command_losses", "handbacks", "commands_stale")
 
 
 @dataclass
@@ -118,6 +121,21 @@ def _lockstep_child(cpu: int | None) -> Callable[[], None]:
         if cpu is not None:
             with contextlib.suppress(OSError, AttributeError):
                 os.sched_setaffinity(0, {cpu})
+
+    return setup
+
+
+def _realtime_child(sched) -> Callable[[], None]:
+    """The ``preexec_fn`` of a realtime node (``--realtime``, ``run hw``): ``_pdeathsig`` and the elevated
+    scheduling of config/realtime.yaml (``borea_ros.realtime.elevate``: SCHED_RR as root, else a better
+    nice level). Under load a node at normal priority competes with every busy loop for its CPU share;
+    the control chain then misses its 20 ms ticks and, three busy loops on 2 cores, the vehicle fell
+    (issue 10)."""
+    from borea_ros.realtime import elevate
+
+    def setup() -> None:
+        _pdeathsig()
+        elevate(sched)
 
     return setup
 
@@ -207,6 +225,7 @@ class GraphRun:
         self.next_tick = 0
         self.status: dict[str, DiagnosticStatus] = {}
         self.procs: dict[str, subprocess.Popen] = {}
+        self.scheduling: dict[str, str] = {}  # realtime: each node's policy (borea_ros.realtime)
         self.failed: str | None = None
         self.stop_requested = False
         self.recorder_ready = False
@@ -310,10 +329,19 @@ class GraphRun:
     def _start_nodes(self) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
+        sched = None
+        if self.opts.realtime:
+            from borea_ros.realtime import describe_policy, load_realtime
+
+            d = self.opts.config_dir
+            sched = load_realtime(Path(d) / "realtime.yaml" if d else None).scheduling
         for name in self.node_names:
             cmd = node_command(name, self.domain, self._overrides(name))
-            setup = _pdeathsig if self.opts.realtime else _lockstep_child(layout.get(name))
+            setup = _realtime_child(sched) if sched is not None else _lockstep_child(layout.get(name))
             self.procs[name] = subprocess.Popen(cmd, env=env, preexec_fn=setup, stdin=subprocess.DEVNULL)
+            if sched is not None:
+                self.scheduling[name] = describe_policy(self.procs[name].pid)
+                _log.info("node %s runs at %s", name, self.scheduling[name])
 
     def _check_recorder(self, subs) -> None:
         if not self.recorder_ready and all(s.matched_count >= 1 for s in subs):
@@ -420,6 +448,16 @@ class GraphRun:
             self.summary = self.write_outputs()
         return code
 
+    def deadline_report(self) -> dict[str, dict[str, str]]:
+        """Each realtime node's last control-deadline figures from /borea/status (``deadline_*``)."""
+        out = {}
+        for name, st in self.status.items():
+            vals = {kv.key: kv.value for kv in st.values
+                    if kv.key.startswith("deadline_") or kv.key in _BOARD_KEYS}
+            if vals:
+                out[name] = vals
+        return out
+
     def _on_signal(self, signum, frame) -> None:
         self.stop_requested = True
 
@@ -438,7 +476,8 @@ class GraphRun:
                              timing=self.cfg.gnc.timing, wall_s=self.wall_s, figures=self.opts.figures,
                              extra={"ideal_sensors": self.opts.ideal_sensors,
                                     "mode": "graph-realtime" if self.opts.realtime else "graph-lockstep",
-                                    "domain_id": self.domain, "failed": self.failed})
+                                    "domain_id": self.domain, "failed": self.failed,
+                                    "scheduling": self.scheduling, "deadline": self.deadline_report()})
 
 
 class _Display:

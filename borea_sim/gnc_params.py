@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.navigation.ahrs import AhrsParams
 
 __all__ = [
@@ -131,10 +131,14 @@ class ControlParams:
     max_tilt_deg: float = spec(gt=0.0, lt=60.0)
     min_thrust_ratio: float = spec(ge=0.0, lt=1.0)
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
-    failsafe: Literal["cut", "descend"] = "descend"
+    failsafe: FailsafeMode = FailsafeMode.DESCEND  # the one key of the link failsafe (failsafe.py)
     failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
     law: str = "emc"
     pid: PidParams | None = None
+
+    def __post_init__(self) -> None:
+        if self.failsafe == FailsafeMode.NONE:
+            raise ConfigError("control.failsafe must be cut or descend (none is a state, not a mode)")
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
+from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
 from borea_sim.control.base import Controller, build_controller
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.gnc_params import GncParams, load_gnc
@@ -33,8 +32,8 @@ from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
 from borea_sim.signals import SensorSample
 
-__all__ = ["BatchResult", "SimConfig", "Stack", "build_control", "build_guidance", "build_navigation",
-           "build_plant", "build_stack", "load_sim_config", "run_batch"]
+__all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
+           "build_navigation", "build_plant", "build_stack", "load_sim_config", "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -92,6 +91,13 @@ def build_control(cfg: SimConfig, law: str | None = None) -> Controller:
 def build_stack(cfg: SimConfig, law: str | None = None) -> Stack:
     """All three GNC units of one vehicle (the batch simulator; each graph node builds only its own)."""
     return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg, law))
+
+
+def build_board(cfg: SimConfig, params: BoardParams | None = None, armed: bool = False) -> FlightBoard:
+    """The flight board's rules (config/board.yaml unless ``params``), with the vehicle and the GNC's
+    attitude-filter gains for its fallback."""
+    return FlightBoard(params or load_board(), cfg.vehicle, cfg.gnc.navigation.ahrs,
+                       cfg.environment.gravity_m_s2, armed)
 
 
 def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
@@ -155,7 +161,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         log.record(truth, ref, est, cmd)
         if i == n_steps:
             break
-        volts = np.asarray(cmd.normalized) * v_max if cmd.armed else np.zeros(4)
+        volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
         samples = []
         for _ in range(k_sub):
             plant.step(volts)
