@@ -113,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print the figures as JSON")
     b.add_argument("--out", help="also write the JSON figures to this file")
     b.add_argument("--only", action="append", default=None,
-                   help="run only these benchmark groups (repeatable; default all: see borea_ros.bench.GROUPS)")
+                   help="run only these groups (repeatable; default all: borea_ros.bench.GROUPS)")
     b.set_defaults(func=cmd_bench)
 
     from borea_ros.campaign_cmd import add_campaign_parser
