@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
 from borea_sim.guidance.envelope import WindEnvelopeParams
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.navigation.ahrs import AhrsParams
 
 __all__ = [
@@ -133,7 +133,7 @@ class ControlParams:
     max_tilt_deg: float = spec(gt=0.0, lt=60.0)
     min_thrust_ratio: float = spec(ge=0.0, lt=1.0)
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
-    failsafe: Literal["cut", "descend"] = "descend"
+    failsafe: FailsafeMode = FailsafeMode.DESCEND  # the one key of the link failsafe (failsafe.py)
     failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
     law: str = "emc"
     pid: PidParams | None = None
@@ -141,6 +141,10 @@ class ControlParams:
     limit_total_tilt: bool = False
     #: bound on the tilt error |q_d - q| the horizontal law acts on (None: unbounded)
     max_tilt_error_deg: float | None = spec(gt=0.0, lt=60.0, default=None)
+
+    def __post_init__(self) -> None:
+        if self.failsafe == FailsafeMode.NONE:
+            raise ConfigError("control.failsafe must be cut or descend (none is a state, not a mode)")
 
 
 @dataclass(frozen=True)

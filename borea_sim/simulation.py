@@ -18,8 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
+from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
 from borea_sim.control.base import Controller, build_controller
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.gnc_params import GncParams, load_gnc
@@ -33,8 +32,9 @@ from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
 from borea_sim.signals import ENVELOPE_OK, SensorSample
 
-__all__ = ["BatchResult", "SimConfig", "Stack", "build_control", "build_guidance", "build_navigation",
-           "build_plant", "build_stack", "load_sim_config", "plant_environment", "run_batch"]
+__all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
+           "build_navigation", "build_plant", "build_stack", "load_sim_config", "plant_environment",
+           "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,13 @@ def plant_environment(environment: EnvironmentParams, scenario: Scenario) -> Env
     return replace(environment, wind=replace(wind, mean_L_m_s=tuple(float(v) for v in mean)))
 
 
+def build_board(cfg: SimConfig, params: BoardParams | None = None, armed: bool = False) -> FlightBoard:
+    """The flight board's rules (config/board.yaml unless ``params``), with the vehicle and the GNC's
+    attitude-filter gains for its fallback."""
+    return FlightBoard(params or load_board(), cfg.vehicle, cfg.gnc.navigation.ahrs,
+                       cfg.environment.gravity_m_s2, armed)
+
+
 def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
     plant = Plant(cfg.vehicle, plant_environment(cfg.environment, scenario), cfg.gnc.timing.plant_dt_s, seed)
     plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
@@ -129,23 +136,29 @@ class BatchResult:
 
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
               ideal_sensors: bool = False, progress: Callable[[int], None] | None = None,
-              controller: str | None = None) -> BatchResult:
+              controller: str | None = None, plant_cfg: SimConfig | None = None,
+              stack: Stack | None = None) -> BatchResult:
     """Fly ``scenario`` in lockstep; returns the log and timing.
 
-    ``progress`` (optional) is called with the number of control steps done, every 50 steps;
-    ``controller`` names the control law (default ``config/gnc.yaml`` ``control.law``).
+    ``cfg`` is what the GNC knows (its model of vehicle, environment and sensors: the nominal
+    configuration). ``plant_cfg`` (default ``cfg``) is what the plant and the sensors *are*: a
+    Monte Carlo campaign passes a dispersed copy here, so control, guidance and navigation never see
+    the drawn values. ``stack`` (default ``build_stack(cfg, controller)``) gives pre-built GNC units;
+    ``controller`` names the control law (default ``config/gnc.yaml`` ``control.law``). ``progress``
+    (optional) is called with the number of control steps done, every 50 steps.
     """
     seed = scenario.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
+    truth_cfg = cfg if plant_cfg is None else plant_cfg
     timing = cfg.gnc.timing
     n_steps = int(round(duration / timing.control_dt_s))
     k_sub = timing.steps_per_control
-    plant = build_plant(cfg, scenario, seed)
-    sensors = SensorSuite(cfg.sensors, cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
-    stack = build_stack(cfg, controller)
+    plant = build_plant(truth_cfg, scenario, seed)
+    sensors = SensorSuite(truth_cfg.sensors, truth_cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
+    stack = build_stack(cfg, controller) if stack is None else stack
     nav, guidance, control = stack.navigation, stack.guidance, stack.control
     log = FlightLog(n_steps + 1)
-    v_max = cfg.vehicle.rotor.v_max_V
+    v_max = truth_cfg.vehicle.rotor.v_max_V
     setpoints = list(scenario.setpoints)
     rejected: list[str] = []
     t_wall = time.perf_counter()
@@ -172,7 +185,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         log.record(truth, ref, est, cmd)
         if i == n_steps:
             break
-        volts = np.asarray(cmd.normalized) * v_max if cmd.armed else np.zeros(4)
+        volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
         samples = []
         for _ in range(k_sub):
             plant.step(volts)
