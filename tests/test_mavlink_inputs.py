@@ -18,6 +18,7 @@ from borea_ros.mavlink.dialect import mavlink2 as m
 from borea_ros.mavlink.gnc_link import GncLink
 from borea_ros.mavlink.link import MavLink
 from borea_ros.mavlink.timesync import TimeSync, TimesyncEstimator
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import ImuSample, RotorCommand
 
 CFG = load_mavlink_config()
@@ -141,16 +142,16 @@ def test_battery_low_lands_after_the_debounce_and_stays_latched():
     try:
         for _ in range(5):
             out = p.step([_battery(3.9)]).output
-        assert out.failsafe == "none" and out.vehicle_armed
+        assert out.failsafe == FailsafeMode.NONE and out.vehicle_armed
         for _ in range(2):
             out = p.step([_battery(3.4)], dt_ns=300_000_000).output        # a sag: not yet (0.3 s)
-            assert out.failsafe == "none"
+            assert out.failsafe == FailsafeMode.NONE
         out = p.step([_battery(3.4)], dt_ns=300_000_000).output            # 0.6 s below: land
-        assert out.failsafe == "descend" and out.rotors_allowed
+        assert out.failsafe == FailsafeMode.DESCEND and out.rotors_allowed
         assert "battery low" in p.gnc.status().message
         out = p.step([_battery(4.0)]).output                               # recovered voltage: still latched
-        assert out.failsafe == "descend"
+        assert out.failsafe == FailsafeMode.DESCEND
         out = p.step([_battery(3.9, remaining=10)], dt_ns=600_000_000).output
-        assert out.failsafe == "descend" and "battery" in p.gnc.status().message
+        assert out.failsafe == FailsafeMode.DESCEND and "battery" in p.gnc.status().message
     finally:
         p.close()

@@ -23,7 +23,15 @@ What it decides (docs/mavlink.md, "Supervision"):
   replaced by zeros) or ``descend`` (control keeps flying, descending on its last estimate); a
   :class:`FailsafeRequest` (battery low: ``descend``) latches one too. Latched until the *operator*
   clears it: an arm request on a healthy link, or an accepted disarm request. A vehicle heartbeat never
-  clears it (a spoofed or rebooted "disarmed" heartbeat must not hand control back).
+  clears it (a spoofed or rebooted "disarmed" heartbeat must not hand control back). The mode is
+  :class:`borea_sim.guidance.failsafe.FailsafeMode`, given by the caller (the bridge: config/gnc.yaml
+  ``control.failsafe``, the one key).
+* **Blind-flight bound** — under ``descend``, control flies on an estimate without measurements while
+  the IMU is silent. After ``link.blind_descent_max_s`` of IMU silence the rotor commands stop
+  (``rotors_allowed`` false, counted in ``blind_handovers``): the board's own fallback (docs/mavlink.md
+  "The board's side") then flies from its IMU after its command timeout, instead of the GNC flying blind
+  forever. When the IMU comes back, commands resume (the failsafe stays latched: control keeps
+  descending).
 * **Heartbeat pacing** — a ``SendHeartbeat`` action every ``heartbeat_period_s``.
 """
 
@@ -32,6 +40,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal
+
+from borea_sim.guidance.failsafe import FailsafeMode
 
 from .config import LinkParams, StreamIntervals
 from .dialect import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL
@@ -60,7 +70,6 @@ __all__ = [
 OK, WARN, ERROR = 0, 1, 2
 
 Outcome = Literal["acked", "denied", "timeout", "refused", "superseded"]
-Failsafe = Literal["none", "cut", "descend"]
 _BAD_OUTCOMES = ("denied", "timeout", "refused")
 
 
@@ -90,6 +99,7 @@ class ArmRequest:
     """Control/operator asks to arm (True) or disarm (False)."""
 
     arm: bool
+    force: bool = False  # disarm in flight (MAV_CMD 400 param2 = 21196)
 
 
 @dataclass(frozen=True)
@@ -103,7 +113,7 @@ class MessagesSeen:
 class FailsafeRequest:
     """A condition outside the link (battery) asks for a failsafe; ``reason`` goes to the status."""
 
-    mode: Literal["cut", "descend"]
+    mode: FailsafeMode
     reason: str
 
 
@@ -122,6 +132,7 @@ class SendArmCommand:
 
     arm: bool
     confirmation: int
+    force: bool = False
 
 
 @dataclass(frozen=True)
@@ -152,7 +163,7 @@ class SupervisorOutput:
     actions: tuple[Action, ...]
     link_healthy: bool
     vehicle_armed: bool
-    failsafe: Failsafe
+    failsafe: FailsafeMode
     rotors_allowed: bool
 
 
@@ -171,6 +182,7 @@ class _Pending:
     attempts: int
     deadline_s: float
     last_result: int | None = None
+    force: bool = False
 
 
 @dataclass
@@ -196,13 +208,20 @@ class Supervisor:
     Parameters
     ----------
     link : LinkParams
-        Timeouts, retries, failsafe mode, heartbeat period.
+        Timeouts, retries, heartbeat period, blind-flight bound.
     streams : StreamIntervals
         Stream intervals requested on (re)contact.
+    failsafe : FailsafeMode
+        CUT or DESCEND on link loss while armed (the bridge passes config/gnc.yaml
+        ``control.failsafe``; the default is that key's default).
     """
 
-    def __init__(self, link: LinkParams, streams: StreamIntervals) -> None:
+    def __init__(self, link: LinkParams, streams: StreamIntervals,
+                 failsafe: FailsafeMode = FailsafeMode.DESCEND) -> None:
+        if failsafe == FailsafeMode.NONE:
+            raise ValueError("the link failsafe mode must be cut or descend")
         self._p = link
+        self._mode = FailsafeMode(failsafe)
         self._stream_intervals = streams.by_message_name()
         self.streams: dict[str, _Stream] = {}
         self._last_hb: float | None = None
@@ -212,8 +231,9 @@ class Supervisor:
         self._healthy = False
         self._was_healthy = False
         self._armed = False
-        self._failsafe: Failsafe = "none"
+        self._failsafe = FailsafeMode.NONE
         self._failsafe_reason = ""
+        self._blind = False
         self._pending: _Pending | None = None
         self._arm_wait_until: float | None = None
         self._last_outcome: ArmOutcome | None = None
@@ -221,7 +241,7 @@ class Supervisor:
         self.counts: dict[str, int] = dict.fromkeys(
             ("heartbeats", "imu", "arm_commands_sent", "acked", "denied", "timeouts", "refused",
              "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes",
-             "failsafes_cleared", "arm_waits"), 0)
+             "failsafes_cleared", "arm_waits", "blind_handovers"), 0)
 
     # -- queries -------------------------------------------------------------------------------
     @property
@@ -233,7 +253,7 @@ class Supervisor:
         return self._armed
 
     @property
-    def failsafe(self) -> Failsafe:
+    def failsafe(self) -> FailsafeMode:
         return self._failsafe
 
     @property
@@ -254,8 +274,8 @@ class Supervisor:
             self._on_event(now_s, ev, actions)
         self._on_timers(now_s, actions)
         self._on_health(now_s)
-        nominal = self._healthy and self._failsafe == "none"
-        allowed = self._armed and (nominal or self._failsafe == "descend")
+        nominal = self._healthy and self._failsafe == FailsafeMode.NONE
+        allowed = self._armed and (nominal or (self._failsafe == FailsafeMode.DESCEND and not self._blind))
         return SupervisorOutput(tuple(actions), self._healthy, self._armed, self._failsafe, allowed)
 
     def _on_event(self, now_s: float, ev: Event, actions: list[Action]) -> None:
@@ -286,7 +306,8 @@ class Supervisor:
         elif isinstance(ev, ArmRequest):
             self._on_request(now_s, ev, actions)
         elif isinstance(ev, FailsafeRequest) and (
-                self._failsafe == "none" or (self._failsafe == "descend" and ev.mode == "cut")):
+                self._failsafe == FailsafeMode.NONE
+                or (self._failsafe == FailsafeMode.DESCEND and ev.mode == FailsafeMode.CUT)):
             self._failsafe, self._failsafe_reason = ev.mode, ev.reason
             c["failsafes"] += 1
 
@@ -327,18 +348,18 @@ class Supervisor:
             self._arm_wait_until = now_s + self._p.arm_link_wait_s  # sent once the link is up
             self.counts["arm_waits"] += 1
             return
-        self._send_request(now_s, ev.arm, actions)
+        self._send_request(now_s, ev.arm, actions, ev.force)
 
-    def _send_request(self, now_s: float, arm: bool, actions: list[Action]) -> None:
+    def _send_request(self, now_s: float, arm: bool, actions: list[Action], force: bool = False) -> None:
         if arm:
             self._clear_failsafe()            # the operator takes the vehicle back
-        self._pending = _Pending(arm, 1, now_s + self._p.ack_timeout_s)
-        actions.append(SendArmCommand(arm, 0))
+        self._pending = _Pending(arm, 1, now_s + self._p.ack_timeout_s, force=force)
+        actions.append(SendArmCommand(arm, 0, force))
         self.counts["arm_commands_sent"] += 1
 
     def _clear_failsafe(self) -> None:
-        if self._failsafe != "none":
-            self._failsafe, self._failsafe_reason = "none", ""
+        if self._failsafe != FailsafeMode.NONE:
+            self._failsafe, self._failsafe_reason = FailsafeMode.NONE, ""
             self.counts["failsafes_cleared"] += 1
 
     @property
@@ -425,7 +446,7 @@ class Supervisor:
         p = self._pending
         if p is not None and now_s >= p.deadline_s:
             if p.attempts <= self._p.ack_retries:
-                actions.append(SendArmCommand(p.arm, p.attempts))  # confirmation = attempts so far
+                actions.append(SendArmCommand(p.arm, p.attempts, p.force))  # confirmation = attempts so far
                 p.attempts += 1
                 p.deadline_s = now_s + self._p.ack_timeout_s
                 self.counts["arm_commands_sent"] += 1
@@ -445,9 +466,14 @@ class Supervisor:
         healthy = hb_ok and imu_ok
         if self._healthy and not healthy:
             self.counts["link_lost"] += 1
-            if self._armed and self._failsafe == "none":
-                self._failsafe, self._failsafe_reason = self._p.failsafe, "link lost while armed"
+            if self._armed and self._failsafe == FailsafeMode.NONE:
+                self._failsafe, self._failsafe_reason = self._mode, "link lost while armed"
                 self.counts["failsafes"] += 1
+        blind = (self._failsafe == FailsafeMode.DESCEND and self._last_imu is not None
+                 and now_s - self._last_imu > self._p.blind_descent_max_s)
+        if blind and not self._blind:
+            self.counts["blind_handovers"] += 1
+        self._blind = blind
         if not hb_ok:
             self._contact = False
         self._was_healthy = self._was_healthy or healthy
@@ -458,8 +484,12 @@ class Supervisor:
         """Level (OK/WARN/ERROR), message and key/values for /borea/status."""
         hb_ok, _ = self._health(self._now)
         problems = self.stream_problems() if self._contact else []
-        if self._failsafe != "none":
-            level, msg = ERROR, f"failsafe {self._failsafe}: {self._failsafe_reason}"
+        if self._failsafe != FailsafeMode.NONE and self._blind:
+            blind_s = self._p.blind_descent_max_s
+            level, msg = ERROR, (f"failsafe {self._failsafe.label}: IMU silent > {blind_s:g} s, rotor "
+                                 "commands stopped: the board's own fallback flies")
+        elif self._failsafe != FailsafeMode.NONE:
+            level, msg = ERROR, f"failsafe {self._failsafe.label}: {self._failsafe_reason}"
         elif not self._healthy and self._armed:
             level, msg = ERROR, "link lost while armed"
         elif problems:
@@ -481,7 +511,8 @@ class Supervisor:
             level, msg = OK, "armed" if self._armed else "link healthy, disarmed"
         values: list[tuple[str, str]] = [
             ("link_healthy", str(self._healthy).lower()), ("vehicle_armed", str(self._armed).lower()),
-            ("failsafe", self._failsafe), ("failsafe_mode", self._p.failsafe),
+            ("failsafe", self._failsafe.label), ("failsafe_mode", self._mode.label),
+            ("blind", str(self._blind).lower()),
             ("last_arm_outcome", self._last_outcome.outcome if self._last_outcome else "none"),
             ("arm_waiting", str(self._arm_wait_until is not None).lower()),
         ]

@@ -18,8 +18,10 @@ Two paths that never wait on each other (issue 10):
 /borea/cmd/arm → ``request_arm`` (an arm before the link is up waits for it, ``arm_link_wait_s``),
 answered in /borea/status (``arm_request_id``, ``arm_result``, ``armed``). The link state goes to
 /borea/status at once on any change, and the failsafe to /borea/failsafe (mode: config/gnc.yaml
-``control.failsafe``) for control. An unsigned link on a non-loopback address is refused unless
-``insecure`` is set (then a warning is logged).
+``control.failsafe``, the one key; ``borea_sim.guidance.failsafe.FailsafeMode`` is the one encoding) for
+control. ``ArmCommand.force`` is passed on as MAV_CMD 400 param2 = 21196 (disarm in flight). An
+unsigned link on a non-loopback address is refused unless ``insecure`` is set (then a warning is
+logged).
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ import sys
 import threading
 import time
 from collections import deque
-from dataclasses import replace
 
 from borea_msgs_schema.cdr import header
 from borea_msgs_schema.idl.borea_msgs import Failsafe, LockstepSync
@@ -47,9 +48,9 @@ from borea_ros.mavlink.transport import LinkOpenError, wait_readable
 from borea_ros.mavlink.url import is_loopback, parse_url
 from borea_ros.node import BoreaNode, run_node
 from borea_sim.gnc_params import load_gnc
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
 
-_MODE = {"none": Failsafe.MODE_NONE, "cut": Failsafe.MODE_CUT, "descend": Failsafe.MODE_DESCEND}
 _CONVERT = {ImuSample: convert.imu_to_msg, MagSample: convert.mag_to_msg, GpsSample: convert.gps_to_msg,
             RangeSample: convert.range_to_msg, BatteryStateSample: battery_to_msg, EscSample: esc_to_msg}
 #: GIL switch interval of the bridge process (CPython default 5 ms): bounds how long the rotor-command
@@ -78,8 +79,8 @@ class MavlinkBridgeNode(BoreaNode):
         super().__init__(name, backend, params)
         bridge = params
         gnc = load_gnc(params.config_path() / "gnc.yaml")
+        self.watch_deadline(gnc.timing.control_dt_ns)  # realtime: deadline misses
         cfg = load_mavlink_config(bridge.mavlink_config or None)
-        cfg = replace(cfg, link=replace(cfg.link, failsafe=gnc.control.failsafe))  # one source: gnc.yaml
         key = load_signing_key(bridge.signing_key) if bridge.signing_key else None
         refusal = check_link_security(bridge.mavlink_url, key is not None, bridge.insecure,
                                       cfg.link.serial_default_baud)
@@ -91,7 +92,7 @@ class MavlinkBridgeNode(BoreaNode):
         self.tlog = TlogWriter(bridge.tlog) if bridge.tlog else None
         link = MavLink.for_gnc(bridge.mavlink_url, cfg, key, tlog=self.tlog)
         link.shed_stale_input(cfg.link.max_input_age_s)   # realtime: old input is shed, not queued
-        self.gnc = GncLink(link, cfg)
+        self.gnc = GncLink(link, cfg, failsafe=gnc.control.failsafe)
         self.dt_ns, self.poll_s = gnc.timing.control_dt_ns, bridge.poll_period_s
         self.lock = threading.Lock()     # status snapshot, arm bookkeeping, sync counts: never held long
         topics = {ImuSample: "/borea/imu", MagSample: "/borea/mag", GpsSample: "/borea/gps/fix",
@@ -104,7 +105,7 @@ class MavlinkBridgeNode(BoreaNode):
         self.arm_ids: deque[int] = deque()
         self.arm_ack: dict[str, str] = {}
         self.values: dict[str, str] = {}
-        self.failsafe_mode, self.failsafe_reason = "none", ""
+        self.failsafe_mode, self.failsafe_reason = FailsafeMode.NONE, ""
         self.state: tuple | None = None
         self.last_sync = -1
         self._last_refresh = 0.0
@@ -206,16 +207,18 @@ class MavlinkBridgeNode(BoreaNode):
             self.level, self.message = st.level, st.message
             self.values = {**values, **self.arm_ack}
             self.failsafe_mode = out.failsafe
-            self.failsafe_reason = st.message if out.failsafe != "none" else ""
+            self.failsafe_reason = st.message if out.failsafe != FailsafeMode.NONE else ""
 
     # -- middleware callbacks ----------------------------------------------------------------------
     def on_rotors(self, msg) -> None:
-        self.gnc.send_rotors(convert.rotor_from_msg(msg))
+        cmd = convert.rotor_from_msg(msg)
+        self.gnc.send_rotors(cmd)
+        self.tick_served(cmd.stamp_ns)  # the hardware graph's command deadline (ROS-time stamp)
 
     def on_arm(self, msg) -> None:
         with self.lock:
             self.arm_ids.append(int(msg.request_id))
-        self.gnc.request_arm(bool(msg.arm))
+        self.gnc.request_arm(bool(msg.arm), bool(getattr(msg, "force", False)))
         with contextlib.suppress(BlockingIOError):
             os.write(self._wake_w, b"a")
 
@@ -235,7 +238,7 @@ class MavlinkBridgeNode(BoreaNode):
     def publish_status(self, *args, **kwargs) -> None:
         with self.lock:
             mode, reason = self.failsafe_mode, self.failsafe_reason
-        self.p_failsafe.publish(Failsafe(header=header(time.time_ns(), ""), mode=_MODE[mode], reason=reason))
+        self.p_failsafe.publish(Failsafe(header=header(time.time_ns(), ""), mode=int(mode), reason=reason))
         super().publish_status(*args, **kwargs)
 
     def status_values(self) -> dict[str, str]:
