@@ -27,8 +27,24 @@ link:
   reconnect_period_s: 1.0       # TCP client reconnect attempts at most this often
   open_timeout_s: 5.0           # bound on a blocking open() (TCP connect)
   max_messages_per_recv: 2000   # bound on one recv() drain: 10 s of the 200 Hz IMU
-  max_udp_peers: 4              # udpin replies to at most this many authenticated peers (bounded memory)
-  serial_default_baud: 115200   # pymavlink mavlink_connection() default when the URL has no ",BAUD"
+  max_rx_bytes_per_poll: 65536  # bound on the bytes one recv() reads (the rest waits in the kernel): at the
+                                # framer's worst junk rate (~40 MB/s, docs/mavlink.md) about 2 ms of work,
+                                # so the bridge publishes at least every few ms under any flood
+  max_datagram_bytes: 4096      # larger UDP datagrams are dropped unparsed: MAVProxy sends one frame per
+                                # datagram and mavlink-router packs frames up to the 1500 B Ethernet MTU
+  max_frames_per_datagram: 128  # 1500 B MTU / 13 B (smallest MAVLink 2 frame) = 115, rounded up
+  max_input_age_s: 0.2          # a UDP datagram that waited longer in the kernel is dropped unparsed (load
+                                # shedding, `stale_input`): twice the IMU stale timeout, 10 control periods
+                                # (Table 2) old, useless for control; a shorter stall (a busy CPU) loses
+                                # nothing, a flood the bridge cannot keep up with costs bounded latency
+  serial_default_baud: 921600   # when the URL has no ",BAUD": a 200 Hz HIGHRES_IMU (75 B frames, 10 bits
+                                # a byte on the wire) alone needs 150 kbit/s, more than 115200 carries;
+                                # 921600 is PX4's TELEM/companion default (MAV_x_RATE, ser_baud) and FTDI-safe
+  arm_link_wait_s: 10.0         # an arm request while the link is down waits this long for it, then `refused`:
+                                # a board that boots while the operator types needs its boot time plus the
+                                # heartbeat handshake (up to 2 heartbeat periods each way)
+  stream_retry_s: 1.0           # SET_MESSAGE_INTERVAL resent if not ACKed (or the stream not seen) this long
+  stream_retries: 5             # resends per stream before it is reported missing (ERROR on /borea/status)
 
 streams:                  # MAV_CMD_SET_MESSAGE_INTERVAL (511) requests sent on first contact
   highres_imu_s: 0.005          # 200 Hz: IMU at the plant rate (Table 2 time unit 5 ms); mag rides along
@@ -36,6 +52,29 @@ streams:                  # MAV_CMD_SET_MESSAGE_INTERVAL (511) requests sent on 
   distance_sensor_s: 0.1        # 10 Hz: MaxBotix MB1242 ranging rate (~10 Hz, datasheet)
   battery_status_s: 1.0         # 1 Hz: slow-changing, as PX4/ArduPilot stream it by default
   esc_telemetry_s: 0.1          # 10 Hz: ArduPilot streams ESC_TELEMETRY_1_TO_4 at up to 10 Hz
+
+plausibility:             # a frame reporting more than a sensor can measure is rejected (counted `implausible`)
+  accel_max_m_s2: 157.0         # ±16 g full scale (InvenSense ICM-42688-P, ICM-20602 datasheets): 16 x 9.80665
+  gyro_max_rad_s: 34.91         # ±2000 deg/s full scale (same datasheets)
+  mag_max_gauss: 16.0           # ±16 gauss full scale (ST LIS3MDL datasheet); Earth's field is < 0.7 gauss
+  altitude_min_m: -500.0        # ellipsoid/MSL altitude: Dead Sea shore -430 m MSL; geoid-ellipsoid separation
+                                # is within -106..+85 m (EGM96), so -500 m is below any place on land
+  altitude_max_m: 10000.0       # far above the Borea's ceiling (a quadrotor of eq. 1; no oxygen for its pilot)
+  battery_voltage_max_V: 60.0   # a 14S LiPo full is 58.8 V (4.2 V/cell); above that no pack we fly exists
+
+inputs:                   # what the GNC flies on
+  imu_id: 0                     # HIGHRES_IMU.id of the IMU to use (other instances are ignored, counted)
+  distance_sensor_id: 0         # DISTANCE_SENSOR.id of the down-looking ultrasound
+  battery_id: 0                 # BATTERY_STATUS.id of the flight pack
+  gps_uere_m: 5.0               # fallback 1-σ = DOP x UERE when GPS_RAW_INT has no h_acc/v_acc (eph/epv are
+                                # DOP x 100, common.xml): ~5 m 1-σ user-equivalent range error of standalone
+                                # single-frequency GPS (Misra & Enge, "Global Positioning System", ch. 7)
+
+battery:                  # BATTERY_STATUS → battery failsafe: land (the `descend` failsafe), latched
+  land_cell_voltage_V: 3.5      # LiPo under load: PX4 BAT1_V_EMPTY 3.6 V/cell at rest; 3.5 V/cell loaded is
+                                # where the discharge curve turns steep (ASSUMPTION for the Borea pack)
+  land_remaining: 0.15          # PX4 BAT_LOW_THR 15 % (its BAT_CRIT_THR 7 %): land while there is margin
+  debounce_s: 2.0               # below a threshold this long (a climb's voltage sag is shorter)
 
 signing:
   gnc_link_id: 1                # our outgoing signature link id (MAVLink 2 signing spec)
@@ -46,6 +85,11 @@ signing:
 time_sync:
   policy: first_sample_offset   # first_sample_offset | passthrough (docs/mavlink.md "Timestamps")
   resync_threshold_s: 0.5       # re-derive the offset if a sample disagrees by more (vehicle reboot, clock jump)
+  timesync_period_s: 1.0        # TIMESYNC (#111) request period (PX4 answers every request; MAVROS asks at 10 Hz)
+  timesync_max_rtt_s: 0.01      # a TIMESYNC round trip longer than this is discarded (queueing, not the clock)
+  timesync_window: 16           # offset + drift fitted over the last 16 good round trips (16 s at 1 Hz)
+  max_drift_ppm: 200.0          # without TIMESYNC the receive-time offset may grow this fast (a crystal is
+                                # within ±100 ppm, x2 margin): a vehicle clock slower than ours is tracked
 
 emulator:                 # the vehicle side (borea vehicle-emulator); plant step: config/gnc.yaml timing;
                           # the board's rules (command timeout, fallback): config/board.yaml

@@ -228,6 +228,8 @@ class VehicleEmulator:
             self._last_gnc_hb_ns = t
         elif kind == "COMMAND_LONG":
             self._on_command(msg, t)
+        elif kind == "TIMESYNC" and int(msg.tc1) == 0:  # answer with the vehicle (boot) time, ns
+            self._emit(m.MAVLink_timesync_message(t, int(msg.ts1)))
         elif kind == "SET_ACTUATOR_CONTROL_TARGET":
             try:
                 u = convert.rotor_normalized_from_actuator_target(msg)
