@@ -24,15 +24,14 @@ from __future__ import annotations
 
 import dataclasses
 import struct
-import typing
 from typing import Any
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl import types as t
 
 from borea_msgs_schema.cdr import CDR_LE_HEADER
+from borea_msgs_schema.members import Member, members
 
-__all__ = ["FlatCodec", "FlatSeqCodec", "flatten", "leaf_formats"]
+__all__ = ["FlatCodec", "FlatSeqCodec", "flatten", "leaf_formats", "leaf_paths"]
 
 #: ``struct`` format character and alignment of each IDL primitive (XCDR1: alignment = size).
 _PRIM = {
@@ -43,23 +42,17 @@ _STRING = "S"
 _HDR = len(CDR_LE_HEADER)
 
 
-def _leaves(annotation: Any, where: str) -> list[str]:
-    """Format characters of the leaves of one annotation (``"S"`` for a string)."""
-    if annotation is bool:
-        return ["?"]
-    if annotation is str:
+def _leaves(m: Member, where: str) -> list[str]:
+    """Format characters of the leaves of one member (``"S"`` for a string)."""
+    if m.kind == "primitive":
+        return [_PRIM[m.type_name]]
+    if m.kind == "string":
         return [_STRING]
-    if isinstance(annotation, type) and issubclass(annotation, IdlStruct):
-        return leaf_formats(annotation)
-    if typing.get_origin(annotation) is typing.Annotated:
-        meta = typing.get_args(annotation)[1]
-        if isinstance(meta, str) and meta in _PRIM:
-            return [_PRIM[meta]]
-        if isinstance(meta, t.bounded_str):
-            return [_STRING]
-        if isinstance(meta, t.array):
-            return _leaves(meta.subtype, where) * meta.length
-    raise ValueError(f"{where}: {annotation!r} has no fixed layout (sequences are not supported)")
+    if m.kind == "struct":
+        return leaf_formats(m.struct)
+    if m.kind == "array":
+        return _leaves(m.element, where) * m.size
+    raise ValueError(f"{where}: a {m.kind} has no fixed layout (sequences are not supported)")
 
 
 def leaf_formats(idl_type: type) -> list[str]:
@@ -71,8 +64,31 @@ def leaf_formats(idl_type: type) -> list[str]:
         The type contains a sequence (or another variable-size member): no fixed layout.
     """
     out: list[str] = []
-    for f in dataclasses.fields(idl_type):
-        out += _leaves(f.type, f"{idl_type.__name__}.{f.name}")
+    for name, m in members(idl_type):
+        out += _leaves(m, f"{idl_type.__name__}.{name}")
+    return out
+
+
+def _paths(m: Member, prefix: str) -> list[str]:
+    if m.kind == "struct":
+        return leaf_paths(m.struct, prefix + ".")
+    if m.kind == "array":
+        return [p for i in range(m.size) for p in _paths(m.element, f"{prefix}[{i}]")]
+    return [prefix]
+
+
+def leaf_paths(idl_type: type, prefix: str = "") -> list[str]:
+    """The name of every leaf of ``idl_type`` in wire order: ``"header.stamp.sec"``, ``"tilt[1]"``, ...
+
+    Raises
+    ------
+    ValueError
+        The type has no fixed layout.
+    """
+    out: list[str] = []
+    for name, m in members(idl_type):
+        _leaves(m, f"{idl_type.__name__}.{name}")  # same ValueError as leaf_formats for a sequence
+        out += _paths(m, prefix + name)
     return out
 
 
@@ -113,6 +129,10 @@ class FlatCodec:
     idl_type : type
         A cyclonedds ``IdlStruct`` mirror without sequences.
 
+    Leaves are addressed by name: :meth:`span` (``codec.span("linear_acceleration")`` → ``slice(28, 31)``)
+    and :meth:`index` (``codec.index("status.status")``) give where a field's leaves sit in the flat list,
+    so codecs built on this one never hard-code leaf positions.
+
     Raises
     ------
     ValueError
@@ -122,6 +142,8 @@ class FlatCodec:
     def __init__(self, idl_type: type, formats: list[str] | None = None) -> None:
         self.idl_type = idl_type
         fmts = leaf_formats(idl_type) if formats is None else list(formats)
+        #: the name of every leaf in wire order (see :func:`leaf_paths`); empty for explicit ``formats``
+        self.paths: list[str] = leaf_paths(idl_type) if formats is None else []
         self.n_leaves = len(fmts)
         # segments of primitives separated by strings: prims[0] S prims[1] S ... prims[k]
         self._segments: list[list[str]] = [[]]
@@ -134,6 +156,38 @@ class FlatCodec:
         self._n_seg = [len(s) for s in self._segments]
         self._dec: dict[tuple[int, int], struct.Struct] = {}
         self._enc: dict[tuple[int, ...], struct.Struct] = {}
+
+    # --- names ---------------------------------------------------------------------------------
+    def span(self, path: str) -> slice:
+        """The leaves of field ``path`` (``"pose.pose.position"``, ``"header.stamp"``, ``"tilt"``).
+
+        Raises
+        ------
+        ValueError
+            No such field.
+        """
+        hits = [i for i, p in enumerate(self.paths)
+                if p == path or p.startswith(path + ".") or p.startswith(path + "[")]
+        if not hits:
+            raise ValueError(f"{self.idl_type.__name__} has no field {path!r}")
+        return slice(hits[0], hits[-1] + 1)
+
+    def index(self, path: str) -> int:
+        """The position of the single leaf ``path`` (``"latitude"``, ``"position_covariance[8]"``).
+
+        Raises
+        ------
+        ValueError
+            No such leaf (a field of several leaves is a :meth:`span`).
+        """
+        try:
+            return self.paths.index(path)
+        except ValueError:
+            raise ValueError(f"{self.idl_type.__name__} has no single leaf {path!r}") from None
+
+    def template(self, msg: Any | None = None) -> list[Any]:
+        """The flat leaf values of ``msg`` (default: a default-constructed message) to fill by name."""
+        return flatten(self.idl_type() if msg is None else msg)
 
     # --- encode ----------------------------------------------------------------------------------
     def _encoder(self, lengths: tuple[int, ...]) -> struct.Struct:
@@ -234,20 +288,19 @@ class FlatSeqCodec:
 
     def __init__(self, idl_type: type) -> None:
         self.idl_type = idl_type
-        fields = dataclasses.fields(idl_type)
+        fields = members(idl_type)
         if not fields:
             raise ValueError(f"{idl_type.__name__}: no fields")
-        last = fields[-1]
-        meta = typing.get_args(last.type)[1] if typing.get_origin(last.type) is typing.Annotated else None
-        if not isinstance(meta, t.sequence):
-            raise ValueError(f"{idl_type.__name__}.{last.name}: the last field is not a sequence")
+        last_name, last = fields[-1]
+        if last.kind != "sequence":
+            raise ValueError(f"{idl_type.__name__}.{last_name}: the last field is not a sequence")
         self._prefix: list[str] = []
-        for f in fields[:-1]:
-            self._prefix += _leaves(f.type, f"{idl_type.__name__}.{f.name}")
-        self._item = _leaves(meta.subtype, f"{idl_type.__name__}.{last.name}")
+        for name, m in fields[:-1]:
+            self._prefix += _leaves(m, f"{idl_type.__name__}.{name}")
+        self._item = _leaves(last.element, f"{idl_type.__name__}.{last_name}")
         self.n_prefix = len(self._prefix)
         self.n_item = len(self._item)
-        self.max_length = meta.max_length or None
+        self.max_length = last.size or None
         self._count = FlatCodec(idl_type, [*self._prefix, "I"])
         self._codecs: dict[int, FlatCodec] = {}
 

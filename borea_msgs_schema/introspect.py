@@ -15,17 +15,16 @@ ROS ``char`` is an IDL ``uint8`` (rosidl mapping), so typestore descriptors are 
 from __future__ import annotations
 
 import dataclasses
-import typing
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl import types as t
 from rosbags.interfaces import Nodetype
 from rosbags.typesys.store import Typestore
 
 from borea_msgs_schema.idl import ros_type_of
+from borea_msgs_schema.members import Member, members
 
 __all__ = [
     "Nodetype",
@@ -38,10 +37,6 @@ __all__ = [
     "to_rosbags",
 ]
 
-_PRIMITIVES = {
-    "bool", "byte", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64",
-    "float32", "float64",
-}
 _NUMPY_DTYPE = {
     "bool": np.bool_, "byte": np.uint8, "char": np.uint8, "int8": np.int8, "uint8": np.uint8,
     "int16": np.int16, "uint16": np.uint16, "int32": np.int32, "uint32": np.uint32, "int64": np.int64,
@@ -49,31 +44,21 @@ _NUMPY_DTYPE = {
 }
 
 
-def _describe(annotation: Any, where: str) -> tuple:
-    if annotation is bool:
-        return (Nodetype.BASE, ("bool", 0))
-    if annotation is str:
-        return (Nodetype.BASE, ("string", 0))
-    if isinstance(annotation, type) and issubclass(annotation, IdlStruct):
-        return (Nodetype.NAME, ros_type_of(annotation))
-    if typing.get_origin(annotation) is typing.Annotated:
-        meta = typing.get_args(annotation)[1]
-        if isinstance(meta, str) and meta in _PRIMITIVES:
-            return (Nodetype.BASE, (meta, 0))
-        if isinstance(meta, t.bounded_str):
-            return (Nodetype.BASE, ("string", meta.max_length))
-        if isinstance(meta, t.array):
-            return (Nodetype.ARRAY, (_describe(meta.subtype, where), meta.length))
-        if isinstance(meta, t.sequence):
-            return (Nodetype.SEQUENCE, (_describe(meta.subtype, where), meta.max_length or 0))
-    raise ValueError(f"{where}: annotation {annotation!r} has no ROS 2 equivalent")
+def _describe(m: Member) -> tuple:
+    """The rosbags descriptor of one member."""
+    if m.kind == "primitive":
+        return (Nodetype.BASE, (m.type_name, 0))
+    if m.kind == "string":
+        return (Nodetype.BASE, ("string", m.size))
+    if m.kind == "struct":
+        return (Nodetype.NAME, ros_type_of(m.struct))
+    kind = Nodetype.ARRAY if m.kind == "array" else Nodetype.SEQUENCE
+    return (kind, (_describe(m.element), m.size))
 
 
 def idl_fielddefs(idl_type: type) -> list[tuple[str, tuple]]:
     """``[(field name, descriptor), ...]`` of a mirror class, in wire order."""
-    return [
-        (f.name, _describe(f.type, f"{idl_type.__name__}.{f.name}")) for f in dataclasses.fields(idl_type)
-    ]
+    return [(name, _describe(m)) for name, m in members(idl_type)]
 
 
 def _normalise(desc: tuple) -> tuple:
@@ -140,26 +125,24 @@ def from_plain(idl_type: type, data: Mapping[str, Any]) -> Any:
     ValueError
         Unknown keys, or a fixed-size array of the wrong length.
     """
-    fields = {f.name: f for f in dataclasses.fields(idl_type)}
+    fields = dict(members(idl_type))
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ValueError(f"{idl_type.__name__}: unknown field '{unknown[0]}'")
     kwargs = {
-        name: _build(fields[name].type, value, f"{idl_type.__name__}.{name}") for name, value in data.items()
+        name: _build(fields[name], value, f"{idl_type.__name__}.{name}") for name, value in data.items()
     }
     return idl_type(**kwargs)
 
 
-def _build(annotation: Any, value: Any, where: str) -> Any:
-    if isinstance(annotation, type) and issubclass(annotation, IdlStruct):
-        return value if isinstance(value, annotation) else from_plain(annotation, value)
-    if typing.get_origin(annotation) is typing.Annotated:
-        meta = typing.get_args(annotation)[1]
-        if isinstance(meta, t.array | t.sequence):
-            items = [_build(meta.subtype, v, f"{where}[]") for v in to_plain(value)]
-            if isinstance(meta, t.array) and len(items) != meta.length:
-                raise ValueError(f"{where}: expected {meta.length} items, got {len(items)}")
-            return items
+def _build(m: Member, value: Any, where: str) -> Any:
+    if m.kind == "struct":
+        return value if isinstance(value, m.struct) else from_plain(m.struct, value)
+    if m.is_container:
+        items = [_build(m.element, v, f"{where}[]") for v in to_plain(value)]
+        if m.kind == "array" and len(items) != m.size:
+            raise ValueError(f"{where}: expected {m.size} items, got {len(items)}")
+        return items
     return to_plain(value)
 
 
