@@ -17,15 +17,13 @@ import logging
 import math
 import re
 import time
-import typing
 from collections.abc import Callable
-from functools import cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl import types as idl_types
 
+from borea_msgs_schema.members import members
 from borea_ros.middleware.base import Backend, MessageCallback, RawCallback, validate_node_name
 
 if TYPE_CHECKING:
@@ -103,32 +101,6 @@ def idl_to_ros(msg: IdlStruct, ros_cls: type, resolve: Resolver) -> Any:
     return out
 
 
-def _unwrap(hint: Any) -> tuple[Any, bool]:
-    """(element type, is container) of a cyclonedds field annotation."""
-    while typing.get_origin(hint) is typing.Annotated:
-        meta = typing.get_args(hint)[1]
-        if isinstance(meta, idl_types.array | idl_types.sequence):
-            return meta.subtype, True
-        if isinstance(meta, idl_types.typedef):
-            hint = meta.subtype
-            continue
-        return hint, False
-    return hint, False
-
-
-@cache
-def _idl_hints(idl_type: type) -> dict[str, Any]:
-    return typing.get_type_hints(idl_type, include_extras=True)
-
-
-def _is_struct(tp: Any) -> bool:
-    return isinstance(tp, type) and issubclass(tp, IdlStruct)
-
-
-def _is_byte(tp: Any) -> bool:
-    return tp in (idl_types.byte, idl_types.uint8)
-
-
 def ros_to_idl(ros_msg: Any, idl_type: type) -> Any:
     """A new ``idl_type`` mirror holding the values of the rclpy message ``ros_msg``.
 
@@ -136,16 +108,17 @@ def ros_to_idl(ros_msg: Any, idl_type: type) -> Any:
     becomes an int, ``uint8``/``byte`` arrays become ``bytes`` (as cyclonedds deserializes them).
     """
     kwargs: dict[str, Any] = {}
-    for name, hint in _idl_hints(idl_type).items():
-        elem, container = _unwrap(hint)
+    for name, m in members(idl_type):
+        elem = m.element if m.is_container else m
         value = getattr(ros_msg, name)
-        if _is_struct(elem):
-            value = [ros_to_idl(v, elem) for v in value] if container else ros_to_idl(value, elem)
-        elif container and _is_byte(elem):
+        if elem.kind == "struct":
+            value = ([ros_to_idl(v, elem.struct) for v in value] if m.is_container
+                     else ros_to_idl(value, elem.struct))
+        elif m.is_container and elem.is_octet:
             value = b"".join(v if isinstance(v, bytes) else bytes([int(v)]) for v in value)
-        elif container:
+        elif m.is_container:
             value = [_plain_scalar(v) for v in value]
-        elif _is_byte(elem) and isinstance(value, bytes | bytearray):
+        elif elem.is_octet and isinstance(value, bytes | bytearray):
             value = value[0]
         else:
             value = _plain_scalar(value)
