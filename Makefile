@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: run sim test lint bench clean
+.PHONY: run sim test lint bench msgs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/borea bench
+
+msgs: $(STAMP)  ## regenerate the DDS mirrors and the CMake list from the .msg definitions
+	$(BIN)/python -m borea_msgs_schema.mirrorgen
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -52,7 +52,7 @@ def _value(desc: tuple, rng: np.random.Generator) -> Any:
     if kind == Nodetype.NAME:
         return random_plain(idl_type_for(rest), rng)
     inner, n = rest
-    count = n if kind == Nodetype.ARRAY else int(rng.integers(1, 4))
+    count = n if kind == Nodetype.ARRAY else int(rng.integers(1, min(n or 3, 3) + 1))  # n: sequence bound
     return [_value(inner, rng) for _ in range(count)]
 
 

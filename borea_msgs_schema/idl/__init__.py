@@ -2,6 +2,8 @@
 
 Every class is a cyclonedds ``IdlStruct`` whose ``typename`` is the ROS-mangled DDS type name
 (``pkg::msg::dds_::Name_``) and whose fields follow the Jazzy ``.msg`` definition in order and type.
+The modules are generated (``python -m borea_msgs_schema.mirrorgen``) from the ``borea_msgs`` ``.msg``
+files and rosbags' Jazzy type store; only this file and ``_defaults.py`` are written by hand.
 :data:`IDL_TYPES` maps the ROS type name (``"sensor_msgs/msg/Imu"``) to the class.
 """
 
@@ -11,25 +13,10 @@ from types import ModuleType
 
 from cyclonedds.idl import IdlStruct
 
-from borea_msgs_schema.idl import (
-    borea_msgs,
-    builtin_interfaces,
-    diagnostic_msgs,
-    geometry_msgs,
-    nav_msgs,
-    rmw_dds_common,
-    rosgraph_msgs,
-    sensor_msgs,
-    std_msgs,
-)
+from borea_msgs_schema.idl._modules import MODULES
 from borea_msgs_schema.naming import ros_type_name
 
 __all__ = ["IDL_TYPES", "MODULES", "idl_type_for", "ros_type_of"]
-
-MODULES: tuple[ModuleType, ...] = (
-    builtin_interfaces, std_msgs, geometry_msgs, sensor_msgs, nav_msgs, rosgraph_msgs, diagnostic_msgs,
-    rmw_dds_common, borea_msgs,
-)
 
 
 def _collect(modules: tuple[ModuleType, ...]) -> dict[str, type]:

@@ -26,7 +26,7 @@ float64 yaw_rate_rad_s
 float64 yaw_disturbance_rad_s2
 
 # Attitude as a body-to-L unit quaternion (w, x, y, z) (scalar FIRST, unlike geometry_msgs).
-float64[4] orientation_wxyz
+float64[4] orientation_wxyz [1.0, 0.0, 0.0, 0.0]
 
 # Body angular rate in B = FLU, rad/s.
 float64[3] angular_velocity_rad_s

@@ -8,7 +8,7 @@ float64[3] position_m
 float64[3] velocity_m_s
 
 # Body-to-L unit quaternion (w, x, y, z) (scalar FIRST, unlike geometry_msgs).
-float64[4] quaternion_wxyz
+float64[4] quaternion_wxyz [1.0, 0.0, 0.0, 0.0]
 
 # Body angular rate in B, rad/s.
 float64[3] omega_rad_s
