@@ -6,7 +6,13 @@ message, ``sensor_msgs/Range``, carries values the ultrasound model has already 
 The one-way helpers (``truth_odometry``, ``nav_odometry``, ``reference_odometry``, ``model_error``)
 build the standard viewer topics; frames follow ``borea_msgs_schema.topics`` (REP-103/105).
 
-The ``*_cdr`` functions at the end are the graph's hot paths: signals ↔ XCDR1 bytes directly
+Every field is addressed by name. The messages whose fields *are* a signals dataclass
+(PlantTruth ↔ Truth, NavState ↔ NavEstimate, GuidanceState, RotorCommand, EmcCommand) are mapped by
+:class:`~borea_msgs_schema.recordcdr.RecordCodec` (same field names; :data:`TRUTH_NAMES` where they
+differ), so a field added to the ``.msg`` and to the dataclass needs no edit here. The standard
+messages are translated by hand, through :meth:`FlatCodec.span`/``index`` of named fields.
+
+The ``*_cdr`` functions are the graph's hot paths: signals ↔ XCDR1 bytes directly
 (``borea_msgs_schema.flatcdr``), byte-identical to ``cdr.serialize`` of the mirror path.
 """
 
@@ -24,6 +30,7 @@ from borea_msgs_schema.idl.geometry_msgs import Point, PointStamped, Quaternion,
 from borea_msgs_schema.idl.nav_msgs import Odometry
 from borea_msgs_schema.idl.rosgraph_msgs import Clock
 from borea_msgs_schema.idl.sensor_msgs import Imu, MagneticField, NavSatFix, NavSatStatus, Range
+from borea_msgs_schema.recordcdr import RecordCodec
 from borea_msgs_schema.topics import FRAME_BODY, FRAME_LOCAL, FRAME_RANGE
 from borea_sim.frames import quat_to_matrix
 from borea_sim.signals import (
@@ -40,6 +47,7 @@ from borea_sim.signals import (
 )
 
 __all__ = [
+    "TRUTH_NAMES",
     "clock_cdr",
     "clock_msg",
     "emc_from_cdr",
@@ -107,29 +115,31 @@ def _a(v) -> np.ndarray:
     return np.array(v, dtype=np.float64)
 
 
-def _t3(v) -> tuple[float, float, float]:
-    return (float(v[0]), float(v[1]), float(v[2]))
+# --- records: message fields == dataclass fields (by name) -----------------------------------------
+#: PlantTruth field → borea_sim.signals.Truth attribute, where the names differ (the .msg adds units)
+TRUTH_NAMES = {
+    "position_m": "position_L", "velocity_m_s": "velocity_L", "quaternion_wxyz": "quat_LB",
+    "omega_rad_s": "omega_B", "rotor_speed_rad_s": "rotor_speed", "rotor_thrust_n": "rotor_thrust",
+    "specific_force_m_s2": "specific_force_B", "wind_m_s": "wind_L",
+}
+_TRUTH = RecordCodec(bm.PlantTruth, Truth, FRAME_LOCAL, TRUTH_NAMES)
+_NAV = RecordCodec(bm.NavState, NavEstimate, FRAME_LOCAL)
+_GUIDANCE = RecordCodec(bm.GuidanceState, GuidanceState, FRAME_LOCAL)
+_ROTOR = RecordCodec(bm.RotorCommand, RotorCommand, FRAME_BODY)
+_EMC = RecordCodec(bm.EmcCommand, EmcCommand, FRAME_LOCAL)
 
-
-def _t2(v) -> tuple[float, float]:
-    return (float(v[0]), float(v[1]))
+# the mirror path (cyclonedds objects) and the fast path (bytes) of each record message
+truth_to_msg, truth_from_msg, truth_to_cdr, truth_from_cdr = (
+    _TRUTH.to_msg, _TRUTH.from_msg, _TRUTH.encode, _TRUTH.decode)
+nav_to_msg, nav_from_msg, nav_to_cdr, nav_from_cdr = _NAV.to_msg, _NAV.from_msg, _NAV.encode, _NAV.decode
+guidance_to_msg, guidance_from_msg, guidance_to_cdr, guidance_from_cdr = (
+    _GUIDANCE.to_msg, _GUIDANCE.from_msg, _GUIDANCE.encode, _GUIDANCE.decode)
+rotor_to_msg, rotor_from_msg, rotor_to_cdr, rotor_from_cdr = (
+    _ROTOR.to_msg, _ROTOR.from_msg, _ROTOR.encode, _ROTOR.decode)
+emc_to_msg, emc_from_msg, emc_to_cdr, emc_from_cdr = _EMC.to_msg, _EMC.from_msg, _EMC.encode, _EMC.decode
 
 
 # --- plant truth -----------------------------------------------------------------------------------
-def truth_to_msg(t: Truth) -> bm.PlantTruth:
-    return bm.PlantTruth(
-        header=header(t.stamp_ns, FRAME_LOCAL), position_m=_l(t.position_L), velocity_m_s=_l(t.velocity_L),
-        quaternion_wxyz=_l(t.quat_LB), omega_rad_s=_l(t.omega_B), rotor_speed_rad_s=_l(t.rotor_speed),
-        rotor_thrust_n=_l(t.rotor_thrust), specific_force_m_s2=_l(t.specific_force_B), wind_m_s=_l(t.wind_L),
-        on_ground=bool(t.on_ground))
-
-
-def truth_from_msg(m: bm.PlantTruth) -> Truth:
-    return Truth(stamp_ns(m.header.stamp), _a(m.position_m), _a(m.velocity_m_s), _a(m.quaternion_wxyz),
-                 _a(m.omega_rad_s), _a(m.rotor_speed_rad_s), _a(m.rotor_thrust_n), _a(m.specific_force_m_s2),
-                 _a(m.wind_m_s), bool(m.on_ground))
-
-
 def truth_batch_to_msg(truths) -> bm.PlantTruthBatch:
     """The PlantTruthBatch of one control tick (header stamp: the last truth's).
 
@@ -241,26 +251,6 @@ def sample_to_msg(s: SensorSample):
 
 
 # --- GNC -------------------------------------------------------------------------------------------
-def nav_to_msg(e: NavEstimate) -> bm.NavState:
-    return bm.NavState(
-        header=header(e.stamp_ns, FRAME_LOCAL), position_m=_l(e.position_m), velocity_m_s=_l(e.velocity_m_s),
-        accel_disturbance_m_s2=_l(e.accel_disturbance_m_s2), tilt=_l(e.tilt),
-        tilt_rate_1_s=_l(e.tilt_rate_1_s),
-        tilt_disturbance_1_s2=_l(e.tilt_disturbance_1_s2), yaw_rad=float(e.yaw_rad),
-        yaw_rate_rad_s=float(e.yaw_rate_rad_s), yaw_disturbance_rad_s2=float(e.yaw_disturbance_rad_s2),
-        orientation_wxyz=_l(e.orientation_wxyz), angular_velocity_rad_s=_l(e.angular_velocity_rad_s),
-        model_error_m=_l(e.model_error_m), valid=bool(e.valid))
-
-
-def nav_from_msg(m: bm.NavState) -> NavEstimate:
-    q = m.orientation_wxyz
-    return NavEstimate(stamp_ns(m.header.stamp), _t3(m.position_m), _t3(m.velocity_m_s),
-                       _t3(m.accel_disturbance_m_s2), _t2(m.tilt), _t2(m.tilt_rate_1_s),
-                       _t2(m.tilt_disturbance_1_s2), float(m.yaw_rad), float(m.yaw_rate_rad_s),
-                       float(m.yaw_disturbance_rad_s2), (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-                       _t3(m.angular_velocity_rad_s), _t3(m.model_error_m), bool(m.valid))
-
-
 def nav_odometry(e: NavEstimate) -> Odometry:
     """Estimate in the truth odometry convention: pose in ``map``, twist in ``base_link``."""
     v_B = quat_to_matrix(np.asarray(e.orientation_wxyz)).T @ np.asarray(e.velocity_m_s)
@@ -271,46 +261,11 @@ def model_error_msg(e: NavEstimate) -> Vector3Stamped:
     return Vector3Stamped(header=header(e.stamp_ns, FRAME_LOCAL), vector=Vector3(*_l(e.model_error_m)))
 
 
-def guidance_to_msg(g: GuidanceState) -> bm.GuidanceState:
-    return bm.GuidanceState(
-        header=header(g.stamp_ns, FRAME_LOCAL), position_m=_l(g.position_m), velocity_m_s=_l(g.velocity_m_s),
-        acceleration_m_s2=_l(g.acceleration_m_s2), jerk_m_s3=_l(g.jerk_m_s3), snap_m_s4=_l(g.snap_m_s4),
-        yaw_rad=float(g.yaw_rad), target_m=_l(g.target_m), phase_horizontal=int(g.phase_horizontal),
-        phase_vertical=int(g.phase_vertical), manoeuvre_time_s=float(g.manoeuvre_time_s))
-
-
-def guidance_from_msg(m: bm.GuidanceState) -> GuidanceState:
-    return GuidanceState(stamp_ns(m.header.stamp), _t3(m.position_m), _t3(m.velocity_m_s),
-                         _t3(m.acceleration_m_s2), _t3(m.jerk_m_s3), _t3(m.snap_m_s4), float(m.yaw_rad),
-                         _t3(m.target_m), int(m.phase_horizontal), int(m.phase_vertical),
-                         float(m.manoeuvre_time_s))
-
-
 def reference_odometry(g: GuidanceState) -> Odometry:
     """Reference for viewers: pose in ``map`` with yaw-only orientation, twist in ``map``."""
     h = 0.5 * g.yaw_rad
     return _odometry(g.stamp_ns, FRAME_LOCAL, g.position_m, (math.cos(h), 0.0, 0.0, math.sin(h)),
                      g.velocity_m_s, (0.0, 0.0, 0.0))
-
-
-def rotor_to_msg(c: RotorCommand) -> bm.RotorCommand:
-    return bm.RotorCommand(header=header(c.stamp_ns, FRAME_BODY), speed_rad_s=_l(c.speed_rad_s),
-                           normalized=_l(c.normalized), armed=bool(c.armed))
-
-
-def rotor_from_msg(m: bm.RotorCommand) -> RotorCommand:
-    return RotorCommand(stamp_ns(m.header.stamp), _a(m.speed_rad_s), _a(m.normalized), bool(m.armed))
-
-
-def emc_to_msg(c: EmcCommand) -> bm.EmcCommand:
-    return bm.EmcCommand(header=header(c.stamp_ns, FRAME_LOCAL), thrust_accel_m_s2=float(c.thrust_accel_m_s2),
-                         u_z_m_s2=float(c.u_z_m_s2), u_tilt_1_s2=_l(c.u_tilt_1_s2),
-                         u_yaw_rad_s2=float(c.u_yaw_rad_s2))
-
-
-def emc_from_msg(m: bm.EmcCommand) -> EmcCommand:
-    return EmcCommand(stamp_ns(m.header.stamp), float(m.thrust_accel_m_s2), float(m.u_z_m_s2),
-                      _t2(m.u_tilt_1_s2), float(m.u_yaw_rad_s2))
 
 
 def setpoint_msg(stamp: int, target) -> PointStamped:
@@ -323,9 +278,9 @@ def setpoint_msg(stamp: int, target) -> PointStamped:
 # cyclonedds' Python serializer cost ~30 µs a message on each side. These functions go straight from
 # the signals dataclasses to the XCDR1 bytes (borea_msgs_schema.flatcdr) and back, byte-identical to
 # ``cdr.serialize(<x>_to_msg(...))`` and value-identical to ``<x>_from_msg(cdr.deserialize(...))``
-# (tests/test_convert.py). Viewer-only messages keep the mirror path.
+# (tests/test_convert.py). Each encoder fills a copy of the leaves of the mirror path's own message
+# (so constants and defaults come from one place) at the named fields; each decoder reads named fields.
 _NS = 1_000_000_000
-_TRUTH = FlatCodec(bm.PlantTruth)
 _TRUTH_BATCH = FlatSeqCodec(bm.PlantTruthBatch)
 _CLOCK = FlatCodec(Clock)
 _ODOM = FlatCodec(Odometry)
@@ -334,41 +289,14 @@ _GPS = FlatCodec(NavSatFix)
 _RANGE = FlatCodec(Range)
 _MAG = FlatCodec(MagneticField)
 _SYNC = FlatCodec(bm.LockstepSync)
-_NAV = FlatCodec(bm.NavState)
-_GUID = FlatCodec(bm.GuidanceState)
-_ROTOR = FlatCodec(bm.RotorCommand)
-_EMC = FlatCodec(bm.EmcCommand)
 _V3S = FlatCodec(Vector3Stamped)
+_HEADER_STAMP = slice(0, 2)  # every message here starts with std_msgs/Header: stamp sec, nanosec
+assert all(c.span("header.stamp") == _HEADER_STAMP for c in (_ODOM, _IMU, _GPS, _RANGE, _MAG, _SYNC, _V3S))
 _STAMP = struct.Struct("<iI")  # header.stamp right after the 4-byte encapsulation header
-_COV9_ZERO = [0.0] * 9
-_COV36_ZERO = [0.0] * 36
-_IMU_NO_ORIENTATION = [0.0, 0.0, 0.0, 1.0, -1.0] + [0.0] * 8  # identity quaternion, covariance[0] = -1
 
 
-def _hdr(stamp: int) -> list[int]:
-    return list(divmod(stamp, _NS))
-
-
-def truth_to_cdr(t: Truth) -> bytes:
-    """``cdr.serialize(truth_to_msg(t))``, fast."""
-    return _TRUTH.encode([*divmod(t.stamp_ns, _NS), FRAME_LOCAL, *t.position_L.tolist(),
-                          *t.velocity_L.tolist(), *t.quat_LB.tolist(), *t.omega_B.tolist(),
-                          *t.rotor_speed.tolist(), *t.rotor_thrust.tolist(), *t.specific_force_B.tolist(),
-                          *t.wind_L.tolist(), bool(t.on_ground)])
-
-
-def truth_from_cdr(data: bytes) -> Truth:
-    """``truth_from_msg`` of the PlantTruth bytes ``data``, fast (arrays are views of one buffer)."""
-    v = _TRUTH.decode(data)
-    a = np.array(v[3:30], dtype=np.float64)
-    return Truth(v[0] * _NS + v[1], a[0:3], a[3:6], a[6:10], a[10:13], a[13:17], a[17:21], a[21:24],
-                 a[24:27], bool(v[30]))
-
-
-def _truth_leaves(t: Truth) -> list:
-    return [*divmod(t.stamp_ns, _NS), FRAME_LOCAL, *t.position_L.tolist(), *t.velocity_L.tolist(),
-            *t.quat_LB.tolist(), *t.omega_B.tolist(), *t.rotor_speed.tolist(), *t.rotor_thrust.tolist(),
-            *t.specific_force_B.tolist(), *t.wind_L.tolist(), bool(t.on_ground)]
+def _stamp(v: list) -> int:
+    return v[0] * _NS + v[1]
 
 
 def truth_batch_to_cdr(truths) -> bytes:
@@ -382,18 +310,13 @@ def truth_batch_to_cdr(truths) -> bytes:
     if not truths:
         raise ValueError("PlantTruthBatch needs at least one truth")
     return _TRUTH_BATCH.encode([*divmod(truths[-1].stamp_ns, _NS), FRAME_LOCAL],
-                               [_truth_leaves(t) for t in truths])
+                               [_TRUTH.to_leaves(t) for t in truths])
 
 
 def truth_batch_from_cdr(data: bytes) -> list[Truth]:
     """``truth_batch_from_msg`` of PlantTruthBatch bytes, fast (each truth's arrays view one buffer)."""
     _, items = _TRUTH_BATCH.decode(data)
-    out = []
-    for v in items:
-        a = np.array(v[3:30], dtype=np.float64)
-        out.append(Truth(v[0] * _NS + v[1], a[0:3], a[3:6], a[6:10], a[10:13], a[13:17], a[17:21], a[21:24],
-                         a[24:27], bool(v[30])))
-    return out
+    return [_TRUTH.from_leaves(v) for v in items]
 
 
 def stamp_from_cdr(data: bytes) -> int:
@@ -404,15 +327,25 @@ def stamp_from_cdr(data: bytes) -> int:
 
 def clock_cdr(stamp: int) -> bytes:
     """``cdr.serialize(clock_msg(stamp))``, fast."""
-    return _CLOCK.encode(_hdr(stamp))
+    return _CLOCK.encode(list(divmod(stamp, _NS)))  # Clock is one builtin_interfaces/Time
 
 
-def _odometry_cdr(stamp: int, child: str, pos, quat_wxyz, lin, ang) -> bytes:
-    q = quat_wxyz
-    return _ODOM.encode([*divmod(stamp, _NS), FRAME_LOCAL, child, float(pos[0]), float(pos[1]), float(pos[2]),
-                         float(q[1]), float(q[2]), float(q[3]), float(q[0]), *_COV36_ZERO,
-                         float(lin[0]), float(lin[1]), float(lin[2]), float(ang[0]), float(ang[1]),
-                         float(ang[2]), *_COV36_ZERO])
+_ODOM_T = _ODOM.template(Odometry(header=header(0, FRAME_LOCAL)))  # zero covariances ("unknown")
+_ODOM_CHILD = _ODOM.index("child_frame_id")
+_ODOM_POS, _ODOM_QUAT = _ODOM.span("pose.pose.position"), _ODOM.span("pose.pose.orientation")
+_ODOM_LIN, _ODOM_ANG = _ODOM.span("twist.twist.linear"), _ODOM.span("twist.twist.angular")
+
+
+def _odometry_cdr(stamp: int, child: str, pos, q, lin, ang) -> bytes:
+    """Odometry bytes; ``q`` is (w, x, y, z), the wire order x, y, z, w. Inputs: arrays or tuples."""
+    v = _ODOM_T.copy()
+    v[_HEADER_STAMP] = divmod(stamp, _NS)
+    v[_ODOM_CHILD] = child
+    v[_ODOM_POS] = float(pos[0]), float(pos[1]), float(pos[2])
+    v[_ODOM_QUAT] = float(q[1]), float(q[2]), float(q[3]), float(q[0])
+    v[_ODOM_LIN] = float(lin[0]), float(lin[1]), float(lin[2])
+    v[_ODOM_ANG] = float(ang[0]), float(ang[1]), float(ang[2])
+    return _ODOM.encode(v)
 
 
 def truth_odometry_cdr(t: Truth) -> bytes:
@@ -421,61 +354,94 @@ def truth_odometry_cdr(t: Truth) -> bytes:
     return _odometry_cdr(t.stamp_ns, FRAME_BODY, t.position_L, t.quat_LB, v_B, t.omega_B)
 
 
+_Z3 = np.zeros(3)
+_IMU_T = _IMU.template(imu_to_msg(ImuSample(0, _Z3, _Z3)))  # identity orientation, covariance[0] = -1
+_IMU_GYRO, _IMU_ACC = _IMU.span("angular_velocity"), _IMU.span("linear_acceleration")
+_IMU_GYRO_COV = _IMU.span("angular_velocity_covariance")
+_IMU_ACC_COV = _IMU.span("linear_acceleration_covariance")
+
+
 def imu_to_cdr(s: ImuSample, accel_cov: np.ndarray | None = None,
                gyro_cov: np.ndarray | None = None) -> bytes:
     """``cdr.serialize(imu_to_msg(s, accel_cov, gyro_cov))``, fast."""
-    g, a = s.gyro_B, s.accel_B
-    ac = _COV9_ZERO if accel_cov is None else np.asarray(accel_cov, dtype=np.float64).ravel().tolist()
-    gc = _COV9_ZERO if gyro_cov is None else np.asarray(gyro_cov, dtype=np.float64).ravel().tolist()
-    return _IMU.encode([*divmod(s.stamp_ns, _NS), FRAME_BODY, *_IMU_NO_ORIENTATION,
-                        float(g[0]), float(g[1]), float(g[2]), *gc,
-                        float(a[0]), float(a[1]), float(a[2]), *ac])
+    v = _IMU_T.copy()
+    v[_HEADER_STAMP] = divmod(s.stamp_ns, _NS)
+    v[_IMU_GYRO] = s.gyro_B.tolist()  # signals vectors are float64 arrays
+    v[_IMU_ACC] = s.accel_B.tolist()
+    if gyro_cov is not None:
+        v[_IMU_GYRO_COV] = np.asarray(gyro_cov, dtype=np.float64).ravel().tolist()
+    if accel_cov is not None:
+        v[_IMU_ACC_COV] = np.asarray(accel_cov, dtype=np.float64).ravel().tolist()
+    return _IMU.encode(v)
 
 
 def imu_from_cdr(data: bytes) -> ImuSample:
     """``imu_from_msg`` of Imu bytes, fast."""
     v = _IMU.decode(data)
-    return ImuSample(v[0] * _NS + v[1], np.array(v[28:31], dtype=np.float64),
-                     np.array(v[16:19], dtype=np.float64))
+    return ImuSample(_stamp(v), np.array(v[_IMU_ACC], dtype=np.float64),
+                     np.array(v[_IMU_GYRO], dtype=np.float64))
+
+
+_GPS_T = _GPS.template(gps_to_msg(GpsSample(0, 0.0, 0.0, 0.0, 0, 0.0, 0.0)))  # SERVICE_GPS, DIAGONAL_KNOWN
+_GPS_STATUS, _GPS_LAT, _GPS_LON, _GPS_ALT = (
+    _GPS.index(n) for n in ("status.status", "latitude", "longitude", "altitude"))
+_GPS_XX, _GPS_YY, _GPS_ZZ = (_GPS.index(f"position_covariance[{i}]") for i in (0, 4, 8))
 
 
 def gps_to_cdr(s: GpsSample) -> bytes:
     """``cdr.serialize(gps_to_msg(s))``, fast."""
     h2, v2 = s.h_std_m * s.h_std_m, s.v_std_m * s.v_std_m
-    return _GPS.encode([*divmod(s.stamp_ns, _NS), FRAME_BODY, int(s.status), NavSatStatus.SERVICE_GPS,
-                        float(s.latitude_deg), float(s.longitude_deg), float(s.altitude_m),
-                        h2, 0.0, 0.0, 0.0, h2, 0.0, 0.0, 0.0, v2, NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN])
+    v = _GPS_T.copy()
+    v[_HEADER_STAMP] = divmod(s.stamp_ns, _NS)
+    v[_GPS_STATUS] = int(s.status)
+    v[_GPS_LAT], v[_GPS_LON], v[_GPS_ALT] = float(s.latitude_deg), float(s.longitude_deg), float(s.altitude_m)
+    v[_GPS_XX], v[_GPS_YY], v[_GPS_ZZ] = h2, h2, v2
+    return _GPS.encode(v)
 
 
 def gps_from_cdr(data: bytes) -> GpsSample:
     """``gps_from_msg`` of NavSatFix bytes, fast."""
     v = _GPS.decode(data)
-    return GpsSample(v[0] * _NS + v[1], v[5], v[6], v[7], int(v[3]), math.sqrt(v[8]), math.sqrt(v[16]))
+    return GpsSample(_stamp(v), v[_GPS_LAT], v[_GPS_LON], v[_GPS_ALT], int(v[_GPS_STATUS]),
+                     math.sqrt(v[_GPS_XX]), math.sqrt(v[_GPS_ZZ]))
+
+
+_RANGE_T = _RANGE.template(range_to_msg(RangeSample(0, 0.0, 0.0, 0.0, 0.0, 0.0)))  # ULTRASOUND, range_link
+_RANGE_R, _RANGE_MIN, _RANGE_MAX, _RANGE_FOV, _RANGE_VAR = (
+    _RANGE.index(n) for n in ("range", "min_range", "max_range", "field_of_view", "variance"))
 
 
 def range_to_cdr(s: RangeSample) -> bytes:
     """``cdr.serialize(range_to_msg(s))``, fast."""
-    return _RANGE.encode([*divmod(s.stamp_ns, _NS), FRAME_RANGE, Range.ULTRASOUND, s.field_of_view_rad,
-                          s.min_range_m, s.max_range_m, s.range_m, s.variance_m2])
+    v = _RANGE_T.copy()
+    v[_HEADER_STAMP] = divmod(s.stamp_ns, _NS)
+    v[_RANGE_R], v[_RANGE_MIN], v[_RANGE_MAX] = s.range_m, s.min_range_m, s.max_range_m
+    v[_RANGE_FOV], v[_RANGE_VAR] = s.field_of_view_rad, s.variance_m2
+    return _RANGE.encode(v)
 
 
 def range_from_cdr(data: bytes) -> RangeSample:
     """``range_from_msg`` of Range bytes, fast."""
     v = _RANGE.decode(data)
-    return RangeSample(v[0] * _NS + v[1], v[7], v[5], v[6], v[4], v[8])
+    return RangeSample(_stamp(v), v[_RANGE_R], v[_RANGE_MIN], v[_RANGE_MAX], v[_RANGE_FOV], v[_RANGE_VAR])
+
+
+_MAG_T = _MAG.template(mag_to_msg(MagSample(0, _Z3)))
+_MAG_FIELD = _MAG.span("magnetic_field")
 
 
 def mag_to_cdr(s: MagSample) -> bytes:
     """``cdr.serialize(mag_to_msg(s))``, fast."""
-    b = s.field_B
-    return _MAG.encode([*divmod(s.stamp_ns, _NS), FRAME_BODY, float(b[0]), float(b[1]), float(b[2]),
-                        *_COV9_ZERO])
+    v = _MAG_T.copy()
+    v[_HEADER_STAMP] = divmod(s.stamp_ns, _NS)
+    v[_MAG_FIELD] = s.field_B.tolist()
+    return _MAG.encode(v)
 
 
 def mag_from_cdr(data: bytes) -> MagSample:
     """``mag_from_msg`` of MagneticField bytes, fast."""
     v = _MAG.decode(data)
-    return MagSample(v[0] * _NS + v[1], np.array(v[3:6], dtype=np.float64))
+    return MagSample(_stamp(v), np.array(v[_MAG_FIELD], dtype=np.float64))
 
 
 def sample_to_cdr(s: SensorSample) -> bytes:
@@ -492,34 +458,25 @@ def sample_to_cdr(s: SensorSample) -> bytes:
     raise ValueError(f"not a sensor sample: {kind.__name__}")
 
 
+_SYNC_T = _SYNC.template()  # frame_id ""
+_SYNC_STEP = _SYNC.index("step")
+_SYNC_COUNTS = slice(_SYNC.index("imu_count"), _SYNC.index("mag_count") + 1)
+assert _SYNC.paths[_SYNC_COUNTS] == ["imu_count", "gps_count", "range_count", "mag_count"]
+
+
 def sync_to_cdr(stamp: int, step: int, imu: int, gps: int, rng: int, mag: int) -> bytes:
     """``borea_msgs/LockstepSync`` bytes (end-of-step barrier with cumulative sample counts)."""
-    return _SYNC.encode([*divmod(stamp, _NS), "", step, imu, gps, rng, mag])
+    v = _SYNC_T.copy()
+    v[_HEADER_STAMP] = divmod(stamp, _NS)
+    v[_SYNC_STEP] = step
+    v[_SYNC_COUNTS] = imu, gps, rng, mag
+    return _SYNC.encode(v)
 
 
 def sync_from_cdr(data: bytes) -> tuple[int, tuple[int, int, int, int]]:
     """``(stamp_ns, (imu, gps, range, mag counts))`` of LockstepSync bytes."""
     v = _SYNC.decode(data)
-    return v[0] * _NS + v[1], (v[4], v[5], v[6], v[7])
-
-
-def nav_to_cdr(e: NavEstimate) -> bytes:
-    """``cdr.serialize(nav_to_msg(e))``, fast."""
-    return _NAV.encode([*divmod(e.stamp_ns, _NS), FRAME_LOCAL, *map(float, e.position_m),
-                        *map(float, e.velocity_m_s), *map(float, e.accel_disturbance_m_s2),
-                        *map(float, e.tilt),
-                        *map(float, e.tilt_rate_1_s), *map(float, e.tilt_disturbance_1_s2), float(e.yaw_rad),
-                        float(e.yaw_rate_rad_s), float(e.yaw_disturbance_rad_s2),
-                        *map(float, e.orientation_wxyz), *map(float, e.angular_velocity_rad_s),
-                        *map(float, e.model_error_m), bool(e.valid)])
-
-
-def nav_from_cdr(data: bytes) -> NavEstimate:
-    """``nav_from_msg`` of NavState bytes, fast."""
-    v = _NAV.decode(data)
-    return NavEstimate(v[0] * _NS + v[1], tuple(v[3:6]), tuple(v[6:9]), tuple(v[9:12]), tuple(v[12:14]),
-                       tuple(v[14:16]), tuple(v[16:18]), v[18], v[19], v[20], tuple(v[21:25]),
-                       tuple(v[25:28]), tuple(v[28:31]), bool(v[31]))
+    return _stamp(v), tuple(v[_SYNC_COUNTS])
 
 
 def nav_odometry_cdr(e: NavEstimate) -> bytes:
@@ -529,26 +486,16 @@ def nav_odometry_cdr(e: NavEstimate) -> bytes:
                          e.angular_velocity_rad_s)
 
 
+_V3S_T = _V3S.template(Vector3Stamped(header=header(0, FRAME_LOCAL)))
+_V3S_VECTOR = _V3S.span("vector")
+
+
 def model_error_cdr(e: NavEstimate) -> bytes:
     """``cdr.serialize(model_error_msg(e))``, fast."""
-    m = e.model_error_m
-    return _V3S.encode([*divmod(e.stamp_ns, _NS), FRAME_LOCAL, float(m[0]), float(m[1]), float(m[2])])
-
-
-def guidance_to_cdr(g: GuidanceState) -> bytes:
-    """``cdr.serialize(guidance_to_msg(g))``, fast."""
-    return _GUID.encode([*divmod(g.stamp_ns, _NS), FRAME_LOCAL, *map(float, g.position_m),
-                         *map(float, g.velocity_m_s), *map(float, g.acceleration_m_s2),
-                         *map(float, g.jerk_m_s3),
-                         *map(float, g.snap_m_s4), float(g.yaw_rad), *map(float, g.target_m),
-                         int(g.phase_horizontal), int(g.phase_vertical), float(g.manoeuvre_time_s)])
-
-
-def guidance_from_cdr(data: bytes) -> GuidanceState:
-    """``guidance_from_msg`` of GuidanceState bytes, fast."""
-    v = _GUID.decode(data)
-    return GuidanceState(v[0] * _NS + v[1], tuple(v[3:6]), tuple(v[6:9]), tuple(v[9:12]), tuple(v[12:15]),
-                         tuple(v[15:18]), v[18], tuple(v[19:22]), v[22], v[23], v[24])
+    v = _V3S_T.copy()
+    v[_HEADER_STAMP] = divmod(e.stamp_ns, _NS)
+    v[_V3S_VECTOR] = e.model_error_m
+    return _V3S.encode(v)
 
 
 def reference_odometry_cdr(g: GuidanceState) -> bytes:
@@ -556,28 +503,3 @@ def reference_odometry_cdr(g: GuidanceState) -> bytes:
     h = 0.5 * g.yaw_rad
     return _odometry_cdr(g.stamp_ns, FRAME_LOCAL, g.position_m, (math.cos(h), 0.0, 0.0, math.sin(h)),
                          g.velocity_m_s, (0.0, 0.0, 0.0))
-
-
-def rotor_to_cdr(c: RotorCommand) -> bytes:
-    """``cdr.serialize(rotor_to_msg(c))``, fast."""
-    return _ROTOR.encode([*divmod(c.stamp_ns, _NS), FRAME_BODY, *map(float, c.speed_rad_s),
-                          *map(float, c.normalized), bool(c.armed)])
-
-
-def rotor_from_cdr(data: bytes) -> RotorCommand:
-    """``rotor_from_msg`` of RotorCommand bytes, fast."""
-    v = _ROTOR.decode(data)
-    return RotorCommand(v[0] * _NS + v[1], np.array(v[3:7], dtype=np.float64),
-                        np.array(v[7:11], dtype=np.float64), bool(v[11]))
-
-
-def emc_to_cdr(c: EmcCommand) -> bytes:
-    """``cdr.serialize(emc_to_msg(c))``, fast."""
-    return _EMC.encode([*divmod(c.stamp_ns, _NS), FRAME_LOCAL, float(c.thrust_accel_m_s2), float(c.u_z_m_s2),
-                        *map(float, c.u_tilt_1_s2), float(c.u_yaw_rad_s2)])
-
-
-def emc_from_cdr(data: bytes) -> EmcCommand:
-    """``emc_from_msg`` of EmcCommand bytes, fast."""
-    v = _EMC.decode(data)
-    return EmcCommand(v[0] * _NS + v[1], v[3], v[4], (v[5], v[6]), v[7])
