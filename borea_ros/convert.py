@@ -32,19 +32,9 @@ from borea_msgs_schema.idl.rosgraph_msgs import Clock
 from borea_msgs_schema.idl.sensor_msgs import Imu, MagneticField, NavSatFix, NavSatStatus, Range
 from borea_msgs_schema.recordcdr import RecordCodec
 from borea_msgs_schema.topics import FRAME_BODY, FRAME_LOCAL, FRAME_RANGE
+from borea_sim import signals as sig
 from borea_sim.frames import quat_to_matrix
-from borea_sim.signals import (
-    EmcCommand,
-    GpsSample,
-    GuidanceState,
-    ImuSample,
-    MagSample,
-    NavEstimate,
-    RangeSample,
-    RotorCommand,
-    SensorSample,
-    Truth,
-)
+from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, SensorSample, Truth
 
 __all__ = [
     "TRUTH_NAMES",
@@ -123,10 +113,10 @@ TRUTH_NAMES = {
     "specific_force_m_s2": "specific_force_B", "wind_m_s": "wind_L",
 }
 _TRUTH = RecordCodec(bm.PlantTruth, Truth, FRAME_LOCAL, TRUTH_NAMES)
-_NAV = RecordCodec(bm.NavState, NavEstimate, FRAME_LOCAL)
-_GUIDANCE = RecordCodec(bm.GuidanceState, GuidanceState, FRAME_LOCAL)
-_ROTOR = RecordCodec(bm.RotorCommand, RotorCommand, FRAME_BODY)
-_EMC = RecordCodec(bm.EmcCommand, EmcCommand, FRAME_LOCAL)
+_NAV = RecordCodec(bm.NavState, sig.NavEstimate, FRAME_LOCAL)
+_GUIDANCE = RecordCodec(bm.GuidanceState, sig.GuidanceState, FRAME_LOCAL)
+_ROTOR = RecordCodec(bm.RotorCommand, sig.RotorCommand, FRAME_BODY)
+_EMC = RecordCodec(bm.EmcCommand, sig.EmcCommand, FRAME_LOCAL)
 
 # the mirror path (cyclonedds objects) and the fast path (bytes) of each record message
 truth_to_msg, truth_from_msg, truth_to_cdr, truth_from_cdr = (
@@ -140,8 +130,8 @@ emc_to_msg, emc_from_msg, emc_to_cdr, emc_from_cdr = _EMC.to_msg, _EMC.from_msg,
 
 
 # --- plant truth -----------------------------------------------------------------------------------
-def truth_batch_to_msg(truths) -> bm.PlantTruthBatch:
-    """The PlantTruthBatch of one control tick (header stamp: the last truth's).
+def _batch_stamp(truths) -> int:
+    """The stamp of a PlantTruthBatch: its last truth's (the tick it completes).
 
     Raises
     ------
@@ -150,7 +140,12 @@ def truth_batch_to_msg(truths) -> bm.PlantTruthBatch:
     """
     if not truths:
         raise ValueError("PlantTruthBatch needs at least one truth")
-    return bm.PlantTruthBatch(header=header(truths[-1].stamp_ns, FRAME_LOCAL),
+    return truths[-1].stamp_ns
+
+
+def truth_batch_to_msg(truths) -> bm.PlantTruthBatch:
+    """The PlantTruthBatch of one control tick (see :func:`_batch_stamp`; ValueError if empty)."""
+    return bm.PlantTruthBatch(header=header(_batch_stamp(truths), FRAME_LOCAL),
                               truths=[truth_to_msg(t) for t in truths])
 
 
@@ -251,17 +246,17 @@ def sample_to_msg(s: SensorSample):
 
 
 # --- GNC -------------------------------------------------------------------------------------------
-def nav_odometry(e: NavEstimate) -> Odometry:
+def nav_odometry(e: sig.NavEstimate) -> Odometry:
     """Estimate in the truth odometry convention: pose in ``map``, twist in ``base_link``."""
     v_B = quat_to_matrix(np.asarray(e.orientation_wxyz)).T @ np.asarray(e.velocity_m_s)
     return _odometry(e.stamp_ns, FRAME_BODY, e.position_m, e.orientation_wxyz, v_B, e.angular_velocity_rad_s)
 
 
-def model_error_msg(e: NavEstimate) -> Vector3Stamped:
+def model_error_msg(e: sig.NavEstimate) -> Vector3Stamped:
     return Vector3Stamped(header=header(e.stamp_ns, FRAME_LOCAL), vector=Vector3(*_l(e.model_error_m)))
 
 
-def reference_odometry(g: GuidanceState) -> Odometry:
+def reference_odometry(g: sig.GuidanceState) -> Odometry:
     """Reference for viewers: pose in ``map`` with yaw-only orientation, twist in ``map``."""
     h = 0.5 * g.yaw_rad
     return _odometry(g.stamp_ns, FRAME_LOCAL, g.position_m, (math.cos(h), 0.0, 0.0, math.sin(h)),
@@ -300,16 +295,8 @@ def _stamp(v: list) -> int:
 
 
 def truth_batch_to_cdr(truths) -> bytes:
-    """``cdr.serialize(truth_batch_to_msg(truths))``, fast.
-
-    Raises
-    ------
-    ValueError
-        Empty ``truths``.
-    """
-    if not truths:
-        raise ValueError("PlantTruthBatch needs at least one truth")
-    return _TRUTH_BATCH.encode([*divmod(truths[-1].stamp_ns, _NS), FRAME_LOCAL],
+    """``cdr.serialize(truth_batch_to_msg(truths))``, fast (ValueError if empty)."""
+    return _TRUTH_BATCH.encode([*divmod(_batch_stamp(truths), _NS), FRAME_LOCAL],
                                [_TRUTH.to_leaves(t) for t in truths])
 
 
@@ -479,7 +466,7 @@ def sync_from_cdr(data: bytes) -> tuple[int, tuple[int, int, int, int]]:
     return _stamp(v), tuple(v[_SYNC_COUNTS])
 
 
-def nav_odometry_cdr(e: NavEstimate) -> bytes:
+def nav_odometry_cdr(e: sig.NavEstimate) -> bytes:
     """``cdr.serialize(nav_odometry(e))``, fast."""
     v_B = quat_to_matrix(np.asarray(e.orientation_wxyz)).T @ np.asarray(e.velocity_m_s)
     return _odometry_cdr(e.stamp_ns, FRAME_BODY, e.position_m, e.orientation_wxyz, v_B,
@@ -490,7 +477,7 @@ _V3S_T = _V3S.template(Vector3Stamped(header=header(0, FRAME_LOCAL)))
 _V3S_VECTOR = _V3S.span("vector")
 
 
-def model_error_cdr(e: NavEstimate) -> bytes:
+def model_error_cdr(e: sig.NavEstimate) -> bytes:
     """``cdr.serialize(model_error_msg(e))``, fast."""
     v = _V3S_T.copy()
     v[_HEADER_STAMP] = divmod(e.stamp_ns, _NS)
@@ -498,7 +485,7 @@ def model_error_cdr(e: NavEstimate) -> bytes:
     return _V3S.encode(v)
 
 
-def reference_odometry_cdr(g: GuidanceState) -> bytes:
+def reference_odometry_cdr(g: sig.GuidanceState) -> bytes:
     """``cdr.serialize(reference_odometry(g))``, fast."""
     h = 0.5 * g.yaw_rad
     return _odometry_cdr(g.stamp_ns, FRAME_LOCAL, g.position_m, (math.cos(h), 0.0, 0.0, math.sin(h)),

@@ -3,8 +3,8 @@ generator gets the ROS 2 IDL mapping right for every kind of field (checked agai
 
 from __future__ import annotations
 
+import json
 import sys
-import types
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from borea_msgs_schema import mirrorgen
 from borea_msgs_schema.cdr import deserialize, serialize
-from borea_msgs_schema.idl import IDL_TYPES
+from borea_msgs_schema.idl import IDL_TYPES, _build
 from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticStatus
 from borea_msgs_schema.idl.geometry_msgs import Quaternion
 from borea_msgs_schema.idl.rmw_dds_common import NodeEntitiesInfo
@@ -28,7 +28,7 @@ def defs():
     return mirrorgen.definitions()
 
 
-def test_committed_mirrors_and_cmake_list_are_what_the_generator_writes():
+def test_committed_definitions_and_cmake_list_are_what_the_generator_writes():
     stale = mirrorgen.stale_files(mirrorgen.render())
     assert not stale, f"run `make msgs` (python -m borea_msgs_schema.mirrorgen): stale {stale}"
     assert mirrorgen.main(["--check"]) == 0
@@ -91,15 +91,13 @@ uint8[] blob
 }
 
 
-def test_generator_maps_every_field_kind_byte_identically_to_rosbags(defs, monkeypatch):
+def test_generator_maps_every_field_kind_byte_identically_to_rosbags():
     name, text = next(iter(EXAMPLE.items()))
     ex = mirrorgen.msg_definition(name, text)
-    source = mirrorgen.render_module("borea_example_msgs", {**defs, name: ex})
-    module = types.ModuleType("borea_example_msgs")
-    monkeypatch.setitem(sys.modules, module.__name__, module)
-    exec(compile(source, "<generated>", "exec", dont_inherit=True), module.__dict__)
-    cls = module.Everything
+    entry = json.loads(json.dumps(mirrorgen.definition_json(ex)))  # through JSON, as definitions.json
+    cls = _build.build([entry], known=IDL_TYPES)[name]
     assert cls.__idl_typename__ == "borea_example_msgs::msg::dds_::Everything_"
+    assert cls.__module__ == "borea_msgs_schema.idl.borea_example_msgs"
     assert cls.__doc__.startswith(f"``{name}``: Every kind of field. Second line")
     assert idl_constants(cls) == [("OCTET_MAX", 255), ("C", 65), ("SMALL", -3), ("PI", 3.25),
                                   ("GREETING", "hi there")]
@@ -108,6 +106,7 @@ def test_generator_maps_every_field_kind_byte_identically_to_rosbags(defs, monke
     assert (m.name, m.short_name, m.fixed, m.raw, m.octets) == ("a 'quoted' default", "abc", [1.0, 2.0, 3.5],
                                                                  bytes(4), bytes(2))
     assert len(m.pair) == 2 and m.vectors == [] and m.blob == b""
+    assert cls().fixed is not m.fixed and cls().pair[0] is not m.pair[0]  # fresh defaults per instance
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register({name: (ex.consts, ex.fields)})
     assert idl_fielddefs(cls) == store_fielddefs(store, name)
@@ -118,6 +117,20 @@ def test_generator_maps_every_field_kind_byte_identically_to_rosbags(defs, monke
             assert store.serialize_cdr(to_rosbags(value, store), name) == ours
             assert to_plain(store.deserialize_cdr(ours, name)) == to_plain(value)
             assert to_plain(deserialize(ours, cls)) == to_plain(value)
+
+
+def test_package_modules_are_importable_and_picklable():
+    import pickle
+
+    from borea_msgs_schema.idl import sensor_msgs, tf2_msgs
+
+    assert sensor_msgs.Imu is IDL_TYPES["sensor_msgs/msg/Imu"] and "Imu" in sensor_msgs.__all__
+    assert sys.modules["borea_msgs_schema.idl.tf2_msgs"] is tf2_msgs
+    msg = random_message(IDL_TYPES["nav_msgs/msg/Odometry"], np.random.default_rng(1))
+    assert pickle.loads(pickle.dumps(msg)) == msg
+    with pytest.raises(ValueError, match="unknown or recursive"):
+        _build.build([{"name": "a/msg/B", "doc": "", "constants": [],
+                       "fields": [["x", ["name", "a/msg/Missing"], None]]}])
 
 
 def test_generator_errors_are_one_line(monkeypatch, capsys):

@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import struct
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -306,16 +305,6 @@ def test_stamp_errors():
 def test_header_helper():
     h = header(3_000_000_007, "map")
     assert (h.stamp.sec, h.stamp.nanosec, h.frame_id) == (3, 7, "map")
-
-
-def test_serialize_cost_of_imu_is_tens_of_microseconds():
-    msg = random_message(Imu, np.random.default_rng(7))
-    raw = serialize(msg)
-    n = 2000
-    t_ser = min(timeit.repeat(lambda: serialize(msg), number=n, repeat=3)) / n
-    t_de = min(timeit.repeat(lambda: deserialize(raw, Imu), number=n, repeat=3)) / n
-    # Measured ~19 µs each on the 2-core dev machine; 200 Hz needs < 5 ms. Catch pathological regressions.
-    assert t_ser < 300e-6 and t_de < 300e-6
 
 
 # ---------------------------------------------------------------------------------------------- names

@@ -1,35 +1,42 @@
-"""DDS mirrors of the ROS 2 Jazzy messages Borea uses, one module per ROS package.
+"""DDS mirrors of the ROS 2 Jazzy messages Borea uses and of ``borea_msgs``, one module per ROS package.
 
-Every class is a cyclonedds ``IdlStruct`` whose ``typename`` is the ROS-mangled DDS type name
-(``pkg::msg::dds_::Name_``) and whose fields follow the Jazzy ``.msg`` definition in order and type.
-The modules are generated (``python -m borea_msgs_schema.mirrorgen``) from the ``borea_msgs`` ``.msg``
-files and rosbags' Jazzy type store; only this file and ``_defaults.py`` are written by hand.
+Every class is a cyclonedds ``IdlStruct`` dataclass whose ``typename`` is the ROS-mangled DDS type name
+(``pkg::msg::dds_::Name_``) and whose fields follow the ``.msg`` definition in order and type. None is
+written by hand: :mod:`borea_msgs_schema.mirrorgen` writes ``definitions.json`` from the ``borea_msgs``
+``.msg`` files and rosbags' Jazzy type store, and ``_build.py`` makes the classes from it at import.
+The package modules (``borea_msgs_schema.idl.sensor_msgs``, ...) are created here, so
+``from borea_msgs_schema.idl.sensor_msgs import Imu`` works as for any module.
 :data:`IDL_TYPES` maps the ROS type name (``"sensor_msgs/msg/Imu"``) to the class.
 """
 
 from __future__ import annotations
 
+import sys
 from types import ModuleType
 
 from cyclonedds.idl import IdlStruct
 
-from borea_msgs_schema.idl._modules import MODULES
+from borea_msgs_schema.idl import _build
 from borea_msgs_schema.naming import ros_type_name
 
 __all__ = ["IDL_TYPES", "MODULES", "idl_type_for", "ros_type_of"]
 
-
-def _collect(modules: tuple[ModuleType, ...]) -> dict[str, type]:
-    found: dict[str, type] = {}
-    for module in modules:
-        for name in module.__all__:
-            cls = getattr(module, name)
-            if isinstance(cls, type) and issubclass(cls, IdlStruct):
-                found[ros_type_name(cls.__idl_typename__)] = cls
-    return found
+IDL_TYPES: dict[str, type] = dict(sorted(_build.all_types().items()))
 
 
-IDL_TYPES: dict[str, type] = _collect(MODULES)
+def _package_module(package: str) -> ModuleType:
+    module = ModuleType(f"{__name__}.{package}", f"DDS mirrors of ``{package}`` (see borea_msgs_schema.idl).")
+    classes = _build.package(package)
+    module.__dict__.update(classes)
+    module.__all__ = sorted(classes)
+    sys.modules[module.__name__] = module
+    return module
+
+
+#: one module per ROS package (``borea_msgs_schema.idl.<package>``), also attributes of this package
+MODULES: tuple[ModuleType, ...] = tuple(
+    _package_module(p) for p in sorted({name.split("/", 1)[0] for name in IDL_TYPES}))
+globals().update({m.__name__.rsplit(".", 1)[1]: m for m in MODULES})
 
 
 def ros_type_of(idl_type: type) -> str:
