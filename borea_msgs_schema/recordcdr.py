@@ -105,8 +105,8 @@ class RecordCodec:
             attr, span = mapped[name], self.flat.span(name)
             kind = _kind(hints[attr])
             if m.kind == "array" and m.element.kind == "primitive":
-                if kind == "ndarray":
-                    enc.append(f"*r.{attr}.tolist()")
+                if kind == "ndarray":  # tolist() is the fast path; tuples/lists are taken as they are
+                    enc.append(f"*(r.{attr}.tolist() if r.{attr}.__class__ is _ndarray else r.{attr})")
                     if blocks and blocks[-1][1] == span.start:
                         blocks[-1] = (blocks[-1][0], span.stop, [*blocks[-1][2], attr])
                     else:
@@ -136,8 +136,8 @@ class RecordCodec:
             "def encode(r):", f"    return _pack([{', '.join(enc)}])", "",
             "def decode(data):", "    v = _unpack(data)", *pre, f"    return _record({args})", ""])
         env: dict[str, Any] = {"_divmod": divmod, "_NS": _NS, "_frame": frame_id, "_array": np.array,
-                               "_f64": np.float64, "_record": record_type, "_pack": self.flat.encode,
-                               "_unpack": self.flat.decode}
+                               "_f64": np.float64, "_ndarray": np.ndarray, "_record": record_type,
+                               "_pack": self.flat.encode, "_unpack": self.flat.decode}
         exec(compile(self.source, f"<RecordCodec {where}>", "exec", dont_inherit=True), env)  # our own source
         #: record → XCDR1 bytes (``cdr.serialize`` of the equivalent mirror, byte for byte)
         self.encode: Callable[[Any], bytes] = env["encode"]

@@ -294,6 +294,11 @@ def _stamp(v: list) -> int:
     return v[0] * _NS + v[1]
 
 
+def _seq(x):
+    """A vector's values for the leaf list: ``tolist()`` of an array (fast), else the sequence itself."""
+    return x.tolist() if x.__class__ is np.ndarray else x
+
+
 def truth_batch_to_cdr(truths) -> bytes:
     """``cdr.serialize(truth_batch_to_msg(truths))``, fast (ValueError if empty)."""
     return _TRUTH_BATCH.encode([*divmod(_batch_stamp(truths), _NS), FRAME_LOCAL],
@@ -353,8 +358,8 @@ def imu_to_cdr(s: ImuSample, accel_cov: np.ndarray | None = None,
     """``cdr.serialize(imu_to_msg(s, accel_cov, gyro_cov))``, fast."""
     v = _IMU_T.copy()
     v[_HEADER_STAMP] = divmod(s.stamp_ns, _NS)
-    v[_IMU_GYRO] = s.gyro_B.tolist()  # signals vectors are float64 arrays
-    v[_IMU_ACC] = s.accel_B.tolist()
+    v[_IMU_GYRO] = _seq(s.gyro_B)
+    v[_IMU_ACC] = _seq(s.accel_B)
     if gyro_cov is not None:
         v[_IMU_GYRO_COV] = np.asarray(gyro_cov, dtype=np.float64).ravel().tolist()
     if accel_cov is not None:
@@ -421,7 +426,7 @@ def mag_to_cdr(s: MagSample) -> bytes:
     """``cdr.serialize(mag_to_msg(s))``, fast."""
     v = _MAG_T.copy()
     v[_HEADER_STAMP] = divmod(s.stamp_ns, _NS)
-    v[_MAG_FIELD] = s.field_B.tolist()
+    v[_MAG_FIELD] = _seq(s.field_B)
     return _MAG.encode(v)
 
 

@@ -226,3 +226,14 @@ def test_flat_seq_codec_rejects_a_type_without_trailing_sequence():
 
     with pytest.raises(ValueError, match="not a sequence"):
         FlatSeqCodec(PlantTruth)
+
+
+def test_fast_paths_take_tuples_where_signals_hold_arrays():
+    """Callers may build a signal with tuples (e.g. a zero command): same bytes as with arrays."""
+    arr = convert.rotor_to_cdr(RotorCommand(5, np.array([1.0, 2.0, 3.0, 4.0]), np.full(4, 0.25), True))
+    assert convert.rotor_to_cdr(RotorCommand(5, (1.0, 2.0, 3.0, 4.0), (0.25,) * 4, True)) == arr
+    assert convert.rotor_to_cdr(RotorCommand(5, [1, 2, 3, 4], [0.25] * 4, True)) == arr
+    imu = convert.imu_to_cdr(ImuSample(5, np.array([0.5, 0.0, 9.75]), np.array([0.125, 0.0, 0.0])))
+    assert convert.imu_to_cdr(ImuSample(5, (0.5, 0.0, 9.75), (0.125, 0.0, 0.0))) == imu
+    assert convert.mag_to_cdr(MagSample(5, (1e-5, 0.0, 4e-5))) == convert.mag_to_cdr(
+        MagSample(5, np.array([1e-5, 0.0, 4e-5])))
