@@ -25,3 +25,10 @@ uint8 phase_vertical
 
 # Time since the start of the current manoeuvre, s.
 float64 manoeuvre_time_s
+
+# Wind-envelope monitor (docs/gnc.md §8): inside the envelope; the tilt limit binds; beyond it (guidance
+# descends where it is and lands, drifting with the wind).
+uint8 ENVELOPE_OK=0
+uint8 ENVELOPE_TILT_LIMITED=1
+uint8 ENVELOPE_EXCEEDED=2
+uint8 envelope
