@@ -21,7 +21,7 @@ from borea_ros.mavlink.emulator import VehicleEmulator
 from borea_ros.mavlink.link import MavLink
 from borea_ros.nodes.mavlink_bridge import MavlinkBridgeNode
 from borea_ros.params import load_node_params
-from tests.test_mavlink_emulator import V_MAX, FakePlant, FakeSensors
+from tests.test_mavlink_emulator import FakePlant, FakeSensors, make_board
 
 N_STARTS = 50
 PARALLEL = 5
@@ -81,7 +81,7 @@ class Board:
     def __init__(self, url: str) -> None:
         cfg = load_mavlink_config()
         self.link = MavLink.for_vehicle(url, cfg).open()
-        self.emu = VehicleEmulator(self.link, FakePlant(), FakeSensors(), cfg, V_MAX)
+        self.emu = VehicleEmulator(self.link, FakePlant(), FakeSensors(), cfg, make_board())
         self.stop = threading.Event()
         self.thread = threading.Thread(target=lambda: self.emu.run(realtime=True, stop=self.stop),
                                        daemon=True)
