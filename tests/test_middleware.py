@@ -9,6 +9,7 @@ same host cannot cross-talk.
 from __future__ import annotations
 
 import io
+import logging
 import os
 import signal
 import subprocess
@@ -101,7 +102,7 @@ def test_make_backend_rejects_bad_input(monkeypatch):
         make_backend("x", domain_id=3, middleware="mqtt")
 
 
-def test_domain_and_middleware_resolution(monkeypatch):
+def test_domain_and_middleware_resolution(monkeypatch, caplog):
     monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
     assert resolve_domain_id() == 0
     monkeypatch.setenv("ROS_DOMAIN_ID", " 42 ")
@@ -109,14 +110,19 @@ def test_domain_and_middleware_resolution(monkeypatch):
     assert resolve_domain_id(7) == 7  # the argument (--domain-id) overrides the environment
     with pytest.raises(ValueError):
         resolve_domain_id(True)
-    monkeypatch.setattr(base, "rclpy_available", lambda: False)
+    # a sourced ROS 2 without borea_msgs: auto falls back to the embedded backend and says why
+    monkeypatch.setattr(base, "rclpy_status", lambda: (False, "rclpy importable but borea_msgs not"))
     monkeypatch.delenv("BOREA_MIDDLEWARE", raising=False)
-    assert resolve_middleware() == "dds"
-    assert resolve_middleware("AUTO") == "dds"
-    with pytest.raises(ValueError, match="rclpy is not importable"):
+    assert resolve_middleware() == "dds"  # default: the embedded backend, whatever is installed
+    with caplog.at_level(logging.INFO, logger="borea.middleware"):
+        assert resolve_middleware("AUTO") == "dds"
+    assert [r.getMessage() for r in caplog.records] == [
+        "middleware dds (embedded Cyclone DDS) (middleware=auto: rclpy importable but borea_msgs not)"]
+    with pytest.raises(ValueError, match="rclpy but rclpy importable but borea_msgs not"):
         resolve_middleware("rclpy")
-    monkeypatch.setattr(base, "rclpy_available", lambda: True)
-    assert resolve_middleware("auto") == "rclpy"
+    monkeypatch.setattr(base, "rclpy_status", lambda: (True, "rclpy and borea_msgs importable"))
+    monkeypatch.setenv("BOREA_MIDDLEWARE", "auto")
+    assert resolve_middleware() == "rclpy"
     assert resolve_middleware("dds") == "dds"
 
 

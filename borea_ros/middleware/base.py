@@ -34,6 +34,7 @@ __all__ = [
     "Timer",
     "make_backend",
     "rclpy_available",
+    "rclpy_status",
     "resolve_domain_id",
     "resolve_middleware",
     "validate_node_name",
@@ -44,6 +45,7 @@ DOMAIN_ENV = "ROS_DOMAIN_ID"
 #: Highest DDS domain id whose RTPS ports (7400 + 250·d + …) stay below 65535 (DDSI-RTPS 2.5 §9.6.1.1).
 MAX_DOMAIN_ID = 232
 _MIDDLEWARES = ("auto", "dds", "rclpy")
+_log = logging.getLogger("borea.middleware")
 _NODE_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 MessageCallback = Callable[[Any], None]
@@ -195,34 +197,65 @@ def resolve_domain_id(domain_id: int | None = None) -> int:
     return domain_id
 
 
-def rclpy_available() -> bool:
-    """True when ``rclpy`` can be imported (a sourced ROS 2 installation)."""
-    import importlib.util
+_rclpy_status: tuple[bool, str] | None = None
 
-    return importlib.util.find_spec("rclpy") is not None
+
+def rclpy_status() -> tuple[bool, str]:
+    """(usable, why): the rclpy backend needs ``rclpy`` *and* the rosidl-built ``borea_msgs`` importable.
+
+    Both are imported (once per process, cached): a found-but-broken rclpy (no RMW library) counts as not
+    importable. A shell with a ROS 2 installation sourced but no ``borea_msgs`` built gives False.
+    """
+    global _rclpy_status
+    if _rclpy_status is None:
+        try:
+            import rclpy  # noqa: F401
+        except Exception as exc:  # ImportError, or OSError of a missing RMW library
+            _rclpy_status = (False, f"rclpy not importable ({type(exc).__name__}: {exc})")
+        else:
+            try:
+                import borea_msgs.msg  # noqa: F401
+            except Exception as exc:
+                _rclpy_status = (False, f"rclpy importable but borea_msgs not ({type(exc).__name__}: "
+                                        f"{exc}; build it with `make ros`)")
+            else:
+                _rclpy_status = (True, "rclpy and borea_msgs importable")
+    return _rclpy_status
+
+
+def rclpy_available() -> bool:
+    """True when the rclpy backend can run here (:func:`rclpy_status`)."""
+    return rclpy_status()[0]
 
 
 def resolve_middleware(middleware: str | None = None) -> str:
-    """``"dds"`` or ``"rclpy"`` from the argument or ``$BOREA_MIDDLEWARE`` (default ``auto``).
+    """``"dds"`` or ``"rclpy"`` from the argument or ``$BOREA_MIDDLEWARE`` (default ``dds``).
 
-    ``auto`` picks rclpy when importable, else Cyclone DDS.
+    ``dds`` is the embedded Cyclone DDS backend (no ROS needed); ``auto`` picks rclpy only when rclpy
+    and ``borea_msgs`` are importable, else dds, and says which and why in one INFO line.
 
     Raises
     ------
     ValueError
-        Unknown middleware name, or ``rclpy`` requested but not importable.
+        Unknown middleware name, or ``rclpy`` requested but not usable (one line naming why).
     """
     source = "middleware"
     if middleware is None:
-        middleware = os.environ.get(MIDDLEWARE_ENV, "").strip() or "auto"
+        middleware = os.environ.get(MIDDLEWARE_ENV, "").strip() or "dds"
         source = MIDDLEWARE_ENV
     choice = middleware.strip().lower()
     if choice not in _MIDDLEWARES:
         raise ValueError(f"{source}={middleware!r} is unknown (choose one of {', '.join(_MIDDLEWARES)})")
     if choice == "auto":
-        return "rclpy" if rclpy_available() else "dds"
-    if choice == "rclpy" and not rclpy_available():
-        raise ValueError(f"{source}=rclpy but rclpy is not importable (source a ROS 2 installation)")
+        ok, why = rclpy_status()
+        choice = "rclpy" if ok else "dds"
+        _log.info("middleware %s (%s=auto: %s)", "rclpy (Fast DDS)" if ok else "dds (embedded Cyclone DDS)",
+                  source, why)
+        return choice
+    if choice == "rclpy":
+        ok, why = rclpy_status()
+        if not ok:
+            raise ValueError(f"{source}=rclpy but {why}")
     return choice
 
 
@@ -236,7 +269,7 @@ def make_backend(node_name: str, domain_id: int | None = None, middleware: str |
     domain_id : int, optional
         DDS domain; overrides ``$ROS_DOMAIN_ID`` (default 0).
     middleware : {"auto", "dds", "rclpy"}, optional
-        Overrides ``$BOREA_MIDDLEWARE`` (default ``auto``: rclpy if importable, else dds).
+        Overrides ``$BOREA_MIDDLEWARE`` (default ``dds``; ``auto``: rclpy if usable, else dds).
 
     Raises
     ------

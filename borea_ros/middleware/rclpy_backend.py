@@ -1,8 +1,8 @@
 """A thin :class:`~borea_ros.middleware.base.Backend` on an rclpy node (used when ROS 2 is sourced).
 
 Nodes keep exchanging the cyclonedds ``IdlStruct`` mirrors of ``borea_msgs_schema``; this adapter
-converts them to and from the rclpy message classes (resolved with
-``rosidl_runtime_py.utilities.get_message(spec.ros_type)``) by a recursive field copy, maps ``QosSpec``
+converts them to and from the rclpy message classes (resolved by :func:`get_message`) by a recursive
+field copy, maps ``QosSpec``
 to an rclpy ``QoSProfile`` and runs everything on one ``SingleThreadedExecutor`` in the spinning
 thread, so the execution model is the same as the DDS backend's.
 
@@ -13,13 +13,16 @@ The DDS-only ``ros_discovery_info`` topic is the RMW's job under rclpy and is re
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import logging
 import math
+import os
 import re
 import time
 import typing
 from collections.abc import Callable
 from functools import cache
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -31,7 +34,8 @@ from borea_ros.middleware.base import Backend, MessageCallback, RawCallback, val
 if TYPE_CHECKING:
     from borea_msgs_schema.topics import QosSpec, TopicSpec
 
-__all__ = ["RclpyBackend", "idl_to_ros", "qos_policy_names", "ros_field_element_type", "ros_to_idl"]
+__all__ = ["FASTDDS_PROFILE", "RclpyBackend", "ensure_fastdds_profile", "get_message", "idl_to_ros",
+           "qos_policy_names", "ros_field_element_type", "ros_to_idl"]
 
 _log = logging.getLogger(__name__)
 #: Longest the spin loop waits in ``executor.spin_once`` before re-checking ``until()``/shutdown (s).
@@ -41,6 +45,22 @@ _BYTE_TYPES = ("octet", "byte")
 _SEQ_RE = re.compile(r"^sequence<(.+?)(?:,\s*\d+)?>$")
 _ARRAY_RE = re.compile(r"^(.+?)\[(\d*)\]$")
 _BOUNDED_RE = re.compile(r"<=\d+$")
+#: The shipped Fast DDS profile (loopback UDP, unicast discovery), used unless the user names one.
+FASTDDS_PROFILE = Path(__file__).with_name("fastdds.xml")
+_PROFILE_ENVS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def ensure_fastdds_profile() -> str:
+    """Point ``$FASTRTPS_DEFAULT_PROFILES_FILE`` at ``fastdds.xml`` unless a profile file is set already.
+
+    Fast DDS reads the variable when the process creates its first participant (``rclpy.init`` +
+    node), so this must run before; child processes inherit it. Returns the file in force.
+    """
+    for var in _PROFILE_ENVS:
+        if os.environ.get(var, "").strip():
+            return os.environ[var]
+    os.environ[_PROFILE_ENVS[0]] = str(FASTDDS_PROFILE)
+    return str(FASTDDS_PROFILE)
 
 
 # --- conversion (pure, testable without ROS 2) -----------------------------------------------------
@@ -153,10 +173,37 @@ def ros_to_idl(ros_msg: Any, idl_type: type) -> Any:
     return idl_type(**kwargs)
 
 
-def qos_policy_names(qos: QosSpec) -> dict[str, Any]:
-    """``QoSProfile`` keyword arguments by rclpy enum member name (history is keep-last ``depth``)."""
-    return {"history": "KEEP_LAST", "depth": qos.depth, "reliability": qos.reliability.upper(),
+def qos_policy_names(qos: QosSpec, reader: bool = False) -> dict[str, Any]:
+    """``QoSProfile`` keyword arguments by rclpy enum member name (history is keep-last ``depth``).
+
+    ``reader=True``: a reliable reader keeps **all** samples (history is not a request-offered policy,
+    so it still matches keep-last writers), as the Cyclone backend's ``reader_qos``: samples wait in the
+    reader history until the executor takes them, and a node descheduled for ``depth`` samples loses
+    none in lockstep.
+    """
+    history = "KEEP_ALL" if reader and qos.reliability == "reliable" else "KEEP_LAST"
+    return {"history": history, "depth": qos.depth, "reliability": qos.reliability.upper(),
             "durability": qos.durability.upper()}
+
+
+@cache
+def get_message(ros_type: str) -> type:
+    """The rclpy message class of ``"pkg/msg/Name"`` (``rosidl_runtime_py.utilities.get_message``, which
+    is not among the PyPI wheels: the generated module ``pkg.msg`` holds the class).
+
+    Raises
+    ------
+    ValueError
+        Malformed name, or the interface package is not importable (one line).
+    """
+    parts = ros_type.split("/")
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f"{ros_type!r} is not a ROS interface name (pkg/msg/Name)")
+    pkg, kind, name = parts
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"message type {ros_type} not importable ({exc})") from None
 
 
 # --- the backend (needs rclpy) ---------------------------------------------------------------------
@@ -204,6 +251,30 @@ class _RclTimer:
         self._handle.cancel()
 
 
+#: ``$BOREA_RCLPY_EXECUTOR``: ``events`` (default where rclpy has it) or ``single``.
+EXECUTOR_ENV = "BOREA_RCLPY_EXECUTOR"
+
+
+def _make_executor(context: Any, single: type) -> Any:
+    """rclpy's C++ ``EventsExecutor`` (Jazzy: ``rclpy.experimental``) where available, else ``single``.
+
+    Both run callbacks one at a time in the spinning thread. Measured here (loopback, two processes,
+    raw ``publish_cdr`` echo): round trip 1.45 ms with the Python ``SingleThreadedExecutor``, whose
+    every ``spin_once`` rebuilds a wait set in Python; see docs/middleware.md for the events figure.
+    """
+    choice = os.environ.get(EXECUTOR_ENV, "events").strip().lower()
+    if choice not in ("events", "single"):
+        raise ValueError(f"{EXECUTOR_ENV}={choice!r} is unknown (events | single)")
+    if choice == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            _log.debug("rclpy has no EventsExecutor; using SingleThreadedExecutor")
+        else:
+            return EventsExecutor(context=context)
+    return single(context=context)
+
+
 class RclpyBackend(Backend):
     """The rclpy implementation (own rclpy Context, one node, one single-threaded executor).
 
@@ -214,11 +285,11 @@ class RclpyBackend(Backend):
     """
 
     def __init__(self, node_name: str, domain_id: int = 0) -> None:
+        ensure_fastdds_profile()
         try:
             import rclpy
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
-            from rosidl_runtime_py.utilities import get_message
         except ImportError as exc:
             raise ValueError(f"rclpy backend unavailable: {exc}") from None
         self._rclpy = rclpy
@@ -230,22 +301,23 @@ class RclpyBackend(Backend):
         try:  # borea_ros.node.main owns SIGINT/SIGTERM (→ shutdown()); rclpy must not install its own
             from rclpy.signals import SignalHandlerOptions
 
-            rclpy.init(context=self._context, domain_id=domain_id,
+            # args=[]: the process's command line is ours (borea_ros.node.parse_args), not rcl's
+            rclpy.init(args=[], context=self._context, domain_id=domain_id,
                        signal_handler_options=SignalHandlerOptions.NO)
         except ImportError:  # pragma: no cover - rclpy older than Humble
-            rclpy.init(context=self._context, domain_id=domain_id)
+            rclpy.init(args=[], context=self._context, domain_id=domain_id)
         self._node = rclpy.create_node(node_name, context=self._context)
-        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor = _make_executor(self._context, SingleThreadedExecutor)
         self._executor.add_node(self._node)
         self._shutdown_requested = False
         self._released = False
         self._spinning = False
         self._ran = False
 
-    def _qos(self, spec: TopicSpec) -> Any:
+    def _qos(self, spec: TopicSpec, reader: bool = False) -> Any:
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-        names = qos_policy_names(spec.qos)
+        names = qos_policy_names(spec.qos, reader)
         return QoSProfile(history=HistoryPolicy[names["history"]], depth=names["depth"],
                           reliability=ReliabilityPolicy[names["reliability"]],
                           durability=DurabilityPolicy[names["durability"]])
@@ -270,14 +342,15 @@ class RclpyBackend(Backend):
     def create_subscription(self, spec: TopicSpec, callback: MessageCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
         sub = self._node.create_subscription(
-            ros_cls, spec.name, self._wrap(lambda m: callback(ros_to_idl(m, spec.idl_type))), self._qos(spec))
+            ros_cls, spec.name, self._wrap(lambda m: callback(ros_to_idl(m, spec.idl_type))),
+            self._qos(spec, reader=True))
         return _Entity(spec, sub, self._node, None)
 
     def create_raw_subscription(self, spec: TopicSpec, callback: RawCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
         sub = self._node.create_subscription(
-            ros_cls, spec.name, self._wrap(lambda b: callback(bytes(b), time.time_ns())), self._qos(spec),
-            raw=True)
+            ros_cls, spec.name, self._wrap(lambda b: callback(bytes(b), time.time_ns())),
+            self._qos(spec, reader=True), raw=True)
         return _Entity(spec, sub, self._node, None)
 
     def create_timer(self, period_s: float, callback: Callable[[], None]) -> _RclTimer:
