@@ -125,6 +125,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    # BOREA_MIDDLEWARE=auto says which middleware it picked and why (one INFO line)
+    logging.getLogger("borea.middleware").setLevel(logging.DEBUG if args.verbose else logging.INFO)
     from borea_sim.config import ConfigError
 
     try:

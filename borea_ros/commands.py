@@ -28,7 +28,7 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
 
     opts = RunOptions(out_dir=args.out, scenario=args.scenario, duration_s=args.duration, seed=args.seed,
                       realtime=args.realtime, ideal_sensors=args.ideal_sensors, domain_id=args.domain_id,
-                      config_dir=args.config, show=not args.quiet)
+                      config_dir=args.config, show=not args.quiet, middleware=args.middleware)
     code, run = run_graph(opts)
     s = getattr(run, "summary", None)
     if s is not None and not args.quiet:
@@ -161,6 +161,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--ideal-sensors", action="store_true", help="noise-free, bias-free sensors")
     s.add_argument("--config", help="config directory (default: the repository's config/)")
     s.add_argument("-q", "--quiet", action="store_true", help="no live node status")
+    s.add_argument("--middleware", metavar="SPEC",
+                   help="dds | rclpy | auto for every node, or per node: navigation=rclpy,control=rclpy "
+                        "(others: $BOREA_MIDDLEWARE, else dds; the runner's recorder is 'recorder')")
     domain(s)
     s.set_defaults(func=cmd_run_sim)
     # `borea run hw` (MAVLink bridge to the vehicle) is added here by the bridge part.

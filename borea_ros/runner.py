@@ -30,7 +30,7 @@ from borea_msgs_schema.cdr import header
 from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from borea_msgs_schema.topics import TOPICS, TopicSpec
 from borea_ros import convert
-from borea_ros.middleware.base import make_backend, resolve_domain_id
+from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_map, resolve_domain_id
 from borea_ros.params import NODE_NAMES, PlantSimParams, load_node_params, params_file
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
@@ -70,6 +70,9 @@ class RunOptions:
     record_bag: bool = True
     figures: bool = True
     extra_params: dict[str, list[str]] = field(default_factory=dict)
+    #: ``--middleware``: ``dds``/``rclpy``/``auto`` for all, or per node (``navigation=rclpy,...``; the
+    #: runner's recorder is ``recorder``); None: ``$BOREA_MIDDLEWARE``, else dds.
+    middleware: str | None = None
 
 
 def _pdeathsig() -> None:  # runs in the child between fork and exec
@@ -194,6 +197,7 @@ class GraphRun:
         self.duration = opts.duration_s if opts.duration_s is not None else (sc.duration_s if sc else 0.0)
         self.seed = opts.seed if opts.seed is not None else (sc.seed if sc else 1)
         self.domain = resolve_domain_id(opts.domain_id)
+        self.middleware = middleware_map(opts.middleware, (*self.node_names, RECORDER))
         self.dt_ns = self.cfg.gnc.timing.control_dt_ns
         dt_s = self.cfg.gnc.timing.control_dt_s
         self.n_steps = int(round(self.duration / dt_s)) if self.duration > 0 else None
@@ -304,11 +308,17 @@ class GraphRun:
 
     def _start_nodes(self) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        if "rclpy" in self.middleware.values():  # every rclpy node on the same Fast DDS profile
+            from borea_ros.middleware.rclpy_backend import ensure_fastdds_profile
+
+            ensure_fastdds_profile()
+            env = dict(os.environ, PYTHONUNBUFFERED="1")
         layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
         for name in self.node_names:
             cmd = node_command(name, self.domain, self._overrides(name))
             setup = _pdeathsig if self.opts.realtime else _lockstep_child(layout.get(name))
-            self.procs[name] = subprocess.Popen(cmd, env=env, preexec_fn=setup, stdin=subprocess.DEVNULL)
+            self.procs[name] = subprocess.Popen(cmd, env={**env, MIDDLEWARE_ENV: self.middleware[name]},
+                                                preexec_fn=setup, stdin=subprocess.DEVNULL)
 
     def _check_recorder(self, subs) -> None:
         if not self.recorder_ready and all(s.matched_count >= 1 for s in subs):
@@ -357,7 +367,7 @@ class GraphRun:
         if o.out_dir is not None:
             Path(o.out_dir).mkdir(parents=True, exist_ok=True)
         specs = list(TOPICS.values())
-        backend = self.backend = make_backend("borea_runner", self.domain)
+        backend = self.backend = make_backend("borea_runner", self.domain, self.middleware[RECORDER])
         self.status_pub = backend.create_publisher(TOPICS["/borea/status"])
         if not o.realtime and "plant_sim" in self.node_names:
             self.progress_pub = backend.create_publisher(TOPICS["/borea/recorder/progress"])

@@ -33,6 +33,7 @@ __all__ = [
     "Subscription",
     "Timer",
     "make_backend",
+    "middleware_map",
     "rclpy_available",
     "rclpy_status",
     "resolve_domain_id",
@@ -257,6 +258,45 @@ def resolve_middleware(middleware: str | None = None) -> str:
         if not ok:
             raise ValueError(f"{source}=rclpy but {why}")
     return choice
+
+
+def middleware_map(spec: str | None, names: tuple[str, ...] | list[str]) -> dict[str, str]:
+    """The middleware of each of ``names`` from ``--middleware SPEC`` (``dds``/``rclpy`` per node).
+
+    ``SPEC`` is comma-separated: ``name=middleware`` sets one node, a bare ``middleware`` the default of
+    the others (else ``$BOREA_MIDDLEWARE``, else ``dds``). ``"navigation=rclpy,control=rclpy"``: those
+    two on rclpy, the rest embedded; ``"rclpy"``: all on rclpy. Each distinct value is resolved once
+    (so ``auto`` logs its one INFO line once).
+
+    Raises
+    ------
+    ValueError
+        Malformed item, unknown node or middleware, or rclpy requested but not usable (one line).
+    """
+    default: str | None = None
+    per_node: dict[str, str] = {}
+    for item in (spec or "").split(","):
+        item = item.strip()
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
+        if not sep:
+            if default is not None:
+                raise ValueError(f"--middleware {spec!r}: two defaults ({default!r}, {item!r})")
+            default = item
+            continue
+        name, value = name.strip(), value.strip()
+        if name not in names:
+            raise ValueError(f"--middleware {spec!r}: unknown node {name!r} (nodes: {', '.join(names)})")
+        per_node[name] = value
+    resolved: dict[str | None, str] = {}
+
+    def resolve(value: str | None) -> str:
+        if value not in resolved:
+            resolved[value] = resolve_middleware(value)
+        return resolved[value]
+
+    return {n: resolve(per_node.get(n, default)) for n in names}
 
 
 def make_backend(node_name: str, domain_id: int | None = None, middleware: str | None = None) -> Backend:
