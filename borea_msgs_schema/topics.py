@@ -33,6 +33,9 @@ __all__ = [
     "QOS_CLOCK",
     "QOS_COMMAND",
     "QOS_DISCOVERY",
+    "QOS_LATCHED",
+    "QOS_ROSOUT",
+    "QOS_SENSOR",
     "QOS_STREAM",
     "TOPICS",
     "QosSpec",
@@ -91,6 +94,14 @@ QOS_STREAM = QosSpec("reliable", "volatile", _DEPTH_STREAM)
 QOS_CLOCK = QosSpec("reliable", "volatile", _DEPTH_CLOCK)
 QOS_COMMAND = QosSpec("reliable", "volatile", _DEPTH_COMMAND)
 QOS_DISCOVERY = QosSpec("reliable", "transient_local", _DEPTH_DISCOVERY)
+#: rclpy's SensorDataQoS (best effort, depth 5): what real sensor drivers publish with. A reliable reader
+#: never matches such a writer, so sensor readers take this QoS outside lockstep (``sensor_reader_qos``).
+QOS_SENSOR = QosSpec("best_effort", "volatile", 5)
+#: Latched: tf2's ``/tf_static`` and ``/robot_description`` (reliable, transient local, depth 1, as
+#: tf2_ros.StaticTransformBroadcaster and robot_state_publisher).
+QOS_LATCHED = QosSpec("reliable", "transient_local", 1)
+#: ``/rosout`` as rcl creates it (reliable, transient local, depth 1000; rcl's 10 s lifespan is not set).
+QOS_ROSOUT = QosSpec("reliable", "transient_local", 1000)
 
 
 @dataclass(frozen=True)
@@ -217,6 +228,20 @@ _TABLE: tuple[TopicSpec, ...] = (
     _spec("/borea/truth/batch", "borea_msgs/msg/PlantTruthBatch", QOS_STREAM, _RATE_CONTROL_HZ, "plant_sim",
           "Internal (lockstep graph): the PlantTruth of every plant step of one control tick, for the "
           "sensor models."),
+    _spec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QOS_STREAM, _RATE_STATUS_HZ, "all",
+          "Standard diagnostics (global, not namespaced): each node's /borea/status, named "
+          "'<namespace>/<node>', hardware_id set, stamped with the node time (sim time with use_sim_time)."),
+    _spec("/rosout", "rcl_interfaces/msg/Log", QOS_ROSOUT, None, "all",
+          "Log records of every node (global): rcl's own under rclpy, the embedded backend's otherwise."),
+    _spec("/tf", "tf2_msgs/msg/TFMessage", QOS_STREAM, _RATE_CONTROL_HZ, "navigation|plant_sim",
+          "map -> base_link (navigation estimate) and, in simulation, map -> base_link_truth (plant)."),
+    _spec("/tf_static", "tf2_msgs/msg/TFMessage", QOS_LATCHED, None, "navigation",
+          "base_link -> imu_link, gps_link, mag_link, range_link, rotor_1..4 (latched, borea_ros/tf.py)."),
+    _spec("/robot_description", "std_msgs/msg/String", QOS_LATCHED, None, "navigation",
+          "The vehicle's URDF from config/vehicle.yaml (latched, borea_ros/urdf.py)."),
+    _spec("/borea/guidance/path", "nav_msgs/msg/Path", QOS_LATCHED, None, "guidance",
+          "Reference path in 'map': the reference poses flown so far (every 0.5 s) and the target; "
+          "latched, republished every second of sim time."),
     _spec("/borea/recorder/progress", "rosgraph_msgs/msg/Clock", QOS_CLOCK, None, "recorder",
           "Internal (lockstep graph): sim time up to which the runner's recorder has every stream; "
           "plant_sim stays at most recorder_max_lag_ticks ahead of it (no message lost to a slow recorder)."),

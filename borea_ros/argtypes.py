@@ -7,8 +7,8 @@ import math
 
 from borea_ros.middleware.base import MAX_DOMAIN_ID
 
-__all__ = ["domain_id", "finite_float", "non_negative_float", "non_negative_int", "positive_float",
-           "probability"]
+__all__ = ["domain_id", "finite_float", "namespace", "non_negative_float", "non_negative_int",
+           "positive_float", "probability"]
 
 
 def finite_float(text: str) -> float:
@@ -57,3 +57,13 @@ def domain_id(text: str) -> int:
     if v > MAX_DOMAIN_ID:
         raise argparse.ArgumentTypeError(f"ROS domain id must be 0..{MAX_DOMAIN_ID}, got {text!r}")
     return v
+
+
+def namespace(text: str) -> str:
+    """A ROS namespace (``uav1`` or ``/uav1``), normalised (``names.normalize_namespace``)."""
+    from borea_ros.middleware.names import normalize_namespace
+
+    try:
+        return normalize_namespace(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

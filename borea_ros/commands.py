@@ -12,7 +12,7 @@ import sys
 import time
 from collections.abc import Callable
 
-from borea_ros.argtypes import domain_id, non_negative_int, positive_float
+from borea_ros.argtypes import domain_id, namespace, non_negative_int, positive_float
 
 __all__ = ["ACK_TIMEOUT_S", "add_subcommands", "cmd_arm", "cmd_run_hw", "cmd_run_sim", "cmd_setpoint",
            "send_setpoint"]
@@ -28,7 +28,8 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
 
     opts = RunOptions(out_dir=args.out, scenario=args.scenario, duration_s=args.duration, seed=args.seed,
                       realtime=args.realtime, ideal_sensors=args.ideal_sensors, domain_id=args.domain_id,
-                      config_dir=args.config, show=not args.quiet, middleware=args.middleware)
+                      config_dir=args.config, show=not args.quiet, middleware=args.middleware,
+                      namespace=args.namespace)
     code, run = run_graph(opts)
     s = getattr(run, "summary", None)
     if s is not None and not args.quiet:
@@ -39,7 +40,8 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
 
 
 def send_setpoint(target: tuple[float, float, float], domain_id: int | None = None,
-                  timeout_s: float = ACK_TIMEOUT_S, config_dir: str | None = None) -> tuple[int, str]:
+                  timeout_s: float = ACK_TIMEOUT_S, config_dir: str | None = None,
+                  namespace: str | None = None) -> tuple[int, str]:
     """Validate, publish one PointStamped on ``/borea/setpoint`` and wait for guidance's acknowledgement.
 
     Returns
@@ -62,7 +64,7 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
 
     gnc = load_gnc(None if config_dir is None else Path(config_dir) / "gnc.yaml")
     target = validate_setpoint(target, gnc.guidance)
-    backend = make_backend("borea_setpoint", domain_id)
+    backend = make_backend("borea_setpoint", domain_id, namespace=namespace)
     ack: dict[str, str] = {}
     stamp = time.time_ns()
 
@@ -96,7 +98,8 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
 
 
 def cmd_setpoint(args: argparse.Namespace) -> int:
-    code, message = send_setpoint((args.x, args.y, args.z), args.domain_id, config_dir=args.config)
+    code, message = send_setpoint((args.x, args.y, args.z), args.domain_id, config_dir=args.config,
+                                  namespace=args.namespace)
     print(message if code == 0 else f"borea: error: {message}", file=sys.stdout if code == 0 else sys.stderr)
     return code
 
@@ -110,7 +113,8 @@ def cmd_topics(args: argparse.Namespace) -> int:
 def cmd_echo(args: argparse.Namespace) -> int:
     from borea_ros.middleware.topic_tools import echo
 
-    return echo(args.topic, count=args.count, domain_id=args.domain_id, timeout_s=args.timeout)
+    return echo(args.topic, count=args.count, domain_id=args.domain_id, timeout_s=args.timeout,
+                namespace=args.namespace)
 
 
 def cmd_run_hw(args: argparse.Namespace) -> int:
@@ -129,7 +133,7 @@ def cmd_run_hw(args: argparse.Namespace) -> int:
 def cmd_arm(args: argparse.Namespace) -> int:
     from borea_ros.hw_runner import send_arm
 
-    code, message = send_arm(args.arm, args.domain_id, args.timeout)
+    code, message = send_arm(args.arm, args.domain_id, args.timeout, namespace=args.namespace)
     print(message if code == 0 else f"borea: error: {message}", file=sys.stdout if code == 0 else sys.stderr)
     return code
 
@@ -144,9 +148,12 @@ def _not_available(what: str) -> Callable[[argparse.Namespace], int]:
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     """Register the graph and tool commands on ``borea``'s subparsers (types from ``borea_ros.cli``)."""
 
-    def domain(p: argparse.ArgumentParser) -> None:
+    def domain(p: argparse.ArgumentParser, ns: bool = True) -> None:
         p.add_argument("--domain-id", type=domain_id, default=None,
                        help="ROS domain id (default: $ROS_DOMAIN_ID, else 0)")
+        if ns:
+            p.add_argument("--namespace", type=namespace, default=None,
+                           help="ROS namespace of the vehicle (uav1): two vehicles share one domain")
 
     run = sub.add_parser("run", help="run the ROS 2 node graph (sim) or the vehicle link (hw)")
     run_sub = run.add_subparsers(dest="target", required=True, metavar="TARGET")
@@ -175,7 +182,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     hw.add_argument("--duration", type=positive_float, help="stop after S seconds (default: until Ctrl-C)")
     hw.add_argument("--config", help="config directory (default: the repository's config/)")
     hw.add_argument("-q", "--quiet", action="store_true", help="no live node status")
-    domain(hw)
+    domain(hw, ns=False)
     hw.set_defaults(func=cmd_run_hw)
 
     sp = sub.add_parser("setpoint", help="send one target position (ENU, m) to the guidance node")
@@ -188,7 +195,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
     t = sub.add_parser("topics", help="list the live topics and their types")
     t.add_argument("-a", "--all", action="store_true", help="include hidden/DDS-only topics")
-    domain(t)
+    domain(t, ns=False)
     t.set_defaults(func=cmd_topics)
 
     e = sub.add_parser("echo", help="print the messages of a topic")

@@ -113,7 +113,8 @@ def run_hw(hw: HwOptions) -> tuple[int, HwRun]:
     return run.run(), run
 
 
-def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIMEOUT_S) -> tuple[int, str]:
+def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIMEOUT_S,
+             namespace: str | None = None) -> tuple[int, str]:
     """Ask the board to arm/disarm and wait for its answer on /borea/status.
 
     Returns
@@ -139,7 +140,7 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
             if st.name in BOARD_NODES and values.get("arm_request_id") == str(request_id):
                 answer.update(values, board=st.name, message=st.message)
 
-    backend = make_backend("borea_arm", domain_id)
+    backend = make_backend("borea_arm", domain_id, namespace=namespace)
     try:
         backend.create_subscription(topic("/borea/status"), on_status)
         pub = backend.create_publisher(topic("/borea/cmd/arm"))

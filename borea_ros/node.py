@@ -71,6 +71,9 @@ class BoreaNode:
     params_type: type | None = None
     #: DiagnosticStatus.hardware_id of this node's status.
     hardware_id = ""
+    #: Parameters that may change while the node runs (all others are declared read-only): the status
+    #: period only; everything else shapes the node's endpoints, models or the lockstep protocol.
+    live_parameters: tuple[str, ...] = ("status_period_s",)
 
     def __init__(self, name: str, backend: Backend, params: Any = None) -> None:
         self.name = validate_node_name(name)
@@ -85,14 +88,44 @@ class BoreaNode:
         self._batched: list[Any] = []
         self._status_pub: Any = None
         self._ready_timer: Any = None
+        self._diag_pub: Any = None
+        self._status_timer: Any = None
         period = getattr(params, "status_period_s", None)
         if period:
             self._status_timer = backend.create_timer(period, self.publish_status)
+        if typed:
+            self._declare_parameters(params)
         poll = getattr(params, "ready_poll_s", None)
         if poll:
             self._ready_timer = backend.create_timer(poll, self._check_ready)
         else:
             self.ready = True
+
+    # --- parameters ---------------------------------------------------------------------------------
+    def _declare_parameters(self, params: Any) -> None:
+        from borea_ros.middleware.base import ParameterInfo
+        from borea_ros.params import parameter_descriptions
+
+        docs = parameter_descriptions(type(params))
+        infos = []
+        for f in dataclasses.fields(params):
+            live = f.name in self.live_parameters
+            value = getattr(params, f.name)
+            infos.append(ParameterInfo(f.name, value, docs.get(f.name, ""), read_only=not live))
+        self.backend.declare_parameters(infos, self.on_parameter)
+
+    def on_parameter(self, name: str, value: Any) -> str | None:
+        """A live parameter changed (see :attr:`live_parameters`): apply it, or return why not."""
+        if name == "status_period_s":
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0.0 < value <= 3600.0:
+                return f"must be a number of seconds in (0, 3600], got {value!r}"
+            if self._status_timer is not None:
+                self._status_timer.cancel()
+            self._status_timer = self.backend.create_timer(float(value), self.publish_status)
+            self.params = dataclasses.replace(self.params, status_period_s=float(value))
+            self.log.info("status period now %g s", float(value))
+            return None
+        return "read-only while the node runs"
 
     # --- endpoints with a readiness count ----------------------------------------------------------
     def pub(self, name: str, need: int = 0, batch: bool = False) -> Any:
@@ -153,7 +186,13 @@ class BoreaNode:
 
     def publish_status(self, level: int | str | None = None, message: str | None = None,
                        values: Mapping[str, Any] | None = None, hardware_id: str | None = None) -> None:
-        """Publish one DiagnosticStatus named after the node on ``/borea/status``.
+        """Publish one DiagnosticStatus named after the node on ``/borea/status`` and ``/diagnostics``.
+
+        ``/borea/status`` is the graph's own (the runner, the CLI tools and plant_sim's start barrier
+        read it: status name = node name). ``/diagnostics`` is the standard topic that diagnostic
+        monitors (rqt_robot_monitor, diagnostic_aggregator, Foxglove) read: the same status, named
+        ``<namespace>/<node>`` without the leading slash, hardware_id always set; both stamped with
+        the node time (simulation time with ``use_sim_time``).
 
         Parameters
         ----------
@@ -187,11 +226,19 @@ class BoreaNode:
             self._status_pub = self.backend.create_publisher(topic("/borea/status"))
         items = {"ready": str(self.ready).lower(), **self.status_values(), **(values or {})}
         kv = [KeyValue(key=str(k), value=str(v)) for k, v in items.items()]
-        status = DiagnosticStatus(level=level, name=self.name,
-                                  message=self.message if message is None else message,
-                                  hardware_id=self.hardware_id if hardware_id is None else hardware_id,
-                                  values=kv)
-        self._status_pub.publish(DiagnosticArray(header=header(self.backend.now_ns(), ""), status=[status]))
+        text = self.message if message is None else message
+        hw = (self.hardware_id if hardware_id is None else hardware_id) or "borea"
+        stamp = header(self.backend.now_ns(), "")
+        status = DiagnosticStatus(level=level, name=self.name, message=text, hardware_id=hw, values=kv)
+        self._status_pub.publish(DiagnosticArray(header=stamp, status=[status]))
+        if self._diag_pub is None:
+            from borea_msgs_schema.topics import topic
+
+            self._diag_pub = self.backend.create_publisher(topic("/diagnostics"))
+        ns = getattr(self.backend, "namespace", "/").strip("/")
+        diag = DiagnosticStatus(level=level, name=f"{ns}/{self.name}" if ns else self.name, message=text,
+                                hardware_id=hw, values=kv)
+        self._diag_pub.publish(DiagnosticArray(header=stamp, status=[diag]))
 
     def close(self) -> None:
         """Release node resources before the backend shuts down (override as needed)."""
@@ -237,7 +284,11 @@ def _split_ros_args(argv: list[str]) -> list[str]:
             elif a in ("-r", "--remap") and nxt is not None:
                 if nxt.startswith("__node:=") or ":__node:=" in nxt:
                     out += ["--node-name", nxt.rsplit(":=", 1)[1]]
-                i += 2  # topic remapping is not supported: the topic table is fixed
+                elif nxt.startswith("__ns:=") or ":__ns:=" in nxt:
+                    out += ["--namespace", nxt.rsplit(":=", 1)[1]]
+                else:
+                    out += ["--remap", nxt]
+                i += 2
             elif a == "--log-level" and nxt is not None:
                 level = nxt.rsplit(":=", 1)[-1].lower()  # ROS: debug, info, warn, error, fatal
                 out += ["--log-level", {"warn": "warning", "fatal": "error"}.get(level, level)]
@@ -253,6 +304,9 @@ def parse_args(argv: Sequence[str] | None, default_name: str) -> argparse.Namesp
     ap = argparse.ArgumentParser(prog=f"borea node {default_name}", allow_abbrev=False)
     ap.add_argument("--node-name", default=default_name, help=f"ROS node name (default {default_name})")
     ap.add_argument("--domain-id", type=int, default=None, help="DDS domain (default $ROS_DOMAIN_ID or 0)")
+    ap.add_argument("--namespace", default="/", help="ROS namespace (ROS form: -r __ns:=/uav1)")
+    ap.add_argument("--remap", action="append", default=[], metavar="FROM:=TO",
+                    help="topic remap, e.g. /borea/imu:=/x (ROS form: -r FROM:=TO); repeatable")
     ap.add_argument("--params", type=Path, action="append", default=None,
                     help="ROS 2 params file (node: ros__parameters:); repeatable, later files win")
     ap.add_argument("-p", "--param", action="append", default=[], metavar="KEY:=VALUE",
@@ -300,7 +354,10 @@ def main(node_cls: type[BoreaNode], argv: Sequence[str] | None = None,
     try:
         validate_node_name(name)
         params = load_node_parameters(node_cls, args, default_name)
-        backend = make_backend(name, args.domain_id)
+        sim_time = bool(getattr(params, "use_sim_time", False) if dataclasses.is_dataclass(params)
+                        else params.get("use_sim_time", False))
+        backend = make_backend(name, args.domain_id, namespace=args.namespace, remaps=args.remap,
+                               use_sim_time=sim_time)
     except ValueError as exc:  # ConfigError is a ValueError
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2

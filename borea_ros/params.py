@@ -10,14 +10,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import yaml
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
 
 __all__ = ["COMMON_PARAMS_FILE", "NodeParams", "PlantSimParams", "load_node_params", "load_params_file",
-           "params_files", "parse_override"]
+           "parameter_descriptions", "params_files", "parse_override"]
 
 #: Parameters every graph node shares, in the ROS wildcard section ``/**`` (read before the node's own file).
 COMMON_PARAMS_FILE = "ros/common.yaml"
@@ -47,6 +47,23 @@ class NodeParams:
     ready_poll_s: float = spec(gt=0.0)
     wait_for: tuple[str, ...] = ()
     home: Literal["site", "first_fix"] = "site"
+    use_sim_time: bool = False
+
+    #: One line per parameter: the ParameterDescriptor description other ROS nodes see.
+    param_docs: ClassVar[dict[str, str]] = {
+        "config_dir": "config folder (vehicle, sensors, site, gnc); '' = the shipped config/",
+        "scenario": "scenario YAML; '' = none: wait landed at O for /borea/setpoint targets",
+        "seed": "noise seed of the sensor models and the wind",
+        "duration_s": "run length in s of simulation time; 0 = until stopped",
+        "ideal_sensors": "noise-free, bias-free sensors",
+        "realtime": "false = lockstep simulation time; true = wall-clock pacing",
+        "recorder": "a recorder subscribes to every topic: one more reader to match before ready",
+        "status_period_s": "period (s) of /borea/status and /diagnostics; the one parameter settable live",
+        "ready_poll_s": "discovery check period (s) before the node reports ready",
+        "wait_for": "node names to see ready before the clock starts (plant_sim)",
+        "home": "origin O of the map frame: 'site' (config/site.yaml) or 'first_fix' (first good GNSS fix)",
+        "use_sim_time": "node time (status and log stamps) follows /clock",
+    }
 
     def config_path(self) -> Path:
         return Path(self.config_dir) if self.config_dir else config_dir()
@@ -59,6 +76,17 @@ class PlantSimParams(NodeParams):
     ``i - recorder_max_lag_ticks`` (``/borea/recorder/progress``)."""
 
     recorder_max_lag_ticks: int = spec(ge=1)
+
+    param_docs: ClassVar[dict[str, str]] = {
+        "recorder_max_lag_ticks": "lockstep: control ticks the plant may run ahead of the recorder"}
+
+
+def parameter_descriptions(cls: type) -> dict[str, str]:
+    """``{name: description}`` of a params dataclass (its and its bases' ``param_docs``)."""
+    out: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        out.update(vars(klass).get("param_docs", {}))
+    return out
 
 
 def params_files(node_name: str) -> list[Path]:

@@ -32,6 +32,7 @@ from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticSta
 from borea_msgs_schema.topics import TOPICS, TopicSpec
 from borea_ros import convert
 from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_map, resolve_domain_id
+from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
@@ -73,6 +74,9 @@ class RunOptions:
     #: ``--middleware``: ``dds``/``rclpy``/``auto`` for all, or per node (``navigation=rclpy,...``; the
     #: runner's recorder is ``recorder``); None: ``$BOREA_MIDDLEWARE``, else dds.
     middleware: str | None = None
+    #: ROS namespace of this vehicle's graph (``uav1``): every node and the recorder run in it, so two
+    #: vehicles share a DDS domain; None/"" = ``/``.
+    namespace: str | None = None
 
 
 def _pdeathsig() -> None:  # runs in the child between fork and exec
@@ -125,9 +129,11 @@ def _lockstep_child(cpu: int | None) -> Callable[[], None]:
     return setup
 
 
-def node_command(name: str, domain_id: int, overrides: list[str]) -> list[str]:
+def node_command(name: str, domain_id: int, overrides: list[str], namespace: str = "/") -> list[str]:
     """The command line of one node process (its node name is on it, visible in ``ps``)."""
     cmd = [sys.executable, "-m", node_spec(name).module, "--node-name", name, "--domain-id", str(domain_id)]
+    if namespace != "/":
+        cmd += ["--namespace", namespace]
     for f in params_files(name):
         cmd += ["--params", str(f)]
     for o in overrides:
@@ -202,6 +208,7 @@ class GraphRun:
         self.duration = opts.duration_s if opts.duration_s is not None else (sc.duration_s if sc else 0.0)
         self.seed = opts.seed if opts.seed is not None else (sc.seed if sc else 1)
         self.domain = resolve_domain_id(opts.domain_id)
+        self.namespace = normalize_namespace(opts.namespace)
         self.middleware = middleware_map(opts.middleware, (*self.node_names, RECORDER))
         self.dt_ns = self.cfg.gnc.timing.control_dt_ns
         dt_s = self.cfg.gnc.timing.control_dt_s
@@ -300,7 +307,9 @@ class GraphRun:
     # --- lifecycle -----------------------------------------------------------------------------------
     def _overrides(self, name: str) -> list[str]:
         o = self.opts
-        out = ["recorder:=true", f"seed:={self.seed}", f"duration_s:={float(self.duration)}",
+        # use_sim_time: a simulator publishes /clock, so every node's time (status and log stamps) is sim time
+        out = ["recorder:=true", "use_sim_time:=true", f"seed:={self.seed}",
+               f"duration_s:={float(self.duration)}",
                f"ideal_sensors:={str(o.ideal_sensors).lower()}", f"realtime:={str(o.realtime).lower()}"]
         if o.scenario:
             out.append(f"scenario:={Path(o.scenario).resolve()}")
@@ -320,7 +329,7 @@ class GraphRun:
             env = dict(os.environ, PYTHONUNBUFFERED="1")
         layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
         for name in self.node_names:
-            cmd = node_command(name, self.domain, self._overrides(name))
+            cmd = node_command(name, self.domain, self._overrides(name), self.namespace)
             setup = _pdeathsig if self.opts.realtime else _lockstep_child(layout.get(name))
             self.procs[name] = subprocess.Popen(cmd, env={**env, MIDDLEWARE_ENV: self.middleware[name]},
                                                 preexec_fn=setup, stdin=subprocess.DEVNULL)
@@ -372,7 +381,8 @@ class GraphRun:
         if o.out_dir is not None:
             Path(o.out_dir).mkdir(parents=True, exist_ok=True)
         specs = list(TOPICS.values())
-        backend = self.backend = make_backend("borea_runner", self.domain, self.middleware[RECORDER])
+        backend = self.backend = make_backend("borea_runner", self.domain, self.middleware[RECORDER],
+                                              namespace=self.namespace)
         self.status_pub = backend.create_publisher(TOPICS["/borea/status"])
         if not o.realtime and self.clock_node is not None:
             self.progress_pub = backend.create_publisher(TOPICS["/borea/recorder/progress"])

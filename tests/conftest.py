@@ -44,6 +44,7 @@ class FakeBackend:
 
     logger = logging.getLogger("fake_backend")
     is_shutdown = True  # a node's own threads see a stopped backend and return at once
+    namespace = "/"
 
     def __init__(self, now_ns: int = 0) -> None:
         self.raw: dict[str, Callable[[bytes, int], None]] = {}
@@ -70,6 +71,10 @@ class FakeBackend:
 
     def now_ns(self) -> int:
         return self._now_ns
+
+    def declare_parameters(self, params, on_set=None) -> None:
+        self.parameters = {p.name: p for p in params}
+        self.on_set = on_set
 
     def shutdown(self) -> None:
         pass

@@ -67,6 +67,9 @@ REQUIRED = {
     "borea_msgs/msg/EmcCommand", "borea_msgs/msg/NavState", "borea_msgs/msg/GuidanceState",
     "borea_msgs/msg/EscTelemetry", "borea_msgs/msg/LockstepSync", "borea_msgs/msg/PlantTruth",
     "borea_msgs/msg/ArmCommand", "borea_msgs/msg/Failsafe", "borea_msgs/msg/PlantTruthBatch",
+    # issue 8 section 3 (what a ROS user expects): tf, URDF, reference path, /rosout
+    "geometry_msgs/msg/Transform", "geometry_msgs/msg/TransformStamped", "tf2_msgs/msg/TFMessage",
+    "std_msgs/msg/String", "nav_msgs/msg/Path", "rcl_interfaces/msg/Log",
 }
 
 

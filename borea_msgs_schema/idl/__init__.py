@@ -17,10 +17,12 @@ from borea_msgs_schema.idl import (
     diagnostic_msgs,
     geometry_msgs,
     nav_msgs,
+    rcl_interfaces,
     rmw_dds_common,
     rosgraph_msgs,
     sensor_msgs,
     std_msgs,
+    tf2_msgs,
 )
 from borea_msgs_schema.naming import ros_type_name
 
@@ -28,7 +30,7 @@ __all__ = ["IDL_TYPES", "MODULES", "idl_type_for", "ros_type_of"]
 
 MODULES: tuple[ModuleType, ...] = (
     builtin_interfaces, std_msgs, geometry_msgs, sensor_msgs, nav_msgs, rosgraph_msgs, diagnostic_msgs,
-    rmw_dds_common, borea_msgs,
+    rmw_dds_common, borea_msgs, tf2_msgs, rcl_interfaces,
 )
 
 

@@ -13,18 +13,8 @@ from cyclonedds.idl import types as t
 from borea_msgs_schema.idl._defaults import zeros
 from borea_msgs_schema.idl.std_msgs import Header
 
-__all__ = [
-    "Point",
-    "PointStamped",
-    "Pose",
-    "PoseStamped",
-    "PoseWithCovariance",
-    "Quaternion",
-    "Twist",
-    "TwistWithCovariance",
-    "Vector3",
-    "Vector3Stamped",
-]
+__all__ = ["Point", "PointStamped", "Pose", "PoseStamped", "PoseWithCovariance", "Quaternion", "Transform",
+           "TransformStamped", "Twist", "TwistWithCovariance", "Vector3", "Vector3Stamped"]
 
 
 @dataclass
@@ -112,3 +102,21 @@ class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
 
     header: Header = field(default_factory=Header)
     pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    """``geometry_msgs/msg/Transform`` (ROS 2 Jazzy)."""
+
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    """``geometry_msgs/msg/TransformStamped`` (ROS 2 Jazzy): ``header.frame_id`` parent, ``child_frame_id``
+    child."""
+
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)

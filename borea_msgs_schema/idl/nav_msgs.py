@@ -1,13 +1,14 @@
-"""DDS mirrors of ``nav_msgs`` (ROS 2 Jazzy): Odometry."""
+"""DDS mirrors of ``nav_msgs`` (ROS 2 Jazzy): Odometry, Path."""
 
 from dataclasses import dataclass, field
 
 from cyclonedds.idl import IdlStruct
+from cyclonedds.idl import types as t
 
-from borea_msgs_schema.idl.geometry_msgs import PoseWithCovariance, TwistWithCovariance
+from borea_msgs_schema.idl.geometry_msgs import PoseStamped, PoseWithCovariance, TwistWithCovariance
 from borea_msgs_schema.idl.std_msgs import Header
 
-__all__ = ["Odometry"]
+__all__ = ["Odometry", "Path"]
 
 
 @dataclass
@@ -21,3 +22,11 @@ class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
     child_frame_id: str = ""
     pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
     twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass
+class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
+    """``nav_msgs/msg/Path``: ``std_msgs/Header header``, ``geometry_msgs/PoseStamped[] poses``."""
+
+    header: Header = field(default_factory=Header)
+    poses: t.sequence[PoseStamped] = field(default_factory=list)

@@ -1,4 +1,4 @@
-"""DDS mirrors of ``std_msgs`` (ROS 2 Jazzy): Header."""
+"""DDS mirrors of ``std_msgs`` (ROS 2 Jazzy): Header, String."""
 
 from dataclasses import dataclass, field
 
@@ -6,7 +6,7 @@ from cyclonedds.idl import IdlStruct
 
 from borea_msgs_schema.idl.builtin_interfaces import Time
 
-__all__ = ["Header"]
+__all__ = ["Header", "String"]
 
 
 @dataclass
@@ -18,3 +18,10 @@ class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
 
     stamp: Time = field(default_factory=Time)
     frame_id: str = ""
+
+
+@dataclass
+class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
+    """``std_msgs/msg/String``: ``string data`` (``/robot_description``: the URDF)."""
+
+    data: str = ""

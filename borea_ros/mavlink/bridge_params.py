@@ -7,6 +7,7 @@ ROS 2 params-file section; loaded strictly by :func:`borea_ros.node.main` (``par
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from borea_ros.params import NodeParams
 from borea_sim.config import spec
@@ -23,3 +24,10 @@ class BridgeParams(NodeParams):
     signing_key: str
     mavlink_config: str
     poll_period_s: float = spec(gt=0.0, le=0.1)
+
+    param_docs: ClassVar[dict[str, str]] = {
+        "mavlink_url": "MAVLink link (pymavlink-style URL, e.g. udpin:0.0.0.0:14550)",
+        "signing_key": "MAVLink 2 signing key file (32 bytes); '' = unsigned link",
+        "mavlink_config": "MAVLink contract YAML; '' = config/mavlink.yaml",
+        "poll_period_s": "longest idle wait (s) of the MAVLink loop",
+    }

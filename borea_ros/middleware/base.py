@@ -8,12 +8,14 @@ node, used when rclpy is importable).
 
 Execution model (both backends): single-threaded. Callbacks run only in the thread that calls
 :meth:`Backend.spin` / :meth:`Backend.spin_once`, one at a time, in arrival order per topic. Timers are
-wall-clock (monotonic) timers; nodes that need simulation time subscribe to ``/clock`` themselves.
+wall-clock (monotonic) timers; nodes that need simulation time subscribe to ``/clock`` themselves
+(``use_sim_time`` makes :meth:`Backend.now_ns`, i.e. status and log stamps, follow ``/clock``).
 """
 
 from __future__ import annotations
 
 import abc
+import dataclasses
 import logging
 import os
 import re
@@ -29,6 +31,7 @@ __all__ = [
     "MAX_DOMAIN_ID",
     "MIDDLEWARE_ENV",
     "Backend",
+    "ParameterInfo",
     "Publisher",
     "Subscription",
     "Timer",
@@ -81,6 +84,17 @@ class Timer(Protocol):
     def cancel(self) -> None: ...
 
 
+@dataclasses.dataclass(frozen=True)
+class ParameterInfo:
+    """One declared parameter: name, value (bool, int, float, str or tuple of str), description and
+    whether it may change while the node runs."""
+
+    name: str
+    value: Any
+    description: str = ""
+    read_only: bool = True
+
+
 class Backend(abc.ABC):
     """One ROS node's connection to the graph.
 
@@ -97,6 +111,33 @@ class Backend(abc.ABC):
     node_name: str
     domain_id: int
     logger: logging.Logger
+    #: ROS namespace (``/`` or ``/uav1``) and topic remap rules (:mod:`borea_ros.middleware.names`).
+    namespace: str = "/"
+    remaps: tuple = ()
+    #: Node time follows ``/clock`` (:meth:`now_ns`); set by the ``use_sim_time`` parameter.
+    use_sim_time: bool = False
+
+    def resolve(self, spec: TopicSpec) -> str:
+        """The fully qualified ROS name of ``spec`` for this node (namespace, then remaps)."""
+        from borea_ros.middleware.names import resolve_topic
+
+        return resolve_topic(spec.name, self.namespace, self.remaps, self.node_name)
+
+    def declare_parameters(self, params: list[ParameterInfo],
+                           on_set: Callable[[str, Any], str | None] | None = None) -> None:
+        """Declare the node's parameters so that other nodes can list, get and set them.
+
+        ``on_set(name, value)`` is called for a change of a parameter that is not ``read_only`` and
+        returns None (accepted) or the reason it is refused. The rclpy backend declares them on the rclpy
+        node (standard parameter services); the embedded backend only keeps them (:meth:`get_parameter`)
+        — it has no ROS services (docs/middleware.md, ROS user guide).
+        """
+        self._parameters = {p.name: p for p in params}
+        self._on_set = on_set
+
+    def get_parameter(self, name: str) -> Any:
+        """The current value of a declared parameter. Raises KeyError."""
+        return self._parameters[name].value
 
     @abc.abstractmethod
     def create_publisher(self, spec: TopicSpec) -> Publisher:
@@ -125,7 +166,8 @@ class Backend(abc.ABC):
 
     @abc.abstractmethod
     def now_ns(self) -> int:
-        """Wall-clock time, integer ns since the Unix epoch (the clock of ROS 2 ``RCL_SYSTEM_TIME``)."""
+        """Node time, integer ns: the wall clock since the Unix epoch (ROS 2 ``RCL_SYSTEM_TIME``), or with
+        :attr:`use_sim_time` the latest ``/clock`` (0 before the first one), as ``RCL_ROS_TIME``."""
 
     @abc.abstractmethod
     def spin(self, until: Callable[[], bool] | None = None) -> None:
@@ -299,7 +341,9 @@ def middleware_map(spec: str | None, names: tuple[str, ...] | list[str]) -> dict
     return {n: resolve(per_node.get(n, default)) for n in names}
 
 
-def make_backend(node_name: str, domain_id: int | None = None, middleware: str | None = None) -> Backend:
+def make_backend(node_name: str, domain_id: int | None = None, middleware: str | None = None, *,
+                 namespace: str | None = None, remaps: tuple | list = (),
+                 use_sim_time: bool = False) -> Backend:
     """Create the backend of one node.
 
     Parameters
@@ -310,19 +354,29 @@ def make_backend(node_name: str, domain_id: int | None = None, middleware: str |
         DDS domain; overrides ``$ROS_DOMAIN_ID`` (default 0).
     middleware : {"auto", "dds", "rclpy"}, optional
         Overrides ``$BOREA_MIDDLEWARE`` (default ``dds``; ``auto``: rclpy if usable, else dds).
+    namespace : str, optional
+        ROS namespace (``uav1`` or ``/uav1``; default ``/``): every graph topic is resolved in it.
+    remaps : sequence of Remap or str
+        Topic remap rules (``"/borea/imu:=/x"``, :func:`borea_ros.middleware.names.parse_remap`).
+    use_sim_time : bool
+        Node time (:meth:`Backend.now_ns`) follows ``/clock`` instead of the wall clock.
 
     Raises
     ------
     ValueError
         Bad node name, domain id or middleware (one-line message).
     """
+    from borea_ros.middleware.names import normalize_namespace, parse_remap
+
     validate_node_name(node_name)
     domain = resolve_domain_id(domain_id)
+    ns = normalize_namespace(namespace)
+    rules = tuple(parse_remap(r) if isinstance(r, str) else r for r in remaps)
     choice = resolve_middleware(middleware)
     if choice == "rclpy":
         from borea_ros.middleware.rclpy_backend import RclpyBackend
 
-        return RclpyBackend(node_name, domain)
+        return RclpyBackend(node_name, domain, namespace=ns, remaps=rules, use_sim_time=use_sim_time)
     from borea_ros.middleware.dds import DdsBackend
 
-    return DdsBackend(node_name, domain)
+    return DdsBackend(node_name, domain, namespace=ns, remaps=rules, use_sim_time=use_sim_time)

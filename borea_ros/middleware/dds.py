@@ -27,6 +27,7 @@ import itertools
 import logging
 import math
 import os
+import struct
 import threading
 import time
 from collections import deque
@@ -53,7 +54,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 from borea_msgs_schema.idl.rmw_dds_common import Gid, NodeEntitiesInfo, ParticipantEntitiesInfo
-from borea_msgs_schema.naming import ros_type_name
+from borea_msgs_schema.naming import dds_topic_name, ros_type_name
 from borea_msgs_schema.topics import DISCOVERY_INFO, QosSpec
 from borea_ros.middleware.base import Backend, MessageCallback, RawCallback, validate_node_name
 
@@ -331,10 +332,11 @@ class DdsBackend(Backend):
     supports_write_batching = True
 
     def __init__(self, node_name: str, domain_id: int = 0, namespace: str = "/",
-                 publish_discovery_info: bool = True) -> None:
+                 publish_discovery_info: bool = True, remaps: tuple = (), use_sim_time: bool = False) -> None:
         self.node_name = validate_node_name(node_name)
         self.domain_id = domain_id
         self.namespace = namespace
+        self.remaps = tuple(remaps)
         self.logger = logging.getLogger(f"borea.{node_name}")
         self.uri = ensure_cyclonedds_uri()
         try:
@@ -365,6 +367,11 @@ class DdsBackend(Backend):
         self._discovery_writer: DataWriter | None = None
         if publish_discovery_info:
             self._start_discovery_info()
+        self.use_sim_time = False
+        self._clock_reader: DataReader | None = None
+        self._sim_ns = 0
+        if use_sim_time:
+            self.set_use_sim_time(True)
         self.logger.debug("participant on domain %d (%s)", domain_id, self.uri)
 
     # --- Backend API ---------------------------------------------------------------------------------
@@ -412,8 +419,30 @@ class DdsBackend(Backend):
         return timer
 
     def now_ns(self) -> int:
-        """Wall-clock ns since the Unix epoch."""
-        return time.time_ns()
+        """Wall-clock ns since the Unix epoch; with ``use_sim_time`` the newest ``/clock`` (0 before one)."""
+        if self._clock_reader is None:
+            return time.time_ns()
+        if _ddspy_take is not None:  # polled, not dispatched: sim time costs no wake-up per tick
+            ret = _ddspy_take(self._clock_reader._ref, _ANY_STATE, _TAKE_BATCH)
+            for data, info in ret if not isinstance(ret, int) else ():
+                if info.valid_data and len(data) >= 12:
+                    sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+                    self._sim_ns = max(self._sim_ns, sec * 1_000_000_000 + nsec)
+        return self._sim_ns
+
+    def set_use_sim_time(self, on: bool) -> None:
+        """Node time follows ``/clock`` (``True``) or the wall clock: a best-effort depth-1 reader of the
+        resolved ``/clock`` that :meth:`now_ns` polls (not attached to the wait set, so no callback)."""
+        from borea_msgs_schema.topics import QOS_SENSOR, topic
+
+        self.use_sim_time = bool(on)
+        if on and self._clock_reader is None:
+            spec = dataclasses.replace(topic("/clock"), qos=QOS_SENSOR)
+            self._clock_reader = DataReader(self.participant, self._topic(spec), qos=dds_qos(
+                dataclasses.replace(QOS_SENSOR, depth=1)))
+        elif not on and self._clock_reader is not None:
+            self._clock_reader.__del__()
+            self._clock_reader = None
 
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         """Dispatch callbacks and timers until :meth:`shutdown` or ``until()``; releases on shutdown."""
@@ -573,8 +602,13 @@ class DdsBackend(Backend):
                 return
 
     # --- helpers -------------------------------------------------------------------------------------
+    def dds_name(self, spec: TopicSpec) -> str:
+        """The DDS topic of ``spec`` for this node: ``rt`` + the resolved ROS name (namespace, remaps)."""
+        return dds_topic_name(self.resolve(spec)) if spec.name.startswith("/") else spec.dds_name
+
     def _topic(self, spec: TopicSpec) -> Topic:
-        topic = self._topics.get(spec.dds_name)
+        dds_name = self.dds_name(spec)
+        topic = self._topics.get(dds_name)
         if topic is not None:
             if topic.data_type is not spec.idl_type:
                 raise ValueError(f"{spec.name}: topic already created with type {topic.data_type.__name__}")
@@ -582,8 +616,8 @@ class DdsBackend(Backend):
         typename = getattr(spec.idl_type, "__idl_typename__", None)
         if typename is not None and typename != spec.dds_type_name:
             raise ValueError(f"{spec.name}: IDL type name {typename!r} != ROS-mangled {spec.dds_type_name!r}")
-        topic = Topic(self.participant, spec.dds_name, spec.idl_type)
-        self._topics[spec.dds_name] = topic
+        topic = Topic(self.participant, dds_name, spec.idl_type)
+        self._topics[dds_name] = topic
         return topic
 
     def _check_open(self) -> None:
@@ -625,6 +659,9 @@ class DdsBackend(Backend):
             sub.closed = True
             entities += [sub.condition, sub.reader]
         entities += self._writers
+        if self._clock_reader is not None:
+            entities.append(self._clock_reader)
+            self._clock_reader = None
         if self._discovery_writer is not None:
             entities.append(self._discovery_writer)
         entities += list(self._topics.values())

@@ -207,6 +207,49 @@ def get_message(ros_type: str) -> type:
 
 
 # --- the backend (needs rclpy) ---------------------------------------------------------------------
+def _parameter_type(value: Any) -> Any:
+    """rclpy ``Parameter.Type`` of a declared value (an empty tuple is a string array: ``wait_for``)."""
+    from rclpy.parameter import Parameter
+
+    T = Parameter.Type
+    if isinstance(value, bool):
+        return T.BOOL
+    if isinstance(value, int):
+        return T.INTEGER
+    if isinstance(value, float):
+        return T.DOUBLE
+    if isinstance(value, str):
+        return T.STRING
+    if isinstance(value, tuple | list) and all(isinstance(v, str) for v in value):
+        return T.STRING_ARRAY
+    raise ValueError(f"parameter value {value!r}: no ROS parameter type")
+
+
+class _RosoutHandler(logging.Handler):
+    """Forwards the node's Python log records to its rclpy logger: rcl publishes them on ``/rosout``
+    (rcl_interfaces/Log, node name, stamp on the node clock); rcutils' console output is disabled."""
+
+    def __init__(self, ros_logger: Any) -> None:
+        super().__init__()
+        self._ros = ros_logger
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage()
+            if record.levelno >= logging.CRITICAL:
+                self._ros.fatal(text)
+            elif record.levelno >= logging.ERROR:
+                self._ros.error(text)
+            elif record.levelno >= logging.WARNING:
+                self._ros.warning(text)
+            elif record.levelno >= logging.INFO:
+                self._ros.info(text)
+            else:
+                self._ros.debug(text)
+        except Exception:  # a log call must never break the node
+            self.handleError(record)
+
+
 class _Entity:
     """Publisher/subscription wrapper with the Backend protocol's names."""
 
@@ -284,35 +327,99 @@ class RclpyBackend(Backend):
         rclpy not importable.
     """
 
-    def __init__(self, node_name: str, domain_id: int = 0) -> None:
+    def __init__(self, node_name: str, domain_id: int = 0, namespace: str = "/", remaps: tuple = (),
+                 use_sim_time: bool = False) -> None:
         ensure_fastdds_profile()
         try:
             import rclpy
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
+            from rclpy.parameter import Parameter
         except ImportError as exc:
             raise ValueError(f"rclpy backend unavailable: {exc}") from None
+        from borea_ros.middleware.names import resolve_topic
+
         self._rclpy = rclpy
         self.node_name = validate_node_name(node_name)
         self.domain_id = domain_id
+        self.namespace = namespace
+        self.remaps = tuple(remaps)
         self.logger = logging.getLogger(f"borea.{node_name}")
         self._resolve: Resolver = get_message
         self._context = Context()
         try:  # borea_ros.node.main owns SIGINT/SIGTERM (→ shutdown()); rclpy must not install its own
             from rclpy.signals import SignalHandlerOptions
 
-            # args=[]: the process's command line is ours (borea_ros.node.parse_args), not rcl's
-            rclpy.init(args=[], context=self._context, domain_id=domain_id,
-                       signal_handler_options=SignalHandlerOptions.NO)
+            # our command line is ours (borea_ros.node.parse_args), not rcl's; rcutils' console output is
+            # off: the Python logging handler already prints each record (it is also sent to /rosout)
+            rclpy.init(args=["--ros-args", "--disable-stdout-logs"], context=self._context,
+                       domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         except ImportError:  # pragma: no cover - rclpy older than Humble
             rclpy.init(args=[], context=self._context, domain_id=domain_id)
-        self._node = rclpy.create_node(node_name, context=self._context)
+        # Names: rcl resolves the graph's relative names in the namespace and applies the remap rules
+        # (borea_ros.middleware.names); the sim clock follows the namespaced /clock of this vehicle.
+        rules = [f"{r.node + ':' if r.node else ''}{r.source}:={r.target}" for r in self.remaps]
+        clock = resolve_topic("/clock", namespace, self.remaps, node_name)
+        if clock != "/clock":
+            rules.append(f"/clock:={clock}")
+        cli = ["--ros-args", *(a for r in rules for a in ("-r", r))] if rules else None
+        self._node = rclpy.create_node(
+            node_name, namespace=namespace, context=self._context, cli_args=cli,
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, bool(use_sim_time))])
         self._executor = _make_executor(self._context, SingleThreadedExecutor)
         self._executor.add_node(self._node)
         self._shutdown_requested = False
         self._released = False
         self._spinning = False
         self._ran = False
+        self._on_set: Callable[[str, Any], str | None] | None = None
+        self._parameters: dict[str, Any] = {}
+        self._log_handler = _RosoutHandler(self._node.get_logger())
+        self.logger.addHandler(self._log_handler)
+
+    @property
+    def use_sim_time(self) -> bool:  # type: ignore[override]
+        return bool(self._node.get_parameter("use_sim_time").value)
+
+    @property
+    def node(self) -> Any:
+        """The rclpy node (its parameters, clock and logger are the standard ROS ones)."""
+        return self._node
+
+    def declare_parameters(self, params: list,
+                           on_set: Callable[[str, Any], str | None] | None = None) -> None:
+        """Declare every parameter on the rclpy node with a descriptor (type, description, ``read_only``),
+        so the standard services (``list_parameters``, ``get_parameters``, ``set_parameters``,
+        ``describe_parameters``) serve them. A set of a read-only one is refused by rclpy
+        (``successful=False``, reason "Trying to set a read-only parameter"); a live one is passed to
+        ``on_set``, whose non-None answer refuses it with that reason."""
+        from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+        from rclpy.parameter import Parameter
+
+        self._parameters = {p.name: p for p in params}
+        self._on_set = on_set
+        for p in params:
+            ptype = _parameter_type(p.value)
+            value = list(p.value) if isinstance(p.value, tuple | list) else p.value
+            desc = ParameterDescriptor(name=p.name, type=ptype.value, description=p.description,
+                                       read_only=p.read_only)
+            self._node.declare_parameter(p.name, Parameter(p.name, ptype, value).get_parameter_value(), desc)
+
+        def on_set_parameters(changes: list) -> Any:
+            for change in changes:
+                known = self._parameters.get(change.name)
+                if known is None:  # rclpy's own (use_sim_time, ...)
+                    continue
+                reason = self._on_set(change.name, change.value) if self._on_set else "not settable"
+                if reason is not None:
+                    return SetParametersResult(successful=False, reason=f"{change.name}: {reason}")
+            return SetParametersResult(successful=True)
+
+        self._node.add_on_set_parameters_callback(on_set_parameters)
+
+    def get_parameter(self, name: str) -> Any:
+        value = self._node.get_parameter(name).value
+        return tuple(value) if isinstance(value, list) else value
 
     def _qos(self, spec: TopicSpec, reader: bool = False) -> Any:
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -327,6 +434,13 @@ class RclpyBackend(Backend):
             raise ValueError(f"{spec.name}: DDS-only topic, handled by the RMW under rclpy")
         return self._resolve(spec.ros_type)
 
+    @staticmethod
+    def _name(spec: TopicSpec) -> str:
+        """The name handed to rcl: relative (rcl expands it in the namespace, then remaps it)."""
+        from borea_ros.middleware.names import table_name
+
+        return table_name(spec.name)
+
     def _wrap(self, fn: Callable[..., None]) -> Callable[..., None]:
         def call(*args: Any) -> None:
             self._ran = True
@@ -336,20 +450,20 @@ class RclpyBackend(Backend):
 
     def create_publisher(self, spec: TopicSpec) -> _Entity:
         ros_cls = self._ros_cls(spec)
-        pub = self._node.create_publisher(ros_cls, spec.name, self._qos(spec))
+        pub = self._node.create_publisher(ros_cls, self._name(spec), self._qos(spec))
         return _Entity(spec, pub, self._node, lambda m: idl_to_ros(m, ros_cls, self._resolve))
 
     def create_subscription(self, spec: TopicSpec, callback: MessageCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
         sub = self._node.create_subscription(
-            ros_cls, spec.name, self._wrap(lambda m: callback(ros_to_idl(m, spec.idl_type))),
+            ros_cls, self._name(spec), self._wrap(lambda m: callback(ros_to_idl(m, spec.idl_type))),
             self._qos(spec, reader=True))
         return _Entity(spec, sub, self._node, None)
 
     def create_raw_subscription(self, spec: TopicSpec, callback: RawCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
         sub = self._node.create_subscription(
-            ros_cls, spec.name, self._wrap(lambda b: callback(bytes(b), time.time_ns())),
+            ros_cls, self._name(spec), self._wrap(lambda b: callback(bytes(b), time.time_ns())),
             self._qos(spec, reader=True), raw=True)
         return _Entity(spec, sub, self._node, None)
 
@@ -364,7 +478,8 @@ class RclpyBackend(Backend):
         return _RclTimer(float(period_s), handle)
 
     def now_ns(self) -> int:
-        return time.time_ns()
+        """The rclpy node clock (ROS time: ``/clock`` with ``use_sim_time``, else the system clock)."""
+        return self._node.get_clock().now().nanoseconds
 
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         self._spinning = True
@@ -402,6 +517,7 @@ class RclpyBackend(Backend):
         if self._released:
             return
         self._released = True
+        self.logger.removeHandler(self._log_handler)
         self._executor.shutdown()
         self._node.destroy_node()
         if self._context.ok():

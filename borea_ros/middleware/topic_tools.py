@@ -134,7 +134,7 @@ def _stop_on_signals(backend: Any) -> Iterator[None]:
 
 
 def echo(name: str, count: int | None = None, domain_id: int | None = None, *,
-         timeout_s: float | None = None, out: IO[str] | None = None) -> int:
+         timeout_s: float | None = None, out: IO[str] | None = None, namespace: str | None = None) -> int:
     """Print messages of topic ``name`` until ``count`` were printed, Ctrl-C, or ``timeout_s``.
 
     Returns
@@ -149,7 +149,7 @@ def echo(name: str, count: int | None = None, domain_id: int | None = None, *,
         return 2
     try:
         spec = topic(name)
-        backend = make_backend(f"borea_echo_{os.getpid()}", domain_id)
+        backend = make_backend(f"borea_echo_{os.getpid()}", domain_id, namespace=namespace)
     except ValueError as exc:
         print(f"borea echo: {exc}", file=sys.stderr)
         return 2

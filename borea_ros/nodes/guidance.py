@@ -9,20 +9,36 @@ while sensors and navigation do, and leaves the lockstep critical path
 Live targets on
 ``/borea/setpoint`` (any ROS tool) are validated on arrival; a rejected one keeps the last valid target
 and is reported on ``/borea/status`` at WARN. Each received setpoint is acknowledged in the status
-values ``setpoint_stamp_ns`` / ``setpoint_result``.
+values ``setpoint_stamp_ns`` / ``setpoint_result``. A setpoint whose ``frame_id`` is neither ``map`` nor
+empty is rejected (WARN); ``ros2 topic pub`` setpoints (stamp 0) are applied each time the point changes.
+``/borea/guidance/path`` (nav_msgs/Path, latched) holds the reference flown so far and the target.
 """
 
 from __future__ import annotations
 
+import math
 import sys
+from collections import deque
 
-from borea_msgs_schema.cdr import stamp_ns
+from borea_msgs_schema.cdr import header, stamp_ns
+from borea_msgs_schema.idl.geometry_msgs import Point, Pose, PoseStamped, Quaternion
+from borea_msgs_schema.idl.nav_msgs import Path
+from borea_msgs_schema.topics import FRAME_LOCAL
 from borea_ros import convert
 from borea_ros.node import OK, WARN, SimNode, run_node
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, s_to_ns
 from borea_sim.simulation import build_guidance
+
+#: /borea/guidance/path: one reference pose every 25 control ticks (0.5 s at T = 20 ms, Table 2), the path
+#: published every 50 ticks (1 s of sim time); 240 poses = the last 2 minutes of flight.
+_PATH_EVERY_TICKS = 25
+_PATH_POSES = 240
+
+
+def _yaw_quat(yaw: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
 
 
 class GuidanceNode(SimNode):
@@ -45,6 +61,9 @@ class GuidanceNode(SimNode):
         if not params.realtime:
             self.sub_cdr("/clock", self.on_clock)
         self.sub("/borea/setpoint", self.on_setpoint, need=0)
+        self.p_path = self.pub("/borea/guidance/path")
+        self.path: deque = deque(maxlen=_PATH_POSES)
+        self.last_key: tuple | None = None  # (stamp, frame, x, y, z) of the last setpoint received
 
     def set_target(self, target) -> str:
         try:
@@ -57,11 +76,24 @@ class GuidanceNode(SimNode):
         return "accepted"
 
     def on_setpoint(self, msg) -> None:
-        """Validate and apply; a repeat of the last setpoint (same stamp, a CLI retry) is only re-acked."""
-        stamp = str(stamp_ns(msg.header.stamp))
-        if self.ack.get("setpoint_stamp_ns") != stamp:
-            p = msg.point
-            self.ack = {"setpoint_stamp_ns": stamp, "setpoint_result": self.set_target((p.x, p.y, p.z))}
+        """Validate and apply. A repeat of the last setpoint (same stamp, frame and point: a CLI retry, or
+        ``ros2 topic pub -r 1`` with stamp 0) is only re-acknowledged; any other setpoint is applied, whatever
+        its stamp (``ros2 topic pub`` stamps 0). ``frame_id`` must be ``map`` or empty (read as ``map``):
+        any other frame is rejected at WARN, never flown."""
+        p, frame = msg.point, msg.header.frame_id
+        stamp = stamp_ns(msg.header.stamp)
+        key = (stamp, frame, p.x, p.y, p.z)
+        if key != self.last_key:
+            self.last_key = key
+            if frame not in ("", FRAME_LOCAL):
+                self.guidance.rejections += 1
+                self.level, self.message = WARN, (f"setpoint rejected: frame_id {frame!r} is not "
+                                                  f"'{FRAME_LOCAL}' (targets are in the map frame L, ENU)")
+                self.log.warning(self.message)
+                result = f"rejected: frame_id {frame!r} is not '{FRAME_LOCAL}'"
+            else:
+                result = self.set_target((p.x, p.y, p.z))
+            self.ack = {"setpoint_stamp_ns": str(stamp), "setpoint_result": result}
         self.publish_status()
 
     def on_nav(self, data: bytes) -> None:
@@ -102,6 +134,22 @@ class GuidanceNode(SimNode):
         self.last = ref
         self.p_state.publish_cdr(convert.guidance_to_cdr(ref))
         self.p_ref.publish_cdr(convert.reference_odometry_cdr(ref))
+        tick = stamp // self.dt_ns
+        if tick % _PATH_EVERY_TICKS == 0:
+            self.path.append(ref)
+            if tick % (2 * _PATH_EVERY_TICKS) == 0:
+                self.p_path.publish(self.path_msg(stamp))
+
+    def path_msg(self, stamp: int) -> Path:
+        """``nav_msgs/Path`` in ``map``: the reference poses kept (yaw-only orientation), then the target."""
+        poses = [PoseStamped(header=header(r.stamp_ns, FRAME_LOCAL), pose=Pose(
+            position=Point(*map(float, r.position_m)), orientation=_yaw_quat(r.yaw_rad))) for r in self.path]
+        t = self.guidance.target
+        if t is not None:
+            yaw = self.path[-1].yaw_rad if self.path else 0.0
+            poses.append(PoseStamped(header=header(stamp, FRAME_LOCAL), pose=Pose(
+                position=Point(*map(float, t)), orientation=_yaw_quat(yaw))))
+        return Path(header=header(stamp, FRAME_LOCAL), poses=poses)
 
     def status_values(self) -> dict[str, str]:
         g = self.guidance

@@ -3,10 +3,12 @@
 Samples are ingested as they arrive. A control tick ``i`` is estimated when its ``/borea/sensors/sync``
 has arrived, every sample it counts has been received and (lockstep, ``i > 0``) the EmcCommand of tick
 ``i - 1`` is in: ``nav.update(stamp)`` → ``/borea/nav/state``, ``/borea/nav/odometry``,
-``/borea/nav/model_error``. In realtime the latest EmcCommand is used without waiting, and a tick is
-also ready once an IMU sample stamped at or after it has arrived (the IMU topic is delivered in order,
-so the tick's own IMU samples are in; GNSS and ultrasound are applied at their own stamps whenever they
-come), or, IMU silent, once the sync of ``_STALE_TICKS`` ticks later is in (``ticks_forced``).
+``/borea/nav/model_error`` and the ``map → base_link`` transform on ``/tf``; ``/tf_static`` (sensor and
+rotor frames) and ``/robot_description`` (URDF) are published once, latched. In realtime the latest
+EmcCommand is used without waiting, and a tick is also ready once an IMU sample stamped at or after it
+has arrived (the IMU topic is delivered in order, so the tick's own IMU samples are in; GNSS and
+ultrasound are applied at their own stamps whenever they come), or, IMU silent, once the sync of
+``_STALE_TICKS`` ticks later is in (``ticks_forced``).
 Counts alone cannot serve a late joiner: the bridge streams from boot, its counts include samples
 published before our readers matched, and waiting for them put every estimate seconds late (the
 hardware graph's crash, docs/mavlink.md section 12). IMU samples older than the last estimated tick
@@ -24,6 +26,8 @@ from collections import deque
 
 from borea_ros import convert
 from borea_ros.node import SimNode, run_node
+from borea_ros.tf import static_tf_message, tf_cdr
+from borea_ros.urdf import urdf_from_config
 from borea_sim.simulation import build_navigation
 
 #: Realtime, IMU silent: how many newer ticks may be queued before a tick stops waiting for its samples
@@ -46,6 +50,8 @@ class NavigationNode(SimNode):
         self.p_state = self.pub("/borea/nav/state", 2)
         self.p_odom = self.pub("/borea/nav/odometry")
         self.p_err = self.pub("/borea/nav/model_error")
+        self.p_tf = self.pub("/tf")
+        self.publish_static(params)
         self.home_from_fix = params.home == "first_fix"
         self.sub_cdr("/borea/imu", lambda b: self.ingest("imu", convert.imu_from_cdr(b)))
         self.sub_cdr("/borea/gps/fix", lambda b: self.ingest_gps(convert.gps_from_cdr(b)))
@@ -100,6 +106,15 @@ class NavigationNode(SimNode):
             self.p_state.publish_cdr(convert.nav_to_cdr(est))
             self.p_odom.publish_cdr(convert.nav_odometry_cdr(est))
             self.p_err.publish_cdr(convert.model_error_cdr(est))
+            self.p_tf.publish_cdr(tf_cdr(est.stamp_ns, est.position_m, est.orientation_wxyz))
+
+    def publish_static(self, params) -> None:
+        """Latched ``/tf_static`` (sensor and rotor frames) and ``/robot_description`` (the URDF)."""
+        from borea_msgs_schema.idl.std_msgs import String
+
+        d = self.cfg.vehicle.frame_diameter_m
+        self.pub("/tf_static").publish(static_tf_message(d))
+        self.pub("/robot_description").publish(String(data=urdf_from_config(params.config_path())))
 
     def status_values(self) -> dict[str, str]:
         e = self.last

@@ -4,8 +4,8 @@ Lockstep (default): publish the truth after reset, then on each ``/borea/cmd/rot
 control tick apply ``normalized · v_max`` (if armed) for ``steps_per_control`` plant steps, then
 publish the truths of all those steps in one ``/borea/truth/batch`` (internal, for the sensor models:
 one DDS message per tick on the lockstep critical path) and, after it, ``/borea/truth/state``,
-``/clock`` and ``/borea/truth/odometry`` of the control tick. ``realtime``: step on a wall-clock
-timer with the latest command held, a one-truth batch per step.
+``/clock``, ``/borea/truth/odometry`` and ``map → base_link_truth`` on ``/tf`` of the control tick.
+``realtime``: step on a wall-clock timer with the latest command held, a one-truth batch per step.
 
 Lockstep with the runner's recorder (``recorder``): a tick is stepped only once
 ``/borea/recorder/progress`` reports every stream up to ``recorder_max_lag_ticks`` ticks earlier, so a
@@ -27,6 +27,7 @@ import numpy as np
 from borea_ros import convert
 from borea_ros.node import ERROR, SimNode, run_node
 from borea_ros.params import PlantSimParams
+from borea_ros.tf import FRAME_TRUTH, tf_cdr
 from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.simulation import build_plant
 
@@ -55,6 +56,7 @@ class PlantSimNode(SimNode):
         self.p_truth = self.pub("/borea/truth/state")
         self.p_clock = self.pub("/clock")
         self.p_odom = self.pub("/borea/truth/odometry")
+        self.p_tf = self.pub("/tf")
         self.sub_cdr("/borea/cmd/rotors", self.on_command)
         self.flow_control = params.recorder and not params.realtime
         self.recorded_tick = -1  # newest tick the recorder has complete (flow control)
@@ -100,6 +102,7 @@ class PlantSimNode(SimNode):
             self.p_truth.publish_cdr(convert.truth_to_cdr(truth))
             self.p_clock.publish_cdr(convert.clock_cdr(truth.stamp_ns))
             self.p_odom.publish_cdr(convert.truth_odometry_cdr(truth))
+            self.p_tf.publish_cdr(tf_cdr(truth.stamp_ns, truth.position_L, truth.quat_LB, FRAME_TRUTH))
 
     def on_command(self, data: bytes) -> None:
         cmd = convert.rotor_from_cdr(data)
