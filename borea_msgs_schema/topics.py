@@ -37,6 +37,7 @@ __all__ = [
     "QOS_ROSOUT",
     "QOS_SENSOR",
     "QOS_STREAM",
+    "SENSOR_READER_QOS",
     "TOPICS",
     "QosSpec",
     "TopicSpec",
@@ -97,6 +98,9 @@ QOS_DISCOVERY = QosSpec("reliable", "transient_local", _DEPTH_DISCOVERY)
 #: rclpy's SensorDataQoS (best effort, depth 5): what real sensor drivers publish with. A reliable reader
 #: never matches such a writer, so sensor readers take this QoS outside lockstep (``sensor_reader_qos``).
 QOS_SENSOR = QosSpec("best_effort", "volatile", 5)
+#: navigation's sensor readers outside lockstep: best effort (matches reliable and best-effort writers),
+#: the stream depth (0.5 s of 200 Hz IMU waits in the reader while the node is busy).
+SENSOR_READER_QOS = QosSpec("best_effort", "volatile", _DEPTH_STREAM)
 #: Latched: tf2's ``/tf_static`` and ``/robot_description`` (reliable, transient local, depth 1, as
 #: tf2_ros.StaticTransformBroadcaster and robot_state_publisher).
 QOS_LATCHED = QosSpec("reliable", "transient_local", 1)

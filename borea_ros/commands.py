@@ -117,6 +117,20 @@ def cmd_echo(args: argparse.Namespace) -> int:
                 namespace=args.namespace)
 
 
+def cmd_urdf(args: argparse.Namespace) -> int:
+    """Write the vehicle's URDF (from config/vehicle.yaml) to ``--out`` or stdout."""
+    from pathlib import Path
+
+    from borea_ros.urdf import urdf_from_config
+
+    text = urdf_from_config(args.config)
+    if args.out:
+        Path(args.out).write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def cmd_run_hw(args: argparse.Namespace) -> int:
     from borea_ros.hw_runner import HwOptions, run_hw
 
@@ -197,6 +211,11 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     t.add_argument("-a", "--all", action="store_true", help="include hidden/DDS-only topics")
     domain(t, ns=False)
     t.set_defaults(func=cmd_topics)
+
+    u = sub.add_parser("urdf", help="print (or --out FILE) the vehicle URDF built from config/vehicle.yaml")
+    u.add_argument("--config", help="config directory (default: the repository's config/)")
+    u.add_argument("-o", "--out", help="write to this file instead of stdout")
+    u.set_defaults(func=cmd_urdf)
 
     e = sub.add_parser("echo", help="print the messages of a topic")
     e.add_argument("topic")

@@ -154,11 +154,16 @@ class BoreaNode:
             self._needs.append((s, need))
         return s
 
-    def sub_cdr(self, name: str, callback: Callable[[bytes], None], need: int = 1) -> Any:
-        """Like :meth:`sub` but ``callback(cdr_bytes)`` gets the payload (decode with ``convert.*_cdr``)."""
+    def sub_cdr(self, name: str, callback: Callable[[bytes], None], need: int = 1, qos: Any = None) -> Any:
+        """Like :meth:`sub` but ``callback(cdr_bytes)`` gets the payload (decode with ``convert.*_cdr``).
+
+        ``qos`` (a ``QosSpec``) replaces the table's on this reader only, e.g. a best-effort reader that
+        also matches a best-effort (SensorDataQoS) writer.
+        """
         from borea_msgs_schema.topics import topic
 
-        s = self.backend.create_raw_subscription(topic(name), lambda data, _t: callback(data))
+        spec = topic(name) if qos is None else dataclasses.replace(topic(name), qos=qos)
+        s = self.backend.create_raw_subscription(spec, lambda data, _t: callback(data))
         if need:
             self._needs.append((s, need))
         return s

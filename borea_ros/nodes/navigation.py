@@ -24,6 +24,7 @@ import math
 import sys
 from collections import deque
 
+from borea_msgs_schema.topics import SENSOR_READER_QOS
 from borea_ros import convert
 from borea_ros.node import SimNode, run_node
 from borea_ros.tf import static_tf_message, tf_cdr
@@ -53,10 +54,14 @@ class NavigationNode(SimNode):
         self.p_tf = self.pub("/tf")
         self.publish_static(params)
         self.home_from_fix = params.home == "first_fix"
-        self.sub_cdr("/borea/imu", lambda b: self.ingest("imu", convert.imu_from_cdr(b)))
-        self.sub_cdr("/borea/gps/fix", lambda b: self.ingest_gps(convert.gps_from_cdr(b)))
-        self.sub_cdr("/borea/range", lambda b: self.ingest("range", convert.range_from_cdr(b)))
-        self.sub_cdr("/borea/mag", lambda b: self.ingest("mag", convert.mag_from_cdr(b)))
+        # Sensor readers: reliable (lossless, the table QoS) in lockstep; best-effort in realtime/hardware,
+        # which matches both a reliable writer (the graph's) and a driver's best-effort SensorDataQoS writer
+        # (a reliable reader never matches a best-effort writer). Depth: the table's stream depth.
+        qos = None if not params.realtime else SENSOR_READER_QOS
+        self.sub_cdr("/borea/imu", lambda b: self.ingest("imu", convert.imu_from_cdr(b)), qos=qos)
+        self.sub_cdr("/borea/gps/fix", lambda b: self.ingest_gps(convert.gps_from_cdr(b)), qos=qos)
+        self.sub_cdr("/borea/range", lambda b: self.ingest("range", convert.range_from_cdr(b)), qos=qos)
+        self.sub_cdr("/borea/mag", lambda b: self.ingest("mag", convert.mag_from_cdr(b)), qos=qos)
         self.sub_cdr("/borea/sensors/sync", self.on_sync)
         self.sub_cdr("/borea/control/emc_command", self.on_emc)
 
