@@ -9,6 +9,7 @@ them). The embedded backend's namespaces are checked with two vehicles in one do
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -279,7 +280,7 @@ def test_rclpy_node_parameters_sim_time_diagnostics_rosout_and_setpoints(stock_n
         node, ex = stock_node(dom)
         names = _call(node, ex, ListParameters, "/uav7/guidance/list_parameters",
                       ListParameters.Request()).result.names
-        assert {f for f in NodeParams.__dataclass_fields__} <= set(names) and "use_sim_time" in names
+        assert {f.name for f in dataclasses.fields(NodeParams)} <= set(names) and "use_sim_time" in names
         got = _call(node, ex, GetParameters, "/uav7/guidance/get_parameters",
                     GetParameters.Request(names=["seed", "use_sim_time", "wait_for"])).values
         assert (got[0].integer_value, got[1].bool_value, list(got[2].string_array_value)) == (1, True, [])

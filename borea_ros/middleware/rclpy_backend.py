@@ -399,11 +399,21 @@ class RclpyBackend(Backend):
         self._parameters = {p.name: p for p in params}
         self._on_set = on_set
         for p in params:
+            if self._node.has_parameter(p.name):  # use_sim_time: rclpy's own, set at creation
+                continue
             ptype = _parameter_type(p.value)
             value = list(p.value) if isinstance(p.value, tuple | list) else p.value
-            desc = ParameterDescriptor(name=p.name, type=ptype.value, description=p.description,
-                                       read_only=p.read_only)
-            self._node.declare_parameter(p.name, Parameter(p.name, ptype, value).get_parameter_value(), desc)
+            if value == []:
+                # rclpy infers the type from the value and reads [] as a byte array; a parameter declared by
+                # its type alone stays unset (get_parameters then answers nothing). So: declare it typed and
+                # writable, set [], and let on_set_parameters refuse later changes (read_only=False in its
+                # descriptor is the one difference)
+                desc = ParameterDescriptor(name=p.name, description=p.description)
+                self._node.declare_parameter(p.name, ptype, desc)
+                self._node.set_parameters([Parameter(p.name, ptype, [])])
+                continue
+            desc = ParameterDescriptor(name=p.name, description=p.description, read_only=p.read_only)
+            self._node.declare_parameter(p.name, value, desc)
 
         def on_set_parameters(changes: list) -> Any:
             for change in changes:
