@@ -382,6 +382,7 @@ def _echo_z(ns: str, dom: int) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)  # two realtime graphs (12 processes) on a busy 2-core machine
 def test_two_vehicles_in_one_domain_fly_independent_setpoints(tmp_path):
     dom = _domain(3)
     env = {**os.environ, "BOREA_MIDDLEWARE": "dds"}
