@@ -18,9 +18,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from borea_sim.control.emc import Controller, thrust_envelope
+from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
+from borea_sim.control.base import Controller, build_controller
+from borea_sim.control.emc import thrust_envelope
 from borea_sim.gnc_params import GncParams, load_gnc
 from borea_sim.guidance.planner import Guidance, SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
@@ -32,8 +32,8 @@ from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
 from borea_sim.signals import SensorSample
 
-__all__ = ["BatchResult", "SimConfig", "Stack", "build_control", "build_guidance", "build_navigation",
-           "build_plant", "build_stack", "load_sim_config", "run_batch"]
+__all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
+           "build_navigation", "build_plant", "build_stack", "load_sim_config", "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -83,14 +83,21 @@ def build_guidance(cfg: SimConfig) -> Guidance:
     return Guidance(cfg.gnc.guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s, a_max)
 
 
-def build_control(cfg: SimConfig) -> Controller:
-    """The control unit."""
-    return Controller(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s)
+def build_control(cfg: SimConfig, law: str | None = None) -> Controller:
+    """The control unit: law ``law`` (``"emc"`` | ``"pid"``), default ``config/gnc.yaml`` ``control.law``."""
+    return build_controller(cfg.gnc.control.law if law is None else law, cfg)
 
 
-def build_stack(cfg: SimConfig) -> Stack:
+def build_stack(cfg: SimConfig, law: str | None = None) -> Stack:
     """All three GNC units of one vehicle (the batch simulator; each graph node builds only its own)."""
-    return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg))
+    return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg, law))
+
+
+def build_board(cfg: SimConfig, params: BoardParams | None = None, armed: bool = False) -> FlightBoard:
+    """The flight board's rules (config/board.yaml unless ``params``), with the vehicle and the GNC's
+    attitude-filter gains for its fallback."""
+    return FlightBoard(params or load_board(), cfg.vehicle, cfg.gnc.navigation.ahrs,
+                       cfg.environment.gravity_m_s2, armed)
 
 
 def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
@@ -108,22 +115,30 @@ class BatchResult:
 
 
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
-              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None) -> BatchResult:
+              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None,
+              controller: str | None = None, plant_cfg: SimConfig | None = None,
+              stack: Stack | None = None) -> BatchResult:
     """Fly ``scenario`` in lockstep; returns the log and timing.
 
-    ``progress`` (optional) is called with the number of control steps done, every 50 steps.
+    ``cfg`` is what the GNC knows (its model of vehicle, environment and sensors: the nominal
+    configuration). ``plant_cfg`` (default ``cfg``) is what the plant and the sensors *are*: a
+    Monte Carlo campaign passes a dispersed copy here, so control, guidance and navigation never see
+    the drawn values. ``stack`` (default ``build_stack(cfg, controller)``) gives pre-built GNC units;
+    ``controller`` names the control law (default ``config/gnc.yaml`` ``control.law``). ``progress``
+    (optional) is called with the number of control steps done, every 50 steps.
     """
     seed = scenario.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
+    truth_cfg = cfg if plant_cfg is None else plant_cfg
     timing = cfg.gnc.timing
     n_steps = int(round(duration / timing.control_dt_s))
     k_sub = timing.steps_per_control
-    plant = build_plant(cfg, scenario, seed)
-    sensors = SensorSuite(cfg.sensors, cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
-    stack = build_stack(cfg)
+    plant = build_plant(truth_cfg, scenario, seed)
+    sensors = SensorSuite(truth_cfg.sensors, truth_cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
+    stack = build_stack(cfg, controller) if stack is None else stack
     nav, guidance, control = stack.navigation, stack.guidance, stack.control
     log = FlightLog(n_steps + 1)
-    v_max = cfg.vehicle.rotor.v_max_V
+    v_max = truth_cfg.vehicle.rotor.v_max_V
     setpoints = list(scenario.setpoints)
     rejected: list[str] = []
     t_wall = time.perf_counter()
@@ -146,7 +161,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         log.record(truth, ref, est, cmd)
         if i == n_steps:
             break
-        volts = np.asarray(cmd.normalized) * v_max if cmd.armed else np.zeros(4)
+        volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
         samples = []
         for _ in range(k_sub):
             plant.step(volts)

@@ -40,6 +40,7 @@ class NavigationNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.nav = build_navigation(cfg)
         self.dt_ns = cfg.gnc.timing.control_dt_ns
         self.received = {"imu": 0, "gps": 0, "range": 0, "mag": 0}
@@ -112,6 +113,7 @@ class NavigationNode(SimNode):
             self.p_odom.publish_cdr(convert.nav_odometry_cdr(est))
             self.p_err.publish_cdr(convert.model_error_cdr(est))
             self.p_tf.publish_cdr(tf_cdr(est.stamp_ns, est.position_m, est.orientation_wxyz))
+            self.tick_served(stamp)
 
     def publish_static(self, params) -> None:
         """Latched ``/tf_static`` (sensor and rotor frames) and ``/robot_description`` (the URDF)."""

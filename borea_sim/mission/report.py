@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 from borea_sim.gnc_params import TimingParams
-from borea_sim.mission.figures import write_figures
 from borea_sim.mission.flight_log import COLUMNS, FlightLog
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import Scenario
@@ -39,6 +38,8 @@ def write_outputs(out_dir: str | Path, log: FlightLog, scenario: Scenario, *, se
     (d / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n",
                                     encoding="utf-8")
     if figures:
+        from borea_sim.mission.figures import write_figures  # matplotlib only when figures are drawn
+
         write_figures(cols, d)
     return summary
 
