@@ -45,8 +45,10 @@ STOP_GRACE_S = 5.0
 #: Longest the lockstep graph may make no progress before the runner declares it stalled (s).
 STALL_TIMEOUT_S = 30.0
 #: Longest a lockstep graph may take from launch to its first logged control tick (s): start-up and DDS
-#: discovery take 1-3 s here; a graph that has not started by then waits for something that never comes.
-STARTUP_TIMEOUT_S = 60.0
+#: discovery take 1-3 s on an idle machine (rclpy nodes 3-5 s), but 60 s and more were measured with
+#: ~20 runnable processes on 2 cores; a graph that has not started by then waits for something that
+#: never comes.
+STARTUP_TIMEOUT_S = 150.0
 #: End of a run: the recorder keeps taking samples until none (status aside) came for DRAIN_QUIET_S, at
 #: most DRAIN_MAX_S (s). In lockstep nothing is produced after the last tick; 0.2 s is hundreds of
 #: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.

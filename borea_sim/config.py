@@ -28,9 +28,30 @@ class ConfigError(ValueError):
     """A configuration file or value is unusable; the message is one line."""
 
 
+#: Where an installed copy keeps the config folder, under its prefix (a venv for ``pip install .``,
+#: ``install/borea_ros`` for ``colcon build``): the ament share folder of the ``borea_ros`` package.
+INSTALLED_CONFIG = Path("share") / "borea_ros" / "config"
+
+
 def config_dir() -> Path:
-    """The repository's ``config/`` folder (the default home of every YAML file)."""
-    return Path(__file__).resolve().parent.parent / "config"
+    """The ``config/`` folder, the default home of every YAML file.
+
+    A source checkout (or an editable install) uses the repository's ``config/``. A non-editable install
+    (``pip install .``, ``colcon build``) ships the same files as data under its prefix,
+    ``<prefix>/share/borea_ros/config`` (:data:`INSTALLED_CONFIG`), found from this module's location
+    (``<prefix>/lib/python3.X/site-packages/borea_sim/config.py``), else from ``sys.prefix``.
+    """
+    import sys
+
+    here = Path(__file__).resolve().parent
+    repo = here.parent / "config"
+    if (repo / "vehicle.yaml").is_file():
+        return repo
+    for prefix in (here.parents[3] if len(here.parents) > 3 else here, Path(sys.prefix)):
+        installed = prefix / INSTALLED_CONFIG
+        if (installed / "vehicle.yaml").is_file():
+            return installed
+    return repo  # nothing installed: the loaders name the missing file
 
 
 def spec(*, ge: float | None = None, gt: float | None = None, le: float | None = None,
