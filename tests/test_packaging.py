@@ -53,6 +53,7 @@ def test_colcon_crawler_finds_both_packages(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_non_editable_pip_install_runs_borea_sim(tmp_path):
     """`pip install .` (no -e) into a fresh venv: the config ships with it and `borea sim` flies."""
     src = _source_copy(tmp_path / "src")
@@ -84,6 +85,7 @@ def test_non_editable_pip_install_runs_borea_sim(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1500)  # rosidl's C/C++ build of borea_msgs: ~1 min on an idle 2-core machine
 @pytest.mark.skipif(_colcon() is None, reason="colcon not installed (pip install -e '.[ros]')")
 def test_colcon_build_installs_the_ros_packages(tmp_path):
     """`colcon build` (colcon from PyPI, the Jazzy wheels as underlay): borea_msgs by rosidl, borea_ros by

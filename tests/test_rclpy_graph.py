@@ -29,7 +29,8 @@ PAPER = REPO / "config" / "scenarios" / "paper.yaml"
 _OK, _WHY = rclpy_status()
 if not _OK and os.environ.get("CI"):
     raise RuntimeError(f"CI without a usable rclpy backend: {_WHY} (make test runs `make ros`)")
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(not _OK, reason=f"rclpy backend unavailable: {_WHY}")]
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900),
+              pytest.mark.skipif(not _OK, reason=f"rclpy backend unavailable: {_WHY}")]
 
 
 def _domain(k: int) -> int:
