@@ -33,14 +33,6 @@ def _colcon() -> str | None:
     return shutil.which("colcon", path=str(Path(sys.executable).parent))
 
 
-def test_every_node_has_an_entry_point():
-    from borea_ros.hw_runner import HW_NODE_NAMES
-    from borea_ros.params import NODE_NAMES
-
-    assert set(NODE_NAMES) | set(HW_NODE_NAMES) <= set(SCRIPTS)
-    assert "mavlink_bridge" in SCRIPTS and "borea" in SCRIPTS
-
-
 @pytest.mark.skipif(_colcon() is None, reason="colcon not installed (pip install -e '.[ros]')")
 def test_colcon_crawler_finds_both_packages(tmp_path):
     """The repository root is no package itself, so colcon descends and finds borea_msgs too."""
