@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import configparser
 import dataclasses
 import importlib
 import tomllib
@@ -31,10 +30,11 @@ def test_entry_points_are_the_registry():
 
 
 def test_installed_params_files_are_the_registry():
-    cfg = configparser.ConfigParser()
-    cfg.read(REPO / "setup.cfg")
-    installed = {Path(f.strip()).as_posix() for f in cfg["options.data_files"]["share/borea_ros/config/ros"]
-                 .replace("\n", ",").split(",") if f.strip()}
+    """Every file of config/ros/ is installed (pip: pyproject data-files; colcon: ros/borea_ros/setup.py
+    installs all of config/, tests/test_packaging.py checks both trees), and they are the registry's."""
+    data = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["data-files"]
+    assert data["share/borea_ros/config/ros"] == ["config/ros/*.yaml"]
+    installed = {f"config/ros/{p.name}" for p in (REPO / "config" / "ros").glob("*.yaml")}
     want = {f"config/{COMMON_PARAMS_FILE}"} | {f"config/{n.params_file}" for n in NODES}
     assert installed == want
     for f in want:
