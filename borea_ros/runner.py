@@ -75,6 +75,10 @@ class RunOptions:
     #: ``--middleware``: ``dds``/``rclpy``/``auto`` for all, or per node (``navigation=rclpy,...``; the
     #: runner's recorder is ``recorder``); None: ``$BOREA_MIDDLEWARE``, else dds.
     middleware: str | None = None
+    #: Per node, a command prefix (ROS launch's ``prefix=``): e.g. ``["ip", "netns", "exec", "ground"]``
+    #: to start it on another (network-namespace) host, ``["env", "CYCLONEDDS_URI=..."]`` for its own DDS
+    #: configuration; the prefix must exec the node (signals and PR_SET_PDEATHSIG reach it).
+    launch_prefix: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _pdeathsig() -> None:  # runs in the child between fork and exec
@@ -323,6 +327,7 @@ class GraphRun:
         layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
         for name in self.node_names:
             cmd = node_command(name, self.domain, self._overrides(name))
+            cmd = [*self.opts.launch_prefix.get(name, []), *cmd]
             setup = _pdeathsig if self.opts.realtime else _lockstep_child(layout.get(name))
             self.procs[name] = subprocess.Popen(cmd, env={**env, MIDDLEWARE_ENV: self.middleware[name]},
                                                 preexec_fn=setup, stdin=subprocess.DEVNULL)
