@@ -16,7 +16,7 @@ from typing import Any
 
 __all__ = ["bench_batch", "run_bench"]
 
-GROUPS = ("batch", "graph", "realtime", "bridge")
+GROUPS = ("batch", "graph", "realtime", "bridge", "ros")
 
 
 def bench_batch() -> dict[str, Any]:
@@ -75,7 +75,7 @@ def _table(results: dict[str, Any]) -> str:
             fmx = " ".join(f"{v:.3f}" for v in r["tracking_max_m"])
             lines.append(f"batch 100 s mission, {label:9s}     {r['real_time_factor']:8.0f} x real time "
                          f"({r['wall_s']:.2f} s)  tracking rms [{fmt}] max [{fmx}] m")
-    for group in ("graph", "realtime", "bridge"):
+    for group in ("graph", "realtime", "bridge", "ros"):
         g = results.get(group)
         if g is None:
             continue
@@ -86,6 +86,33 @@ def _table(results: dict[str, Any]) -> str:
             val = f"{v:10.3f}" if isinstance(v, float) else str(v)
             lines.append(f"{group + ' ' + k:36s}{val}")
     return "\n".join(lines)
+
+
+#: The graphs of the ``ros`` group, flown one after the other in one ``borea bench`` run.
+ROS_GRAPHS = (("embedded", "dds"), ("rclpy", "rclpy"), ("mixed", "navigation=rclpy,control=rclpy,dds"))
+
+
+def bench_ros(duration_s: float = 100.0, realtime_s: float = 20.0) -> dict[str, Any]:
+    """Lockstep real-time factor of the paper mission on the embedded, the all-rclpy and the mixed graph,
+    and the realtime IMU-sample → rotor-command latency on rclpy (targets: rclpy >= 10x, embedded >= 27x,
+    p99 < 5 ms; issue 8). Unavailable without a usable rclpy backend (``make ros``)."""
+    from borea_ros.graph_bench import bench_graph
+    from borea_ros.middleware.base import rclpy_status
+
+    ok, why = rclpy_status()
+    if not ok:
+        return {"unavailable": why}
+    out: dict[str, Any] = {}
+    for label, middleware in ROS_GRAPHS:
+        r = bench_graph(duration_s, realtime=False, middleware=middleware)
+        out[f"lockstep_rtf_{label}"] = r["real_time_factor"]
+        out[f"lockstep_lost_{label}"] = r["messages_lost"]
+        out[f"lockstep_exit_{label}"] = r["exit_code"]
+    r = bench_graph(realtime_s, realtime=True, middleware="rclpy")
+    lat = r["imu_to_rotor_latency_ms"]
+    out.update(rclpy_realtime_latency_median_ms=lat["median"], rclpy_realtime_latency_p99_ms=lat["p99"],
+               rclpy_realtime_latency_n=lat["n"], rclpy_realtime_lost=r["messages_lost"])
+    return out
 
 
 def run_bench(args: argparse.Namespace) -> int:
@@ -104,6 +131,8 @@ def run_bench(args: argparse.Namespace) -> int:
                                         realtime=True)
     if "bridge" in groups:
         results["bridge"] = _optional("bridge", "borea_ros.mavlink.bench.bench_bridge")
+    if "ros" in groups:
+        results["ros"] = bench_ros()
     text = json.dumps(results, indent=2)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:

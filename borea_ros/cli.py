@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print the figures as JSON")
     b.add_argument("--out", help="also write the JSON figures to this file")
     b.add_argument("--only", action="append", default=None,
-                   help="run only these benchmark groups (batch, graph, realtime, bridge)")
+                   help="run only these benchmark groups (batch, graph, realtime, bridge, ros)")
     b.set_defaults(func=cmd_bench)
 
     _add_ros_commands(sub)

@@ -54,15 +54,19 @@ def lost_messages(received: dict[str, int], last_stamp: dict[str, int], sync_cou
     return lost
 
 
-def bench_graph(duration_s: float, realtime: bool) -> dict:
-    """Fly the paper scenario for ``duration_s`` in the graph; return RTF / latency / loss / CPU figures."""
+def bench_graph(duration_s: float, realtime: bool, middleware: str | None = None) -> dict:
+    """Fly the paper scenario for ``duration_s`` in the graph; return RTF / latency / loss / CPU figures.
+
+    ``middleware``: ``RunOptions.middleware`` (``"rclpy"``, ``"navigation=rclpy,control=rclpy,dds"``, ...);
+    None = ``$BOREA_MIDDLEWARE``, else the embedded Cyclone DDS.
+    """
     from borea_sim.config import config_dir
 
     domain = 100 + os.getpid() % 100
     with tempfile.TemporaryDirectory() as tmp:
         run = GraphRun(RunOptions(tmp, scenario=str(config_dir() / "scenarios" / "paper.yaml"),
                                   duration_s=duration_s, realtime=realtime, domain_id=domain, show=False,
-                                  figures=False))
+                                  figures=False, middleware=middleware))
         imu_src: dict[int, tuple[int, int]] = {}
         lat_src: list[float] = []
         lat_rx: list[float] = []
@@ -107,7 +111,8 @@ def bench_graph(duration_s: float, realtime: bool) -> dict:
                 "p99": float(np.percentile(a, 99)) if a.size else None,
                 "max": float(a.max()) if a.size else None, "n": int(a.size)}
 
-    return {"mode": "realtime" if realtime else "lockstep", "exit_code": code, "duration_s": duration_s,
+    return {"mode": "realtime" if realtime else "lockstep", "middleware": run.middleware, "exit_code": code,
+            "duration_s": duration_s,
             "wall_s": run.wall_s, "real_time_factor": duration_s / run.wall_s if run.wall_s else None,
             "log_rows": run.log.n,
             "imu_to_rotor_latency_ms": stats(lat_src),

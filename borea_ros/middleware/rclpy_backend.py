@@ -313,6 +313,8 @@ class RclpyBackend(Backend):
         self._released = False
         self._spinning = False
         self._ran = False
+        #: DDS source timestamp (ns) of the sample a raw callback is handling (latency benchmarks).
+        self.current_source_ns = 0
 
     def _qos(self, spec: TopicSpec, reader: bool = False) -> Any:
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -348,9 +350,14 @@ class RclpyBackend(Backend):
 
     def create_raw_subscription(self, spec: TopicSpec, callback: RawCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
-        sub = self._node.create_subscription(
-            ros_cls, spec.name, self._wrap(lambda b: callback(bytes(b), time.time_ns())),
-            self._qos(spec, reader=True), raw=True)
+
+        def on_raw(data: Any, info: Any) -> None:  # rclpy passes the message info to 2-argument callbacks
+            self._ran = True
+            self.current_source_ns = info.get("source_timestamp", 0) if isinstance(info, dict) else 0
+            callback(bytes(data), time.time_ns())
+
+        sub = self._node.create_subscription(ros_cls, spec.name, on_raw, self._qos(spec, reader=True),
+                                             raw=True)
         return _Entity(spec, sub, self._node, None)
 
     def create_timer(self, period_s: float, callback: Callable[[], None]) -> _RclTimer:
