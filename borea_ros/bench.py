@@ -109,7 +109,9 @@ def bench_ros(duration_s: float = 100.0, realtime_s: float = 20.0) -> dict[str, 
         out[f"lockstep_lost_{label}"] = r["messages_lost"]
         out[f"lockstep_exit_{label}"] = r["exit_code"]
     r = bench_graph(realtime_s, realtime=True, middleware="rclpy")
-    lat = r["imu_to_rotor_latency_ms"]
+    # at the probe (the recorder's receive times): the rclpy backend has no source timestamps (the
+    # EventsExecutor takes no message-info callbacks), so the recorder's own delay is included
+    lat = r["imu_to_rotor_latency_at_probe_ms"]
     out.update(rclpy_realtime_latency_median_ms=lat["median"], rclpy_realtime_latency_p99_ms=lat["p99"],
                rclpy_realtime_latency_n=lat["n"], rclpy_realtime_lost=r["messages_lost"])
     return out

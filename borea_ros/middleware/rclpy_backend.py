@@ -313,7 +313,7 @@ class RclpyBackend(Backend):
         self._released = False
         self._spinning = False
         self._ran = False
-        #: DDS source timestamp (ns) of the sample a raw callback is handling (latency benchmarks).
+        #: DDS source timestamp of the sample being handled: not available here (0; see on_raw).
         self.current_source_ns = 0
 
     def _qos(self, spec: TopicSpec, reader: bool = False) -> Any:
@@ -351,9 +351,8 @@ class RclpyBackend(Backend):
     def create_raw_subscription(self, spec: TopicSpec, callback: RawCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
 
-        def on_raw(data: Any, info: Any) -> None:  # rclpy passes the message info to 2-argument callbacks
+        def on_raw(data: Any) -> None:  # one argument: Jazzy's EventsExecutor fails on (msg, info) callbacks
             self._ran = True
-            self.current_source_ns = info.get("source_timestamp", 0) if isinstance(info, dict) else 0
             callback(bytes(data), time.time_ns())
 
         sub = self._node.create_subscription(ros_cls, spec.name, on_raw, self._qos(spec, reader=True),
