@@ -12,7 +12,10 @@
   - initial peers 127.0.0.1, probing participant ids 0..31 (maxInitialPeersRange): the Fast DDS peers
     and the embedded Cyclone DDS participants (MaxAutoParticipantIndex 32, same port formula
     7400 + 250 d + 10 + 2 i, DDSI-RTPS 2.5 section 9.6.1.1) find each other by unicast;
-  - 1 s participant announcements (Cyclone's SPDPInterval) so a late joiner is matched within ~1 s.
+  - 1 s participant announcements (Cyclone's SPDPInterval) so a late joiner is matched within ~1 s;
+  - writers' heartbeat period 100 ms (Cyclone's default; Fast DDS's is 3 s): a sample a slow reader
+    missed (a UDP datagram dropped by a full socket buffer) is repaired before the keep-last history
+    (depth 100 = 25 lockstep ticks of IMU) moves past it, and before the end-of-run drain gives up.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -47,4 +50,12 @@
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="borea_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

@@ -105,6 +105,9 @@ def fastdds_hosts_xml(address: str, peers: Sequence[str]) -> str:
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="borea_writer" is_default_profile="true">
+    <times><heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod></times>
+  </data_writer>
 </profiles>
 """
 
