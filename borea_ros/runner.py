@@ -47,8 +47,10 @@ STOP_GRACE_S = 5.0
 #: Longest the lockstep graph may make no progress before the runner declares it stalled (s).
 STALL_TIMEOUT_S = 30.0
 #: Longest a lockstep graph may take from launch to its first logged control tick (s): start-up and DDS
-#: discovery take 1-3 s here; a graph that has not started by then waits for something that never comes.
-STARTUP_TIMEOUT_S = 60.0
+#: discovery take 1-3 s on an idle machine (rclpy nodes 3-5 s), but 60 s and more were measured with
+#: ~20 runnable processes on 2 cores; a graph that has not started by then waits for something that
+#: never comes.
+STARTUP_TIMEOUT_S = 150.0
 #: End of a run: the recorder keeps taking samples until none (status aside) came for DRAIN_QUIET_S, at
 #: most DRAIN_MAX_S (s). In lockstep nothing is produced after the last tick; 0.2 s is hundreds of
 #: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.
@@ -80,6 +82,10 @@ class RunOptions:
     #: ROS namespace of this vehicle's graph (``uav1``): every node and the recorder run in it, so two
     #: vehicles share a DDS domain; None/"" = ``/``.
     namespace: str | None = None
+    #: Per node, a command prefix (ROS launch's ``prefix=``): e.g. ``["ip", "netns", "exec", "ground"]``
+    #: to start it on another (network-namespace) host, ``["env", "CYCLONEDDS_URI=..."]`` for its own DDS
+    #: configuration; the prefix must exec the node (signals and PR_SET_PDEATHSIG reach it).
+    launch_prefix: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _pdeathsig() -> None:  # runs in the child between fork and exec
@@ -355,6 +361,7 @@ class GraphRun:
             sched = load_realtime(Path(d) / "realtime.yaml" if d else None).scheduling
         for name in self.node_names:
             cmd = node_command(name, self.domain, self._overrides(name), self.namespace)
+            cmd = [*self.opts.launch_prefix.get(name, []), *cmd]
             setup = _realtime_child(sched) if sched is not None else _lockstep_child(layout.get(name))
             self.procs[name] = subprocess.Popen(cmd, env={**env, MIDDLEWARE_ENV: self.middleware[name]},
                                                 preexec_fn=setup, stdin=subprocess.DEVNULL)

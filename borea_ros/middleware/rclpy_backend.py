@@ -430,6 +430,8 @@ class RclpyBackend(Backend):
     def get_parameter(self, name: str) -> Any:
         value = self._node.get_parameter(name).value
         return tuple(value) if isinstance(value, list) else value
+        #: DDS source timestamp of the sample being handled: not available here (0; see on_raw).
+        self.current_source_ns = 0
 
     def _qos(self, spec: TopicSpec, reader: bool = False) -> Any:
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -472,9 +474,13 @@ class RclpyBackend(Backend):
 
     def create_raw_subscription(self, spec: TopicSpec, callback: RawCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
-        sub = self._node.create_subscription(
-            ros_cls, self._name(spec), self._wrap(lambda b: callback(bytes(b), time.time_ns())),
-            self._qos(spec, reader=True), raw=True)
+
+        def on_raw(data: Any) -> None:  # one argument: Jazzy's EventsExecutor fails on (msg, info) callbacks
+            self._ran = True
+            callback(bytes(data), time.time_ns())
+
+        sub = self._node.create_subscription(ros_cls, self._name(spec), on_raw, self._qos(spec, reader=True),
+                                             raw=True)
         return _Entity(spec, sub, self._node, None)
 
     def create_timer(self, period_s: float, callback: Callable[[], None]) -> _RclTimer:
