@@ -41,6 +41,8 @@ STANDARD_TYPES = (
     "geometry_msgs/msg/PoseStamped",
     "geometry_msgs/msg/Vector3Stamped",
     "nav_msgs/msg/Odometry",
+    "nav_msgs/msg/Path",
+    "rcl_interfaces/msg/Log",
     "rmw_dds_common/msg/ParticipantEntitiesInfo",
     "rosgraph_msgs/msg/Clock",
     "sensor_msgs/msg/BatteryState",
@@ -48,6 +50,7 @@ STANDARD_TYPES = (
     "sensor_msgs/msg/MagneticField",
     "sensor_msgs/msg/NavSatFix",
     "sensor_msgs/msg/Range",
+    "std_msgs/msg/String",
     "tf2_msgs/msg/TFMessage",
 )
 

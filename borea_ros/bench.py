@@ -27,6 +27,8 @@ OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
     "outage": ("borea_ros.mavlink.closed_loop.outage_survival", {}),
     # climb_move through `run sim --realtime` beside 3 busy loops, with and without real-time priority
     "load": ("borea_ros.load_check.bench_load", {}),
+    # lockstep RTF on the embedded, rclpy and mixed graphs; realtime IMU -> rotor latency on rclpy
+    "ros": ("borea_ros.bench.bench_ros", {}),
 }
 GROUPS = ("batch", *OPTIONAL)
 
@@ -98,6 +100,35 @@ def _table(results: dict[str, Any]) -> str:
             val = f"{v:10.3f}" if isinstance(v, float) else str(v)
             lines.append(f"{group + ' ' + k:36s}{val}")
     return "\n".join(lines)
+
+
+#: The graphs of the ``ros`` group, flown one after the other in one ``borea bench`` run.
+ROS_GRAPHS = (("embedded", "dds"), ("rclpy", "rclpy"), ("mixed", "navigation=rclpy,control=rclpy,dds"))
+
+
+def bench_ros(duration_s: float = 100.0, realtime_s: float = 20.0) -> dict[str, Any]:
+    """Lockstep real-time factor of the paper mission on the embedded, the all-rclpy and the mixed graph,
+    and the realtime IMU-sample → rotor-command latency on rclpy (targets: rclpy >= 10x, embedded >= 27x,
+    p99 < 5 ms; issue 8). Unavailable without a usable rclpy backend (``make ros``)."""
+    from borea_ros.graph_bench import bench_graph
+    from borea_ros.middleware.base import rclpy_status
+
+    ok, why = rclpy_status()
+    if not ok:
+        return {"unavailable": why}
+    out: dict[str, Any] = {}
+    for label, middleware in ROS_GRAPHS:
+        r = bench_graph(duration_s, realtime=False, middleware=middleware)
+        out[f"lockstep_rtf_{label}"] = r["real_time_factor"]
+        out[f"lockstep_lost_{label}"] = r["messages_lost"]
+        out[f"lockstep_exit_{label}"] = r["exit_code"]
+    r = bench_graph(realtime_s, realtime=True, middleware="rclpy")
+    # at the probe (the recorder's receive times): the rclpy backend has no source timestamps (the
+    # EventsExecutor takes no message-info callbacks), so the recorder's own delay is included
+    lat = r["imu_to_rotor_latency_at_probe_ms"]
+    out.update(rclpy_realtime_latency_median_ms=lat["median"], rclpy_realtime_latency_p99_ms=lat["p99"],
+               rclpy_realtime_latency_n=lat["n"], rclpy_realtime_lost=r["messages_lost"])
+    return out
 
 
 def run_bench(args: argparse.Namespace) -> int:

@@ -31,7 +31,8 @@ from borea_msgs_schema.graph import LOCKSTEP_CHAIN, NODES, graph_nodes, node_spe
 from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from borea_msgs_schema.topics import TOPICS, TopicSpec
 from borea_ros import convert
-from borea_ros.middleware.base import make_backend, resolve_domain_id
+from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_map, resolve_domain_id
+from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
@@ -46,8 +47,10 @@ STOP_GRACE_S = 5.0
 #: Longest the lockstep graph may make no progress before the runner declares it stalled (s).
 STALL_TIMEOUT_S = 30.0
 #: Longest a lockstep graph may take from launch to its first logged control tick (s): start-up and DDS
-#: discovery take 1-3 s here; a graph that has not started by then waits for something that never comes.
-STARTUP_TIMEOUT_S = 60.0
+#: discovery take 1-3 s on an idle machine (rclpy nodes 3-5 s), but 60 s and more were measured with
+#: ~20 runnable processes on 2 cores; a graph that has not started by then waits for something that
+#: never comes.
+STARTUP_TIMEOUT_S = 150.0
 #: End of a run: the recorder keeps taking samples until none (status aside) came for DRAIN_QUIET_S, at
 #: most DRAIN_MAX_S (s). In lockstep nothing is produced after the last tick; 0.2 s is hundreds of
 #: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.
@@ -73,6 +76,16 @@ class RunOptions:
     record_bag: bool = True
     figures: bool = True
     extra_params: dict[str, list[str]] = field(default_factory=dict)
+    #: ``--middleware``: ``dds``/``rclpy``/``auto`` for all, or per node (``navigation=rclpy,...``; the
+    #: runner's recorder is ``recorder``); None: ``$BOREA_MIDDLEWARE``, else dds.
+    middleware: str | None = None
+    #: ROS namespace of this vehicle's graph (``uav1``): every node and the recorder run in it, so two
+    #: vehicles share a DDS domain; None/"" = ``/``.
+    namespace: str | None = None
+    #: Per node, a command prefix (ROS launch's ``prefix=``): e.g. ``["ip", "netns", "exec", "ground"]``
+    #: to start it on another (network-namespace) host, ``["env", "CYCLONEDDS_URI=..."]`` for its own DDS
+    #: configuration; the prefix must exec the node (signals and PR_SET_PDEATHSIG reach it).
+    launch_prefix: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _pdeathsig() -> None:  # runs in the child between fork and exec
@@ -140,9 +153,11 @@ def _realtime_child(sched) -> Callable[[], None]:
     return setup
 
 
-def node_command(name: str, domain_id: int, overrides: list[str]) -> list[str]:
+def node_command(name: str, domain_id: int, overrides: list[str], namespace: str = "/") -> list[str]:
     """The command line of one node process (its node name is on it, visible in ``ps``)."""
     cmd = [sys.executable, "-m", node_spec(name).module, "--node-name", name, "--domain-id", str(domain_id)]
+    if namespace != "/":
+        cmd += ["--namespace", namespace]
     for f in params_files(name):
         cmd += ["--params", str(f)]
     for o in overrides:
@@ -217,6 +232,8 @@ class GraphRun:
         self.duration = opts.duration_s if opts.duration_s is not None else (sc.duration_s if sc else 0.0)
         self.seed = opts.seed if opts.seed is not None else (sc.seed if sc else 1)
         self.domain = resolve_domain_id(opts.domain_id)
+        self.namespace = normalize_namespace(opts.namespace)
+        self.middleware = middleware_map(opts.middleware, (*self.node_names, RECORDER))
         self.dt_ns = self.cfg.gnc.timing.control_dt_ns
         dt_s = self.cfg.gnc.timing.control_dt_s
         self.n_steps = int(round(self.duration / dt_s)) if self.duration > 0 else None
@@ -315,7 +332,9 @@ class GraphRun:
     # --- lifecycle -----------------------------------------------------------------------------------
     def _overrides(self, name: str) -> list[str]:
         o = self.opts
-        out = ["recorder:=true", f"seed:={self.seed}", f"duration_s:={float(self.duration)}",
+        # use_sim_time: a simulator publishes /clock, so every node's time (status and log stamps) is sim time
+        out = ["recorder:=true", "use_sim_time:=true", f"seed:={self.seed}",
+               f"duration_s:={float(self.duration)}",
                f"ideal_sensors:={str(o.ideal_sensors).lower()}", f"realtime:={str(o.realtime).lower()}"]
         if o.scenario:
             out.append(f"scenario:={Path(o.scenario).resolve()}")
@@ -328,6 +347,11 @@ class GraphRun:
 
     def _start_nodes(self) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        if "rclpy" in self.middleware.values():  # every rclpy node on the same Fast DDS profile
+            from borea_ros.middleware.rclpy_backend import ensure_fastdds_profile
+
+            ensure_fastdds_profile()
+            env = dict(os.environ, PYTHONUNBUFFERED="1")
         layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
         sched = None
         if self.opts.realtime:
@@ -336,9 +360,11 @@ class GraphRun:
             d = self.opts.config_dir
             sched = load_realtime(Path(d) / "realtime.yaml" if d else None).scheduling
         for name in self.node_names:
-            cmd = node_command(name, self.domain, self._overrides(name))
+            cmd = node_command(name, self.domain, self._overrides(name), self.namespace)
+            cmd = [*self.opts.launch_prefix.get(name, []), *cmd]
             setup = _realtime_child(sched) if sched is not None else _lockstep_child(layout.get(name))
-            self.procs[name] = subprocess.Popen(cmd, env=env, preexec_fn=setup, stdin=subprocess.DEVNULL)
+            self.procs[name] = subprocess.Popen(cmd, env={**env, MIDDLEWARE_ENV: self.middleware[name]},
+                                                preexec_fn=setup, stdin=subprocess.DEVNULL)
             if sched is not None:
                 self.scheduling[name] = describe_policy(self.procs[name].pid)
                 _log.info("node %s runs at %s", name, self.scheduling[name])
@@ -390,7 +416,8 @@ class GraphRun:
         if o.out_dir is not None:
             Path(o.out_dir).mkdir(parents=True, exist_ok=True)
         specs = list(TOPICS.values())
-        backend = self.backend = make_backend("borea_runner", self.domain)
+        backend = self.backend = make_backend("borea_runner", self.domain, self.middleware[RECORDER],
+                                              namespace=self.namespace)
         self.status_pub = backend.create_publisher(TOPICS["/borea/status"])
         if not o.realtime and self.clock_node is not None:
             self.progress_pub = backend.create_publisher(TOPICS["/borea/recorder/progress"])

@@ -12,13 +12,13 @@
 from __future__ import annotations
 
 import itertools
-import logging
 import math
 from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import FakeBackend
 
 from borea_ros.mavlink import commands, emulator_cli
 from borea_ros.mavlink.config import load_mavlink_config
@@ -57,37 +57,6 @@ def test_arming_rule(case, expect):
 
 
 # -- the same table through both boards --------------------------------------------------------------------
-class _Endpoint:
-    matched_count = 1
-
-    def publish(self, msg) -> None:
-        pass
-
-    def publish_cdr(self, data) -> None:
-        pass
-
-    def cancel(self) -> None:
-        pass
-
-
-class _Backend:
-    logger = logging.getLogger("test_board")
-
-    def create_publisher(self, spec):
-        return _Endpoint()
-
-    def create_subscription(self, spec, callback):
-        return _Endpoint()
-
-    def create_raw_subscription(self, spec, callback):
-        return _Endpoint()
-
-    def create_timer(self, period_s, callback):
-        return _Endpoint()
-
-    def now_ns(self) -> int:
-        return 0
-
 
 class _AirPlant:
     """A plant whose ground contact the test sets (the emulator only needs truth and steps)."""
@@ -113,7 +82,7 @@ def _plant_sim_answer(armed: bool, on_ground: bool, arm: bool, force: bool) -> t
     from borea_ros.nodes.plant_sim import PlantSimNode
     from borea_ros.params import PlantSimParams, load_node_params
 
-    node = PlantSimNode("plant_sim", _Backend(), load_node_params("plant_sim", None, [], PlantSimParams))
+    node = PlantSimNode("plant_sim", FakeBackend(), load_node_params("plant_sim", None, [], PlantSimParams))
     node.board.armed = armed
     if not on_ground:
         airborne = replace(node.plant.truth(), on_ground=False)

@@ -355,6 +355,13 @@ EXPECTED_TOPICS = {  # the fixed interface: name → (ROS type, publisher)
     "/borea/truth/state": ("borea_msgs/msg/PlantTruth", "plant_sim"),
     "/borea/truth/batch": ("borea_msgs/msg/PlantTruthBatch", "plant_sim"),
     "/borea/recorder/progress": ("rosgraph_msgs/msg/Clock", "recorder"),
+    # issue 8 section 3: standard ROS topics
+    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", "all"),
+    "/rosout": ("rcl_interfaces/msg/Log", "all"),
+    "/tf": ("tf2_msgs/msg/TFMessage", "navigation|plant_sim"),
+    "/tf_static": ("tf2_msgs/msg/TFMessage", "navigation"),
+    "/robot_description": ("std_msgs/msg/String", "navigation"),
+    "/borea/guidance/path": ("nav_msgs/msg/Path", "guidance"),
 }
 
 
@@ -367,16 +374,21 @@ def test_topic_table_is_the_fixed_interface():
         assert TOPICS[name].rate_hz == 50.0, name
 
 
+_STANDARD = ("/diagnostics", "/rosout", "/tf", "/tf_static", "/robot_description")
+
+
 @pytest.mark.parametrize("name", sorted(TOPICS))
 def test_topic_spec_consistency(name, store):
     spec = TOPICS[name]
     assert spec.name == name
-    assert name == "/clock" or name.startswith("/borea/")
+    assert name in ("/clock", *_STANDARD) or name.startswith("/borea/")
     assert spec.dds_name == "rt" + name
     assert spec.idl_type.__idl_typename__ == spec.dds_type_name == dds_type_name(spec.ros_type)
     assert spec.ros_type in store.fielddefs  # a Jazzy type or a registered borea_msgs type
     assert spec.idl_type is IDL_TYPES[spec.ros_type]
-    assert spec.qos.reliability == "reliable" and spec.qos.durability == "volatile"
+    latched = name in ("/rosout", "/tf_static", "/robot_description", "/borea/guidance/path")
+    assert spec.qos.reliability == "reliable"
+    assert spec.qos.durability == ("transient_local" if latched else "volatile")
     if spec.rate_hz is not None:  # keep-last depth holds at least 0.05 s of the topic's stream
         assert spec.qos.depth >= spec.rate_hz * 0.05
     assert spec.description

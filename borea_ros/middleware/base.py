@@ -8,12 +8,14 @@ node, used when rclpy is importable).
 
 Execution model (both backends): single-threaded. Callbacks run only in the thread that calls
 :meth:`Backend.spin` / :meth:`Backend.spin_once`, one at a time, in arrival order per topic. Timers are
-wall-clock (monotonic) timers; nodes that need simulation time subscribe to ``/clock`` themselves.
+wall-clock (monotonic) timers; nodes that need simulation time subscribe to ``/clock`` themselves
+(``use_sim_time`` makes :meth:`Backend.now_ns`, i.e. status and log stamps, follow ``/clock``).
 """
 
 from __future__ import annotations
 
 import abc
+import dataclasses
 import logging
 import os
 import re
@@ -29,11 +31,14 @@ __all__ = [
     "MAX_DOMAIN_ID",
     "MIDDLEWARE_ENV",
     "Backend",
+    "ParameterInfo",
     "Publisher",
     "Subscription",
     "Timer",
     "make_backend",
+    "middleware_map",
     "rclpy_available",
+    "rclpy_status",
     "resolve_domain_id",
     "resolve_middleware",
     "validate_node_name",
@@ -44,6 +49,7 @@ DOMAIN_ENV = "ROS_DOMAIN_ID"
 #: Highest DDS domain id whose RTPS ports (7400 + 250·d + …) stay below 65535 (DDSI-RTPS 2.5 §9.6.1.1).
 MAX_DOMAIN_ID = 232
 _MIDDLEWARES = ("auto", "dds", "rclpy")
+_log = logging.getLogger("borea.middleware")
 _NODE_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 MessageCallback = Callable[[Any], None]
@@ -78,6 +84,17 @@ class Timer(Protocol):
     def cancel(self) -> None: ...
 
 
+@dataclasses.dataclass(frozen=True)
+class ParameterInfo:
+    """One declared parameter: name, value (bool, int, float, str or tuple of str), description and
+    whether it may change while the node runs."""
+
+    name: str
+    value: Any
+    description: str = ""
+    read_only: bool = True
+
+
 class Backend(abc.ABC):
     """One ROS node's connection to the graph.
 
@@ -94,6 +111,33 @@ class Backend(abc.ABC):
     node_name: str
     domain_id: int
     logger: logging.Logger
+    #: ROS namespace (``/`` or ``/uav1``) and topic remap rules (:mod:`borea_ros.middleware.names`).
+    namespace: str = "/"
+    remaps: tuple = ()
+    #: Node time follows ``/clock`` (:meth:`now_ns`); set by the ``use_sim_time`` parameter.
+    use_sim_time: bool = False
+
+    def resolve(self, spec: TopicSpec) -> str:
+        """The fully qualified ROS name of ``spec`` for this node (namespace, then remaps)."""
+        from borea_ros.middleware.names import resolve_topic
+
+        return resolve_topic(spec.name, self.namespace, self.remaps, self.node_name)
+
+    def declare_parameters(self, params: list[ParameterInfo],
+                           on_set: Callable[[str, Any], str | None] | None = None) -> None:
+        """Declare the node's parameters so that other nodes can list, get and set them.
+
+        ``on_set(name, value)`` is called for a change of a parameter that is not ``read_only`` and
+        returns None (accepted) or the reason it is refused. The rclpy backend declares them on the rclpy
+        node (standard parameter services); the embedded backend only keeps them (:meth:`get_parameter`)
+        — it has no ROS services (docs/middleware.md, ROS user guide).
+        """
+        self._parameters = {p.name: p for p in params}
+        self._on_set = on_set
+
+    def get_parameter(self, name: str) -> Any:
+        """The current value of a declared parameter. Raises KeyError."""
+        return self._parameters[name].value
 
     @abc.abstractmethod
     def create_publisher(self, spec: TopicSpec) -> Publisher:
@@ -122,7 +166,8 @@ class Backend(abc.ABC):
 
     @abc.abstractmethod
     def now_ns(self) -> int:
-        """Wall-clock time, integer ns since the Unix epoch (the clock of ROS 2 ``RCL_SYSTEM_TIME``)."""
+        """Node time, integer ns: the wall clock since the Unix epoch (ROS 2 ``RCL_SYSTEM_TIME``), or with
+        :attr:`use_sim_time` the latest ``/clock`` (0 before the first one), as ``RCL_ROS_TIME``."""
 
     @abc.abstractmethod
     def spin(self, until: Callable[[], bool] | None = None) -> None:
@@ -195,38 +240,110 @@ def resolve_domain_id(domain_id: int | None = None) -> int:
     return domain_id
 
 
-def rclpy_available() -> bool:
-    """True when ``rclpy`` can be imported (a sourced ROS 2 installation)."""
-    import importlib.util
+_rclpy_status: tuple[bool, str] | None = None
 
-    return importlib.util.find_spec("rclpy") is not None
+
+def rclpy_status() -> tuple[bool, str]:
+    """(usable, why): the rclpy backend needs ``rclpy`` *and* the rosidl-built ``borea_msgs`` importable.
+
+    Both are imported (once per process, cached): a found-but-broken rclpy (no RMW library) counts as not
+    importable. A shell with a ROS 2 installation sourced but no ``borea_msgs`` built gives False.
+    """
+    global _rclpy_status
+    if _rclpy_status is None:
+        try:
+            import rclpy  # noqa: F401
+        except Exception as exc:  # ImportError, or OSError of a missing RMW library
+            _rclpy_status = (False, f"rclpy not importable ({type(exc).__name__}: {exc})")
+        else:
+            try:
+                import borea_msgs.msg  # noqa: F401
+            except Exception as exc:
+                _rclpy_status = (False, f"rclpy importable but borea_msgs not ({type(exc).__name__}: "
+                                        f"{exc}; build it with `make ros`)")
+            else:
+                _rclpy_status = (True, "rclpy and borea_msgs importable")
+    return _rclpy_status
+
+
+def rclpy_available() -> bool:
+    """True when the rclpy backend can run here (:func:`rclpy_status`)."""
+    return rclpy_status()[0]
 
 
 def resolve_middleware(middleware: str | None = None) -> str:
-    """``"dds"`` or ``"rclpy"`` from the argument or ``$BOREA_MIDDLEWARE`` (default ``auto``).
+    """``"dds"`` or ``"rclpy"`` from the argument or ``$BOREA_MIDDLEWARE`` (default ``dds``).
 
-    ``auto`` picks rclpy when importable, else Cyclone DDS.
+    ``dds`` is the embedded Cyclone DDS backend (no ROS needed); ``auto`` picks rclpy only when rclpy
+    and ``borea_msgs`` are importable, else dds, and says which and why in one INFO line.
 
     Raises
     ------
     ValueError
-        Unknown middleware name, or ``rclpy`` requested but not importable.
+        Unknown middleware name, or ``rclpy`` requested but not usable (one line naming why).
     """
     source = "middleware"
     if middleware is None:
-        middleware = os.environ.get(MIDDLEWARE_ENV, "").strip() or "auto"
+        middleware = os.environ.get(MIDDLEWARE_ENV, "").strip() or "dds"
         source = MIDDLEWARE_ENV
     choice = middleware.strip().lower()
     if choice not in _MIDDLEWARES:
         raise ValueError(f"{source}={middleware!r} is unknown (choose one of {', '.join(_MIDDLEWARES)})")
     if choice == "auto":
-        return "rclpy" if rclpy_available() else "dds"
-    if choice == "rclpy" and not rclpy_available():
-        raise ValueError(f"{source}=rclpy but rclpy is not importable (source a ROS 2 installation)")
+        ok, why = rclpy_status()
+        choice = "rclpy" if ok else "dds"
+        _log.info("middleware %s (%s=auto: %s)", "rclpy (Fast DDS)" if ok else "dds (embedded Cyclone DDS)",
+                  source, why)
+        return choice
+    if choice == "rclpy":
+        ok, why = rclpy_status()
+        if not ok:
+            raise ValueError(f"{source}=rclpy but {why}")
     return choice
 
 
-def make_backend(node_name: str, domain_id: int | None = None, middleware: str | None = None) -> Backend:
+def middleware_map(spec: str | None, names: tuple[str, ...] | list[str]) -> dict[str, str]:
+    """The middleware of each of ``names`` from ``--middleware SPEC`` (``dds``/``rclpy`` per node).
+
+    ``SPEC`` is comma-separated: ``name=middleware`` sets one node, a bare ``middleware`` the default of
+    the others (else ``$BOREA_MIDDLEWARE``, else ``dds``). ``"navigation=rclpy,control=rclpy"``: those
+    two on rclpy, the rest embedded; ``"rclpy"``: all on rclpy. Each distinct value is resolved once
+    (so ``auto`` logs its one INFO line once).
+
+    Raises
+    ------
+    ValueError
+        Malformed item, unknown node or middleware, or rclpy requested but not usable (one line).
+    """
+    default: str | None = None
+    per_node: dict[str, str] = {}
+    for item in (spec or "").split(","):
+        item = item.strip()
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
+        if not sep:
+            if default is not None:
+                raise ValueError(f"--middleware {spec!r}: two defaults ({default!r}, {item!r})")
+            default = item
+            continue
+        name, value = name.strip(), value.strip()
+        if name not in names:
+            raise ValueError(f"--middleware {spec!r}: unknown node {name!r} (nodes: {', '.join(names)})")
+        per_node[name] = value
+    resolved: dict[str | None, str] = {}
+
+    def resolve(value: str | None) -> str:
+        if value not in resolved:
+            resolved[value] = resolve_middleware(value)
+        return resolved[value]
+
+    return {n: resolve(per_node.get(n, default)) for n in names}
+
+
+def make_backend(node_name: str, domain_id: int | None = None, middleware: str | None = None, *,
+                 namespace: str | None = None, remaps: tuple | list = (),
+                 use_sim_time: bool = False) -> Backend:
     """Create the backend of one node.
 
     Parameters
@@ -236,20 +353,30 @@ def make_backend(node_name: str, domain_id: int | None = None, middleware: str |
     domain_id : int, optional
         DDS domain; overrides ``$ROS_DOMAIN_ID`` (default 0).
     middleware : {"auto", "dds", "rclpy"}, optional
-        Overrides ``$BOREA_MIDDLEWARE`` (default ``auto``: rclpy if importable, else dds).
+        Overrides ``$BOREA_MIDDLEWARE`` (default ``dds``; ``auto``: rclpy if usable, else dds).
+    namespace : str, optional
+        ROS namespace (``uav1`` or ``/uav1``; default ``/``): every graph topic is resolved in it.
+    remaps : sequence of Remap or str
+        Topic remap rules (``"/borea/imu:=/x"``, :func:`borea_ros.middleware.names.parse_remap`).
+    use_sim_time : bool
+        Node time (:meth:`Backend.now_ns`) follows ``/clock`` instead of the wall clock.
 
     Raises
     ------
     ValueError
         Bad node name, domain id or middleware (one-line message).
     """
+    from borea_ros.middleware.names import normalize_namespace, parse_remap
+
     validate_node_name(node_name)
     domain = resolve_domain_id(domain_id)
+    ns = normalize_namespace(namespace)
+    rules = tuple(parse_remap(r) if isinstance(r, str) else r for r in remaps)
     choice = resolve_middleware(middleware)
     if choice == "rclpy":
         from borea_ros.middleware.rclpy_backend import RclpyBackend
 
-        return RclpyBackend(node_name, domain)
+        return RclpyBackend(node_name, domain, namespace=ns, remaps=rules, use_sim_time=use_sim_time)
     from borea_ros.middleware.dds import DdsBackend
 
-    return DdsBackend(node_name, domain)
+    return DdsBackend(node_name, domain, namespace=ns, remaps=rules, use_sim_time=use_sim_time)

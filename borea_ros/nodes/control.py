@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
+from typing import ClassVar
 
 from borea_ros import convert
 from borea_ros.node import ERROR, OK, SimNode, run_node
@@ -28,6 +29,8 @@ class ControlNodeParams(NodeParams):
     """:class:`NodeParams` plus ``controller``: the control law (``emc`` | ``pid``; "" = gnc.yaml's)."""
 
     controller: str = ""
+
+    param_docs: ClassVar[dict[str, str]] = {"controller": "control law: emc | pid; '' = config/gnc.yaml's"}
 
 
 class ControlNode(SimNode):
