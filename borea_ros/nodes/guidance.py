@@ -99,6 +99,8 @@ class GuidanceNode(SimNode):
 
     def on_nav(self, data: bytes) -> None:
         est = convert.nav_from_cdr(data)
+        # every estimate, in order, to the wind-envelope monitor (as run_batch does before each update)
+        self.guidance.observe(est)
         if est.stamp_ns <= self.served:
             return  # served on its /clock already
         if self.params.realtime:

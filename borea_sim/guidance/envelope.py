@@ -55,6 +55,11 @@ class WindEnvelopeMonitor:
         self.status = ENVELOPE_OK
         self._above_s = 0.0
 
+    @property
+    def counting(self) -> bool:
+        """The exceedance conditions hold (or held): the status may become EXCEEDED within ``hold_s``."""
+        return self._above_s > 0.0 or self.status == ENVELOPE_EXCEEDED
+
     def reset(self) -> None:
         """Back to OK (after a landing)."""
         self.ratio = 0.0

@@ -88,6 +88,8 @@ class Guidance:
         self._last_jerk = (0.0, 0.0)
         env = params.wind_envelope
         self.envelope = None if env is None else WindEnvelopeMonitor(env, gravity_m_s2, control_dt_s)
+        self._dt_ns = round(control_dt_s * 1e9)
+        self._observe_ctx: dict[int, tuple[tuple[float, float], bool]] = {}
         self.envelope_status = ENVELOPE_OK
         self._drift = False   # landing where the wind takes the vehicle (envelope exceeded)
         self.envelope_landed = False   # latched: an envelope landing ends the flight (no re-launch)
@@ -104,9 +106,14 @@ class Guidance:
         """
         if self.envelope is None:
             return ENVELOPE_OK
-        err = math.hypot(self._last_pos[0] - nav.position_m[0], self._last_pos[1] - nav.position_m[1])
-        status = self.envelope.update(nav, flying=not self.idle and self.target is not None,
-                                      tracking_error_m=err)
+        ctx = self._observe_ctx.pop(nav.stamp_ns, None)
+        for stale in [k for k in self._observe_ctx if k < nav.stamp_ns]:  # estimates that never came
+            del self._observe_ctx[stale]
+        if ctx is None:  # no update before it (first tick), or run_batch: the state is that of the last one
+            ctx = (self._last_pos, not self.idle and self.target is not None)
+        last_pos, flying = ctx
+        err = math.hypot(last_pos[0] - nav.position_m[0], last_pos[1] - nav.position_m[1])
+        status = self.envelope.update(nav, flying=flying, tracking_error_m=err)
         self.envelope_status = status
         if self.envelope_landed:
             self.envelope_status = ENVELOPE_EXCEEDED
@@ -157,6 +164,8 @@ class Guidance:
         """
         if self._new_target or self.target is None or self.idle or self._drift:
             return True
+        if self.envelope is not None and self.envelope.counting:
+            return True  # the monitor may trigger a drift-landing: observe this tick's estimate first
         if self.target[2] > self.params.landing_altitude_m:
             return False
         v_phase, h_phase = self._phases(stamp_ns * 1e-9)
@@ -175,6 +184,15 @@ class Guidance:
 
         ``nav`` may be ``None`` only when :meth:`needs_estimate` says so.
         """
+        ref = self._update(stamp_ns, nav)
+        if self.envelope is not None:
+            # What the monitor reads of guidance when it observes the *next* tick's estimate: a node
+            # graph may observe that estimate only after it served the next tick on its clock.
+            flying = not self.idle and self.target is not None
+            self._observe_ctx[stamp_ns + self._dt_ns] = (self._last_pos, flying)
+        return ref
+
+    def _update(self, stamp_ns: int, nav: NavEstimate | None) -> GuidanceState:
         t = stamp_ns * 1e-9
         if nav is None and self.needs_estimate(stamp_ns):
             raise ValueError(f"the reference at {stamp_ns} ns needs the navigation estimate")
