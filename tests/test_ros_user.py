@@ -10,7 +10,6 @@ them). The embedded backend's namespaces are checked with two vehicles in one do
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import subprocess
 import sys
@@ -370,43 +369,35 @@ def test_sensor_readers_match_a_sensordataqos_publisher_in_realtime_only(stock_n
 
 
 # --- two vehicles in one domain (embedded backend) ---------------------------------------------------
-def _echo_z(ns: str, dom: int) -> float:
-    r = subprocess.run([sys.executable, "-m", "borea_ros.cli", "echo", "/borea/nav/odometry", "--count", "1",
-                        "--timeout", "20", "--namespace", ns, "--domain-id", str(dom)], cwd=REPO,
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    import yaml
-
-    doc = yaml.safe_load(r.stdout.split("---")[0])
-    return float(doc["pose"]["pose"]["position"]["z"])
-
-
 @pytest.mark.slow
-@pytest.mark.timeout(900)  # two realtime graphs (12 processes) on a busy 2-core machine
+@pytest.mark.timeout(900)  # two graphs (12 processes) on a busy 2-core machine
 def test_two_vehicles_in_one_domain_fly_independent_setpoints(tmp_path):
+    """`borea run sim --namespace uav1` and `--namespace uav2` in one domain (lockstep: the result does not
+    depend on how busy the machine is); `borea setpoint --namespace uavN` reaches only that vehicle."""
+    from borea_sim.mission.flight_log import read_log
+
     dom = _domain(3)
     env = {**os.environ, "BOREA_MIDDLEWARE": "dds"}
-    runs = [subprocess.Popen([sys.executable, "-m", "borea_ros.cli", "run", "sim", "--realtime",
-                              "--namespace", ns, "--duration", "600", "--out", str(tmp_path / ns),
-                              "--domain-id", str(dom), "-q"], cwd=REPO, env=env, stdin=subprocess.DEVNULL,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for ns in ("uav1", "uav2")]
+    runs = {ns: subprocess.Popen([sys.executable, "-m", "borea_ros.cli", "run", "sim", "--namespace", ns,
+                                  "--duration", "1500", "--out", str(tmp_path / ns), "--domain-id", str(dom),
+                                  "-q"], cwd=REPO, env=env, stdin=subprocess.DEVNULL,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            for ns in ("uav1", "uav2")}
+    targets = {"uav1": 3.0, "uav2": 6.0}
     try:
-        for ns, z in (("uav1", 3.0), ("uav2", 6.0)):
-            r = subprocess.run([sys.executable, "-m", "borea_ros.cli", "setpoint", "0", "0", str(z),
-                                "--namespace", ns, "--domain-id", str(dom)], cwd=REPO, env=env,
-                               capture_output=True, text=True, timeout=180)
-            for _ in range(5):  # the graph may still be starting on a busy machine
+        for ns, z in targets.items():
+            args = [sys.executable, "-m", "borea_ros.cli", "setpoint", "0", "0", str(z), "--namespace", ns,
+                    "--domain-id", str(dom)]
+            for _ in range(10):  # the graph may still be starting on a busy machine
+                r = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True, timeout=180)
                 if r.returncode == 0:
                     break
-                r = subprocess.run(r.args, cwd=REPO, env=env, capture_output=True, text=True, timeout=180)
             assert r.returncode == 0, r.stderr
-        deadline = time.monotonic() + 240
-        z1 = z2 = math.nan
-        while time.monotonic() < deadline:
-            z1, z2 = _echo_z("uav1", dom), _echo_z("uav2", dom)
-            if abs(z1 - 3.0) < 0.3 and abs(z2 - 6.0) < 0.3:
-                break
-            time.sleep(2)
-        assert abs(z1 - 3.0) < 0.3 and abs(z2 - 6.0) < 0.3, (z1, z2)
+        for p in runs.values():
+            _, err = p.communicate(timeout=700)
+            assert p.returncode == 0, err[-2000:]
     finally:
-        _stop(*runs)
+        _stop(*runs.values())
+    for ns, z in targets.items():
+        log = read_log(tmp_path / ns / "log.csv")
+        assert abs(log["z"][-1] - z) < 0.3 and np.nanmax(log["z"]) < z + 1.0, (ns, log["z"][-1])
