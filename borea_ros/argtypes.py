@@ -7,8 +7,16 @@ import math
 
 from borea_ros.middleware.base import MAX_DOMAIN_ID
 
-__all__ = ["domain_id", "finite_float", "namespace", "non_negative_float", "non_negative_int",
-           "positive_float", "probability"]
+__all__ = [
+    "domain_id",
+    "finite_float",
+    "namespace",
+    "non_negative_float",
+    "non_negative_int",
+    "positive_float",
+    "positive_int",
+    "probability",
+]
 
 
 def finite_float(text: str) -> float:
@@ -42,14 +50,22 @@ def probability(text: str) -> float:
     return v
 
 
-def non_negative_int(text: str) -> int:
+def _int_at_least(text: str, low: int) -> int:
     try:
         v = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    if v < low:
+        raise argparse.ArgumentTypeError(f"must be >= {low}, got {text!r}")
     return v
+
+
+def non_negative_int(text: str) -> int:
+    return _int_at_least(text, 0)
+
+
+def positive_int(text: str) -> int:
+    return _int_at_least(text, 1)
 
 
 def domain_id(text: str) -> int:

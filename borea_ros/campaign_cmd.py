@@ -8,25 +8,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from borea_ros.argtypes import non_negative_int, positive_float
+from borea_ros.argtypes import non_negative_int, positive_float, positive_int
 
 __all__ = ["add_campaign_parser", "cmd_campaign", "replay_run"]
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
 
 
 def add_campaign_parser(sub: argparse._SubParsersAction) -> None:
     c = sub.add_parser("campaign", help="Monte Carlo campaign of dispersed plants on Dask (table + report)")
     c.add_argument("--scenario", required=True, help="scenario YAML (e.g. config/scenarios/paper.yaml)")
-    c.add_argument("--runs", required=True, type=_positive_int, help="number of drawn plants")
+    c.add_argument("--runs", required=True, type=positive_int, help="number of drawn plants")
     c.add_argument("--dispersions", required=True,
                    help="dispersion YAML (e.g. config/dispersions/default.yaml)")
     c.add_argument("--out", required=True, help="campaign directory (table, run specs, report)")
@@ -38,7 +30,7 @@ def add_campaign_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--duration", type=positive_float, help="seconds per run (default: the scenario's)")
     c.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786 "
                                        "(default: a local cluster, one worker process per core)")
-    c.add_argument("--workers", type=_positive_int, help="local cluster size (default: one per core)")
+    c.add_argument("--workers", type=positive_int, help="local cluster size (default: one per core)")
     c.add_argument("--resume", action="store_true", help="complete the campaign already in --out")
     c.add_argument("--no-report", action="store_true", help="table only, no report.md/figures")
     c.add_argument("--config", help="config directory (default: the repository's config/)")
