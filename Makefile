@@ -8,7 +8,7 @@ OUT ?= out/paper
 # `BOREA_MIDDLEWARE=rclpy make run` (or auto, or a per-node map naming rclpy) needs the ROS 2 wheels
 RUN_DEPS := $(STAMP) $(if $(findstring rclpy,$(BOREA_MIDDLEWARE))$(findstring auto,$(BOREA_MIDDLEWARE)),ros)
 
-.PHONY: run sim test lint bench clean ros
+.PHONY: run sim test lint bench msgs clean ros
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,9 @@ test: $(STAMP) ros  ## ruff and the whole suite, the rclpy tests included
 
 bench: $(STAMP)
 	$(BIN)/borea bench
+
+msgs: $(STAMP)  ## regenerate the DDS mirrors and the CMake list from the .msg definitions
+	$(BIN)/python -m borea_msgs_schema.mirrorgen
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

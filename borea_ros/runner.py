@@ -32,6 +32,7 @@ from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticSta
 from borea_msgs_schema.topics import TOPICS, TopicSpec
 from borea_ros import convert
 from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_map, resolve_domain_id
+from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
@@ -56,6 +57,9 @@ STARTUP_TIMEOUT_S = 150.0
 DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
 _PR_SET_PDEATHSIG = 1
+#: Status values kept in summary.json ``deadline`` beside the deadline figures (scheduling, and the
+#: simulated board's command-loss counters: did starvation send it into its fallback?)
+_BOARD_KEYS = ("sched", "board_mode", "command_losses", "handbacks", "commands_stale")
 
 
 @dataclass
@@ -75,6 +79,9 @@ class RunOptions:
     #: ``--middleware``: ``dds``/``rclpy``/``auto`` for all, or per node (``navigation=rclpy,...``; the
     #: runner's recorder is ``recorder``); None: ``$BOREA_MIDDLEWARE``, else dds.
     middleware: str | None = None
+    #: ROS namespace of this vehicle's graph (``uav1``): every node and the recorder run in it, so two
+    #: vehicles share a DDS domain; None/"" = ``/``.
+    namespace: str | None = None
     #: Per node, a command prefix (ROS launch's ``prefix=``): e.g. ``["ip", "netns", "exec", "ground"]``
     #: to start it on another (network-namespace) host, ``["env", "CYCLONEDDS_URI=..."]`` for its own DDS
     #: configuration; the prefix must exec the node (signals and PR_SET_PDEATHSIG reach it).
@@ -131,9 +138,26 @@ def _lockstep_child(cpu: int | None) -> Callable[[], None]:
     return setup
 
 
-def node_command(name: str, domain_id: int, overrides: list[str]) -> list[str]:
+def _realtime_child(sched) -> Callable[[], None]:
+    """The ``preexec_fn`` of a realtime node (``--realtime``, ``run hw``): ``_pdeathsig`` and the elevated
+    scheduling of config/realtime.yaml (``borea_ros.realtime.elevate``: SCHED_RR as root, else a better
+    nice level). Under load a node at normal priority competes with every busy loop for its CPU share;
+    the control chain then misses its 20 ms ticks and, three busy loops on 2 cores, the vehicle fell
+    (issue 10)."""
+    from borea_ros.realtime import elevate
+
+    def setup() -> None:
+        _pdeathsig()
+        elevate(sched)
+
+    return setup
+
+
+def node_command(name: str, domain_id: int, overrides: list[str], namespace: str = "/") -> list[str]:
     """The command line of one node process (its node name is on it, visible in ``ps``)."""
     cmd = [sys.executable, "-m", node_spec(name).module, "--node-name", name, "--domain-id", str(domain_id)]
+    if namespace != "/":
+        cmd += ["--namespace", namespace]
     for f in params_files(name):
         cmd += ["--params", str(f)]
     for o in overrides:
@@ -208,6 +232,7 @@ class GraphRun:
         self.duration = opts.duration_s if opts.duration_s is not None else (sc.duration_s if sc else 0.0)
         self.seed = opts.seed if opts.seed is not None else (sc.seed if sc else 1)
         self.domain = resolve_domain_id(opts.domain_id)
+        self.namespace = normalize_namespace(opts.namespace)
         self.middleware = middleware_map(opts.middleware, (*self.node_names, RECORDER))
         self.dt_ns = self.cfg.gnc.timing.control_dt_ns
         dt_s = self.cfg.gnc.timing.control_dt_s
@@ -217,6 +242,7 @@ class GraphRun:
         self.next_tick = 0
         self.status: dict[str, DiagnosticStatus] = {}
         self.procs: dict[str, subprocess.Popen] = {}
+        self.scheduling: dict[str, str] = {}  # realtime: each node's policy (borea_ros.realtime)
         self.failed: str | None = None
         self.stop_requested = False
         self.recorder_ready = False
@@ -306,7 +332,9 @@ class GraphRun:
     # --- lifecycle -----------------------------------------------------------------------------------
     def _overrides(self, name: str) -> list[str]:
         o = self.opts
-        out = ["recorder:=true", f"seed:={self.seed}", f"duration_s:={float(self.duration)}",
+        # use_sim_time: a simulator publishes /clock, so every node's time (status and log stamps) is sim time
+        out = ["recorder:=true", "use_sim_time:=true", f"seed:={self.seed}",
+               f"duration_s:={float(self.duration)}",
                f"ideal_sensors:={str(o.ideal_sensors).lower()}", f"realtime:={str(o.realtime).lower()}"]
         if o.scenario:
             out.append(f"scenario:={Path(o.scenario).resolve()}")
@@ -325,12 +353,21 @@ class GraphRun:
             ensure_fastdds_profile()
             env = dict(os.environ, PYTHONUNBUFFERED="1")
         layout = {} if self.opts.realtime else lockstep_cpu_layout(os.sched_getaffinity(0))
+        sched = None
+        if self.opts.realtime:
+            from borea_ros.realtime import describe_policy, load_realtime
+
+            d = self.opts.config_dir
+            sched = load_realtime(Path(d) / "realtime.yaml" if d else None).scheduling
         for name in self.node_names:
-            cmd = node_command(name, self.domain, self._overrides(name))
+            cmd = node_command(name, self.domain, self._overrides(name), self.namespace)
             cmd = [*self.opts.launch_prefix.get(name, []), *cmd]
-            setup = _pdeathsig if self.opts.realtime else _lockstep_child(layout.get(name))
+            setup = _realtime_child(sched) if sched is not None else _lockstep_child(layout.get(name))
             self.procs[name] = subprocess.Popen(cmd, env={**env, MIDDLEWARE_ENV: self.middleware[name]},
                                                 preexec_fn=setup, stdin=subprocess.DEVNULL)
+            if sched is not None:
+                self.scheduling[name] = describe_policy(self.procs[name].pid)
+                _log.info("node %s runs at %s", name, self.scheduling[name])
 
     def _check_recorder(self, subs) -> None:
         if not self.recorder_ready and all(s.matched_count >= 1 for s in subs):
@@ -379,7 +416,8 @@ class GraphRun:
         if o.out_dir is not None:
             Path(o.out_dir).mkdir(parents=True, exist_ok=True)
         specs = list(TOPICS.values())
-        backend = self.backend = make_backend("borea_runner", self.domain, self.middleware[RECORDER])
+        backend = self.backend = make_backend("borea_runner", self.domain, self.middleware[RECORDER],
+                                              namespace=self.namespace)
         self.status_pub = backend.create_publisher(TOPICS["/borea/status"])
         if not o.realtime and self.clock_node is not None:
             self.progress_pub = backend.create_publisher(TOPICS["/borea/recorder/progress"])
@@ -437,6 +475,16 @@ class GraphRun:
             self.summary = self.write_outputs()
         return code
 
+    def deadline_report(self) -> dict[str, dict[str, str]]:
+        """Each realtime node's last control-deadline figures from /borea/status (``deadline_*``)."""
+        out = {}
+        for name, st in self.status.items():
+            vals = {kv.key: kv.value for kv in st.values
+                    if kv.key.startswith("deadline_") or kv.key in _BOARD_KEYS}
+            if vals:
+                out[name] = vals
+        return out
+
     def _on_signal(self, signum, frame) -> None:
         self.stop_requested = True
 
@@ -455,7 +503,8 @@ class GraphRun:
                              timing=self.cfg.gnc.timing, wall_s=self.wall_s, figures=self.opts.figures,
                              extra={"ideal_sensors": self.opts.ideal_sensors,
                                     "mode": "graph-realtime" if self.opts.realtime else "graph-lockstep",
-                                    "domain_id": self.domain, "failed": self.failed})
+                                    "domain_id": self.domain, "failed": self.failed,
+                                    "scheduling": self.scheduling, "deadline": self.deadline_report()})
 
 
 class _Display:

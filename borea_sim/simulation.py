@@ -15,12 +15,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
-from borea_sim.control.emc import Controller, thrust_envelope
+from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
+from borea_sim.control.base import Controller, build_controller
+from borea_sim.control.emc import thrust_envelope
 from borea_sim.gnc_params import GncParams, load_gnc
 from borea_sim.guidance.planner import Guidance, SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
@@ -30,10 +30,11 @@ from borea_sim.plant.dynamics import Plant
 from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
-from borea_sim.signals import SensorSample
+from borea_sim.signals import ENVELOPE_OK, SensorSample
 
-__all__ = ["BatchResult", "SimConfig", "Stack", "build_control", "build_guidance", "build_navigation",
-           "build_plant", "build_stack", "load_sim_config", "run_batch"]
+__all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
+           "build_navigation", "build_plant", "build_stack", "load_sim_config", "plant_environment",
+           "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -83,18 +84,41 @@ def build_guidance(cfg: SimConfig) -> Guidance:
     return Guidance(cfg.gnc.guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s, a_max)
 
 
-def build_control(cfg: SimConfig) -> Controller:
-    """The control unit."""
-    return Controller(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s)
+def build_control(cfg: SimConfig, law: str | None = None) -> Controller:
+    """The control unit: law ``law`` (``"emc"`` | ``"pid"``), default ``config/gnc.yaml`` ``control.law``."""
+    return build_controller(cfg.gnc.control.law if law is None else law, cfg)
 
 
-def build_stack(cfg: SimConfig) -> Stack:
+def build_stack(cfg: SimConfig, law: str | None = None) -> Stack:
     """All three GNC units of one vehicle (the batch simulator; each graph node builds only its own)."""
-    return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg))
+    return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg, law))
+
+
+def plant_environment(environment: EnvironmentParams, scenario: Scenario) -> EnvironmentParams:
+    """The plant's environment: ``environment`` with the scenario's mean-wind override, if any.
+
+    Only the plant is built from this; navigation, guidance and control keep ``cfg.environment``
+    (they never know the wind). With the wind switched off in the environment file, the override
+    still blows, without turbulence and gusts.
+    """
+    mean = scenario.wind_mean_L_m_s
+    if mean is None:
+        return environment
+    wind = environment.wind
+    if not wind.enabled:
+        wind = replace(wind, enabled=True, turbulence=replace(wind.turbulence, enabled=False), gusts=())
+    return replace(environment, wind=replace(wind, mean_L_m_s=tuple(float(v) for v in mean)))
+
+
+def build_board(cfg: SimConfig, params: BoardParams | None = None, armed: bool = False) -> FlightBoard:
+    """The flight board's rules (config/board.yaml unless ``params``), with the vehicle and the GNC's
+    attitude-filter gains for its fallback."""
+    return FlightBoard(params or load_board(), cfg.vehicle, cfg.gnc.navigation.ahrs,
+                       cfg.environment.gravity_m_s2, armed)
 
 
 def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
-    plant = Plant(cfg.vehicle, cfg.environment, cfg.gnc.timing.plant_dt_s, seed)
+    plant = Plant(cfg.vehicle, plant_environment(cfg.environment, scenario), cfg.gnc.timing.plant_dt_s, seed)
     plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
     return plant
 
@@ -105,36 +129,51 @@ class BatchResult:
     wall_s: float
     saturation_fraction: float
     rejected_setpoints: list[str]
+    #: worst wind-envelope status of the flight (signals.ENVELOPE_*) and when it was first reached
+    envelope_status: int = 0
+    envelope_time_s: float | None = None
 
 
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
-              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None) -> BatchResult:
+              ideal_sensors: bool = False, progress: Callable[[int], None] | None = None,
+              controller: str | None = None, plant_cfg: SimConfig | None = None,
+              stack: Stack | None = None) -> BatchResult:
     """Fly ``scenario`` in lockstep; returns the log and timing.
 
-    ``progress`` (optional) is called with the number of control steps done, every 50 steps.
+    ``cfg`` is what the GNC knows (its model of vehicle, environment and sensors: the nominal
+    configuration). ``plant_cfg`` (default ``cfg``) is what the plant and the sensors *are*: a
+    Monte Carlo campaign passes a dispersed copy here, so control, guidance and navigation never see
+    the drawn values. ``stack`` (default ``build_stack(cfg, controller)``) gives pre-built GNC units;
+    ``controller`` names the control law (default ``config/gnc.yaml`` ``control.law``). ``progress``
+    (optional) is called with the number of control steps done, every 50 steps.
     """
     seed = scenario.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
+    truth_cfg = cfg if plant_cfg is None else plant_cfg
     timing = cfg.gnc.timing
     n_steps = int(round(duration / timing.control_dt_s))
     k_sub = timing.steps_per_control
-    plant = build_plant(cfg, scenario, seed)
-    sensors = SensorSuite(cfg.sensors, cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
-    stack = build_stack(cfg)
+    plant = build_plant(truth_cfg, scenario, seed)
+    sensors = SensorSuite(truth_cfg.sensors, truth_cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
+    stack = build_stack(cfg, controller) if stack is None else stack
     nav, guidance, control = stack.navigation, stack.guidance, stack.control
     log = FlightLog(n_steps + 1)
-    v_max = cfg.vehicle.rotor.v_max_V
+    v_max = truth_cfg.vehicle.rotor.v_max_V
     setpoints = list(scenario.setpoints)
     rejected: list[str] = []
     t_wall = time.perf_counter()
     truth = plant.truth()
     samples: list[SensorSample] = sensors.sample(truth)
     dt_ns = timing.control_dt_ns
+    envelope_worst, envelope_t = ENVELOPE_OK, None
     for i in range(n_steps + 1):
         stamp = i * dt_ns
         for s in samples:
             nav.ingest(s)
         est = nav.update(stamp)
+        envelope = guidance.observe(est)
+        if envelope > envelope_worst:
+            envelope_worst, envelope_t = envelope, stamp * 1e-9
         while setpoints and round(setpoints[0].t_s * 1e9) <= stamp:
             try:
                 guidance.set_target(setpoints.pop(0).position_m)
@@ -146,7 +185,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         log.record(truth, ref, est, cmd)
         if i == n_steps:
             break
-        volts = np.asarray(cmd.normalized) * v_max if cmd.armed else np.zeros(4)
+        volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
         samples = []
         for _ in range(k_sub):
             plant.step(volts)
@@ -155,4 +194,4 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         if progress is not None and i % 50 == 0:
             progress(i)
     wall = time.perf_counter() - t_wall
-    return BatchResult(log, wall, control.saturation_fraction, rejected)
+    return BatchResult(log, wall, control.saturation_fraction, rejected, envelope_worst, envelope_t)

@@ -19,7 +19,6 @@ import math
 import os
 import re
 import time
-import typing
 from collections.abc import Callable
 from functools import cache
 from pathlib import Path
@@ -27,8 +26,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl import types as idl_types
 
+from borea_msgs_schema.members import members
 from borea_ros.middleware.base import Backend, MessageCallback, RawCallback, validate_node_name
 
 if TYPE_CHECKING:
@@ -123,32 +122,6 @@ def idl_to_ros(msg: IdlStruct, ros_cls: type, resolve: Resolver) -> Any:
     return out
 
 
-def _unwrap(hint: Any) -> tuple[Any, bool]:
-    """(element type, is container) of a cyclonedds field annotation."""
-    while typing.get_origin(hint) is typing.Annotated:
-        meta = typing.get_args(hint)[1]
-        if isinstance(meta, idl_types.array | idl_types.sequence):
-            return meta.subtype, True
-        if isinstance(meta, idl_types.typedef):
-            hint = meta.subtype
-            continue
-        return hint, False
-    return hint, False
-
-
-@cache
-def _idl_hints(idl_type: type) -> dict[str, Any]:
-    return typing.get_type_hints(idl_type, include_extras=True)
-
-
-def _is_struct(tp: Any) -> bool:
-    return isinstance(tp, type) and issubclass(tp, IdlStruct)
-
-
-def _is_byte(tp: Any) -> bool:
-    return tp in (idl_types.byte, idl_types.uint8)
-
-
 def ros_to_idl(ros_msg: Any, idl_type: type) -> Any:
     """A new ``idl_type`` mirror holding the values of the rclpy message ``ros_msg``.
 
@@ -156,16 +129,17 @@ def ros_to_idl(ros_msg: Any, idl_type: type) -> Any:
     becomes an int, ``uint8``/``byte`` arrays become ``bytes`` (as cyclonedds deserializes them).
     """
     kwargs: dict[str, Any] = {}
-    for name, hint in _idl_hints(idl_type).items():
-        elem, container = _unwrap(hint)
+    for name, m in members(idl_type):
+        elem = m.element if m.is_container else m
         value = getattr(ros_msg, name)
-        if _is_struct(elem):
-            value = [ros_to_idl(v, elem) for v in value] if container else ros_to_idl(value, elem)
-        elif container and _is_byte(elem):
+        if elem.kind == "struct":
+            value = ([ros_to_idl(v, elem.struct) for v in value] if m.is_container
+                     else ros_to_idl(value, elem.struct))
+        elif m.is_container and elem.is_octet:
             value = b"".join(v if isinstance(v, bytes) else bytes([int(v)]) for v in value)
-        elif container:
+        elif m.is_container:
             value = [_plain_scalar(v) for v in value]
-        elif _is_byte(elem) and isinstance(value, bytes | bytearray):
+        elif elem.is_octet and isinstance(value, bytes | bytearray):
             value = value[0]
         else:
             value = _plain_scalar(value)
@@ -207,6 +181,49 @@ def get_message(ros_type: str) -> type:
 
 
 # --- the backend (needs rclpy) ---------------------------------------------------------------------
+def _parameter_type(value: Any) -> Any:
+    """rclpy ``Parameter.Type`` of a declared value (an empty tuple is a string array: ``wait_for``)."""
+    from rclpy.parameter import Parameter
+
+    T = Parameter.Type
+    if isinstance(value, bool):
+        return T.BOOL
+    if isinstance(value, int):
+        return T.INTEGER
+    if isinstance(value, float):
+        return T.DOUBLE
+    if isinstance(value, str):
+        return T.STRING
+    if isinstance(value, tuple | list) and all(isinstance(v, str) for v in value):
+        return T.STRING_ARRAY
+    raise ValueError(f"parameter value {value!r}: no ROS parameter type")
+
+
+class _RosoutHandler(logging.Handler):
+    """Forwards the node's Python log records to its rclpy logger: rcl publishes them on ``/rosout``
+    (rcl_interfaces/Log, node name, stamp on the node clock); rcutils' console output is disabled."""
+
+    def __init__(self, ros_logger: Any) -> None:
+        super().__init__()
+        self._ros = ros_logger
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage()
+            if record.levelno >= logging.CRITICAL:
+                self._ros.fatal(text)
+            elif record.levelno >= logging.ERROR:
+                self._ros.error(text)
+            elif record.levelno >= logging.WARNING:
+                self._ros.warning(text)
+            elif record.levelno >= logging.INFO:
+                self._ros.info(text)
+            else:
+                self._ros.debug(text)
+        except Exception:  # a log call must never break the node
+            self.handleError(record)
+
+
 class _Entity:
     """Publisher/subscription wrapper with the Backend protocol's names."""
 
@@ -284,35 +301,109 @@ class RclpyBackend(Backend):
         rclpy not importable.
     """
 
-    def __init__(self, node_name: str, domain_id: int = 0) -> None:
+    def __init__(self, node_name: str, domain_id: int = 0, namespace: str = "/", remaps: tuple = (),
+                 use_sim_time: bool = False) -> None:
         ensure_fastdds_profile()
         try:
             import rclpy
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
+            from rclpy.parameter import Parameter
         except ImportError as exc:
             raise ValueError(f"rclpy backend unavailable: {exc}") from None
+        from borea_ros.middleware.names import resolve_topic
+
         self._rclpy = rclpy
         self.node_name = validate_node_name(node_name)
         self.domain_id = domain_id
+        self.namespace = namespace
+        self.remaps = tuple(remaps)
         self.logger = logging.getLogger(f"borea.{node_name}")
         self._resolve: Resolver = get_message
         self._context = Context()
         try:  # borea_ros.node.main owns SIGINT/SIGTERM (→ shutdown()); rclpy must not install its own
             from rclpy.signals import SignalHandlerOptions
 
-            # args=[]: the process's command line is ours (borea_ros.node.parse_args), not rcl's
-            rclpy.init(args=[], context=self._context, domain_id=domain_id,
-                       signal_handler_options=SignalHandlerOptions.NO)
+            # our command line is ours (borea_ros.node.parse_args), not rcl's; rcutils' console output is
+            # off: the Python logging handler already prints each record (it is also sent to /rosout)
+            rclpy.init(args=["--ros-args", "--disable-stdout-logs"], context=self._context,
+                       domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         except ImportError:  # pragma: no cover - rclpy older than Humble
             rclpy.init(args=[], context=self._context, domain_id=domain_id)
-        self._node = rclpy.create_node(node_name, context=self._context)
+        # Names: rcl resolves the graph's relative names in the namespace and applies the remap rules
+        # (borea_ros.middleware.names); the sim clock follows the namespaced /clock of this vehicle.
+        rules = [f"{r.node + ':' if r.node else ''}{r.source}:={r.target}" for r in self.remaps]
+        clock = resolve_topic("/clock", namespace, self.remaps, node_name)
+        if clock != "/clock":
+            rules.append(f"/clock:={clock}")
+        cli = ["--ros-args", *(a for r in rules for a in ("-r", r))] if rules else None
+        self._node = rclpy.create_node(
+            node_name, namespace=namespace, context=self._context, cli_args=cli,
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, bool(use_sim_time))])
         self._executor = _make_executor(self._context, SingleThreadedExecutor)
         self._executor.add_node(self._node)
         self._shutdown_requested = False
         self._released = False
         self._spinning = False
         self._ran = False
+        self._on_set: Callable[[str, Any], str | None] | None = None
+        self._parameters: dict[str, Any] = {}
+        self._log_handler = _RosoutHandler(self._node.get_logger())
+        self.logger.addHandler(self._log_handler)
+
+    @property
+    def use_sim_time(self) -> bool:  # type: ignore[override]
+        return bool(self._node.get_parameter("use_sim_time").value)
+
+    @property
+    def node(self) -> Any:
+        """The rclpy node (its parameters, clock and logger are the standard ROS ones)."""
+        return self._node
+
+    def declare_parameters(self, params: list,
+                           on_set: Callable[[str, Any], str | None] | None = None) -> None:
+        """Declare every parameter on the rclpy node with a descriptor (type, description, ``read_only``),
+        so the standard services (``list_parameters``, ``get_parameters``, ``set_parameters``,
+        ``describe_parameters``) serve them. A set of a read-only one is refused by rclpy
+        (``successful=False``, reason "Trying to set a read-only parameter"); a live one is passed to
+        ``on_set``, whose non-None answer refuses it with that reason."""
+        from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+        from rclpy.parameter import Parameter
+
+        self._parameters = {p.name: p for p in params}
+        self._on_set = on_set
+        for p in params:
+            if self._node.has_parameter(p.name):  # use_sim_time: rclpy's own, set at creation
+                continue
+            ptype = _parameter_type(p.value)
+            value = list(p.value) if isinstance(p.value, tuple | list) else p.value
+            if value == []:
+                # rclpy infers the type from the value and reads [] as a byte array; a parameter declared by
+                # its type alone stays unset (get_parameters then answers nothing). So: declare it typed and
+                # writable, set [], and let on_set_parameters refuse later changes (read_only=False in its
+                # descriptor is the one difference)
+                desc = ParameterDescriptor(name=p.name, description=p.description)
+                self._node.declare_parameter(p.name, ptype, desc)
+                self._node.set_parameters([Parameter(p.name, ptype, [])])
+                continue
+            desc = ParameterDescriptor(name=p.name, description=p.description, read_only=p.read_only)
+            self._node.declare_parameter(p.name, value, desc)
+
+        def on_set_parameters(changes: list) -> Any:
+            for change in changes:
+                known = self._parameters.get(change.name)
+                if known is None:  # rclpy's own (use_sim_time, ...)
+                    continue
+                reason = self._on_set(change.name, change.value) if self._on_set else "not settable"
+                if reason is not None:
+                    return SetParametersResult(successful=False, reason=f"{change.name}: {reason}")
+            return SetParametersResult(successful=True)
+
+        self._node.add_on_set_parameters_callback(on_set_parameters)
+
+    def get_parameter(self, name: str) -> Any:
+        value = self._node.get_parameter(name).value
+        return tuple(value) if isinstance(value, list) else value
         #: DDS source timestamp of the sample being handled: not available here (0; see on_raw).
         self.current_source_ns = 0
 
@@ -329,6 +420,13 @@ class RclpyBackend(Backend):
             raise ValueError(f"{spec.name}: DDS-only topic, handled by the RMW under rclpy")
         return self._resolve(spec.ros_type)
 
+    @staticmethod
+    def _name(spec: TopicSpec) -> str:
+        """The name handed to rcl: relative (rcl expands it in the namespace, then remaps it)."""
+        from borea_ros.middleware.names import table_name
+
+        return table_name(spec.name)
+
     def _wrap(self, fn: Callable[..., None]) -> Callable[..., None]:
         def call(*args: Any) -> None:
             self._ran = True
@@ -338,13 +436,13 @@ class RclpyBackend(Backend):
 
     def create_publisher(self, spec: TopicSpec) -> _Entity:
         ros_cls = self._ros_cls(spec)
-        pub = self._node.create_publisher(ros_cls, spec.name, self._qos(spec))
+        pub = self._node.create_publisher(ros_cls, self._name(spec), self._qos(spec))
         return _Entity(spec, pub, self._node, lambda m: idl_to_ros(m, ros_cls, self._resolve))
 
     def create_subscription(self, spec: TopicSpec, callback: MessageCallback) -> _Entity:
         ros_cls = self._ros_cls(spec)
         sub = self._node.create_subscription(
-            ros_cls, spec.name, self._wrap(lambda m: callback(ros_to_idl(m, spec.idl_type))),
+            ros_cls, self._name(spec), self._wrap(lambda m: callback(ros_to_idl(m, spec.idl_type))),
             self._qos(spec, reader=True))
         return _Entity(spec, sub, self._node, None)
 
@@ -355,7 +453,7 @@ class RclpyBackend(Backend):
             self._ran = True
             callback(bytes(data), time.time_ns())
 
-        sub = self._node.create_subscription(ros_cls, spec.name, on_raw, self._qos(spec, reader=True),
+        sub = self._node.create_subscription(ros_cls, self._name(spec), on_raw, self._qos(spec, reader=True),
                                              raw=True)
         return _Entity(spec, sub, self._node, None)
 
@@ -370,7 +468,8 @@ class RclpyBackend(Backend):
         return _RclTimer(float(period_s), handle)
 
     def now_ns(self) -> int:
-        return time.time_ns()
+        """The rclpy node clock (ROS time: ``/clock`` with ``use_sim_time``, else the system clock)."""
+        return self._node.get_clock().now().nanoseconds
 
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         self._spinning = True
@@ -408,6 +507,7 @@ class RclpyBackend(Backend):
         if self._released:
             return
         self._released = True
+        self.logger.removeHandler(self._log_handler)
         self._executor.shutdown()
         self._node.destroy_node()
         if self._context.ok():

@@ -1,4 +1,7 @@
-"""control node: EMC control laws + dispatching (``borea_sim.control.emc.Controller``).
+"""control node: the control law + dispatching (``borea_sim.control.base.Controller``).
+
+The law is chosen by configuration, never here: the ``controller`` parameter (``emc`` | ``pid``; ""
+= ``config/gnc.yaml`` ``control.law``) is handed to ``borea_sim.control.base.build_controller``.
 
 On ``/borea/nav/state`` and ``/borea/guidance/state`` of the same tick: ``control.update`` →
 ``/borea/control/emc_command`` (to navigation) then ``/borea/cmd/rotors`` (to the plant / ESCs).
@@ -11,21 +14,36 @@ mavlink_bridge) overrides: CUT → zero rotor command; DESCEND → the reference
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
+from typing import ClassVar
 
-from borea_msgs_schema.idl.borea_msgs import Failsafe
 from borea_ros import convert
 from borea_ros.node import ERROR, OK, SimNode, run_node
-from borea_sim.guidance.failsafe import FailsafeDescent
+from borea_ros.params import NodeParams
+from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
 from borea_sim.simulation import build_control
 
 
+@dataclass(frozen=True, kw_only=True)
+class ControlNodeParams(NodeParams):
+    """:class:`NodeParams` plus ``controller``: the control law (``emc`` | ``pid``; "" = gnc.yaml's)."""
+
+    controller: str = ""
+
+    param_docs: ClassVar[dict[str, str]] = {"controller": "control law: emc | pid; '' = config/gnc.yaml's"}
+
+
 class ControlNode(SimNode):
+    params_type = ControlNodeParams
+
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
-        self.control = build_control(cfg)
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
+        self.law = params.controller or cfg.gnc.control.law
+        self.control = build_control(cfg, self.law)
         c = cfg.gnc.control
-        self.failsafe = Failsafe.MODE_NONE
+        self.failsafe = FailsafeMode.NONE
         self.descent = FailsafeDescent(c.failsafe_descent_m_s, cfg.gnc.guidance.landing_altitude_m)
         self.nav: dict = {}
         self.ref: dict = {}
@@ -37,15 +55,15 @@ class ControlNode(SimNode):
         self.sub("/borea/failsafe", self.on_failsafe, need=0)
 
     def on_failsafe(self, msg) -> None:
-        mode = int(msg.mode)
+        mode = FailsafeMode.from_wire(msg.mode)
         if mode == self.failsafe:
             return
         self.failsafe = mode
-        if mode == Failsafe.MODE_NONE:
+        if mode == FailsafeMode.NONE:
             self.descent.reset()
             self.level, self.message = OK, "running"
         else:
-            self.level, self.message = ERROR, f"failsafe {('', 'cut', 'descend')[min(mode, 2)]}: {msg.reason}"
+            self.level, self.message = ERROR, f"failsafe {mode.label}: {msg.reason}"
             self.log.error(self.message)
         self.publish_status()
 
@@ -54,14 +72,15 @@ class ControlNode(SimNode):
         common = sorted(self.nav.keys() & self.ref.keys())
         for stamp in common:
             nav, ref = self.nav.pop(stamp), self.ref.pop(stamp)
-            if self.failsafe == Failsafe.MODE_DESCEND:
+            if self.failsafe == FailsafeMode.DESCEND:
                 ref = self.descent.reference(nav)
-            cmd, emc = self.control.update(nav, ref, armed=self.failsafe != Failsafe.MODE_CUT)
+            cmd, emc = self.control.update(nav, ref, armed=self.failsafe != FailsafeMode.CUT)
             self.last = cmd
             # rotor command first: it is on the lockstep critical path (navigation needs the EmcCommand
             # of tick i only for tick i + 1, after the plant and the sensors ran)
             self.p_cmd.publish_cdr(convert.rotor_to_cdr(cmd))
             self.p_emc.publish_cdr(convert.emc_to_cdr(emc))
+            self.tick_served(stamp)
         if common:  # drop anything older than the tick just served (realtime: lost partners)
             for d in (self.nav, self.ref):
                 for k in [k for k in d if k < common[-1]]:
@@ -70,7 +89,8 @@ class ControlNode(SimNode):
     def status_values(self) -> dict[str, str]:
         c = self.last
         out = {"saturation_pct": f"{100 * self.control.saturation_fraction:.1f}",
-               "failsafe": ("none", "cut", "descend")[min(self.failsafe, 2)]}
+               "controller": self.law,
+               "failsafe": self.failsafe.label}
         if c is not None:
             out.update(sim_time_s=f"{c.stamp_ns * 1e-9:.3f}", armed=str(c.armed).lower())
         return out

@@ -1,4 +1,5 @@
 # ROS 2 params-file of the control node (borea_ros/nodes/control.py): only what differs from config/ros/common.yaml,
-# which is read first (fields: borea_ros/params.py NodeParams).
+# which is read first (fields: borea_ros/nodes/control.py ControlNodeParams).
 control:
-  ros__parameters: {}
+  ros__parameters:
+    controller: ""          # control law: emc | pid; "" = config/gnc.yaml control.law
