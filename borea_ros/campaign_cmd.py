@@ -97,7 +97,8 @@ def replay_run(spec_path: str, out: str | None, quiet: bool = False) -> int:
     write_outputs(out_dir, result.log, scen, seed=seed, duration_s=duration, timing=cfg.gnc.timing,
                   wall_s=result.wall_s,
                   extra={"mode": "replay", "run_id": spec.run_id, "controller": spec.controller,
-                         "sensors": spec.sensors, "draw": spec.draw, "row": _json_row(row)})
+                         "sensors": spec.sensors, "sensor_grade": spec.sensors,
+                         "draw": spec.draw, "row": _json_row(row)})
     verdict = "no campaign table to compare with"
     table = p.parent.parent / "results.csv"
     if table.exists():

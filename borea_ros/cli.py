@@ -43,7 +43,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from borea_sim.simulation import load_sim_config, run_batch
 
     scenario = load_scenario(args.scenario)
-    cfg = load_sim_config(args.config)
+    cfg = load_sim_config(args.config, sensor_grade=args.sensors)
     duration = args.duration if args.duration is not None else scenario.duration_s
     seed = args.seed if args.seed is not None else scenario.seed
     n_steps = int(round(duration / cfg.gnc.timing.control_dt_s))
@@ -54,7 +54,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
         bar.update(n_steps - bar.n)
     summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration,
                             timing=cfg.gnc.timing, wall_s=result.wall_s,
-                            extra={"ideal_sensors": args.ideal_sensors, "mode": "batch",
+                            extra={"ideal_sensors": args.ideal_sensors, "sensor_grade": cfg.sensor_grade,
+                                   "mode": "batch",
                                    "controller": args.controller or cfg.gnc.control.law,
                                    "rejected_setpoints": result.rejected_setpoints}, figures=False)
     _print_summary(summary, args.out)  # the result first; the figures do not hold it up
@@ -104,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=positive_float, help="seconds to fly (default: the scenario's)")
     s.add_argument("--ideal-sensors", action="store_true", help="noise-free, bias-free sensors")
     s.add_argument("--config", help="config directory (default: the repository's config/)")
+    s.add_argument("--sensors", default="rtk", metavar="GRADE",
+                   help="sensor grade: rtk | gnss | paper (config/sensor_grades.yaml; default rtk)")
     s.add_argument("--controller", metavar="LAW",
                    help="control law: emc | pid (default: config/gnc.yaml control.law)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

@@ -29,7 +29,9 @@ from borea_sim.navigation.fusion import Navigation
 from borea_sim.plant.dynamics import Plant
 from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
-from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
+from borea_sim.config import ConfigError
+from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
+from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_site
 from borea_sim.signals import ENVELOPE_OK, SensorSample
 
 __all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
@@ -46,18 +48,39 @@ class SimConfig:
     sensors: SensorParams
     site: SiteParams
     gnc: GncParams
+    #: the sensor grade ``sensors`` was loaded with (``config/sensor_grades.yaml``)
+    sensor_grade: str = DEFAULT_GRADE
 
 
-def load_sim_config(config_dir: str | Path | None = None) -> SimConfig:
-    """Load vehicle, environment, sensors, site and GNC parameters from ``config_dir`` (default config/)."""
+def load_sim_config(config_dir: str | Path | None = None, *, sensor_grade: str = DEFAULT_GRADE) -> SimConfig:
+    """Load vehicle, environment, sensors, site and GNC parameters from ``config_dir`` (default config/).
+
+    ``sensor_grade`` (``rtk`` | ``gnss`` | ``paper``, ``config/sensor_grades.yaml``) overrides keys of
+    ``sensors.yaml``; the plant's sensors and the navigation's knowledge of them (the reported fix σ,
+    the fix period) both follow it. ``rtk`` is ``sensors.yaml`` as is.
+
+    Raises
+    ------
+    ConfigError
+        Unknown grade, any file error, or a grade whose GNSS period is not the navigation's
+        ``position_measurement_period_s`` (the predictor gains are designed for that period).
+    """
     d = Path(config_dir) if config_dir is not None else None
     env = load_environment(None if d is None else d / "environment.yaml")
+    sensors = load_graded_sensors(sensor_grade, None if d is None else d / "sensors.yaml",
+                                  None if d is None else d / "sensor_grades.yaml")
+    gnc = load_gnc(None if d is None else d / "gnc.yaml")
+    period = gnc.navigation.position_measurement_period_s
+    if abs(period * sensors.gps.rate_hz - 1.0) > 1e-9:
+        raise ConfigError(f"sensor grade '{sensor_grade}': gps.rate_hz {sensors.gps.rate_hz:g} Hz does not match "
+                          f"gnc navigation.position_measurement_period_s {period:g} s")
     return SimConfig(
         vehicle=load_vehicle(None if d is None else d / "vehicle.yaml", env),
         environment=env,
-        sensors=load_sensors(None if d is None else d / "sensors.yaml"),
+        sensors=sensors,
         site=load_site(None if d is None else d / "site.yaml"),
-        gnc=load_gnc(None if d is None else d / "gnc.yaml"),
+        gnc=gnc,
+        sensor_grade=sensor_grade,
     )
 
 

@@ -1,72 +1,46 @@
-"""Adapters to the controller and sensor-grade interfaces that other branches provide.
+"""The controller and sensor-grade names a campaign selects, and how a run builds them.
 
-A campaign selects a controller (``emc`` | ``pid``) through ``build_controller(kind, cfg)`` and a
-sensor grade (``rtk`` | ``gnss`` | ``paper``) through ``load_sim_config(..., sensor_grade=...)``. Where
-this code base does not (yet) provide one of them, the combination is *unavailable*: its rows are
-written with ``status = unavailable`` and the reason, instead of failing the campaign or silently
-flying something else. Today's EMC controller and the RTK sensor profile are always available.
+A campaign selects a controller (``emc`` | ``pid``, :data:`borea_sim.control.base.CONTROL_LAWS`) through
+``build_stack(cfg, controller)`` and a sensor grade (``rtk`` | ``gnss`` | ``paper``,
+``config/sensor_grades.yaml``) through ``load_sim_config(..., sensor_grade=...)``. A name neither knows is
+*unavailable*: its rows are written with ``status = unavailable`` and the reason, instead of failing the
+campaign or silently flying something else. Any other configuration error is a run error.
 """
 
 from __future__ import annotations
 
-import inspect
 from pathlib import Path
 from typing import Any
+
+from borea_sim.control.base import CONTROL_LAWS
+from borea_sim.sensors.grades import SENSOR_GRADES
 
 __all__ = ["CONTROLLERS", "SENSOR_GRADES", "Unavailable", "build_stack_for", "load_grade_config",
            "navigation_starts_from_measurements"]
 
-CONTROLLERS = ("emc", "pid")
-SENSOR_GRADES = ("rtk", "gnss", "paper")
+CONTROLLERS = tuple(CONTROL_LAWS)
 
 
 class Unavailable(Exception):
-    """This controller or sensor grade is not provided by the installed code."""
-
-
-def _build_controller_fn() -> Any:
-    for module in ("borea_sim.control.base", "borea_sim.control", "borea_sim.simulation"):
-        try:
-            mod = __import__(module, fromlist=["build_controller"])
-        except ImportError:
-            continue
-        fn = getattr(mod, "build_controller", None)
-        if fn is not None:
-            return fn
-    return None
+    """This controller or sensor grade name is not one the code base provides."""
 
 
 def build_stack_for(controller: str, cfg: Any) -> Any:
-    """The GNC units of ``cfg`` with the ``controller`` kind; :class:`Unavailable` if not provided."""
-    from borea_sim import simulation as sim
+    """The GNC units of ``cfg`` with the ``controller`` law; :class:`Unavailable` for an unknown name."""
+    from borea_sim.simulation import build_stack
 
-    fn = _build_controller_fn()
-    if fn is not None:
-        try:
-            control = fn(controller, cfg)
-        except (ValueError, KeyError) as exc:
-            raise Unavailable(f"controller '{controller}': {exc}") from None
-    elif controller == "emc":
-        control = sim.build_control(cfg)
-    else:
-        raise Unavailable(f"controller '{controller}' is not available in this build "
-                          f"(no build_controller(kind, cfg) yet)")
-    return sim.Stack(sim.build_navigation(cfg), sim.build_guidance(cfg), control)
+    if controller not in CONTROL_LAWS:
+        raise Unavailable(f"controller '{controller}' is not available (known: {', '.join(CONTROL_LAWS)})")
+    return build_stack(cfg, controller)
 
 
 def load_grade_config(grade: str, config_dir: str | Path | None = None) -> Any:
     """The nominal :class:`~borea_sim.simulation.SimConfig` of a sensor grade."""
     from borea_sim.simulation import load_sim_config
 
-    if "sensor_grade" in inspect.signature(load_sim_config).parameters:
-        try:
-            return load_sim_config(config_dir, sensor_grade=grade)
-        except (ValueError, KeyError) as exc:
-            raise Unavailable(f"sensor grade '{grade}': {exc}") from None
-    if grade == "rtk":
-        return load_sim_config(config_dir)
-    raise Unavailable(f"sensor grade '{grade}' is not available in this build "
-                      f"(load_sim_config has no sensor_grade yet)")
+    if grade not in SENSOR_GRADES:
+        raise Unavailable(f"sensor grade '{grade}' is not available (known: {', '.join(SENSOR_GRADES)})")
+    return load_sim_config(config_dir, sensor_grade=grade)
 
 
 _START_PROBE: dict[Any, bool] = {}

@@ -1,0 +1,123 @@
+"""Sensor grades (config/sensor_grades.yaml): loading, the gnss receiver's statistics, flights, campaigns.
+
+Tests that start processes (the CLI, a Dask cluster) are marked slow. Nothing here asserts on wall time.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from borea_sim.campaign.table import read_table
+from borea_sim.config import ConfigError, config_dir
+from borea_sim.sensors.gps import CEP_PER_SIGMA, GpsErrorProcess
+from borea_sim.sensors.grades import SENSOR_GRADES, load_graded_sensors
+from borea_sim.sensors.suite import load_sensors
+from borea_sim.simulation import load_sim_config
+
+PAPER = str(config_dir() / "scenarios" / "paper.yaml")
+DEFAULT = str(config_dir() / "dispersions" / "default.yaml")
+
+
+def borea(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "borea_ros.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.mark.parametrize("grade", SENSOR_GRADES)
+def test_each_grade_loads_and_names_itself(grade):
+    cfg = load_sim_config(sensor_grade=grade)
+    assert cfg.sensor_grade == grade
+    assert cfg.sensors.gps.rate_hz * cfg.gnc.navigation.position_measurement_period_s == pytest.approx(1.0)
+
+
+def test_rtk_is_sensors_yaml_unchanged():
+    assert load_graded_sensors("rtk") == load_sensors()
+    assert load_sim_config().sensors == load_sensors()
+
+
+def test_grades_differ_where_they_say():
+    rtk, gnss, paper = (load_graded_sensors(g) for g in SENSOR_GRADES)
+    assert gnss.imu == rtk.imu and gnss.ultrasound == rtk.ultrasound and gnss.magnetometer == rtk.magnetometer
+    # NEO-M8N datasheet: 2.5 m CEP -> 2.5 / 1.1774 = 2.123 m per horizontal axis, 10 Hz
+    assert gnss.gps.horizontal_std_m == pytest.approx(2.5 / 1.17741, rel=1e-4)
+    assert gnss.gps.rate_hz == 10
+    # paper: datasheet IMU noise, no offsets; the fix error of 100 s of accelerometer integration
+    assert paper.imu.accel_noise_density_m_s2_rthz == rtk.imu.accel_noise_density_m_s2_rthz
+    assert paper.imu.accel_turn_on_bias_std_m_s2 == 0.0 and paper.imu.gyro_turn_on_bias_std_rad_s == 0.0
+    n = rtk.imu.accel_noise_density_m_s2_rthz
+    assert paper.gps.horizontal_std_m == pytest.approx(n * math.sqrt(100.0**3 / 12.0), rel=1e-3)
+    assert paper.gps.vertical_std_m == pytest.approx(paper.gps.horizontal_std_m)
+
+
+def test_gnss_error_statistics_match_the_datasheet_sigma():
+    """Per-axis σ of the drawn ENU errors over 200 independent receivers × 20,000 fixes (2000 s each,
+    6.7 correlation times; ≈1,300 correlation times in all): within 4 % of the datasheet σ, mean ≈ 0."""
+    p = load_graded_sensors("gnss").gps
+    errs = np.concatenate([GpsErrorProcess(p, np.random.default_rng(s)).draw(20_000) for s in range(200)])
+    sigma = errs.std(axis=0)
+    want = np.array([p.horizontal_std_m, p.horizontal_std_m, p.vertical_std_m])
+    assert want[0] == pytest.approx(2.5 / CEP_PER_SIGMA)
+    np.testing.assert_allclose(sigma, want, rtol=0.04)
+    assert np.all(np.abs(errs.mean(axis=0)) < 0.08 * want)
+    # the horizontal CEP50 of the draw is the datasheet's 2.5 m
+    radial = np.hypot(errs[:, 0], errs[:, 1])
+    assert np.median(radial) == pytest.approx(2.5, rel=0.04)
+
+
+@pytest.mark.parametrize("bad", ["gold", "RTK", ""])
+def test_unknown_grade_is_a_one_line_config_error(bad):
+    with pytest.raises(ConfigError) as exc:
+        load_sim_config(sensor_grade=bad)
+    msg = str(exc.value)
+    assert "\n" not in msg and "rtk, gnss, paper" in msg
+
+
+def test_unknown_key_in_a_grade_is_rejected(tmp_path):
+    for f in ("environment.yaml", "vehicle.yaml", "sensors.yaml", "site.yaml", "gnc.yaml"):
+        (tmp_path / f).write_text((config_dir() / f).read_text())
+    text = (config_dir() / "sensor_grades.yaml").read_text()
+    (tmp_path / "sensor_grades.yaml").write_text(text.replace("    correlation_time_s: 300.0",
+                                                              "    correlation_tme_s: 300.0"))
+    with pytest.raises(ConfigError, match="unknown key 'correlation_tme_s'"):
+        load_sim_config(tmp_path, sensor_grade="gnss")
+    load_sim_config(tmp_path, sensor_grade="paper")  # the other grades are unaffected
+
+
+@pytest.mark.slow
+def test_borea_sim_flies_the_gnss_grade(tmp_path):
+    r = borea("sim", "--scenario", PAPER, "--out", str(tmp_path), "--sensors", "gnss", "--duration", "20",
+              "-q")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["sensor_grade"] == "gnss"
+    # 20 s: the climb to 30 m (target at t = 0) is checked; measured seed 1: see the report
+    assert s["max_tilt_deg"] < 20.0
+    rms = s["tracking_error_m"]["rms"]
+    assert math.sqrt(sum(v * v for v in rms)) < TRACK_RMS_GNSS_20S_M
+
+
+@pytest.mark.slow
+def test_bad_grade_on_the_command_line_is_one_line_and_exit_2(tmp_path):
+    r = borea("sim", "--scenario", PAPER, "--out", str(tmp_path), "--sensors", "gold", "--duration", "1", "-q")
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "gold" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_campaign_flies_all_grades(tmp_path):
+    r = borea("campaign", "--scenario", PAPER, "--runs", "2", "--dispersions", DEFAULT, "--out", str(tmp_path),
+              "--duration", "5", "--sensors", "all", "--workers", "1", "--no-report", "-q")
+    assert r.returncode == 0, r.stderr
+    rows = read_table(Path(tmp_path) / "results.csv")[1]
+    assert sorted((x["sensors"], x["run_index"]) for x in rows) == sorted(
+        (g, i) for g in SENSOR_GRADES for i in (0, 1))
+    assert all(x["status"] == "ok" for x in rows), [(x["sensors"], x["message"]) for x in rows]
+    assert all(math.isfinite(x["track_rms_3d"]) for x in rows)
