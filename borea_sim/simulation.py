@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
+from borea_sim.config import ConfigError
 from borea_sim.control.base import Controller, build_controller
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.gnc_params import GncParams, load_gnc
@@ -29,7 +30,6 @@ from borea_sim.navigation.fusion import Navigation
 from borea_sim.plant.dynamics import Plant
 from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
-from borea_sim.config import ConfigError
 from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_site
 from borea_sim.signals import ENVELOPE_OK, SensorSample
@@ -72,8 +72,8 @@ def load_sim_config(config_dir: str | Path | None = None, *, sensor_grade: str =
     gnc = load_gnc(None if d is None else d / "gnc.yaml")
     period = gnc.navigation.position_measurement_period_s
     if abs(period * sensors.gps.rate_hz - 1.0) > 1e-9:
-        raise ConfigError(f"sensor grade '{sensor_grade}': gps.rate_hz {sensors.gps.rate_hz:g} Hz does not match "
-                          f"gnc navigation.position_measurement_period_s {period:g} s")
+        raise ConfigError(f"sensor grade '{sensor_grade}': gps.rate_hz {sensors.gps.rate_hz:g} Hz does not "
+                          f"match gnc navigation.position_measurement_period_s {period:g} s")
     return SimConfig(
         vehicle=load_vehicle(None if d is None else d / "vehicle.yaml", env),
         environment=env,
