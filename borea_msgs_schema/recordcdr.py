@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -68,6 +68,8 @@ class RecordCodec:
         The ``header.frame_id`` written on encode (ignored on decode).
     names : mapping, optional
         ``{message field: record attribute}`` where the names differ.
+    not_sent : iterable of str, optional
+        Record attributes that are not on the wire (they must have a default; decode leaves it).
 
     Raises
     ------
@@ -76,7 +78,7 @@ class RecordCodec:
     """
 
     def __init__(self, idl_type: type, record_type: type, frame_id: str,
-                 names: Mapping[str, str] | None = None) -> None:
+                 names: Mapping[str, str] | None = None, not_sent: Iterable[str] = ()) -> None:
         self.idl_type = idl_type
         self.record_type = record_type
         self.flat = FlatCodec(idl_type)
@@ -86,10 +88,15 @@ class RecordCodec:
             raise ValueError(f"{where}: the message does not start with a std_msgs/Header header")
         names = dict(names or {})
         hints = typing.get_type_hints(record_type)
+        local = set(not_sent)
+        defaulted = {f.name for f in dataclasses.fields(record_type)
+                     if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING}
+        if not local <= defaulted:
+            raise ValueError(f"{where}: not_sent attributes without a default {sorted(local - defaulted)}")
         attrs = [f.name for f in dataclasses.fields(record_type)]
         mapped = {name: names.get(name, name) for name, _ in fields[1:]}
-        missing = sorted(n for n, a in mapped.items() if a not in hints)
-        extra = sorted(set(attrs) - set(mapped.values()) - {"stamp_ns"})
+        missing = sorted(n for n, a in mapped.items() if a not in hints or a in local)
+        extra = sorted(set(attrs) - set(mapped.values()) - {"stamp_ns"} - local)
         if missing or extra or attrs[:1] != ["stamp_ns"]:
             raise ValueError(f"{where}: message fields without a record attribute {missing}, record "
                              f"attributes without a message field {extra} (stamp_ns must come first)")
@@ -129,7 +136,10 @@ class RecordCodec:
             pre.append(f"    a{k} = _array(v[{start}:{stop}], dtype=_f64)")
             for attr in block_attrs:
                 by_attr[attr] = f"a{k}[{arrays[attr].start - start}:{arrays[attr].stop - start}]"
-        args = ", ".join(["v[0] * _NS + v[1]", *(by_attr[a] for a in attrs if a != "stamp_ns")])
+        sent = [a for a in attrs[1:] if a not in local]
+        positional = attrs[1:attrs.index(min(local, key=attrs.index))] if local else attrs[1:]
+        args = ", ".join(["v[0] * _NS + v[1]", *(by_attr[a] for a in positional),
+                          *(f"{a}={by_attr[a]}" for a in sent if a not in positional)])
         self.source = "\n".join([
             "def to_leaves(r):", f"    return [{', '.join(enc)}]", "",
             "def from_leaves(v):", *pre, f"    return _record({args})", "",

@@ -114,7 +114,8 @@ TRUTH_NAMES = {
 }
 _TRUTH = RecordCodec(bm.PlantTruth, Truth, FRAME_LOCAL, TRUTH_NAMES)
 _NAV = RecordCodec(bm.NavState, sig.NavEstimate, FRAME_LOCAL)
-_GUIDANCE = RecordCodec(bm.GuidanceState, sig.GuidanceState, FRAME_LOCAL)
+# the wind-envelope status is guidance-internal: not in GuidanceState.msg, ENVELOPE_OK after the wire
+_GUIDANCE = RecordCodec(bm.GuidanceState, sig.GuidanceState, FRAME_LOCAL, not_sent=("envelope",))
 _ROTOR = RecordCodec(bm.RotorCommand, sig.RotorCommand, FRAME_BODY)
 _EMC = RecordCodec(bm.EmcCommand, sig.EmcCommand, FRAME_LOCAL)
 

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.guidance.envelope import WindEnvelopeParams
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.navigation.ahrs import AhrsParams
 
 __all__ = [
@@ -15,6 +16,7 @@ __all__ = [
     "GuidanceParams",
     "HorizontalGuidanceParams",
     "NavigationParams",
+    "PidParams",
     "TimingParams",
     "VerticalGuidanceParams",
     "load_gnc",
@@ -91,6 +93,7 @@ class GuidanceParams:
     min_altitude_m: float = spec(ge=0.0)
     max_altitude_m: float = spec(gt=0.0)
     landing_altitude_m: float = spec(ge=0.0)
+    wind_envelope: WindEnvelopeParams | None = None   # None: no wind-envelope monitor
 
     def __post_init__(self) -> None:
         if self.max_altitude_m <= self.min_altitude_m:
@@ -98,8 +101,31 @@ class GuidanceParams:
 
 
 @dataclass(frozen=True)
+class PidParams:
+    """The cascaded-PID baseline (``borea_sim.control.pid``; rule and numbers in docs/gnc.md §7).
+
+    Its proportional gains are not configured: they follow from EMC's control eigenvalues (the same
+    loop bandwidths). Configured here: the integrator eigenvalues (z-plane, at the control period),
+    the rate-loop D, and the limits.
+    """
+
+    velocity_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
+    rate_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
+    yaw_rate_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
+    rate_d: float = spec(ge=0.0)
+    rate_d_cutoff_hz: float = spec(gt=0.0)
+    max_rate_rad_s: tuple[float, float, float] = spec(gt=0.0)
+    velocity_integrator_limit_m_s2: float = spec(gt=0.0)
+    rate_integrator_limit_rad_s2: float = spec(gt=0.0)
+
+
+@dataclass(frozen=True)
 class ControlParams:
-    """State-feedback eigenvalues (27) and the horizontal law, thrust/tilt envelope, failsafe."""
+    """State-feedback eigenvalues (27) and the horizontal law, thrust/tilt envelope, failsafe.
+
+    ``law`` names the control law (``borea_sim.control.base.CONTROL_LAWS``: ``emc`` | ``pid``);
+    ``pid`` configures the cascaded-PID baseline, whose loop bandwidths are these eigenvalues too.
+    """
 
     vertical_eigenvalues: Eigs2 = spec(gt=-1.0, lt=1.0)
     horizontal_eigenvalues: Eigs4 = spec(gt=-1.0, lt=1.0)
@@ -107,8 +133,18 @@ class ControlParams:
     max_tilt_deg: float = spec(gt=0.0, lt=60.0)
     min_thrust_ratio: float = spec(ge=0.0, lt=1.0)
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
-    failsafe: Literal["cut", "descend"] = "descend"
+    failsafe: FailsafeMode = FailsafeMode.DESCEND  # the one key of the link failsafe (failsafe.py)
     failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
+    law: str = "emc"
+    pid: PidParams | None = None
+    #: bound the position loop's tilt demand (not only the reference tilt) to ``max_tilt_deg``
+    limit_total_tilt: bool = False
+    #: bound on the tilt error |q_d - q| the horizontal law acts on (None: unbounded)
+    max_tilt_error_deg: float | None = spec(gt=0.0, lt=60.0, default=None)
+
+    def __post_init__(self) -> None:
+        if self.failsafe == FailsafeMode.NONE:
+            raise ConfigError("control.failsafe must be cut or descend (none is a state, not a mode)")
 
 
 @dataclass(frozen=True)
@@ -117,6 +153,12 @@ class GncParams:
     navigation: NavigationParams
     guidance: GuidanceParams
     control: ControlParams
+
+    def __post_init__(self) -> None:
+        env = self.guidance.wind_envelope
+        if env is not None and env.max_tilt_deg != self.control.max_tilt_deg:
+            raise ConfigError(f"guidance.wind_envelope.max_tilt_deg ({env.max_tilt_deg}) must equal "
+                              f"control.max_tilt_deg ({self.control.max_tilt_deg})")
 
 
 def load_gnc(path: str | Path | None = None) -> GncParams:

@@ -60,6 +60,17 @@ guidance:
   min_altitude_m: 0.0
   max_altitude_m: 50.0
   landing_altitude_m: 0.05   # a target at or below this altitude is a landing: motors idle on touchdown
+  # Wind-envelope monitor (borea_sim/guidance/envelope.py, docs/gnc.md section 7, eqs. W5-W7): the wind's
+  # share of the horizontal disturbance estimate, a_w = d + k v, against the tilt authority g tan(tilt_max).
+  wind_envelope:
+    enabled: true
+    drag_rate_per_s: 0.35    # nominal hover rotor-drag rate k of config/vehicle.yaml (GNC's model)
+    max_tilt_deg: 20.0       # = control.max_tilt_deg (checked at load)
+    limited_ratio: 0.8       # >= 80 % of the authority: no margin left for manoeuvres/gusts -> TILT_LIMITED
+    exceeded_ratio: 1.0      # the wind alone needs the whole tilt limit ...
+    drift_m: 3.0             # ... while it is not holding: horizontal tracking error >= 3 m (30x the RTK-hold error)
+    hold_s: 3.0              # ... both for 3 s (longer than a 1-cos gust of MIL-F-8785C length) -> EXCEEDED: land
+    filter_s: 1.0            # low-pass of the utilisation (turbulence at the 1.5 s accel crossover)
 
 control:
   # Vertical law (27) at 0.02 s: exp(-w*0.02) for w = 1.5, 2.5 rad/s.
@@ -70,7 +81,41 @@ control:
   # Spin law: w = 3, 4 rad/s.
   spin_eigenvalues: [0.9418, 0.9231]
   max_tilt_deg: 20.0         # hard bound on the commanded tilt (guidance plans for 10 deg)
+  # Bound the whole tilt demand of the horizontal law (reference + position/velocity feedback), as a
+  # vector, to max_tilt_deg: beyond the wind envelope the vehicle holds the limit and drifts instead of
+  # tilting on into saturation and a flip (docs/gnc.md section 7, eq. W8). Inactive in calm air.
+  limit_total_tilt: true
+  # ... and the tilt error it acts on (eq. W9): k_q sin(8 deg) / T^2 = 63 rad/s^2, ~60 % of the ~100 rad/s^2
+  # the rotors give (d f_hover / J_y), so a take-off into a strong wind (q_d steps by the drag tilt) does
+  # not saturate the attitude loop (at 8 m/s, seed 6 still flipped without it). Inactive in calm air.
+  max_tilt_error_deg: 8.0
   min_thrust_ratio: 0.05     # of the 4-rotor maximum thrust: keep the rotors spinning in flight
   max_thrust_ratio: 0.9      # leave 10 % for attitude control
   failsafe: descend          # cut | descend (on link loss in hardware mode)
   failsafe_descent_m_s: 0.5
+  # The control law: emc (paper section 6) | pid (the cascaded-PID baseline structured as PX4's
+  # multicopter stack). `borea sim --controller` and the control node's `controller` parameter override it.
+  law: emc
+  pid:
+    # Proportional gains are not set here: they are the unique cascade gains whose linear closed loop
+    # (design model of (15)/(16) at hover) has exactly the eigenvalues above plus one eigenvalue per
+    # integrator (docs/gnc.md section 7: rule, derivation and the resulting numbers).
+    # Integrator eigenvalues exp(-w*0.02). A cascaded PI cannot keep EMC's eigenvalues with a faster
+    # integrator (no real solution above w ~ 0.45 rad/s vertically, docs/gnc.md), so:
+    velocity_integrator_eigenvalue: 0.9940   # w = 0.3 rad/s, horizontal and vertical velocity loops
+    rate_integrator_eigenvalue: 0.9802       # w = 1.0 rad/s, roll/pitch rate loops
+    yaw_rate_integrator_eigenvalue: 0.9940   # w = 0.3 rad/s, yaw rate loop
+    # Rate-loop D on the measured rate (PX4 MC_ROLLRATE_D form: torque -= k_d * d(omega)/dt, i.e.
+    # dimensionless here). 0 by the rule: on the design model (pure inertia behind the shared rotor
+    # inverse) a D on the measurement only rescales the rate gain by 1/(1 + k_d); it is kept for plants
+    # with residual actuator lag. Its derivative passes a first-order low-pass (PX4 MC_DTERM_CUTOFF
+    # role), at 10 Hz: below the 25 Hz Nyquist of the 50 Hz control rate.
+    rate_d: 0.0
+    rate_d_cutoff_hz: 10.0
+    # Body-rate setpoint limits: PX4 defaults MC_ROLLRATE_MAX = MC_PITCHRATE_MAX = 220 deg/s,
+    # MC_YAWRATE_MAX = 200 deg/s.
+    max_rate_rad_s: [3.84, 3.84, 3.49]
+    # Integrator clamps: 2 m/s^2 = 20 % of g (a disturbance beyond that is a different vehicle);
+    # 20 rad/s^2 x J_x = 0.34 N m, ~20 % of the roll authority at hover (d/2 x 2 x m g/4 = 1.8 N m).
+    velocity_integrator_limit_m_s2: 2.0
+    rate_integrator_limit_rad_s2: 20.0

@@ -39,11 +39,11 @@ class Vehicle:
         from borea_ros.mavlink.link import MavLink
 
         cfg = load_mavlink_config()
-        self.plant, sensors, v_max, _ = build_world(cfg, 0, None)
+        self.plant, sensors, board, _ = build_world(cfg, 0, None)
         self.plant.reset(start_m, 0.0)  # landed at start_m (L about config/site.yaml), heading 0
         self.link = MavLink.for_vehicle(url, cfg, key).open()
         faults = LinkFaults(drop, 0.0, 0.0)
-        self.emu = VehicleEmulator(self.link, self.plant, sensors, cfg, v_max, faults, seed=0)
+        self.emu = VehicleEmulator(self.link, self.plant, sensors, cfg, board, faults, seed=0)
         self.stop = threading.Event()
         run = lambda: self.emu.run(realtime=True, stop=self.stop)  # noqa: E731
         self.thread = threading.Thread(target=run, daemon=True)
@@ -98,9 +98,9 @@ def test_bridge_publishes_sensor_topics_and_arms_over_udp():
     veh = Vehicle(f"udpout:127.0.0.1:{port}")
     try:
         got = collect(domain, ["/borea/imu", "/borea/mag", "/borea/gps/fix", "/borea/range", "/borea/battery",
-                               "/borea/esc", "/borea/sensors/sync", "/borea/status"], 3.0)
+                               "/borea/esc", "/borea/sensors/sync", "/borea/status"], 5.0)
         imu = got["/borea/imu"]
-        assert len(imu) > 300                                           # 200 Hz for most of 3 s
+        assert len(imu) > 300       # 200 Hz once the bridge is up and the vehicle heartbeat pinned it
         assert abs(np.mean([m.linear_acceleration.z for m in imu[-100:]]) - 9.8) < 0.3  # FLU: +g up at rest
         assert got["/borea/mag"] and got["/borea/gps/fix"] and got["/borea/range"] and got["/borea/esc"]
         assert abs(got["/borea/gps/fix"][-1].latitude - 45.0625) < 1e-5
@@ -134,8 +134,10 @@ def test_wrong_signing_key_never_arms(tmp_path):
     veh = Vehicle(f"udpout:127.0.0.1:{port}", key=k2.read_bytes())
     try:
         time.sleep(1.5)
-        code, msg = send_arm(True, domain, timeout_s=5.0)
+        waited: list[str] = []
+        code, msg = send_arm(True, domain, progress=waited.append)  # waits arm_link_wait_s for the link
         assert code == 1 and "refused" in msg, msg                      # the link never became healthy
+        assert waited and "waiting for the vehicle link" in waited[0], waited
         assert veh.emu.counters["arms"] == 0 and veh.link.counters["bad_signature"] == 0
     finally:
         veh.close()
@@ -174,7 +176,7 @@ def test_serial_link_through_a_pty_pair():
     br = start_bridge(domain, f"{os.ttyname(s1)},115200")
     veh = Vehicle(f"{os.ttyname(s2)},115200")
     try:
-        got = collect(domain, ["/borea/imu", "/borea/status"], 3.0)
+        got = collect(domain, ["/borea/imu", "/borea/status"], 5.0)
         assert len(got["/borea/imu"]) > 100
         code, msg = send_arm(True, domain)
         assert code == 0 and veh.emu.counters["arms"] == 1, msg

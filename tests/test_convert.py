@@ -237,3 +237,17 @@ def test_fast_paths_take_tuples_where_signals_hold_arrays():
     assert convert.imu_to_cdr(ImuSample(5, (0.5, 0.0, 9.75), (0.125, 0.0, 0.0))) == imu
     assert convert.mag_to_cdr(MagSample(5, (1e-5, 0.0, 4e-5))) == convert.mag_to_cdr(
         MagSample(5, np.array([1e-5, 0.0, 4e-5])))
+
+
+def test_guidance_envelope_stays_in_guidance():
+    """``GuidanceState.envelope`` is not in the .msg: the wire carries the rest, the decoder gives OK."""
+    from dataclasses import replace
+
+    from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK
+
+    z = (0.0, 0.0, 0.0)
+    ref = GuidanceState(5, (1.0, 2.0, 3.0), z, z, z, z, 0.5, (1.0, 2.0, 3.0), 1, 0, 2.0)
+    loud = replace(ref, envelope=ENVELOPE_EXCEEDED)
+    assert convert.guidance_to_cdr(loud) == convert.guidance_to_cdr(ref)
+    assert convert.guidance_from_cdr(convert.guidance_to_cdr(loud)) == ref and ref.envelope == ENVELOPE_OK
+    assert convert.guidance_from_msg(convert.guidance_to_msg(loud)) == ref

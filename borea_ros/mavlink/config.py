@@ -14,20 +14,20 @@ from typing import Literal
 from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
 
 __all__ = [
+    "BatteryFailsafeParams",
     "EmulatorParams",
     "HwParams",
+    "InputParams",
     "LinkParams",
     "MavlinkConfig",
     "NodeId",
+    "PlausibilityLimits",
     "SigningParams",
     "StreamIntervals",
     "TimeSyncParams",
     "default_config_path",
     "load_mavlink_config",
 ]
-
-FailsafeMode = Literal["cut", "descend"]
-
 
 @dataclass(frozen=True)
 class NodeId:
@@ -47,12 +47,18 @@ class LinkParams:
     ack_timeout_s: float = spec(gt=0.0, le=10.0)
     ack_retries: int = spec(ge=0, le=10)
     control_rate_hz: float = spec(gt=0.0, le=1000.0)
-    failsafe: FailsafeMode
+    blind_descent_max_s: float = spec(gt=0.0, le=60.0)
     reconnect_period_s: float = spec(gt=0.0, le=60.0)
     open_timeout_s: float = spec(gt=0.0, le=60.0)
     max_messages_per_recv: int = spec(ge=1, le=100_000)
-    max_udp_peers: int = spec(ge=1, le=64)
+    max_rx_bytes_per_poll: int = spec(ge=280, le=16_777_216)
+    max_datagram_bytes: int = spec(ge=280, le=65_535)
+    max_frames_per_datagram: int = spec(ge=1, le=10_000)
+    max_input_age_s: float = spec(gt=0.0, le=10.0)
     serial_default_baud: int = spec(ge=50, le=4_000_000)
+    arm_link_wait_s: float = spec(ge=0.0, le=60.0)
+    stream_retry_s: float = spec(gt=0.0, le=60.0)
+    stream_retries: int = spec(ge=0, le=100)
 
     def __post_init__(self) -> None:
         if self.heartbeat_timeout_s <= self.heartbeat_period_s:
@@ -83,6 +89,37 @@ class StreamIntervals:
 
 
 @dataclass(frozen=True)
+class PlausibilityLimits:
+    """Largest values a real sensor of the vehicle can report; a frame beyond them is rejected."""
+
+    accel_max_m_s2: float = spec(gt=0.0, le=10_000.0)
+    gyro_max_rad_s: float = spec(gt=0.0, le=1_000.0)
+    mag_max_gauss: float = spec(gt=0.0, le=1_000.0)
+    altitude_min_m: float = spec(ge=-10_000.0, le=0.0)
+    altitude_max_m: float = spec(gt=0.0, le=100_000.0)
+    battery_voltage_max_V: float = spec(gt=0.0, le=1_000.0)
+
+
+@dataclass(frozen=True)
+class InputParams:
+    """Which sensor instances the GNC flies on, and the GNSS accuracy fallback."""
+
+    imu_id: int = spec(ge=0, le=255)
+    distance_sensor_id: int = spec(ge=0, le=255)
+    battery_id: int = spec(ge=0, le=255)
+    gps_uere_m: float = spec(gt=0.0, le=100.0)
+
+
+@dataclass(frozen=True)
+class BatteryFailsafeParams:
+    """BATTERY_STATUS thresholds of the battery failsafe (land = ``descend``)."""
+
+    land_cell_voltage_V: float = spec(gt=0.0, le=5.0)
+    land_remaining: float = spec(ge=0.0, le=1.0)
+    debounce_s: float = spec(ge=0.0, le=60.0)
+
+
+@dataclass(frozen=True)
 class SigningParams:
     """MAVLink 2 signing (the key itself comes from a 32-byte file given on the command line)."""
 
@@ -98,13 +135,16 @@ class TimeSyncParams:
 
     policy: Literal["first_sample_offset", "passthrough"]
     resync_threshold_s: float = spec(gt=0.0, le=3600.0)
+    timesync_period_s: float = spec(gt=0.0, le=60.0)
+    timesync_max_rtt_s: float = spec(gt=0.0, le=10.0)
+    timesync_window: int = spec(ge=2, le=1000)
+    max_drift_ppm: float = spec(ge=0.0, le=10_000.0)
 
 
 @dataclass(frozen=True)
 class EmulatorParams:
     """The vehicle side (Borea flight board emulator)."""
 
-    command_timeout_s: float = spec(gt=0.0, le=10.0)
     heartbeat_period_s: float = spec(gt=0.0, le=10.0)
     battery_period_s: float = spec(gt=0.0, le=60.0)
     esc_period_s: float = spec(gt=0.0, le=60.0)
@@ -130,6 +170,9 @@ class MavlinkConfig:
     vehicle: NodeId
     link: LinkParams
     streams: StreamIntervals
+    plausibility: PlausibilityLimits
+    inputs: InputParams
+    battery: BatteryFailsafeParams
     signing: SigningParams
     time_sync: TimeSyncParams
     emulator: EmulatorParams

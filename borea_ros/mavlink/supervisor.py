@@ -3,19 +3,35 @@
 What it decides (docs/mavlink.md, "Supervision"):
 
 * **Link health** — healthy iff a vehicle HEARTBEAT arrived within ``heartbeat_timeout_s`` *and* an
-  IMU sample within ``imu_stale_timeout_s``. On (re)contact it asks for the sensor streams
-  (MAV_CMD_SET_MESSAGE_INTERVAL, one request per stream) and sends its own heartbeat at once.
+  IMU sample within ``imu_stale_timeout_s``. On (re)contact it sends its own heartbeat at once and asks
+  for the sensor streams (MAV_CMD_SET_MESSAGE_INTERVAL), one request outstanding at a time (the ACK
+  names only the command, so it belongs to the one request in flight). A stream is *ok* once its request
+  was ACCEPTED and the message was seen (:class:`MessagesSeen`); a lost ACK, a TEMPORARILY_REJECTED or
+  a stream not seen ``stream_retry_s`` after its ACK (plus three intervals) is requested again, up to
+  ``stream_retries`` times; a DENIED/UNSUPPORTED/FAILED answer or the retries used up make the stream
+  ``denied``/``missing``: an ERROR naming the message (it recovers by itself if the message shows up).
 * **Arming state** — from the vehicle heartbeats (``base_mode`` bit 128) and, between heartbeats, from an
   accepted ARM/DISARM ACK.
 * **Arm/disarm requests** — COMMAND_LONG 400 with ``confirmation`` 0, resent with ``confirmation``
   +1 every ``ack_timeout_s`` up to ``ack_retries`` times; outcome ``acked`` (MAV_RESULT_ACCEPTED),
   ``denied`` (any other final result; IN_PROGRESS only extends the wait; TEMPORARILY_REJECTED is retried
   like a lost ACK and becomes ``denied`` when the retries are used up), ``timeout``, ``refused`` (arming
-  asked while the link is unhealthy or a failsafe is latched: nothing is sent) or ``superseded`` (a newer
-  request replaced it). Disarm is never refused.
+  asked while the link stayed down for ``arm_link_wait_s``: an arm request while the link is down
+  *waits* that long for it; nothing is sent meanwhile) or ``superseded`` (a newer request replaced it).
+  Disarm is never refused or delayed.
 * **Failsafe** — if the link becomes unhealthy while the vehicle is armed: ``cut`` (rotor commands
-  replaced by zeros) or ``descend`` (control keeps flying, descending on its last estimate). Latched
-  until the vehicle reports disarmed.
+  replaced by zeros) or ``descend`` (control keeps flying, descending on its last estimate); a
+  :class:`FailsafeRequest` (battery low: ``descend``) latches one too. Latched until the *operator*
+  clears it: an arm request on a healthy link, or an accepted disarm request. A vehicle heartbeat never
+  clears it (a spoofed or rebooted "disarmed" heartbeat must not hand control back). The mode is
+  :class:`borea_sim.guidance.failsafe.FailsafeMode`, given by the caller (the bridge: config/gnc.yaml
+  ``control.failsafe``, the one key).
+* **Blind-flight bound** — under ``descend``, control flies on an estimate without measurements while
+  the IMU is silent. After ``link.blind_descent_max_s`` of IMU silence the rotor commands stop
+  (``rotors_allowed`` false, counted in ``blind_handovers``): the board's own fallback (docs/mavlink.md
+  "The board's side") then flies from its IMU after its command timeout, instead of the GNC flying blind
+  forever. When the IMU comes back, commands resume (the failsafe stays latched: control keeps
+  descending).
 * **Heartbeat pacing** — a ``SendHeartbeat`` action every ``heartbeat_period_s``.
 """
 
@@ -24,6 +40,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal
+
+from borea_sim.guidance.failsafe import FailsafeMode
 
 from .config import LinkParams, StreamIntervals
 from .dialect import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL
@@ -36,8 +54,10 @@ __all__ = [
     "AckSeen",
     "ArmOutcome",
     "ArmRequest",
+    "FailsafeRequest",
     "HeartbeatSeen",
     "ImuSeen",
+    "MessagesSeen",
     "SendArmCommand",
     "SendHeartbeat",
     "SendMessageInterval",
@@ -50,7 +70,6 @@ __all__ = [
 OK, WARN, ERROR = 0, 1, 2
 
 Outcome = Literal["acked", "denied", "timeout", "refused", "superseded"]
-Failsafe = Literal["none", "cut", "descend"]
 _BAD_OUTCOMES = ("denied", "timeout", "refused")
 
 
@@ -80,9 +99,25 @@ class ArmRequest:
     """Control/operator asks to arm (True) or disarm (False)."""
 
     arm: bool
+    force: bool = False  # disarm in flight (MAV_CMD 400 param2 = 21196)
 
 
-Event = HeartbeatSeen | ImuSeen | AckSeen | ArmRequest
+@dataclass(frozen=True)
+class MessagesSeen:
+    """Names of the vehicle messages accepted since the last update (stream supervision)."""
+
+    names: frozenset[str]
+
+
+@dataclass(frozen=True)
+class FailsafeRequest:
+    """A condition outside the link (battery) asks for a failsafe; ``reason`` goes to the status."""
+
+    mode: FailsafeMode
+    reason: str
+
+
+Event = HeartbeatSeen | ImuSeen | AckSeen | ArmRequest | MessagesSeen | FailsafeRequest
 
 
 # -- actions (outputs) -----------------------------------------------------------------------------
@@ -97,6 +132,7 @@ class SendArmCommand:
 
     arm: bool
     confirmation: int
+    force: bool = False
 
 
 @dataclass(frozen=True)
@@ -127,7 +163,7 @@ class SupervisorOutput:
     actions: tuple[Action, ...]
     link_healthy: bool
     vehicle_armed: bool
-    failsafe: Failsafe
+    failsafe: FailsafeMode
     rotors_allowed: bool
 
 
@@ -146,6 +182,24 @@ class _Pending:
     attempts: int
     deadline_s: float
     last_result: int | None = None
+    force: bool = False
+
+
+@dataclass
+class _Stream:
+    """Supervision of one requested stream."""
+
+    name: str
+    interval_s: float
+    state: Literal["pending", "requested", "acked", "ok", "denied", "missing"] = "pending"
+    attempts: int = 0
+    due_s: float = 0.0            # next request (pending) / ACK deadline (requested) / seen deadline (acked)
+    last_seen_s: float | None = None
+    result: int | None = None
+
+
+_STREAM_FINAL_DENY = (m.MAV_RESULT_DENIED, m.MAV_RESULT_UNSUPPORTED, m.MAV_RESULT_FAILED)
+_SEEN_INTERVALS = 3.0     # a stream is "seen late" after its ACK by stream_retry_s + 3 intervals
 
 
 class Supervisor:
@@ -154,14 +208,22 @@ class Supervisor:
     Parameters
     ----------
     link : LinkParams
-        Timeouts, retries, failsafe mode, heartbeat period.
+        Timeouts, retries, heartbeat period, blind-flight bound.
     streams : StreamIntervals
         Stream intervals requested on (re)contact.
+    failsafe : FailsafeMode
+        CUT or DESCEND on link loss while armed (the bridge passes config/gnc.yaml
+        ``control.failsafe``; the default is that key's default).
     """
 
-    def __init__(self, link: LinkParams, streams: StreamIntervals) -> None:
+    def __init__(self, link: LinkParams, streams: StreamIntervals,
+                 failsafe: FailsafeMode = FailsafeMode.DESCEND) -> None:
+        if failsafe == FailsafeMode.NONE:
+            raise ValueError("the link failsafe mode must be cut or descend")
         self._p = link
-        self._streams = streams.by_message_name()
+        self._mode = FailsafeMode(failsafe)
+        self._stream_intervals = streams.by_message_name()
+        self.streams: dict[str, _Stream] = {}
         self._last_hb: float | None = None
         self._last_imu: float | None = None
         self._last_hb_sent: float | None = None
@@ -169,13 +231,17 @@ class Supervisor:
         self._healthy = False
         self._was_healthy = False
         self._armed = False
-        self._failsafe: Failsafe = "none"
+        self._failsafe = FailsafeMode.NONE
+        self._failsafe_reason = ""
+        self._blind = False
         self._pending: _Pending | None = None
+        self._arm_wait_until: float | None = None
         self._last_outcome: ArmOutcome | None = None
         self._now = 0.0
         self.counts: dict[str, int] = dict.fromkeys(
             ("heartbeats", "imu", "arm_commands_sent", "acked", "denied", "timeouts", "refused",
-             "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes"), 0)
+             "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes",
+             "failsafes_cleared", "arm_waits", "blind_handovers"), 0)
 
     # -- queries -------------------------------------------------------------------------------
     @property
@@ -187,7 +253,7 @@ class Supervisor:
         return self._armed
 
     @property
-    def failsafe(self) -> Failsafe:
+    def failsafe(self) -> FailsafeMode:
         return self._failsafe
 
     @property
@@ -208,8 +274,8 @@ class Supervisor:
             self._on_event(now_s, ev, actions)
         self._on_timers(now_s, actions)
         self._on_health(now_s)
-        nominal = self._healthy and self._failsafe == "none"
-        allowed = self._armed and (nominal or self._failsafe == "descend")
+        nominal = self._healthy and self._failsafe == FailsafeMode.NONE
+        allowed = self._armed and (nominal or (self._failsafe == FailsafeMode.DESCEND and not self._blind))
         return SupervisorOutput(tuple(actions), self._healthy, self._armed, self._failsafe, allowed)
 
     def _on_event(self, now_s: float, ev: Event, actions: list[Action]) -> None:
@@ -222,24 +288,34 @@ class Supervisor:
                 self._contact = True
                 actions.append(SendHeartbeat())  # let the vehicle know us at once (arming needs it)
                 self._last_hb_sent = now_s
-                for name, interval in self._streams.items():
-                    actions.append(SendMessageInterval(name, interval))
-                    c["stream_requests"] += 1
-            self._armed = ev.armed
-            if not ev.armed and self._failsafe != "none":
-                self._failsafe = "none"
+                self.streams = {name: _Stream(name, iv, due_s=now_s)
+                                for name, iv in self._stream_intervals.items()}
+            self._armed = ev.armed           # never clears a latched failsafe (the operator does)
         elif isinstance(ev, ImuSeen):
             c["imu"] += 1
             self._last_imu = now_s
+        elif isinstance(ev, MessagesSeen):
+            for name in ev.names:
+                st = self.streams.get(name)
+                if st is not None:
+                    st.last_seen_s = now_s
+                    if st.state in ("acked", "missing"):
+                        st.state = "ok"
         elif isinstance(ev, AckSeen):
             self._on_ack(now_s, ev, actions)
         elif isinstance(ev, ArmRequest):
             self._on_request(now_s, ev, actions)
+        elif isinstance(ev, FailsafeRequest) and (
+                self._failsafe == FailsafeMode.NONE
+                or (self._failsafe == FailsafeMode.DESCEND and ev.mode == FailsafeMode.CUT)):
+            self._failsafe, self._failsafe_reason = ev.mode, ev.reason
+            c["failsafes"] += 1
 
     def _on_ack(self, now_s: float, ev: AckSeen, actions: list[Action]) -> None:
         c = self.counts
         if ev.command == MAV_CMD_SET_MESSAGE_INTERVAL:
             c["stream_acks"] += 1
+            self._on_stream_ack(now_s, ev.result)
             return
         if ev.command != MAV_CMD_COMPONENT_ARM_DISARM or self._pending is None:
             c["stray_acks"] += 1
@@ -254,7 +330,7 @@ class Supervisor:
         if ev.result == m.MAV_RESULT_ACCEPTED:
             self._armed = p.arm
             if not p.arm:
-                self._failsafe = "none"
+                self._clear_failsafe()
             self._finish(actions, ArmOutcome(p.arm, "acked", p.attempts, ev.result), "acked")
         else:
             self._finish(actions, ArmOutcome(p.arm, "denied", p.attempts, ev.result), "denied")
@@ -263,13 +339,93 @@ class Supervisor:
         if self._pending is not None:
             old = self._pending
             self._finish(actions, ArmOutcome(old.arm, "superseded", old.attempts), "superseded")
+        self._arm_wait_until = None
         hb_ok, imu_ok = self._health(now_s)
-        if ev.arm and (not (hb_ok and imu_ok) or self._failsafe != "none"):
-            self._finish(actions, ArmOutcome(True, "refused", 0), "refused")
+        if ev.arm and not (hb_ok and imu_ok):
+            if self._p.arm_link_wait_s <= 0.0:
+                self._finish(actions, ArmOutcome(True, "refused", 0), "refused")
+                return
+            self._arm_wait_until = now_s + self._p.arm_link_wait_s  # sent once the link is up
+            self.counts["arm_waits"] += 1
             return
-        self._pending = _Pending(ev.arm, 1, now_s + self._p.ack_timeout_s)
-        actions.append(SendArmCommand(ev.arm, 0))
+        self._send_request(now_s, ev.arm, actions, ev.force)
+
+    def _send_request(self, now_s: float, arm: bool, actions: list[Action], force: bool = False) -> None:
+        if arm:
+            self._clear_failsafe()            # the operator takes the vehicle back
+        self._pending = _Pending(arm, 1, now_s + self._p.ack_timeout_s, force=force)
+        actions.append(SendArmCommand(arm, 0, force))
         self.counts["arm_commands_sent"] += 1
+
+    def _clear_failsafe(self) -> None:
+        if self._failsafe != FailsafeMode.NONE:
+            self._failsafe, self._failsafe_reason = FailsafeMode.NONE, ""
+            self.counts["failsafes_cleared"] += 1
+
+    @property
+    def arm_waiting(self) -> bool:
+        """An arm request is waiting for the link to come up."""
+        return self._arm_wait_until is not None
+
+    # -- streams ---------------------------------------------------------------------------------
+    def _stream_in_flight(self) -> _Stream | None:
+        return next((st for st in self.streams.values() if st.state == "requested"), None)
+
+    def _on_stream_ack(self, now_s: float, result: int) -> None:
+        st = self._stream_in_flight()
+        if st is None:
+            self.counts["stray_acks"] += 1
+            return
+        st.result = result
+        if result == m.MAV_RESULT_ACCEPTED:
+            seen_recently = st.last_seen_s is not None and now_s - st.last_seen_s <= self._seen_window(st)
+            st.state = "ok" if seen_recently else "acked"
+            st.due_s = now_s + self._seen_window(st)
+        elif result in _STREAM_FINAL_DENY:
+            st.state = "denied"
+        else:                                  # TEMPORARILY_REJECTED, IN_PROGRESS...: ask again later
+            self._stream_retry(st, now_s)
+
+    def _seen_window(self, st: _Stream) -> float:
+        return self._p.stream_retry_s + _SEEN_INTERVALS * st.interval_s
+
+    def _stream_retry(self, st: _Stream, now_s: float) -> None:
+        if st.attempts > self._p.stream_retries:
+            st.state = "missing"
+        else:
+            st.state, st.due_s = "pending", now_s + self._p.stream_retry_s
+
+    def _stream_timers(self, now_s: float, actions: list[Action]) -> None:
+        if not self._contact:
+            return
+        for st in self.streams.values():
+            if st.state == "requested" and now_s >= st.due_s:
+                self._stream_retry(st, now_s)          # ACK lost
+            elif st.state == "acked" and now_s >= st.due_s:
+                self._stream_retry(st, now_s)          # ACKed but the message never came
+            elif st.state == "ok" and st.last_seen_s is not None \
+                    and now_s - st.last_seen_s > self._seen_window(st):
+                st.attempts = 0                        # it stopped (vehicle reset?): ask again
+                st.state, st.due_s = "pending", now_s
+        if self._stream_in_flight() is not None:
+            return
+        for st in self.streams.values():
+            if st.state == "pending" and now_s >= st.due_s:
+                st.state, st.attempts = "requested", st.attempts + 1
+                st.due_s = now_s + self._p.ack_timeout_s
+                actions.append(SendMessageInterval(st.name, st.interval_s))
+                self.counts["stream_requests"] += 1
+                return
+
+    def stream_problems(self) -> list[str]:
+        """One line per denied or missing stream (ERROR on /borea/status)."""
+        out = []
+        for st in self.streams.values():
+            if st.state == "denied":
+                out.append(f"stream {st.name} denied by the vehicle (MAV_RESULT {st.result})")
+            elif st.state == "missing":
+                out.append(f"stream {st.name} missing after {st.attempts} request(s)")
+        return out
 
     def _finish(self, actions: list[Action], outcome: ArmOutcome, key: str) -> None:
         actions.append(outcome)
@@ -278,10 +434,19 @@ class Supervisor:
         self.counts[key] += 1
 
     def _on_timers(self, now_s: float, actions: list[Action]) -> None:
+        if self._arm_wait_until is not None:
+            hb_ok, imu_ok = self._health(now_s)
+            if hb_ok and imu_ok:
+                self._arm_wait_until = None
+                self._send_request(now_s, True, actions)
+            elif now_s >= self._arm_wait_until:
+                self._arm_wait_until = None
+                self._finish(actions, ArmOutcome(True, "refused", 0), "refused")
+        self._stream_timers(now_s, actions)
         p = self._pending
         if p is not None and now_s >= p.deadline_s:
             if p.attempts <= self._p.ack_retries:
-                actions.append(SendArmCommand(p.arm, p.attempts))  # confirmation = attempts so far
+                actions.append(SendArmCommand(p.arm, p.attempts, p.force))  # confirmation = attempts so far
                 p.attempts += 1
                 p.deadline_s = now_s + self._p.ack_timeout_s
                 self.counts["arm_commands_sent"] += 1
@@ -301,9 +466,14 @@ class Supervisor:
         healthy = hb_ok and imu_ok
         if self._healthy and not healthy:
             self.counts["link_lost"] += 1
-            if self._armed and self._failsafe == "none":
-                self._failsafe = self._p.failsafe
+            if self._armed and self._failsafe == FailsafeMode.NONE:
+                self._failsafe, self._failsafe_reason = self._mode, "link lost while armed"
                 self.counts["failsafes"] += 1
+        blind = (self._failsafe == FailsafeMode.DESCEND and self._last_imu is not None
+                 and now_s - self._last_imu > self._p.blind_descent_max_s)
+        if blind and not self._blind:
+            self.counts["blind_handovers"] += 1
+        self._blind = blind
         if not hb_ok:
             self._contact = False
         self._was_healthy = self._was_healthy or healthy
@@ -313,10 +483,17 @@ class Supervisor:
     def status(self, counters: Mapping[str, int] | None = None) -> Status:
         """Level (OK/WARN/ERROR), message and key/values for /borea/status."""
         hb_ok, _ = self._health(self._now)
-        if self._failsafe != "none":
-            level, msg = ERROR, f"failsafe {self._failsafe}: link lost while armed"
+        problems = self.stream_problems() if self._contact else []
+        if self._failsafe != FailsafeMode.NONE and self._blind:
+            blind_s = self._p.blind_descent_max_s
+            level, msg = ERROR, (f"failsafe {self._failsafe.label}: IMU silent > {blind_s:g} s, rotor "
+                                 "commands stopped: the board's own fallback flies")
+        elif self._failsafe != FailsafeMode.NONE:
+            level, msg = ERROR, f"failsafe {self._failsafe.label}: {self._failsafe_reason}"
         elif not self._healthy and self._armed:
             level, msg = ERROR, "link lost while armed"
+        elif problems:
+            level, msg = ERROR, "; ".join(problems)
         elif not self._healthy:
             if self._last_hb is None:
                 what = "waiting for vehicle heartbeat"
@@ -324,6 +501,8 @@ class Supervisor:
                 what = "vehicle heartbeat lost"
             else:
                 what = "IMU stream stale" if self._last_imu is not None else "waiting for IMU stream"
+            if self._arm_wait_until is not None:
+                what += f"; arm waits for the link (up to {self._p.arm_link_wait_s:g} s)"
             level, msg = WARN, what
         elif self._last_outcome is not None and self._last_outcome.outcome in _BAD_OUTCOMES:
             o = self._last_outcome
@@ -332,9 +511,12 @@ class Supervisor:
             level, msg = OK, "armed" if self._armed else "link healthy, disarmed"
         values: list[tuple[str, str]] = [
             ("link_healthy", str(self._healthy).lower()), ("vehicle_armed", str(self._armed).lower()),
-            ("failsafe", self._failsafe), ("failsafe_mode", self._p.failsafe),
+            ("failsafe", self._failsafe.label), ("failsafe_mode", self._mode.label),
+            ("blind", str(self._blind).lower()),
             ("last_arm_outcome", self._last_outcome.outcome if self._last_outcome else "none"),
+            ("arm_waiting", str(self._arm_wait_until is not None).lower()),
         ]
+        values += [(f"stream.{st.name}", st.state) for st in self.streams.values()]
         values += [(k, str(v)) for k, v in self.counts.items()]
         if counters:
             values += [(k, str(v)) for k, v in counters.items()]

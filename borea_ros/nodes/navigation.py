@@ -35,6 +35,7 @@ class NavigationNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
+        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.nav = build_navigation(cfg)
         self.dt_ns = cfg.gnc.timing.control_dt_ns
         self.received = {"imu": 0, "gps": 0, "range": 0, "mag": 0}
@@ -100,6 +101,7 @@ class NavigationNode(SimNode):
             self.p_state.publish_cdr(convert.nav_to_cdr(est))
             self.p_odom.publish_cdr(convert.nav_odometry_cdr(est))
             self.p_err.publish_cdr(convert.model_error_cdr(est))
+            self.tick_served(stamp)
 
     def status_values(self) -> dict[str, str]:
         e = self.last
