@@ -237,3 +237,16 @@ def test_fast_paths_take_tuples_where_signals_hold_arrays():
     assert convert.imu_to_cdr(ImuSample(5, (0.5, 0.0, 9.75), (0.125, 0.0, 0.0))) == imu
     assert convert.mag_to_cdr(MagSample(5, (1e-5, 0.0, 4e-5))) == convert.mag_to_cdr(
         MagSample(5, np.array([1e-5, 0.0, 4e-5])))
+
+
+def test_guidance_envelope_goes_on_the_wire():
+    """``GuidanceState.envelope`` (the wind-envelope monitor's status) is a field of GuidanceState.msg."""
+    from dataclasses import replace
+
+    from borea_sim.signals import ENVELOPE_EXCEEDED
+
+    z = (0.0, 0.0, 0.0)
+    ref = replace(GuidanceState(5, (1.0, 2.0, 3.0), z, z, z, z, 0.5, (1.0, 2.0, 3.0), 1, 0, 2.0),
+                  envelope=ENVELOPE_EXCEEDED)
+    assert convert.guidance_from_cdr(convert.guidance_to_cdr(ref)) == ref
+    assert convert.guidance_from_msg(convert.guidance_to_msg(ref)) == ref
