@@ -20,6 +20,7 @@ def _borea(*args, timeout=20):
                           timeout=timeout, cwd=REPO)
 
 
+@pytest.mark.slow
 def test_bad_setpoint_is_rejected_by_the_cli_without_a_graph():
     r = _borea("setpoint", "0", "0", "nan", "--domain-id", "231")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not finite" in r.stderr
@@ -27,6 +28,7 @@ def test_bad_setpoint_is_rejected_by_the_cli_without_a_graph():
     assert r.returncode == 2 and "geofence" in r.stderr
 
 
+@pytest.mark.slow
 def test_no_guidance_is_exit_1():
     r = _borea("setpoint", "1", "0", "5", "--domain-id", str(30 + os.getpid() % 150))
     assert r.returncode == 1 and "no guidance node" in r.stderr

@@ -13,6 +13,8 @@ from borea_sim.config import config_dir
 from borea_sim.mission.figures import FIGURES
 from borea_sim.mission.flight_log import read_log
 
+pytestmark = pytest.mark.slow  # every test here runs `borea sim` as a process
+
 PAPER = str(config_dir() / "scenarios" / "paper.yaml")
 REQUIRED = ["t", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw", "x_ref",
             "y_ref", "z_ref", "x_est", "y_est", "z_est", "ex_model", "ey_model", "ez_model", "f1", "f2", "f3",

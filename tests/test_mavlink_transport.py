@@ -12,6 +12,7 @@ import tty
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from borea_ros.mavlink import commands, convert
 from borea_ros.mavlink.config import NodeId, load_mavlink_config
@@ -121,6 +122,7 @@ def test_tlog_records_accepted_and_rejected_frames_and_pymavlink_reads_it(tmp_pa
     assert all(abs(s[3] - time.time()) < 60 for s in seen)               # receive/send times, Unix s
 
 
+@pytest.mark.slow
 def test_unsigned_non_loopback_link_needs_insecure(tmp_path):
     import subprocess
     import sys

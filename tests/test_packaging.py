@@ -34,6 +34,7 @@ def _colcon() -> str | None:
 
 
 @pytest.mark.skipif(_colcon() is None, reason="colcon not installed (pip install -e '.[ros]')")
+@pytest.mark.slow
 def test_colcon_crawler_finds_both_packages(tmp_path):
     """The repository root is no package itself, so colcon descends and finds borea_msgs too."""
     ws = tmp_path / "ws"

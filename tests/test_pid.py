@@ -77,6 +77,7 @@ def test_gnc_yaml_selects_the_law(cfg):
     assert not np.array_equal(by_yaml.column("cmd1"), emc.column("cmd1"))
 
 
+@pytest.mark.slow
 def test_borea_sim_rejects_an_unknown_controller_in_one_line(tmp_path):
     p = subprocess.run([sys.executable, "-m", "borea_ros.cli", "sim", "--scenario",
                         str(config_dir() / "scenarios" / "paper.yaml"), "--out", str(tmp_path), "-q",

@@ -335,6 +335,7 @@ _RUN = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_jit_and_pure_python_agree(tmp_path):
     ns: dict = {}
     exec(_RUN, ns)
