@@ -7,13 +7,13 @@ emulator (with a trivial plant) on real loopback UDP, both udpin and udpout on t
 
 from __future__ import annotations
 
-import logging
 import threading
 import time
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import FakeBackend
 
 from borea_msgs_schema.idl.borea_msgs import ArmCommand
 from borea_ros.mavlink.config import load_mavlink_config
@@ -29,49 +29,19 @@ DELAY_MAX_S = 3.0
 DONE_TIMEOUT_S = 14.0    # vehicle at <= 3 s, link healthy, arm (waits <= 10 s for the link), stream
 
 
-class _Endpoint:
-    matched_count = 1
+class LiveBackend(FakeBackend):
+    """The shared fake with a running backend and wall-clock time: the bridge's own thread loops."""
 
-    def __init__(self, sink: list | None = None) -> None:
-        self.sink = sink
-
-    def publish(self, msg) -> None:
-        if self.sink is not None:
-            self.sink.append(msg)
-
-    def cancel(self) -> None:
-        pass
-
-
-class FakeBackend:
-    """Just enough middleware for the bridge node: publishers collect, nothing is delivered."""
-
-    logger = logging.getLogger("test_bridge_startup")
-
-    def __init__(self) -> None:
-        self.out: dict[str, list] = {}
-        self.is_shutdown = False
-
-    def create_publisher(self, spec, batch: bool = False):
-        return _Endpoint(self.out.setdefault(spec.name, []))
-
-    def create_subscription(self, spec, callback):
-        return _Endpoint()
-
-    def create_raw_subscription(self, spec, callback):
-        return _Endpoint()
-
-    def create_timer(self, period_s, callback):
-        return _Endpoint()
+    is_shutdown = False
 
     def now_ns(self) -> int:
         return time.time_ns()
 
 
-def bridge(url: str) -> tuple[MavlinkBridgeNode, FakeBackend]:
+def bridge(url: str) -> tuple[MavlinkBridgeNode, LiveBackend]:
     params = replace(load_node_params("mavlink_bridge", params_type=MavlinkBridgeNode.params_type),
                      mavlink_url=url)
-    be = FakeBackend()
+    be = LiveBackend()
     return MavlinkBridgeNode("mavlink_bridge", be, params), be
 
 
@@ -97,7 +67,7 @@ def _arm(node: MavlinkBridgeNode, rid: int) -> None:
     node.on_arm(ArmCommand(arm=True, request_id=rid))
 
 
-def _armed_and_streaming(node: MavlinkBridgeNode, be: FakeBackend, rid: int) -> bool:
+def _armed_and_streaming(node: MavlinkBridgeNode, be: LiveBackend, rid: int) -> bool:
     v = node.status_values()
     return (v.get("arm_request_id") == str(rid) and v.get("arm_result") == "acked"
             and len(be.out.get("/borea/imu", [])) >= 50)
