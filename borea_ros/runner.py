@@ -332,8 +332,10 @@ class GraphRun:
     # --- lifecycle -----------------------------------------------------------------------------------
     def _overrides(self, name: str) -> list[str]:
         o = self.opts
-        # use_sim_time: a simulator publishes /clock, so every node's time (status and log stamps) is sim time
-        out = ["recorder:=true", "use_sim_time:=true", f"seed:={self.seed}",
+        # use_sim_time: where a node of the graph publishes /clock (the simulator), every node's time (status
+        # and log stamps) is sim time; the hardware graph has no clock node and runs on the wall clock
+        sim_time = str(self.clock_node is not None).lower()
+        out = ["recorder:=true", f"use_sim_time:={sim_time}", f"seed:={self.seed}",
                f"duration_s:={float(self.duration)}",
                f"ideal_sensors:={str(o.ideal_sensors).lower()}", f"realtime:={str(o.realtime).lower()}"]
         if o.scenario:
