@@ -126,9 +126,9 @@ def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path):
     assert int(nav["ticks_forced"]) <= 10 and int(nav["nav.gnss_applied"]) > 150
 
 
-@pytest.mark.xfail(strict=False, reason="open (2026-12-17): with 5 % downlink frame loss the bridge declared "
-                   "the link lost once in about half the runs after the link hardening of issue 10 (passed 2 of "
-                   "4 on an idle machine); cause not found yet, see the closing note")
+@pytest.mark.xfail(strict=False, reason="open (2026-12-17): with 5 % downlink frame loss the bridge "
+                   "declared the link lost once in about half the runs after the link hardening of issue 10 "
+                   "(passed 2 of 4 on an idle machine); cause not found yet, see the closing note")
 def test_short_mission_with_5_percent_frame_loss(tmp_path):
     _, summary = fly_short_mission(164, tmp_path, drop=0.05)
     bridge = summary["status"]["mavlink_bridge"]["values"]
