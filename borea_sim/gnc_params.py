@@ -67,6 +67,10 @@ class NavigationParams:
     ultrasound_max_tilt_deg: float = spec(ge=0.0, le=60.0)
     accel_disturbance_crossover_s: float = spec(gt=0.0)
     ahrs: AhrsParams
+    #: GNSS height offset (GNSS minus ultrasound height): averaged over this time while both are
+    #: valid, then decayed with the GNSS error's correlation time (docs/gnc.md, height reference)
+    gnss_height_offset_average_s: float = spec(gt=0.0)
+    gnss_height_offset_correlation_s: float = spec(gt=0.0)
 
 
 @dataclass(frozen=True)

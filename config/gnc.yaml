@@ -27,6 +27,14 @@ navigation:
   # 1.5 s: below the predictors' disturbance bandwidth the GNSS-driven estimate rules, above it the
   # accelerometer (sweep in docs/gnc.md: 0.2 s / 0.5 s / 1.5 s / 3 s -> 1.5 s best).
   accel_disturbance_crossover_s: 1.5
+  # Height reference (docs/gnc.md, "Start and height reference"): while the ultrasound sees the ground,
+  # the GNSS height's offset from it (GNSS minus ultrasound) is averaged over 2 s (20 fixes: the 0.6 m
+  # white part of a standalone fix averages to 0.13 m) and subtracted from every GNSS height; above the
+  # ultrasound's range it decays with the correlation time of the GNSS error (ASSUMPTION: 300 s, the
+  # Gauss-Markov time of the standalone grade, config/sensor_grades.yaml; its expected value decays so),
+  # so leaving the ultrasound's range is no step in the height measurement.
+  gnss_height_offset_average_s: 2.0
+  gnss_height_offset_correlation_s: 300.0
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of
     # the magnetometer 0.3 rad/s; the bias integral k_I = 0.03 rad/s^2 gives a bias time constant

@@ -92,23 +92,14 @@ def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str]:
 
     Returns (result, scenario flown, nominal cfg, noise seed, notes for the row's message).
     """
-    from borea_sim.campaign.adapters import (
-        build_stack_for,
-        load_grade_config,
-        navigation_starts_from_measurements,
-    )
-    from borea_sim.campaign.dispersions import START_POSITION_COLUMNS, apply_draw
+    from borea_sim.campaign.adapters import build_stack_for, load_grade_config
+    from borea_sim.campaign.dispersions import apply_draw
     from borea_sim.simulation import run_batch
 
     cfg = load_grade_config(spec.sensors, spec.config_dir)
     scenario = _scenario(spec)
     draw = dict(spec.draw)
-    notes = []
-    if START_POSITION_COLUMNS[0] in draw and not navigation_starts_from_measurements(
-            cfg, (spec.sensors, spec.config_dir)):
-        for c in START_POSITION_COLUMNS:
-            draw.pop(c)
-        notes.append("start position not dispersed: navigation starts at O")
+    notes: list[str] = []
     plant_cfg, scen, seed = apply_draw(draw, cfg, scenario)
     stack = build_stack_for(spec.controller, cfg)
     seed = scen.seed if seed is None else seed

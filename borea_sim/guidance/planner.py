@@ -198,15 +198,13 @@ class Guidance:
             raise ValueError(f"the reference at {stamp_ns} ns needs the navigation estimate")
         if self._new_target and self.target is not None:
             assert nav is not None
+            if not nav.valid:  # navigation not initialised yet: stay on the ground, rotors idle
+                return self._idle_reference(stamp_ns, nav)
             self._start(t, nav)
             self._new_target = False
         if self.target is None or self.idle:
             assert nav is not None
-            px, py, pz = nav.position_m
-            return GuidanceState(stamp_ns, (px, py, min(pz, 0.0) if self.target is None else pz),
-                                 (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                                 nav.yaw_rad, self.target or (px, py, pz), PHASE_IDLE, PHASE_IDLE, 0.0,
-                                 self.envelope_status)
+            return self._idle_reference(stamp_ns, nav)
         assert self._vertical is not None
         z, vz, az = self._vertical.evaluate(t)
         v_phase, h_phase = self._phases(t)
@@ -245,6 +243,14 @@ class Guidance:
             (float(acc[0]), float(acc[1]), az), (float(jerk[0]), float(jerk[1]), 0.0),
             (float(snap[0]), float(snap[1]), 0.0), self.yaw_ref, self.target, h_phase, v_phase, t_m,
             self.envelope_status)
+
+    def _idle_reference(self, stamp_ns: int, nav: NavEstimate) -> GuidanceState:
+        """On the ground (IDLE): the reference follows the estimate; control keeps the rotors idle."""
+        px, py, pz = nav.position_m
+        return GuidanceState(stamp_ns, (px, py, min(pz, 0.0) if self.target is None else pz),
+                             (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                             nav.yaw_rad, self.target or (px, py, pz), PHASE_IDLE, PHASE_IDLE, 0.0,
+                             self.envelope_status)
 
     def _start(self, t: float, nav: NavEstimate) -> None:
         assert self.target is not None

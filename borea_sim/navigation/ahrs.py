@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim.config import spec
-from borea_sim.frames import matrix_to_quat
+from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
 
 __all__ = ["Ahrs", "AhrsParams"]
 
@@ -71,7 +71,7 @@ class Ahrs:
         self.params = params
         self.g = gravity_m_s2
         # ENU heading of the horizontal Earth field (north rotated east by the declination)
-        self.mag_ref_heading = math.atan2(math.cos(mag_declination_rad), math.sin(mag_declination_rad))
+        self.mag_ref_heading = mag_reference_heading(mag_declination_rad)
         self.quat = (1.0, 0.0, 0.0, 0.0)
         self.bias_B = [0.0, 0.0, 0.0]
         self.initialised = False
@@ -80,24 +80,8 @@ class Ahrs:
 
     # ------------------------------------------------------------------ initialisation
     def initialise(self, accel_B: Vec, mag_B: Vec | None) -> None:
-        """Attitude at rest by TRIAD: "up" from the accelerometer, heading from the magnetometer.
-
-        Without a magnetometer sample the body x axis is taken to point along L's x (east).
-        """
-        up_B = np.asarray(accel_B, dtype=float)
-        up_B = up_B / np.linalg.norm(up_B)
-        if mag_B is not None:
-            ref_B = np.asarray(mag_B, dtype=float)
-            ref_L = np.array([math.cos(self.mag_ref_heading), math.sin(self.mag_ref_heading), 0.0])
-        else:
-            ref_B = np.array([1.0, 0.0, 0.0])
-            ref_L = np.array([1.0, 0.0, 0.0])
-        h_B = ref_B - up_B * float(up_B @ ref_B)
-        h_B = h_B / np.linalg.norm(h_B)
-        M_B = np.column_stack([up_B, h_B, np.cross(up_B, h_B)])
-        up_L = np.array([0.0, 0.0, 1.0])
-        M_L = np.column_stack([up_L, ref_L, np.cross(up_L, ref_L)])
-        self.quat = tuple(float(v) for v in matrix_to_quat(M_L @ M_B.T))  # type: ignore[assignment]
+        """Attitude at rest by TRIAD (:func:`borea_sim.navigation.initialisation.initial_attitude`)."""
+        self.quat = initial_attitude(accel_B, mag_B, self.mag_ref_heading)
         self.initialised = True
 
     def _heading_of(self, mag_B: Vec) -> float:

@@ -32,6 +32,7 @@ from borea_sim.geodesy import geodetic_to_enu
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import Ahrs, _floats3
 from borea_sim.navigation.attitude_predictor import AttitudePredictor
+from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights
 from borea_sim.navigation.position_predictor import PositionPredictor
 from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
 from borea_sim.signals import (
@@ -80,6 +81,8 @@ class Navigation:
         self.home = home
         self.tick = 0
         self._started = False
+        #: position predictors initialised from a first GNSS fix (until then the estimate is not valid)
+        self.position_initialised = False
         self._imu: list[ImuSample] = []
         self._mag: MagSample | None = None
         self._fixes: dict[int, _PositionFix] = {}
@@ -93,6 +96,11 @@ class Navigation:
         self._d_raw_lp = [0.0, 0.0, 0.0]
         self._d_fast = [0.0, 0.0, 0.0]
         self._lp_gain = 1.0 - math.exp(-self.T / params.accel_disturbance_crossover_s)
+        # GNSS height offset from the ultrasound (height reference, docs/gnc.md)
+        period = params.position_measurement_period_s
+        self._z_offset, self._z_offset_n = 0.0, 0
+        self._z_offset_gain = 1.0 - math.exp(-period / params.gnss_height_offset_average_s)
+        self._z_offset_decay = math.exp(-period / params.gnss_height_offset_correlation_s)
         #: position measurements applied / ignored by the predictors (older than their history, or a
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
         self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0}
@@ -114,6 +122,10 @@ class Navigation:
             self._ingest_range(sample)
 
     def _ingest_range(self, s: RangeSample) -> None:
+        if s.range_m < s.min_range_m:  # REP-117 -inf: closer than min_range to the ground, at any tilt
+            fix = self._fixes.setdefault(s.stamp_ns // self.dt_ns, _PositionFix())
+            fix.alt.append(below_minimum_height(s.min_range_m))
+            return
         if not s.valid or not self.ahrs.initialised:
             return
         q = self.ahrs.quat
@@ -145,7 +157,8 @@ class Navigation:
                 self._propagate(cmd)
         else:
             self.tick = tick
-            for p in (self.vertical, *self.horiz):
+        if not self.position_initialised:
+            for p in (self.vertical, *self.horiz):  # held (at O) until the first fix initialises them
                 p.reset(0.0, tick=tick)
         self._attitude_step()
         self._position_step(tick)
@@ -162,7 +175,20 @@ class Navigation:
         return NavEstimate(
             stamp_ns, pos, vel, dist, (tx.q, ty.q), (tx.w / T, ty.w / T),
             (tx.d / (T * T), ty.d / (T * T)), self.spin.q, self.spin.w / T, self.spin.d / (T * T),
-            self.ahrs.quat, self._gyro_mean, tuple(self._model_error), self.ahrs.initialised)
+            self.ahrs.quat, self._gyro_mean, tuple(self._model_error),
+            self.ahrs.initialised and self.position_initialised)
+
+    def restart(self) -> None:
+        """Forget the state: the next measurements initialise navigation again, as at power-up.
+
+        For a vehicle handed back after an outage (at rest): attitude from the accelerometer and the
+        magnetometer, position from the next GNSS fix (:mod:`borea_sim.navigation.initialisation`).
+        """
+        self.ahrs.initialised = False
+        self.position_initialised = False
+        self._fixes.clear()
+        self._model_error = [0.0, 0.0, 0.0]
+        self._z_offset, self._z_offset_n = 0.0, 0
 
     def _propagate(self, cmd: EmcCommand) -> None:
         T2 = self.T * self.T
@@ -189,8 +215,11 @@ class Navigation:
             ay += by
             az += bz
         acc = (ax / n, ay / n, az / n)
-        if not self.ahrs.initialised:
-            self.ahrs.initialise(acc, None if mag is None else mag.field_B)
+        first = not self.ahrs.initialised
+        if first:
+            if mag is None:
+                return  # heading comes from the magnetometer: wait for its first sample
+            self.ahrs.initialise(acc, mag.field_B)
             self._last_imu_ns = imu[-1].stamp_ns
             mag = None
         self.ahrs.correct(acc, self._accel_L(), None if mag is None else mag.field_B)
@@ -210,6 +239,11 @@ class Navigation:
         phi, theta, psi = self.ahrs.euler123()
         qx, qy = tilt_from_euler(phi, theta)
         Wx, Wy = tilt_rate_from_body_rate(phi, theta, psi, w)
+        if first:  # the attitude predictors start at the measured attitude, at rest
+            self.tilt[0].reset(qx)
+            self.tilt[1].reset(qy)
+            self.spin.reset(psi)
+            self._yaw_unwrapped = psi
         self.tilt[0].measure(qx, Wx * T)
         self.tilt[1].measure(qy, Wy * T)
         # spin: keep ψ continuous across ±π so the predictor never sees a 2π jump
@@ -259,8 +293,13 @@ class Navigation:
                 continue  # GNSS for this instant may still arrive
             del self._fixes[j]
             zs = list(fix.alt)
+            if not self.position_initialised:
+                if fix.gps is not None and self.ahrs.initialised:
+                    self._initialise_position(tick, fix.gps, zs)
+                continue
             if fix.gps is not None:
                 x, y, z, var = fix.gps
+                z = self._gnss_height(z, zs)
                 ex = self.horiz[0].measure(j, x)
                 ey = self.horiz[1].measure(j, y)
                 if ex is not None and ey is not None:
@@ -274,6 +313,37 @@ class Navigation:
                 if ez is not None:
                     self._model_error[2] = ez
                 self.counters["altitude_dropped" if ez is None else "altitude_applied"] += 1
+
+
+    def _initialise_position(self, tick: int, gps: tuple[float, float, float, float],
+                             heights: list[tuple[float, float]]) -> None:
+        """Start the position predictors at rest at the first fix (paper axes), height fused with the
+        ultrasound of the same instant (:func:`~borea_sim.navigation.initialisation.fuse_heights`)."""
+        x, y, z, var = gps
+        z, _ = fuse_heights([(self._gnss_height(z, heights), var), *heights])
+        self.horiz[0].reset(x, tick=tick)
+        self.horiz[1].reset(y, tick=tick)
+        self.vertical.reset(z, tick=tick)
+        self.position_initialised = True
+        self.counters["gnss_applied"] += 1
+
+
+    def _gnss_height(self, z_gnss: float, heights: list[tuple[float, float]]) -> float:
+        """The GNSS height on the ultrasound's reference: minus the averaged GNSS−ultrasound offset.
+
+        While the ultrasound sees the ground (``heights`` of the same instant, below-minimum returns
+        included) the offset is a running mean (gain ``max(1/n, T_fix/τ_avg)``); without it the offset's
+        expected value decays with the GNSS error's correlation time (first-order Gauss–Markov), so the
+        height measurement has no step where the ultrasound's range ends.
+        """
+        if heights:
+            h, _ = fuse_heights(heights)
+            self._z_offset_n += 1
+            k = max(1.0 / self._z_offset_n, self._z_offset_gain)
+            self._z_offset += k * ((z_gnss - h) - self._z_offset)
+        else:
+            self._z_offset *= self._z_offset_decay
+        return z_gnss - self._z_offset
 
 
 def _rot3(q: tuple[float, float, float, float]) -> tuple[tuple[float, float, float], ...]:
