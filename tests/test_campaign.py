@@ -90,7 +90,7 @@ def test_default_dispersions_name_a_source_for_every_range():
     names = {n for n, _, _ in disp.items}
     for required in ("mass_kg", "inertia_scale", "rotor_time_constant_scale", "thrust_coefficient_scale",
                      "torque_coefficient_scale", "weak_rotor_thrust_scale", "rotor_misalignment_rad",
-                     "com_offset_m", "wind_speed_m_s", "wind_from_deg", "turbulence_w20_m_s",
+                     "com_offset_m", "wind_speed_m_s", "wind_from_deg", "turbulence_w20_per_wind_speed",
                      "gust_amplitude_m_s", "gust_start_s", "noise_seed", "accel_bias_m_s2", "gyro_bias_rad_s",
                      "initial_position_m", "initial_yaw_deg"):
         assert required in names
@@ -272,3 +272,35 @@ def test_compiled_first_order_filter_equals_scipy_lfilter_bit_for_bit():
         ref, _ = lfilter([b0], [1.0, a1], x, axis=0, zi=z[None, :])
         assert np.array_equal(first_order_filter(x, b0, a1, z), ref)
     assert _gm_peak() == (GM_ADEV_PEAK_RATIO, GM_ADEV_PEAK_TAU_RATIO)  # the written-out constants
+
+
+def test_turbulence_follows_the_drawn_wind_and_one_intensity_only():
+    cfg = load_sim_config()
+    sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")
+    plant_cfg, _, _ = apply_draw({"wind_speed_m_s": 10.0, "turbulence_w20_per_wind_speed": 0.75}, cfg, sc)
+    assert plant_cfg.environment.wind.turbulence.w20_m_s == pytest.approx(7.5)
+    calm, _, _ = apply_draw({"wind_speed_m_s": 0.0, "turbulence_w20_per_wind_speed": 0.75}, cfg, sc)
+    assert calm.environment.wind.turbulence.w20_m_s == 0.0  # calm air is not turbulent
+    both = {"parameters": {
+        "turbulence_w20_m_s": {"dist": "constant", "value": 5.0, "source": "x"},
+        "turbulence_w20_per_wind_speed": {"dist": "constant", "value": 0.75, "source": "x"}}}
+    with pytest.raises(ConfigError, match="keep one"):
+        parse_dispersions(both)
+
+
+def test_envelope_classification_against_the_hover_limit():
+    from dataclasses import replace
+
+    from borea_sim.campaign.envelope import envelope_wind_limit, worst_wind
+    from borea_sim.plant.wind import dryden_low_altitude
+
+    cfg = load_sim_config()
+    sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")
+    w_h = envelope_wind_limit(cfg)
+    assert 8.5 < w_h < 9.2  # docs/gnc.md §8: 8.88 m/s at the 20° tilt limit
+    still = replace(cfg.environment, wind=replace(cfg.environment.wind, enabled=False))
+    assert worst_wind(still) == 0.0
+    plant_cfg, _, _ = apply_draw({"wind_speed_m_s": 4.0, "wind_from_deg": 90.0,
+                                  "turbulence_w20_per_wind_speed": 0.75, "gust_amplitude_m_s": 1.0}, cfg, sc)
+    sigma_u = dryden_low_altitude(30.0, 3.0)[0][0]
+    assert worst_wind(plant_cfg.environment) == pytest.approx(4.0 + 3 * sigma_u + 1.0)

@@ -153,6 +153,8 @@ PARAMETERS: dict[str, ParamDef] = {
     "wind_from_deg": ParamDef(("",), gt=-360.0, lt=720.0, unit="deg",
                               what="direction the mean wind blows from, clockwise from north"),
     "turbulence_w20_m_s": ParamDef(("",), gt=-1e-9, lt=40.0, unit="m/s", what="MIL-F-8785C W20"),
+    "turbulence_w20_per_wind_speed": ParamDef(("",), gt=-1e-9, lt=5.0,
+                                              what="MIL-F-8785C W20 (20 ft wind) / the drawn mean wind speed"),
     "gust_amplitude_m_s": ParamDef(("",), gt=-50.0, lt=50.0, unit="m/s", what="1-cos gust peak"),
     "gust_from_deg": ParamDef(("",), gt=-360.0, lt=720.0, unit="deg", what="gust direction (from)"),
     "gust_start_s": ParamDef(("",), gt=-1e-9, lt=1e6, unit="s", what="gust start time"),
@@ -269,6 +271,9 @@ def parse_dispersions(data: Mapping[str, Any], path: str = "<dispersions>") -> D
                               f"(known: {', '.join(PARAMETERS)})")
         dist, source = _parse_distribution(name, entry, f"{path}: parameters.{name}")
         items.append((name, dist, source))
+    if "turbulence_w20_m_s" in params and "turbulence_w20_per_wind_speed" in params:
+        raise ConfigError(f"{path}: parameters: turbulence_w20_m_s and turbulence_w20_per_wind_speed both "
+                          "set the turbulence intensity: keep one")
     return Dispersions(path, tuple(items))
 
 
@@ -333,8 +338,11 @@ def apply_draw(draw: Mapping[str, float], cfg: Any, scenario: Scenario) -> tuple
         mean = _wind_vector(d.get("wind_speed_m_s", math.hypot(*wind.mean_L_m_s[:2])),
                             d.get("wind_from_deg", 0.0))
         wkw.update(enabled=True, mean_L_m_s=mean)
-    if "turbulence_w20_m_s" in d:
-        turb = rep(wind.turbulence, enabled=True, w20_m_s=d["turbulence_w20_m_s"])
+    w20 = d.get("turbulence_w20_m_s")
+    if "turbulence_w20_per_wind_speed" in d:  # W20 is the wind at 20 ft: tied to the drawn mean wind
+        w20 = d["turbulence_w20_per_wind_speed"] * d.get("wind_speed_m_s", math.hypot(*wind.mean_L_m_s[:2]))
+    if w20 is not None:
+        turb = rep(wind.turbulence, enabled=True, w20_m_s=min(w20, 40.0))
         wkw.update(enabled=True, turbulence=turb)
     gust_keys = ("gust_amplitude_m_s", "gust_from_deg", "gust_start_s", "gust_duration_s")
     if any(k in d for k in gust_keys):  # one gust replaces the nominal ones; unset keys from the first

@@ -20,7 +20,7 @@ import numpy as np
 from borea_sim.campaign.run import ID_COLUMNS, TIMING_COLUMNS
 from borea_sim.campaign.table import read_table
 
-__all__ = ["group_summary", "sensitivity", "write_report"]
+__all__ = ["envelope_lines", "group_summary", "sensitivity", "write_report"]
 
 PERCENTILES = (50, 90, 99)
 MIN_SENSITIVITY_RUNS = 10  # below this a rank correlation says nothing (n = 4: |rho| = 1 by chance 1/12)
@@ -64,6 +64,36 @@ def group_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     out["ratio_h"] = ([float(np.percentile(ratio, p)) for p in (10, 50, 90)] if ratio.size
                       else [math.nan] * 3)
     return out
+
+
+def envelope_lines(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[str]:
+    """Success inside and outside the wind envelope, and whether the GNC said so outside it."""
+    L = ["", "### Inside / outside the wind envelope", "",
+         "The dispersions draw wind beyond what the GNC claims to hold. *Inside*: the worst wind of the run "
+         "(mean + 3 σ_u of the turbulence + gust peaks, `campaign/envelope.py`) is within the hover "
+         "station-keeping limit W_h at the tilt limit (docs/gnc.md §8). Outside, the claim is only "
+         "graceful degradation: no flip, and the GNC reports the envelope (`envelope` on the "
+         "guidance state: 1 tilt-limited, 2 exceeded → drift-landing).", "",
+         "| controller | sensors | inside: runs | inside: success [95 % CI] | outside: runs "
+         "| outside: success | outside: flips | outside: reported exceeded / tilt-limited |",
+         "|---|---|---|---|---|---|---|---|"]
+    for (c, g), grows in groups.items():
+        flown = [r for r in grows if r["status"] in ("ok", "error")]
+        if not flown:
+            continue
+        ins = [r for r in flown if r.get("inside_envelope") == 1.0]
+        out = [r for r in flown if r.get("inside_envelope") == 0.0]
+        ki = sum(1 for r in ins if r.get("success") == 1.0)
+        ko = sum(1 for r in out if r.get("success") == 1.0)
+        lo, hi = _wilson(ki, len(ins))
+        rate = lambda k, n: f"{100 * k / n:.1f} %" if n else "–"  # noqa: E731
+        flips = sum(1 for r in out if r.get("flipped") == 1.0)
+        exc = sum(1 for r in out if r.get("envelope_reported") == 2.0)
+        lim = sum(1 for r in out if r.get("envelope_reported") == 1.0)
+        L.append(f"| {c} | {g} | {len(ins)} | {rate(ki, len(ins))} [{100 * lo:.1f}, {100 * hi:.1f}] "
+                 f"| {len(out)} | {rate(ko, len(out))} | {flips} | {exc} / {lim} |")
+    L.append("")
+    return L
 
 
 def sensitivity(rows: Sequence[dict[str, Any]], draw_cols: Sequence[str], target: str = "track_rms_3d"
@@ -202,6 +232,8 @@ def write_report(out_dir: str | Path) -> Path:
         L.append(f"- {c}/{g}: {s['ground_strikes']} ground strikes, {s['flips']} flips (tilt > 90°), "
                  f"{s['errors']} simulation errors; max tilt p50/p90/p99 "
                  f"{'/'.join(_fmt(x, 1) for x in s['max_tilt_deg'])}°.")
+    if "inside_envelope" in columns:
+        L += envelope_lines(groups)
     unavailable = {(c, g): next(r["message"] for r in v) for (c, g), v in groups.items()
                    if v and all(r["status"] == "unavailable" for r in v)}
     for (c, g), why in unavailable.items():

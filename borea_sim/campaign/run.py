@@ -78,6 +78,7 @@ def metric_columns(n_targets: int) -> list[str]:
     cols += [f"target_err_{k + 1}" for k in range(n_targets)] + ["target_err_max", "targets_checked"]
     cols += ["max_tilt_deg", "saturation_fraction", "ground_strike", "flipped", "success"]
     cols += [f"final_{a}" for a in "xyz"]
+    cols += ["wind_worst_m_s", "wind_envelope_m_s", "inside_envelope", "envelope_reported"]
     return cols
 
 
@@ -87,14 +88,15 @@ def _scenario(spec: RunSpec) -> Any:
     return load_dataclass(Scenario, spec.scenario, spec.scenario_path)
 
 
-def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str]:
+def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str, Any]:
     """Build the nominal and the dispersed configurations and fly.
 
-    Returns (result, scenario flown, nominal cfg, noise seed, notes for the row's message).
+    Returns (result, scenario flown, nominal cfg, noise seed, notes for the row's message, the plant's
+    environment).
     """
     from borea_sim.campaign.adapters import build_stack_for, load_grade_config
     from borea_sim.campaign.dispersions import apply_draw
-    from borea_sim.simulation import run_batch
+    from borea_sim.simulation import plant_environment, run_batch
 
     cfg = load_grade_config(spec.sensors, spec.config_dir)
     scenario = _scenario(spec)
@@ -104,10 +106,11 @@ def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str]:
     stack = build_stack_for(spec.controller, cfg)
     seed = scen.seed if seed is None else seed
     result = run_batch(cfg, scen, seed=seed, duration_s=spec.duration_s, plant_cfg=plant_cfg, stack=stack)
-    return result, scen, cfg, seed, "; ".join(notes)
+    return result, scen, cfg, seed, "; ".join(notes), plant_environment(plant_cfg.environment, scen)
 
 
-def _metrics(result: Any, scenario: Any, cfg: Any) -> dict[str, float]:
+def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any) -> dict[str, float]:
+    from borea_sim.campaign.envelope import envelope_wind_limit, worst_wind
     from borea_sim.mission.flight_log import COLUMNS
     from borea_sim.mission.metrics import mission_metrics
 
@@ -147,6 +150,11 @@ def _metrics(result: Any, scenario: Any, cfg: Any) -> dict[str, float]:
     row["success"] = int(reached and not strike and tilt_ok)
     for k, a in enumerate("xyz"):
         row[f"final_{a}"] = m["final_position_m"][k]
+    # inside the wind envelope the GNC claims (campaign/envelope.py)? and what the GNC itself reported
+    row["wind_worst_m_s"] = worst_wind(environment)
+    row["wind_envelope_m_s"] = envelope_wind_limit(cfg)
+    row["inside_envelope"] = int(row["wind_worst_m_s"] <= row["wind_envelope_m_s"])
+    row["envelope_reported"] = result.envelope_status
     return {k: float(v) for k, v in row.items()}
 
 
@@ -179,8 +187,8 @@ def _evaluate(spec: RunSpec | Mapping[str, Any]) -> tuple[dict[str, Any], Any, A
     c0 = time.process_time()
     result = scen = seed = None
     try:
-        result, scen, cfg, seed, notes = _fly(spec)
-        row.update(_metrics(result, scen, cfg))
+        result, scen, cfg, seed, notes, environment = _fly(spec)
+        row.update(_metrics(result, scen, cfg, environment))
         row["message"] = notes
         wall = result.wall_s
     except Unavailable as exc:

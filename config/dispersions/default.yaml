@@ -62,17 +62,17 @@ parameters:
     dist: uniform
     low: 0.0
     high: 13.8
-    source: "calm to Beaufort 6 'strong breeze' (10.8-13.8 m/s, WMO No. 8 Beaufort scale), uniform to cover the envelope (not a site climatology)"
+    source: "calm to Beaufort 6 'strong breeze' (10.8-13.8 m/s, WMO No. 8 Beaufort scale), uniform to cover the envelope and beyond it (not a site climatology): the wind envelope the GNC claims is ~6 m/s with the drawn turbulence (docs/gnc.md sec. 8), so the report splits runs inside / outside it (campaign/envelope.py)"
   wind_from_deg:
     dist: uniform
     low: 0.0
     high: 360.0
     source: "any direction (meteorological: from, clockwise from north)"
-  turbulence_w20_m_s:
+  turbulence_w20_per_wind_speed:
     dist: uniform
-    low: 0.0
-    high: 15.43
-    source: "MIL-F-8785C sec. 3.7.2 low-altitude model: W20 from none to 'moderate' (30 kt = 15.43 m/s); light = 15 kt"
+    low: 0.72
+    high: 0.80
+    source: "MIL-F-8785C sec. 3.7.2: W20 is the mean wind at 20 ft (6.1 m), so the turbulence follows the drawn wind (before: W20 drawn independently, i.e. calm air with moderate turbulence). Log profile u(z) ~ ln(z/z0) from 6.1 m to the 30 m turbulence altitude of config/environment.yaml: ln(6.1/z0)/ln(30/z0) = 0.72 (z0 = 0.1 m, crops) to 0.80 (z0 = 0.01 m, open flat ground)"
   gust_amplitude_m_s:
     dist: uniform
     low: 0.0
