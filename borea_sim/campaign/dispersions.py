@@ -154,7 +154,7 @@ PARAMETERS: dict[str, ParamDef] = {
                               what="direction the mean wind blows from, clockwise from north"),
     "turbulence_w20_m_s": ParamDef(("",), gt=-1e-9, lt=40.0, unit="m/s", what="MIL-F-8785C W20"),
     "turbulence_w20_per_wind_speed": ParamDef(("",), gt=-1e-9, lt=5.0,
-                                              what="MIL-F-8785C W20 (20 ft wind) / the drawn mean wind speed"),
+                                              what="MIL-F-8785C W20 (20 ft wind) / drawn mean wind"),
     "gust_amplitude_m_s": ParamDef(("",), gt=-50.0, lt=50.0, unit="m/s", what="1-cos gust peak"),
     "gust_from_deg": ParamDef(("",), gt=-360.0, lt=720.0, unit="deg", what="gust direction (from)"),
     "gust_start_s": ParamDef(("",), gt=-1e-9, lt=1e6, unit="s", what="gust start time"),
