@@ -101,10 +101,12 @@ def test_borea_sim_writes_the_grade_and_rtk_flies(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "known GNC limit (docs/sensors.md, Sensor grades): with a standalone receiver (sigma_v 4.2 m) the "
-    "vehicle flips on take-off - on the ground the ultrasound reads below its 0.2 m minimum, so the "
-    "vertical estimate (started at O) follows the GNSS height (-4 m for seed 1) and the correction "
-    "transient at lift-off saturates the rotors. Strict: flying again fails here; then assert the bound."))
+    "known GNC limit (docs/sensors.md, Sensor grades): with a standalone receiver the vehicle still flips "
+    "after take-off (seed 1: at 3.4 s). The vertical start is fixed (below-minimum ultrasound returns and "
+    "the GNSS height offset keep the height estimate within 0.1 m below 6 m); what remains is horizontal: "
+    "the position predictors are designed for RTK (2-5 rad/s) and turn the fix's 0.3 m white noise into "
+    "+-3 m/s velocity estimates, the tilt passes 20 deg, the ultrasound is then rejected and the GNSS height "
+    "noise takes over. Strict: flying fails here; then assert the bound."))
 def test_borea_sim_flies_the_gnss_grade(tmp_path):
     r = borea("sim", "--scenario", PAPER, "--out", str(tmp_path), "--sensors", "gnss", "--duration", "20",
               "-q")
