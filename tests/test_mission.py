@@ -36,15 +36,52 @@ def test_ideal_sensors_tracking(cfg):
     assert m["max_tilt_deg"] < 20.0
 
 
+# Regression guard (issue 9 §7): the figures reported for the datasheet (`rtk`) sensors, with the margin the
+# seed spread justifies. Measured on this commit, EMC, rtk, paper mission, seeds 1-8 (per seed):
+#   RMS x 0.049-0.066, y 0.029-0.050, z 0.016-0.032 m; 3-D RMS 0.065-0.086 m (mean 0.074, sd 0.006);
+#   worst target error 0.060-0.141 m; max tilt 13-19 deg.
+# Per seed: axis RMS < 0.08 m (x: mean 0.058 + 3.9 sd), targets < 0.2 m (max 0.141 m). Over the four seeds
+# flown here (1, 2, 3, 7) the MEAN 3-D RMS < 0.085 m (8-seed mean + 3.9 sd of a 4-seed mean; these four:
+# 0.077) and the mean z RMS < 0.030 m (+3.3 sd; these four: 0.0215). With every datasheet noise and
+# offset doubled (IMU noise densities, bias terms, turn-on offsets, GNSS CEP and white noise, ultrasound
+# and magnetometer noise) the four seeds give a mean 3-D RMS of 0.102 m and a mean z RMS of 0.035 m, and
+# seed 3 an x/y RMS of 0.086/0.095 m: the guard fails (README, docs/campaign.md).
+GUARD_SEEDS = (1, 2, 3, 7)
+MAX_AXIS_RMS_M = 0.08
+MAX_TARGET_ERROR_M = 0.2
+MAX_MEAN_RMS_3D_M = 0.085
+MAX_MEAN_RMS_Z_M = 0.030
+
+
+@pytest.fixture(scope="module")
+def datasheet_flights(cfg):
+    """Metrics of the paper mission with the datasheet sensors for each guard seed (flown once)."""
+    out = {}
+    for seed in GUARD_SEEDS:
+        r = run_batch(cfg, SCENARIO, seed=seed)
+        out[seed] = mission_metrics({n: r.log.column(n) for n in COLUMNS}, SCENARIO)
+    return out
+
+
 @pytest.mark.slow
-def test_datasheet_sensors_reach_every_target(cfg):
-    _, m = _fly(cfg, False)
+def test_datasheet_sensors_reach_every_target(datasheet_flights):
+    m = datasheet_flights[1]
     assert [round(t["t_s"], 2) for t in m["targets"]] == [29.5, 54.5, 74.5, 99.5]
     for t in m["targets"]:
-        assert t["error_m"] < 1.0, t
+        assert t["error_m"] < MAX_TARGET_ERROR_M, t
+    assert max(m["tracking_error_m"]["rms"]) < MAX_AXIS_RMS_M, m["tracking_error_m"]["rms"]
     # the paper's claim: true tracking error of the same order as the model error
     ratio = m["tracking_to_model_error_ratio"]["horizontal"]
     assert 0.1 < ratio < 10.0, ratio
+
+
+@pytest.mark.slow
+def test_datasheet_tracking_over_seeds_is_within_the_reported_figures(datasheet_flights):
+    rms = np.array([datasheet_flights[s]["tracking_error_m"]["rms"] for s in GUARD_SEEDS])
+    mean_3d = float(np.mean(np.linalg.norm(rms, axis=1)))
+    mean_z = float(np.mean(rms[:, 2]))
+    assert mean_3d < MAX_MEAN_RMS_3D_M, (mean_3d, rms.tolist())
+    assert mean_z < MAX_MEAN_RMS_Z_M, (mean_z, rms.tolist())
 
 
 @pytest.mark.slow
@@ -57,10 +94,10 @@ def test_same_seed_same_flight_different_seed_different_noise(cfg):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [2, 3, 7])
-def test_other_seeds_reach_every_target(cfg, seed):
+@pytest.mark.parametrize("seed", GUARD_SEEDS[1:])
+def test_other_seeds_reach_every_target(datasheet_flights, seed):
     """Regression: seed 2 once diverged (attitude-filter gate closed on its own tilt error)."""
-    r = run_batch(cfg, SCENARIO, seed=seed)
-    m = mission_metrics({n: r.log.column(n) for n in COLUMNS}, SCENARIO)
+    m = datasheet_flights[seed]
     assert m["all_targets_reached"], m["targets"]
-    assert max(m["tracking_error_m"]["rms"]) < 0.1
+    assert max(m["tracking_error_m"]["rms"]) < MAX_AXIS_RMS_M, m["tracking_error_m"]["rms"]
+    assert max(t["error_m"] for t in m["targets"]) < MAX_TARGET_ERROR_M, m["targets"]
