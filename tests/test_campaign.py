@@ -304,3 +304,18 @@ def test_envelope_classification_against_the_hover_limit():
                                   "turbulence_w20_per_wind_speed": 0.75, "gust_amplitude_m_s": 1.0}, cfg, sc)
     sigma_u = dryden_low_altitude(30.0, 3.0)[0][0]
     assert worst_wind(plant_cfg.environment) == pytest.approx(4.0 + 3 * sigma_u + 1.0)
+
+
+def test_report_gives_success_inside_and_outside_the_envelope_separately():
+    from borea_sim.campaign.report import envelope_lines
+
+    def row(inside, success, flipped=0.0, reported=0.0):
+        return {"status": "ok", "inside_envelope": inside, "success": success, "flipped": flipped,
+                "envelope_reported": reported, "track_rms_3d": 0.1, "target_err_max": 0.2}
+
+    rows = [row(1.0, 1.0), row(1.0, 1.0), row(1.0, 0.0), row(0.0, 0.0, reported=2.0),
+            row(0.0, 0.0, flipped=1.0, reported=1.0)]
+    table = [ln for ln in envelope_lines({("emc", "rtk"): rows}) if ln.startswith("| emc")]
+    cells = [c.strip() for c in table[0].strip("|").split("|")]
+    assert cells[2] == "3" and cells[3].startswith("66.7 %")  # inside: 2 of 3
+    assert cells[6:] == ["2", "0.0 %", "1", "1 / 1"]  # outside: 2 runs, none succeeded, 1 flip, reported

@@ -74,9 +74,10 @@ def envelope_lines(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[
          "station-keeping limit W_h at the tilt limit (docs/gnc.md §8). Outside, the claim is only "
          "graceful degradation: no flip, and the GNC reports the envelope (`envelope` on the "
          "guidance state: 1 tilt-limited, 2 exceeded → drift-landing).", "",
-         "| controller | sensors | inside: runs | inside: success [95 % CI] | outside: runs "
+         "| controller | sensors | inside: runs | inside: success [95 % CI] "
+         "| inside: RMS 3D p50/p90/p99 [m] | inside: worst target p50/p90/p99 [m] | outside: runs "
          "| outside: success | outside: flips | outside: reported exceeded / tilt-limited |",
-         "|---|---|---|---|---|---|---|---|"]
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for (c, g), grows in groups.items():
         flown = [r for r in grows if r["status"] in ("ok", "error")]
         if not flown:
@@ -90,8 +91,9 @@ def envelope_lines(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[
         flips = sum(1 for r in out if r.get("flipped") == 1.0)
         exc = sum(1 for r in out if r.get("envelope_reported") == 2.0)
         lim = sum(1 for r in out if r.get("envelope_reported") == 1.0)
+        rms, tgt = ("/".join(_fmt(x) for x in _pct(_arr(ins, col))) for col in ("track_rms_3d", "target_err_max"))
         L.append(f"| {c} | {g} | {len(ins)} | {rate(ki, len(ins))} [{100 * lo:.1f}, {100 * hi:.1f}] "
-                 f"| {len(out)} | {rate(ko, len(out))} | {flips} | {exc} / {lim} |")
+                 f"| {rms} | {tgt} | {len(out)} | {rate(ko, len(out))} | {flips} | {exc} / {lim} |")
     L.append("")
     return L
 
