@@ -91,7 +91,8 @@ def envelope_lines(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[
         flips = sum(1 for r in out if r.get("flipped") == 1.0)
         exc = sum(1 for r in out if r.get("envelope_reported") == 2.0)
         lim = sum(1 for r in out if r.get("envelope_reported") == 1.0)
-        rms, tgt = ("/".join(_fmt(x) for x in _pct(_arr(ins, col))) for col in ("track_rms_3d", "target_err_max"))
+        rms, tgt = ("/".join(_fmt(x) for x in _pct(_arr(ins, col)))
+                    for col in ("track_rms_3d", "target_err_max"))
         L.append(f"| {c} | {g} | {len(ins)} | {rate(ki, len(ins))} [{100 * lo:.1f}, {100 * hi:.1f}] "
                  f"| {rms} | {tgt} | {len(out)} | {rate(ko, len(out))} | {flips} | {exc} / {lim} |")
     L.append("")
