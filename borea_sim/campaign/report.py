@@ -39,7 +39,7 @@ def _wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     den = 1 + z * z / n
     c = (p + z * z / (2 * n)) / den
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return c - h, c + h
+    return max(0.0, c - h), min(1.0, c + h)  # exact bounds; rounding gave -0.0 for k = 0
 
 
 def _pct(v: np.ndarray) -> list[float]:
