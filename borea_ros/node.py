@@ -35,7 +35,7 @@ from typing import Any
 from borea_ros.middleware.base import Backend, make_backend, validate_node_name
 from borea_ros.params import NodeParams
 
-__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "GraphNode", "SimNode", "main",
+__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "SimNode", "main",
            "parse_args", "run_node"]
 
 #: diagnostic_msgs/DiagnosticStatus levels (OK, WARN, ERROR, STALE).
@@ -292,10 +292,6 @@ class BoreaNode:
 
     def close(self) -> None:
         """Release node resources before the backend shuts down (override as needed)."""
-
-
-#: Former name of :class:`BoreaNode` (the graph nodes' base before the two bases were merged).
-GraphNode = BoreaNode
 
 
 class SimNode(BoreaNode):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from borea_sim.control.dispatch import Dispatcher
-from borea_sim.control.emc import Controller
+from borea_sim.control.emc import EmcController
 from borea_sim.frames import matrix_to_euler123, quat_to_euler123, quat_to_matrix
 from borea_sim.guidance.horizontal import PolynomialManoeuvre, chain_state
 from borea_sim.navigation.ahrs import Ahrs, _rot
@@ -76,7 +76,7 @@ def test_dispatcher_float_path_equals_matrix_product(cfg):
 def test_controller_rotor_command_equals_rotor_functions(cfg):
     T = cfg.gnc.timing.control_dt_s
     rotor = cfg.vehicle.rotor
-    ctrl = Controller(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, T)
+    ctrl = EmcController(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, T)
     rng = np.random.default_rng(14)
     for _ in range(2000):
         omega = rng.uniform(0.0, 1.2 * rotor.omega_max_rad_s, 4)
@@ -94,7 +94,7 @@ def test_controller_rotor_command_equals_rotor_functions(cfg):
 def test_controller_reaction_correction_equals_array_form(cfg):
     T = cfg.gnc.timing.control_dt_s
     rotor = cfg.vehicle.rotor
-    ctrl = Controller(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, T)
+    ctrl = EmcController(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, T)
     rng = np.random.default_rng(15)
     for _ in range(1000):
         omega = rng.uniform(0.0, rotor.omega_max_rad_s, 4)

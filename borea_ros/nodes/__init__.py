@@ -5,6 +5,6 @@ base :class:`borea_ros.node.BoreaNode` and started with :func:`borea_ros.node.ru
 re-exported here for the node modules. See docs/node_graph.md.
 """
 
-from borea_ros.node import ERROR, OK, WARN, BoreaNode, GraphNode, run_node
+from borea_ros.node import ERROR, OK, WARN, BoreaNode, run_node
 
-__all__ = ["ERROR", "OK", "WARN", "BoreaNode", "GraphNode", "run_node"]
+__all__ = ["ERROR", "OK", "WARN", "BoreaNode", "run_node"]

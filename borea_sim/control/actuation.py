@@ -2,20 +2,25 @@
 saturation priorities, the yaw reaction-torque correction, rotor speeds ``ω = √(f/c_f)`` and the inverse
 of the rotor dynamics (6) over one control step against an internal rotor-speed model.
 
-A control law (EMC, the cascaded-PID baseline, ...) derives from :class:`RotorActuation` and calls
-:meth:`RotorActuation._actuate` with its collective thrust and body torque, so two laws compared on the
-same vehicle differ only in the law, never in the mixer or in the rotor-command inversion.
+A control law (EMC, the cascaded-PID baseline, ...) derives from :class:`RotorActuation`, implements
+:meth:`RotorActuation._step` (the law proper) and calls :meth:`RotorActuation._actuate` with its
+collective thrust and body torque, so two laws compared on the same vehicle differ only in the law, never
+in the idle/disarmed handling, the mixer or the rotor-command inversion.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from borea_sim.control.dispatch import Dispatcher
 from borea_sim.plant.vehicle import VehicleParams
-from borea_sim.signals import EmcCommand, RotorCommand
+from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
+
+if TYPE_CHECKING:
+    from borea_sim.simulation import SimConfig
 
 __all__ = ["RotorActuation"]
 
@@ -45,6 +50,30 @@ class RotorActuation:
         self._decay = math.exp(-vehicle.rotor.q_per_s * control_dt_s)
         if not control_dt_s > 0.0:
             raise ValueError(f"control_dt_s must be > 0, got {control_dt_s}")
+
+    @classmethod
+    def from_config(cls, cfg: SimConfig) -> RotorActuation:
+        """The law's unit for ``cfg``: ``config/gnc.yaml`` control section, vehicle, gravity, control
+        period (a law's constructor takes ``(params, vehicle, gravity_m_s2, control_dt_s)``)."""
+        return cls(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2,  # type: ignore[call-arg]
+                   cfg.gnc.timing.control_dt_s)
+
+    def update(self, nav: NavEstimate, ref: GuidanceState, armed: bool = True
+               ) -> tuple[RotorCommand, EmcCommand]:
+        """One control step at ``nav.stamp_ns``: rotors idle while disarmed or landed
+        (``PHASE_IDLE``, :meth:`_on_idle` then :meth:`_idle`), the law's :meth:`_step` otherwise."""
+        self.steps += 1
+        if not armed or ref.phase_vertical == PHASE_IDLE:
+            self._on_idle()
+            return self._idle(nav.stamp_ns, armed)
+        return self._step(nav, ref)
+
+    def _step(self, nav: NavEstimate, ref: GuidanceState) -> tuple[RotorCommand, EmcCommand]:
+        """The control law proper for one armed, flying step (``self.steps`` already counts it)."""
+        raise NotImplementedError
+
+    def _on_idle(self) -> None:
+        """What the law forgets while the rotors idle (default: nothing)."""
 
     def reset(self) -> None:
         """Rotors at rest, counters cleared (a new flight)."""

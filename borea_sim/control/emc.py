@@ -16,7 +16,6 @@ reference to the rotor command and to the :class:`EmcCommand` that drives the em
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 from borea_sim.control.actuation import RotorActuation
 from borea_sim.control.feedback_linearisation import (
@@ -30,12 +29,9 @@ from borea_sim.frames import quat_to_euler123
 from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.pole_placement import chain2_feedback
-from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
+from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
-if TYPE_CHECKING:
-    from borea_sim.simulation import SimConfig
-
-__all__ = ["Controller", "EmcController", "paper_axes", "thrust_envelope", "vertical_law"]
+__all__ = ["EmcController", "paper_axes", "thrust_envelope", "vertical_law"]
 
 
 def vertical_law(ref_z: float, ref_vz: float, ref_az: float, z: float, vz: float, dz: float,
@@ -77,19 +73,10 @@ class EmcController(RotorActuation):
             params.horizontal_eigenvalues, math.radians(params.max_tilt_deg), params.limit_total_tilt,
             None if params.max_tilt_error_deg is None else math.radians(params.max_tilt_error_deg))
 
-    @classmethod
-    def from_config(cls, cfg: SimConfig) -> EmcController:
-        """The EMC unit of ``cfg`` (``config/gnc.yaml`` control section, vehicle, gravity, 20 ms)."""
-        return cls(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s)
-
-    def update(self, nav: NavEstimate, ref: GuidanceState, armed: bool = True
-               ) -> tuple[RotorCommand, EmcCommand]:
-        """One control step at ``nav.stamp_ns``."""
+    def _step(self, nav: NavEstimate, ref: GuidanceState) -> tuple[RotorCommand, EmcCommand]:
+        """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`)."""
         T, g = self.T, self.g
         stamp = nav.stamp_ns
-        self.steps += 1
-        if not armed or ref.phase_vertical == PHASE_IDLE:
-            return self._idle(stamp, armed)
         phi, theta, psi = quat_to_euler123(nav.orientation_wxyz)
         # 1. vertical (27) and thrust (12)
         u_z = vertical_law(ref.position_m[2], ref.velocity_m_s[2], ref.acceleration_m_s2[2],
@@ -114,7 +101,3 @@ class EmcController(RotorActuation):
         cmd = self._actuate(stamp, self.vehicle.mass_kg * a, torque, omega)
         emc = EmcCommand(stamp, a, a * cc - g, tilt_acc, u_psi)
         return cmd, emc
-
-
-#: Former name of :class:`EmcController` (kept for existing imports).
-Controller = EmcController

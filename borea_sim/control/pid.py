@@ -31,7 +31,6 @@ Gains: :mod:`borea_sim.control.pid_design` — EMC's control eigenvalues plus th
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 from borea_sim.config import ConfigError
 from borea_sim.control.actuation import RotorActuation
@@ -46,10 +45,7 @@ from borea_sim.control.pid_design import PlacementError, place_horizontal, place
 from borea_sim.frames import quat_to_euler123
 from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
-from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
-
-if TYPE_CHECKING:
-    from borea_sim.simulation import SimConfig
+from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 __all__ = ["PidController", "attitude_error", "attitude_from_thrust"]
 
@@ -167,11 +163,6 @@ class PidController(RotorActuation):
         self._d_gain = 1.0 - math.exp(-2.0 * math.pi * pid.rate_d_cutoff_hz * T)
         self._reset_loops()
 
-    @classmethod
-    def from_config(cls, cfg: SimConfig) -> PidController:
-        """The PID unit of ``cfg`` (``config/gnc.yaml`` control section incl. ``pid``, vehicle, gravity)."""
-        return cls(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s)
-
     def _reset_loops(self) -> None:
         self.i_vel = [0.0, 0.0, 0.0]     # velocity integrators, m/s², L
         self.i_rate = [0.0, 0.0, 0.0]    # rate integrators, rad/s², B
@@ -183,15 +174,13 @@ class PidController(RotorActuation):
         super().reset()
         self._reset_loops()
 
-    def update(self, nav: NavEstimate, ref: GuidanceState, armed: bool = True
-               ) -> tuple[RotorCommand, EmcCommand]:
-        """One control step at ``nav.stamp_ns``."""
+    def _on_idle(self) -> None:
+        self._reset_loops()          # landed: PX4 resets its integrators too
+
+    def _step(self, nav: NavEstimate, ref: GuidanceState) -> tuple[RotorCommand, EmcCommand]:
+        """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`)."""
         T, g = self.T, self.g
         stamp = nav.stamp_ns
-        self.steps += 1
-        if not armed or ref.phase_vertical == PHASE_IDLE:
-            self._reset_loops()          # landed: PX4 resets its integrators too
-            return self._idle(stamp, armed)
         h, v, pid = self.h, self.v, self.pid
         # 1.-2. position P, velocity PI with acceleration feed-forward (L frame)
         k_pos = (h.k_x, h.k_x, v.k_p_outer)
