@@ -56,15 +56,13 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
     """
     from pathlib import Path
 
-    from borea_msgs_schema.topics import topic
     from borea_ros import convert
-    from borea_ros.middleware.base import make_backend
+    from borea_ros.status_request import status_request
     from borea_sim.gnc_params import load_gnc
     from borea_sim.guidance.planner import validate_setpoint
 
     gnc = load_gnc(None if config_dir is None else Path(config_dir) / "gnc.yaml")
     target = validate_setpoint(target, gnc.guidance)
-    backend = make_backend("borea_setpoint", domain_id, namespace=namespace)
     ack: dict[str, str] = {}
     stamp = time.time_ns()
 
@@ -74,12 +72,9 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
             if st.name == "guidance" and values.get("setpoint_stamp_ns") == str(stamp):
                 ack.update(values)
 
-    try:
-        backend.create_subscription(topic("/borea/status"), on_status)
-        pub = backend.create_publisher(topic("/borea/setpoint"))
-        deadline = time.monotonic() + timeout_s
+    def exchange(backend, pub, deadline: float) -> str | None:
         if not backend.spin_until(lambda: pub.matched_count >= 1, deadline):
-            return 1, f"no guidance node answered within {timeout_s:g} s (is `borea run sim` running?)"
+            return f"no guidance node answered within {timeout_s:g} s (is `borea run sim` running?)"
         # The first matched reader may be another tool (e.g. the bag recorder) and guidance may match a
         # moment later: resend the same stamped setpoint until guidance acknowledges it (guidance applies
         # a given stamp once and only re-acknowledges repeats).
@@ -87,10 +82,12 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
         while not ack and time.monotonic() < deadline:
             pub.publish(msg)
             backend.spin_until(lambda: bool(ack), min(deadline, time.monotonic() + SETPOINT_RESEND_S))
-    finally:
-        backend.shutdown()
-    if not ack:
-        return 1, f"no guidance node answered within {timeout_s:g} s"
+        return None if ack else f"no guidance node answered within {timeout_s:g} s"
+
+    error = status_request("borea_setpoint", domain_id, namespace, "/borea/setpoint", on_status,
+                           timeout_s, exchange)
+    if error:
+        return 1, error
     result = ack.get("setpoint_result", "")
     if result != "accepted":
         return 2, f"guidance {result}"

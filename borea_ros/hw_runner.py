@@ -146,8 +146,7 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
     """
     from borea_msgs_schema.cdr import header
     from borea_msgs_schema.idl.borea_msgs import ArmCommand
-    from borea_msgs_schema.topics import topic
-    from borea_ros.middleware.base import make_backend
+    from borea_ros.status_request import status_request
 
     what = ("arm" if arm else "disarm") + (" --force" if force else "")
     request_id = secrets.randbelow(2**32 - 1) + 1
@@ -167,25 +166,24 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
             if st.name in BOARD_NODES and values.get("arm_request_id") == str(request_id):
                 answer.update(values, board=st.name, message=st.message)
 
-    backend = make_backend("borea_arm", domain_id, namespace=namespace)
-    try:
-        backend.create_subscription(topic("/borea/status"), on_status)
-        pub = backend.create_publisher(topic("/borea/cmd/arm"))
-        deadline = time.monotonic() + timeout_s
+    def exchange(backend: Any, pub: Any, deadline: float) -> str | None:
         # the recorder of `borea run` matches at once: wait for a board node's status (its reader exists)
         # and let the match settle; an arm request is sent once (a MAVLink arm command is not idempotent)
         backend.spin_until(lambda: bool(boards) and pub.matched_count >= 1, deadline)
         backend.spin_until(lambda: False, min(time.monotonic() + _MATCH_SETTLE_S, deadline))
         if not boards or pub.matched_count < 1:
-            return 1, f"{what}: no board node answered within {timeout_s:g} s (is `borea run` running?)"
+            return f"{what}: no board node answered within {timeout_s:g} s (is `borea run` running?)"
         pub.publish(ArmCommand(header=header(time.time_ns(), ""), arm=arm, request_id=request_id,
                                force=force))
         sent[0] = True
-        backend.spin_until(lambda: bool(answer), deadline)
-    finally:
-        backend.shutdown()
-    if not answer:
-        return 1, f"{what}: no answer from the board within {timeout_s:g} s"
+        if not backend.spin_until(lambda: bool(answer), deadline):
+            return f"{what}: no answer from the board within {timeout_s:g} s"
+        return None
+
+    error = status_request("borea_arm", domain_id, namespace, "/borea/cmd/arm", on_status, timeout_s,
+                           exchange)
+    if error:
+        return 1, error
     result = answer.get("arm_result", "")
     if result != "acked":
         why = answer.get("arm_reason") or answer["message"]

@@ -36,6 +36,12 @@ def _check(address: str) -> str:
         raise ValueError(f"{address!r} is not an IPv4 address") from None
 
 
+def _own_and_peers(address: str, peers: Sequence[str]) -> tuple[str, list[str]]:
+    """``(own, all_peers)``: the checked own address and every host's address, own first, once each."""
+    own = _check(address)
+    return own, list(dict.fromkeys([own, *(_check(p) for p in peers)]))
+
+
 def cyclonedds_hosts_xml(address: str, peers: Sequence[str]) -> str:
     """Cyclone DDS configuration of the host whose interface has ``address``; ``peers`` every host's
     address (this one included or not).
@@ -45,8 +51,7 @@ def cyclonedds_hosts_xml(address: str, peers: Sequence[str]) -> str:
     ValueError
         An address is not IPv4 (one line).
     """
-    own = _check(address)
-    all_peers = list(dict.fromkeys([own, *(_check(p) for p in peers)]))
+    own, all_peers = _own_and_peers(address, peers)
     lines = "\n".join(f"        <Peer address={quoteattr(p)}/>" for p in all_peers)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <!-- Borea GNC: Cyclone DDS for a graph across hosts (borea_ros/middleware/hosts.py). -->
@@ -78,8 +83,7 @@ def fastdds_hosts_xml(address: str, peers: Sequence[str]) -> str:
     ValueError
         An address is not IPv4 (one line).
     """
-    own = _check(address)
-    all_peers = list(dict.fromkeys([own, *(_check(p) for p in peers)]))
+    own, all_peers = _own_and_peers(address, peers)
     locators = "\n".join(f"          <locator><udpv4><address>{p}</address></udpv4></locator>"
                          for p in all_peers)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
