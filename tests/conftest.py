@@ -1,4 +1,5 @@
-"""Shared test fakes: a middleware backend that records what a node creates and lets a test drive it."""
+"""Shared test fixtures: the shipped configuration loaded once, and test fakes (a middleware backend
+that records what a node creates and lets a test drive it)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,22 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
+
+
+@pytest.fixture(scope="session")
+def cfg():
+    """The shipped :class:`~borea_sim.simulation.SimConfig` (config/*.yaml; frozen, shared by all tests)."""
+    from borea_sim.simulation import load_sim_config
+
+    return load_sim_config()
+
+
+@pytest.fixture(scope="session")
+def env_real():
+    """The shipped environment (config/environment.yaml: gravity, air, wind as configured)."""
+    from borea_sim.plant.wind import load_environment
+
+    return load_environment()
 
 
 class FakeEndpoint:

@@ -19,12 +19,6 @@ from borea_sim.guidance.horizontal import PolynomialManoeuvre, chain_state
 from borea_sim.navigation.ahrs import Ahrs, _rot
 from borea_sim.plant.rotor import propagate_speed, speed_for_thrust, voltage_for_speed
 from borea_sim.sensors.imu import _adc
-from borea_sim.simulation import load_sim_config
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_sim_config()
 
 
 def _random_quats(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -73,10 +67,13 @@ def test_dispatcher_float_path_equals_matrix_product(cfg):
         d.thrust_list(math.nan, 0.0, 0.0, 0.0)
 
 
-def test_controller_rotor_command_equals_rotor_functions(cfg):
-    T = cfg.gnc.timing.control_dt_s
-    rotor = cfg.vehicle.rotor
-    ctrl = EmcController(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, T)
+@pytest.fixture()
+def emc(cfg) -> EmcController:
+    return EmcController.from_config(cfg)
+
+
+def test_controller_rotor_command_equals_rotor_functions(emc):
+    ctrl, T, rotor = emc, emc.T, emc.vehicle.rotor
     rng = np.random.default_rng(14)
     for _ in range(2000):
         omega = rng.uniform(0.0, 1.2 * rotor.omega_max_rad_s, 4)
@@ -91,10 +88,8 @@ def test_controller_rotor_command_equals_rotor_functions(cfg):
         assert np.all((cmd.normalized >= 0.0) & (cmd.normalized <= 1.0))
 
 
-def test_controller_reaction_correction_equals_array_form(cfg):
-    T = cfg.gnc.timing.control_dt_s
-    rotor = cfg.vehicle.rotor
-    ctrl = EmcController(cfg.gnc.control, cfg.vehicle, cfg.environment.gravity_m_s2, T)
+def test_controller_reaction_correction_equals_array_form(emc):
+    ctrl, T, rotor = emc, emc.T, emc.vehicle.rotor
     rng = np.random.default_rng(15)
     for _ in range(1000):
         omega = rng.uniform(0.0, rotor.omega_max_rad_s, 4)

@@ -9,14 +9,9 @@ from borea_sim.config import config_dir
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.simulation import run_batch
 
 SCENARIO = load_scenario(config_dir() / "scenarios" / "paper.yaml")
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_sim_config()
 
 
 def _fly(cfg, ideal):

@@ -27,12 +27,7 @@ from borea_sim.frames import euler123_to_quat, quat_multiply, quat_to_matrix
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.pole_placement import chain2_closed_loop, chain2_feedback, chain4_closed_loop
 from borea_sim.signals import PHASE_HOLD, GuidanceState, NavEstimate
-from borea_sim.simulation import load_sim_config, run_batch
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_sim_config()
+from borea_sim.simulation import run_batch
 
 
 @pytest.fixture()

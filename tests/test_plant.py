@@ -26,11 +26,6 @@ DT = 0.005
 
 
 @pytest.fixture(scope="module")
-def env_real():
-    return load_environment()
-
-
-@pytest.fixture(scope="module")
 def env(env_real):
     """Still air."""
     return dataclasses.replace(env_real, wind=dataclasses.replace(env_real.wind, enabled=False))
@@ -209,30 +204,26 @@ def test_reaction_torque_of_accelerating_rotors(vehicle_real, env):
     assert d[12] == pytest.approx(-2 * v.rotor.J_r * wdot / v.inertia_kg_m2[2], rel=1e-12)
 
 
-def test_rotor_and_body_drag_oppose_air_relative_velocity(nominal, env):
-    """Hovering rotors moving at +3 m/s east in still air: a_x = -(4 c_w w_h 3 + rho CdA_x 3^2 / 2) / m."""
+@pytest.mark.parametrize("axis, velocity, wind", [
+    (0, (3.0, 0.0, 0.0), (0.0, 0.0, 0.0)),   # moving at +3 m/s east in still air: drag to the west
+    (1, (0.0, 0.0, 0.0), (0.0, 4.0, 0.0)),   # at rest in a steady 4 m/s wind to the north: pushed north
+], ids=["moving_in_still_air", "steady_wind_pushes_downwind"])
+def test_rotor_and_body_drag_oppose_air_relative_velocity(nominal, env_real, axis, velocity, wind):
+    """Hovering rotors, air-relative velocity ``u = v - w`` along one axis:
+    a = -(4 c_w w_h u + rho CdA u |u| / 2) / m, no vertical part."""
+    calm = dataclasses.replace(env_real.wind.turbulence, enabled=False)
+    env = dataclasses.replace(env_real, wind=dataclasses.replace(
+        env_real.wind, enabled=any(wind), mean_L_m_s=wind, gusts=(), turbulence=calm))
     plant = Plant(nominal, env, DT, seed=1)
     w_h = nominal.hover_speed_rad_s
-    plant.set_state([0, 0, 20.0], [3.0, 0, 0], [1, 0, 0, 0], [0, 0, 0], [w_h] * 4)
+    plant.set_state([0, 0, 20.0], list(velocity), [1, 0, 0, 0], [0, 0, 0], [w_h] * 4)
     d = plant.state_derivative(np.full(4, nominal.hover_voltage_V))
-    drag = 4 * nominal.rotor.drag_coeff * w_h * 3.0 + 0.5 * env.air_density_kg_m3 * \
-        nominal.parasitic_drag_area_m2[0] * 9.0
-    assert d[3] == pytest.approx(-drag / nominal.mass_kg, rel=1e-12)
+    u = velocity[axis] - wind[axis]
+    drag = 4 * nominal.rotor.drag_coeff * w_h * u + 0.5 * env.air_density_kg_m3 * \
+        nominal.parasitic_drag_area_m2[axis] * u * abs(u)
+    assert d[3 + axis] == pytest.approx(-drag / nominal.mass_kg, rel=1e-12)
     assert d[5] == pytest.approx(0.0, abs=1e-9)  # in-plane drag has no vertical part
-
-
-def test_steady_wind_pushes_downwind(nominal, env_real):
-    wind = dataclasses.replace(env_real.wind, enabled=True, mean_L_m_s=(0.0, 4.0, 0.0), gusts=(),
-                               turbulence=dataclasses.replace(env_real.wind.turbulence, enabled=False))
-    env = dataclasses.replace(env_real, wind=wind)
-    plant = Plant(nominal, env, DT, seed=1)
-    w_h = nominal.hover_speed_rad_s
-    plant.set_state([0, 0, 20.0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0], [w_h] * 4)
-    d = plant.state_derivative(np.full(4, nominal.hover_voltage_V))
-    drag = 4 * nominal.rotor.drag_coeff * w_h * 4.0 + 0.5 * env.air_density_kg_m3 * \
-        nominal.parasitic_drag_area_m2[1] * 16.0
-    assert d[4] == pytest.approx(drag / nominal.mass_kg, rel=1e-12)
-    np.testing.assert_array_equal(plant.truth().wind_L, [0.0, 4.0, 0.0])
+    np.testing.assert_array_equal(plant.truth().wind_L, wind)
 
 
 # --- ground contact ----------------------------------------------------------------------------------

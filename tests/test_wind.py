@@ -16,14 +16,8 @@ from borea_sim.plant.wind import (
     WindField,
     dryden_low_altitude,
     gust_velocity,
-    load_environment,
     turbulence_sigma_tau,
 )
-
-
-@pytest.fixture(scope="module")
-def env():
-    return load_environment()
 
 
 def _autocorr(x, lag):
@@ -77,19 +71,19 @@ def test_gust_is_one_minus_cosine():
     np.testing.assert_allclose(u[:, 2], -0.5 * u[:, 0], atol=1e-12)
 
 
-def test_disabled_wind_is_zero_and_mean_only(env):
-    off = WindField(dataclasses.replace(env.wind, enabled=False), 0.005, np.random.default_rng(1), 256)
+def test_disabled_wind_is_zero_and_mean_only(env_real):
+    off = WindField(dataclasses.replace(env_real.wind, enabled=False), 0.005, np.random.default_rng(1), 256)
     np.testing.assert_array_equal(off.next_block(), 0.0)
-    calm = dataclasses.replace(env.wind, gusts=(),
-                               turbulence=dataclasses.replace(env.wind.turbulence, enabled=False))
+    calm = dataclasses.replace(env_real.wind, gusts=(),
+                               turbulence=dataclasses.replace(env_real.wind.turbulence, enabled=False))
     wf = WindField(calm, 0.005, np.random.default_rng(1), 256)
-    np.testing.assert_array_equal(wf.next_block(), np.tile(env.wind.mean_L_m_s, (256, 1)))
+    np.testing.assert_array_equal(wf.next_block(), np.tile(env_real.wind.mean_L_m_s, (256, 1)))
 
 
-def test_shipped_wind_statistics(env):
+def test_shipped_wind_statistics(env_real):
     """Configured field: mean as configured and per-axis sigma from MIL-F-8785C (long seeded sample)."""
-    wind = dataclasses.replace(env.wind, gusts=(),
-                               turbulence=dataclasses.replace(env.wind.turbulence, reference_speed_m_s=100.0))
+    turbulence = dataclasses.replace(env_real.wind.turbulence, reference_speed_m_s=100.0)
+    wind = dataclasses.replace(env_real.wind, gusts=(), turbulence=turbulence)
     sigma, tau = turbulence_sigma_tau(wind.turbulence)   # tau shortened for a short test
     wf = WindField(wind, 0.005, np.random.default_rng(3), block_len=100_000)
     x = np.concatenate([wf.next_block() for _ in range(4)])
@@ -98,10 +92,10 @@ def test_shipped_wind_statistics(env):
     assert np.all(np.abs(x.mean(axis=0) - wind.mean_L_m_s) < 4 * sigma / np.sqrt(n_eff))
 
 
-def test_plant_wind_is_the_seeded_field_held_per_step(env):
-    veh = load_vehicle(environment=env)
-    plant = Plant(veh, env, 0.005, seed=21)
-    ref = WindField(env.wind, 0.005, np.random.default_rng(21), block_len=Plant.WIND_BLOCK)
+def test_plant_wind_is_the_seeded_field_held_per_step(env_real):
+    veh = load_vehicle(environment=env_real)
+    plant = Plant(veh, env_real, 0.005, seed=21)
+    ref = WindField(env_real.wind, 0.005, np.random.default_rng(21), block_len=Plant.WIND_BLOCK)
     expect = np.concatenate([ref.next_block(), ref.next_block()])
     got = [plant.truth().wind_L.copy()]
     for _ in range(Plant.WIND_BLOCK + 10):  # crosses a block boundary
@@ -109,8 +103,8 @@ def test_plant_wind_is_the_seeded_field_held_per_step(env):
         got.append(plant.truth().wind_L.copy())
     np.testing.assert_array_equal(np.array(got), expect[:Plant.WIND_BLOCK + 11])
     # the gust is in there at its configured time
-    g = env.wind.gusts[0]
+    g = env_real.wind.gusts[0]
     k_peak = round((g.start_s + g.duration_s / 2) / 0.005)
-    blk = WindField(dataclasses.replace(env.wind, turbulence=dataclasses.replace(
-        env.wind.turbulence, enabled=False)), 0.005, np.random.default_rng(0), k_peak + 1).next_block()
-    np.testing.assert_allclose(blk[k_peak], np.add(env.wind.mean_L_m_s, g.amplitude_L_m_s), atol=1e-12)
+    blk = WindField(dataclasses.replace(env_real.wind, turbulence=dataclasses.replace(
+        env_real.wind.turbulence, enabled=False)), 0.005, np.random.default_rng(0), k_peak + 1).next_block()
+    np.testing.assert_allclose(blk[k_peak], np.add(env_real.wind.mean_L_m_s, g.amplitude_L_m_s), atol=1e-12)

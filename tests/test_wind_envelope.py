@@ -25,12 +25,7 @@ from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import Scenario, Setpoint, load_scenario
 from borea_sim.plant.wind import GustParams
 from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK, ENVELOPE_TILT_LIMITED, NavEstimate
-from borea_sim.simulation import build_plant, load_sim_config, plant_environment, run_batch
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_sim_config()
+from borea_sim.simulation import build_plant, plant_environment, run_batch
 
 
 # ------------------------------------------------------------------------------------------ envelope
