@@ -296,7 +296,9 @@ class BoreaNode:
 
 class SimNode(BoreaNode):
     """A graph node built on the simulator's configuration: ``self.cfg`` is
-    ``borea_sim.simulation.load_sim_config(params.config_path())`` (vehicle, sensors, site, GNC, timing)."""
+    ``borea_sim.simulation.load_sim_config(params.config_path())`` (vehicle, sensors, site, GNC, timing).
+    Every simulation node works once per control tick, so each counts its control-deadline misses when
+    it runs on the wall clock (:meth:`BoreaNode.watch_deadline` with the control period)."""
 
     params_type: type | None = NodeParams
     hardware_id = "borea_sim"
@@ -306,6 +308,7 @@ class SimNode(BoreaNode):
 
         super().__init__(name, backend, params)
         self.cfg = load_sim_config(params.config_path())
+        self.watch_deadline(self.cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
 
 
 def _split_ros_args(argv: list[str]) -> list[str]:

@@ -39,7 +39,6 @@ class ControlNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
-        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.law = params.controller or cfg.gnc.control.law
         self.control = build_control(cfg, self.law)
         c = cfg.gnc.control

@@ -45,7 +45,6 @@ class GuidanceNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
-        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.guidance = build_guidance(cfg)
         scenario = load_scenario(params.scenario) if params.scenario else None
         points = () if scenario is None else scenario.setpoints

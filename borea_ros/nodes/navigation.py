@@ -40,7 +40,6 @@ class NavigationNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
-        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.nav = build_navigation(cfg)
         self.dt_ns = cfg.gnc.timing.control_dt_ns
         self.received = {"imu": 0, "gps": 0, "range": 0, "mag": 0}

@@ -45,7 +45,6 @@ class PlantSimNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
-        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         scenario = (load_scenario(params.scenario) if params.scenario
                     else Scenario("none", "", 1.0, params.seed))
         self.timing = cfg.gnc.timing

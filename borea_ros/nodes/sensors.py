@@ -20,7 +20,6 @@ class SensorsNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
-        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.timing = cfg.gnc.timing
         self.suite = SensorSuite(cfg.sensors, cfg.site, self.timing.plant_dt_ns, params.seed,
                                  ideal=params.ideal_sensors)
