@@ -34,6 +34,7 @@ from borea_ros import convert
 from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_map, resolve_domain_id
 from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
+from borea_ros.procs import stop_processes
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.simulation import load_sim_config
@@ -401,16 +402,7 @@ class GraphRun:
 
     def stop_nodes(self) -> None:
         self.cpu_s = self.cpu_seconds()
-        for p in self.procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + STOP_GRACE_S
-        for p in self.procs.values():
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop_processes(list(self.procs.values()), STOP_GRACE_S)
 
     def run(self) -> int:
         """Run to the end (duration, Ctrl-C/SIGTERM or a dead node); write outputs; return the exit code."""

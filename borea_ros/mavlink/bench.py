@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from borea_ros.procs import stop_processes
 from borea_sim.signals import ImuSample, RotorCommand
 
 from . import commands, convert
@@ -242,15 +243,8 @@ def bridge_latency(domain_id: int = _BENCH_DOMAIN, port: int = _BENCH_PORT, wind
         be.spin_until(lambda: len(status_seen) >= status_before + 2, time.monotonic() + 3.0)
     finally:
         be.shutdown()
-        for p in (board, bridge):
-            if p.poll() is None:
-                p.terminate()
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-    bridge_err = bridge.stderr.read().decode(errors="replace") if bridge.stderr else ""
+        _, err = stop_processes((board, bridge), 10.0)
+    bridge_err = err.decode(errors="replace") if err else ""
     rec = json.loads(out_json.read_text())
     out_json.unlink()
     imu_sent = {int(k): v for k, v in rec["imu_sent"].items()}

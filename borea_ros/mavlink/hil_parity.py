@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from borea_ros.procs import stop_processes
 from borea_sim.config import config_dir
 
 __all__ = ["MISSION", "EmulatorThread", "arm_when_ready", "fly", "hil_parity", "setpoint_when_ready",
@@ -161,12 +162,7 @@ def fly(mode: str, domain_id: int, out_dir: Path, scenario_path: Path | None = N
         if vehicle is not None:
             vehicle.close()
         be.shutdown()
-        graph.terminate()
-        try:
-            graph.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            graph.kill()
-            graph.communicate()
+        stop_processes((graph,), 15.0)
     if vehicle is not None:
         tr = np.array(vehicle.truth, dtype=float)
         offset = float(np.min(tr[:, 0] - tr[:, 1]))  # wall - vehicle time, as the time sync converges
