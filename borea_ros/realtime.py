@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from borea_sim.config import config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import load_config, spec
 
 __all__ = ["DeadlineMonitor", "DeadlineParams", "RealtimeParams", "SchedulingParams", "describe_policy",
            "elevate", "load_realtime"]
@@ -53,8 +53,7 @@ class RealtimeParams:
 
 def load_realtime(path: str | Path | None = None) -> RealtimeParams:
     """config/realtime.yaml (or ``path``); one-line ConfigError on bad input."""
-    p = Path(path) if path is not None else config_dir() / "realtime.yaml"
-    return load_dataclass(RealtimeParams, load_yaml(p), str(p))
+    return load_config(RealtimeParams, "realtime.yaml", path)
 
 
 def elevate(params: SchedulingParams) -> None:

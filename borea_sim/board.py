@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import load_config, spec
 from borea_sim.control.dispatch import Dispatcher
 from borea_sim.navigation.ahrs import Ahrs, AhrsParams
 from borea_sim.plant.rotor import speed_for_thrust
@@ -74,11 +74,7 @@ class BoardParams:
 
 def load_board(path: str | Path | None = None) -> BoardParams:
     """Load config/board.yaml (or ``path``); one-line :class:`ConfigError` on bad input."""
-    p = Path(path) if path is not None else config_dir() / "board.yaml"
-    cfg = load_dataclass(BoardParams, load_yaml(p), str(p))
-    if not isinstance(cfg, BoardParams):  # pragma: no cover - load_dataclass contract
-        raise ConfigError(f"{p}: could not build BoardParams")
-    return cfg
+    return load_config(BoardParams, "board.yaml", path)
 
 
 # -- arming ------------------------------------------------------------------------------------------

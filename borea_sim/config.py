@@ -211,13 +211,11 @@ def load_dataclass(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
         raise ConfigError(f"{where}: {exc}") from None
 
 
-def load_section(cls: type[T], path: str | Path, section: str | None = None) -> T:
-    """Load ``cls`` from a YAML file, optionally from one top-level ``section`` of it."""
-    data = load_yaml(path)
-    where = f"{path}"
-    if section is not None:
-        if section not in data:
-            raise ConfigError(f"{path}: missing section '{section}'")
-        data = data[section]
-        where = f"{path}: {section}"
-    return load_dataclass(cls, data, where)
+def load_config(cls: type[T], file_name: str, path: str | Path | None = None) -> T:
+    """Load ``cls`` from the YAML file ``path`` (default: ``file_name`` in :func:`config_dir`).
+
+    The one typed loader of the ``config/*.yaml`` files (gnc, board, environment, vehicle, sensors,
+    site, realtime, mavlink); a bad file raises a one-line :class:`ConfigError` naming file and key.
+    """
+    p = Path(path) if path is not None else config_dir() / file_name
+    return load_dataclass(cls, load_yaml(p), str(p))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.guidance.envelope import WindEnvelopeParams
 from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.navigation.ahrs import AhrsParams
@@ -163,5 +163,4 @@ class GncParams:
 
 def load_gnc(path: str | Path | None = None) -> GncParams:
     """Load ``config/gnc.yaml`` (or ``path``)."""
-    p = Path(path) if path is not None else config_dir() / "gnc.yaml"
-    return load_dataclass(GncParams, load_yaml(p), str(p))
+    return load_config(GncParams, "gnc.yaml", path)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import config_dir, load_config, spec
 
 __all__ = [
     "BatteryFailsafeParams",
@@ -200,9 +200,4 @@ def load_mavlink_config(path: str | Path | None = None) -> MavlinkConfig:
     ConfigError
         One line naming the file and key (unknown key, missing key, wrong type, out of range).
     """
-    p = Path(path) if path is not None else default_config_path()
-    data = load_yaml(p)
-    cfg = load_dataclass(MavlinkConfig, data, str(p))
-    if not isinstance(cfg, MavlinkConfig):  # pragma: no cover - load_dataclass contract
-        raise ConfigError(f"{p}: could not build MavlinkConfig")
-    return cfg
+    return load_config(MavlinkConfig, "mavlink.yaml", path)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.plant import rotor as _rotor
 from borea_sim.plant.aerodynamics import rotor_drag_coefficient
 from borea_sim.plant.wind import EnvironmentParams, load_environment
@@ -229,8 +229,7 @@ def load_vehicle_spec(path: str | Path | None = None) -> VehicleSpec:
     ConfigError
         Unknown/missing key, NaN, wrong type or out-of-range value; one-line message.
     """
-    p = Path(path) if path is not None else config_dir() / "vehicle.yaml"
-    return load_dataclass(VehicleSpec, load_yaml(p), str(p))
+    return load_config(VehicleSpec, "vehicle.yaml", path)
 
 
 def load_vehicle(path: str | Path | None = None,

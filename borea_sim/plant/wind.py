@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim.config import config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import load_config, spec
 from borea_sim.sensors.noise import first_order_filter
 
 __all__ = [
@@ -95,8 +95,7 @@ def load_environment(path: str | Path | None = None) -> EnvironmentParams:
     ConfigError
         Unknown/missing key, NaN, out-of-range value; the message is one line.
     """
-    p = Path(path) if path is not None else config_dir() / "environment.yaml"
-    return load_dataclass(EnvironmentParams, load_yaml(p), str(p))
+    return load_config(EnvironmentParams, "environment.yaml", path)
 
 
 def dryden_low_altitude(altitude_m: float, w20_m_s: float) -> tuple[Vec, Vec]:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.sensors.gps import Gps, GpsParams
 from borea_sim.sensors.imu import Imu, ImuParams
 from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
@@ -123,8 +123,7 @@ def load_sensors(path: str | Path | None = None) -> SensorParams:
     ConfigError
         Unreadable file, unknown/missing key, NaN or out-of-range value (one line).
     """
-    p = Path(path) if path is not None else config_dir() / "sensors.yaml"
-    return load_dataclass(SensorParams, load_yaml(p), str(p))
+    return load_config(SensorParams, "sensors.yaml", path)
 
 
 def load_site(path: str | Path | None = None) -> SiteParams:
@@ -135,8 +134,7 @@ def load_site(path: str | Path | None = None) -> SiteParams:
     ConfigError
         As :func:`load_sensors`.
     """
-    p = Path(path) if path is not None else config_dir() / "site.yaml"
-    return load_dataclass(SiteParams, load_yaml(p), str(p))
+    return load_config(SiteParams, "site.yaml", path)
 
 
 def _divisor(name: str, rate_hz: float, plant_rate_hz: float) -> int:
