@@ -32,16 +32,19 @@ paper:
     # Pure integration over 100 s cannot have contained the DS turn-on offsets: 20 mg gives
     # 0.5*0.196*100^2 ~ 1 km of position drift, 1 deg/s gives 100 deg of attitude drift; the paper's vehicle
     # tracks its references (Fig. 5), so its simulated errors were the DS noise figures only.
-    accel_turn_on_bias_std_m_s2: 0.0
-    accel_scale_factor_std: 0.0
-    accel_cross_axis_std: 0.0
-    gyro_turn_on_bias_std_rad_s: 0.0
-    gyro_scale_factor_std: 0.0
-    gyro_cross_axis_std: 0.0
-    # Not datasheet values (derived in sensors.yaml): left out, as "according to data sheet values".
-    accel_bias_instability_m_s2: 0.0
-    accel_bias_random_walk_m_s3_rthz: 0.0
-    gyro_bias_random_walk_rad_s2_rthz: 0.0
+    # Not datasheet values (derived in sensors.yaml): bias_instability (accel) and bias_random_walk, left
+    # out as "according to data sheet values".
+    accel:
+      turn_on_bias_std: 0.0
+      scale_factor_std: 0.0
+      cross_axis_std: 0.0
+      bias_instability: 0.0
+      bias_random_walk: 0.0
+    gyro:
+      turn_on_bias_std: 0.0
+      scale_factor_std: 0.0
+      cross_axis_std: 0.0
+      bias_random_walk: 0.0
     # Kept from sensors.yaml (DS): accel 175 ug/sqrt(Hz), gyro 0.014 deg/s/sqrt(Hz), gyro bias stability 2 deg/h,
     # ranges and 16-bit quantisation.
   gps:

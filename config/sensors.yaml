@@ -7,26 +7,26 @@
 imu:
   part: "Bosch Sensortec BMI088"         # DS: BMI088 data sheet BST-BMI088-DS001 (Tables 1-2)
   rate_hz: 200                           # = plant rate (paper Table 2: time unit 5 ms); one sample per step
-  # --- accelerometer ---
-  accel_range_m_s2: 235.3596             # DS: ±24 g range setting (ACC_RANGE = 0x03) × g0; chosen to avoid clipping under propeller vibration
-  accel_bits: 16                         # DS: 16-bit output (±24 g → 1365 LSB/g)
-  accel_noise_density_m_s2_rthz: 1.71616e-3   # DS: output noise density 175 µg/√Hz (typ.) × g0
-  accel_bias_instability_m_s2: 3.92266e-4     # DERIVED: 40 µg = DS zero-g offset temp. drift TCO 0.2 mg/K × ASSUMED 0.2 K in-flight temperature wander (DS gives no accel bias stability)
-  accel_bias_instability_tau_s: 100.0         # ASSUMPTION: thermal time constant of a small IMU board ~100 s
-  accel_bias_random_walk_m_s3_rthz: 1.13237e-5  # DERIVED: K = floor·√(3/3600 s) — RRW line meets the floor at τ = 1 h (no DS value)
-  accel_turn_on_bias_std_m_s2: 0.196133      # DS: zero-g offset ±20 mg (typ.) × g0, as 1-σ
-  accel_scale_factor_std: 0.005              # ASSUMPTION: 0.5 %, same order as the DS cross-axis figure
-  accel_cross_axis_std: 0.005                # ASSUMPTION: 0.5 % cross-axis sensitivity (order of the DS value)
-  # --- gyroscope ---
-  gyro_range_rad_s: 34.906585            # DS: ±2000 °/s range (16.384 LSB/°/s), the default setting
-  gyro_bits: 16                          # DS: 16-bit output
-  gyro_noise_density_rad_s_rthz: 2.443461e-4  # DS: rate noise density 0.014 °/s/√Hz (typ.)
-  gyro_bias_instability_rad_s: 9.69627e-6     # DS: bias stability 2 °/h (typ.), read as the Allan-deviation floor
-  gyro_bias_instability_tau_s: 300.0          # ASSUMPTION: puts the GM Allan peak at ~570 s, where the DS white noise (0.014 °/s/√Hz) falls to ~2 °/h
-  gyro_bias_random_walk_rad_s2_rthz: 2.79907e-7   # DERIVED: K = floor·√(3/3600 s) (no DS value)
-  gyro_turn_on_bias_std_rad_s: 0.01745329    # DS: zero-rate offset ±1 °/s (typ.), as 1-σ
-  gyro_scale_factor_std: 0.01                # DS: sensitivity tolerance ±1 % (typ.), as 1-σ
-  gyro_cross_axis_std: 0.005                 # ASSUMPTION: 0.5 % cross-axis sensitivity (order of the DS value)
+  accel:                                 # accelerometer; unit u = m/s^2 (specific force)
+    range: 235.3596                       # [m/s^2] DS: ±24 g range setting (ACC_RANGE = 0x03) × g0; chosen to avoid clipping under propeller vibration
+    bits: 16                              # DS: 16-bit output (±24 g → 1365 LSB/g)
+    noise_density: 1.71616e-3             # [m/s^2/sqrt(Hz)] DS: output noise density 175 µg/√Hz (typ.) × g0
+    bias_instability: 3.92266e-4          # [m/s^2] DERIVED: 40 µg = DS zero-g offset temp. drift TCO 0.2 mg/K × ASSUMED 0.2 K in-flight temperature wander (DS gives no accel bias stability)
+    bias_instability_tau_s: 100.0         # ASSUMPTION: thermal time constant of a small IMU board ~100 s
+    bias_random_walk: 1.13237e-5          # [m/s^3/sqrt(Hz)] DERIVED: K = floor·√(3/3600 s) — RRW line meets the floor at τ = 1 h (no DS value)
+    turn_on_bias_std: 0.196133            # [m/s^2] DS: zero-g offset ±20 mg (typ.) × g0, as 1-σ
+    scale_factor_std: 0.005               # ASSUMPTION: 0.5 %, same order as the DS cross-axis figure
+    cross_axis_std: 0.005                 # ASSUMPTION: 0.5 % cross-axis sensitivity (order of the DS value)
+  gyro:                                  # gyroscope; unit u = rad/s (angular rate)
+    range: 34.906585                      # [rad/s] DS: ±2000 °/s range (16.384 LSB/°/s), the default setting
+    bits: 16                              # DS: 16-bit output
+    noise_density: 2.443461e-4            # [rad/s/sqrt(Hz)] DS: rate noise density 0.014 °/s/√Hz (typ.)
+    bias_instability: 9.69627e-6          # [rad/s] DS: bias stability 2 °/h (typ.), read as the Allan-deviation floor
+    bias_instability_tau_s: 300.0         # ASSUMPTION: puts the GM Allan peak at ~570 s, where the DS white noise (0.014 °/s/√Hz) falls to ~2 °/h
+    bias_random_walk: 2.79907e-7          # [rad/s^2/sqrt(Hz)] DERIVED: K = floor·√(3/3600 s) (no DS value)
+    turn_on_bias_std: 0.01745329          # [rad/s] DS: zero-rate offset ±1 °/s (typ.), as 1-σ
+    scale_factor_std: 0.01                # DS: sensitivity tolerance ±1 % (typ.), as 1-σ
+    cross_axis_std: 0.005                 # ASSUMPTION: 0.5 % cross-axis sensitivity (order of the DS value)
 
 gps:
   part: "u-blox ZED-F9P (RTK fixed)"     # DS: ZED-F9P data sheet UBX-17051259

@@ -124,7 +124,7 @@ def test_drawn_values_reach_the_plant_and_never_the_gnc():
     assert plant_cfg.vehicle.rotor.c_f == pytest.approx(0.9 * cfg.vehicle.rotor.c_f)
     assert plant_cfg.vehicle.rotor_thrust_scale == (1.0, 0.85, 1.0, 1.0)
     assert plant_cfg.environment.wind.mean_L_m_s == pytest.approx((5.0, 0.0, 0.0))  # from the west: east
-    assert plant_cfg.sensors.imu.accel_turn_on_bias_m_s2 == (0.1, 0.0, 0.0)
+    assert plant_cfg.sensors.imu.accel.turn_on_bias == (0.1, 0.0, 0.0)
     assert plant_cfg.gnc is cfg.gnc
     # fly 2 s: the plant is heavier (its hover needs more thrust than the GNC's model predicts) ...
     from borea_sim.simulation import build_stack

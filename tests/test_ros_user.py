@@ -369,11 +369,23 @@ def test_sensor_readers_match_a_sensordataqos_publisher_in_realtime_only(stock_n
 
 
 # --- two vehicles in one domain (embedded backend) ---------------------------------------------------
+#: Sim time each vehicle flies after its setpoint was acknowledged: a 6 m climb at gnc.yaml's vertical
+#: limits (1 m/s², 2.5 m/s) takes under 5 s, so 40 s leaves well over 30 s of settling and hover in the log.
+_FLY_AFTER_ACK_S = 40.0
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(900)  # two graphs (12 processes) on a busy 2-core machine
 def test_two_vehicles_in_one_domain_fly_independent_setpoints(tmp_path):
     """`borea run sim --namespace uav1` and `--namespace uav2` in one domain (lockstep: the result does not
-    depend on how busy the machine is); `borea setpoint --namespace uavN` reaches only that vehicle."""
+    depend on how busy the machine is); `borea setpoint --namespace uavN` reaches only that vehicle.
+
+    Each graph is stopped (SIGINT: the runner writes its log) once its own ``/uavN/clock`` shows
+    :data:`_FLY_AFTER_ACK_S` of flight after the acknowledgement, instead of flying a fixed long mission."""
+    import signal
+
+    from borea_msgs_schema.topics import topic
+    from borea_ros.middleware.base import make_backend
     from borea_sim.mission.flight_log import read_log
 
     dom = _domain(3)
@@ -384,7 +396,17 @@ def test_two_vehicles_in_one_domain_fly_independent_setpoints(tmp_path):
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             for ns in ("uav1", "uav2")}
     targets = {"uav1": 3.0, "uav2": 6.0}
+    clock_s = {ns: 0.0 for ns in targets}
+    probes = {}
+
+    def on_clock(ns: str, msg) -> None:
+        clock_s[ns] = msg.clock.sec + msg.clock.nanosec * 1e-9
+
     try:
+        for ns in targets:
+            probes[ns] = make_backend(f"test_clock_{ns}", dom, namespace=f"/{ns}")
+            probes[ns].create_subscription(topic("/clock"), lambda m, ns=ns: on_clock(ns, m))
+        acked_at = {}
         for ns, z in targets.items():
             args = [sys.executable, "-m", "borea_ros.cli", "setpoint", "0", "0", str(z), "--namespace", ns,
                     "--domain-id", str(dom)]
@@ -393,10 +415,21 @@ def test_two_vehicles_in_one_domain_fly_independent_setpoints(tmp_path):
                 if r.returncode == 0:
                     break
             assert r.returncode == 0, r.stderr
+        for ns in targets:   # the clock read after the acks is at or after each acknowledgement
+            probes[ns].spin_until(lambda ns=ns: clock_s[ns] > 0.0, time.monotonic() + 60)
+            acked_at[ns] = clock_s[ns]
+        deadline = time.monotonic() + 600
+        for ns, p in runs.items():
+            done = probes[ns].spin_until(lambda ns=ns, p=p: clock_s[ns] >= acked_at[ns] + _FLY_AFTER_ACK_S
+                                         or p.poll() is not None, deadline)
+            assert done and p.poll() is None, (ns, clock_s, acked_at)
+            p.send_signal(signal.SIGINT)
         for p in runs.values():
-            _, err = p.communicate(timeout=700)
+            _, err = p.communicate(timeout=120)
             assert p.returncode == 0, err[-2000:]
     finally:
+        for be in probes.values():
+            be.shutdown()
         _stop(*runs.values())
     for ns, z in targets.items():
         log = read_log(tmp_path / ns / "log.csv")

@@ -49,9 +49,10 @@ def test_grades_differ_where_they_say():
     assert gnss.gps.horizontal_std_m == pytest.approx(2.5 / 1.17741, rel=1e-4)
     assert gnss.gps.rate_hz == 10
     # paper: datasheet IMU noise, no offsets; the fix error of 100 s of accelerometer integration
-    assert paper.imu.accel_noise_density_m_s2_rthz == rtk.imu.accel_noise_density_m_s2_rthz
-    assert paper.imu.accel_turn_on_bias_std_m_s2 == 0.0 and paper.imu.gyro_turn_on_bias_std_rad_s == 0.0
-    n = rtk.imu.accel_noise_density_m_s2_rthz
+    assert paper.imu.accel.noise_density == rtk.imu.accel.noise_density
+    assert paper.imu.accel.turn_on_bias_std == 0.0 and paper.imu.gyro.turn_on_bias_std == 0.0
+    assert paper.imu.gyro.bias_instability == rtk.imu.gyro.bias_instability   # DS: kept
+    n = rtk.imu.accel.noise_density
     assert paper.gps.horizontal_std_m == pytest.approx(n * math.sqrt(100.0**3 / 12.0), rel=1e-3)
     assert paper.gps.vertical_std_m == pytest.approx(paper.gps.horizontal_std_m)
 

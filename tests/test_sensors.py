@@ -61,10 +61,13 @@ def of_type(samples, cls):
 
 def write_modified(tmp_path: Path, section: str, key: str, value) -> Path:
     data = yaml.safe_load((config_dir() / "sensors.yaml").read_text())
+    where = data
+    for name in section.split("."):     # "imu.accel": a nested section
+        where = where[name]
     if value is dataclasses.MISSING:
-        del data[section][key]
+        del where[key]
     else:
-        data[section][key] = value
+        where[key] = value
     path = tmp_path / "sensors.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
@@ -83,7 +86,8 @@ def test_shipped_configs_load(params, site):
     ("gps", "correlation_time_s", float("nan"), "gps.correlation_time_s: must be a finite number"),
     ("ultrasound", "dropout_probability", 1.5, "must be <= 1.0"),
     ("magnetometer", "noise_std_T", -1e-7, "must be >= 0.0"),
-    ("imu", "accel_bits", 16.5, "expected an integer"),
+    ("imu.accel", "bits", 16.5, "imu.accel.bits: expected an integer"),
+    ("imu.gyro", "noise_density", -1.0, "imu.gyro.noise_density: must be >= 0.0"),
     ("gps", "rate_hz", dataclasses.MISSING, "gps.rate_hz: missing required key"),
     ("ultrasound", "min_range_m", 9.0, "min_range_m"),
 ])
@@ -129,8 +133,8 @@ def test_bad_arguments(params, site, truths):
 
 def test_covariances_match_sensor_parameters(params):
     c = params.covariances()
-    np.testing.assert_allclose(np.diag(c.accel_B), params.imu.accel_noise_std(200.0) ** 2)
-    np.testing.assert_allclose(np.diag(c.gyro_B), params.imu.gyro_noise_std(200.0) ** 2)
+    np.testing.assert_allclose(np.diag(c.accel_B), params.imu.accel.noise_std(200.0) ** 2)
+    np.testing.assert_allclose(np.diag(c.gyro_B), params.imu.gyro.noise_std(200.0) ** 2)
     h, v = params.gps.horizontal_std_m, params.gps.vertical_std_m
     np.testing.assert_allclose(np.diag(c.gps_enu), [h**2, h**2, v**2])
     assert c.range_m2 == params.ultrasound.variance_m2
@@ -232,7 +236,8 @@ def test_changing_one_sensor_leaves_the_others_unchanged(params, site, truths):
     for cls in (ImuSample, GpsSample, RangeSample):
         np.testing.assert_array_equal(base[cls], other[cls])
     assert not np.array_equal(base[MagSample], other[MagSample])
-    faster_imu_noise = dataclasses.replace(params, imu=dataclasses.replace(params.imu, accel_bits=12))
+    coarser_accel = dataclasses.replace(params.imu.accel, bits=12)
+    faster_imu_noise = dataclasses.replace(params, imu=dataclasses.replace(params.imu, accel=coarser_accel))
     other = per_sensor(run(SensorSuite(faster_imu_noise, site, DT_NS, seed=9), truths))
     for cls in (GpsSample, RangeSample, MagSample):
         np.testing.assert_array_equal(base[cls], other[cls])

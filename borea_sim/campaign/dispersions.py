@@ -351,10 +351,11 @@ def apply_draw(draw: Mapping[str, float], cfg: Any, scenario: Scenario) -> tuple
     # --- sensors
     sensors = cfg.sensors
     ikw: dict[str, Any] = {}
+    imu = sensors.imu
     if "accel_bias_m_s2_x" in d:
-        ikw["accel_turn_on_bias_m_s2"] = tuple(d[f"accel_bias_m_s2_{a}"] for a in _XYZ)
+        ikw["accel"] = rep(imu.accel, turn_on_bias=tuple(d[f"accel_bias_m_s2_{a}"] for a in _XYZ))
     if "gyro_bias_rad_s_x" in d:
-        ikw["gyro_turn_on_bias_rad_s"] = tuple(d[f"gyro_bias_rad_s_{a}"] for a in _XYZ)
+        ikw["gyro"] = rep(imu.gyro, turn_on_bias=tuple(d[f"gyro_bias_rad_s_{a}"] for a in _XYZ))
     if ikw:
         sensors = rep(sensors, imu=rep(sensors.imu, **ikw))
     plant_cfg = rep(cfg, vehicle=vehicle, environment=environment, sensors=sensors)

@@ -54,11 +54,22 @@ def apply_grade(sensors: dict[str, Any], overrides: Any, where: str) -> dict[str
             raise ConfigError(f"{where}: unknown section '{section}' (allowed: {', '.join(sections)})")
         if not isinstance(keys, dict):
             raise ConfigError(f"{where}.{section}: expected a mapping, got {type(keys).__name__}")
-        allowed = {f.name for f in dataclasses.fields(sections[section])}
-        for key, value in keys.items():
-            if key not in allowed:
-                raise ConfigError(f"{where}.{section}: unknown key '{key}'")
-            out.setdefault(section, {})[key] = value
+        out[section] = _merge(out.get(section, {}), keys, sections[section], f"{where}.{section}")
+    return out
+
+
+def _merge(base: dict[str, Any], keys: dict[str, Any], cls: type, where: str) -> dict[str, Any]:
+    """``base`` with the keys of ``keys`` replaced; a mapping for a nested parameter class (the IMU's
+    ``accel`` / ``gyro``) overrides key by key too. Strict: every key must be a field of ``cls``."""
+    hints = typing.get_type_hints(cls)
+    out = dict(base)
+    for key, value in keys.items():
+        if key not in {f.name for f in dataclasses.fields(cls)}:
+            raise ConfigError(f"{where}: unknown key '{key}'")
+        sub = hints[key]
+        if dataclasses.is_dataclass(sub) and isinstance(value, dict) and isinstance(base.get(key), dict):
+            value = _merge(base[key], value, sub, f"{where}.{key}")
+        out[key] = value
     return out
 
 

@@ -7,7 +7,7 @@ axis in body frame B (FLU; the IMU is assumed aligned with B at the centre of ma
 
 * ``M = diag(1 + s) + C``: scale-factor errors ``s`` and cross-axis coupling ``C`` (off-diagonal),
   drawn once per seed;
-* ``b_0``: turn-on bias, drawn once per seed (or given: ``ImuParams.*_turn_on_bias_*``);
+* ``b_0``: turn-on bias, drawn once per seed (or given: ``InertialSensorParams.turn_on_bias``);
 * ``b_GM``: bias instability, a first-order Gauss–Markov process whose Allan-deviation peak equals
   the configured floor (:func:`borea_sim.sensors.noise.gauss_markov_sigma_for_floor`);
 * ``b_RW``: in-run bias random walk (rate random walk; ADEV slope +1/2);
@@ -39,7 +39,7 @@ from borea_sim.sensors.noise import (
 )
 from borea_sim.signals import ImuSample, Truth
 
-__all__ = ["Imu", "ImuErrorProcess", "ImuParams"]
+__all__ = ["Imu", "ImuErrorProcess", "ImuParams", "InertialSensorParams"]
 
 Arr = NDArray[np.float64]
 
@@ -48,80 +48,54 @@ BLOCK_SAMPLES = 4096
 
 
 @dataclass(frozen=True)
-class ImuParams:
-    """IMU parameters, SI units (see ``config/sensors.yaml`` for the datasheet value of each).
+class InertialSensorParams:
+    """One triaxial instrument of the IMU — the accelerometer (unit ``u`` = m/s²) or the gyro (u = rad/s);
+    the same error model for both (module docstring), so it is stated once.
 
-    ``*_bias_instability_*`` is the Allan-deviation floor (vendor "bias stability");
-    ``*_bias_random_walk_*`` the rate-random-walk density K (ADEV = K√(τ/3));
-    ``*_scale_factor_std`` / ``*_cross_axis_std`` are 1-σ fractions drawn once per seed.
+    ``bias_instability`` is the Allan-deviation floor (vendor "bias stability");
+    ``bias_random_walk`` the rate-random-walk density K (ADEV = K√(τ/3));
+    ``scale_factor_std`` / ``cross_axis_std`` are 1-σ fractions drawn once per seed.
     """
+
+    range: float = spec(gt=0.0)                      # full scale, u
+    bits: int = spec(ge=8, le=32)                    # ADC word length
+    noise_density: float = spec(ge=0.0)              # white noise, u/√Hz
+    bias_instability: float = spec(ge=0.0)           # ADEV floor, u
+    bias_instability_tau_s: float = spec(gt=0.0)     # its Gauss–Markov correlation time
+    bias_random_walk: float = spec(ge=0.0)           # u/s/√Hz
+    turn_on_bias_std: float = spec(ge=0.0)           # u, 1-σ, drawn once per seed
+    scale_factor_std: float = spec(ge=0.0, lt=0.2)
+    cross_axis_std: float = spec(ge=0.0, lt=0.2)
+    #: Turn-on bias given instead of drawn (a dispersed plant sets it; ``None``: drawn from the seed), u.
+    turn_on_bias: tuple[float, float, float] | None = spec(ge=-10.0, le=10.0, default=None)
+
+    @property
+    def lsb(self) -> float:
+        """Resolution: ``range / 2^(bits−1)``, u."""
+        return self.range / 2.0 ** (self.bits - 1)
+
+    def noise_std(self, rate_hz: float) -> float:
+        """1-σ per-sample noise at ``rate_hz``: white ``density·√rate`` ⊕ quantisation ``LSB/√12``, u."""
+        return math.hypot(white_noise_std(self.noise_density, rate_hz), self.lsb / math.sqrt(12.0))
+
+    def covariance(self, rate_hz: float) -> Arr:
+        """3×3 per-sample noise covariance at ``rate_hz`` (u²), for navigation."""
+        return np.eye(3) * self.noise_std(rate_hz) ** 2
+
+    def bias_std(self) -> float:
+        """1-σ of the bias at turn-on (constant ⊕ stationary GM part), u."""
+        return math.hypot(self.turn_on_bias_std, gauss_markov_sigma_for_floor(self.bias_instability))
+
+
+@dataclass(frozen=True)
+class ImuParams:
+    """IMU parameters, SI units (see ``config/sensors.yaml`` for the datasheet value of each): the part,
+    one sample per ``1/rate_hz``, and its two instruments."""
 
     part: str
     rate_hz: float = spec(gt=0.0)
-    accel_range_m_s2: float = spec(gt=0.0)
-    accel_bits: int = spec(ge=8, le=32)
-    accel_noise_density_m_s2_rthz: float = spec(ge=0.0)
-    accel_bias_instability_m_s2: float = spec(ge=0.0)
-    accel_bias_instability_tau_s: float = spec(gt=0.0)
-    accel_bias_random_walk_m_s3_rthz: float = spec(ge=0.0)
-    accel_turn_on_bias_std_m_s2: float = spec(ge=0.0)
-    accel_scale_factor_std: float = spec(ge=0.0, lt=0.2)
-    accel_cross_axis_std: float = spec(ge=0.0, lt=0.2)
-    gyro_range_rad_s: float = spec(gt=0.0)
-    gyro_bits: int = spec(ge=8, le=32)
-    gyro_noise_density_rad_s_rthz: float = spec(ge=0.0)
-    gyro_bias_instability_rad_s: float = spec(ge=0.0)
-    gyro_bias_instability_tau_s: float = spec(gt=0.0)
-    gyro_bias_random_walk_rad_s2_rthz: float = spec(ge=0.0)
-    gyro_turn_on_bias_std_rad_s: float = spec(ge=0.0)
-    gyro_scale_factor_std: float = spec(ge=0.0, lt=0.2)
-    gyro_cross_axis_std: float = spec(ge=0.0, lt=0.2)
-    #: Turn-on biases given instead of drawn (a dispersed plant sets them; ``None``: drawn from the seed).
-    accel_turn_on_bias_m_s2: tuple[float, float, float] | None = spec(ge=-10.0, le=10.0, default=None)
-    gyro_turn_on_bias_rad_s: tuple[float, float, float] | None = spec(ge=-1.0, le=1.0, default=None)
-
-    @property
-    def accel_lsb_m_s2(self) -> float:
-        """Accelerometer resolution: ``range / 2^(bits−1)``."""
-        return self.accel_range_m_s2 / 2.0 ** (self.accel_bits - 1)
-
-    @property
-    def gyro_lsb_rad_s(self) -> float:
-        """Gyro resolution: ``range / 2^(bits−1)``."""
-        return self.gyro_range_rad_s / 2.0 ** (self.gyro_bits - 1)
-
-    def accel_noise_std(self, rate_hz: float | None = None) -> float:
-        """1-σ per-sample accelerometer noise (m/s²) at ``rate_hz`` (default: the IMU rate).
-
-        White noise ``density·√rate`` plus the quantisation noise ``LSB/√12``.
-        """
-        rate = self.rate_hz if rate_hz is None else rate_hz
-        return math.hypot(white_noise_std(self.accel_noise_density_m_s2_rthz, rate),
-                          self.accel_lsb_m_s2 / math.sqrt(12.0))
-
-    def gyro_noise_std(self, rate_hz: float | None = None) -> float:
-        """1-σ per-sample gyro noise (rad/s) at ``rate_hz`` (default: the IMU rate)."""
-        rate = self.rate_hz if rate_hz is None else rate_hz
-        return math.hypot(white_noise_std(self.gyro_noise_density_rad_s_rthz, rate),
-                          self.gyro_lsb_rad_s / math.sqrt(12.0))
-
-    def accel_covariance(self, rate_hz: float | None = None) -> Arr:
-        """3×3 per-sample accelerometer noise covariance (m/s²)², for navigation."""
-        return np.eye(3) * self.accel_noise_std(rate_hz) ** 2
-
-    def gyro_covariance(self, rate_hz: float | None = None) -> Arr:
-        """3×3 per-sample gyro noise covariance (rad/s)², for navigation."""
-        return np.eye(3) * self.gyro_noise_std(rate_hz) ** 2
-
-    def accel_bias_std_m_s2(self) -> float:
-        """1-σ of the accelerometer bias at turn-on (constant + stationary GM part)."""
-        return math.hypot(self.accel_turn_on_bias_std_m_s2,
-                          gauss_markov_sigma_for_floor(self.accel_bias_instability_m_s2))
-
-    def gyro_bias_std_rad_s(self) -> float:
-        """1-σ of the gyro bias at turn-on (constant + stationary GM part)."""
-        return math.hypot(self.gyro_turn_on_bias_std_rad_s,
-                          gauss_markov_sigma_for_floor(self.gyro_bias_instability_rad_s))
+    accel: InertialSensorParams    # specific force, m/s²
+    gyro: InertialSensorParams     # angular rate, rad/s
 
 
 @njit
@@ -137,6 +111,11 @@ def _adc(y: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr) -> No
         if c < code_lo[i]:
             c = code_lo[i]
         y[i] = c * lsb[i]
+
+
+def _per_axis(accel: float, gyro: float) -> Arr:
+    """``[accel]×3 + [gyro]×3``: one value per column of the (accel x y z, gyro x y z) layout."""
+    return np.array([accel] * 3 + [gyro] * 3)
 
 
 class ImuErrorProcess:
@@ -155,25 +134,22 @@ class ImuErrorProcess:
     """
 
     def __init__(self, params: ImuParams, rng: np.random.Generator) -> None:
-        p = params
+        a, g = params.accel, params.gyro
         self._rng = rng
-        dt = 1.0 / p.rate_hz
-        self.turn_on_bias = rng.standard_normal(6) * np.array(
-            [p.accel_turn_on_bias_std_m_s2] * 3 + [p.gyro_turn_on_bias_std_rad_s] * 3)
+        dt = 1.0 / params.rate_hz
+        self.turn_on_bias = rng.standard_normal(6) * _per_axis(a.turn_on_bias_std, g.turn_on_bias_std)
         # given biases replace the drawn ones after the draw, so the rest of the stream is unchanged
-        if p.accel_turn_on_bias_m_s2 is not None:
-            self.turn_on_bias[:3] = p.accel_turn_on_bias_m_s2
-        if p.gyro_turn_on_bias_rad_s is not None:
-            self.turn_on_bias[3:] = p.gyro_turn_on_bias_rad_s
-        self._white_std = np.array(
-            [white_noise_std(p.accel_noise_density_m_s2_rthz, p.rate_hz)] * 3
-            + [white_noise_std(p.gyro_noise_density_rad_s_rthz, p.rate_hz)] * 3)
-        self._gm_std = np.array([gauss_markov_sigma_for_floor(p.accel_bias_instability_m_s2)] * 3
-                                + [gauss_markov_sigma_for_floor(p.gyro_bias_instability_rad_s)] * 3)
-        self._phi_a = gauss_markov_phi(p.accel_bias_instability_tau_s, dt)
-        self._phi_g = gauss_markov_phi(p.gyro_bias_instability_tau_s, dt)
-        self._rw_step = math.sqrt(dt) * np.array([p.accel_bias_random_walk_m_s3_rthz] * 3
-                                                 + [p.gyro_bias_random_walk_rad_s2_rthz] * 3)
+        if a.turn_on_bias is not None:
+            self.turn_on_bias[:3] = a.turn_on_bias
+        if g.turn_on_bias is not None:
+            self.turn_on_bias[3:] = g.turn_on_bias
+        self._white_std = _per_axis(white_noise_std(a.noise_density, params.rate_hz),
+                                    white_noise_std(g.noise_density, params.rate_hz))
+        self._gm_std = _per_axis(gauss_markov_sigma_for_floor(a.bias_instability),
+                                 gauss_markov_sigma_for_floor(g.bias_instability))
+        self._phi_a = gauss_markov_phi(a.bias_instability_tau_s, dt)
+        self._phi_g = gauss_markov_phi(g.bias_instability_tau_s, dt)
+        self._rw_step = math.sqrt(dt) * _per_axis(a.bias_random_walk, g.bias_random_walk)
         self._gm = rng.standard_normal(6) * self._gm_std   # stationary start
         self._rw = np.zeros(6)
 
@@ -208,11 +184,11 @@ class Imu:
     """
 
     def __init__(self, params: ImuParams, rng: np.random.Generator, ideal: bool = False) -> None:
-        p = params
+        a, g = params.accel, params.gyro
         self.params = params
         self.ideal = ideal
-        s = rng.standard_normal(6) * np.array([p.accel_scale_factor_std] * 3 + [p.gyro_scale_factor_std] * 3)
-        c = rng.standard_normal(12) * np.array([p.accel_cross_axis_std] * 6 + [p.gyro_cross_axis_std] * 6)
+        s = rng.standard_normal(6) * _per_axis(a.scale_factor_std, g.scale_factor_std)
+        c = rng.standard_normal(12) * np.array([a.cross_axis_std] * 6 + [g.cross_axis_std] * 6)
         off = ~np.eye(3, dtype=bool)
         Ma = np.diag(1.0 + s[:3])
         Ma[off] = c[:6]
@@ -221,15 +197,15 @@ class Imu:
         #: ``M = diag(1+s) + C`` of the accelerometer and of the gyro.
         self.accel_matrix = Ma
         self.gyro_matrix = Mg
-        self.errors = ImuErrorProcess(p, rng)
-        lsb = np.array([p.accel_lsb_m_s2] * 3 + [p.gyro_lsb_rad_s] * 3)
+        self.errors = ImuErrorProcess(params, rng)
+        lsb = _per_axis(a.lsb, g.lsb)
         self._lsb = lsb
         M6 = np.zeros((6, 6))
         M6[:3, :3] = Ma
         M6[3:, 3:] = Mg
         self._Ms = M6 / lsb[:, np.newaxis]          # truth → ADC codes
-        self._code_hi = np.array([2.0 ** (p.accel_bits - 1) - 1.0] * 3 + [2.0 ** (p.gyro_bits - 1) - 1.0] * 3)
-        self._code_lo = np.array([-(2.0 ** (p.accel_bits - 1))] * 3 + [-(2.0 ** (p.gyro_bits - 1))] * 3)
+        self._code_hi = _per_axis(2.0 ** (a.bits - 1) - 1.0, 2.0 ** (g.bits - 1) - 1.0)
+        self._code_lo = _per_axis(-(2.0 ** (a.bits - 1)), -(2.0 ** (g.bits - 1)))
         self._block = np.empty((0, 6))
         self._k = 0
 

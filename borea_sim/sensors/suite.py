@@ -79,9 +79,10 @@ class SensorParams:
     def covariances(self) -> SensorCovariances:
         """Noise covariances of one sample of each sensor, see :class:`SensorCovariances`."""
         return SensorCovariances(
-            accel_B=self.imu.accel_covariance(), gyro_B=self.imu.gyro_covariance(),
-            accel_bias_std_m_s2=self.imu.accel_bias_std_m_s2(),
-            gyro_bias_std_rad_s=self.imu.gyro_bias_std_rad_s(),
+            accel_B=self.imu.accel.covariance(self.imu.rate_hz),
+            gyro_B=self.imu.gyro.covariance(self.imu.rate_hz),
+            accel_bias_std_m_s2=self.imu.accel.bias_std(),
+            gyro_bias_std_rad_s=self.imu.gyro.bias_std(),
             gps_enu=self.gps.covariance_enu(), gps_correlation_time_s=self.gps.correlation_time_s,
             range_m2=self.ultrasound.variance_m2, mag_B=self.magnetometer.covariance_B())
 
