@@ -31,6 +31,10 @@ from borea_sim.signals import (
 
 __all__ = ["Guidance", "SetpointRejected", "validate_setpoint"]
 
+#: Ticks of guidance context kept for estimates not yet observed (normally 1–2 are pending; 1 s at 50 Hz
+#: bounds the memory when no estimate arrives at all, e.g. navigation stopped).
+_OBSERVE_CTX_TICKS = 50
+
 
 class SetpointRejected(ValueError):
     """A setpoint is not finite or lies outside the geofence / altitude envelope."""
@@ -190,6 +194,9 @@ class Guidance:
             # graph may observe that estimate only after it served the next tick on its clock.
             flying = not self.idle and self.target is not None
             self._observe_ctx[stamp_ns + self._dt_ns] = (self._last_pos, flying)
+            # bounded: while no estimate is observed (navigation silent), keep the latest ticks only
+            while len(self._observe_ctx) > _OBSERVE_CTX_TICKS:
+                del self._observe_ctx[next(iter(self._observe_ctx))]
         return ref
 
     def _update(self, stamp_ns: int, nav: NavEstimate | None) -> GuidanceState:
