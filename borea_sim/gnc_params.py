@@ -71,6 +71,12 @@ class NavigationParams:
     #: valid, then decayed with the GNSS error's correlation time (docs/gnc.md, height reference)
     gnss_height_offset_average_s: float = spec(gt=0.0)
     gnss_height_offset_correlation_s: float = spec(gt=0.0)
+    #: bandwidth rule (B2): the predictors' steady-state velocity-error σ from the reported fix σ (taken
+    #: as white) stays at or below this; an RTK fix keeps the configured eigenvalues (docs/gnc.md §3.5)
+    max_velocity_error_std_m_s: float = spec(gt=0.0)
+    #: at rest on the ground, hold the estimate invalid this long after the first fix when (B2) slowed the
+    #: predictors (gyro offset learned at rest, predictors settled before take-off)
+    alignment_s: float = spec(ge=0.0)
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,8 @@ navigation:
   # so leaving the ultrasound's range is no step in the height measurement.
   gnss_height_offset_average_s: 2.0
   gnss_height_offset_correlation_s: 300.0
+  max_velocity_error_std_m_s: 0.5
+  alignment_s: 2.0
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of
     # the magnetometer 0.3 rad/s; the bias integral k_I = 0.03 rad/s^2 gives a bias time constant

@@ -32,6 +32,7 @@ from borea_sim.geodesy import geodetic_to_enu
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import Ahrs, _floats3
 from borea_sim.navigation.attitude_predictor import AttitudePredictor
+from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights
 from borea_sim.navigation.position_predictor import PositionPredictor
 from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
@@ -53,6 +54,7 @@ _MIN_VARIANCE = 1e-8  # m², floor for inverse-variance weights (ideal sensors r
 @dataclass
 class _PositionFix:
     gps: tuple[float, float, float, float] | None = None   # paper x, paper y, z, var_z
+    h_std: float = 0.0  # reported horizontal σ of the fix (m)
     alt: list[tuple[float, float]] = field(default_factory=list)  # (z, var) from the ultrasound
 
 
@@ -69,9 +71,11 @@ class Navigation:
         if n < 1 or abs(ratio - n) > 1e-9:
             raise ValueError("position_measurement_period_s must be a multiple of control_dt_s")
         hist = max(8, math.ceil(params.max_latency_s / timing.control_dt_s) + 2)
+        self._n_fix = n
         gz = lifted_predictor_gains(params.vertical_eigenvalues, n)
         gh = lifted_predictor_gains(params.horizontal_eigenvalues, n)
         self.vertical = PositionPredictor(gz, hist)
+        self._nominal_gains = (gh, gz)
         self.horiz = (PositionPredictor(gh, hist), PositionPredictor(gh, hist))  # paper x, paper y
         ga = attitude_predictor_gains(params.attitude_eigenvalues)
         self.tilt = (AttitudePredictor(ga), AttitudePredictor(ga))
@@ -83,6 +87,9 @@ class Navigation:
         self._started = False
         #: position predictors initialised from a first GNSS fix (until then the estimate is not valid)
         self.position_initialised = False
+        #: predictor designs chosen from the first fix's reported accuracy (bandwidth rule B2, docs/gnc.md)
+        self.designs: dict[str, PredictorDesign] = {}
+        self._aligned_tick = 0  # the estimate is valid from this tick (at-rest alignment, docs/gnc.md)
         self._imu: list[ImuSample] = []
         self._mag: MagSample | None = None
         self._fixes: dict[int, _PositionFix] = {}
@@ -118,6 +125,7 @@ class Navigation:
             enu = geodetic_to_enu(sample.latitude_deg, sample.longitude_deg, sample.altitude_m, self.home)
             fix = self._fixes.setdefault(sample.stamp_ns // self.dt_ns, _PositionFix())
             fix.gps = (-float(enu[1]), float(enu[0]), float(enu[2]), max(sample.v_std_m ** 2, _MIN_VARIANCE))
+            fix.h_std = float(sample.h_std_m)
         elif isinstance(sample, RangeSample):
             self._ingest_range(sample)
 
@@ -176,7 +184,7 @@ class Navigation:
             stamp_ns, pos, vel, dist, (tx.q, ty.q), (tx.w / T, ty.w / T),
             (tx.d / (T * T), ty.d / (T * T)), self.spin.q, self.spin.w / T, self.spin.d / (T * T),
             self.ahrs.quat, self._gyro_mean, tuple(self._model_error),
-            self.ahrs.initialised and self.position_initialised)
+            self.ahrs.initialised and self.position_initialised and tick >= self._aligned_tick)
 
     def restart(self) -> None:
         """Forget the state: the next measurements initialise navigation again, as at power-up.
@@ -295,7 +303,7 @@ class Navigation:
             zs = list(fix.alt)
             if not self.position_initialised:
                 if fix.gps is not None and self.ahrs.initialised:
-                    self._initialise_position(tick, fix.gps, zs)
+                    self._initialise_position(tick, fix.gps, zs, fix.h_std)
                 continue
             if fix.gps is not None:
                 x, y, z, var = fix.gps
@@ -316,10 +324,17 @@ class Navigation:
 
 
     def _initialise_position(self, tick: int, gps: tuple[float, float, float, float],
-                             heights: list[tuple[float, float]]) -> None:
+                             heights: list[tuple[float, float]], h_std: float) -> None:
         """Start the position predictors at rest at the first fix (paper axes), height fused with the
-        ultrasound of the same instant (:func:`~borea_sim.navigation.initialisation.fuse_heights`)."""
+        ultrasound of the same instant (:func:`~borea_sim.navigation.initialisation.fuse_heights`).
+
+        The predictor gains follow from the fix's reported accuracy (:func:`design_for_fix`, B2). When
+        they are slower than configured and the vehicle is at rest, the estimate is not valid (guidance
+        keeps the vehicle on the ground) for ``alignment_s``: the gyro offset is learned at rest and the
+        slow predictors settle before take-off (docs/gnc.md §3.5).
+        """
         x, y, z, var = gps
+        self._choose_gains(tick, h_std, math.sqrt(var))
         z, _ = fuse_heights([(self._gnss_height(z, heights), var), *heights])
         self.horiz[0].reset(x, tick=tick)
         self.horiz[1].reset(y, tick=tick)
@@ -327,6 +342,19 @@ class Navigation:
         self.position_initialised = True
         self.counters["gnss_applied"] += 1
 
+
+    def _choose_gains(self, tick: int, h_std: float, v_std: float) -> None:
+        p = self.params
+        bound = p.max_velocity_error_std_m_s
+        hd = design_for_fix(tuple(p.horizontal_eigenvalues), self._n_fix, self.T, h_std, bound)
+        vd = design_for_fix(tuple(p.vertical_eigenvalues), self._n_fix, self.T, v_std, bound)
+        self.designs = {"horizontal": hd, "vertical": vd}
+        gh, gz = self._nominal_gains  # s = 1: exactly the configured design
+        self.horiz[0].gains = self.horiz[1].gains = hd.gains if hd.scale < 1.0 else gh
+        self.vertical.gains = vd.gains if vd.scale < 1.0 else gz
+        at_rest = self._cmd.thrust_accel_m_s2 == 0.0
+        if at_rest and min(hd.scale, vd.scale) < 1.0:
+            self._aligned_tick = tick + round(p.alignment_s / self.T)
 
     def _gnss_height(self, z_gnss: float, heights: list[tuple[float, float]]) -> float:
         """The GNSS height on the ultrasound's reference: minus the averaged GNSS−ultrasound offset.
