@@ -35,7 +35,20 @@ navigation:
   # so leaving the ultrasound's range is no step in the height measurement.
   gnss_height_offset_average_s: 2.0
   gnss_height_offset_correlation_s: 300.0
-  max_velocity_error_std_m_s: 0.5
+  # Predictor bandwidth from the fix accuracy the receiver reports (docs/gnc.md section 3.5, eqs. B1-B2): the
+  # steady-state velocity-error sigma of the lifted predictors, fed by the reported per-axis sigma taken as
+  # white noise (the worst case: a receiver reports its accuracy, not its spectrum), stays at or below this;
+  # the configured eigenvalues above keep their shape and are slowed (w -> s w) until it does. RTK
+  # (9.3 mm / 18.7 mm reported): 0.045 / 0.091 m/s at s = 1, the eigenvalues above unchanged. NEO-M8N
+  # standalone (2.12 m / 4.25 m): s = 0.166 / 0.104 (horizontal w 0.33-0.83 rad/s, vertical 0.21-0.52).
+  # 0.7 m/s by the sweep in docs/gnc.md (gnss grade, paper mission, seeds 1-3): 0.3 -> navigation error up
+  # to 22 m (too slow to correct the tilt-estimate drift), 0.5 -> up to 13 m, 0.7 -> up to 9.7 m, max tilt
+  # 17.5 deg; 1.0 -> 17 % of ticks saturated in the first 20 s.
+  max_velocity_error_std_m_s: 0.7
+  # At-rest alignment: when the rule slowed the predictors and the vehicle rests on the ground at the first
+  # fix, the estimate stays invalid (guidance keeps the rotors idle) for 2 s: 4 time constants of the AHRS
+  # at-rest gyro-offset learning (ahrs.rest_bias_gain_rad_s = 2, 0.5 s) and 20 fixes for the height offset
+  # average above. Not applied at s = 1 (RTK: the fast predictors absorb the offset in the climb; logs unchanged).
   alignment_s: 2.0
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of

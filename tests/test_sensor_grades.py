@@ -101,13 +101,6 @@ def test_borea_sim_writes_the_grade_and_rtk_flies(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "known GNC limit (docs/sensors.md, Sensor grades): with a standalone receiver the vehicle still flips "
-    "after take-off (seed 1: at 3.4 s). The vertical start is fixed (below-minimum ultrasound returns and "
-    "the GNSS height offset keep the height estimate within 0.1 m below 6 m); what remains is horizontal: "
-    "the position predictors are designed for RTK (2-5 rad/s) and turn the fix's 0.3 m white noise into "
-    "+-3 m/s velocity estimates, the tilt passes 20 deg, the ultrasound is then rejected and the GNSS height "
-    "noise takes over. Strict: flying fails here; then assert the bound."))
 def test_borea_sim_flies_the_gnss_grade(tmp_path):
     r = borea("sim", "--scenario", PAPER, "--out", str(tmp_path), "--sensors", "gnss", "--duration", "20",
               "-q")
@@ -141,3 +134,39 @@ def test_campaign_flies_all_grades(tmp_path):
         (g, i) for g in SENSOR_GRADES for i in (0, 1))
     assert all(x["status"] == "ok" for x in rows), [(x["sensors"], x["message"]) for x in rows]
     assert all(math.isfinite(x["track_rms_3d"]) for x in rows)
+
+
+@pytest.mark.parametrize(("h_std", "v_std", "slowed"), [(0.0093, 0.0187, False), (2.123, 4.247, True)])
+def test_predictor_bandwidth_follows_the_reported_fix_accuracy(h_std, v_std, slowed):
+    """Rule B2 (docs/gnc.md 3.5): RTK keeps the configured gains exactly; a standalone fix is slowed until
+    the steady-state velocity-error sigma (B1) meets the bound, and a Monte Carlo run of the predictor
+    class on white fix noise of that sigma shows the same velocity error."""
+    from borea_sim.gnc_params import load_gnc
+    from borea_sim.navigation.bandwidth import design_for_fix
+    from borea_sim.navigation.position_predictor import PositionPredictor
+    from borea_sim.pole_placement import lifted_predictor_gains
+
+    gnc = load_gnc(config_dir() / "gnc.yaml")
+    nav, T = gnc.navigation, gnc.timing.control_dt_s
+    n = round(nav.position_measurement_period_s / T)
+    bound = nav.max_velocity_error_std_m_s
+    for eig, std in ((nav.horizontal_eigenvalues, h_std), (nav.vertical_eigenvalues, v_std)):
+        d = design_for_fix(tuple(eig), n, T, std, bound)
+        if not slowed:
+            assert d.scale == 1.0 and d.gains == lifted_predictor_gains(eig, n)
+            assert d.velocity_error_std_m_s < 0.2 * bound
+            continue
+        assert d.scale < 0.3
+        assert 0.9 * bound < d.velocity_error_std_m_s <= 1.03 * bound
+        # Monte Carlo: the predictor at rest fed by white fix noise of sigma `std` at the fix epochs
+        rng = np.random.default_rng(7)
+        p = PositionPredictor(d.gains, 16)
+        p.reset(0.0)
+        v = []
+        for k in range(60000):
+            if k % n == 0:
+                p.measure(p.tick, std * rng.standard_normal())
+            p.propagate(0.0)
+            if k > 5000 and k % n == 0:
+                v.append(p.state.v / T)
+        assert abs(np.std(v) / d.velocity_error_std_m_s - 1.0) < 0.15
