@@ -27,7 +27,12 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from borea_sim.pole_placement import PredictorGains, lifted_predictor_gains, lifted_predictor_matrix, position_model
+from borea_sim.pole_placement import (
+    PredictorGains,
+    lifted_predictor_gains,
+    lifted_predictor_matrix,
+    position_model,
+)
 
 __all__ = ["PredictorDesign", "design_for_fix", "velocity_error_std"]
 
