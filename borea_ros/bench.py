@@ -4,7 +4,9 @@ Groups: ``batch`` (the 100 s paper mission in the batch simulator, ideal and dat
 the plant step cost), ``graph`` (the lockstep node graph real-time factor), ``realtime`` (IMU-to-rotor
 latency and CPU per node in a wall-clock graph), ``bridge`` (MAVLink bridge latencies and CPU),
 ``campaign`` (Monte Carlo throughput on Dask, 1 -> 2 workers, as a multiple of a bare Python RK4 loop).
-Groups whose code is not available print why instead of a figure.
+Groups whose code is not available print why instead of a figure. With any of batch/graph/ros/campaign the
+machine reference (a bare scalar-Python RK4 loop of the plant, issue 9 section 8) is measured first and
+every real-time factor is also given as a multiple of it (``*_x_rk4``): machine speed varies by day.
 """
 
 from __future__ import annotations
@@ -67,6 +69,43 @@ def bench_batch() -> dict[str, Any]:
     return out
 
 
+#: Groups whose real-time factors are also given as multiples of the machine reference.
+_RTF_GROUPS = ("batch", "graph", "ros", "campaign")
+
+
+def machine_reference() -> float | None:
+    """The machine-speed yardstick of issue 9 section 8: simulated s per CPU s of a bare scalar-Python RK4
+    loop of the 17-state plant at 5 ms on one core (``borea_sim.campaign.bench.bare_rk4_rtf``: the plant
+    kernel with numba off), measured in the same ``borea bench`` run. None if it cannot run."""
+    try:
+        from borea_sim.campaign.bench import bare_rk4_rtf
+
+        return bare_rk4_rtf()
+    except Exception as exc:  # a yardstick, never a reason to lose the other figures
+        print(f"borea bench: machine reference unavailable ({exc})", file=sys.stderr)
+        return None
+
+
+def add_rk4_multiples(results: dict[str, Any], rk4: float) -> None:
+    """Beside every real-time factor, ``*_x_rk4``: the factor divided by the machine reference (and, for
+    the graph, simulated s per CPU s of all its processes against the reference's, a CPU-time ratio)."""
+    b = results.get("batch")
+    if b and "unavailable" not in b:
+        for label in ("ideal", "datasheet"):
+            b[label]["real_time_factor_x_rk4"] = b[label]["real_time_factor"] / rk4
+    g = results.get("graph")
+    if g and "unavailable" not in g and g.get("real_time_factor"):
+        g["real_time_factor_x_rk4"] = g["real_time_factor"] / rk4
+        if g.get("cpu_s_per_sim_s_total"):
+            g["sim_s_per_cpu_s_x_rk4"] = 1.0 / g["cpu_s_per_sim_s_total"] / rk4
+    r = results.get("ros")
+    if r and "unavailable" not in r:
+        for label, _ in ROS_GRAPHS:
+            v = r.get(f"lockstep_rtf_{label}")
+            if v:
+                r[f"lockstep_rtf_{label}_x_rk4"] = v / rk4
+
+
 def _optional(name: str, fn_path: str, **kwargs: Any) -> dict[str, Any]:
     module, _, attr = fn_path.rpartition(".")
     try:
@@ -79,6 +118,9 @@ def _optional(name: str, fn_path: str, **kwargs: Any) -> dict[str, Any]:
 
 def _table(results: dict[str, Any]) -> str:
     lines = []
+    rk4 = results.get("machine", {}).get("bare_rk4_rtf")
+    if rk4:
+        lines.append(f"machine reference: bare Python RK4   {rk4:8.2f} sim s per CPU s (17 states, 5 ms)")
     b = results.get("batch")
     if b:
         lines.append(f"plant RK4 step                      {b['plant_step_us']:8.2f} us")
@@ -87,8 +129,10 @@ def _table(results: dict[str, Any]) -> str:
             r = b[label]
             fmt = " ".join(f"{v:.3f}" for v in r["tracking_rms_m"])
             fmx = " ".join(f"{v:.3f}" for v in r["tracking_max_m"])
+            xr = r.get("real_time_factor_x_rk4")
             lines.append(f"batch 100 s mission, {label:9s}     {r['real_time_factor']:8.0f} x real time "
-                         f"({r['wall_s']:.2f} s)  tracking rms [{fmt}] max [{fmx}] m")
+                         f"({r['wall_s']:.2f} s{f', {xr:.2f} x RK4 reference' if xr else ''})  "
+                         f"tracking rms [{fmt}] max [{fmx}] m")
     for group in OPTIONAL:
         g = results.get(group)
         if g is None:
@@ -137,11 +181,17 @@ def run_bench(args: argparse.Namespace) -> int:
     if unknown:
         raise ValueError(f"unknown benchmark group '{unknown[0]}' (choose from {', '.join(GROUPS)})")
     results: dict[str, Any] = {"machine": {"python": sys.version.split()[0], "time": time.strftime("%F %T")}}
+    rk4 = None
+    if set(groups) & set(_RTF_GROUPS):
+        rk4 = machine_reference()
+        results["machine"]["bare_rk4_rtf"] = rk4
     if "batch" in groups:
         results["batch"] = bench_batch()
     for group, (fn_path, kwargs) in OPTIONAL.items():
         if group in groups:
             results[group] = _optional(group, fn_path, **kwargs)
+    if rk4:
+        add_rk4_multiples(results, rk4)
     text = json.dumps(results, indent=2)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:

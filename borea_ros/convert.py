@@ -317,6 +317,11 @@ def stamp_from_cdr(data: bytes) -> int:
     return sec * _NS + nanosec
 
 
+def with_stamp(data: bytes, stamp: int) -> bytes:
+    """``data`` (XCDR1 little-endian, leading ``std_msgs/Header``) with its header stamp set to ``stamp``."""
+    return data[:4] + _STAMP.pack(*divmod(stamp, _NS)) + data[12:]
+
+
 def clock_cdr(stamp: int) -> bytes:
     """``cdr.serialize(clock_msg(stamp))``, fast."""
     return _CLOCK.encode(list(divmod(stamp, _NS)))  # Clock is one builtin_interfaces/Time

@@ -24,24 +24,29 @@ from borea_ros.runner import GraphRun, RunOptions
 
 __all__ = ["bench_graph", "lost_messages"]
 
-_CONTROL_RATE = ("/clock", "/borea/truth/odometry", "/borea/nav/state", "/borea/nav/odometry",
-                 "/borea/nav/model_error", "/borea/guidance/state", "/borea/guidance/reference",
-                 "/borea/cmd/rotors", "/borea/control/emc_command", "/borea/truth/state")
+_CONTROL_RATE = ("/clock", "/borea/nav/state", "/borea/guidance/state", "/borea/cmd/rotors",
+                 "/borea/control/emc_command", "/borea/truth/state")
+#: Viewer-only topics: one sample every ``viewer_every`` control ticks (NodeParams.viewer_rate_hz, lockstep).
+_VIEWER_RATE = ("/borea/truth/odometry", "/borea/nav/odometry", "/borea/nav/model_error",
+                "/borea/guidance/reference")
 _SENSOR_TOPICS = ("/borea/imu", "/borea/gps/fix", "/borea/range", "/borea/mag")
 
 
 def lost_messages(received: dict[str, int], last_stamp: dict[str, int], sync_counts: tuple[int, ...] | None,
                   control_dt_ns: int, plant_dt_ns: int, realtime: bool = False,
-                  final_stamp_ns: int | None = None) -> dict[str, int]:
+                  final_stamp_ns: int | None = None, viewer_every: int = 1) -> dict[str, int]:
     """Samples missing per topic (only topics with a loss are listed); see the module docstring.
 
     ``final_stamp_ns`` (a completed lockstep run: the last tick's stamp) makes the fixed-rate topics
-    expected up to that tick, so that a loss at the end of the run counts too.
+    expected up to that tick, so that a loss at the end of the run counts too. ``viewer_every``: the
+    control ticks between two samples of the viewer-only topics (``SimNode.viewer_every``).
     """
     lost: dict[str, int] = {}
-    expected = {n: last_stamp[n] // control_dt_ns + 1 for n in _CONTROL_RATE if n in last_stamp}
+    period = {n: control_dt_ns for n in _CONTROL_RATE}
+    period.update((n, control_dt_ns * viewer_every) for n in _VIEWER_RATE)
+    expected = {n: last_stamp[n] // p + 1 for n, p in period.items() if n in last_stamp}
     if final_stamp_ns is not None:
-        expected = {n: final_stamp_ns // control_dt_ns + 1 for n in _CONTROL_RATE}
+        expected = {n: final_stamp_ns // p + 1 for n, p in period.items()}
     if "/borea/truth/batch" in last_stamp:  # lockstep: one per control tick; realtime: one per plant step
         expected["/borea/truth/batch"] = last_stamp["/borea/truth/batch"] // (
             plant_dt_ns if realtime else control_dt_ns) + 1
@@ -100,8 +105,14 @@ def bench_graph(duration_s: float, realtime: bool, middleware: str | None = None
         code = run.run()
     timing = run.cfg.gnc.timing
     final = run.n_steps * timing.control_dt_ns if (code == 0 and not realtime and run.n_steps) else None
+    every = 1
+    if not realtime:
+        from borea_ros.params import load_node_params
+
+        rate = load_node_params("navigation").viewer_rate_hz
+        every = max(1, round(1.0 / (rate * timing.control_dt_s))) if rate > 0 else 1
     lost = lost_messages(received, last_stamp, run.last_sync[1] if run.last_sync else None,
-                         timing.control_dt_ns, timing.plant_dt_ns, realtime, final)
+                         timing.control_dt_ns, timing.plant_dt_ns, realtime, final, every)
     run_s = (run.t_end - t0[0]) if t0 and run.t_end else 0.0
     cpu_run = {k: v - cpu0.get(k, 0.0) for k, v in run.cpu_s.items()}
 
@@ -120,4 +131,8 @@ def bench_graph(duration_s: float, realtime: bool, middleware: str | None = None
             "messages_received": sum(received.values()), "messages_lost": sum(lost.values()),
             "lost_by_topic": lost,
             "cpu_s": run.cpu_s,
-            "cpu_fraction": {k: v / run_s for k, v in cpu_run.items()} if run_s > 0 else {}}
+            "cpu_fraction": {k: v / run_s for k, v in cpu_run.items()} if run_s > 0 else {},
+            # CPU (user + system) per simulated second, from the first IMU sample on (start-up excluded):
+            # the figure that holds on a shared machine (the wall-clock RTF follows the load)
+            "cpu_s_per_sim_s": {k: v / duration_s for k, v in cpu_run.items()} if run_s > 0 else {},
+            "cpu_s_per_sim_s_total": sum(cpu_run.values()) / duration_s if run_s > 0 else None}

@@ -310,6 +310,16 @@ class SimNode(BoreaNode):
 
         super().__init__(name, backend, params)
         self.cfg = load_sim_config(params.config_path())
+        timing = self.cfg.gnc.timing
+        rate = float(getattr(params, "viewer_rate_hz", 0.0))
+        self._viewer_dt_ns = timing.control_dt_ns
+        #: Control ticks between two samples of the viewer-only topics (``viewer_rate_hz``, lockstep only).
+        self.viewer_every = (1 if params.realtime or rate <= 0
+                             else max(1, round(1.0 / (rate * timing.control_dt_s))))
+
+    def viewer_due(self, stamp_ns: int) -> bool:
+        """Publish the viewer-only topics (``/tf``, odometry, ...) of the control tick ``stamp_ns``?"""
+        return self.viewer_every == 1 or stamp_ns // self._viewer_dt_ns % self.viewer_every == 0
 
 
 def _split_ros_args(argv: list[str]) -> list[str]:

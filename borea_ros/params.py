@@ -48,6 +48,7 @@ class NodeParams:
     wait_for: tuple[str, ...] = ()
     home: Literal["site", "first_fix"] = "site"
     use_sim_time: bool = False
+    viewer_rate_hz: float = spec(ge=0.0, default=0.0)
 
     #: One line per parameter: the ParameterDescriptor description other ROS nodes see.
     param_docs: ClassVar[dict[str, str]] = {
@@ -63,6 +64,8 @@ class NodeParams:
         "wait_for": "node names to see ready before the clock starts (plant_sim)",
         "home": "origin O of the map frame: 'site' (config/site.yaml) or 'first_fix' (first good GNSS fix)",
         "use_sim_time": "node time (status and log stamps) follows /clock",
+        "viewer_rate_hz": "lockstep: sim-time rate (Hz) of the viewer-only topics (/tf, odometry, model "
+                          "error, reference); 0 = every control tick. Realtime: every control tick",
     }
 
     def config_path(self) -> Path:

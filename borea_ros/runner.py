@@ -26,6 +26,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from borea_msgs_schema import cdr
 from borea_msgs_schema.cdr import header
 from borea_msgs_schema.graph import LOCKSTEP_CHAIN, NODES, graph_nodes, node_spec
 from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -56,6 +57,13 @@ STARTUP_TIMEOUT_S = 150.0
 #: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.
 DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
+#: Lockstep recorder: after a wake-up it takes every sample in (at most _RECORDER_BATCH), then sleeps this
+#: long so that the next wake-up finds several ticks' worth (s). One wake-up per sample cost the recorder
+#: more than the samples themselves (~13 samples per control tick). 2 ms is 3-5 ticks at 30-50x real
+#: time, well inside the plant's recorder_max_lag_ticks (16, config/ros/plant_sim.yaml), so the plant is
+#: not held; realtime runs never sleep (the recorder's receive time is a latency probe there).
+RECORDER_COALESCE_S = 0.002
+_RECORDER_BATCH = 512
 _PR_SET_PDEATHSIG = 1
 #: Status values kept in summary.json ``deadline`` beside the deadline figures (scheduling, and the
 #: simulated board's command-loss counters: did starvation send it into its fallback?)
@@ -240,7 +248,9 @@ class GraphRun:
         self.log = FlightLog((self.n_steps or 3000) + 1)
         self.rows: dict[str, dict[int, object]] = {k: {} for k in ("truth", "ref", "nav", "cmd")}
         self.next_tick = 0
-        self.status: dict[str, DiagnosticStatus] = {}
+        self._status: dict[str, DiagnosticStatus] = {}
+        self._status_raw: list[bytes] = []  # /borea/status samples not decoded yet (see ``status``)
+        self._own_status: bytes | None = None  # the recorder's serialized status (stamp patched per send)
         self.procs: dict[str, subprocess.Popen] = {}
         self.scheduling: dict[str, str] = {}  # realtime: each node's policy (borea_ros.realtime)
         self.failed: str | None = None
@@ -287,8 +297,18 @@ class GraphRun:
         elif name == "/borea/sensors/sync":
             self.last_sync = convert.sync_from_cdr(data)
         elif name == "/borea/status":
-            for st in spec.idl_type.deserialize(data).status:
-                self.status[st.name] = st
+            self._status_raw.append(data)
+
+    @property
+    def status(self) -> dict[str, DiagnosticStatus]:
+        """The newest status of each node (``/borea/status``), decoded when asked for: a full Python
+        decode of every sample cost the recorder more than all the flight-log streams together."""
+        if self._status_raw:
+            raw, self._status_raw = self._status_raw, []
+            for data in raw:
+                for st in DiagnosticArray.deserialize(data).status:
+                    self._status[st.name] = st
+        return self._status
 
     def _put(self, kind: str, stamp: int, value: object) -> None:
         self.rows[kind][stamp] = value
@@ -375,9 +395,11 @@ class GraphRun:
         if not self.recorder_ready and all(s.matched_count >= 1 for s in subs):
             self.recorder_ready = True
         if self.recorder_ready:
-            st = DiagnosticStatus(level=0, name=RECORDER, message="recording", hardware_id="borea_runner",
-                                  values=[KeyValue("ready", "true")])
-            self.status_pub.publish(DiagnosticArray(header=header(time.time_ns(), ""), status=[st]))
+            if self._own_status is None:  # serialized once; only the header stamp changes
+                st = DiagnosticStatus(level=0, name=RECORDER, message="recording", hardware_id="borea_runner",
+                                      values=[KeyValue("ready", "true")])
+                self._own_status = cdr.serialize(DiagnosticArray(header=header(0, ""), status=[st]))
+            self.status_pub.publish_cdr(convert.with_stamp(self._own_status, time.time_ns()))
 
     def _poll_children(self) -> None:
         for name, p in self.procs.items():
@@ -444,8 +466,13 @@ class GraphRun:
             self.t_start = time.perf_counter()
             launched = time.monotonic()
             last_poll = 0.0
+            coalesce = not o.realtime and self.clock_node is not None
             while not (self.stop_requested or self.failed or self.done):
-                backend.spin_once(0.05)
+                if backend.spin_once(0.05) and coalesce:
+                    for _ in range(_RECORDER_BATCH):
+                        if self.done or not backend.spin_once(0.0):
+                            break
+                    time.sleep(RECORDER_COALESCE_S)
                 now = time.monotonic()
                 if now - last_poll > 0.2:
                     last_poll = now

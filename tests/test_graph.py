@@ -63,6 +63,15 @@ def test_bag_reads_back_with_jazzy_typestore(graph_and_batch):
         assert counts["/borea/imu"] == 2001 and counts["/borea/cmd/rotors"] == 501
         assert counts["/borea/truth/state"] == 501 and counts["/clock"] == 501  # control ticks
         assert counts["/borea/truth/batch"] == 501  # one per control tick: 1 truth after reset, then 4 each
+        # viewer-only topics at viewer_rate_hz (config/ros/common.yaml, 10 Hz): every 5th control tick (the
+        # first may precede the recorder's match: these writers are not part of the start barrier)
+        for t in ("/borea/truth/odometry", "/borea/nav/odometry", "/borea/guidance/reference"):
+            msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(
+                [c for c in reader.connections if c.topic == t])]
+            ticks = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 20_000_000 for m in msgs]
+            assert ticks[-1] == 500 and ticks == list(range(500 - 5 * (len(ticks) - 1), 501, 5)), t
+            assert len(ticks) >= 100, t
+        assert 200 <= counts["/tf"] <= 202  # map -> base_link (navigation), map -> base_link_truth (plant)
         batches = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(
             [c for c in reader.connections if c.topic == "/borea/truth/batch"])]
     assert [len(m.truths) for m in batches] == [1] + [4] * 500

@@ -448,10 +448,14 @@ class DdsBackend(Backend):
         """Dispatch callbacks and timers until :meth:`shutdown` or ``until()``; releases on shutdown."""
         self._spinning = True
         try:
+            if until is None:  # a node's main loop: every sample taken by a wake-up in one go
+                while not self._shutdown_requested:
+                    self._step_all(SIGNAL_POLL_S)
+                return
             while not self._shutdown_requested:
-                if until is not None and until():
+                if until():
                     return
-                self._step(SPIN_POLL_S if until is not None else SIGNAL_POLL_S)
+                self._step(SPIN_POLL_S)
         finally:
             self._spinning = False
             if self._shutdown_requested:
@@ -506,6 +510,20 @@ class DdsBackend(Backend):
         else:
             sub.callback(sub.spec.idl_type.deserialize(data))
         return True
+
+    def _step_all(self, max_wait_s: float) -> None:
+        """Like :meth:`_step`, but dispatch every sample taken by one wake-up before the timers are looked
+        at again (``spin`` without ``until``): per sample, no timer-heap check and no extra call."""
+        if self._step(max_wait_s):
+            pending = self._pending
+            while pending and not self._shutdown_requested:
+                sub, data, recv_ns, self.current_source_ns = pending.popleft()
+                if sub.closed:
+                    continue
+                if sub.raw:
+                    sub.callback(data, recv_ns)
+                else:
+                    sub.callback(sub.spec.idl_type.deserialize(data))
 
     def _wait_and_take(self, timeout_ns: int) -> None:
         """Block in the WaitSet (GIL released), then take every sample of each triggered reader."""

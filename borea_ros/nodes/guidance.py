@@ -136,7 +136,8 @@ class GuidanceNode(SimNode):
         self.served = stamp
         self.last = ref
         self.p_state.publish_cdr(convert.guidance_to_cdr(ref))
-        self.p_ref.publish_cdr(convert.reference_odometry_cdr(ref))
+        if self.viewer_due(stamp):  # viewer-only topic (viewer_rate_hz)
+            self.p_ref.publish_cdr(convert.reference_odometry_cdr(ref))
         self.tick_served(stamp)
         tick = stamp // self.dt_ns
         if tick % _PATH_EVERY_TICKS == 0:

@@ -110,9 +110,10 @@ class NavigationNode(SimNode):
             est = self.nav.update(stamp)
             self.last = est
             self.p_state.publish_cdr(convert.nav_to_cdr(est))
-            self.p_odom.publish_cdr(convert.nav_odometry_cdr(est))
-            self.p_err.publish_cdr(convert.model_error_cdr(est))
-            self.p_tf.publish_cdr(tf_cdr(est.stamp_ns, est.position_m, est.orientation_wxyz))
+            if self.viewer_due(stamp):  # viewer-only topics (viewer_rate_hz)
+                self.p_odom.publish_cdr(convert.nav_odometry_cdr(est))
+                self.p_err.publish_cdr(convert.model_error_cdr(est))
+                self.p_tf.publish_cdr(tf_cdr(est.stamp_ns, est.position_m, est.orientation_wxyz))
             self.tick_served(stamp)
 
     def publish_static(self, params) -> None:

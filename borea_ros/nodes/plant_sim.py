@@ -112,8 +112,9 @@ class PlantSimNode(SimNode):
         if truth.stamp_ns % self.timing.control_dt_ns == 0:  # nothing needs them faster (fewer messages)
             self.p_truth.publish_cdr(convert.truth_to_cdr(truth))
             self.p_clock.publish_cdr(convert.clock_cdr(truth.stamp_ns))
-            self.p_odom.publish_cdr(convert.truth_odometry_cdr(truth))
-            self.p_tf.publish_cdr(tf_cdr(truth.stamp_ns, truth.position_L, truth.quat_LB, FRAME_TRUTH))
+            if self.viewer_due(truth.stamp_ns):  # viewer-only topics (viewer_rate_hz)
+                self.p_odom.publish_cdr(convert.truth_odometry_cdr(truth))
+                self.p_tf.publish_cdr(tf_cdr(truth.stamp_ns, truth.position_L, truth.quat_LB, FRAME_TRUTH))
 
     def on_command(self, data: bytes) -> None:
         cmd = convert.rotor_from_cdr(data)

@@ -14,6 +14,13 @@
     recorder: false         # true when `borea run` records: its reader must be matched before start
     status_period_s: 0.5    # /borea/status period; 2x diagnostic_updater's 1 s default for a livelier CLI
     ready_poll_s: 0.02      # discovery check period before start (one control step, 20 ms)
+    # Lockstep: the viewer-only topics (/tf, /borea/truth/odometry, /borea/nav/odometry, /borea/nav/model_error,
+    # /borea/guidance/reference) at 10 Hz of simulation time, not at the 50 Hz control rate (Table 2). Nothing in
+    # the graph reads them; sim time runs 20-50x faster than the wall in lockstep, so 10 Hz of sim time is
+    # 200-500 Hz on screen, above RViz's / Foxglove's 30-60 Hz redraw. Each message costs every reader a
+    # wake-up: 6 of the ~19 messages per control tick (issue 8 section 6). 0 = every control tick.
+    # Realtime runs publish them every control tick regardless (the wall-clock rate viewers see).
+    viewer_rate_hz: 10.0
     use_sim_time: false     # ROS standard: true = node time (status/log stamps) follows /clock (borea run sim sets it)
     wait_for: []            # node names to see ready before starting; the runner and the launch file give
                             # the clock-starting node (borea_msgs_schema/graph.py start="last") every other node
