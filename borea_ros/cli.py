@@ -59,12 +59,32 @@ def cmd_sim(args: argparse.Namespace) -> int:
                                    "controller": args.controller or cfg.gnc.control.law,
                                    "rejected_setpoints": result.rejected_setpoints}, figures=False)
     _print_summary(summary, args.out)  # the result first; the figures do not hold it up
-    sys.stdout.flush()
-    from borea_sim.mission.figures import write_figures
-    from borea_sim.mission.flight_log import COLUMNS
+    if args.figures == "background":
+        pid = start_figures(args.out)
+        print(f"  figures: drawn in the background (pid {pid}) into {args.out}/fig*.png")
+    elif args.figures == "wait":
+        sys.stdout.flush()
+        from borea_sim.mission.figures import write_figures
+        from borea_sim.mission.flight_log import COLUMNS
 
-    write_figures({n: result.log.column(n) for n in COLUMNS}, args.out)
+        write_figures({n: result.log.column(n) for n in COLUMNS}, args.out)
     return 0
+
+
+def start_figures(out: str | Path) -> int:
+    """Draw the figures of ``out/log.csv`` in a detached process (``python -m borea_sim.mission.figures``);
+    returns its pid. matplotlib's import and the five PNGs took longer than the 100 s paper mission
+    itself (issue 9 section 8: ``borea sim`` start-up); the log and summary.json are already written.
+    The process's errors, if any, are in ``out/figures.log`` (removed when empty)."""
+    import subprocess
+
+    log = Path(out) / "figures.log"
+    code = ("import os, sys; from borea_sim.mission.figures import main; rc = main([sys.argv[1]]); "
+            "p = sys.argv[2]; os.path.getsize(p) == 0 and os.remove(p); sys.exit(rc)")
+    with open(log, "w", encoding="utf-8") as err:
+        proc = subprocess.Popen([sys.executable, "-c", code, str(out), str(log)], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+    return proc.pid
 
 
 def _print_summary(s: dict, out: str | Path) -> None:
@@ -110,6 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--controller", metavar="LAW",
                    help="control law: emc | pid (default: config/gnc.yaml control.law)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--figures", choices=("background", "wait", "none"), default="background",
+                   help="the paper's figures: drawn by a background process once the log is written "
+                        "(default; the command returns at once), before returning (wait), or not at all")
     s.set_defaults(func=cmd_sim)
 
     b = sub.add_parser("bench", help="speed and accuracy benchmarks (table, or --json)")

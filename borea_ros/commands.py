@@ -8,11 +8,17 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 import time
 from collections.abc import Callable
 
 from borea_ros.argtypes import domain_id, namespace, non_negative_int, positive_float
+
+#: How long ``borea arm`` waits (s): the bridge may wait arm_link_wait_s = 10 s for the link, then
+#: ack_timeout_s x (1 + ack_retries) = 2 s (config/mavlink.yaml), plus DDS discovery of a fresh
+#: participant (~1 s) and margin.
+ARM_TIMEOUT_S = 15.0
 
 __all__ = ["ACK_TIMEOUT_S", "add_subcommands", "cmd_arm", "cmd_run_hw", "cmd_run_sim", "cmd_setpoint",
            "send_setpoint"]
@@ -161,6 +167,12 @@ def _not_available(what: str) -> Callable[[argparse.Namespace], int]:
     return run
 
 
+def _emulator_main(args: argparse.Namespace) -> int:
+    from borea_ros.mavlink import emulator_cli
+
+    return emulator_cli.main(args.rest)
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     """Register the graph and tool commands on ``borea``'s subparsers (types from ``borea_ros.cli``)."""
 
@@ -229,8 +241,6 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     e.set_defaults(func=cmd_echo)
 
     # --- hardware / MAVLink commands (bridge part): replace these stubs -----------------------------
-    from borea_ros.hw_runner import ARM_TIMEOUT_S
-
     for name in ("arm", "disarm"):
         p = sub.add_parser(name, help=f"{name} the vehicle (bridge or plant_sim); exit 0 once acknowledged")
         p.add_argument("--timeout", type=positive_float, default=ARM_TIMEOUT_S,
@@ -242,14 +252,15 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         domain(p)
         p.set_defaults(func=cmd_arm, arm=name == "arm")
     if "vehicle-emulator" not in sub.choices:
+        # found, not imported (pymavlink): `borea vehicle-emulator` is handed over by cli.main before parsing
         try:
-            from borea_ros.mavlink import emulator_cli
+            found = importlib.util.find_spec("borea_ros.mavlink.emulator_cli") is not None
         except ImportError:
-            emulator_cli = None
+            found = False
         ve = sub.add_parser("vehicle-emulator", help="Borea flight-board emulator on a MAVLink link",
-                            add_help=emulator_cli is None)
-        if emulator_cli is not None and hasattr(emulator_cli, "main"):
+                            add_help=not found)
+        if found:
             ve.add_argument("rest", nargs=argparse.REMAINDER)
-            ve.set_defaults(func=lambda a: emulator_cli.main(a.rest))
+            ve.set_defaults(func=_emulator_main)
         else:
             ve.set_defaults(func=_not_available("`borea vehicle-emulator`"))

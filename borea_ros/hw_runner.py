@@ -29,15 +29,12 @@ from pathlib import Path
 from typing import Any
 
 from borea_msgs_schema.graph import BOARD_NODES
+from borea_ros.commands import ARM_TIMEOUT_S  # defined with the CLI (no middleware import to build it)
 from borea_ros.runner import GraphRun, RunOptions
 
 __all__ = ["ARM_TIMEOUT_S", "HwOptions", "HwRun", "run_hw", "send_arm"]
 
 _log = logging.getLogger(__name__)
-#: How long ``borea arm`` waits (s): the bridge may wait arm_link_wait_s = 10 s for the link, then
-#: ack_timeout_s x (1 + ack_retries) = 2 s (config/mavlink.yaml), plus DDS discovery of a fresh
-#: participant (~1 s) and margin.
-ARM_TIMEOUT_S = 15.0
 #: The tlog's name in the output directory.
 TLOG_NAME = "mavlink.tlog"
 #: After the board's status is seen, time for our writer to match its reader (DDS discovery, loopback).

@@ -31,7 +31,8 @@ def borea(*args: str) -> subprocess.CompletedProcess:
 
 def test_sim_writes_log_summary_and_figures(tmp_path: Path):
     out = tmp_path / "o"
-    r = borea("sim", "--scenario", PAPER, "--out", str(out), "--duration", "4", "--seed", "3", "-q")
+    r = borea("sim", "--scenario", PAPER, "--out", str(out), "--duration", "4", "--seed", "3", "-q",
+              "--figures", "wait")
     assert r.returncode == 0, r.stderr
     cols = read_log(out / "log.csv")
     assert all(c in cols for c in REQUIRED)

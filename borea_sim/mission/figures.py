@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -12,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FIGURES", "write_figures"]
+__all__ = ["FIGURES", "main", "write_figures"]
 
 Cols = Mapping[str, NDArray[np.float64]]
 FIGURES = ("fig2_vertical_reference.png", "fig3_horizontal_reference.png", "fig4_model_error.png",
@@ -20,11 +22,16 @@ FIGURES = ("fig2_vertical_reference.png", "fig3_horizontal_reference.png", "fig4
 
 
 def _save(fig: plt.Figure, path: Path, tight: bool = True) -> None:
-    """Lay out (unless ``tight=False``: 3-D axes), write at 110 dpi and release the figure."""
+    """Lay out (unless ``tight=False``: 3-D axes), write at 110 dpi and release the figure.
+
+    Written under a temporary name and renamed: a reader (a viewer, a test polling for the figures of
+    a background run) never sees a half-written PNG."""
     if tight:
         fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    part = path.with_name(path.name + ".part")
+    fig.savefig(part, dpi=110, format="png")
     plt.close(fig)
+    os.replace(part, path)
 
 
 def _fig2(c: Cols, path: Path) -> None:
@@ -97,3 +104,27 @@ def write_figures(cols: Cols, out_dir: str | Path) -> list[Path]:
     for fn, p in zip((_fig2, _fig3, _fig4, _fig5, _fig6), paths):
         fn(cols, p)
     return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m borea_sim.mission.figures OUT_DIR``: the figures of ``OUT_DIR/log.csv`` (what
+    ``borea sim`` starts in the background once the log and the summary are written). Exit 2 with one
+    line on a missing or unreadable log."""
+    from borea_sim.mission.flight_log import read_log
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m borea_sim.mission.figures OUT_DIR", file=sys.stderr)
+        return 2
+    d = Path(args[0])
+    try:
+        cols = read_log(d / "log.csv")
+    except (OSError, ValueError) as exc:
+        print(f"figures: cannot read {d / 'log.csv'}: {exc}", file=sys.stderr)
+        return 2
+    write_figures(cols, d)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
