@@ -112,16 +112,14 @@ def test_killed_node_is_reported_and_no_orphans(tmp_path):
                                "-q"], stderr=subprocess.PIPE, text=True, cwd=REPO)
     try:
         deadline = time.monotonic() + 30
-        nav = None
-        while time.monotonic() < deadline and nav is None:
+        names = {"sensors", "navigation", "guidance", "control", "plant_sim"}
+        started: set[str] = set()
+        while time.monotonic() < deadline and started != names:  # the runner starts them one by one
             time.sleep(0.5)
             kids = _children(runner.pid)
-            nav = next((k for k in kids if "--node-name navigation" in _cmdline(k)), None)
-        assert nav is not None, "navigation process not found"
-        kids = _children(runner.pid)
-        assert {n for n in ("sensors", "navigation", "guidance", "control", "plant_sim")
-                if any(f"--node-name {n}" in _cmdline(k) for k in kids)} == {
-            "sensors", "navigation", "guidance", "control", "plant_sim"}
+            started = {n for n in names if any(f"--node-name {n}" in _cmdline(k) for k in kids)}
+        assert started == names
+        nav = next(k for k in kids if "--node-name navigation" in _cmdline(k))
         time.sleep(2.0)
         os.kill(nav, signal.SIGKILL)
         _, err = runner.communicate(timeout=30)
