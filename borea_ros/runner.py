@@ -58,10 +58,11 @@ STARTUP_TIMEOUT_S = 150.0
 DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
 #: Lockstep recorder: after a wake-up it takes every sample in (at most _RECORDER_BATCH), then sleeps this
-#: long so that the next wake-up finds several ticks' worth (s). One wake-up per sample cost the recorder
-#: more than the samples themselves (~13 samples per control tick). 2 ms is 3-5 ticks at 30-50x real
-#: time, well inside the plant's recorder_max_lag_ticks (16, config/ros/plant_sim.yaml), so the plant is
-#: not held; realtime runs never sleep (the recorder's receive time is a latency probe there).
+#: long so that the next wake-up finds several ticks' worth (s): ~15 samples per control tick would
+#: otherwise each be able to wake it on a quiet machine (under load it was measured already batched, 2.4
+#: wake-ups per tick; docs/node_graph.md round 5). 2 ms is 3-5 ticks at 30-50x real time, well inside the
+#: plant's recorder_max_lag_ticks (16, config/ros/plant_sim.yaml), so the plant is not held; realtime runs
+#: never sleep (the recorder's receive time is a latency probe there).
 RECORDER_COALESCE_S = 0.002
 _RECORDER_BATCH = 512
 _PR_SET_PDEATHSIG = 1
