@@ -246,10 +246,16 @@ def sample_to_msg(s: SensorSample):
 
 
 # --- GNC -------------------------------------------------------------------------------------------
-def nav_odometry(e: sig.NavEstimate) -> Odometry:
-    """Estimate in the truth odometry convention: pose in ``map``, twist in ``base_link``."""
-    v_B = quat_to_matrix(np.asarray(e.orientation_wxyz)).T @ np.asarray(e.velocity_m_s)
-    return _odometry(e.stamp_ns, FRAME_BODY, e.position_m, e.orientation_wxyz, v_B, e.angular_velocity_rad_s)
+def nav_odometry(e: sig.NavEstimate, cov=None) -> Odometry:
+    """Estimate in the truth odometry convention: pose in ``map``, twist in ``base_link``; covariances
+    from ``cov`` (:class:`borea_sim.navigation.covariance.OdometryCovariance`), zeros when None."""
+    r = quat_to_matrix(np.asarray(e.orientation_wxyz))
+    m = _odometry(e.stamp_ns, FRAME_BODY, e.position_m, e.orientation_wxyz, r.T @ np.asarray(e.velocity_m_s),
+                  e.angular_velocity_rad_s)
+    if cov is not None:
+        m.pose.covariance = list(cov.pose_row_major())
+        m.twist.covariance = list(cov.twist_row_major(r))
+    return m
 
 
 def model_error_msg(e: sig.NavEstimate) -> Vector3Stamped:
@@ -326,11 +332,17 @@ _ODOM_T = _ODOM.template(Odometry(header=header(0, FRAME_LOCAL)))  # zero covari
 _ODOM_CHILD = _ODOM.index("child_frame_id")
 _ODOM_POS, _ODOM_QUAT = _ODOM.span("pose.pose.position"), _ODOM.span("pose.pose.orientation")
 _ODOM_LIN, _ODOM_ANG = _ODOM.span("twist.twist.linear"), _ODOM.span("twist.twist.angular")
+_ODOM_PCOV, _ODOM_TCOV = _ODOM.span("pose.covariance"), _ODOM.span("twist.covariance")
 
 
-def _odometry_cdr(stamp: int, child: str, pos, q, lin, ang) -> bytes:
-    """Odometry bytes; ``q`` is (w, x, y, z), the wire order x, y, z, w. Inputs: arrays or tuples."""
+def _odometry_cdr(stamp: int, child: str, pos, q, lin, ang, pose_cov=None, twist_cov=None) -> bytes:
+    """Odometry bytes; ``q`` is (w, x, y, z), the wire order x, y, z, w. Inputs: arrays or tuples;
+    covariances: 36 floats row-major (None: zeros, "unknown")."""
     v = _ODOM_T.copy()
+    if pose_cov is not None:
+        v[_ODOM_PCOV] = pose_cov
+    if twist_cov is not None:
+        v[_ODOM_TCOV] = twist_cov
     v[_HEADER_STAMP] = divmod(stamp, _NS)
     v[_ODOM_CHILD] = child
     v[_ODOM_POS] = float(pos[0]), float(pos[1]), float(pos[2])
@@ -471,11 +483,15 @@ def sync_from_cdr(data: bytes) -> tuple[int, tuple[int, int, int, int]]:
     return _stamp(v), tuple(v[_SYNC_COUNTS])
 
 
-def nav_odometry_cdr(e: sig.NavEstimate) -> bytes:
-    """``cdr.serialize(nav_odometry(e))``, fast."""
-    v_B = quat_to_matrix(np.asarray(e.orientation_wxyz)).T @ np.asarray(e.velocity_m_s)
+def nav_odometry_cdr(e: sig.NavEstimate, cov=None) -> bytes:
+    """``cdr.serialize(nav_odometry(e, cov))``, fast."""
+    r = quat_to_matrix(np.asarray(e.orientation_wxyz))
+    v_B = r.T @ np.asarray(e.velocity_m_s)
+    if cov is None:
+        return _odometry_cdr(e.stamp_ns, FRAME_BODY, e.position_m, e.orientation_wxyz, v_B,
+                             e.angular_velocity_rad_s)
     return _odometry_cdr(e.stamp_ns, FRAME_BODY, e.position_m, e.orientation_wxyz, v_B,
-                         e.angular_velocity_rad_s)
+                         e.angular_velocity_rad_s, cov.pose_row_major(), cov.twist_row_major(r))
 
 
 _V3S_T = _V3S.template(Vector3Stamped(header=header(0, FRAME_LOCAL)))

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from borea_msgs_schema.cdr import deserialize, serialize
+from borea_msgs_schema.idl.nav_msgs import Odometry
 from borea_ros import convert
+from borea_sim.navigation.covariance import predictor_covariance
 from borea_sim.sensors.ultrasound import Ultrasound
 from borea_sim.signals import (
     EmcCommand,
@@ -20,6 +22,8 @@ from borea_sim.signals import (
     Truth,
 )
 from borea_sim.simulation import load_sim_config
+
+_COV = predictor_covariance(load_sim_config())
 
 
 def _eq(a, b) -> bool:
@@ -153,6 +157,7 @@ def test_cdr_fast_paths_are_byte_identical_and_exact(seed):
         (convert.reference_odometry_cdr(ref), convert.reference_odometry(ref)),
         (convert.rotor_to_cdr(cmd), convert.rotor_to_msg(cmd)),
         (convert.emc_to_cdr(emc), convert.emc_to_msg(emc)),
+        (convert.nav_odometry_cdr(nav, _COV), convert.nav_odometry(nav, _COV)),  # covariances filled
     ]
     for fast, msg in pairs:
         assert fast == serialize(msg), type(msg).__name__
@@ -166,6 +171,9 @@ def test_cdr_fast_paths_are_byte_identical_and_exact(seed):
     assert _eq(convert.rotor_from_cdr(pairs[13][0]), cmd)
     assert convert.emc_from_cdr(pairs[14][0]) == emc
     assert convert.stamp_from_cdr(pairs[8][0]) == stamp
+    odom = deserialize(pairs[-1][0], Odometry)
+    assert np.allclose(odom.pose.covariance, _COV.pose.ravel())
+    assert odom.twist.covariance[35] == _COV.twist_L[5, 5]
     sync = convert.sync_to_cdr(stamp, 7, 8, 1, 2, 3)
     assert convert.sync_from_cdr(sync) == (stamp, (8, 1, 2, 3))
 

@@ -29,6 +29,7 @@ from borea_ros import convert
 from borea_ros.node import SimNode, run_node
 from borea_ros.tf import static_tf_message, tf_cdr
 from borea_ros.urdf import urdf_from_config
+from borea_sim.navigation.covariance import predictor_covariance
 from borea_sim.simulation import build_navigation
 
 #: Realtime, IMU silent: how many newer ticks may be queued before a tick stops waiting for its samples
@@ -42,6 +43,7 @@ class NavigationNode(SimNode):
         cfg = self.cfg
         self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.nav = build_navigation(cfg)
+        self.odom_cov = predictor_covariance(cfg)  # steady-state predictor error covariance (docs/gnc.md)
         self.dt_ns = cfg.gnc.timing.control_dt_ns
         self.received = {"imu": 0, "gps": 0, "range": 0, "mag": 0}
         self.imu_stamp = -1  # newest IMU stamp received
@@ -110,7 +112,7 @@ class NavigationNode(SimNode):
             est = self.nav.update(stamp)
             self.last = est
             self.p_state.publish_cdr(convert.nav_to_cdr(est))
-            self.p_odom.publish_cdr(convert.nav_odometry_cdr(est))
+            self.p_odom.publish_cdr(convert.nav_odometry_cdr(est, self.odom_cov))
             self.p_err.publish_cdr(convert.model_error_cdr(est))
             self.p_tf.publish_cdr(tf_cdr(est.stamp_ns, est.position_m, est.orientation_wxyz))
             self.tick_served(stamp)

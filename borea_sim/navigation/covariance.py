@@ -1,0 +1,169 @@
+"""Steady-state estimation-error covariance of the EMC state predictors (23)–(26), for nav_msgs/Odometry.
+
+The predictors are fixed-gain observers, so their error is a linear time-invariant system driven by the
+measurement noise and by what the embedded model leaves out; its stationary covariance is the solution
+of a discrete Lyapunov equation (derivation, eqs. C1–C9, in ``docs/gnc.md`` section "Odometry
+covariance"). Noise sources, all from config:
+
+* position predictors (24)/(26): the GNSS error of ``config/sensors.yaml`` (white part + Gauss–Markov
+  part, :class:`~borea_sim.sensors.gps.GpsParams`), and the unmodelled acceleration — the Dryden
+  turbulence of ``config/environment.yaml`` through the rotor-drag rate GNC assumes
+  (``gnc.yaml`` ``guidance.wind_envelope.drag_rate_per_s``), a Gauss–Markov acceleration (eq. C1);
+* attitude predictors (25): the gyro white noise (``imu.gyro_noise_density``) on the rate measurement
+  and the attitude filter's angle error on the angle measurement (gyro noise through the complementary
+  filter's crossover, eq. C8).
+
+Pure functions of the configuration: compute once per node (:func:`predictor_covariance`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import solve_discrete_lyapunov
+
+from borea_sim.pole_placement import (
+    AttitudePredictorGains,
+    PredictorGains,
+    attitude_predictor_error_matrix,
+    attitude_predictor_gains,
+    lifted_predictor_gains,
+)
+
+__all__ = ["OdometryCovariance", "attitude_error_covariance", "position_error_covariance",
+           "predictor_covariance"]
+
+Mat = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class OdometryCovariance:
+    """Stationary error covariances of the navigation estimate, SI units.
+
+    ``pose`` is over (x, y, z, roll, pitch, yaw) in L = ENU (m², rad²), ``twist_L`` over (v_x, v_y, v_z,
+    ω_x, ω_y, ω_z) with the linear part in L (m²/s², rad²/s²); both 6×6, symmetric positive definite.
+    """
+
+    pose: Mat
+    twist_L: Mat
+
+    def pose_row_major(self) -> tuple[float, ...]:
+        """``geometry_msgs/PoseWithCovariance.covariance`` (36 floats, row-major)."""
+        return tuple(float(v) for v in self.pose.ravel())
+
+    def twist_row_major(self, r_LB: Mat | None = None) -> tuple[float, ...]:
+        """``TwistWithCovariance.covariance``; the linear block rotated into the body frame by ``R_LBᵀ``
+        when the twist is expressed in ``base_link`` (nav_msgs/Odometry convention)."""
+        c = self.twist_L
+        if r_LB is not None:
+            c = c.copy()
+            c[:3, :3] = r_LB.T @ c[:3, :3] @ r_LB
+        return tuple(float(v) for v in c.ravel())
+
+
+def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, white_std_m: float,
+                              gm_std_m: float, gm_tau_s: float, accel_std_m_s2: float,
+                              accel_tau_s: float) -> Mat:
+    """Period-averaged error covariance of ``(position m, velocity m/s)`` of predictor (24)/(26).
+
+    Error state (model units, eq. C2) ``ξ = [ε_z, ε_v, ε_d, p, a, b]``: the predictor errors, the
+    noise-estimator filter state ``p``, the unmodelled acceleration ``a`` (Gauss–Markov, ``a T²``) and
+    the Gauss–Markov part ``b`` of the GNSS error; the measurement (every ``n_steps`` control steps)
+    adds white noise. Returns the 2×2 covariance averaged over the ``n_steps`` phases of a period.
+    """
+    T = dt_s
+    phi_a = math.exp(-T / accel_tau_s)
+    q_a = (accel_std_m_s2 * T * T) ** 2 * (1.0 - phi_a * phi_a)
+    phi_b = math.exp(-n_steps * T / gm_tau_s)
+    q_b = gm_std_m ** 2 * (1.0 - phi_b * phi_b)
+    # one control step without a measurement (C3): the embedded model open loop, p frozen
+    F = np.eye(6)
+    F[0, 1] = 1.0
+    F[1, 2] = 1.0
+    F[2, 4] = phi_a - 1.0
+    F[4, 4] = phi_a
+    # ... with the measurement e = ε_z + b + n (eqs. 23, C4)
+    H = np.array([1.0, 0, 0, 0, 0, 1.0])
+    K = np.array([0.0, -g.l0, 0.0, 1.0, 0.0, 0.0])   # where e enters: v̂ += l0 e, p += e
+    Fm = F + np.outer(K, H)
+    Fm[1, 3] -= g.m0
+    Fm[2, 3] -= g.m1
+    Fm[3, 3] = 1.0 - g.beta
+    Fm[5, 5] = phi_b
+    G = np.array([0.0, 0, 1.0, 0, 1.0, 0])  # the acceleration drive enters a and ε_d = a − d̂
+    Qa = q_a * np.outer(G, G)
+    Qm = Qa + white_std_m ** 2 * np.outer(K, K)
+    Qm[5, 5] += q_b
+    # lifted over one period (C5): measurement step, then n−1 open-loop steps
+    Phi, Q = Fm, Qm
+    for _ in range(n_steps - 1):
+        Phi, Q = F @ Phi, F @ Q @ F.T + Qa
+    P = solve_discrete_lyapunov(Phi, Q)  # (C6), at the measurement step, before its correction
+    S = np.diag([1.0, 1.0 / T])
+    acc = np.zeros((2, 2))
+    Pk = P
+    for k in range(n_steps):  # (C7): average of the n phases (an estimate is published every step)
+        acc += S @ Pk[:2, :2] @ S
+        Pk = (Fm if k == 0 else F) @ Pk @ (Fm if k == 0 else F).T + (Qm if k == 0 else Qa)
+    return 0.5 * (acc + acc.T) / n_steps
+
+
+def attitude_error_covariance(g: AttitudePredictorGains, dt_s: float, *, angle_std: float,
+                              rate_std_rad_s: float) -> Mat:
+    """Error covariance of ``(angle, rate rad/s)`` of predictor (25), both measured every step (C8)."""
+    A = attitude_predictor_error_matrix(g)
+    L = np.array([[0.0, 0.0], [g.m0, g.l0], [g.m1, 0.0]])
+    R = np.diag([angle_std ** 2, (rate_std_rad_s * dt_s) ** 2])
+    P = solve_discrete_lyapunov(A, L @ R @ L.T)
+    S = np.diag([1.0, 1.0 / dt_s])
+    return S @ P[:2, :2] @ S
+
+
+def predictor_covariance(cfg) -> OdometryCovariance:
+    """The odometry covariance of the navigation of ``cfg`` (a :class:`borea_sim.simulation.SimConfig`)."""
+    from borea_sim.plant.wind import turbulence_sigma_tau
+
+    nav, T = cfg.gnc.navigation, cfg.gnc.timing.control_dt_s
+    n = round(nav.position_measurement_period_s / T)
+    gps = cfg.sensors.gps
+    gm = gps.correlated_std_enu_m
+    white = gps.white_std_enu_m
+    env = cfg.environment
+    k_drag = cfg.gnc.guidance.wind_envelope.drag_rate_per_s
+    if env.wind.enabled and env.wind.turbulence.enabled:
+        sigma_w, tau_w = turbulence_sigma_tau(env.wind.turbulence)
+    else:
+        sigma_w, tau_w = np.zeros(3), np.ones(3)
+    # (C1): in the rotor plane a = k v_turb (rotor drag); along the thrust axis only the parasitic drag
+    # a = ρ C_dA |w| w / (2 m), whose std for a zero-mean Gaussian w is ρ C_dA √3 σ_w² / (2 m)
+    sigma_w = np.asarray(sigma_w, dtype=float)
+    veh = cfg.vehicle
+    accel_std = np.array([k_drag * sigma_w[0], k_drag * sigma_w[1],
+                          env.air_density_kg_m3 * veh.parasitic_drag_area_m2[2] * math.sqrt(3.0)
+                          * sigma_w[2] ** 2 / (2.0 * veh.mass_kg)])
+    gains = (lifted_predictor_gains(nav.horizontal_eigenvalues, n),) * 2 + (
+        lifted_predictor_gains(nav.vertical_eigenvalues, n),)
+    pos = [position_error_covariance(gains[i], n, T, white_std_m=float(white[i]), gm_std_m=float(gm[i]),
+                                     gm_tau_s=gps.correlation_time_s, accel_std_m_s2=float(accel_std[i]),
+                                     accel_tau_s=float(tau_w[i])) for i in range(3)]
+    imu = cfg.sensors.imu
+    n_g = imu.gyro_noise_density_rad_s_rthz
+    rate_std = n_g / math.sqrt(T)  # the mean of the IMU samples of one step (C8)
+    ahrs = nav.ahrs
+    # (C9) complementary filter: angle error of gyro white noise under a first-order correction k
+    tilt_std = n_g / math.sqrt(2.0 * ahrs.accel_gain_rad_s)
+    yaw_std = n_g / math.sqrt(2.0 * ahrs.mag_gain_rad_s)
+    att = attitude_error_covariance(attitude_predictor_gains(nav.attitude_eigenvalues), T,
+                                    angle_std=tilt_std, rate_std_rad_s=rate_std)
+    spin = attitude_error_covariance(attitude_predictor_gains(nav.spin_eigenvalues), T,
+                                     angle_std=yaw_std, rate_std_rad_s=rate_std)
+    pose = np.zeros((6, 6))
+    twist = np.zeros((6, 6))
+    for i in range(3):
+        pose[i, i], twist[i, i] = pos[i][0, 0], pos[i][1, 1]
+    for i, c in ((3, att), (4, att), (5, spin)):
+        pose[i, i], twist[i, i] = c[0, 0], c[1, 1]
+    return OdometryCovariance(pose, twist)

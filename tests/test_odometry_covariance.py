@@ -1,0 +1,70 @@
+"""Odometry covariances from the EMC predictors (issue 8 section 3): the steady-state Lyapunov solution
+of borea_sim.navigation.covariance (docs/gnc.md, eqs. C1–C9) against the errors of flown missions, and
+on the navigation node's /borea/nav/odometry."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import FakeBackend
+
+from borea_msgs_schema.cdr import deserialize
+from borea_msgs_schema.idl.nav_msgs import Odometry
+from borea_ros import convert
+from borea_ros.nodes.navigation import NavigationNode
+from borea_ros.params import load_node_params
+from borea_sim.config import config_dir
+from borea_sim.mission.scenario import load_scenario
+from borea_sim.navigation.covariance import predictor_covariance
+from borea_sim.signals import PHASE_HOLD
+from borea_sim.simulation import load_sim_config, run_batch
+
+
+@pytest.mark.parametrize("grade", ["rtk", "gnss", "paper"])
+def test_covariance_is_symmetric_positive_definite(grade):
+    c = predictor_covariance(load_sim_config(sensor_grade=grade))
+    for m in (c.pose, c.twist_L):
+        assert m.shape == (6, 6) and np.allclose(m, m.T) and np.all(np.linalg.eigvalsh(m) > 0.0)
+    rtk = predictor_covariance(load_sim_config(sensor_grade="rtk"))
+    assert np.all(np.diag(c.pose)[:3] >= np.diag(rtk.pose)[:3])  # a worse receiver never looks better
+
+
+@pytest.mark.slow  # two 100 s missions in the batch simulator
+def test_covariance_matches_the_errors_of_flown_missions():
+    """Datasheet (RTK) sensors, the paper mission, seeds 1 and 2: the variance of the estimation error
+    (estimate − truth) over the hold phases (gust excluded) is within a factor 2 of the Lyapunov
+    prediction for velocity on every axis; the position standard deviation within a factor 2."""
+    cfg = load_sim_config(sensor_grade="rtk")
+    scenario = load_scenario(config_dir() / "scenarios" / "paper.yaml")
+    errors = []
+    for seed in (1, 2):
+        log = run_batch(cfg, scenario, seed=seed).log
+        t = log.column("t")
+        hold = ((t > 10.0) & ~((t > 68.0) & (t < 78.0)) & (log.column("phase_h") == PHASE_HOLD)
+                & (log.column("phase_v") == PHASE_HOLD))
+        errors.append(np.stack([log.column(k + "_est")[hold] - log.column(k)[hold]
+                                for k in ("x", "y", "z", "vx", "vy", "vz")], axis=1))
+    empirical = np.mean(np.concatenate(errors) ** 2, axis=0)
+    c = predictor_covariance(cfg)
+    predicted = np.r_[np.diag(c.pose)[:3], np.diag(c.twist_L)[:3]]
+    ratio = empirical / predicted
+    print("variance ratio empirical/predicted x y z vx vy vz:", np.round(ratio, 2))
+    # velocity errors decorrelate within seconds (hundreds of independent samples): variance within 2x
+    assert np.all((ratio[3:] > 0.5) & (ratio[3:] < 2.0)), ratio
+    # position errors are dominated by the GNSS Gauss-Markov error (60 s correlation): two 100 s flights
+    # hold ~4 independent samples of it, so only the standard deviation is held to a factor 2
+    assert np.all((ratio[:3] > 0.25) & (ratio[:3] < 4.0)), ratio
+
+
+def test_navigation_node_publishes_the_covariance():
+    params = load_node_params("navigation")
+    be = FakeBackend(0)
+    node = NavigationNode("navigation", be, replace(params, realtime=False))
+    be.deliver("/borea/sensors/sync", convert.sync_to_cdr(0, 0, 0, 0, 0, 0))
+    odom = deserialize(be.out["/borea/nav/odometry"][-1], Odometry)
+    want = predictor_covariance(node.cfg)
+    assert np.allclose(np.reshape(odom.pose.covariance, (6, 6)), want.pose)
+    twist = np.reshape(odom.twist.covariance, (6, 6))
+    assert np.allclose(np.diag(twist), np.diag(want.twist_L)) and np.all(np.diag(twist) > 0.0)
