@@ -35,7 +35,8 @@ def test_covariance_is_symmetric_positive_definite(grade):
 def test_covariance_matches_the_errors_of_flown_missions():
     """Datasheet (RTK) sensors, the paper mission, seeds 1 and 2: the variance of the estimation error
     (estimate − truth) over the hold phases (gust excluded) is within a factor 2 of the Lyapunov
-    prediction for velocity on every axis; the position standard deviation within a factor 2."""
+    prediction for velocity on every axis; the position and attitude standard deviations (dominated by
+    slow or per-flight errors: a few independent samples) within a factor 2."""
     cfg = load_sim_config(sensor_grade="rtk")
     scenario = load_scenario(config_dir() / "scenarios" / "paper.yaml")
     errors = []
@@ -44,18 +45,22 @@ def test_covariance_matches_the_errors_of_flown_missions():
         t = log.column("t")
         hold = ((t > 10.0) & ~((t > 68.0) & (t < 78.0)) & (log.column("phase_h") == PHASE_HOLD)
                 & (log.column("phase_v") == PHASE_HOLD))
-        errors.append(np.stack([log.column(k + "_est")[hold] - log.column(k)[hold]
-                                for k in ("x", "y", "z", "vx", "vy", "vz")], axis=1))
+        e = np.stack([log.column(k + "_est")[hold] - log.column(k)[hold]
+                      for k in ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw")], axis=1)
+        e[:, 6:] = np.remainder(e[:, 6:] + np.pi, 2.0 * np.pi) - np.pi
+        errors.append(e)
     empirical = np.mean(np.concatenate(errors) ** 2, axis=0)
     c = predictor_covariance(cfg)
-    predicted = np.r_[np.diag(c.pose)[:3], np.diag(c.twist_L)[:3]]
+    predicted = np.r_[np.diag(c.pose)[:3], np.diag(c.twist_L)[:3], np.diag(c.pose)[3:]]
     ratio = empirical / predicted
-    print("variance ratio empirical/predicted x y z vx vy vz:", np.round(ratio, 2))
+    print("variance ratio empirical/predicted x y z vx vy vz roll pitch yaw:", np.round(ratio, 2))
     # velocity errors decorrelate within seconds (hundreds of independent samples): variance within 2x
-    assert np.all((ratio[3:] > 0.5) & (ratio[3:] < 2.0)), ratio
+    assert np.all((ratio[3:6] > 0.5) & (ratio[3:6] < 2.0)), ratio
     # position errors are dominated by the GNSS Gauss-Markov error (60 s correlation): two 100 s flights
     # hold ~4 independent samples of it, so only the standard deviation is held to a factor 2
     assert np.all((ratio[:3] > 0.25) & (ratio[:3] < 4.0)), ratio
+    # attitude errors are mostly per-flight offsets (accelerometer offset, hard iron): σ within 2x too
+    assert np.all((ratio[6:] > 0.25) & (ratio[6:] < 4.0)), ratio
 
 
 def test_navigation_node_publishes_the_covariance():

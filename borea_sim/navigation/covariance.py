@@ -11,7 +11,9 @@ covariance"). Noise sources, all from config:
   (``gnc.yaml`` ``guidance.wind_envelope.drag_rate_per_s``), a Gauss–Markov acceleration (eq. C1);
 * attitude predictors (25): the gyro white noise (``imu.gyro_noise_density``) on the rate measurement
   and the attitude filter's angle error on the angle measurement (gyro noise through the complementary
-  filter's crossover, eq. C8).
+  filter's crossover, eqs. C8–C9), plus the filter's reference errors: the disturbance-estimate error
+  in its gravity reference (C10), the residual hard iron in its heading reference (C11), the
+  accelerometer offset (C12) and the tilt error seen through the field inclination (C13).
 
 Pure functions of the configuration: compute once per node (:func:`predictor_covariance`).
 """
@@ -66,13 +68,17 @@ class OdometryCovariance:
 
 def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, white_std_m: float,
                               gm_std_m: float, gm_tau_s: float, accel_std_m_s2: float,
-                              accel_tau_s: float) -> Mat:
-    """Period-averaged error covariance of ``(position m, velocity m/s)`` of predictor (24)/(26).
+                              accel_tau_s: float, tilt_gain_rad_s: float = 0.0,
+                              gravity_m_s2: float = 9.80665) -> Mat:
+    """Period-averaged error covariance of ``(position m, velocity m/s, tilt reference rad)`` of (24)/(26).
 
     Error state (model units, eq. C2) ``ξ = [ε_z, ε_v, ε_d, p, a, b]``: the predictor errors, the
     noise-estimator filter state ``p``, the unmodelled acceleration ``a`` (Gauss–Markov, ``a T²``) and
     the Gauss–Markov part ``b`` of the GNSS error; the measurement (every ``n_steps`` control steps)
-    adds white noise. Returns the 2×2 covariance averaged over the ``n_steps`` phases of a period.
+    adds white noise. A seventh state (C10) is the attitude filter's tilt error caused by the
+    disturbance error ``ε_d`` in its gravity reference, low-passed at its accelerometer crossover
+    ``tilt_gain_rad_s`` (0: not modelled). Returns the 3×3 covariance averaged over the ``n_steps``
+    phases of a period.
     """
     T = dt_s
     phi_a = math.exp(-T / accel_tau_s)
@@ -80,20 +86,22 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     phi_b = math.exp(-n_steps * T / gm_tau_s)
     q_b = gm_std_m ** 2 * (1.0 - phi_b * phi_b)
     # one control step without a measurement (C3): the embedded model open loop, p frozen
-    F = np.eye(6)
+    F = np.eye(7)
+    F[6, 6] = 1.0 - tilt_gain_rad_s * T if tilt_gain_rad_s > 0.0 else 0.0  # 0: the state stays 0
+    F[6, 2] = tilt_gain_rad_s * T / (gravity_m_s2 * T * T)
     F[0, 1] = 1.0
     F[1, 2] = 1.0
     F[2, 4] = phi_a - 1.0
     F[4, 4] = phi_a
     # ... with the measurement e = ε_z + b + n (eqs. 23, C4)
-    H = np.array([1.0, 0, 0, 0, 0, 1.0])
-    K = np.array([0.0, -g.l0, 0.0, 1.0, 0.0, 0.0])   # where e enters: v̂ += l0 e, p += e
+    H = np.array([1.0, 0, 0, 0, 0, 1.0, 0])
+    K = np.array([0.0, -g.l0, 0.0, 1.0, 0.0, 0.0, 0.0])   # where e enters: v̂ += l0 e, p += e
     Fm = F + np.outer(K, H)
     Fm[1, 3] -= g.m0
     Fm[2, 3] -= g.m1
     Fm[3, 3] = 1.0 - g.beta
     Fm[5, 5] = phi_b
-    G = np.array([0.0, 0, 1.0, 0, 1.0, 0])  # the acceleration drive enters a and ε_d = a − d̂
+    G = np.array([0.0, 0, 1.0, 0, 1.0, 0, 0])  # the acceleration drive enters a and ε_d = a − d̂
     Qa = q_a * np.outer(G, G)
     Qm = Qa + white_std_m ** 2 * np.outer(K, K)
     Qm[5, 5] += q_b
@@ -102,11 +110,12 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     for _ in range(n_steps - 1):
         Phi, Q = F @ Phi, F @ Q @ F.T + Qa
     P = solve_discrete_lyapunov(Phi, Q)  # (C6), at the measurement step, before its correction
-    S = np.diag([1.0, 1.0 / T])
-    acc = np.zeros((2, 2))
+    S = np.diag([1.0, 1.0 / T, 1.0])
+    idx = np.ix_((0, 1, 6), (0, 1, 6))
+    acc = np.zeros((3, 3))
     Pk = P
     for k in range(n_steps):  # (C7): average of the n phases (an estimate is published every step)
-        acc += S @ Pk[:2, :2] @ S
+        acc += S @ Pk[idx] @ S
         Pk = (Fm if k == 0 else F) @ Pk @ (Fm if k == 0 else F).T + (Qm if k == 0 else Qa)
     return 0.5 * (acc + acc.T) / n_steps
 
@@ -146,13 +155,15 @@ def predictor_covariance(cfg) -> OdometryCovariance:
                           * sigma_w[2] ** 2 / (2.0 * veh.mass_kg)])
     gains = (lifted_predictor_gains(nav.horizontal_eigenvalues, n),) * 2 + (
         lifted_predictor_gains(nav.vertical_eigenvalues, n),)
+    ahrs = nav.ahrs
     pos = [position_error_covariance(gains[i], n, T, white_std_m=float(white[i]), gm_std_m=float(gm[i]),
                                      gm_tau_s=gps.correlation_time_s, accel_std_m_s2=float(accel_std[i]),
-                                     accel_tau_s=float(tau_w[i])) for i in range(3)]
+                                     accel_tau_s=float(tau_w[i]),
+                                     tilt_gain_rad_s=ahrs.accel_gain_rad_s if i < 2 else 0.0,
+                                     gravity_m_s2=env.gravity_m_s2) for i in range(3)]
     imu = cfg.sensors.imu
     n_g = imu.gyro_noise_density_rad_s_rthz
     rate_std = n_g / math.sqrt(T)  # the mean of the IMU samples of one step (C8)
-    ahrs = nav.ahrs
     # (C9) complementary filter: angle error of gyro white noise under a first-order correction k
     tilt_std = n_g / math.sqrt(2.0 * ahrs.accel_gain_rad_s)
     yaw_std = n_g / math.sqrt(2.0 * ahrs.mag_gain_rad_s)
@@ -160,10 +171,22 @@ def predictor_covariance(cfg) -> OdometryCovariance:
                                     angle_std=tilt_std, rate_std_rad_s=rate_std)
     spin = attitude_error_covariance(attitude_predictor_gains(nav.spin_eigenvalues), T,
                                      angle_std=yaw_std, rate_std_rad_s=rate_std)
+    # (C11) the heading reference's residual hard iron: a constant per flight, passed at DC gain 1
+    site = cfg.site
+    b_h = site.magnetic_intensity_T * math.cos(math.radians(site.magnetic_inclination_deg))
+    yaw_bias_var = (cfg.sensors.magnetometer.hard_iron_std_T / b_h) ** 2
     pose = np.zeros((6, 6))
     twist = np.zeros((6, 6))
     for i in range(3):
         pose[i, i], twist[i, i] = pos[i][0, 0], pos[i][1, 1]
-    for i, c in ((3, att), (4, att), (5, spin)):
-        pose[i, i], twist[i, i] = c[0, 0], c[1, 1]
+    # (C12) an accelerometer offset b tilts the gravity reference by b/g (unobservable in hover)
+    tilt_bias_var = (imu.accel_turn_on_bias_std_m_s2 / env.gravity_m_s2) ** 2
+    # roll (about L x) follows the north axis' tilt reference, pitch the east axis' (C10)
+    roll_var = att[0, 0] + pos[1][2, 2] + tilt_bias_var
+    pitch_var = att[0, 0] + pos[0][2, 2] + tilt_bias_var
+    # (C13) a tilt error δ turns the measured field's horizontal part by δ tan(I) (I: inclination)
+    tan_i = math.tan(math.radians(site.magnetic_inclination_deg))
+    yaw_var = spin[0, 0] + yaw_bias_var + tan_i ** 2 * 0.5 * (roll_var + pitch_var - 2.0 * att[0, 0])
+    for i, var, c in ((3, roll_var, att), (4, pitch_var, att), (5, yaw_var, spin)):
+        pose[i, i], twist[i, i] = var, c[1, 1]
     return OdometryCovariance(pose, twist)
