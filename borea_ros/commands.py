@@ -28,6 +28,7 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
 
     opts = RunOptions(out_dir=args.out, scenario=args.scenario, duration_s=args.duration, seed=args.seed,
                       realtime=args.realtime, ideal_sensors=args.ideal_sensors, domain_id=args.domain_id,
+                      sensor_grade=args.sensors, controller=args.controller,
                       config_dir=args.config, show=not args.quiet, middleware=args.middleware,
                       namespace=args.namespace)
     code, run = run_graph(opts)
@@ -182,6 +183,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    help="output directory: bag/, log.csv, summary.json, figures")
     s.add_argument("--seed", type=non_negative_int, help="noise seed (default: the scenario's)")
     s.add_argument("--ideal-sensors", action="store_true", help="noise-free, bias-free sensors")
+    s.add_argument("--sensors", default="rtk", metavar="GRADE",
+                   help="sensor grade: rtk | gnss | paper (config/sensor_grades.yaml; default rtk)")
+    s.add_argument("--controller", metavar="LAW",
+                   help="control law: emc | pid (default: config/gnc.yaml control.law)")
     s.add_argument("--config", help="config directory (default: the repository's config/)")
     s.add_argument("-q", "--quiet", action="store_true", help="no live node status")
     s.add_argument("--middleware", metavar="SPEC",

@@ -300,7 +300,8 @@ GraphNode = BoreaNode
 
 class SimNode(BoreaNode):
     """A graph node built on the simulator's configuration: ``self.cfg`` is
-    ``borea_sim.simulation.load_sim_config(params.config_path())`` (vehicle, sensors, site, GNC, timing)."""
+    ``borea_sim.simulation.load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)``
+    (vehicle, sensors, site, GNC, timing)."""
 
     params_type: type | None = NodeParams
     hardware_id = "borea_sim"
@@ -309,7 +310,7 @@ class SimNode(BoreaNode):
         from borea_sim.simulation import load_sim_config
 
         super().__init__(name, backend, params)
-        self.cfg = load_sim_config(params.config_path())
+        self.cfg = load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)
 
 
 def _split_ros_args(argv: list[str]) -> list[str]:

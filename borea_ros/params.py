@@ -48,6 +48,7 @@ class NodeParams:
     wait_for: tuple[str, ...] = ()
     home: Literal["site", "first_fix"] = "site"
     use_sim_time: bool = False
+    sensor_grade: str = "rtk"
 
     #: One line per parameter: the ParameterDescriptor description other ROS nodes see.
     param_docs: ClassVar[dict[str, str]] = {
@@ -63,6 +64,8 @@ class NodeParams:
         "wait_for": "node names to see ready before the clock starts (plant_sim)",
         "home": "origin O of the map frame: 'site' (config/site.yaml) or 'first_fix' (first good GNSS fix)",
         "use_sim_time": "node time (status and log stamps) follows /clock",
+        "sensor_grade": "sensor grade of config/sensor_grades.yaml: rtk | gnss | paper (the sensors' models, "
+                        "navigation's covariance)",
     }
 
     def config_path(self) -> Path:

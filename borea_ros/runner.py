@@ -34,8 +34,11 @@ from borea_ros import convert
 from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_map, resolve_domain_id
 from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
+from borea_sim.config import ConfigError
+from borea_sim.control.base import control_law_names
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
+from borea_sim.sensors.grades import DEFAULT_GRADE
 from borea_sim.simulation import load_sim_config
 
 __all__ = ["GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run_graph"]
@@ -70,6 +73,11 @@ class RunOptions:
     seed: int | None = None
     realtime: bool = False
     ideal_sensors: bool = False
+    #: ``--sensors``: the sensor grade (config/sensor_grades.yaml) every node loads; None = rtk
+    sensor_grade: str | None = None
+    #: ``--controller``: the control law, passed to the nodes whose params-files declare ``controller``;
+    #: None = config/gnc.yaml ``control.law``
+    controller: str | None = None
     domain_id: int | None = None
     config_dir: str | None = None
     show: bool = True
@@ -226,7 +234,10 @@ class GraphRun:
         self.node_names = tuple(n.name for n in nodes)  # start order
         #: The node that starts the clock (lockstep flow control talks to it); None in hardware mode.
         self.clock_node = next((n.name for n in nodes if n.start == "last"), None)
-        self.cfg = load_sim_config(opts.config_dir)
+        self.cfg = load_sim_config(opts.config_dir, sensor_grade=opts.sensor_grade or DEFAULT_GRADE)
+        if opts.controller is not None and opts.controller not in control_law_names():
+            known = ", ".join(control_law_names())
+            raise ConfigError(f"unknown control law {opts.controller!r} (known: {known})")
         self.scenario = load_scenario(opts.scenario) if opts.scenario else None
         sc = self.scenario
         self.duration = opts.duration_s if opts.duration_s is not None else (sc.duration_s if sc else 0.0)
@@ -342,6 +353,9 @@ class GraphRun:
             out.append(f"scenario:={Path(o.scenario).resolve()}")
         if o.config_dir:
             out.append(f"config_dir:={Path(o.config_dir).resolve()}")
+        out.append(f"sensor_grade:={self.cfg.sensor_grade}")
+        if o.controller and "controller" in load_node_params(name, params_type=None):
+            out.append(f"controller:={o.controller}")  # the nodes whose params-files declare the law
         if node_spec(name).start == "last":  # it starts the clock: once every other node is ready
             others = [n for n in self.node_names if n != name] + [RECORDER]
             out.append("wait_for:=[" + ",".join(others) + "]")
@@ -504,6 +518,8 @@ class GraphRun:
         return write_outputs(self.opts.out_dir, self.log, sc, seed=self.seed, duration_s=max(flown, 1e-3),
                              timing=self.cfg.gnc.timing, wall_s=self.wall_s, figures=self.opts.figures,
                              extra={"ideal_sensors": self.opts.ideal_sensors,
+                                    "sensor_grade": self.cfg.sensor_grade,
+                                    "controller": self.opts.controller or self.cfg.gnc.control.law,
                                     "mode": "graph-realtime" if self.opts.realtime else "graph-lockstep",
                                     "domain_id": self.domain, "failed": self.failed,
                                     "scheduling": self.scheduling, "deadline": self.deadline_report()})

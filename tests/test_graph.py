@@ -123,3 +123,38 @@ def test_killed_node_is_reported_and_no_orphans(tmp_path):
     assert "navigation" in err and "died" in err and "Traceback" not in err
     time.sleep(0.5)
     assert all(not Path(f"/proc/{k}").exists() or "borea_ros.nodes" not in _cmdline(k) for k in kids)
+
+
+def test_graph_with_pid_and_gnss_sensors_equals_batch(tmp_path):
+    """`borea run sim --controller pid --sensors gnss` hands the law and the grade to the nodes through
+    their parameters and flies bit for bit what `borea sim --controller pid --sensors gnss` flies."""
+    common = ["--scenario", str(PAPER), "--duration", "10", "--seed", "2", "--controller", "pid",
+              "--sensors", "gnss", "-q"]
+    env = {**os.environ, "ROS_DOMAIN_ID": str(_domain(3))}
+    for args in (["run", "sim", *common, "--out", str(tmp_path / "g")],
+                 ["sim", *common, "--out", str(tmp_path / "b")]):
+        r = subprocess.run([sys.executable, "-m", "borea_ros.cli", *args], cwd=REPO, env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+    g, b = read_log(tmp_path / "g" / "log.csv"), read_log(tmp_path / "b" / "log.csv")
+    assert len(g["t"]) == len(b["t"]) == 501
+    assert max(float(np.max(np.abs(np.nan_to_num(g[k]) - np.nan_to_num(b[k])))) for k in b) == 0.0
+    assert b["z"][-1] > 0.2  # off the ground (pid on gnss climbs gently in 10 s)
+    import json
+
+    summary = json.loads((tmp_path / "g" / "summary.json").read_text())
+    assert (summary["controller"], summary["sensor_grade"]) == ("pid", "gnss")
+    # and the flight differs from the default (emc, rtk) one: the options really reached the nodes
+    default = ["sim", "--scenario", str(PAPER), "--duration", "10", "--seed", "2", "-q", "--out",
+               str(tmp_path / "d")]
+    r = subprocess.run([sys.executable, "-m", "borea_ros.cli", *default], cwd=REPO, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0
+    assert np.max(np.abs(read_log(tmp_path / "d" / "log.csv")["x_est"] - g["x_est"])) > 0
+
+
+@pytest.mark.parametrize("flag", [["--controller", "lqr"], ["--sensors", "lidar"]])
+def test_bad_controller_or_sensor_grade_is_one_line(tmp_path, flag):
+    r = subprocess.run([sys.executable, "-m", "borea_ros.cli", "run", "sim", *flag, "--duration", "1",
+                        "--out", str(tmp_path / "x")], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr

@@ -23,6 +23,8 @@ import yaml
 
 from borea_ros.middleware.base import rclpy_status
 from borea_sim.mission.flight_log import read_log
+from borea_sim.navigation.covariance import predictor_covariance
+from borea_sim.simulation import load_sim_config
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "config" / "scenarios" / "paper.yaml"
@@ -127,6 +129,10 @@ def test_cli_tools_against_a_realtime_rclpy_graph(tmp_path):
                 break
         assert r is not None and r.returncode == 0, r.stderr
         assert "frame_id: map" in r.stdout and "child_frame_id: base_link" in r.stdout
+        odom = [d for d in yaml.safe_load_all(r.stdout) if d][-1]  # covariances from the predictors
+        want = predictor_covariance(load_sim_config())
+        assert np.allclose(np.reshape(odom["pose"]["covariance"], (6, 6)), want.pose)
+        assert np.allclose(np.diag(np.reshape(odom["twist"]["covariance"], (6, 6))), np.diag(want.twist_L))
 
         r = _borea("topics", env=env)
         assert r.returncode == 0

@@ -55,7 +55,7 @@ from cyclonedds.util import duration
 
 from borea_msgs_schema.idl.rmw_dds_common import Gid, NodeEntitiesInfo, ParticipantEntitiesInfo
 from borea_msgs_schema.naming import dds_topic_name, ros_type_name
-from borea_msgs_schema.topics import DISCOVERY_INFO, QosSpec
+from borea_msgs_schema.topics import DISCOVERY_INFO, TOPICS, QosSpec
 from borea_ros.middleware.base import Backend, MessageCallback, RawCallback, validate_node_name
 
 try:  # the binding's C layer: raw (serialized) take and write
@@ -201,6 +201,48 @@ def _gid(entity: Any) -> Gid:
     return Gid(data=entity.guid.bytes)
 
 
+# --- /rosout ------------------------------------------------------------------------------------------
+def rosout_logger_name(namespace: str, node_name: str) -> str:
+    """rcl's logger name of a node: the namespace's segments and the node name joined by dots
+    (``/uav7`` + ``guidance`` → ``uav7.guidance``)."""
+    return ".".join([*(p for p in namespace.split("/") if p), node_name])
+
+
+#: Python level → rcl_interfaces/Log level (DEBUG 10, INFO 20, WARN 30, ERROR 40, FATAL 50).
+_LOG_LEVELS = ((logging.CRITICAL, 50), (logging.ERROR, 40), (logging.WARNING, 30), (logging.INFO, 20))
+
+
+class _RosoutHandler(logging.Handler):
+    """Writes the node's Python log records to ``rt/rosout`` as rcl_interfaces/Log, the way rcl does
+    for an rclpy node: logger name ``<ns>.<node>``, wall-clock stamp of the record (rcutils' time),
+    INFO and above (rcl's default severity), file/function/line of the call."""
+
+    def __init__(self, writer: DataWriter, name: str) -> None:
+        super().__init__(logging.INFO)
+        from borea_msgs_schema.idl.rcl_interfaces import Log
+
+        self._writer, self._name, self._log_type = writer, name, Log
+        self._closed = False
+
+    def close(self) -> None:
+        self._closed = True
+        super().close()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if self._closed:
+            return
+        try:
+            from borea_msgs_schema.cdr import ros_time
+
+            level = next((v for py, v in _LOG_LEVELS if record.levelno >= py), 10)
+            self._writer.write(self._log_type(
+                stamp=ros_time(int(record.created * 1e9)), level=level, name=self._name,
+                msg=record.getMessage(), file=record.pathname, function=record.funcName,
+                line=max(0, int(record.lineno))))
+        except Exception:  # a log call must never break the node
+            self.handleError(record)
+
+
 # --- entities handed to nodes ------------------------------------------------------------------------
 class DdsPublisher:
     """Writes ``spec.idl_type`` instances (``publish``) or ready CDR bytes (``publish_raw``)."""
@@ -332,7 +374,8 @@ class DdsBackend(Backend):
     supports_write_batching = True
 
     def __init__(self, node_name: str, domain_id: int = 0, namespace: str = "/",
-                 publish_discovery_info: bool = True, remaps: tuple = (), use_sim_time: bool = False) -> None:
+                 publish_discovery_info: bool = True, remaps: tuple = (), use_sim_time: bool = False,
+                 rosout: bool = True) -> None:
         self.node_name = validate_node_name(node_name)
         self.domain_id = domain_id
         self.namespace = namespace
@@ -372,6 +415,9 @@ class DdsBackend(Backend):
         self._sim_ns = 0
         if use_sim_time:
             self.set_use_sim_time(True)
+        self._rosout: _RosoutHandler | None = None
+        if rosout:
+            self._start_rosout()
         self.logger.debug("participant on domain %d (%s)", domain_id, self.uri)
 
     # --- Backend API ---------------------------------------------------------------------------------
@@ -624,6 +670,14 @@ class DdsBackend(Backend):
         if self._shutdown_requested:
             raise RuntimeError(f"{self.node_name}: backend is shut down")
 
+    def _start_rosout(self) -> None:
+        """The node's log records on ``/rosout`` as rcl publishes them (rcl_interfaces/Log, rcl's QoS)."""
+        spec = TOPICS["/rosout"]
+        writer = DataWriter(self.participant, self._topic(spec), qos=dds_qos(spec.qos))
+        self._writers.append(writer)
+        self._rosout = _RosoutHandler(writer, rosout_logger_name(self.namespace, self.node_name))
+        self.logger.addHandler(self._rosout)
+
     def _start_discovery_info(self) -> None:
         try:
             self._discovery_writer = DataWriter(self.participant, self._topic(DISCOVERY_INFO),
@@ -650,6 +704,9 @@ class DdsBackend(Backend):
         if self._released:
             return
         self._released = True
+        if self._rosout is not None:
+            self.logger.removeHandler(self._rosout)
+            self._rosout.close()
         with self._subs_lock:
             subs, self._subs = self._subs, []
             self._by_key.clear()

@@ -14,6 +14,7 @@
     recorder: false         # true when `borea run` records: its reader must be matched before start
     status_period_s: 0.5    # /borea/status period; 2x diagnostic_updater's 1 s default for a livelier CLI
     ready_poll_s: 0.02      # discovery check period before start (one control step, 20 ms)
+    sensor_grade: rtk       # config/sensor_grades.yaml: rtk | gnss | paper (`borea sim/run sim --sensors`)
     use_sim_time: false     # ROS standard: true = node time (status/log stamps) follows /clock (borea run sim sets it)
     wait_for: []            # node names to see ready before starting; the runner and the launch file give
                             # the clock-starting node (borea_msgs_schema/graph.py start="last") every other node
