@@ -401,3 +401,47 @@ def test_two_vehicles_in_one_domain_fly_independent_setpoints(tmp_path):
     for ns, z in targets.items():
         log = read_log(tmp_path / ns / "log.csv")
         assert abs(log["z"][-1] - z) < 0.3 and np.nanmax(log["z"]) < z + 1.0, (ns, log["z"][-1])
+
+
+@pytest.mark.slow
+@needs_rclpy
+def test_embedded_node_logs_reach_a_stock_rclpy_node_on_rosout(stock_node):
+    """An embedded (Cyclone DDS) node's log records are on /rosout as rcl_interfaces/Log: a stock rclpy
+    node subscribed with rcl's /rosout QoS sees the guidance node's WARN for a wrong-frame setpoint, under
+    rcl's logger name ``uav5.guidance``; a subscriber that joins later still gets it (transient local)."""
+    from geometry_msgs.msg import PointStamped as RosPointStamped
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    dom = _domain(4)
+    env = {**os.environ, "BOREA_MIDDLEWARE": "dds", "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "borea_ros.nodes.guidance", "--domain-id", str(dom),
+                             "--ros-args", "-r", "__ns:=/uav5"], cwd=REPO, env=env, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        node, ex = stock_node(dom)
+        logs = []
+        node.create_subscription(Log, "/rosout", logs.append, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        sp = node.create_publisher(RosPointStamped, "/uav5/borea/setpoint", 10)
+        bad = RosPointStamped()
+        bad.header.frame_id = "odom"
+        bad.point.z = 3.0
+        deadline = time.monotonic() + 60
+        while not any(lg.level == Log.WARN and "frame_id 'odom'" in lg.msg for lg in logs):
+            assert time.monotonic() < deadline, [(lg.name, lg.msg) for lg in logs]
+            sp.publish(bad)
+            ex.spin_once(timeout_sec=0.2)
+        warn = next(lg for lg in logs if lg.level == Log.WARN and "frame_id 'odom'" in lg.msg)
+        assert warn.name == "uav5.guidance" and warn.file.endswith(".py") and warn.line > 0
+        assert abs(warn.stamp.sec - time.time()) < 120  # rcutils' wall-clock stamp
+        late = []
+        node.create_subscription(Log, "/rosout", late.append, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        deadline = time.monotonic() + 30
+        while not any(lg.msg == warn.msg and lg.stamp == warn.stamp for lg in late):
+            assert time.monotonic() < deadline, "no transient-local history on /rosout"
+            ex.spin_once(timeout_sec=0.2)
+    finally:
+        _stop(proc)
+    assert "Traceback" not in proc.stderr.read()
