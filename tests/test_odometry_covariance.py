@@ -31,6 +31,47 @@ def test_covariance_is_symmetric_positive_definite(grade):
     assert np.all(np.diag(c.pose)[:3] >= np.diag(rtk.pose)[:3])  # a worse receiver never looks better
 
 
+def test_lyapunov_matches_a_monte_carlo_of_the_predictor_class():
+    """The real PositionPredictor (rewind–replay, 3-step-late fixes every 5 steps) driven by a simulated
+    truth with exactly the noise model (C1–C4): the error std matches position_error_covariance."""
+    import math
+
+    from borea_sim.navigation.covariance import position_error_covariance
+    from borea_sim.navigation.position_predictor import PositionPredictor
+    from borea_sim.pole_placement import lifted_predictor_gains
+
+    n, T, late = 5, 0.02, 3
+    g = lifted_predictor_gains([0.8187, 0.7408, 0.6703, 0.6065], n)
+    white, gm, tau_b, sa, tau_a = 0.002, 0.008, 5.0, 0.5, 3.0
+    rng = np.random.default_rng(7)
+    phi_a, phi_b = math.exp(-T / tau_a), math.exp(-n * T / tau_b)
+    ca, cb = sa * T * T * math.sqrt(1 - phi_a ** 2), gm * math.sqrt(1 - phi_b ** 2)
+    pred = PositionPredictor(g, history_steps=8)
+    pred.reset(0.0)
+    z = v = 0.0
+    a, b = rng.standard_normal() * sa * T * T, rng.standard_normal() * gm
+    steps = 100_000
+    err = np.empty((steps, 2))
+    pending = {}
+    for i in range(steps):
+        if i % n == 0:
+            b = phi_b * b + cb * rng.standard_normal()
+            pending[i + late] = (i, z + b + white * rng.standard_normal())
+        if i in pending:
+            pred.measure(*pending.pop(i))
+        err[i] = pred.state.z - z, (pred.state.v - v) / T
+        z, v, a = z + v, v + a, phi_a * a + ca * rng.standard_normal()
+        pred.propagate(0.0)
+    P = position_error_covariance(g, n, T, white_std_m=white, gm_std_m=gm, gm_tau_s=tau_b, accel_std_m_s2=sa,
+                                  accel_tau_s=tau_a, latency_steps=late)
+    ratio = err[5000:].std(axis=0) / np.sqrt(np.diag(P)[:2])
+    assert np.all(np.abs(ratio - 1.0) < 0.06), ratio
+    # the latency matters: ignoring it predicts a smaller velocity error than the predictor has
+    P0 = position_error_covariance(g, n, T, white_std_m=white, gm_std_m=gm, gm_tau_s=tau_b, accel_std_m_s2=sa,
+                                   accel_tau_s=tau_a, latency_steps=0)
+    assert P0[1, 1] < P[1, 1]
+
+
 @pytest.mark.slow  # two 100 s missions in the batch simulator
 def test_covariance_matches_the_errors_of_flown_missions():
     """Datasheet (RTK) sensors, the paper mission, seeds 1 and 2: the variance of the estimation error

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,9 +53,13 @@ class OdometryCovariance:
     pose: Mat
     twist_L: Mat
 
+    @cached_property
+    def _pose_list(self) -> tuple[float, ...]:
+        return tuple(self.pose.ravel().tolist())
+
     def pose_row_major(self) -> tuple[float, ...]:
         """``geometry_msgs/PoseWithCovariance.covariance`` (36 floats, row-major)."""
-        return tuple(float(v) for v in self.pose.ravel())
+        return self._pose_list
 
     def twist_row_major(self, r_LB: Mat | None = None) -> tuple[float, ...]:
         """``TwistWithCovariance.covariance``; the linear block rotated into the body frame by ``R_LBᵀ``
@@ -63,13 +68,13 @@ class OdometryCovariance:
         if r_LB is not None:
             c = c.copy()
             c[:3, :3] = r_LB.T @ c[:3, :3] @ r_LB
-        return tuple(float(v) for v in c.ravel())
+        return tuple(c.ravel().tolist())
 
 
 def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, white_std_m: float,
                               gm_std_m: float, gm_tau_s: float, accel_std_m_s2: float,
                               accel_tau_s: float, tilt_gain_rad_s: float = 0.0,
-                              gravity_m_s2: float = 9.80665) -> Mat:
+                              gravity_m_s2: float = 9.80665, latency_steps: int = 0) -> Mat:
     """Period-averaged error covariance of ``(position m, velocity m/s, tilt reference rad)`` of (24)/(26).
 
     Error state (model units, eq. C2) ``ξ = [ε_z, ε_v, ε_d, p, a, b]``: the predictor errors, the
@@ -77,9 +82,12 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     the Gauss–Markov part ``b`` of the GNSS error; the measurement (every ``n_steps`` control steps)
     adds white noise. A seventh state (C10) is the attitude filter's tilt error caused by the
     disturbance error ``ε_d`` in its gravity reference, low-passed at its accelerometer crossover
-    ``tilt_gain_rad_s`` (0: not modelled). Returns the 3×3 covariance averaged over the ``n_steps``
-    phases of a period.
+    ``tilt_gain_rad_s`` (0: not modelled). A fix reaches the predictor ``latency_steps`` control steps
+    after its time of validity (C7): the estimates published before that are open-loop predictions.
+    Returns the 3×3 covariance averaged over the ``n_steps`` phases of a period.
     """
+    if not 0 <= latency_steps <= n_steps:
+        raise ValueError(f"latency_steps must be in [0, {n_steps}], got {latency_steps}")
     T = dt_s
     phi_a = math.exp(-T / accel_tau_s)
     q_a = (accel_std_m_s2 * T * T) ** 2 * (1.0 - phi_a * phi_a)
@@ -113,10 +121,14 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     S = np.diag([1.0, 1.0 / T, 1.0])
     idx = np.ix_((0, 1, 6), (0, 1, 6))
     acc = np.zeros((3, 3))
-    Pk = P
-    for k in range(n_steps):  # (C7): average of the n phases (an estimate is published every step)
+    # (C7): an estimate is published every step; k steps after a fix's time of validity it includes the
+    # fix (rewind–replay) once k >= latency_steps (and the correction acts from the step after it)
+    with_fix, open_loop = P, P
+    for k in range(n_steps):
+        Pk = with_fix if k >= max(latency_steps, 1) else open_loop
         acc += S @ Pk[idx] @ S
-        Pk = (Fm if k == 0 else F) @ Pk @ (Fm if k == 0 else F).T + (Qm if k == 0 else Qa)
+        with_fix = (Fm if k == 0 else F) @ with_fix @ (Fm if k == 0 else F).T + (Qm if k == 0 else Qa)
+        open_loop = F @ open_loop @ F.T + Qa
     return 0.5 * (acc + acc.T) / n_steps
 
 
@@ -138,6 +150,7 @@ def predictor_covariance(cfg) -> OdometryCovariance:
     nav, T = cfg.gnc.navigation, cfg.gnc.timing.control_dt_s
     n = round(nav.position_measurement_period_s / T)
     gps = cfg.sensors.gps
+    latency = min(n, math.ceil(gps.latency_s / T - 1e-9))  # control steps from validity to use
     gm = gps.correlated_std_enu_m
     white = gps.white_std_enu_m
     env = cfg.environment
@@ -160,7 +173,8 @@ def predictor_covariance(cfg) -> OdometryCovariance:
                                      gm_tau_s=gps.correlation_time_s, accel_std_m_s2=float(accel_std[i]),
                                      accel_tau_s=float(tau_w[i]),
                                      tilt_gain_rad_s=ahrs.accel_gain_rad_s if i < 2 else 0.0,
-                                     gravity_m_s2=env.gravity_m_s2) for i in range(3)]
+                                     gravity_m_s2=env.gravity_m_s2, latency_steps=latency)
+           for i in range(3)]
     imu = cfg.sensors.imu
     n_g = imu.gyro_noise_density_rad_s_rthz
     rate_std = n_g / math.sqrt(T)  # the mean of the IMU samples of one step (C8)
