@@ -236,7 +236,8 @@ _TABLE: tuple[TopicSpec, ...] = (
           "Standard diagnostics (global, not namespaced): each node's /borea/status, named "
           "'<namespace>/<node>', hardware_id set, stamped with the node time (sim time with use_sim_time)."),
     _spec("/rosout", "rcl_interfaces/msg/Log", QOS_ROSOUT, None, "all",
-          "Log records of every node (global): rcl's own under rclpy; the embedded backend's writer per node."),
+          "Log records of every node (global): rcl's own under rclpy, one writer per node on the embedded "
+          "backend."),
     _spec("/tf", "tf2_msgs/msg/TFMessage", QOS_STREAM, _RATE_CONTROL_HZ, "navigation|plant_sim",
           "map -> base_link (navigation estimate) and, in simulation, map -> base_link_truth (plant)."),
     _spec("/tf_static", "tf2_msgs/msg/TFMessage", QOS_LATCHED, None, "navigation",

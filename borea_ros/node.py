@@ -412,6 +412,8 @@ def main(node_cls: type[BoreaNode], argv: Sequence[str] | None = None,
     except ValueError as exc:  # ConfigError is a ValueError
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C while the middleware starts (before the handlers are installed)
+        return 0
     node: BoreaNode | None = None
     code = 0
     try:

@@ -361,7 +361,7 @@ def test_discovery_info_lists_node_and_gids(pair):
     b.create_subscription(DISCOVERY_READER, infos.append)
 
     def seen():
-        return any(n.node_name == "mw_a" and len(n.writer_gid_seq) == 1
+        return any(n.node_name == "mw_a" and len(n.writer_gid_seq) == 2
                    for i in infos for n in i.node_entities_info_seq)
 
     deadline = time.monotonic() + 20.0  # bounded: a loaded machine may need a few SPDP rounds
@@ -370,7 +370,9 @@ def test_discovery_info_lists_node_and_gids(pair):
     info = [i for i in infos if i.node_entities_info_seq[0].node_name == "mw_a"][-1]
     node = info.node_entities_info_seq[0]
     assert bytes(info.gid.data) == a.participant.guid.bytes
-    assert [bytes(g.data) for g in node.writer_gid_seq] == [pub._writer.guid.bytes]
+    # the node's /rosout writer is listed too, as rcl's rosout publisher is
+    assert [bytes(g.data) for g in node.writer_gid_seq] == [a.rosout_writer.guid.bytes,
+                                                            pub._writer.guid.bytes]
     assert [bytes(g.data) for g in node.reader_gid_seq] == [sub.reader.guid.bytes]
     assert node.node_namespace == "/"
 

@@ -407,6 +407,11 @@ class DdsBackend(Backend):
         self._waitset = WaitSet(self.participant)
         self._guard = GuardCondition(self.participant)
         self._attach(self._guard, _GUARD_KEY)
+        self._rosout: _RosoutHandler | None = None
+        #: the node's ``/rosout`` writer (listed in ros_discovery_info, as rcl's rosout publisher is)
+        self.rosout_writer: DataWriter | None = None
+        if rosout:  # before the node is advertised: it is complete when tools first see it
+            self._start_rosout()
         self._discovery_writer: DataWriter | None = None
         if publish_discovery_info:
             self._start_discovery_info()
@@ -415,9 +420,6 @@ class DdsBackend(Backend):
         self._sim_ns = 0
         if use_sim_time:
             self.set_use_sim_time(True)
-        self._rosout: _RosoutHandler | None = None
-        if rosout:
-            self._start_rosout()
         self.logger.debug("participant on domain %d (%s)", domain_id, self.uri)
 
     # --- Backend API ---------------------------------------------------------------------------------
@@ -675,6 +677,7 @@ class DdsBackend(Backend):
         spec = TOPICS["/rosout"]
         writer = DataWriter(self.participant, self._topic(spec), qos=dds_qos(spec.qos))
         self._writers.append(writer)
+        self.rosout_writer = writer
         self._rosout = _RosoutHandler(writer, rosout_logger_name(self.namespace, self.node_name))
         self.logger.addHandler(self._rosout)
 
