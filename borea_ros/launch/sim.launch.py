@@ -19,7 +19,7 @@ from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
 from borea_msgs_schema.graph import graph_nodes
-from borea_ros.params import COMMON_PARAMS_FILE
+from borea_ros.params import COMMON_PARAMS_FILE, load_node_params
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -28,14 +28,19 @@ def generate_launch_description() -> LaunchDescription:
                DeclareLaunchArgument("seed", default_value="1", description="noise seed"),
                DeclareLaunchArgument("duration_s", default_value="0.0", description="0 = until stopped"),
                DeclareLaunchArgument("realtime", default_value="false", description="wall-clock plant"),
+               DeclareLaunchArgument("sensor_grade", default_value="rtk", description="rtk | gnss | paper"),
+               DeclareLaunchArgument("controller", default_value="", description="emc | pid ('' = gnc.yaml)"),
                DeclareLaunchArgument("config", default_value=share, description="config folder")]
     run = {"scenario": LaunchConfiguration("scenario"),
            "seed": ParameterValue(LaunchConfiguration("seed"), value_type=int),
            "duration_s": ParameterValue(LaunchConfiguration("duration_s"), value_type=float),
-           "realtime": ParameterValue(LaunchConfiguration("realtime"), value_type=bool)}
+           "realtime": ParameterValue(LaunchConfiguration("realtime"), value_type=bool),
+           "sensor_grade": LaunchConfiguration("sensor_grade")}
     nodes = graph_nodes("sim")
     for n in nodes:
         extra = {"wait_for": [m.name for m in nodes if m is not n]} if n.start == "last" else {}
+        if "controller" in load_node_params(n.name, params_type=None):  # as borea run sim: params-files
+            extra["controller"] = LaunchConfiguration("controller")
         files = [[LaunchConfiguration("config"), f"/{COMMON_PARAMS_FILE}"],
                  [LaunchConfiguration("config"), f"/{n.params_file}"]]
         actions.append(Node(package="borea_ros", executable=n.name, name=n.name, output="screen",
