@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -169,6 +170,16 @@ def lifted_predictor_gains(eigenvalues: Sequence[complex], n_steps: int) -> Pred
     lam = _check_eigenvalues(eigenvalues, 4, "lifted_predictor_gains")
     if n_steps == 1:
         return predictor_gains(eigenvalues)
+    if n_steps < 1:
+        raise PolePlacementError(f"n_steps must be >= 1, got {n_steps}")
+    return _lifted_gains(tuple(complex(x) for x in lam), int(n_steps))
+
+
+@lru_cache(maxsize=32)
+def _lifted_gains(lam_t: tuple[complex, ...], n_steps: int) -> PredictorGains:
+    """:func:`lifted_predictor_gains` after the checks; cached (a pure function of its arguments, and a
+    least-squares solve that every user of the same design — navigation, its covariance — repeats)."""
+    lam = np.asarray(lam_t)
     target = np.real(np.poly(lam))
     # guess: the single-rate design of the eigenvalues λ^(1/N), velocity/disturbance gains scaled by N.
     guess = predictor_gains(np.array([complex(x) ** (1.0 / n_steps) for x in lam]))

@@ -362,7 +362,9 @@ def test_sensor_readers_match_a_sensordataqos_publisher_in_realtime_only(stock_n
         while p_rt.get_subscription_count() < 1:
             assert time.monotonic() < deadline, "realtime navigation never matched a SensorDataQoS publisher"
             ex.spin_once(timeout_sec=0.2)
-        assert node.count_subscribers("/ls/borea/imu") >= 1  # the lockstep reader exists ...
+        while node.count_subscribers("/ls/borea/imu") < 1:  # the lockstep reader exists ...
+            assert time.monotonic() < deadline, "lockstep navigation never created its IMU reader"
+            ex.spin_once(timeout_sec=0.2)
         assert p_ls.get_subscription_count() == 0  # ... but a reliable reader never matches best effort
     finally:
         _stop(rt, ls)
