@@ -1,5 +1,5 @@
 """Odometry covariances from the EMC predictors (issue 8 section 3): the steady-state Lyapunov solution
-of borea_sim.navigation.covariance (docs/gnc.md, eqs. C1–C9) against the errors of flown missions, and
+of borea_sim.navigation.covariance (docs/gnc.md §9, eqs. C1–C13) against the errors of flown missions, and
 on the navigation node's /borea/nav/odometry."""
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The predictors are fixed-gain observers, so their error is a linear time-invariant system driven by the
 measurement noise and by what the embedded model leaves out; its stationary covariance is the solution
-of a discrete Lyapunov equation (derivation, eqs. C1–C9, in ``docs/gnc.md`` section "Odometry
+of a discrete Lyapunov equation (derivation, eqs. C1–C13, in ``docs/gnc.md`` section 9 "Odometry
 covariance"). Noise sources, all from config:
 
 * position predictors (24)/(26): the GNSS error of ``config/sensors.yaml`` (white part + Gauss–Markov
