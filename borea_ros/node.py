@@ -35,7 +35,7 @@ from typing import Any
 from borea_ros.middleware.base import Backend, make_backend, validate_node_name
 from borea_ros.params import NodeParams
 
-__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "GraphNode", "SimNode", "main",
+__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "SimNode", "main",
            "parse_args", "run_node"]
 
 #: diagnostic_msgs/DiagnosticStatus levels (OK, WARN, ERROR, STALE).
@@ -294,14 +294,12 @@ class BoreaNode:
         """Release node resources before the backend shuts down (override as needed)."""
 
 
-#: Former name of :class:`BoreaNode` (the graph nodes' base before the two bases were merged).
-GraphNode = BoreaNode
-
-
 class SimNode(BoreaNode):
     """A graph node built on the simulator's configuration: ``self.cfg`` is
     ``borea_sim.simulation.load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)``
-    (vehicle, sensors, site, GNC, timing)."""
+    (vehicle, sensors, site, GNC, timing). Every simulation node works once per control tick, so each
+    counts its control-deadline misses when it runs on the wall clock (:meth:`BoreaNode.watch_deadline`
+    with the control period)."""
 
     params_type: type | None = NodeParams
     hardware_id = "borea_sim"
@@ -311,6 +309,7 @@ class SimNode(BoreaNode):
 
         super().__init__(name, backend, params)
         self.cfg = load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)
+        self.watch_deadline(self.cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
 
 
 def _split_ros_args(argv: list[str]) -> list[str]:

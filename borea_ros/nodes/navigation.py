@@ -41,7 +41,6 @@ class NavigationNode(SimNode):
     def __init__(self, name, backend, params) -> None:
         super().__init__(name, backend, params)
         cfg = self.cfg
-        self.watch_deadline(cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
         self.nav = build_navigation(cfg)
         self.odom_cov = predictor_covariance(cfg)  # steady-state predictor error covariance (docs/gnc.md)
         self.dt_ns = cfg.gnc.timing.control_dt_ns

@@ -9,7 +9,7 @@ covariance"). Noise sources, all from config:
   part, :class:`~borea_sim.sensors.gps.GpsParams`), and the unmodelled acceleration — the Dryden
   turbulence of ``config/environment.yaml`` through the rotor-drag rate GNC assumes
   (``gnc.yaml`` ``guidance.wind_envelope.drag_rate_per_s``), a Gauss–Markov acceleration (eq. C1);
-* attitude predictors (25): the gyro white noise (``imu.gyro_noise_density``) on the rate measurement
+* attitude predictors (25): the gyro white noise (``imu.gyro.noise_density``) on the rate measurement
   and the attitude filter's angle error on the angle measurement (gyro noise through the complementary
   filter's crossover, eqs. C8–C9), plus the filter's reference errors: the disturbance-estimate error
   in its gravity reference (C10), the residual hard iron in its heading reference (C11), the
@@ -176,7 +176,7 @@ def predictor_covariance(cfg) -> OdometryCovariance:
                                      gravity_m_s2=env.gravity_m_s2, latency_steps=latency)
            for i in range(3)]
     imu = cfg.sensors.imu
-    n_g = imu.gyro_noise_density_rad_s_rthz
+    n_g = imu.gyro.noise_density
     rate_std = n_g / math.sqrt(T)  # the mean of the IMU samples of one step (C8)
     # (C9) complementary filter: angle error of gyro white noise under a first-order correction k
     tilt_std = n_g / math.sqrt(2.0 * ahrs.accel_gain_rad_s)
@@ -194,7 +194,7 @@ def predictor_covariance(cfg) -> OdometryCovariance:
     for i in range(3):
         pose[i, i], twist[i, i] = pos[i][0, 0], pos[i][1, 1]
     # (C12) an accelerometer offset b tilts the gravity reference by b/g (unobservable in hover)
-    tilt_bias_var = (imu.accel_turn_on_bias_std_m_s2 / env.gravity_m_s2) ** 2
+    tilt_bias_var = (imu.accel.turn_on_bias_std / env.gravity_m_s2) ** 2
     # roll (about L x) follows the north axis' tilt reference, pitch the east axis' (C10)
     roll_var = att[0, 0] + pos[1][2, 2] + tilt_bias_var
     pitch_var = att[0, 0] + pos[0][2, 2] + tilt_bias_var

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim.config import ConfigError, config_dir, load_dataclass, load_yaml, spec
+from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.sensors.gps import Gps, GpsParams
 from borea_sim.sensors.imu import Imu, ImuParams
 from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
@@ -79,9 +79,10 @@ class SensorParams:
     def covariances(self) -> SensorCovariances:
         """Noise covariances of one sample of each sensor, see :class:`SensorCovariances`."""
         return SensorCovariances(
-            accel_B=self.imu.accel_covariance(), gyro_B=self.imu.gyro_covariance(),
-            accel_bias_std_m_s2=self.imu.accel_bias_std_m_s2(),
-            gyro_bias_std_rad_s=self.imu.gyro_bias_std_rad_s(),
+            accel_B=self.imu.accel.covariance(self.imu.rate_hz),
+            gyro_B=self.imu.gyro.covariance(self.imu.rate_hz),
+            accel_bias_std_m_s2=self.imu.accel.bias_std(),
+            gyro_bias_std_rad_s=self.imu.gyro.bias_std(),
             gps_enu=self.gps.covariance_enu(), gps_correlation_time_s=self.gps.correlation_time_s,
             range_m2=self.ultrasound.variance_m2, mag_B=self.magnetometer.covariance_B())
 
@@ -123,8 +124,7 @@ def load_sensors(path: str | Path | None = None) -> SensorParams:
     ConfigError
         Unreadable file, unknown/missing key, NaN or out-of-range value (one line).
     """
-    p = Path(path) if path is not None else config_dir() / "sensors.yaml"
-    return load_dataclass(SensorParams, load_yaml(p), str(p))
+    return load_config(SensorParams, "sensors.yaml", path)
 
 
 def load_site(path: str | Path | None = None) -> SiteParams:
@@ -135,8 +135,7 @@ def load_site(path: str | Path | None = None) -> SiteParams:
     ConfigError
         As :func:`load_sensors`.
     """
-    p = Path(path) if path is not None else config_dir() / "site.yaml"
-    return load_dataclass(SiteParams, load_yaml(p), str(p))
+    return load_config(SiteParams, "site.yaml", path)
 
 
 def _divisor(name: str, rate_hz: float, plant_rate_hz: float) -> int:
