@@ -21,6 +21,7 @@
     # wake-up: 6 of the ~19 messages per control tick (issue 8 section 6). 0 = every control tick.
     # Realtime runs publish them every control tick regardless (the wall-clock rate viewers see).
     viewer_rate_hz: 10.0
+    sensor_grade: rtk       # config/sensor_grades.yaml: rtk | gnss | paper (`borea sim/run sim --sensors`)
     use_sim_time: false     # ROS standard: true = node time (status/log stamps) follows /clock (borea run sim sets it)
     wait_for: []            # node names to see ready before starting; the runner and the launch file give
                             # the clock-starting node (borea_msgs_schema/graph.py start="last") every other node
