@@ -26,6 +26,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from borea_msgs_schema import cdr
 from borea_msgs_schema.cdr import header
 from borea_msgs_schema.graph import LOCKSTEP_CHAIN, NODES, graph_nodes, node_spec
 from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -35,8 +36,11 @@ from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_m
 from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
 from borea_ros.procs import stop_processes
+from borea_sim.config import ConfigError
+from borea_sim.control.base import control_law_names
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
+from borea_sim.sensors.grades import DEFAULT_GRADE
 from borea_sim.simulation import load_sim_config
 
 __all__ = ["GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run_graph"]
@@ -57,6 +61,14 @@ STARTUP_TIMEOUT_S = 150.0
 #: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.
 DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
+#: Lockstep recorder: after a wake-up it takes every sample in (at most _RECORDER_BATCH), then sleeps this
+#: long so that the next wake-up finds several ticks' worth (s): ~15 samples per control tick would
+#: otherwise each be able to wake it on a quiet machine (under load it was measured already batched, 2.4
+#: wake-ups per tick; docs/node_graph.md round 5). 2 ms is 3-5 ticks at 30-50x real time, well inside the
+#: plant's recorder_max_lag_ticks (16, config/ros/plant_sim.yaml), so the plant is not held; realtime runs
+#: never sleep (the recorder's receive time is a latency probe there).
+RECORDER_COALESCE_S = 0.002
+_RECORDER_BATCH = 512
 _PR_SET_PDEATHSIG = 1
 #: Status values kept in summary.json ``deadline`` beside the deadline figures (scheduling, and the
 #: simulated board's command-loss counters: did starvation send it into its fallback?)
@@ -71,6 +83,11 @@ class RunOptions:
     seed: int | None = None
     realtime: bool = False
     ideal_sensors: bool = False
+    #: ``--sensors``: the sensor grade (config/sensor_grades.yaml) every node loads; None = rtk
+    sensor_grade: str | None = None
+    #: ``--controller``: the control law, passed to the nodes whose params-files declare ``controller``;
+    #: None = config/gnc.yaml ``control.law``
+    controller: str | None = None
     domain_id: int | None = None
     config_dir: str | None = None
     show: bool = True
@@ -227,7 +244,10 @@ class GraphRun:
         self.node_names = tuple(n.name for n in nodes)  # start order
         #: The node that starts the clock (lockstep flow control talks to it); None in hardware mode.
         self.clock_node = next((n.name for n in nodes if n.start == "last"), None)
-        self.cfg = load_sim_config(opts.config_dir)
+        self.cfg = load_sim_config(opts.config_dir, sensor_grade=opts.sensor_grade or DEFAULT_GRADE)
+        if opts.controller is not None and opts.controller not in control_law_names():
+            known = ", ".join(control_law_names())
+            raise ConfigError(f"unknown control law {opts.controller!r} (known: {known})")
         self.scenario = load_scenario(opts.scenario) if opts.scenario else None
         sc = self.scenario
         self.duration = opts.duration_s if opts.duration_s is not None else (sc.duration_s if sc else 0.0)
@@ -241,7 +261,9 @@ class GraphRun:
         self.log = FlightLog((self.n_steps or 3000) + 1)
         self.rows: dict[str, dict[int, object]] = {k: {} for k in ("truth", "ref", "nav", "cmd")}
         self.next_tick = 0
-        self.status: dict[str, DiagnosticStatus] = {}
+        self._status: dict[str, DiagnosticStatus] = {}
+        self._status_raw: list[bytes] = []  # /borea/status samples not decoded yet (see ``status``)
+        self._own_status: bytes | None = None  # the recorder's serialized status (stamp patched per send)
         self.procs: dict[str, subprocess.Popen] = {}
         self.scheduling: dict[str, str] = {}  # realtime: each node's policy (borea_ros.realtime)
         self.failed: str | None = None
@@ -288,8 +310,18 @@ class GraphRun:
         elif name == "/borea/sensors/sync":
             self.last_sync = convert.sync_from_cdr(data)
         elif name == "/borea/status":
-            for st in spec.idl_type.deserialize(data).status:
-                self.status[st.name] = st
+            self._status_raw.append(data)
+
+    @property
+    def status(self) -> dict[str, DiagnosticStatus]:
+        """The newest status of each node (``/borea/status``), decoded when asked for: a full Python
+        decode of every sample cost the recorder more than all the flight-log streams together."""
+        if self._status_raw:
+            raw, self._status_raw = self._status_raw, []
+            for data in raw:
+                for st in DiagnosticArray.deserialize(data).status:
+                    self._status[st.name] = st
+        return self._status
 
     def _put(self, kind: str, stamp: int, value: object) -> None:
         self.rows[kind][stamp] = value
@@ -343,6 +375,9 @@ class GraphRun:
             out.append(f"scenario:={Path(o.scenario).resolve()}")
         if o.config_dir:
             out.append(f"config_dir:={Path(o.config_dir).resolve()}")
+        out.append(f"sensor_grade:={self.cfg.sensor_grade}")
+        if o.controller and "controller" in load_node_params(name, params_type=None):
+            out.append(f"controller:={o.controller}")  # the nodes whose params-files declare the law
         if node_spec(name).start == "last":  # it starts the clock: once every other node is ready
             others = [n for n in self.node_names if n != name] + [RECORDER]
             out.append("wait_for:=[" + ",".join(others) + "]")
@@ -376,9 +411,11 @@ class GraphRun:
         if not self.recorder_ready and all(s.matched_count >= 1 for s in subs):
             self.recorder_ready = True
         if self.recorder_ready:
-            st = DiagnosticStatus(level=0, name=RECORDER, message="recording", hardware_id="borea_runner",
-                                  values=[KeyValue("ready", "true")])
-            self.status_pub.publish(DiagnosticArray(header=header(time.time_ns(), ""), status=[st]))
+            if self._own_status is None:  # serialized once; only the header stamp changes
+                st = DiagnosticStatus(level=0, name=RECORDER, message="recording", hardware_id="borea_runner",
+                                      values=[KeyValue("ready", "true")])
+                self._own_status = cdr.serialize(DiagnosticArray(header=header(0, ""), status=[st]))
+            self.status_pub.publish_cdr(convert.with_stamp(self._own_status, time.time_ns()))
 
     def _poll_children(self) -> None:
         for name, p in self.procs.items():
@@ -436,8 +473,13 @@ class GraphRun:
             self.t_start = time.perf_counter()
             launched = time.monotonic()
             last_poll = 0.0
+            coalesce = not o.realtime and self.clock_node is not None
             while not (self.stop_requested or self.failed or self.done):
-                backend.spin_once(0.05)
+                if backend.spin_once(0.05) and coalesce:
+                    for _ in range(_RECORDER_BATCH):
+                        if self.done or not backend.spin_once(0.0):
+                            break
+                    time.sleep(RECORDER_COALESCE_S)
                 now = time.monotonic()
                 if now - last_poll > 0.2:
                     last_poll = now
@@ -496,6 +538,8 @@ class GraphRun:
         return write_outputs(self.opts.out_dir, self.log, sc, seed=self.seed, duration_s=max(flown, 1e-3),
                              timing=self.cfg.gnc.timing, wall_s=self.wall_s, figures=self.opts.figures,
                              extra={"ideal_sensors": self.opts.ideal_sensors,
+                                    "sensor_grade": self.cfg.sensor_grade,
+                                    "controller": self.opts.controller or self.cfg.gnc.control.law,
                                     "mode": "graph-realtime" if self.opts.realtime else "graph-lockstep",
                                     "domain_id": self.domain, "failed": self.failed,
                                     "scheduling": self.scheduling, "deadline": self.deadline_report()})
