@@ -1,38 +1,30 @@
 """Position-predictor bandwidth from the fix accuracy the receiver reports (docs/gnc.md §3.5).
 
 The predictors (24)/(26) are placed by eigenvalues (``config/gnc.yaml``), designed for an RTK fix. A
-position fix of per-axis σ_y turns into a velocity-estimate error; with the lifted error dynamics
-(:func:`~borea_sim.pole_placement.lifted_predictor_matrix`, state ``[ε_z, ε_v, ε_d, p]`` at the fix
-epochs) driven by the fix noise ``n`` (``ε_v −= l0 n``, ``p += n``, then ``N − 1`` open-loop steps)
+position fix of per-axis σ_y turns into a velocity-estimate error: the lifted error dynamics at the fix
+epochs driven by white fix noise (eqs. C2–C7 of :mod:`borea_sim.navigation.covariance`, here with the
+fix noise alone)
 
     ε(k+1) = Φ ε(k) + Γ n(k),      P = Φ P Φᵀ + Γ Γᵀ σ_y²                                   (B1)
 
-the steady-state velocity-error standard deviation is ``σ_v = √P[1,1] / T``. The receiver reports its
+give the steady-state velocity-error standard deviation σ_v (period-averaged). The receiver reports its
 accuracy, not its spectrum, so the rule takes the worst case: the whole reported σ is white. It keeps
 the shape of the configured eigenvalues and scales their bandwidth, ``λ_i → λ_i^s`` (``ω_i → s ω_i``):
 
     s = min(1, (σ_v,max / σ_v(1))^(2/3))                                                    (B2)
 
 since the velocity-error variance of a fixed-shape estimator of bandwidth ω fed by white noise grows
-as ω³ (continuous-time limit; checked by solving (B1) again at ``s``). ``s = 1`` keeps the configured
-eigenvalues exactly (an RTK fix: σ_v(1) is far below the bound).
+as ω³ (continuous-time limit; (B1) is solved again at ``s`` and reported). ``s = 1`` keeps the
+configured eigenvalues exactly (an RTK fix: σ_v(1) is far below the bound).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
-import numpy as np
-from scipy.linalg import solve_discrete_lyapunov
-
-from borea_sim.pole_placement import (
-    PredictorGains,
-    lifted_predictor_gains,
-    lifted_predictor_matrix,
-    position_model,
-)
+from borea_sim.navigation.covariance import position_error_covariance
+from borea_sim.pole_placement import PredictorGains, lifted_predictor_gains
 
 __all__ = ["PredictorDesign", "design_for_fix", "velocity_error_std"]
 
@@ -43,37 +35,27 @@ class PredictorDesign:
 
     eigenvalues: tuple[float, ...]
     gains: PredictorGains
-    scale: float                  #: s of (B2), 1 = the configured eigenvalues
+    scale: float                   #: s of (B2), 1 = the configured eigenvalues
     velocity_error_std_m_s: float  #: σ_v of (B1) at the reported σ (all white)
 
 
-def _open_loop() -> np.ndarray:
-    m = position_model()
-    return np.block([[m.A, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
-
-
 def velocity_error_std(gains: PredictorGains, n_steps: int, fix_std_m: float, dt_s: float) -> float:
-    """σ_v (m/s) of (B1): the velocity error of the lifted predictor fed by white fix noise of σ."""
-    phi = lifted_predictor_matrix(gains, n_steps)
-    g = np.linalg.matrix_power(_open_loop(), n_steps - 1) @ np.array([0.0, -gains.l0, 0.0, 1.0])
-    p = solve_discrete_lyapunov(phi, np.outer(g, g) * fix_std_m * fix_std_m)
-    return math.sqrt(max(float(p[1, 1]), 0.0)) / dt_s
-
-
-@lru_cache(maxsize=32)
-def _gains(eigenvalues: tuple[float, ...], n_steps: int) -> PredictorGains:
-    return lifted_predictor_gains(eigenvalues, n_steps)
+    """σ_v (m/s) of (B1): the period-averaged velocity error of the lifted predictor fed by white fix
+    noise of σ ``fix_std_m`` (no correlated GNSS error, no unmodelled acceleration)."""
+    p = position_error_covariance(gains, n_steps, dt_s, white_std_m=fix_std_m, gm_std_m=0.0, gm_tau_s=1.0,
+                                  accel_std_m_s2=0.0, accel_tau_s=1.0)
+    return math.sqrt(max(float(p[1, 1]), 0.0))
 
 
 def design_for_fix(eigenvalues: tuple[float, ...], n_steps: int, dt_s: float, fix_std_m: float,
                    max_velocity_error_std_m_s: float) -> PredictorDesign:
     """Gains of (24)/(26) for a fix of reported per-axis σ ``fix_std_m``: rule (B2)."""
     eig = tuple(float(x) for x in eigenvalues)
-    g1 = _gains(eig, n_steps)
+    g1 = lifted_predictor_gains(eig, n_steps)
     sv1 = velocity_error_std(g1, n_steps, fix_std_m, dt_s)
     if sv1 <= max_velocity_error_std_m_s:
         return PredictorDesign(eig, g1, 1.0, sv1)
     s = (max_velocity_error_std_m_s / sv1) ** (2.0 / 3.0)
-    eig_s = tuple(float(x) ** s for x in eig)
-    gs = _gains(eig_s, n_steps)
+    eig_s = tuple(x ** s for x in eig)
+    gs = lifted_predictor_gains(eig_s, n_steps)
     return PredictorDesign(eig_s, gs, s, velocity_error_std(gs, n_steps, fix_std_m, dt_s))

@@ -33,7 +33,6 @@ from borea_sim.pole_placement import (
     PredictorGains,
     attitude_predictor_error_matrix,
     attitude_predictor_gains,
-    lifted_predictor_gains,
 )
 
 __all__ = ["OdometryCovariance", "attitude_error_covariance", "position_error_covariance",
@@ -166,8 +165,13 @@ def predictor_covariance(cfg) -> OdometryCovariance:
     accel_std = np.array([k_drag * sigma_w[0], k_drag * sigma_w[1],
                           env.air_density_kg_m3 * veh.parasitic_drag_area_m2[2] * math.sqrt(3.0)
                           * sigma_w[2] ** 2 / (2.0 * veh.mass_kg)])
-    gains = (lifted_predictor_gains(nav.horizontal_eigenvalues, n),) * 2 + (
-        lifted_predictor_gains(nav.vertical_eigenvalues, n),)
+    from borea_sim.navigation.bandwidth import design_for_fix  # (B2) imports this module
+
+    # the gains navigation flies: rule (B2) at the accuracy the receiver reports (docs/gnc.md §3.5)
+    bound = nav.max_velocity_error_std_m_s
+    gh = design_for_fix(tuple(nav.horizontal_eigenvalues), n, T, gps.horizontal_std_m, bound).gains
+    gz = design_for_fix(tuple(nav.vertical_eigenvalues), n, T, gps.vertical_std_m, bound).gains
+    gains = (gh, gh, gz)
     ahrs = nav.ahrs
     pos = [position_error_covariance(gains[i], n, T, white_std_m=float(white[i]), gm_std_m=float(gm[i]),
                                      gm_tau_s=gps.correlation_time_s, accel_std_m_s2=float(accel_std[i]),
