@@ -112,6 +112,23 @@ def test_borea_sim_flies_the_gnss_grade(tmp_path):
     assert s["final_position_m"][2] > 20.0
     rms = s["tracking_error_m"]["rms"]
     assert math.sqrt(sum(v * v for v in rms)) < 3.0 * 4.25
+    # at-rest alignment (docs/gnc.md 3.5): the slowed predictors keep the vehicle on the ground for 2 s
+    cols = read_table(tmp_path / "log.csv")[1]
+    t = np.array([float(r["t"]) for r in cols])
+    z = np.array([float(r["z"]) for r in cols])
+    assert np.max(z[t < 2.0]) < 0.02 and np.max(z[t < 3.0]) > 0.05
+
+
+@pytest.mark.slow
+def test_the_gnss_grade_flies_the_whole_paper_mission(tmp_path):
+    """Seed 2, 100 s: no flip, every checkpoint within 3 sigma of the standalone vertical fix error."""
+    r = borea("sim", "--scenario", PAPER, "--out", str(tmp_path), "--sensors", "gnss", "--seed", "2", "-q")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip() == ""  # no numerical warnings from the bandwidth rule
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["max_tilt_deg"] < 20.0
+    assert len(s["targets"]) == 4
+    assert all(tg["error_m"] < 3.0 * 4.25 for tg in s["targets"]), s["targets"]
 
 
 @pytest.mark.slow
