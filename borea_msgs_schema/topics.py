@@ -218,6 +218,9 @@ _TABLE: tuple[TopicSpec, ...] = (
           "Each node's health: one DiagnosticStatus named after the node."),
     _spec("/borea/battery", "sensor_msgs/msg/BatteryState", QOS_STREAM, None, "mavlink_bridge",
           "Battery from MAVLink BATTERY_STATUS; NaN for what is not measured."),
+    _spec("/borea/board/rotors", "borea_msgs/msg/BoardOutputs", QOS_STREAM, None, "mavlink_bridge",
+          "What the flight board applies to the ESCs (ACTUATOR_OUTPUT_STATUS) and whether it flies its own "
+          "fallback; the control node drives the embedded models with it while the board does."),
     _spec("/borea/esc", "borea_msgs/msg/EscTelemetry", QOS_STREAM, None, "mavlink_bridge",
           "Per-rotor ESC telemetry from MAVLink ESC_TELEMETRY_1_TO_4."),
     _spec("/borea/cmd/arm", "borea_msgs/msg/ArmCommand", QOS_COMMAND, None, "user",

@@ -96,6 +96,9 @@ emulator:                 # the vehicle side (borea vehicle-emulator); plant ste
   heartbeat_period_s: 1.0       # 1 Hz vehicle heartbeat
   battery_period_s: 1.0         # BATTERY_STATUS at 1 Hz
   esc_period_s: 0.1             # ESC_TELEMETRY_1_TO_4 at 10 Hz
+  actuator_output_period_s: 0.02  # ACTUATOR_OUTPUT_STATUS (applied outputs + fallback bit) at the 50 Hz
+                                # control rate: the GNC models what was applied while the board flies
+                                # its fallback (docs/mavlink.md section 1b)
   battery_cells: 3              # 3S LiPo (the plant's V_max, docs/plant.md)
   esc_temperature_C: 25.0       # reported ESC temperature: ISA sea-level 15 C + 10 C self-heating (assumed)
   gnc_heartbeat_timeout_s: 2.5  # arming denied unless the GNC heartbeat is fresher than this (one lost

@@ -246,11 +246,12 @@ def test_long_uplink_loss_at_15m_lands_softly_on_the_boards_fallback():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="hand-back after a short outage: the GNC's predictors integrated "
-                   "commands the board did not apply and diverge when control returns (docs/mavlink.md, "
-                   "'Known gap'); the board needs to report its applied outputs")
 def test_two_second_uplink_outage_at_15m_recovers_or_lands_softly():
+    """The board flies its fallback for 2 s and reports it (ACTUATOR_OUTPUT_STATUS bit 31, HEARTBEAT
+    custom_mode); the GNC's embedded models follow the applied outputs, so the hand-back recovers."""
     from borea_ros.mavlink.closed_loop import fly_outage
 
     o = fly_outage(12.0, 2.0, after_s=20.0)
-    assert (not o.touched_down and o.final_error_m < 1.0) or o.touchdown_speed_m_s < 2.0, o
+    recovered = not o.touched_down and o.final_error_m < 1.0
+    assert recovered or (o.touched_down and o.touchdown_speed_m_s < 2.0), o
+    assert o.board_counters["command_losses"] == 1 and o.board_counters["handbacks"] == 1, o

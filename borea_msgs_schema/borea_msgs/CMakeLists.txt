@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ArmCommand.msg"
+  "msg/BoardOutputs.msg"
   "msg/EmcCommand.msg"
   "msg/EscTelemetry.msg"
   "msg/Failsafe.msg"

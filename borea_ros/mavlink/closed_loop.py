@@ -7,6 +7,10 @@ and supervises (``GncLink``, time sync ``passthrough`` so that stamps are simula
 navigation, guidance and control (``borea_sim``, as the graph nodes run them, including the
 ``descend`` failsafe of ``borea_sim.guidance.failsafe``) compute the command that goes back as #139. The GNC's
 clocks are the emulator's, so every timeout is exact and a run is deterministic for a seed.
+While the board reports that it flies its own fallback (ACTUATOR_OUTPUT_STATUS / HEARTBEAT), the
+embedded models are driven by the outputs it applies (``RotorActuation.applied_command``), as the
+control node does with /borea/board/rotors: the hand-back then starts from predictors that integrated
+what the vehicle did.
 
 Used by the link-loss tests (tests/test_board.py) and ``borea bench --only outage``
 (:func:`outage_survival`): a run is judged by what the plant did (touchdown speed, altitude).
@@ -69,6 +73,7 @@ class ClosedLoop:
         self.nav, self.guidance, self.control = stack.navigation, stack.guidance, stack.control
         c = sim.gnc.control
         self.descent = FailsafeDescent(c.failsafe_descent_m_s, sim.gnc.guidance.landing_altitude_m)
+        self.g = sim.environment.gravity_m_s2
         self.k_sub = sim.gnc.timing.steps_per_control
         self.dt_ns = sim.gnc.timing.control_dt_ns
         self.tick = 0
@@ -105,6 +110,9 @@ class ClosedLoop:
         elif out.failsafe == FailsafeMode.NONE and self.descent.active:
             self.descent.reset()
         cmd, emc = self.control.update(est, ref, armed=out.failsafe != FailsafeMode.CUT)
+        applied = self.gnc.board_outputs
+        if self.gnc.board_fallback and applied is not None:  # the board flies: model what it applies
+            emc = self.control.applied_command(est, applied.normalized, self.g)
         self.nav.set_command(emc)
         self.gnc.send_rotors(cmd)
         self.tick += 1

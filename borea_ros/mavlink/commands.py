@@ -4,7 +4,8 @@
   onboard controller of the same system (component 191), not a ground station: a GCS heartbeat would
   make routers and ground stations treat it as an operator console, and it is not an autopilot itself.
 * Vehicle heartbeat: ``MAV_TYPE_QUADROTOR`` / ``MAV_AUTOPILOT_GENERIC``, ``base_mode`` bit 128
-  (``MAV_MODE_FLAG_SAFETY_ARMED``) when armed.
+  (``MAV_MODE_FLAG_SAFETY_ARMED``) when armed, ``custom_mode`` bit 0 (``CUSTOM_MODE_FALLBACK``) while
+  the board flies its own fallback.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any
 from .config import NodeId
 from .dialect import (
     ARM_DISARM_FORCE,
+    CUSTOM_MODE_FALLBACK,
     MAV_CMD_COMPONENT_ARM_DISARM,
     MAV_CMD_SET_MESSAGE_INTERVAL,
     MAV_MODE_FLAG_SAFETY_ARMED,
@@ -21,7 +23,8 @@ from .dialect import (
 from .dialect import mavlink2 as m
 
 __all__ = [
-    "arm_disarm_command", "command_ack", "gnc_heartbeat", "heartbeat_armed", "message_interval_command",
+    "arm_disarm_command", "command_ack", "gnc_heartbeat", "heartbeat_armed", "heartbeat_fallback",
+    "message_interval_command",
     "vehicle_heartbeat",
 ]
 
@@ -35,18 +38,28 @@ def gnc_heartbeat() -> Any:
 
 
 def vehicle_heartbeat(armed: bool, fallback: bool = False) -> Any:
-    """The vehicle's 1 Hz heartbeat, armed flag in ``base_mode`` bit 128; ``system_status`` CRITICAL
-    while the board flies its own fallback (command loss), else ACTIVE (armed) / STANDBY."""
+    """The vehicle's 1 Hz heartbeat, armed flag in ``base_mode`` bit 128; while the board flies its own
+    fallback (command loss) ``custom_mode`` bit 0 and ``system_status`` CRITICAL, else ACTIVE (armed) /
+    STANDBY."""
     base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
     state = m.MAV_STATE_ACTIVE if armed else m.MAV_STATE_STANDBY
+    custom = 0
     if armed and fallback:
         state = m.MAV_STATE_CRITICAL
-    return m.MAVLink_heartbeat_message(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_GENERIC, base, 0, state, 3)
+        custom = CUSTOM_MODE_FALLBACK
+    return m.MAVLink_heartbeat_message(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_GENERIC, base, custom, state, 3)
 
 
 def heartbeat_armed(msg: Any) -> bool:
     """Armed flag of a HEARTBEAT (``base_mode & MAV_MODE_FLAG_SAFETY_ARMED``)."""
     return bool(int(msg.base_mode) & MAV_MODE_FLAG_SAFETY_ARMED)
+
+
+def heartbeat_fallback(msg: Any) -> bool:
+    """The board flies its own fallback: ``custom_mode`` bit 0 of a HEARTBEAT with
+    ``MAV_MODE_FLAG_CUSTOM_MODE_ENABLED`` (docs/mavlink.md section 1b)."""
+    return bool(int(msg.base_mode) & m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                and int(msg.custom_mode) & CUSTOM_MODE_FALLBACK)
 
 
 def arm_disarm_command(arm: bool, target: NodeId, confirmation: int, force: bool = False) -> Any:

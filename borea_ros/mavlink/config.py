@@ -148,6 +148,7 @@ class EmulatorParams:
     heartbeat_period_s: float = spec(gt=0.0, le=10.0)
     battery_period_s: float = spec(gt=0.0, le=60.0)
     esc_period_s: float = spec(gt=0.0, le=60.0)
+    actuator_output_period_s: float = spec(gt=0.0, le=60.0)
     battery_cells: int = spec(ge=1, le=10)
     esc_temperature_C: float = spec(ge=-40.0, le=150.0)
     gnc_heartbeat_timeout_s: float = spec(gt=0.0, le=60.0)

@@ -22,9 +22,10 @@ from numpy.typing import ArrayLike
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, RotorCommand
 
 from .config import NodeId
+from .dialect import BOARD_OUTPUTS_FALLBACK
 from .dialect import mavlink2 as m
 from .frames_ned import flu_to_frd, frd_to_flu
-from .samples import BatteryStateSample, EscSample
+from .samples import BatteryStateSample, BoardOutputSample, EscSample
 
 __all__ = [
     "DEFAULT_UERE_M",
@@ -32,9 +33,11 @@ __all__ = [
     "IMU_FIELDS",
     "MAG_FIELDS",
     "AltitudeReference",
+    "actuator_output_status_from_board",
     "actuator_target_from_rotor",
     "battery_from_battery_status",
     "battery_status_from_sample",
+    "board_outputs_from_actuator_output_status",
     "distance_sensor_from_sample",
     "esc_from_esc_telemetry",
     "esc_telemetry_from_sample",
@@ -371,3 +374,33 @@ def rotor_normalized_from_actuator_target(msg: Any) -> np.ndarray:
     if not np.all(np.isfinite(u)):
         raise ValueError(f"SET_ACTUATOR_CONTROL_TARGET: non-finite controls {u!r}")
     return np.clip(u, 0.0, 1.0)
+
+
+# -- applied outputs (ACTUATOR_OUTPUT_STATUS #375) --------------------------------------------------------
+_ROTOR_OUTPUTS = 0b1111  # `active` bits 0..3: actuator[0..3] = Borea rotors 1..4
+
+
+def actuator_output_status_from_board(stamp_ns: int, normalized: ArrayLike, fallback: bool) -> Any:
+    """What the board applies → #375: ``actuator[k-1]`` = V_k / V_max of rotor k (0..1), ``active`` bits
+    0..3, bit 31 (``BOARD_OUTPUTS_FALLBACK``) while the board flies its own fallback."""
+    u = np.clip(np.asarray(normalized, dtype=float), 0.0, 1.0)
+    active = _ROTOR_OUTPUTS | (BOARD_OUTPUTS_FALLBACK if fallback else 0)
+    return m.MAVLink_actuator_output_status_message(stamp_ns // NS_PER_US, active,
+                                                    [float(x) for x in u] + [0.0] * 28)
+
+
+def board_outputs_from_actuator_output_status(msg: Any, stamp_ns: int) -> BoardOutputSample:
+    """#375 → BoardOutputSample (rotors 1..4 from ``actuator[0..3]``, fallback from ``active`` bit 31).
+
+    Raises
+    ------
+    ValueError
+        Rotor outputs not all marked active, or not finite.
+    """
+    active = int(msg.active)
+    if active & _ROTOR_OUTPUTS != _ROTOR_OUTPUTS:
+        raise ValueError(f"ACTUATOR_OUTPUT_STATUS: rotor outputs 0..3 not active (active 0x{active:08x})")
+    u = np.array(msg.actuator[:4], dtype=float)
+    if not np.all(np.isfinite(u)):
+        raise ValueError(f"ACTUATOR_OUTPUT_STATUS: non-finite outputs {u!r}")
+    return BoardOutputSample(stamp_ns, np.clip(u, 0.0, 1.0), bool(active & BOARD_OUTPUTS_FALLBACK))

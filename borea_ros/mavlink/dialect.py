@@ -13,6 +13,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 __all__ = [
     "ARM_DISARM_FORCE",
+    "BOARD_OUTPUTS_FALLBACK",
+    "CUSTOM_MODE_FALLBACK",
     "MAV_CMD_COMPONENT_ARM_DISARM",
     "MAV_CMD_SET_MESSAGE_INTERVAL",
     "MAV_MODE_FLAG_SAFETY_ARMED",
@@ -32,6 +34,11 @@ MAV_MODE_FLAG_SAFETY_ARMED = mavlink2.MAV_MODE_FLAG_SAFETY_ARMED  # 128
 #: MAV_CMD_COMPONENT_ARM_DISARM param2 that forces the request (common.xml: "21196: force
 #: arming/disarming, e.g. allow arming to override preflight checks and disarming in flight").
 ARM_DISARM_FORCE = 21196.0
+#: Borea board mode (private, docs/mavlink.md section 1b): HEARTBEAT ``custom_mode`` bit 0 and
+#: ACTUATOR_OUTPUT_STATUS ``active`` bit 31 set while the board flies its own fallback (command loss),
+#: i.e. while the outputs it applies are not the GNC's.
+CUSTOM_MODE_FALLBACK = 1
+BOARD_OUTPUTS_FALLBACK = 1 << 31
 
 #: Start-of-frame markers and frame geometry (MAVLink 2 wire format).
 STX_V1 = 0xFE
@@ -55,5 +62,6 @@ MSG_ID = {
     "DISTANCE_SENSOR": mavlink2.MAVLINK_MSG_ID_DISTANCE_SENSOR,                    # 132
     "SET_ACTUATOR_CONTROL_TARGET": mavlink2.MAVLINK_MSG_ID_SET_ACTUATOR_CONTROL_TARGET,  # 139
     "BATTERY_STATUS": mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS,                      # 147
+    "ACTUATOR_OUTPUT_STATUS": mavlink2.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS,      # 375
     "ESC_TELEMETRY_1_TO_4": mavlink2.MAVLINK_MSG_ID_ESC_TELEMETRY_1_TO_4,          # 11030
 }

@@ -16,8 +16,11 @@ Each :meth:`VehicleEmulator.step` (one plant step, 5 ms):
    hold, descent) once #139 stopped for ``command_timeout_s`` (config/board.yaml), zero when disarmed;
 3. steps the plant, samples the sensor suite, feeds the board's own estimators (IMU, GNSS altitude) and
    streams HIGHRES_IMU (IMU + mag), GPS_RAW_INT, DISTANCE_SENSOR as the suite produces them (decimated by
-   any SET_MESSAGE_INTERVAL request), and HEARTBEAT (``system_status`` CRITICAL while in the fallback),
-   BATTERY_STATUS, ESC_TELEMETRY_1_TO_4 at their periods, through the **downlink** fault channel.
+   any SET_MESSAGE_INTERVAL request), and HEARTBEAT (``system_status`` CRITICAL and ``custom_mode``
+   bit 0 while in the fallback; also sent at once on every change of the board's mode),
+   ACTUATOR_OUTPUT_STATUS (the applied outputs, ``active`` bit 31 while in the fallback; while armed and
+   on every mode change), BATTERY_STATUS, ESC_TELEMETRY_1_TO_4 at their periods, through the
+   **downlink** fault channel.
 
 Vehicle time is simulation time: ``time_usec = truth.stamp_ns / 1000`` (the board boots with the plant).
 Faults (:class:`LinkFaults`): both directions get a :class:`~.faults.FaultChannel` (outages,
@@ -61,7 +64,7 @@ NS_PER_US = 1_000
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 _TRUNCATED_SHARE = 0.5  # share of garbage events that are a truncated copy (the rest: random bytes)
 _STREAMED = ("HIGHRES_IMU", "GPS_RAW_INT", "DISTANCE_SENSOR", "BATTERY_STATUS", "ESC_TELEMETRY_1_TO_4",
-             "HEARTBEAT")
+             "HEARTBEAT", "ACTUATOR_OUTPUT_STATUS")
 
 
 class PlantLike(Protocol):
@@ -148,6 +151,7 @@ class VehicleEmulator:
         self.interval_ns: dict[str, int] = {name: self._default_period_ns(name) for name in _STREAMED}
         self._last_sent: dict[str, int] = {}
         self._esc_count = 0
+        self._mode = board.mode
         self._own: dict[str, int] = dict.fromkeys(
             ("steps", "commands_rejected", "unsupported_commands", "frames_sent", "garbage_injected",
              "overruns"), 0)
@@ -188,8 +192,13 @@ class VehicleEmulator:
         samples = self.sensors.sample(self.truth)
         self._feed_board(samples)
         self._stream_samples(samples, t)
-        if self._due("HEARTBEAT", t):
+        mode_changed = self.board.mode != self._mode
+        self._mode = self.board.mode
+        if self._due("HEARTBEAT", t) or mode_changed:  # a mode change is told at once, not within 1 s
             self._emit(commands.vehicle_heartbeat(self.armed, fallback=self.board.in_fallback))
+        if (self.armed and self._due("ACTUATOR_OUTPUT_STATUS", t)) or mode_changed:
+            self._emit(convert.actuator_output_status_from_board(
+                t, self.voltage_V / self.v_max_V, self.board.in_fallback))
         if self._due("BATTERY_STATUS", t):
             self._emit(convert.battery_status_from_sample(self._battery_sample(t)))
         if self._due("ESC_TELEMETRY_1_TO_4", t):
@@ -287,7 +296,9 @@ class VehicleEmulator:
 
     def _default_period_ns(self, name: str) -> int:
         period_s = {"HEARTBEAT": self._p.heartbeat_period_s, "BATTERY_STATUS": self._p.battery_period_s,
-                    "ESC_TELEMETRY_1_TO_4": self._p.esc_period_s}.get(name, 0.0)  # sensors: as produced
+                    "ESC_TELEMETRY_1_TO_4": self._p.esc_period_s,
+                    "ACTUATOR_OUTPUT_STATUS": self._p.actuator_output_period_s,
+                    }.get(name, 0.0)  # sensors: as produced
         return round(period_s * NS_PER_S)
 
     # -- output ------------------------------------------------------------------------------------

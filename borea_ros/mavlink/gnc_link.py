@@ -5,7 +5,8 @@
 ``send_rotors()`` forwards a :class:`~borea_sim.signals.RotorCommand` as #139 only when the supervisor
 allows it (armed, link healthy, no ``cut`` failsafe) and sends zeros under a ``cut`` failsafe.
 The node maps ``PollResult.samples`` to /borea/imu, /borea/mag, /borea/gps/fix, /borea/range,
-/borea/battery, /borea/esc and ``status()`` to /borea/status; /borea/cmd/rotors to ``send_rotors``.
+/borea/battery, /borea/esc, /borea/board/rotors (the outputs the board applies, ACTUATOR_OUTPUT_STATUS)
+and ``status()`` to /borea/status; /borea/cmd/rotors to ``send_rotors``.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from .dialect import MSG_ID
 from .dialect import mavlink2 as m
 from .link import REJECT_KEYS, MavLink
 from .plausibility import implausible
-from .samples import BatteryStateSample, EscSample
+from .samples import BatteryStateSample, BoardOutputSample, EscSample
 from .supervisor import (
     AckSeen,
     ArmOutcome,
@@ -60,7 +61,7 @@ _STATUSTEXT_CHUNK = 50      # STATUSTEXT.text length: a full chunk means more ma
 
 log = logging.getLogger(__name__)
 
-Sample = ImuSample | MagSample | GpsSample | RangeSample | BatteryStateSample | EscSample
+Sample = ImuSample | MagSample | GpsSample | RangeSample | BatteryStateSample | EscSample | BoardOutputSample
 
 
 @dataclass(frozen=True)
@@ -107,7 +108,11 @@ class GncLink:
                                                                 ts.timesync_window)
         self._next_timesync_s = 0.0
         self.altitude = convert.AltitudeReference()
-        self.vehicle_info: dict[str, str] = {"landed_state": "unknown"}
+        self.vehicle_info: dict[str, str] = {"landed_state": "unknown", "board_mode": "unknown"}
+        #: the board flies its own fallback (HEARTBEAT custom_mode bit 0, ACTUATOR_OUTPUT_STATUS bit 31):
+        #: the GNC's commands are not applied, the last :class:`BoardOutputSample` is (section 1b)
+        self.board_fallback = False
+        self.board_outputs: BoardOutputSample | None = None
         self._battery_low_since: float | None = None
         self._requests: deque[ArmRequest] = deque()
         self._last = SupervisorOutput((), False, False, FailsafeMode.NONE, False)
@@ -148,6 +153,8 @@ class GncLink:
                 good.append(dataclasses.replace(s, stamp_ns=self._stamp(msg, local_ns)))
                 if isinstance(s, ImuSample):
                     events.append(ImuSeen())
+                elif isinstance(s, BoardOutputSample):
+                    self.board_outputs = good[-1]
             else:
                 self.counters["implausible"] += 1
                 self.last_rejection = why
@@ -221,6 +228,11 @@ class GncLink:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             events.append(HeartbeatSeen(commands.heartbeat_armed(msg)))
+            self._board_mode(commands.heartbeat_armed(msg) and commands.heartbeat_fallback(msg))
+        elif kind == "ACTUATOR_OUTPUT_STATUS":
+            s = convert.board_outputs_from_actuator_output_status(msg, 0)
+            self._board_mode(s.fallback)
+            samples.append((msg, s))
         elif kind in ("HIGHRES_IMU", "HIL_SENSOR") and not self._instance_ok(msg, self._cfg.inputs.imu_id):
             return
         elif kind in ("HIGHRES_IMU", "HIL_SENSOR"):
@@ -257,6 +269,14 @@ class GncLink:
             self.vehicle_info["landed_state"] = _LANDED.get(int(msg.landed_state), "unknown")
         else:
             self.counters["ignored"] += 1
+
+    def _board_mode(self, fallback: bool) -> None:
+        if fallback != self.board_fallback:
+            what = ("board flies its own fallback (it lost our commands)" if fallback
+                    else "board flies our commands again (hand-back)")
+            log.log(logging.ERROR if fallback else logging.INFO, "vehicle: %s", what)
+        self.board_fallback = fallback
+        self.vehicle_info["board_mode"] = "fallback" if fallback else "commanded"
 
     def _instance_ok(self, msg: Any, wanted: int) -> bool:
         if int(getattr(msg, "id", 0)) == wanted:

@@ -1,7 +1,8 @@
-"""Bridge samples → ROS messages: ``sensor_msgs/BatteryState`` and ``borea_msgs/EscTelemetry``.
+"""Bridge samples → ROS messages: ``sensor_msgs/BatteryState``, ``borea_msgs/EscTelemetry`` and
+``borea_msgs/BoardOutputs``.
 
 The sensor samples (Imu, NavSatFix, Range, MagneticField) go through :mod:`borea_ros.convert`, like
-the simulator's; only the two hardware-only samples of :mod:`.samples` are converted here.
+the simulator's; only the hardware-only samples of :mod:`.samples` are converted here.
 """
 
 from __future__ import annotations
@@ -9,13 +10,13 @@ from __future__ import annotations
 import math
 
 from borea_msgs_schema.cdr import header
-from borea_msgs_schema.idl.borea_msgs import EscTelemetry
+from borea_msgs_schema.idl.borea_msgs import BoardOutputs, EscTelemetry
 from borea_msgs_schema.idl.sensor_msgs import BatteryState
 from borea_msgs_schema.topics import FRAME_BODY
 
-from .samples import BatteryStateSample, EscSample
+from .samples import BatteryStateSample, BoardOutputSample, EscSample
 
-__all__ = ["battery_to_msg", "esc_to_msg"]
+__all__ = ["battery_to_msg", "board_outputs_to_msg", "esc_to_msg"]
 
 _NAN = math.nan
 
@@ -40,3 +41,10 @@ def esc_to_msg(s: EscSample) -> EscTelemetry:
     return EscTelemetry(header=header(s.stamp_ns, FRAME_BODY), rpm=[float(v) for v in s.rpm],
                         voltage_v=[float(v) for v in s.voltage_V], current_a=[float(v) for v in s.current_A],
                         temperature_c=[float(v) for v in s.temperature_C], count=int(s.count) % 2**32)
+
+
+def board_outputs_to_msg(s: BoardOutputSample) -> BoardOutputs:
+    """BoardOutputSample → BoardOutputs (applied V/V_max per rotor, rotor 1 first; the board's mode)."""
+    mode = BoardOutputs.MODE_FALLBACK if s.fallback else BoardOutputs.MODE_COMMANDED
+    return BoardOutputs(header=header(s.stamp_ns, FRAME_BODY), normalized=[float(v) for v in s.normalized],
+                        mode=mode)

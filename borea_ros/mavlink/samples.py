@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BatteryStateSample", "EscSample"]
+__all__ = ["BatteryStateSample", "BoardOutputSample", "EscSample"]
 
 Vec = NDArray[np.float64]
 
@@ -56,3 +56,18 @@ class EscSample:
     current_A: Vec
     temperature_C: Vec
     count: int
+
+
+@dataclass(frozen=True, slots=True)
+class BoardOutputSample:
+    """What the flight board applies to the ESCs at ``stamp_ns`` (ACTUATOR_OUTPUT_STATUS #375).
+
+    Attributes
+    ----------
+    normalized : (4,) applied ESC commands V_k / V_max in [0, 1], index k-1 = Borea rotor k (eq. 6).
+    fallback : the board flies its own fallback (command loss): these are not the GNC's commands.
+    """
+
+    stamp_ns: int
+    normalized: Vec
+    fallback: bool

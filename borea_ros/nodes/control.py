@@ -9,6 +9,10 @@ The simulated board arms itself (``armed = True``). ``/borea/failsafe`` (hardwar
 mavlink_bridge) overrides: CUT → zero rotor command; DESCEND → the reference of
 ``borea_sim.guidance.failsafe.FailsafeDescent``
 (hold the estimated horizontal position, descend, idle on touchdown).
+``/borea/board/rotors`` (hardware mode, the outputs the board applies): while the board reports that it
+flies its own fallback, the EmcCommand sent to navigation is the applied outputs' one
+(``RotorActuation.applied_command``), so the predictors integrate what the vehicle did and the hand-back
+starts from a consistent state (docs/mavlink.md section 1b).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import sys
 from dataclasses import dataclass
 from typing import ClassVar
 
+from borea_msgs_schema.idl.borea_msgs import BoardOutputs
 from borea_ros import convert
 from borea_ros.node import ERROR, OK, SimNode, run_node
 from borea_ros.params import NodeParams
@@ -48,11 +53,24 @@ class ControlNode(SimNode):
         self.nav: dict = {}
         self.ref: dict = {}
         self.last = None
+        self.g = cfg.environment.gravity_m_s2
+        self.board_fallback = False
+        self.board_outputs: list[float] | None = None
+        self.applied_ticks = 0  # ticks whose embedded-model command came from the board's applied outputs
         self.p_emc = self.pub("/borea/control/emc_command", 1)
         self.p_cmd = self.pub("/borea/cmd/rotors", 1)
         self.sub_cdr("/borea/nav/state", lambda b: self.on_input(self.nav, convert.nav_from_cdr(b)))
         self.sub_cdr("/borea/guidance/state", lambda b: self.on_input(self.ref, convert.guidance_from_cdr(b)))
         self.sub("/borea/failsafe", self.on_failsafe, need=0)
+        self.sub("/borea/board/rotors", self.on_board, need=0)
+
+    def on_board(self, msg) -> None:
+        fallback = int(msg.mode) == BoardOutputs.MODE_FALLBACK
+        if fallback != self.board_fallback:
+            self.log.warning("board %s", "flies its own fallback: embedded models follow its outputs"
+                             if fallback else "flies our commands again")
+        self.board_fallback = fallback
+        self.board_outputs = [float(v) for v in msg.normalized]
 
     def on_failsafe(self, msg) -> None:
         mode = FailsafeMode.from_wire(msg.mode)
@@ -75,6 +93,9 @@ class ControlNode(SimNode):
             if self.failsafe == FailsafeMode.DESCEND:
                 ref = self.descent.reference(nav)
             cmd, emc = self.control.update(nav, ref, armed=self.failsafe != FailsafeMode.CUT)
+            if self.board_fallback and self.board_outputs is not None:
+                emc = self.control.applied_command(nav, self.board_outputs, self.g)
+                self.applied_ticks += 1
             self.last = cmd
             # rotor command first: it is on the lockstep critical path (navigation needs the EmcCommand
             # of tick i only for tick i + 1, after the plant and the sensors ran)
@@ -90,7 +111,9 @@ class ControlNode(SimNode):
         c = self.last
         out = {"saturation_pct": f"{100 * self.control.saturation_fraction:.1f}",
                "controller": self.law,
-               "failsafe": self.failsafe.label}
+               "failsafe": self.failsafe.label,
+               "board_mode": "fallback" if self.board_fallback else "commanded",
+               "applied_output_ticks": str(self.applied_ticks)}
         if c is not None:
             out.update(sim_time_s=f"{c.stamp_ns * 1e-9:.3f}", armed=str(c.armed).lower())
         return out

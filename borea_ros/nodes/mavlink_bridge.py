@@ -6,8 +6,9 @@ Two paths that never wait on each other (issue 10):
   while the device or port is not there yet, so the node starts and stays up whatever the vehicle is
   doing), waits on it (woken by input or by an arm request, at most ``poll_period_s`` idle), polls
   :class:`~borea_ros.mavlink.gnc_link.GncLink` (bounded work per poll) and publishes every sample on the
-  simulator's topics (/borea/imu, /borea/mag, /borea/gps/fix, /borea/range) plus /borea/battery and
-  /borea/esc. The first IMU sample past each control-grid boundary triggers /borea/sensors/sync
+  simulator's topics (/borea/imu, /borea/mag, /borea/gps/fix, /borea/range) plus /borea/battery,
+  /borea/esc and /borea/board/rotors (the board's applied outputs and mode, for control).
+  The first IMU sample past each control-grid boundary triggers /borea/sensors/sync
   (cumulative counts, stamp on the grid), as the sensors node does in simulation, so navigation ticks
   with no added delay (a timer keeps the grid going, 1.5 steps late, while the IMU is silent).
 * **rotor commands** — /borea/cmd/rotors → ``GncLink.send_rotors`` in the middleware's callback thread:
@@ -40,8 +41,8 @@ from borea_ros.mavlink.bridge_params import BridgeParams
 from borea_ros.mavlink.config import load_mavlink_config
 from borea_ros.mavlink.gnc_link import GncLink
 from borea_ros.mavlink.link import MavLink
-from borea_ros.mavlink.ros_msgs import battery_to_msg, esc_to_msg
-from borea_ros.mavlink.samples import BatteryStateSample, EscSample
+from borea_ros.mavlink.ros_msgs import battery_to_msg, board_outputs_to_msg, esc_to_msg
+from borea_ros.mavlink.samples import BatteryStateSample, BoardOutputSample, EscSample
 from borea_ros.mavlink.signing import load_signing_key
 from borea_ros.mavlink.tlog import TlogWriter
 from borea_ros.mavlink.transport import LinkOpenError, wait_readable
@@ -52,7 +53,8 @@ from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
 
 _CONVERT = {ImuSample: convert.imu_to_msg, MagSample: convert.mag_to_msg, GpsSample: convert.gps_to_msg,
-            RangeSample: convert.range_to_msg, BatteryStateSample: battery_to_msg, EscSample: esc_to_msg}
+            RangeSample: convert.range_to_msg, BatteryStateSample: battery_to_msg, EscSample: esc_to_msg,
+            BoardOutputSample: board_outputs_to_msg}
 #: GIL switch interval of the bridge process (CPython default 5 ms): bounds how long the rotor-command
 #: callback waits for the interpreter while the mavlink thread is busy parsing input.
 _GIL_SWITCH_S = 0.0005
@@ -96,7 +98,8 @@ class MavlinkBridgeNode(BoreaNode):
         self.dt_ns, self.poll_s = gnc.timing.control_dt_ns, bridge.poll_period_s
         self.lock = threading.Lock()     # status snapshot, arm bookkeeping, sync counts: never held long
         topics = {ImuSample: "/borea/imu", MagSample: "/borea/mag", GpsSample: "/borea/gps/fix",
-                  RangeSample: "/borea/range", BatteryStateSample: "/borea/battery", EscSample: "/borea/esc"}
+                  RangeSample: "/borea/range", BatteryStateSample: "/borea/battery", EscSample: "/borea/esc",
+                  BoardOutputSample: "/borea/board/rotors"}
         self.pubs = {k: self.pub(t, int(k is ImuSample)) for k, t in topics.items()}
         self.counts = dict.fromkeys(self.pubs, 0)
         self.p_sync, self.p_failsafe = self.pub("/borea/sensors/sync"), self.pub("/borea/failsafe")

@@ -12,10 +12,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from borea_sim.control.dispatch import Dispatcher
+from borea_sim.control.feedback_linearisation import (
+    acceleration_from_torque,
+    euler_accelerations_from_body,
+    euler_rates,
+    tilt_accelerations,
+)
+from borea_sim.frames import quat_to_euler123
 from borea_sim.plant.vehicle import VehicleParams
-from borea_sim.signals import EmcCommand, RotorCommand
+from borea_sim.signals import EmcCommand, NavEstimate, RotorCommand
 
 __all__ = ["RotorActuation"]
 
@@ -34,6 +42,7 @@ class RotorActuation:
         self.T = control_dt_s
         self.dispatcher = Dispatcher(vehicle)
         self.omega_model = np.zeros(4)   # internal model of the rotor speeds (6)
+        self._omega_before = np.zeros(4)  # the model before the last command advanced it
         self.inertia = tuple(float(v) for v in vehicle.inertia_kg_m2)
         self.sigma = -np.asarray(vehicle.spin_sign, dtype=float)  # rotor spin directions
         self.saturated_steps = 0
@@ -49,6 +58,7 @@ class RotorActuation:
     def reset(self) -> None:
         """Rotors at rest, counters cleared (a new flight)."""
         self.omega_model = np.zeros(4)
+        self._omega_before = np.zeros(4)
         self.saturated_steps = 0
         self.steps = 0
 
@@ -114,6 +124,7 @@ class RotorActuation:
             target.append(tk)
             normalized.append(v / v_max)
             omega_next.append(bv + (wk - bv) * decay)
+        self._omega_before = self.omega_model
         self.omega_model = np.array(omega_next)
         return RotorCommand(stamp, np.array(target), np.array(normalized), armed)
 
@@ -122,6 +133,35 @@ class RotorActuation:
         ground reaction cancels gravity, ``u_z = 0``); navigation reads ``a = 0`` as "at rest"."""
         cmd = self._rotor_command(stamp, [0.0, 0.0, 0.0, 0.0], armed)
         return cmd, EmcCommand(stamp, 0.0, 0.0, (0.0, 0.0), 0.0)
+
+    def applied_command(self, nav: NavEstimate, normalized: ArrayLike, gravity_m_s2: float) -> EmcCommand:
+        """What the board applies instead of this step's command, in the embedded models' terms.
+
+        For a board that flies its own fallback (docs/mavlink.md section 1b) and reports the outputs it
+        applies (``normalized``, V/V_max of eq. 6): the rotor-speed model is advanced by (6) with the
+        applied voltages instead of the command just computed (which the board does not apply), the
+        thrusts ``c_f ω²`` give the wrench by (8), and the wrench the accelerations of (12), (13) and
+        the spin channel, as the torque-commanding PID law reports them. Navigation propagates with the
+        returned command, so its predictors (24)-(26) integrate what the vehicle did, not what the GNC
+        asked for, and nothing is left to wind up in the disturbance states when control returns.
+        Call it after :meth:`update` of the same step.
+        """
+        rotor = self.vehicle.rotor
+        u = np.clip(np.asarray(normalized, dtype=float), 0.0, 1.0)
+        bv = rotor.b_rad_per_s_per_V * rotor.v_max_V * u
+        omega = bv + (self._omega_before - bv) * self._decay
+        self.omega_model = omega
+        thrust_N, torque = self.dispatcher.wrench(rotor.c_f * omega * omega)
+        a = thrust_N / self.vehicle.mass_kg
+        phi, theta, psi = quat_to_euler123(nav.orientation_wxyz)
+        w = tuple(float(x) for x in nav.angular_velocity_rad_s)
+        rates = euler_rates(theta, psi, w)  # type: ignore[arg-type]
+        tau = (float(torque[0]), float(torque[1]), float(torque[2]))
+        wdot = acceleration_from_torque(self.inertia, w, tau, self.rotor_momentum(omega.tolist()))  # type: ignore[arg-type]
+        accels = euler_accelerations_from_body(theta, psi, rates, wdot)
+        tilt = tilt_accelerations(phi, theta, rates, accels)
+        u_z = a * math.cos(phi) * math.cos(theta) - gravity_m_s2
+        return EmcCommand(nav.stamp_ns, a, u_z, tilt, accels[2])
 
     @property
     def saturation_fraction(self) -> float:
