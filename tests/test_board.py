@@ -255,3 +255,73 @@ def test_two_second_uplink_outage_at_15m_recovers_or_lands_softly():
     recovered = not o.touched_down and o.final_error_m < 1.0
     assert recovered or (o.touched_down and o.touchdown_speed_m_s < 2.0), o
     assert o.board_counters["command_losses"] == 1 and o.board_counters["handbacks"] == 1, o
+
+
+# -- the board reports what it applies (ACTUATOR_OUTPUT_STATUS #375, HEARTBEAT custom_mode) ---------------
+def test_board_reports_applied_outputs_and_its_fallback_to_the_gnc():
+    from borea_ros.mavlink.gnc_link import GncLink
+    from borea_ros.mavlink.samples import BoardOutputSample
+
+    gl = MavLink.for_gnc("udpin:127.0.0.1:0", CFG).open()
+    vl = MavLink.for_vehicle(f"udpout:127.0.0.1:{gl.local_address[1]}", CFG).open()
+    emu = VehicleEmulator(vl, _AirPlant(), _NoSensors(), CFG, build_board(SIM, armed=True))
+    gnc = GncLink(gl, CFG, monotonic_ns=lambda: emu.t_ns, stamp_clock_ns=lambda: emu.t_ns)
+    seen: list[BoardOutputSample] = []
+
+    def run(steps: int, command: bool) -> None:
+        for _ in range(steps):
+            if command:
+                gl.send(m.MAVLink_set_actuator_control_target_message(emu.t_ns // 1000 + 1, 0, 1, 1,
+                                                                       [0.4] * 4 + [0] * 4))
+            emu.step()
+            res = gnc.poll(0.0)
+            seen.extend(s for s in res.samples if isinstance(s, BoardOutputSample))
+    try:
+        emu.step()
+        gl.recv(0.2)
+        run(40, True)                                            # 0.2 s commanded
+        assert seen and not gnc.board_fallback
+        assert all(np.allclose(s.normalized, 0.4) and not s.fallback for s in seen[1:])
+        n0 = len(seen)
+        run(120, False)                                          # commands stop: fallback after 0.25 s
+        assert emu.board.in_fallback and gnc.board_fallback
+        fb = [s for s in seen[n0:] if s.fallback]
+        assert fb and not np.allclose(fb[-1].normalized, 0.4)    # the fallback's own outputs, reported
+        assert np.allclose(gnc.board_outputs.normalized, emu.voltage_V / emu.v_max_V, atol=0.05)
+        assert dict(gnc.status().values)["board_mode"] == "fallback"
+        run(5, True)                                             # commands resume: hand-back, told at once
+        assert not emu.board.in_fallback and not gnc.board_fallback
+        assert emu.counters["handbacks"] == 1
+        hb = commands.vehicle_heartbeat(True, fallback=True)
+        assert commands.heartbeat_fallback(hb)
+        assert not commands.heartbeat_fallback(commands.vehicle_heartbeat(True))
+    finally:
+        gl.close()
+        vl.close()
+
+
+def test_applied_outputs_equal_to_the_command_give_back_the_embedded_model_command():
+    """``applied_command`` of the EMC's own rotor command reproduces its EmcCommand (thrust and tilt
+    channels of eqs. 12-13) and leaves the rotor-speed model where the command put it."""
+    from borea_sim.signals import PHASE_HOLD, GuidanceState, NavEstimate
+    from borea_sim.simulation import build_control
+
+    c = build_control(SIM, "emc")
+    z3 = (0.0, 0.0, 0.0)
+    nav = NavEstimate(0, (0.0, 0.0, 10.0), z3, z3, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0,
+                      (0.999, 0.03, -0.02, 0.01), (0.1, -0.05, 0.02), z3, True)
+    target = (0.5, -0.3, 10.5)
+    ref = GuidanceState(0, target, z3, z3, z3, z3, 0.0, target, PHASE_HOLD, PHASE_HOLD, 0.0)
+    for _ in range(30):
+        cmd, emc = c.update(nav, ref)
+    omega = c.omega_model.copy()
+    got = c.applied_command(nav, cmd.normalized, SIM.environment.gravity_m_s2)
+    assert np.allclose(c.omega_model, omega, rtol=1e-12)
+    assert got.thrust_accel_m_s2 == pytest.approx(emc.thrust_accel_m_s2, rel=1e-9)
+    assert got.u_z_m_s2 == pytest.approx(emc.u_z_m_s2, rel=1e-9)
+    assert np.allclose(got.u_tilt_1_s2, emc.u_tilt_1_s2, rtol=1e-9)
+    c.applied_command(nav, cmd.normalized, SIM.environment.gravity_m_s2)   # same step, applied again: same
+    assert np.allclose(c.omega_model, omega, rtol=1e-12)
+    idle = c.applied_command(nav, np.zeros(4), SIM.environment.gravity_m_s2)  # board cut the rotors
+    decay = math.exp(-SIM.vehicle.rotor.q_per_s * SIM.gnc.timing.control_dt_s)  # eq. 6 over one step
+    assert idle.thrust_accel_m_s2 == pytest.approx(emc.thrust_accel_m_s2 * decay**2, rel=1e-9)

@@ -140,7 +140,8 @@ class RotorActuation:
         For a board that flies its own fallback (docs/mavlink.md section 1b) and reports the outputs it
         applies (``normalized``, V/V_max of eq. 6): the rotor-speed model is advanced by (6) with the
         applied voltages instead of the command just computed (which the board does not apply), the
-        thrusts ``c_f ω²`` give the wrench by (8), and the wrench the accelerations of (12), (13) and
+        thrusts ``c_f ω²`` give the wrench by (8) (yaw: plus the rotors' reaction torque), and the wrench
+        the accelerations of (12), (13) and
         the spin channel, as the torque-commanding PID law reports them. Navigation propagates with the
         returned command, so its predictors (24)-(26) integrate what the vehicle did, not what the GNC
         asked for, and nothing is left to wind up in the disturbance states when control returns.
@@ -156,7 +157,11 @@ class RotorActuation:
         phi, theta, psi = quat_to_euler123(nav.orientation_wxyz)
         w = tuple(float(x) for x in nav.angular_velocity_rad_s)
         rates = euler_rates(theta, psi, w)  # type: ignore[arg-type]
-        tau = (float(torque[0]), float(torque[1]), float(torque[2]))
+        # yaw: drag torque of (8) plus the rotors' reaction to their own acceleration (see _with_reaction)
+        j_r, T = rotor.J_r, self.T
+        reaction = sum(s * j_r * (w1 - w0) / T for s, w1, w0 in zip(self._spin, omega, self._omega_before,
+                                                                       strict=True))
+        tau = (float(torque[0]), float(torque[1]), float(torque[2]) + reaction)
         wdot = acceleration_from_torque(self.inertia, w, tau, self.rotor_momentum(omega.tolist()))  # type: ignore[arg-type]
         accels = euler_accelerations_from_body(theta, psi, rates, wdot)
         tilt = tilt_accelerations(phi, theta, rates, accels)
