@@ -11,9 +11,11 @@ vehicle:                  # the Borea flight board (the only peer whose frames w
 
 link:
   heartbeat_period_s: 1.0       # 1 Hz: MAVLink heartbeat microservice, "typically 1 Hz"
-  heartbeat_timeout_s: 2.5      # 2.5 heartbeat periods: one lost heartbeat (5 % frame loss: about one a
-                                # 20 s flight) is not a link loss; QGC waits 3.5 s, MAVROS 10 s. Fast loss
-                                # detection is the IMU's job (imu_stale_timeout_s, 0.1 s), as PX4's
+  heartbeat_timeout_s: 3.5      # QGroundControl's 3.5 s (MAVROS 10 s): two lost heartbeats in a row are not
+                                # a link loss. At 5 % i.i.d. frame loss two in a row happen at 0.25 % per
+                                # heartbeat, in ~5 % of 20 s flights: 2.5 s failed them (and ~half the 5 %
+                                # flights while the emulator ran 15 % slow); three in a row: 0.2 % of flights.
+                                # Fast loss detection is the IMU's job (imu_stale_timeout_s, 0.1 s), as PX4's
                                 # offboard loss COM_OF_LOSS_T = 1 s watches the setpoint stream, not heartbeats
   imu_stale_timeout_s: 0.1      # 20 missed samples of the 200 Hz IMU (Table 2: 5 ms time unit)
   ack_timeout_s: 0.5            # COMMAND_LONG resend timeout; > loopback RTT by >1000x, < human patience

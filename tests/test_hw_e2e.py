@@ -103,8 +103,11 @@ def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,
         end = veh.plant.truth().position_L - start
         assert np.linalg.norm(end - sc.setpoints[-1].position_m) < 0.5, end
     finally:
-        veh.close()
+        # the graph first: stopping the vehicle while the bridge still runs is a real link loss (IMU
+        # silent for 0.1 s while armed), which summary.json would record or not depending on whether
+        # the runner's shutdown or the bridge's 0.1 s IMU timeout came first
         err = stop(hw)
+        veh.close()
         print(err[-3000:])                                        # shown by pytest if the flight failed
     assert "Traceback" not in err
     return end, json.loads((tmp_path / "hw" / "summary.json").read_text())
@@ -126,9 +129,6 @@ def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path):
     assert int(nav["ticks_forced"]) <= 10 and int(nav["nav.gnss_applied"]) > 150
 
 
-@pytest.mark.xfail(strict=False, reason="open (2026-12-17): with 5 % downlink frame loss the bridge "
-                   "declared the link lost once in about half the runs after the link hardening of issue 10 "
-                   "(passed 2 of 4 on an idle machine); cause not found yet, see the closing note")
 def test_short_mission_with_5_percent_frame_loss(tmp_path):
     _, summary = fly_short_mission(164, tmp_path, drop=0.05)
     bridge = summary["status"]["mavlink_bridge"]["values"]

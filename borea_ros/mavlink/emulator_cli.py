@@ -167,8 +167,13 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
         print(f"borea vehicle-emulator: {exc}", file=sys.stderr)
         return 2
     emulator = VehicleEmulator(link, plant, sensors, cfg, board, faults, seed=seed)
-    log.info("vehicle emulator on %s (signed=%s, seed=%d, faults %s)", args.mavlink, link.signed, seed,
-             faults)
+    # the board is its own computer; beside the graph on one machine it gets the graph's scheduling
+    # (config/realtime.yaml, this thread), or a busy machine starves the "vehicle" (IMU silent)
+    from borea_ros.realtime import describe_policy, elevate, load_realtime
+
+    elevate(load_realtime().scheduling)
+    log.info("vehicle emulator on %s (signed=%s, seed=%d, faults %s, scheduling %s)", args.mavlink,
+             link.signed, seed, faults, describe_policy(threading.get_native_id()))
     try:
         emulator.run(realtime=True, duration_s=args.duration, stop=stop)
     except KeyboardInterrupt:

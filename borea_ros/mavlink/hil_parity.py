@@ -100,8 +100,19 @@ class EmulatorThread:
 
         self.emu.step = logged_step  # type: ignore[method-assign]
         self.stop = threading.Event()
-        self.thread = threading.Thread(target=lambda: self.emu.run(realtime=True, stop=self.stop),
-                                       name="emulator", daemon=True)
+        self.policy = "normal"
+
+        def run() -> None:
+            # the board is its own computer: here it shares the graph's cores, so it gets the graph's
+            # scheduling (config/realtime.yaml; this thread only), else a busy machine starves the
+            # "vehicle" and the bridge rightly declares the link lost (IMU silent 0.1 s)
+            from borea_ros.realtime import describe_policy, elevate, load_realtime
+
+            elevate(load_realtime().scheduling)
+            self.policy = describe_policy(threading.get_native_id())
+            self.emu.run(realtime=True, stop=self.stop)
+
+        self.thread = threading.Thread(target=run, name="emulator", daemon=True)
         self.thread.start()
 
     def close(self) -> None:
