@@ -18,6 +18,10 @@ link:
                                 # Fast loss detection is the IMU's job (imu_stale_timeout_s, 0.1 s), as PX4's
                                 # offboard loss COM_OF_LOSS_T = 1 s watches the setpoint stream, not heartbeats
   imu_stale_timeout_s: 0.1      # 20 missed samples of the 200 Hz IMU (Table 2: 5 ms time unit)
+  own_stall_s: 0.05             # two polls further apart than this: the bridge itself was not running (the
+                                # idle loop polls every 20 ms, config/ros/mavlink_bridge.yaml); that time is
+                                # no evidence of a silent vehicle and does not count toward the timeouts.
+                                # Measured: this VM stalls even SCHED_RR threads ~100 ms (docs/mavlink.md 12)
   ack_timeout_s: 0.5            # COMMAND_LONG resend timeout; > loopback RTT by >1000x, < human patience
   ack_retries: 3                # resends after the first try (confirmation 0,1,2,3), MAVLink command protocol
   control_rate_hz: 50.0         # Table 2: control time unit 20 ms

@@ -71,6 +71,39 @@ def test_health_from_heartbeat_timeout_and_stale_imu():
     assert [a.message_name for a in again] == ["HIGHRES_IMU"]   # the first of the five, asked again
 
 
+def test_time_we_did_not_watch_does_not_age_the_vehicle():
+    """A stall of our own (OwnStall: the whole machine froze 150 ms, the vehicle stub with it) is no
+    evidence of a silent vehicle; a vehicle that stays silent while we poll is still lost after 0.1 s."""
+    from borea_ros.mavlink.supervisor import OwnStall
+
+    sup = make()
+    healthy(sup, 0.0)
+    sup.update(0.05, [ImuSeen()])
+    assert sup.update(0.2, [OwnStall(0.15)]).link_healthy       # 150 ms frozen: not counted
+    assert sup.update(0.25).link_healthy                        # 50 ms of watched silence
+    assert not sup.update(0.3001).link_healthy                  # 100 ms of watched silence: lost
+    assert sup.counts["own_stalls"] == 1 and sup.counts["link_lost"] == 1
+
+
+def test_own_stall_is_sent_by_the_link_only_after_a_gap_between_polls():
+    from borea_ros.mavlink.gnc_link import GncLink
+    from borea_ros.mavlink.link import MavLink
+
+    t = {"ns": 0}
+    gl = MavLink.for_gnc("udpin:127.0.0.1:0", CFG).open()
+    try:
+        gnc = GncLink(gl, CFG, monotonic_ns=lambda: t["ns"], stamp_clock_ns=lambda: t["ns"])
+        for k in range(10):                                     # polled every 20 ms: no stall
+            t["ns"] = k * 20_000_000
+            gnc.poll(0.0)
+        assert gnc.supervisor.counts["own_stalls"] == 0
+        t["ns"] += round((CFG.link.own_stall_s + 0.01) * 1e9)
+        gnc.poll(0.0)
+        assert gnc.supervisor.counts["own_stalls"] == 1
+    finally:
+        gl.close()
+
+
 def test_arm_acked():
     sup = make()
     healthy(sup, 0.0)

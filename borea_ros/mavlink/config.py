@@ -44,6 +44,7 @@ class LinkParams:
     heartbeat_period_s: float = spec(gt=0.0, le=10.0)
     heartbeat_timeout_s: float = spec(gt=0.0, le=60.0)
     imu_stale_timeout_s: float = spec(gt=0.0, le=10.0)
+    own_stall_s: float = spec(gt=0.0, le=10.0)
     ack_timeout_s: float = spec(gt=0.0, le=10.0)
     ack_retries: int = spec(ge=0, le=10)
     control_rate_hz: float = spec(gt=0.0, le=1000.0)

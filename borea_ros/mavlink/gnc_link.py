@@ -40,6 +40,7 @@ from .supervisor import (
     HeartbeatSeen,
     ImuSeen,
     MessagesSeen,
+    OwnStall,
     SendArmCommand,
     SendHeartbeat,
     SendMessageInterval,
@@ -121,6 +122,7 @@ class GncLink:
              "rotor_zeros_sent", "rotor_commands_blocked"), 0)
         self.last_rejection = ""
         self._texts: dict[int, str] = {}
+        self._poll_end_s: float | None = None   # end of the last poll (own-stall detection)
 
     def _now_s(self) -> float:
         return self._mono() / NS_PER_S
@@ -132,10 +134,17 @@ class GncLink:
         self._requests.append(ArmRequest(bool(arm), bool(force)))
 
     def poll(self, timeout_s: float = 0.0) -> PollResult:
-        """Receive and decode what arrived (waiting up to ``timeout_s``), supervise, act."""
+        """Receive and decode what arrived (waiting up to ``timeout_s``), supervise, act.
+
+        Polls further apart than ``link.own_stall_s`` (end of one to start of the next) tell the
+        supervisor that we were not running (:class:`OwnStall`): that time does not age the vehicle's
+        heartbeat and IMU, since it says nothing about the vehicle (docs/mavlink.md section 6)."""
+        events: list[Event] = []
+        start_s = self._now_s()
+        if self._poll_end_s is not None and start_s - self._poll_end_s > self._cfg.link.own_stall_s:
+            events.append(OwnStall(start_s - self._poll_end_s))
         msgs = self.link.recv(timeout_s)
         local_ns = self._stamp_clock()
-        events: list[Event] = []
         samples: list[tuple[Any, Sample]] = []
         seen: set[str] = set()
         for msg in msgs:
@@ -173,6 +182,7 @@ class GncLink:
             self._next_timesync_s = now_s + self._cfg.time_sync.timesync_period_s
             self.link.send(m.MAVLink_timesync_message(0, self._stamp_clock()))
         outcomes = tuple(a for a in out.actions if isinstance(a, ArmOutcome))
+        self._poll_end_s = self._now_s()
         return PollResult(tuple(good), outcomes, out)
 
     def send_rotors(self, cmd: RotorCommand) -> bool:

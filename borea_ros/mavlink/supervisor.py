@@ -3,7 +3,11 @@
 What it decides (docs/mavlink.md, "Supervision"):
 
 * **Link health** — healthy iff a vehicle HEARTBEAT arrived within ``heartbeat_timeout_s`` *and* an
-  IMU sample within ``imu_stale_timeout_s``. On (re)contact it sends its own heartbeat at once and asks
+  IMU sample within ``imu_stale_timeout_s`` of *watched* time: an :class:`OwnStall` event (the caller
+  was not running for ``gap_s``: a stalled process or machine; GncLink sends it when two polls are more
+  than ``own_stall_s`` apart) is no evidence that the vehicle went silent, so that time does not count
+  (the frames of that time are still in the socket, or the vehicle really is silent and the next
+  ``imu_stale_timeout_s`` of polling says so). On (re)contact it sends its own heartbeat at once and asks
   for the sensor streams (MAV_CMD_SET_MESSAGE_INTERVAL), one request outstanding at a time (the ACK
   names only the command, so it belongs to the one request in flight). A stream is *ok* once its request
   was ACCEPTED and the message was seen (:class:`MessagesSeen`); a lost ACK, a TEMPORARILY_REJECTED or
@@ -58,6 +62,7 @@ __all__ = [
     "HeartbeatSeen",
     "ImuSeen",
     "MessagesSeen",
+    "OwnStall",
     "SendArmCommand",
     "SendHeartbeat",
     "SendMessageInterval",
@@ -84,6 +89,13 @@ class HeartbeatSeen:
 @dataclass(frozen=True)
 class ImuSeen:
     """An IMU sample from the vehicle."""
+
+
+@dataclass(frozen=True)
+class OwnStall:
+    """We (the caller) were not running for ``gap_s``: that time does not age the vehicle's streams."""
+
+    gap_s: float
 
 
 @dataclass(frozen=True)
@@ -117,7 +129,7 @@ class FailsafeRequest:
     reason: str
 
 
-Event = HeartbeatSeen | ImuSeen | AckSeen | ArmRequest | MessagesSeen | FailsafeRequest
+Event = HeartbeatSeen | ImuSeen | AckSeen | ArmRequest | MessagesSeen | FailsafeRequest | OwnStall
 
 
 # -- actions (outputs) -----------------------------------------------------------------------------
@@ -241,7 +253,7 @@ class Supervisor:
         self.counts: dict[str, int] = dict.fromkeys(
             ("heartbeats", "imu", "arm_commands_sent", "acked", "denied", "timeouts", "refused",
              "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes",
-             "failsafes_cleared", "arm_waits", "blind_handovers"), 0)
+             "failsafes_cleared", "arm_waits", "blind_handovers", "own_stalls"), 0)
 
     # -- queries -------------------------------------------------------------------------------
     @property
@@ -280,7 +292,13 @@ class Supervisor:
 
     def _on_event(self, now_s: float, ev: Event, actions: list[Action]) -> None:
         c = self.counts
-        if isinstance(ev, HeartbeatSeen):
+        if isinstance(ev, OwnStall):  # time we did not watch does not age the vehicle's streams
+            c["own_stalls"] += 1
+            if self._last_hb is not None:
+                self._last_hb += ev.gap_s
+            if self._last_imu is not None:
+                self._last_imu += ev.gap_s
+        elif isinstance(ev, HeartbeatSeen):
             c["heartbeats"] += 1
             hb_ok, _ = self._health(now_s)
             self._last_hb = now_s
