@@ -18,7 +18,7 @@ from __future__ import annotations
 import contextlib
 import os
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -28,13 +28,25 @@ __all__ = ["DeadlineMonitor", "DeadlineParams", "RealtimeParams", "SchedulingPar
            "elevate", "load_realtime"]
 
 OK, WARN, ERROR = 0, 1, 2
+#: Nodes that talk to the hardware link: light CPU, served before the compute nodes (``io_rt_priority``).
+IO_NODES = frozenset({"mavlink_bridge"})
 
 
 @dataclass(frozen=True)
 class SchedulingParams:
     rt_policy: Literal["rr", "fifo", "none"]
     rt_priority: int = spec(ge=1, le=99)
+    io_rt_priority: int = spec(ge=1, le=99)
+    vehicle_rt_priority: int = spec(ge=1, le=99)
     nice: int = spec(ge=-20, le=0)
+
+    def for_node(self, name: str) -> SchedulingParams:
+        """The scheduling of node ``name``: ``io_rt_priority`` for the nodes on the hardware link."""
+        return replace(self, rt_priority=self.io_rt_priority) if name in IO_NODES else self
+
+    def for_vehicle(self) -> SchedulingParams:
+        """The scheduling of a vehicle emulator running beside the graph."""
+        return replace(self, rt_priority=self.vehicle_rt_priority)
 
 
 @dataclass(frozen=True)

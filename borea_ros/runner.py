@@ -364,7 +364,8 @@ class GraphRun:
         for name in self.node_names:
             cmd = node_command(name, self.domain, self._overrides(name), self.namespace)
             cmd = [*self.opts.launch_prefix.get(name, []), *cmd]
-            setup = _realtime_child(sched) if sched is not None else _lockstep_child(layout.get(name))
+            setup = (_realtime_child(sched.for_node(name)) if sched is not None
+                     else _lockstep_child(layout.get(name)))
             self.procs[name] = subprocess.Popen(cmd, env={**env, MIDDLEWARE_ENV: self.middleware[name]},
                                                 preexec_fn=setup, stdin=subprocess.DEVNULL)
             if sched is not None:

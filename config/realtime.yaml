@@ -9,6 +9,12 @@ scheduling:
                              # default) keeps the machine usable if a node spins
   rt_priority: 10            # low RT priority (1..99): above every normal process (busy loops, compilers),
                              # below kernel threads (50) and audio/IRQ threads
+  io_rt_priority: 20         # the node on the hardware link (mavlink_bridge: ~5 % of a core) above the compute
+                             # nodes: an equal-priority RR node busy for its whole 100 ms quantum
+                             # (sched_rr_timeslice_ms; start-up imports, JIT) delayed the link's input by
+                             # ~100 ms, read as a silent vehicle (docs/mavlink.md section 12)
+  vehicle_rt_priority: 30    # `borea vehicle-emulator` / the test's emulator thread beside the graph: it stands
+                             # for the board's own computer, which the GNC's load never delays
   nice: -10                  # fallback without RT privileges (needs RLIMIT_NICE / CAP_SYS_NICE): a 10-level
                              # better nice is ~9x the CPU weight of a nice-0 busy loop (CFS: 1.25^10)
 

@@ -171,7 +171,7 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
     # (config/realtime.yaml, this thread), or a busy machine starves the "vehicle" (IMU silent)
     from borea_ros.realtime import describe_policy, elevate, load_realtime
 
-    elevate(load_realtime().scheduling)
+    elevate(load_realtime().scheduling.for_vehicle())
     log.info("vehicle emulator on %s (signed=%s, seed=%d, faults %s, scheduling %s)", args.mavlink,
              link.signed, seed, faults, describe_policy(threading.get_native_id()))
     try:

@@ -108,7 +108,7 @@ class EmulatorThread:
             # "vehicle" and the bridge rightly declares the link lost (IMU silent 0.1 s)
             from borea_ros.realtime import describe_policy, elevate, load_realtime
 
-            elevate(load_realtime().scheduling)
+            elevate(load_realtime().scheduling.for_vehicle())
             self.policy = describe_policy(threading.get_native_id())
             self.emu.run(realtime=True, stop=self.stop)
 
