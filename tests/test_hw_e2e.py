@@ -129,8 +129,8 @@ def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path):
     assert int(nav["ticks_forced"]) <= 10 and int(nav["nav.gnss_applied"]) > 150
 
 
-@pytest.mark.xfail(strict=False, reason="machine timing, not frame loss (measured 2026-12-17, docs/mavlink.md "
-                   "section 12): this VM stalls even a lone SCHED_RR thread for ~100 ms about once per 2 s "
+@pytest.mark.xfail(strict=False, reason="machine timing, not frame loss (measured 2026-12-17, docs/mavlink.md"
+                   " section 12): this VM stalls even a lone SCHED_RR thread for ~100 ms about once per 2 s "
                    "under load, the length of the IMU timeout; the drop-free flight shows link_lost too")
 def test_short_mission_with_5_percent_frame_loss(tmp_path):
     _, summary = fly_short_mission(164, tmp_path, drop=0.05)
