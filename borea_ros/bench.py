@@ -23,8 +23,8 @@ OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
     "realtime": ("borea_ros.graph_bench.bench_graph", {"duration_s": 20.0, "realtime": True}),
     "bridge": ("borea_ros.mavlink.bench.bench_bridge", {}),
     "campaign": ("borea_sim.campaign.bench.bench_campaign", {}),
-    # 20 flights at 15 m, random link outage both ways (closed_loop.outage_survival)
-    "outage": ("borea_ros.mavlink.closed_loop.outage_survival", {}),
+    # 20 flights at 15 m with a random uplink outage, 20 with both directions (closed_loop.bench_outage)
+    "outage": ("borea_ros.mavlink.closed_loop.bench_outage", {}),
     # climb_move through `run sim --realtime` beside 3 busy loops, with and without real-time priority
     "load": ("borea_ros.load_check.bench_load", {}),
     # lockstep RTF on the embedded, rclpy and mixed graphs; realtime IMU -> rotor latency on rclpy

@@ -35,7 +35,7 @@ from .faults import ChannelFaults
 from .gnc_link import GncLink
 from .link import MavLink
 
-__all__ = ["ClosedLoop", "FlightOutcome", "fly_outage", "outage_survival"]
+__all__ = ["ClosedLoop", "FlightOutcome", "bench_outage", "fly_outage", "outage_survival"]
 
 _NAV_INPUTS = (ImuSample, MagSample, GpsSample, RangeSample)
 
@@ -180,3 +180,13 @@ def outage_survival(trials: int = 20, seed: int = 7, both_ways: bool = True) -> 
     return {"trials": trials, "recovered": recovered, "touched_down": len(speeds), "hard_landings": crashed,
             "touchdown_speed_max_m_s": max(speeds) if speeds else math.nan,
             "touchdown_speed_median_m_s": float(np.median(speeds)) if speeds else math.nan}
+
+
+def bench_outage(trials: int = 20, seed: int = 7) -> dict[str, float]:
+    """``borea bench --only outage``: :func:`outage_survival` for uplink-only outages (the board flies
+    its fallback and reports it; the GNC sees everything) and for outages of both directions (the GNC
+    is blind too), ``trials`` flights each, same random starts and lengths."""
+    out: dict[str, float] = {}
+    for tag, both in (("uplink", False), ("both_ways", True)):
+        out.update({f"{tag}_{k}": v for k, v in outage_survival(trials, seed, both_ways=both).items()})
+    return out
