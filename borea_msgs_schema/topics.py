@@ -218,7 +218,7 @@ _TABLE: tuple[TopicSpec, ...] = (
           "Each node's health: one DiagnosticStatus named after the node."),
     _spec("/borea/battery", "sensor_msgs/msg/BatteryState", QOS_STREAM, None, "mavlink_bridge",
           "Battery from MAVLink BATTERY_STATUS; NaN for what is not measured."),
-    _spec("/borea/board/rotors", "borea_msgs/msg/BoardOutputs", QOS_STREAM, None, "mavlink_bridge",
+    _spec("/borea/board/rotors", "borea_msgs/msg/BoardOutputs", QOS_STREAM, None, "mavlink_bridge|plant_sim",
           "What the flight board applies to the ESCs (ACTUATOR_OUTPUT_STATUS) and whether it flies its own "
           "fallback; the control node drives the embedded models with it while the board does."),
     _spec("/borea/esc", "borea_msgs/msg/EscTelemetry", QOS_STREAM, None, "mavlink_bridge",

@@ -349,7 +349,7 @@ EXPECTED_TOPICS = {  # the fixed interface: name → (ROS type, publisher)
     "/borea/status": ("diagnostic_msgs/msg/DiagnosticArray", "all"),
     "/borea/battery": ("sensor_msgs/msg/BatteryState", "mavlink_bridge"),
     "/borea/esc": ("borea_msgs/msg/EscTelemetry", "mavlink_bridge"),
-    "/borea/board/rotors": ("borea_msgs/msg/BoardOutputs", "mavlink_bridge"),
+    "/borea/board/rotors": ("borea_msgs/msg/BoardOutputs", "mavlink_bridge|plant_sim"),
     "/borea/cmd/arm": ("borea_msgs/msg/ArmCommand", "user"),
     "/borea/failsafe": ("borea_msgs/msg/Failsafe", "mavlink_bridge"),
     "/borea/sensors/sync": ("borea_msgs/msg/LockstepSync", "sensors|mavlink_bridge"),

@@ -20,7 +20,9 @@ flight only with ``force``); the answer is in the status values ``arm_request_id
 In ``realtime`` the board also watches the command stream: a command older than the newest is dropped
 (``commands_stale``), and when commands stop for ``command_timeout_s`` (config/board.yaml: control
 starved, a dead node) it flies the board's own fallback (level hold, descent) from an ideal IMU and
-altimeter of the truth until commands resume (``command_losses``, ``handbacks``, ``board_mode``).
+altimeter of the truth until commands resume (``command_losses``, ``handbacks``, ``board_mode``), and
+reports what it applies on /borea/board/rotors each control tick and on a mode change, as the MAVLink
+bridge does for a real board (control follows it while the board flies its fallback).
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ import sys
 
 import numpy as np
 
+from borea_msgs_schema.cdr import header
+from borea_msgs_schema.idl.borea_msgs import BoardOutputs
+from borea_msgs_schema.topics import FRAME_BODY
 from borea_ros import convert
 from borea_ros.node import ERROR, SimNode, run_node
 from borea_ros.params import PlantSimParams
@@ -64,6 +69,8 @@ class PlantSimNode(SimNode):
         self.p_clock = self.pub("/clock")
         self.p_odom = self.pub("/borea/truth/odometry")
         self.p_tf = self.pub("/tf")
+        self.p_board = self.pub("/borea/board/rotors")
+        self._board_mode = self.board.mode
         self.sub_cdr("/borea/cmd/rotors", self.on_command)
         self.flow_control = params.recorder and not params.realtime
         self.recorded_tick = -1  # newest tick the recorder has complete (flow control)
@@ -164,6 +171,13 @@ class PlantSimNode(SimNode):
             self.board.altitude(float(truth.position_L[2]), truth.stamp_ns)
         stamp = truth.stamp_ns
         self.publish([truth])  # realtime: one-truth batches, the sensors sample without delay
+        mode = self.board.mode
+        if stamp % self.timing.control_dt_ns == 0 or mode != self._board_mode:
+            self._board_mode = mode
+            self.p_board.publish(BoardOutputs(
+                header=header(before.stamp_ns, FRAME_BODY),
+                normalized=[float(v) / self.board.v_max_V for v in self.volts],
+                mode=BoardOutputs.MODE_FALLBACK if mode == "fallback" else BoardOutputs.MODE_COMMANDED))
         if stamp % self.timing.control_dt_ns == 0:
             self.tick_served(stamp)  # the plant's own clock against the wall: a late timer is a miss too
         self.tick = stamp // self.timing.control_dt_ns

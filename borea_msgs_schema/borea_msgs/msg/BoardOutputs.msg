@@ -1,5 +1,5 @@
 # What the flight board applies to the ESCs (MAVLink ACTUATOR_OUTPUT_STATUS #375), topic /borea/board/rotors,
-# from the mavlink_bridge. Index 0 is rotor 1 (eq. 8-9 order).
+# from the mavlink_bridge (and plant_sim in realtime). Index 0 is rotor 1 (eq. 8-9 order).
 # header.stamp: time of validity (the board's output step); frame_id "base_link".
 uint8 MODE_COMMANDED=0
 uint8 MODE_FALLBACK=1
