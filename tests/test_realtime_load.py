@@ -42,7 +42,7 @@ def test_elevate_in_a_child_reports_its_policy():
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, reason="decided by the host: every node thread is SCHED_RR (checked), the "
                    "busy loops SCHED_OTHER, yet this VM stalls a lone RR thread ~100 ms about once per 2 s "
-                   "(measured); flew 1 of 2 on 2026-12-17, see docs/node_graph.md 'Real time under load'")
+                   "(measured); flew 2 of 3 on 2026-12-17, see docs/node_graph.md 'Real time under load'")
 def test_realtime_graph_beside_three_busy_loops_holds_the_vehicle(tmp_path):
     from borea_ros.load_check import run_under_load
 
