@@ -67,7 +67,6 @@ class NavigationParams:
     ultrasound_max_tilt_deg: float = spec(ge=0.0, le=60.0)
     accel_disturbance_crossover_s: float = spec(gt=0.0)
     ahrs: AhrsParams
-    reseed_after_imu_gap_s: float = spec(gt=0.0, default=0.5)
 
 
 @dataclass(frozen=True)

@@ -27,11 +27,6 @@ navigation:
   # 1.5 s: below the predictors' disturbance bandwidth the GNSS-driven estimate rules, above it the
   # accelerometer (sweep in docs/gnc.md: 0.2 s / 0.5 s / 1.5 s / 3 s -> 1.5 s best).
   accel_disturbance_crossover_s: 1.5
-  # The IMU silent longer than this (a lost downlink; never in the batch simulator): the predictors flew
-  # open loop on commands the board may not have applied (it flies its own fallback after 0.25 s), so
-  # when the IMU returns navigation restarts them from the measurements (docs/mavlink.md section 1b).
-  # 0.5 s: 5x the bridge's 0.1 s IMU timeout, 2x the board's command timeout (config/board.yaml)
-  reseed_after_imu_gap_s: 0.5
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of
     # the magnetometer 0.3 rad/s; the bias integral k_I = 0.03 rad/s^2 gives a bias time constant

@@ -95,17 +95,12 @@ class Navigation:
         self._lp_gain = 1.0 - math.exp(-self.T / params.accel_disturbance_crossover_s)
         #: position measurements applied / ignored by the predictors (older than their history, or a
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
-        self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
-                         "reseeds": 0}
-        self._reseed_gap_ns = round(params.reseed_after_imu_gap_s * 1e9)
+        self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0}
 
     # ------------------------------------------------------------------ inputs
     def ingest(self, sample: SensorSample) -> None:
         """Queue one sensor sample (any order within a step)."""
         if isinstance(sample, ImuSample):
-            last = self._imu[-1].stamp_ns if self._imu else self._last_imu_ns
-            if self._started and last is not None and sample.stamp_ns - last > self._reseed_gap_ns:
-                self._reseed()
             self._imu.append(sample)
         elif isinstance(sample, MagSample):
             self._mag = sample
@@ -132,25 +127,6 @@ class Navigation:
             return
         fix = self._fixes.setdefault(s.stamp_ns // self.dt_ns, _PositionFix())
         fix.alt.append((z, max(s.variance_m2, _MIN_VARIANCE)))
-
-    def _reseed(self) -> None:
-        """The IMU was silent longer than ``reseed_after_imu_gap_s``: restart from the measurements.
-
-        During the gap the predictors flew open loop on the GNC's own commands, which the board may not
-        have applied (its fallback flies after its command timeout), so their rates and disturbance
-        states say nothing now. Position predictors keep their position and restart with zero velocity
-        and disturbance (the next GNSS fixes correct it at the lifted gains), the tilt/spin predictors
-        with zero rate and disturbance (the next attitude measurement corrects them); the attitude
-        filter keeps its heading (no magnetometer may come with the first batch) and integrates the
-        first gyro sample over one sample period, not over the gap."""
-        self.counters["reseeds"] += 1
-        for p in (self.vertical, *self.horiz):
-            p.reset(p.state.z, 0.0, 0.0, tick=p.tick)
-        for a in (*self.tilt, self.spin):
-            a.reset(a.q, 0.0, 0.0)
-        self._d_raw_lp = [0.0, 0.0, 0.0]
-        self._d_fast = [0.0, 0.0, 0.0]
-        self._last_imu_ns = None
 
     def set_command(self, cmd: EmcCommand) -> None:
         """The command of the current step, used to propagate the embedded models to the next."""
