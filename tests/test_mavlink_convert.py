@@ -279,7 +279,7 @@ def test_timesync_passthrough():
 # -- config, URL, key --------------------------------------------------------------------------------
 def test_config_loads_and_rejects_bad_values(tmp_path: Path):
     cfg = load_mavlink_config()
-    assert cfg.link.heartbeat_timeout_s == 2.5 and cfg.link.imu_stale_timeout_s == 0.1
+    assert cfg.link.heartbeat_timeout_s == 3.5 and cfg.link.imu_stale_timeout_s == 0.1
     assert cfg.emulator.gnc_heartbeat_timeout_s == 2.5 and not hasattr(cfg.link, "failsafe")  # gnc.yaml's key
     text = default_config_path().read_text()
     cases = {
