@@ -286,7 +286,7 @@ def test_config_loads_and_rejects_bad_values(tmp_path: Path):
         "unknown key": (text.replace("  ack_retries: 3", "  ack_retries: 3\n  ack_retrys: 3"), "unknown key"),
         "range": (text.replace("ack_timeout_s: 0.5", "ack_timeout_s: -0.5"), "must be >"),
         "literal": (text.replace("policy: first_sample_offset", "policy: hover"), "must be one of"),
-        "cross-check": (text.replace("  heartbeat_timeout_s: 2.5", "  heartbeat_timeout_s: 0.5"),
+        "cross-check": (text.replace("  heartbeat_timeout_s: 3.5", "  heartbeat_timeout_s: 0.5"),
                         "must exceed"),
         "nan": (text.replace("blind_descent_max_s: 1.0", "blind_descent_max_s: .nan"), "finite"),
     }
