@@ -117,7 +117,7 @@ NODES: tuple[NodeSpec, ...] = (
              ("/borea/nav/state", "/clock", "/borea/setpoint"),
              "Setpoints to the reference trajectory (18)-(22).", pin_beside="navigation"),
     NodeSpec("control", "borea_ros.nodes.control", ("sim", "hw"),
-             ("/borea/nav/state", "/borea/guidance/state", "/borea/failsafe"),
+             ("/borea/nav/state", "/borea/guidance/state", "/borea/failsafe", "/borea/board/rotors"),
              "The control law (EMC (27) or the PID baseline: gnc.yaml control.law), dispatching, rotors.",
              lockstep_stage=3),
     NodeSpec("plant_sim", "borea_ros.nodes.plant_sim", ("sim",),
