@@ -296,9 +296,10 @@ class BoreaNode:
 
 class SimNode(BoreaNode):
     """A graph node built on the simulator's configuration: ``self.cfg`` is
-    ``borea_sim.simulation.load_sim_config(params.config_path())`` (vehicle, sensors, site, GNC, timing).
-    Every simulation node works once per control tick, so each counts its control-deadline misses when
-    it runs on the wall clock (:meth:`BoreaNode.watch_deadline` with the control period)."""
+    ``borea_sim.simulation.load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)``
+    (vehicle, sensors, site, GNC, timing). Every simulation node works once per control tick, so each
+    counts its control-deadline misses when it runs on the wall clock (:meth:`BoreaNode.watch_deadline`
+    with the control period)."""
 
     params_type: type | None = NodeParams
     hardware_id = "borea_sim"
@@ -307,8 +308,18 @@ class SimNode(BoreaNode):
         from borea_sim.simulation import load_sim_config
 
         super().__init__(name, backend, params)
-        self.cfg = load_sim_config(params.config_path())
+        self.cfg = load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)
         self.watch_deadline(self.cfg.gnc.timing.control_dt_ns)  # realtime: deadline misses
+        timing = self.cfg.gnc.timing
+        rate = float(getattr(params, "viewer_rate_hz", 0.0))
+        self._viewer_dt_ns = timing.control_dt_ns
+        #: Control ticks between two samples of the viewer-only topics (``viewer_rate_hz``, lockstep only).
+        self.viewer_every = (1 if params.realtime or rate <= 0
+                             else max(1, round(1.0 / (rate * timing.control_dt_s))))
+
+    def viewer_due(self, stamp_ns: int) -> bool:
+        """Publish the viewer-only topics (``/tf``, odometry, ...) of the control tick ``stamp_ns``?"""
+        return self.viewer_every == 1 or stamp_ns // self._viewer_dt_ns % self.viewer_every == 0
 
 
 def _split_ros_args(argv: list[str]) -> list[str]:
@@ -410,6 +421,8 @@ def main(node_cls: type[BoreaNode], argv: Sequence[str] | None = None,
     except ValueError as exc:  # ConfigError is a ValueError
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C while the middleware starts (before the handlers are installed)
+        return 0
     node: BoreaNode | None = None
     code = 0
     try:
