@@ -11,11 +11,17 @@ vehicle:                  # the Borea flight board (the only peer whose frames w
 
 link:
   heartbeat_period_s: 1.0       # 1 Hz: MAVLink heartbeat microservice, "typically 1 Hz"
-  heartbeat_timeout_s: 2.5      # 2.5 heartbeat periods: one lost heartbeat (5 % frame loss: about one a
-                                # 20 s flight) is not a link loss; QGC waits 3.5 s, MAVROS 10 s. Fast loss
-                                # detection is the IMU's job (imu_stale_timeout_s, 0.1 s), as PX4's
+  heartbeat_timeout_s: 3.5      # QGroundControl's 3.5 s (MAVROS 10 s): two lost heartbeats in a row are not
+                                # a link loss. At 5 % i.i.d. frame loss two in a row happen at 0.25 % per
+                                # heartbeat, in ~5 % of 20 s flights: 2.5 s failed them (and ~half the 5 %
+                                # flights while the emulator ran 15 % slow); three in a row: 0.2 % of flights.
+                                # Fast loss detection is the IMU's job (imu_stale_timeout_s, 0.1 s), as PX4's
                                 # offboard loss COM_OF_LOSS_T = 1 s watches the setpoint stream, not heartbeats
   imu_stale_timeout_s: 0.1      # 20 missed samples of the 200 Hz IMU (Table 2: 5 ms time unit)
+  own_stall_s: 0.05             # two polls further apart than this: the bridge itself was not running (the
+                                # idle loop polls every 20 ms, config/ros/mavlink_bridge.yaml); that time is
+                                # no evidence of a silent vehicle and does not count toward the timeouts.
+                                # Measured: this VM stalls even SCHED_RR threads ~100 ms (docs/mavlink.md 12)
   ack_timeout_s: 0.5            # COMMAND_LONG resend timeout; > loopback RTT by >1000x, < human patience
   ack_retries: 3                # resends after the first try (confirmation 0,1,2,3), MAVLink command protocol
   control_rate_hz: 50.0         # Table 2: control time unit 20 ms
@@ -96,6 +102,9 @@ emulator:                 # the vehicle side (borea vehicle-emulator); plant ste
   heartbeat_period_s: 1.0       # 1 Hz vehicle heartbeat
   battery_period_s: 1.0         # BATTERY_STATUS at 1 Hz
   esc_period_s: 0.1             # ESC_TELEMETRY_1_TO_4 at 10 Hz
+  actuator_output_period_s: 0.02  # ACTUATOR_OUTPUT_STATUS (applied outputs + fallback bit) at the 50 Hz
+                                # control rate: the GNC models what was applied while the board flies
+                                # its fallback (docs/mavlink.md section 1b)
   battery_cells: 3              # 3S LiPo (the plant's V_max, docs/plant.md)
   esc_temperature_C: 25.0       # reported ESC temperature: ISA sea-level 15 C + 10 C self-heating (assumed)
   gnc_heartbeat_timeout_s: 2.5  # arming denied unless the GNC heartbeat is fresher than this (one lost

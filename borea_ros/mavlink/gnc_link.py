@@ -5,7 +5,8 @@
 ``send_rotors()`` forwards a :class:`~borea_sim.signals.RotorCommand` as #139 only when the supervisor
 allows it (armed, link healthy, no ``cut`` failsafe) and sends zeros under a ``cut`` failsafe.
 The node maps ``PollResult.samples`` to /borea/imu, /borea/mag, /borea/gps/fix, /borea/range,
-/borea/battery, /borea/esc and ``status()`` to /borea/status; /borea/cmd/rotors to ``send_rotors``.
+/borea/battery, /borea/esc, /borea/board/rotors (the outputs the board applies, ACTUATOR_OUTPUT_STATUS)
+and ``status()`` to /borea/status; /borea/cmd/rotors to ``send_rotors``.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from .dialect import MSG_ID
 from .dialect import mavlink2 as m
 from .link import REJECT_KEYS, MavLink
 from .plausibility import implausible
-from .samples import BatteryStateSample, EscSample
+from .samples import BatteryStateSample, BoardOutputSample, EscSample
 from .supervisor import (
     AckSeen,
     ArmOutcome,
@@ -39,6 +40,7 @@ from .supervisor import (
     HeartbeatSeen,
     ImuSeen,
     MessagesSeen,
+    OwnStall,
     SendArmCommand,
     SendHeartbeat,
     SendMessageInterval,
@@ -60,7 +62,7 @@ _STATUSTEXT_CHUNK = 50      # STATUSTEXT.text length: a full chunk means more ma
 
 log = logging.getLogger(__name__)
 
-Sample = ImuSample | MagSample | GpsSample | RangeSample | BatteryStateSample | EscSample
+Sample = ImuSample | MagSample | GpsSample | RangeSample | BatteryStateSample | EscSample | BoardOutputSample
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,11 @@ class GncLink:
                                                                 ts.timesync_window)
         self._next_timesync_s = 0.0
         self.altitude = convert.AltitudeReference()
-        self.vehicle_info: dict[str, str] = {"landed_state": "unknown"}
+        self.vehicle_info: dict[str, str] = {"landed_state": "unknown", "board_mode": "unknown"}
+        #: the board flies its own fallback (HEARTBEAT custom_mode bit 0, ACTUATOR_OUTPUT_STATUS bit 31):
+        #: the GNC's commands are not applied, the last :class:`BoardOutputSample` is (section 1b)
+        self.board_fallback = False
+        self.board_outputs: BoardOutputSample | None = None
         self._battery_low_since: float | None = None
         self._requests: deque[ArmRequest] = deque()
         self._last = SupervisorOutput((), False, False, FailsafeMode.NONE, False)
@@ -116,6 +122,7 @@ class GncLink:
              "rotor_zeros_sent", "rotor_commands_blocked"), 0)
         self.last_rejection = ""
         self._texts: dict[int, str] = {}
+        self._poll_end_s: float | None = None   # end of the last poll (own-stall detection)
 
     def _now_s(self) -> float:
         return self._mono() / NS_PER_S
@@ -127,10 +134,17 @@ class GncLink:
         self._requests.append(ArmRequest(bool(arm), bool(force)))
 
     def poll(self, timeout_s: float = 0.0) -> PollResult:
-        """Receive and decode what arrived (waiting up to ``timeout_s``), supervise, act."""
+        """Receive and decode what arrived (waiting up to ``timeout_s``), supervise, act.
+
+        Polls further apart than ``link.own_stall_s`` (end of one to start of the next) tell the
+        supervisor that we were not running (:class:`OwnStall`): that time does not age the vehicle's
+        heartbeat and IMU, since it says nothing about the vehicle (docs/mavlink.md section 6)."""
+        events: list[Event] = []
+        start_s = self._now_s()
+        if self._poll_end_s is not None and start_s - self._poll_end_s > self._cfg.link.own_stall_s:
+            events.append(OwnStall(start_s - self._poll_end_s))
         msgs = self.link.recv(timeout_s)
         local_ns = self._stamp_clock()
-        events: list[Event] = []
         samples: list[tuple[Any, Sample]] = []
         seen: set[str] = set()
         for msg in msgs:
@@ -148,6 +162,8 @@ class GncLink:
                 good.append(dataclasses.replace(s, stamp_ns=self._stamp(msg, local_ns)))
                 if isinstance(s, ImuSample):
                     events.append(ImuSeen())
+                elif isinstance(s, BoardOutputSample):
+                    self.board_outputs = good[-1]
             else:
                 self.counters["implausible"] += 1
                 self.last_rejection = why
@@ -166,6 +182,7 @@ class GncLink:
             self._next_timesync_s = now_s + self._cfg.time_sync.timesync_period_s
             self.link.send(m.MAVLink_timesync_message(0, self._stamp_clock()))
         outcomes = tuple(a for a in out.actions if isinstance(a, ArmOutcome))
+        self._poll_end_s = self._now_s()
         return PollResult(tuple(good), outcomes, out)
 
     def send_rotors(self, cmd: RotorCommand) -> bool:
@@ -221,6 +238,11 @@ class GncLink:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             events.append(HeartbeatSeen(commands.heartbeat_armed(msg)))
+            self._board_mode(commands.heartbeat_armed(msg) and commands.heartbeat_fallback(msg))
+        elif kind == "ACTUATOR_OUTPUT_STATUS":
+            s = convert.board_outputs_from_actuator_output_status(msg, 0)
+            self._board_mode(s.fallback)
+            samples.append((msg, s))
         elif kind in ("HIGHRES_IMU", "HIL_SENSOR") and not self._instance_ok(msg, self._cfg.inputs.imu_id):
             return
         elif kind in ("HIGHRES_IMU", "HIL_SENSOR"):
@@ -257,6 +279,14 @@ class GncLink:
             self.vehicle_info["landed_state"] = _LANDED.get(int(msg.landed_state), "unknown")
         else:
             self.counters["ignored"] += 1
+
+    def _board_mode(self, fallback: bool) -> None:
+        if fallback != self.board_fallback:
+            what = ("board flies its own fallback (it lost our commands)" if fallback
+                    else "board flies our commands again (hand-back)")
+            log.log(logging.ERROR if fallback else logging.INFO, "vehicle: %s", what)
+        self.board_fallback = fallback
+        self.vehicle_info["board_mode"] = "fallback" if fallback else "commanded"
 
     def _instance_ok(self, msg: Any, wanted: int) -> bool:
         if int(getattr(msg, "id", 0)) == wanted:
