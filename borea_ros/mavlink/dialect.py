@@ -51,17 +51,10 @@ IFLAG_SIGNED = 0x01
 MAX_FRAME_LEN = HEADER_LEN_V2 + 255 + CRC_LEN + SIGNATURE_LEN  # 280
 
 #: Message ids of the contract (all exist in pymavlink 2.4.50's v20 ardupilotmega).
-MSG_ID = {
-    "HEARTBEAT": mavlink2.MAVLINK_MSG_ID_HEARTBEAT,                                # 0
-    "GPS_RAW_INT": mavlink2.MAVLINK_MSG_ID_GPS_RAW_INT,                            # 24
-    "COMMAND_LONG": mavlink2.MAVLINK_MSG_ID_COMMAND_LONG,                          # 76
-    "COMMAND_ACK": mavlink2.MAVLINK_MSG_ID_COMMAND_ACK,                            # 77
-    "HIGHRES_IMU": mavlink2.MAVLINK_MSG_ID_HIGHRES_IMU,                            # 105
-    "HIL_SENSOR": mavlink2.MAVLINK_MSG_ID_HIL_SENSOR,                              # 107
-    "HIL_GPS": mavlink2.MAVLINK_MSG_ID_HIL_GPS,                                    # 113
-    "DISTANCE_SENSOR": mavlink2.MAVLINK_MSG_ID_DISTANCE_SENSOR,                    # 132
-    "SET_ACTUATOR_CONTROL_TARGET": mavlink2.MAVLINK_MSG_ID_SET_ACTUATOR_CONTROL_TARGET,  # 139
-    "BATTERY_STATUS": mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS,                      # 147
-    "ACTUATOR_OUTPUT_STATUS": mavlink2.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS,      # 375
-    "ESC_TELEMETRY_1_TO_4": mavlink2.MAVLINK_MSG_ID_ESC_TELEMETRY_1_TO_4,          # 11030
+MSG_ID: dict[str, int] = {
+    name: getattr(mavlink2, f"MAVLINK_MSG_ID_{name}")
+    for name in ("HEARTBEAT", "GPS_RAW_INT", "COMMAND_LONG", "COMMAND_ACK",              # 0, 24, 76, 77
+                 "HIGHRES_IMU", "HIL_SENSOR", "HIL_GPS", "DISTANCE_SENSOR",           # 105, 107, 113, 132
+                 "SET_ACTUATOR_CONTROL_TARGET", "BATTERY_STATUS",                      # 139, 147
+                 "ACTUATOR_OUTPUT_STATUS", "ESC_TELEMETRY_1_TO_4")                     # 375, 11030
 }
