@@ -18,6 +18,7 @@ Used by the link-loss tests (tests/test_board.py) and ``borea bench --only outag
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, replace
 
@@ -25,6 +26,7 @@ import numpy as np
 
 from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
 from borea_sim.guidance.planner import SetpointRejected
+from borea_sim.navigation.reacquisition import ReacquisitionGate
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample
 from borea_sim.simulation import build_stack, load_sim_config
 
@@ -51,6 +53,7 @@ class FlightOutcome:
     final_error_m: float            # |truth - target| at the end
     board_counters: dict[str, int]
     gnc_status: str
+    reacquisition: dict[str, int] | None = None  # ReacquisitionGate counters (restarts, resumes, ...)
 
 
 class ClosedLoop:
@@ -76,6 +79,8 @@ class ClosedLoop:
         self.g = sim.environment.gravity_m_s2
         self.k_sub = sim.gnc.timing.steps_per_control
         self.dt_ns = sim.gnc.timing.control_dt_ns
+        self.gate = ReacquisitionGate(mcfg.link.reacquire_gap_s, mcfg.link.reacquire_settle_s)
+        self.gate_message = ""
         self.tick = 0
 
     def close(self) -> None:
@@ -100,9 +105,19 @@ class ClosedLoop:
             acked |= any(o.outcome == "acked" for o in res.outcomes)
             for s in res.samples:
                 if isinstance(s, _NAV_INPUTS):
+                    if self.gate.measured(s.stamp_ns):  # a long gap ends: the estimate is stale
+                        self.nav.restart()
                     self.nav.ingest(s)
         stamp = self.emu.t_ns // self.dt_ns * self.dt_ns
         est = self.nav.update(stamp)
+        gate = self.gate.step(stamp, est.valid)
+        self.gate_message = gate.message
+        if gate.resumed:  # take control back from where the vehicle is, not from a pre-gap plan
+            self.descent.reset()
+            if self.gnc.output.failsafe == FailsafeMode.NONE:
+                # hold where the vehicle is (outside the envelope, e.g. too low: keep the mission's)
+                with contextlib.suppress(SetpointRejected):
+                    self.guidance.set_target(est.position_m)
         ref = self.guidance.update(stamp, est)
         out = self.gnc.output
         if out.failsafe == FailsafeMode.DESCEND:
@@ -114,7 +129,8 @@ class ClosedLoop:
         if self.gnc.board_fallback and applied is not None:  # the board flies: model what it applies
             emc = self.control.applied_command(est, applied.normalized, self.g)
         self.nav.set_command(emc)
-        self.gnc.send_rotors(cmd)
+        if not gate.withhold:  # re-acquiring: no #139, the board keeps flying its fallback (docs 1b)
+            self.gnc.send_rotors(cmd)
         self.tick += 1
         return acked
 
@@ -159,7 +175,8 @@ def fly_outage(outage_start_s: float, outage_s: float, *, altitude_m: float = 15
         truth = loop.emu.truth
         err = float(np.linalg.norm(np.asarray(truth.position_L) - np.array([0.0, 0.0, altitude_m])))
         return FlightOutcome(track["down"], track["speed"], track["min_z"], float(truth.position_L[2]), err,
-                             dict(loop.emu.board.counters), loop.gnc.status().message)
+                             dict(loop.emu.board.counters), loop.gnc.status().message,
+                             dict(loop.gate.counters))
     finally:
         loop.close()
 

@@ -49,6 +49,8 @@ class LinkParams:
     ack_retries: int = spec(ge=0, le=10)
     control_rate_hz: float = spec(gt=0.0, le=1000.0)
     blind_descent_max_s: float = spec(gt=0.0, le=60.0)
+    reacquire_gap_s: float = spec(gt=0.0, le=60.0)
+    reacquire_settle_s: float = spec(ge=0.0, le=60.0)
     reconnect_period_s: float = spec(gt=0.0, le=60.0)
     open_timeout_s: float = spec(gt=0.0, le=60.0)
     max_messages_per_recv: int = spec(ge=1, le=100_000)
