@@ -30,11 +30,13 @@ link:
                                 # (config/board.yaml, from the board's IMU) takes over after its command
                                 # timeout. 1 s: the predictors' open-loop drift with a 0.2 m/s^2 accel
                                 # error is 0.1 m (1/2 a t^2) -- trusted; 10 s would be 10 m
-  reacquire_gap_s: 0.5          # re-acquisition gate (docs/mavlink.md 1b, borea_sim/navigation/reacquisition.py):
+  reacquire_gap_s: 1.0          # re-acquisition gate (docs/mavlink.md 1b, borea_sim/navigation/reacquisition.py):
                                 # measurements silent longer than this -> the estimate ran open loop and is
                                 # not trusted: navigation restarts from the new measurements and #139 is
-                                # withheld (the board keeps its fallback). 0.5 s = 5 IMU stale timeouts; the
-                                # open-loop drift before it, 1/2 * 1 m/s^2 * 0.5^2 = 0.12 m, is in the GNSS noise
+                                # withheld (the board keeps its fallback). 1.0 s = blind_descent_max_s, the
+                                # open-loop time trusted above; also longer than the 0.5 s IMU reader depth
+                                # (borea_msgs_schema SENSOR_READER_QOS), so a stall of our own navigation node
+                                # that drops samples is not mistaken for a link loss
   reacquire_settle_s: 2.0       # ... until the restarted estimate has been valid this long: the position
                                 # predictors' slowest pole (2 rad/s, config/gnc.yaml) decays to exp(-4) = 2 %
   reconnect_period_s: 1.0       # TCP client reconnect attempts at most this often

@@ -255,6 +255,24 @@ def test_two_second_uplink_outage_at_15m_recovers_or_lands_softly():
     recovered = not o.touched_down and o.final_error_m < 1.0
     assert recovered or (o.touched_down and o.touchdown_speed_m_s < 2.0), o
     assert o.board_counters["command_losses"] == 1 and o.board_counters["handbacks"] == 1, o
+    assert o.reacquisition["restarts"] == 0, o                # the GNC saw everything: no restart
+
+
+@pytest.mark.slow
+def test_two_second_outage_both_ways_at_15m_reacquires_then_recovers_or_lands_softly():
+    """Uplink and downlink lost together: the GNC's estimate ran open loop for 2 s. It restarts
+    navigation from the new measurements and withholds #139 (the board keeps its fallback) until the
+    estimate has been valid for ``link.reacquire_settle_s``; then it takes over from where the vehicle is."""
+    from borea_ros.mavlink.closed_loop import fly_outage
+    from borea_ros.mavlink.config import load_mavlink_config
+
+    settle_ticks = round(load_mavlink_config().link.reacquire_settle_s / 0.02)
+    o = fly_outage(12.0, 2.0, both_ways=True, after_s=20.0)
+    recovered = not o.touched_down and o.final_error_m < 1.0
+    assert recovered or (o.touched_down and o.touchdown_speed_m_s < 2.0), o
+    assert o.reacquisition["restarts"] == 1 and o.reacquisition["resumes"] == 1, o
+    assert o.reacquisition["ticks_withheld"] >= settle_ticks, o
+    assert o.board_counters["command_losses"] == 1 and o.board_counters["handbacks"] == 1, o
 
 
 # -- the board reports what it applies (ACTUATOR_OUTPUT_STATUS #375, HEARTBEAT custom_mode) ---------------

@@ -114,10 +114,10 @@ class ClosedLoop:
         self.gate_message = gate.message
         if gate.resumed:  # take control back from where the vehicle is, not from a pre-gap plan
             self.descent.reset()
-            if self.gnc.output.failsafe == FailsafeMode.NONE:
-                # hold where the vehicle is (outside the envelope, e.g. too low: keep the mission's)
-                with contextlib.suppress(SetpointRejected):
-                    self.guidance.set_target(est.position_m)
+            # hold where the vehicle is (a latched failsafe's descent overrides it below); a point
+            # outside the envelope (e.g. too low) keeps the mission's target
+            with contextlib.suppress(SetpointRejected):
+                self.guidance.set_target(est.position_m)
         ref = self.guidance.update(stamp, est)
         out = self.gnc.output
         if out.failsafe == FailsafeMode.DESCEND:

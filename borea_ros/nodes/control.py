@@ -13,6 +13,10 @@ mavlink_bridge) overrides: CUT → zero rotor command; DESCEND → the reference
 flies its own fallback, the EmcCommand sent to navigation is the applied outputs' one
 (``RotorActuation.applied_command``), so the predictors integrate what the vehicle did and the hand-back
 starts from a consistent state (docs/mavlink.md section 1b).
+Re-acquisition (realtime graphs): an estimate that is not valid after valid ones is navigation
+re-acquiring after link loss (``borea_ros.nodes.navigation``): no rotor command is published (the board
+keeps flying its fallback), only the EmcCommand; when the estimate is valid again the failsafe descent,
+if latched, starts again from it.
 """
 
 from __future__ import annotations
@@ -56,6 +60,9 @@ class ControlNode(SimNode):
         self.board_fallback = False
         self.board_outputs: list[float] | None = None
         self.applied_ticks = 0  # ticks whose embedded-model command came from the board's applied outputs
+        self.flown = False      # a valid estimate was served: an invalid one now means re-acquisition
+        self.withholding = False
+        self.withheld_ticks = 0  # ticks without a rotor command while navigation re-acquires
         self.p_emc = self.pub("/borea/control/emc_command", 1)
         self.p_cmd = self.pub("/borea/cmd/rotors", 1)
         self.sub_cdr("/borea/nav/state", lambda b: self.on_input(self.nav, convert.nav_from_cdr(b)))
@@ -89,6 +96,15 @@ class ControlNode(SimNode):
         common = sorted(self.nav.keys() & self.ref.keys())
         for stamp in common:
             nav, ref = self.nav.pop(stamp), self.ref.pop(stamp)
+            withhold = self.params.realtime and self.flown and not nav.valid
+            if withhold != self.withholding:
+                self.withholding = withhold
+                self.log.warning("navigation re-acquiring after link loss: rotor commands withheld, the "
+                                 "board flies its fallback" if withhold else
+                                 "navigation re-acquired: rotor commands resume from the estimate")
+                if not withhold:
+                    self.descent.reset()  # a latched descent starts again from where the vehicle is
+            self.flown |= nav.valid
             if self.failsafe == FailsafeMode.DESCEND:
                 ref = self.descent.reference(nav)
             cmd, emc = self.control.update(nav, ref, armed=self.failsafe != FailsafeMode.CUT)
@@ -98,7 +114,10 @@ class ControlNode(SimNode):
             self.last = cmd
             # rotor command first: it is on the lockstep critical path (navigation needs the EmcCommand
             # of tick i only for tick i + 1, after the plant and the sensors ran)
-            self.p_cmd.publish_cdr(convert.rotor_to_cdr(cmd))
+            if withhold:
+                self.withheld_ticks += 1
+            else:
+                self.p_cmd.publish_cdr(convert.rotor_to_cdr(cmd))
             self.p_emc.publish_cdr(convert.emc_to_cdr(emc))
             self.tick_served(stamp)
         if common:  # drop anything older than the tick just served (realtime: lost partners)
@@ -112,7 +131,9 @@ class ControlNode(SimNode):
                "controller": self.law,
                "failsafe": self.failsafe.label,
                "board_mode": "fallback" if self.board_fallback else "commanded",
-               "applied_output_ticks": str(self.applied_ticks)}
+               "applied_output_ticks": str(self.applied_ticks),
+               "commands": "withheld (re-acquiring)" if self.withholding else "sent",
+               "withheld_ticks": str(self.withheld_ticks)}
         if c is not None:
             out.update(sim_time_s=f"{c.stamp_ns * 1e-9:.3f}", armed=str(c.armed).lower())
         return out

@@ -63,6 +63,7 @@ class GuidanceNode(SimNode):
         self.sub("/borea/setpoint", self.on_setpoint, need=0)
         self.p_path = self.pub("/borea/guidance/path")
         self.path: deque = deque(maxlen=_PATH_POSES)
+        self.nav_flown = self.nav_lost = False  # re-acquisition after link loss (realtime)
         self.last_key: tuple | None = None  # (stamp, frame, x, y, z) of the last setpoint received
 
     def set_target(self, target) -> str:
@@ -131,6 +132,8 @@ class GuidanceNode(SimNode):
 
     def serve(self, stamp: int, est: NavEstimate | None) -> None:
         self.apply_due_setpoints(stamp)
+        if est is not None and self.params.realtime:
+            self.reacquisition(est)
         ref = self.guidance.update(stamp, est)
         self.served = stamp
         self.last = ref
@@ -143,6 +146,17 @@ class GuidanceNode(SimNode):
             self.path.append(ref)
             if tick % (2 * _PATH_EVERY_TICKS) == 0:
                 self.p_path.publish(self.path_msg(stamp))
+
+    def reacquisition(self, est: NavEstimate) -> None:
+        """Realtime: an estimate valid again after invalid ones that followed valid ones is navigation
+        re-acquired after link loss: hold where the vehicle is (docs/mavlink.md section 1b)."""
+        if est.valid and self.nav_lost and self.guidance.target is not None:
+            res = self.set_target(est.position_m)
+            self.log.warning("navigation re-acquired after link loss: holding at the estimate (%s)", res)
+        if est.valid:
+            self.nav_flown, self.nav_lost = True, False
+        elif self.nav_flown:
+            self.nav_lost = True
 
     def path_msg(self, stamp: int) -> Path:
         """``nav_msgs/Path`` in ``map``: the reference poses kept (yaw-only orientation), then the target."""

@@ -14,22 +14,32 @@ published before our readers matched, and waiting for them put every estimate se
 hardware graph's crash, docs/mavlink.md section 12). IMU samples older than the last estimated tick
 are counted in ``imu_late``.
 
+Re-acquisition (realtime and hardware graphs, ``borea_sim.navigation.reacquisition``): when the
+measurements were silent longer than config/mavlink.yaml ``link.reacquire_gap_s`` (a link loss), the
+estimate ran open loop and is not trusted: navigation restarts from the new measurements
+(``Navigation.restart``) and the published estimate says ``valid = false`` until the restarted one has
+been valid for ``link.reacquire_settle_s``. Control withholds its rotor commands meanwhile (the board
+keeps its fallback) and guidance starts again from the estimate (docs/mavlink.md section 1b).
+/borea/status says "re-acquiring after link loss ..." (WARN). Lockstep runs have no gate.
+
 Home (origin O of L): config/site.yaml, unless the node parameter ``home`` is ``first_fix`` (hardware
 mode, as PX4 does): then O is the first good GNSS fix (status >= 0, finite coordinates).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from collections import deque
 
 from borea_msgs_schema.topics import SENSOR_READER_QOS
 from borea_ros import convert
-from borea_ros.node import SimNode, run_node
+from borea_ros.node import OK, WARN, SimNode, run_node
 from borea_ros.tf import static_tf_message, tf_cdr
 from borea_ros.urdf import urdf_from_config
 from borea_sim.navigation.covariance import predictor_covariance
+from borea_sim.navigation.reacquisition import ReacquisitionGate
 from borea_sim.simulation import build_navigation
 
 #: Realtime, IMU silent: how many newer ticks may be queued before a tick stops waiting for its samples
@@ -56,6 +66,12 @@ class NavigationNode(SimNode):
         self.p_tf = self.pub("/tf")
         self.publish_static(params)
         self.home_from_fix = params.home == "first_fix"
+        self.gate: ReacquisitionGate | None = None
+        if params.realtime:
+            from borea_ros.mavlink.config import load_mavlink_config
+
+            lk = load_mavlink_config(params.config_path() / "mavlink.yaml").link
+            self.gate = ReacquisitionGate(lk.reacquire_gap_s, lk.reacquire_settle_s)
         # Sensor readers: reliable (lossless, the table QoS) in lockstep; best-effort in realtime/hardware,
         # which matches both a reliable writer (the graph's) and a driver's best-effort SensorDataQoS writer
         # (a reliable reader never matches a best-effort writer). Depth: the table's stream depth.
@@ -71,6 +87,10 @@ class NavigationNode(SimNode):
         if kind == "imu":
             self.health["imu_late"] += self.last is not None and sample.stamp_ns <= self.last.stamp_ns
             self.imu_stamp = max(self.imu_stamp, sample.stamp_ns)
+        if self.gate is not None and self.gate.measured(sample.stamp_ns):
+            self.nav.restart()  # a long measurement gap ends: the open-loop estimate is stale
+            self.log.warning("measurements back after a gap > %g s: navigation restarts from them; rotor "
+                             "commands withheld until it has settled", self.gate.gap_limit_ns * 1e-9)
         self.nav.ingest(sample)
         self.received[kind] += 1
         self.try_update()
@@ -109,6 +129,8 @@ class NavigationNode(SimNode):
                 return
             self.syncs.popleft()
             est = self.nav.update(stamp)
+            if self.gate is not None:
+                est = self.reacquire(est)
             self.last = est
             self.p_state.publish_cdr(convert.nav_to_cdr(est))
             if self.viewer_due(stamp):  # viewer-only topics (viewer_rate_hz)
@@ -116,6 +138,21 @@ class NavigationNode(SimNode):
                 self.p_err.publish_cdr(convert.model_error_cdr(est))
                 self.p_tf.publish_cdr(tf_cdr(est.stamp_ns, est.position_m, est.orientation_wxyz))
             self.tick_served(stamp)
+
+    def reacquire(self, est):
+        """The re-acquisition gate's verdict on this tick's estimate: not valid while re-acquiring."""
+        g = self.gate.step(est.stamp_ns, est.valid)
+        if g.withhold:
+            first = self.level != WARN or not self.message.startswith("re-acquiring")
+            self.level, self.message = WARN, g.message
+            if first:
+                self.publish_status()
+            return dataclasses.replace(est, valid=False)
+        if g.resumed:
+            self.level, self.message = OK, "running"
+            self.log.info("navigation re-acquired after link loss: estimate valid again")
+            self.publish_status()
+        return est
 
     def publish_static(self, params) -> None:
         """Latched ``/tf_static`` (sensor and rotor frames) and ``/robot_description`` (the URDF)."""
@@ -133,7 +170,10 @@ class NavigationNode(SimNode):
         return {"sim_time_s": f"{e.stamp_ns * 1e-9:.3f}", "valid": str(e.valid).lower(),
                 "model_error_m": f"{math.sqrt(sum(v * v for v in e.model_error_m)):.3f}",
                 "home": f"{h[0]:.7f},{h[1]:.7f},{h[2]:.2f}", **{k: str(v) for k, v in self.health.items()},
-                **{f"nav.{k}": str(v) for k, v in self.nav.counters.items()}}
+                **{f"nav.{k}": str(v) for k, v in self.nav.counters.items()},
+                **({} if self.gate is None else {"reacquisition": self.gate.state,
+                                                 **{f"reacquisition.{k}": str(v)
+                                                    for k, v in self.gate.counters.items()}})}
 
 
 def main(argv=None) -> int:
