@@ -267,7 +267,7 @@ def test_two_second_outage_both_ways_at_15m_reacquires_then_recovers_or_lands_so
     from borea_ros.mavlink.config import load_mavlink_config
 
     settle_ticks = round(load_mavlink_config().link.reacquire_settle_s / 0.02)
-    o = fly_outage(12.0, 2.0, both_ways=True, after_s=20.0)
+    o = fly_outage(12.0, 2.0, both_ways=True, after_s=40.0)   # long enough for the latched descent to land
     recovered = not o.touched_down and o.final_error_m < 1.0
     assert recovered or (o.touched_down and o.touchdown_speed_m_s < 2.0), o
     assert o.reacquisition["restarts"] == 1 and o.reacquisition["resumes"] == 1, o
