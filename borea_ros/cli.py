@@ -58,7 +58,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
                                    "mode": "batch",
                                    "controller": args.controller or cfg.gnc.control.law,
                                    "rejected_setpoints": result.rejected_setpoints}, figures=False)
-    _print_summary(summary, args.out)  # the result first; the figures do not hold it up
+    from borea_ros.commands import print_flight_summary
+
+    print_flight_summary(summary, args.out)  # the result first; the figures do not hold it up
     if args.figures == "background":
         pid = start_figures(args.out)
         print(f"  figures: drawn in the background (pid {pid}) into {args.out}/fig*.png")
@@ -85,22 +87,6 @@ def start_figures(out: str | Path) -> int:
         proc = subprocess.Popen([sys.executable, "-c", code, str(out), str(log)], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
     return proc.pid
-
-
-def _print_summary(s: dict, out: str | Path) -> None:
-    tr, nav, me = s["tracking_error_m"], s["navigation_error_m"], s["model_error_m"]
-    fmt = lambda v: " ".join(f"{x:7.3f}" for x in v)  # noqa: E731
-    print(f"scenario {s['scenario']}  seed {s['seed']}  {s['duration_s']:.1f} s sim in {s['wall_s']:.2f} s "
-          f"wall ({s['real_time_factor']:.0f}x real time)")
-    print(f"  tracking error   rms [x y z] {fmt(tr['rms'])}  max {fmt(tr['max'])} m")
-    print(f"  navigation error rms [x y z] {fmt(nav['rms'])}  max {fmt(nav['max'])} m")
-    print(f"  model error      rms [x y z] {fmt(me['rms'])}  max {fmt(me['max'])} m")
-    sat = 100 * s["rotor_saturation_fraction"]
-    print(f"  max tilt {s['max_tilt_deg']:.1f} deg, rotor saturation {sat:.1f} %")
-    for tg in s["targets"]:
-        mark = "ok " if tg["reached"] else "MISS"
-        print(f"  [{mark}] t={tg['t_s']:5.1f} s target {tg['target_m']} error {tg['error_m']:.3f} m")
-    print(f"  outputs in {out}")
 
 
 # ---------------------------------------------------------------------------------------------- bench

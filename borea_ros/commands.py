@@ -12,6 +12,7 @@ import importlib.util
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 from borea_ros.argtypes import domain_id, namespace, non_negative_int, positive_float
 
@@ -29,6 +30,24 @@ ACK_TIMEOUT_S = 5.0
 SETPOINT_RESEND_S = 0.5
 
 
+def print_flight_summary(s: dict, out: str | Path, header: str | None = None) -> None:
+    """The accuracy lines of a flight's ``summary.json`` (``borea sim`` and ``borea run sim`` alike);
+    ``header`` replaces the first line (the graph names its mode)."""
+    tr, nav, me = s["tracking_error_m"], s["navigation_error_m"], s["model_error_m"]
+    fmt = lambda v: " ".join(f"{x:7.3f}" for x in v)  # noqa: E731
+    print(header or f"scenario {s['scenario']}  seed {s['seed']}  {s['duration_s']:.1f} s sim in "
+          f"{s['wall_s']:.2f} s wall ({s['real_time_factor']:.0f}x real time)")
+    print(f"  tracking error   rms [x y z] {fmt(tr['rms'])}  max {fmt(tr['max'])} m")
+    print(f"  navigation error rms [x y z] {fmt(nav['rms'])}  max {fmt(nav['max'])} m")
+    print(f"  model error      rms [x y z] {fmt(me['rms'])}  max {fmt(me['max'])} m")
+    sat = 100 * s["rotor_saturation_fraction"]
+    print(f"  max tilt {s['max_tilt_deg']:.1f} deg, rotor saturation {sat:.1f} %")
+    for tg in s["targets"]:
+        mark = "ok " if tg["reached"] else "MISS"
+        print(f"  [{mark}] t={tg['t_s']:5.1f} s target {tg['target_m']} error {tg['error_m']:.3f} m")
+    print(f"  outputs in {out}")
+
+
 def cmd_run_sim(args: argparse.Namespace) -> int:
     from borea_ros.runner import RunOptions, run_graph
 
@@ -41,8 +60,12 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
     s = getattr(run, "summary", None)
     if s is not None and not args.quiet:
         rtf = s.get("real_time_factor")
-        print(f"graph {s['mode']}: {s['duration_s']:.1f} s sim in {s['wall_s']:.2f} s wall"
-              + (f" ({rtf:.1f}x real time)" if rtf else "") + f"; outputs in {args.out}")
+        header = (f"graph {s['mode']}: {s['duration_s']:.1f} s sim in {s['wall_s']:.2f} s wall"
+                  + (f" ({rtf:.1f}x real time)" if rtf else ""))
+        if "tracking_error_m" in s:  # a flight was logged (not a run without a scenario that logged nothing)
+            print_flight_summary(s, args.out, header)
+        else:
+            print(f"{header}; outputs in {args.out}")
     return code
 
 
@@ -61,8 +84,6 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
     ValueError
         (``SetpointRejected``) the target fails the checks of config/gnc.yaml: nothing is published.
     """
-    from pathlib import Path
-
     from borea_ros import convert
     from borea_ros.status_request import status_request
     from borea_sim.gnc_params import load_gnc

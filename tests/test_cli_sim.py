@@ -92,3 +92,19 @@ def test_vehicle_emulator_takes_its_own_options():
     assert r.returncode == 2 and "probability" in r.stderr and "Traceback" not in r.stderr
     r = borea("vehicle-emulator", "--help")
     assert r.returncode == 0 and "--garbage" in r.stdout
+
+
+def test_graph_and_batch_print_one_flight_summary(capsys):
+    """`borea sim` and `borea run sim` print the same accuracy lines (one printer); a miss says so."""
+    from borea_ros.commands import print_flight_summary
+
+    s = {"scenario": "paper", "seed": 1, "duration_s": 10.0, "wall_s": 0.5, "real_time_factor": 20.0,
+         "tracking_error_m": {"rms": [0.05, 0.04, 0.02], "max": [0.1, 0.1, 0.05]},
+         "navigation_error_m": {"rms": [0.03, 0.02, 0.01], "max": [0.06, 0.05, 0.04]},
+         "model_error_m": {"rms": [0.02, 0.02, 0.01], "max": [0.08, 0.06, 0.06]},
+         "max_tilt_deg": 7.9, "rotor_saturation_fraction": 0.004,
+         "targets": [{"t_s": 9.5, "target_m": [0.0, 0.0, 30.0], "error_m": 1.5, "reached": False}]}
+    print_flight_summary(s, "out/x", header="graph graph-lockstep: 10.0 s sim in 0.50 s wall")
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "graph graph-lockstep: 10.0 s sim in 0.50 s wall"
+    assert "0.050" in out[1] and "[MISS]" in out[-2] and out[-1] == "  outputs in out/x"
