@@ -38,7 +38,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         raise CliError("borea sim needs --scenario and --out (or --replay DIR/runs/<id>.json)")
     from tqdm import tqdm
 
-    from borea_sim.mission.report import write_outputs
+    from borea_sim.mission.report import envelope_report, write_outputs
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.simulation import load_sim_config, run_batch
 
@@ -57,7 +57,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
                             extra={"ideal_sensors": args.ideal_sensors, "sensor_grade": cfg.sensor_grade,
                                    "mode": "batch",
                                    "controller": args.controller or cfg.gnc.control.law,
-                                   "rejected_setpoints": result.rejected_setpoints}, figures=False)
+                                   "rejected_setpoints": result.rejected_setpoints,
+                                   "wind_envelope": envelope_report(result.envelope_status,
+                                                                    result.envelope_time_s)},
+                            figures=False)
     from borea_ros.commands import print_flight_summary
 
     print_flight_summary(summary, args.out)  # the result first; the figures do not hold it up

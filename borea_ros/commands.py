@@ -42,6 +42,12 @@ def print_flight_summary(s: dict, out: str | Path, header: str | None = None) ->
     print(f"  model error      rms [x y z] {fmt(me['rms'])}  max {fmt(me['max'])} m")
     sat = 100 * s["rotor_saturation_fraction"]
     print(f"  max tilt {s['max_tilt_deg']:.1f} deg, rotor saturation {sat:.1f} %")
+    env = s.get("wind_envelope") or {}
+    if env.get("status") == "exceeded":
+        print(f"  wind envelope EXCEEDED at t={env['first_t_s']:.1f} s: guidance gave up the mission and "
+              "landed drifting (docs/gnc.md §8)")
+    elif env.get("status") == "tilt_limited":
+        print(f"  wind envelope: tilt demand limited from t={env['first_t_s']:.1f} s")
     for tg in s["targets"]:
         mark = "ok " if tg["reached"] else "MISS"
         print(f"  [{mark}] t={tg['t_s']:5.1f} s target {tg['target_m']} error {tg['error_m']:.3f} m")

@@ -154,3 +154,22 @@ def test_beyond_the_envelope_holds_the_tilt_limit_drifts_and_lands(cfg):
     assert cols["on_ground"][-1] == 1.0 and cols["phase_v"][-1] == 2   # landed, motors idle
     assert cols["y"][-1] > 5.0                             # it drifted downwind (north) on the way down
     assert any("wind beyond the envelope" in s for s in r.rejected_setpoints)  # and said so
+
+
+@pytest.mark.slow
+def test_borea_sim_says_when_it_gave_up_the_mission(tmp_path):
+    """A user flying beyond the envelope reads why the checkpoints were missed: summary.json and stdout."""
+    import json
+    import subprocess
+    import sys
+
+    paper = (config_dir() / "scenarios" / "paper.yaml").read_text()
+    scenario = tmp_path / "gale.yaml"
+    scenario.write_text(paper + "wind_mean_L_m_s: [0.0, 13.0, 0.0]\n")
+    r = subprocess.run([sys.executable, "-m", "borea_ros.cli", "sim", "--scenario", str(scenario), "--out",
+                        str(tmp_path / "out"), "--duration", "30", "--figures", "none", "-q"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    env = json.loads((tmp_path / "out" / "summary.json").read_text())["wind_envelope"]
+    assert env["status"] == "exceeded" and 0.0 < env["first_t_s"] < 12.0
+    assert f"wind envelope EXCEEDED at t={env['first_t_s']:.1f} s" in r.stdout

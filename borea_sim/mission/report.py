@@ -11,6 +11,7 @@ from borea_sim.gnc_params import TimingParams
 from borea_sim.mission.flight_log import COLUMNS, FlightLog
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import Scenario
+from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_TILT_LIMITED
 
 __all__ = ["write_outputs"]
 
@@ -43,6 +44,14 @@ def write_outputs(out_dir: str | Path, log: FlightLog, scenario: Scenario, *, se
         write_figures(cols, d)
     return summary
 
+
+
+def envelope_report(status: int, first_t_s: float | None) -> dict[str, Any]:
+    """The worst wind-envelope status of a flight for ``summary.json`` (docs/gnc.md §8): ``ok``,
+    ``tilt_limited`` (the tilt demand was clipped) or ``exceeded`` (guidance gave up the mission and
+    landed drifting), with the simulation time it was first reached."""
+    name = {ENVELOPE_TILT_LIMITED: "tilt_limited", ENVELOPE_EXCEEDED: "exceeded"}.get(status, "ok")
+    return {"status": name, "first_t_s": first_t_s}
 
 
 def _json_safe(value: Any) -> Any:
