@@ -17,6 +17,26 @@ from tests.test_bridge import ROOT, Vehicle, collect, stop
 
 pytestmark = pytest.mark.slow
 
+
+@pytest.fixture(scope="module")
+def client():
+    """A separate process for the DDS client calls (arm, setpoint, status probe). The emulator runs as a
+    thread of this test process, so a DDS participant created here (its C set-up holds the GIL for
+    ~0.1 s) could pause the vehicle's IMU stream for the bridge's 0.1 s IMU timeout: a link loss the
+    vehicle itself would never cause (seen in 2 of 5 fresh-clone runs, 2026-12-17)."""
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        yield pool
+
+
+def _probe(domain: int, seconds: float) -> tuple[list[tuple[int, str, int, str]], list[int]]:
+    """/borea/status entries ``(stamp_ns, name, level, message)`` and /borea/failsafe modes."""
+    got = collect(domain, ["/borea/status", "/borea/failsafe"], seconds)
+    status = [(a.header.stamp.sec * 10**9 + a.header.stamp.nanosec, s.name, int(s.level), s.message)
+              for a in got["/borea/status"] for s in a.status]
+    return status, [int(m.mode) for m in got["/borea/failsafe"]]
+
 def start_hw(domain: int, port: int, out) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "borea_ros.cli", "run", "hw", "--mavlink", f"udpin:127.0.0.1:{port}",
            "--domain-id", str(domain), "--out", str(out), "-q", "--duration", "60"]
@@ -24,7 +44,7 @@ def start_hw(domain: int, port: int, out) -> subprocess.Popen:
                             stderr=subprocess.PIPE)
 
 
-def test_killing_the_vehicle_triggers_the_failsafe_within_the_timeout(tmp_path):
+def test_killing_the_vehicle_triggers_the_failsafe_within_the_timeout(tmp_path, client):
     from borea_ros.hw_runner import send_arm
 
     domain, port = 161, 25161
@@ -32,28 +52,21 @@ def test_killing_the_vehicle_triggers_the_failsafe_within_the_timeout(tmp_path):
     veh = Vehicle(f"udpout:127.0.0.1:{port}")
     try:
         time.sleep(3.0)
-        code, msg = arm_when_ready(True, domain)
+        code, msg = client.apply(arm_when_ready, (True, domain))
         assert code == 0, msg
-        import threading
-
-        result: dict = {}
-        probe = threading.Thread(target=lambda: result.update(
-            collect(domain, ["/borea/status", "/borea/failsafe"], 4.0)))
-        probe.start()
-        time.sleep(1.0)
+        probe = client.apply_async(_probe, (domain, 6.0))
+        time.sleep(2.5)                                           # the probe's reader matched
         t_kill = time.time_ns()
         veh.close()                                               # the vehicle goes silent
-        probe.join()
-        errors = [(a.header.stamp.sec * 10**9 + a.header.stamp.nanosec, s) for a in result["/borea/status"]
-                  for s in a.status if s.name == "mavlink_bridge" and s.level == 2]
+        status, modes = probe.get(timeout=60)
+        errors = [(t, msg) for t, name, level, msg in status if name == "mavlink_bridge" and level == 2]
         assert errors, "no ERROR status after the vehicle died"
         latency_s = (errors[0][0] - t_kill) / 1e9
         assert 0.0 < latency_s < 0.1 + 0.5, latency_s            # IMU stale timeout 0.1 s + margin
-        assert "failsafe" in errors[0][1].message
-        modes = [m.mode for m in result["/borea/failsafe"]]
+        assert "failsafe" in errors[0][1]
         assert modes[0] == 0 and modes[-1] in (1, 2)             # NONE before, CUT/DESCEND after
-        ctl = [s for a in result["/borea/status"] for s in a.status if s.name == "control"]
-        assert ctl and ctl[-1].level == 2 and "failsafe" in ctl[-1].message
+        ctl = [(level, msg) for _, name, level, msg in status if name == "control"]
+        assert ctl and ctl[-1][0] == 2 and "failsafe" in ctl[-1][1]
         waited: list[str] = []
         code, msg = send_arm(True, domain, timeout_s=4.0, progress=waited.append)
         assert code == 1 and waited, msg                         # the arm waits for the link, never sent
@@ -74,7 +87,7 @@ def test_killing_the_vehicle_triggers_the_failsafe_within_the_timeout(tmp_path):
     assert {"HEARTBEAT", "HIGHRES_IMU", "SET_ACTUATOR_CONTROL_TARGET", "COMMAND_ACK"} <= kinds
 
 
-def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,
+def fly_short_mission(domain: int, tmp_path, client, drop: float = 0.0,
                       start_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, dict]:
     """Arm and fly config/scenarios/hil_short.yaml (L about the home); (truth - start at the end, summary)."""
     from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
@@ -88,7 +101,7 @@ def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,
     start = np.asarray(start_m)
     try:
         time.sleep(3.0)
-        code, msg = arm_when_ready(True, domain)
+        code, msg = client.apply(arm_when_ready, (True, domain))
         assert code == 0, msg
         t0 = None                                                 # mission clock: first setpoint accepted
         for k, sp in enumerate(sc.setpoints):
@@ -96,7 +109,7 @@ def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,
                 time.sleep(max(0.0, t0 + sp.t_s - time.monotonic()))
                 here = veh.plant.truth().position_L - start       # the previous target is reached
                 assert np.linalg.norm(here - sc.setpoints[k - 1].position_m) < 0.5, here
-            code, msg = setpoint_when_ready(sp.position_m, domain)
+            code, msg = client.apply(setpoint_when_ready, (sp.position_m, domain))
             assert code == 0, msg
             t0 = time.monotonic() - sp.t_s if t0 is None else t0
         time.sleep(max(0.0, t0 + sc.duration_s - time.monotonic()))
@@ -113,12 +126,13 @@ def fly_short_mission(domain: int, tmp_path, drop: float = 0.0,
     return end, json.loads((tmp_path / "hw" / "summary.json").read_text())
 
 
-def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path):
+def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path, client):
     from borea_sim.geodesy import geodetic_to_enu
     from borea_sim.sensors.suite import load_site
 
     start = (2.0, -1.0, 0.0)                                      # landed 2 m east, 1 m south of the site
-    _, summary = fly_short_mission(162, tmp_path, start_m=start)  # targets reached relative to the fix
+    # targets reached relative to the fix
+    _, summary = fly_short_mission(162, tmp_path, client, start_m=start)
     nav = summary["status"]["navigation"]["values"]
     home = tuple(float(v) for v in nav["home"].split(","))
     site = load_site()
@@ -132,8 +146,8 @@ def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path):
 @pytest.mark.xfail(strict=False, reason="machine timing, not frame loss (measured 2026-12-17, docs/mavlink.md"
                    " section 12): this VM stalls even a lone SCHED_RR thread for ~100 ms about once per 2 s "
                    "under load, the length of the IMU timeout; the drop-free flight shows link_lost too")
-def test_short_mission_with_5_percent_frame_loss(tmp_path):
-    _, summary = fly_short_mission(164, tmp_path, drop=0.05)
+def test_short_mission_with_5_percent_frame_loss(tmp_path, client):
+    _, summary = fly_short_mission(164, tmp_path, client, drop=0.05)
     bridge = summary["status"]["mavlink_bridge"]["values"]
     assert bridge["link_lost"] == "0" and bridge["failsafes"] == "0"
 
