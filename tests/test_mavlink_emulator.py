@@ -17,6 +17,7 @@ import subprocess
 import sys
 import threading
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -361,15 +362,25 @@ def test_cli_runs_the_emulator_paced_by_the_wall_clock(monkeypatch, tmp_path: Pa
                         lambda cfg, seed, scenario: (FakePlant(), FakeSensors(), make_board(), 1))
     key = tmp_path / "key"
     key.write_bytes(KEY)
+    # the emulator's pacing clock, virtual: it advances only when the emulator sleeps, so the test sees
+    # the pacing the emulator asks for, not how fast this machine is (borea bench measures that)
+    import borea_ros.mavlink.emulator as emulator_module
+
+    clock = {"t": 0.0, "slept": 0.0}
+
+    def fake_sleep(s: float) -> None:
+        clock["t"] += s
+        clock["slept"] += s
+
+    monkeypatch.setattr(emulator_module, "time", types.SimpleNamespace(
+        perf_counter=lambda: clock["t"], sleep=fake_sleep))
     gnc = MavLink.for_gnc("udpin:127.0.0.1:0", CFG, KEY).open()
     try:
-        t0 = time.monotonic()
         rc = emulator_cli.main(["--mavlink", f"udpout:127.0.0.1:{gnc.local_address[1]}", "--signing-key",
                                 str(key), "--duration", "0.3", "--seed", "1"])
-        elapsed = time.monotonic() - t0
         got = gnc.recv(0.5)
         got += gnc.recv(0.05)
-        assert rc == 0 and elapsed >= 0.28      # paced: 0.3 s of sim time took (at least) 0.3 s of wall time
+        assert rc == 0 and abs(clock["slept"] - 0.3) < 0.006   # paced: slept one step per 5 ms of sim time
         kinds = [x.get_type() for x in got]
         assert kinds.count("HIGHRES_IMU") >= 55 and "HEARTBEAT" in kinds
         assert gnc.counters["bad_signature"] == 0 and gnc.counters["accepted"] == len(got)
