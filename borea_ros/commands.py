@@ -16,18 +16,9 @@ from pathlib import Path
 
 from borea_ros.argtypes import domain_id, namespace, non_negative_int, positive_float
 
-#: How long ``borea arm`` waits (s): the bridge may wait arm_link_wait_s = 10 s for the link, then
-#: ack_timeout_s x (1 + ack_retries) = 2 s (config/mavlink.yaml), plus DDS discovery of a fresh
-#: participant (~1 s) and margin.
-ARM_TIMEOUT_S = 15.0
-
-__all__ = ["ACK_TIMEOUT_S", "add_subcommands", "cmd_arm", "cmd_run_hw", "cmd_run_sim", "cmd_setpoint",
+__all__ = ["add_subcommands", "cmd_arm", "cmd_run_hw", "cmd_run_sim", "cmd_setpoint",
            "send_setpoint"]
 
-#: How long ``borea setpoint`` waits for the guidance node to acknowledge (s), per the issue.
-ACK_TIMEOUT_S = 5.0
-#: Resend period of an unacknowledged setpoint (s): well below the 5 s answer window.
-SETPOINT_RESEND_S = 0.5
 
 
 def print_flight_summary(s: dict, out: str | Path, header: str | None = None) -> None:
@@ -76,14 +67,15 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
 
 
 def send_setpoint(target: tuple[float, float, float], domain_id: int | None = None,
-                  timeout_s: float = ACK_TIMEOUT_S, config_dir: str | None = None,
+                  timeout_s: float | None = None, config_dir: str | None = None,
                   namespace: str | None = None) -> tuple[int, str]:
     """Validate, publish one PointStamped on ``/borea/setpoint`` and wait for guidance's acknowledgement.
 
     Returns
     -------
     (code, message)
-        0 accepted; 1 no guidance node answered within ``timeout_s``; 2 rejected by guidance.
+        0 accepted; 1 no guidance node answered within ``timeout_s`` (None: config/runner.yaml
+        ``commands.setpoint_ack_timeout_s``); 2 rejected by guidance.
 
     Raises
     ------
@@ -91,11 +83,15 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
         (``SetpointRejected``) the target fails the checks of config/gnc.yaml: nothing is published.
     """
     from borea_ros import convert
+    from borea_ros.runner_config import load_runner_config, runner_yaml
     from borea_ros.status_request import status_request
     from borea_sim.gnc_params import load_gnc
     from borea_sim.guidance.planner import validate_setpoint
 
     gnc = load_gnc(None if config_dir is None else Path(config_dir) / "gnc.yaml")
+    waits = load_runner_config(runner_yaml(config_dir)).commands
+    if timeout_s is None:
+        timeout_s = waits.setpoint_ack_timeout_s
     target = validate_setpoint(target, gnc.guidance)
     ack: dict[str, str] = {}
     stamp = time.time_ns()
@@ -115,7 +111,7 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
         msg = convert.setpoint_msg(stamp, target)
         while not ack and time.monotonic() < deadline:
             pub.publish(msg)
-            backend.spin_until(lambda: bool(ack), min(deadline, time.monotonic() + SETPOINT_RESEND_S))
+            backend.spin_until(lambda: bool(ack), min(deadline, time.monotonic() + waits.setpoint_resend_s))
         return None if ack else f"no guidance node answered within {timeout_s:g} s"
 
     error = status_request("borea_setpoint", domain_id, namespace, "/borea/setpoint", on_status,
@@ -272,8 +268,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     # --- hardware / MAVLink commands (bridge part): replace these stubs -----------------------------
     for name in ("arm", "disarm"):
         p = sub.add_parser(name, help=f"{name} the vehicle (bridge or plant_sim); exit 0 once acknowledged")
-        p.add_argument("--timeout", type=positive_float, default=ARM_TIMEOUT_S,
-                       help=f"seconds to wait for the acknowledgement (default {ARM_TIMEOUT_S:g})")
+        p.add_argument("--timeout", type=positive_float, default=None,
+                       help="seconds to wait for the acknowledgement (default: config/runner.yaml "
+                            "commands.arm_timeout_s, 15)")
         if name == "disarm":
             p.add_argument("--force", action="store_true",
                            help="disarm even in flight (the motors stop: the vehicle falls); "

@@ -29,10 +29,10 @@ from pathlib import Path
 from typing import Any
 
 from borea_msgs_schema.graph import BOARD_NODES
-from borea_ros.commands import ARM_TIMEOUT_S  # defined with the CLI (no middleware import to build it)
 from borea_ros.runner import GraphRun, RunOptions
+from borea_ros.runner_config import load_runner_config
 
-__all__ = ["ARM_TIMEOUT_S", "HwOptions", "HwRun", "run_hw", "send_arm"]
+__all__ = ["HwOptions", "HwRun", "run_hw", "send_arm"]
 
 _log = logging.getLogger(__name__)
 #: The tlog's name in the output directory.
@@ -127,7 +127,7 @@ def run_hw(hw: HwOptions) -> tuple[int, HwRun]:
     return run.run(), run
 
 
-def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIMEOUT_S,
+def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float | None = None,
              force: bool = False, progress: Callable[[str], None] | None = None,
              namespace: str | None = None) -> tuple[int, str]:
     """Ask the board to arm/disarm and wait for its answer on /borea/status.
@@ -135,6 +135,7 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
     ``force`` (``borea disarm --force``): the board disarms even in flight (MAV_CMD 400 param2 = 21196);
     without it, a disarm in flight is denied by the board (``borea_sim.board.decide_arm``).
     ``progress`` gets one line when the bridge reports that the arm waits for the vehicle link.
+    ``timeout_s`` None: config/runner.yaml ``commands.arm_timeout_s``.
 
     Returns
     -------
@@ -145,6 +146,8 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float = ARM_TIM
     from borea_msgs_schema.idl.borea_msgs import ArmCommand
     from borea_ros.status_request import status_request
 
+    if timeout_s is None:
+        timeout_s = load_runner_config().commands.arm_timeout_s
     what = ("arm" if arm else "disarm") + (" --force" if force else "")
     request_id = secrets.randbelow(2**32 - 1) + 1
     answer: dict[str, str] = {}

@@ -36,6 +36,7 @@ from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_m
 from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
 from borea_ros.procs import stop_processes
+from borea_ros.runner_config import load_runner_config, runner_yaml
 from borea_sim.config import ConfigError
 from borea_sim.control.base import control_law_names
 from borea_sim.mission.flight_log import FlightLog
@@ -47,28 +48,6 @@ __all__ = ["GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run
 
 _log = logging.getLogger(__name__)
 RECORDER = "recorder"
-#: Grace period for nodes to exit after SIGTERM before SIGKILL (s).
-STOP_GRACE_S = 5.0
-#: Longest the lockstep graph may make no progress before the runner declares it stalled (s).
-STALL_TIMEOUT_S = 30.0
-#: Longest a lockstep graph may take from launch to its first logged control tick (s): start-up and DDS
-#: discovery take 1-3 s on an idle machine (rclpy nodes 3-5 s), but 60 s and more were measured with
-#: ~20 runnable processes on 2 cores; a graph that has not started by then waits for something that
-#: never comes.
-STARTUP_TIMEOUT_S = 150.0
-#: End of a run: the recorder keeps taking samples until none (status aside) came for DRAIN_QUIET_S, at
-#: most DRAIN_MAX_S (s). In lockstep nothing is produced after the last tick; 0.2 s is hundreds of
-#: wake-ups of the slowest node, and the bound keeps a stuck graph from holding the exit.
-DRAIN_QUIET_S = 0.2
-DRAIN_MAX_S = 2.0
-#: Lockstep recorder: after a wake-up it takes every sample in (at most _RECORDER_BATCH), then sleeps this
-#: long so that the next wake-up finds several ticks' worth (s): ~15 samples per control tick would
-#: otherwise each be able to wake it on a quiet machine (under load it was measured already batched, 2.4
-#: wake-ups per tick; docs/node_graph.md round 5). 2 ms is 3-5 ticks at 30-50x real time, well inside the
-#: plant's recorder_max_lag_ticks (16, config/ros/plant_sim.yaml), so the plant is not held; realtime runs
-#: never sleep (the recorder's receive time is a latency probe there).
-RECORDER_COALESCE_S = 0.002
-_RECORDER_BATCH = 512
 _PR_SET_PDEATHSIG = 1
 #: Status values kept in summary.json ``deadline`` beside the deadline figures (scheduling, and the
 #: simulated board's command-loss counters: did starvation send it into its fallback?)
@@ -245,6 +224,8 @@ class GraphRun:
         #: The node that starts the clock (lockstep flow control talks to it); None in hardware mode.
         self.clock_node = next((n.name for n in nodes if n.start == "last"), None)
         self.cfg = load_sim_config(opts.config_dir, sensor_grade=opts.sensor_grade or DEFAULT_GRADE)
+        #: config/runner.yaml ``runner``: waits, timeouts and the lockstep recorder's batching
+        self.waits = load_runner_config(runner_yaml(opts.config_dir)).runner
         if opts.controller is not None and opts.controller not in control_law_names():
             known = ", ".join(control_law_names())
             raise ConfigError(f"unknown control law {opts.controller!r} (known: {known})")
@@ -358,9 +339,10 @@ class GraphRun:
         """After the last logged tick: take what is still in flight (the viewer topics that follow the
         flight-log streams of the final ticks) before the nodes are stopped, so the bag is complete."""
         start = time.monotonic()
-        while (time.monotonic() - self.last_data < DRAIN_QUIET_S
-               and time.monotonic() - start < DRAIN_MAX_S and not self.failed):
-            self.backend.spin_once(DRAIN_QUIET_S / 4)
+        w = self.waits
+        while (time.monotonic() - self.last_data < w.drain_quiet_s
+               and time.monotonic() - start < w.drain_max_s and not self.failed):
+            self.backend.spin_once(w.drain_quiet_s / 4)
 
     # --- lifecycle -----------------------------------------------------------------------------------
     def _overrides(self, name: str) -> list[str]:
@@ -440,7 +422,7 @@ class GraphRun:
 
     def stop_nodes(self) -> None:
         self.cpu_s = self.cpu_seconds()
-        stop_processes(list(self.procs.values()), STOP_GRACE_S)
+        stop_processes(list(self.procs.values()), self.waits.stop_grace_s)
 
     def run(self) -> int:
         """Run to the end (duration, Ctrl-C/SIGTERM or a dead node); write outputs; return the exit code."""
@@ -475,22 +457,23 @@ class GraphRun:
             launched = time.monotonic()
             last_poll = 0.0
             coalesce = not o.realtime and self.clock_node is not None
+            w = self.waits
             while not (self.stop_requested or self.failed or self.done):
                 if backend.spin_once(0.05) and coalesce:
-                    for _ in range(_RECORDER_BATCH):
+                    for _ in range(w.recorder_batch):
                         if self.done or not backend.spin_once(0.0):
                             break
-                    time.sleep(RECORDER_COALESCE_S)
+                    time.sleep(w.recorder_coalesce_s)
                 now = time.monotonic()
                 if now - last_poll > 0.2:
                     last_poll = now
                     self._poll_children()
                     self._check_recorder(subs)
                     display.update(self)
-                    if not o.realtime and self.log.n and now - self.last_progress > STALL_TIMEOUT_S:
+                    if not o.realtime and self.log.n and now - self.last_progress > w.stall_timeout_s:
                         self.failed = f"lockstep stalled at t = {self.next_tick * self.dt_ns * 1e-9:.2f} s"
-                    if not o.realtime and not self.log.n and now - launched > STARTUP_TIMEOUT_S:
-                        self.failed = (f"the graph did not start within {STARTUP_TIMEOUT_S:g} s "
+                    if not o.realtime and not self.log.n and now - launched > w.startup_timeout_s:
+                        self.failed = (f"the graph did not start within {w.startup_timeout_s:g} s "
                                        f"(recorder ready: {str(self.recorder_ready).lower()})")
             self.t_end = time.perf_counter()
             if self.done:
