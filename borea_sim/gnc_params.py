@@ -140,7 +140,11 @@ class ControlParams:
     vertical_eigenvalues: Eigs2 = spec(gt=-1.0, lt=1.0)
     horizontal_eigenvalues: Eigs4 = spec(gt=-1.0, lt=1.0)
     spin_eigenvalues: Eigs2 = spec(gt=-1.0, lt=1.0)
+    #: demand limit: the tilt the horizontal laws may ask for (PX4 ``MPC_TILTMAX_AIR`` role)
     max_tilt_deg: float = spec(gt=0.0, lt=60.0)
+    #: safety limit: the true tilt the vehicle must never exceed (campaign success criterion; PX4's failure
+    #: detector ``FD_FAIL_R/P`` role); strictly above ``max_tilt_deg`` by the margin of config/gnc.yaml
+    safety_tilt_deg: float = spec(gt=0.0, lt=90.0)
     min_thrust_ratio: float = spec(ge=0.0, lt=1.0)
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
     failsafe: FailsafeMode = FailsafeMode.DESCEND  # the one key of the link failsafe (failsafe.py)
@@ -153,6 +157,10 @@ class ControlParams:
     max_tilt_error_deg: float | None = spec(gt=0.0, lt=60.0, default=None)
 
     def __post_init__(self) -> None:
+        if not self.max_tilt_deg < self.safety_tilt_deg:
+            raise ConfigError(f"control.max_tilt_deg ({self.max_tilt_deg}) must be below "
+                              f"control.safety_tilt_deg ({self.safety_tilt_deg}): the demand limit needs a "
+                              "margin under the safety limit")
         if self.failsafe == FailsafeMode.NONE:
             raise ConfigError("control.failsafe must be cut or descend (none is a state, not a mode)")
 
@@ -163,12 +171,6 @@ class GncParams:
     navigation: NavigationParams
     guidance: GuidanceParams
     control: ControlParams
-
-    def __post_init__(self) -> None:
-        env = self.guidance.wind_envelope
-        if env is not None and env.max_tilt_deg != self.control.max_tilt_deg:
-            raise ConfigError(f"guidance.wind_envelope.max_tilt_deg ({env.max_tilt_deg}) must equal "
-                              f"control.max_tilt_deg ({self.control.max_tilt_deg})")
 
 
 def load_gnc(path: str | Path | None = None) -> GncParams:

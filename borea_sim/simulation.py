@@ -104,7 +104,8 @@ def build_navigation(cfg: SimConfig) -> Navigation:
 def build_guidance(cfg: SimConfig) -> Guidance:
     """The guidance unit, planning within control's thrust envelope."""
     _, a_max = thrust_envelope(cfg.gnc.control, cfg.vehicle)
-    return Guidance(cfg.gnc.guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s, a_max)
+    return Guidance(cfg.gnc.guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s, a_max,
+                    cfg.gnc.control.max_tilt_deg)
 
 
 def build_control(cfg: SimConfig, law: str | None = None) -> Controller:

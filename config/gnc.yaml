@@ -84,11 +84,11 @@ guidance:
   max_altitude_m: 50.0
   landing_altitude_m: 0.05   # a target at or below this altitude is a landing: motors idle on touchdown
   # Wind-envelope monitor (borea_sim/guidance/envelope.py, docs/gnc.md section 7, eqs. W5-W7): the wind's
-  # share of the horizontal disturbance estimate, a_w = d + k v, against the tilt authority g tan(tilt_max).
+  # share of the horizontal disturbance estimate, a_w = d + k v, against the tilt authority g tan(tilt_max),
+  # tilt_max = control.max_tilt_deg (the demand limit: the tilt control can use; passed in, not repeated here).
   wind_envelope:
     enabled: true
     drag_rate_per_s: 0.35    # nominal hover rotor-drag rate k of config/vehicle.yaml (GNC's model)
-    max_tilt_deg: 20.0       # = control.max_tilt_deg (checked at load)
     limited_ratio: 0.8       # >= 80 % of the authority: no margin left for manoeuvres/gusts -> TILT_LIMITED
     exceeded_ratio: 1.0      # the wind alone needs the whole tilt limit ...
     drift_m: 3.0             # ... while it is not holding: horizontal tracking error >= 3 m (30x the RTK-hold error)
@@ -103,7 +103,19 @@ control:
   horizontal_eigenvalues: [0.9418, 0.9048, 0.7408, 0.6703]
   # Spin law: w = 3, 4 rad/s.
   spin_eigenvalues: [0.9418, 0.9231]
-  max_tilt_deg: 20.0         # hard bound on the commanded tilt (guidance plans for 10 deg)
+  # Tilt: a SAFETY limit the true tilt must never exceed, and a DEMAND limit below it (PX4 separates them
+  # the same way: MPC_TILTMAX_AIR 45 deg for the position controller, the failure detector's FD_FAIL_R/P
+  # 60 deg). The safety limit is what campaigns test (success: true tilt <= safety_tilt_deg, docs/campaign.md).
+  safety_tilt_deg: 20.0
+  # Demand limit = safety - margin; it bounds the horizontal laws' tilt demand (W8, EMC and PID) and is the
+  # usable tilt of the wind envelope (W4: W_h = 7.39 m/s at 16.5 deg, 8.88 at 20; docs/gnc.md sec. 8).
+  # Margin 3.5 deg, measured (docs/gnc.md sec. 8 "Demand and safety limits"):
+  #  - tilt-estimate error: an accelerometer bias b reads as a tilt error b/g that no filter separates in
+  #    hover; BMI088 zero-g offset 20 mg 1-sigma (config/sensors.yaml) -> 1.15 deg per sigma; 2 sigma in the
+  #    tilt direction = 2.3 deg (campaign seed 1 run 13: |b_h| = 0.40 m/s^2, estimate 2.3 deg below the truth);
+  #  - attitude-loop overshoot above the demand in a clipped manoeuvre, ideal sensors, rotor time constant
+  #    x0.7-1.6, c_f x0.85-1.15, one rotor -15 %, steady 6-8 m/s head wind: <= 1.0 deg (EMC; PID <= 0.7).
+  max_tilt_deg: 17.0
   # Bound the whole tilt demand of the horizontal law (reference + position/velocity feedback), as a
   # vector, to max_tilt_deg: beyond the wind envelope the vehicle holds the limit and drifts instead of
   # tilting on into saturation and a flip (docs/gnc.md section 7, eq. W8). Inactive in calm air.

@@ -86,7 +86,7 @@ def _nav(pos=(0.0, 0.0, 0.0), stamp=0):
 
 
 def test_state_machine_idle_manoeuvre_hold():
-    g = Guidance(GNC.guidance, 9.80665, 0.02, 30.0)
+    g = Guidance(GNC.guidance, 9.80665, 0.02, 30.0, GNC.control.max_tilt_deg)
     s = g.update(0, _nav())
     assert s.phase_vertical == PHASE_IDLE
     g.set_target((10.0, 0.0, 5.0))
@@ -99,7 +99,7 @@ def test_state_machine_idle_manoeuvre_hold():
 
 @pytest.mark.parametrize("bad", [(math.nan, 0, 10), (0, math.inf, 10), (500, 0, 10), (0, 0, -1), (0, 0, 80)])
 def test_bad_setpoints_rejected_and_last_valid_kept(bad):
-    g = Guidance(GNC.guidance, 9.80665, 0.02, 30.0)
+    g = Guidance(GNC.guidance, 9.80665, 0.02, 30.0, GNC.control.max_tilt_deg)
     g.set_target((1.0, 2.0, 3.0))
     with pytest.raises(SetpointRejected):
         g.set_target(bad)
@@ -118,7 +118,7 @@ def test_needs_estimate_exactly_when_update_reads_it():
     import copy
 
     dt = 0.02
-    g = Guidance(GNC.guidance, 9.80665, dt, 30.0)
+    g = Guidance(GNC.guidance, 9.80665, dt, 30.0, GNC.control.max_tilt_deg)
     targets = {0: (0.0, 0.0, 3.0), 150: (4.0, -2.0, 3.0), 260: (1.0, 1.0, 2.5), 700: (1.0, 1.0, 0.0),
                1400: (0.0, 0.0, 1.0)}
     pos = [0.0, 0.0, 0.0]

@@ -291,4 +291,4 @@ def test_pid_flies_the_paper_mission_with_ideal_sensors(cfg):
     assert len(m["targets"]) == 4
     assert all(t["error_m"] < 0.5 for t in m["targets"]), m["targets"]
     assert max(m["tracking_error_m"]["max"]) < 0.5
-    assert m["max_tilt_deg"] < cfg.gnc.control.max_tilt_deg + 2.0
+    assert m["max_tilt_deg"] < cfg.gnc.control.safety_tilt_deg

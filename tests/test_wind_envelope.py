@@ -31,11 +31,12 @@ from borea_sim.simulation import build_plant, plant_environment, run_batch
 # ------------------------------------------------------------------------------------------ envelope
 def test_hover_envelope_of_the_tilt_limit(cfg):
     v, e = cfg.vehicle, cfg.environment
-    tilt = math.radians(cfg.gnc.control.max_tilt_deg)
-    exact = hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
-    approx = first_order_hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
-    assert 8.5 < exact < 9.3, exact            # docs/gnc.md §7: 8.9 m/s at 20 deg
-    assert abs(exact - approx) < 0.05 * exact  # (W4) is the first-order form of (W1)-(W2)
+    for tilt_deg, lo, hi in ((20.0, 8.5, 9.3), (cfg.gnc.control.max_tilt_deg, 7.3, 7.9)):
+        tilt = math.radians(tilt_deg)   # docs/gnc.md §8: 8.88 m/s at 20 deg, 7.61 at the 17 deg demand limit
+        exact = hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
+        approx = first_order_hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
+        assert lo < exact < hi, (tilt_deg, exact)
+        assert abs(exact - approx) < 0.05 * exact  # (W4) is the first-order form of (W1)-(W2)
     # hover tilt grows with the wind and is zero in still air
     tilts = [equilibrium_tilt((-w, 0.0, 0.0), (0.0, 0.0, 0.0), v, e.gravity_m_s2, e.air_density_kg_m3)
              for w in (0.0, 2.0, 4.0, 8.0)]
@@ -78,10 +79,11 @@ def _nav(stamp_ns: int, d_L: tuple[float, float], v_L: tuple[float, float] = (0.
 def test_monitor_statuses(cfg):
     p = cfg.gnc.guidance.wind_envelope
     dt = cfg.gnc.timing.control_dt_s
-    auth = cfg.environment.gravity_m_s2 * math.tan(math.radians(p.max_tilt_deg))
+    tilt_deg = cfg.gnc.control.max_tilt_deg     # the demand limit: the tilt the wind may use up
+    auth = cfg.environment.gravity_m_s2 * math.tan(math.radians(tilt_deg))
 
     def run(d, v=(0.0, 0.0), seconds=10.0):
-        m = WindEnvelopeMonitor(p, cfg.environment.gravity_m_s2, dt)
+        m = WindEnvelopeMonitor(p, cfg.environment.gravity_m_s2, dt, tilt_deg)
         out = [m.update(_nav(i, d, v), flying=True) for i in range(int(seconds / dt))]
         return out, m
 

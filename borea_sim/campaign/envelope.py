@@ -2,9 +2,9 @@
 
 The dispersions draw winds up to a strong breeze and turbulence up to 'moderate', on purpose beyond what
 the GNC holds, so the report gives success inside and outside the envelope separately. The checkpoint
-envelope of docs/gnc.md §8 is station keeping at the tilt limit, ``W_h`` (W1–W2 solved exactly for the
-nominal vehicle, :func:`borea_sim.control.wind_envelope.hover_wind_limit`), against the worst wind the run
-meets:
+envelope of docs/gnc.md §8 is station keeping at the tilt demand limit (the usable tilt), ``W_h``
+(W1–W2 solved exactly for the nominal vehicle, :func:`borea_sim.control.wind_envelope.hover_wind_limit`),
+against the worst wind the run meets:
 
     W_worst = |w̄_h| + 3 σ_u + Σ |A_gust,h|
 
@@ -42,6 +42,8 @@ def worst_wind(environment: EnvironmentParams) -> float:
 
 
 def envelope_wind_limit(cfg: Any) -> float:
-    """``W_h`` (m/s): the steady wind the nominal vehicle holds in hover at ``control.max_tilt_deg``."""
+    """``W_h`` (m/s): the steady wind the nominal vehicle holds in hover at ``control.max_tilt_deg``, the
+    tilt demand limit (the usable tilt; the safety limit ``control.safety_tilt_deg`` is above it by the
+    margin for overshoot and tilt-estimate error, docs/gnc.md §8)."""
     return hover_wind_limit(math.radians(cfg.gnc.control.max_tilt_deg), cfg.vehicle,
                             cfg.environment.gravity_m_s2, cfg.environment.air_density_kg_m3)

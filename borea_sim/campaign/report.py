@@ -71,7 +71,8 @@ def envelope_lines(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[
     L = ["", "### Inside / outside the wind envelope", "",
          "The dispersions draw wind beyond what the GNC claims to hold. *Inside*: the worst wind of the run "
          "(mean + 3 σ_u of the turbulence + gust peaks, `campaign/envelope.py`) is within the hover "
-         "station-keeping limit W_h at the tilt limit (docs/gnc.md §8). Outside, the claim is only "
+         "station-keeping limit W_h at the tilt demand limit `control.max_tilt_deg` (docs/gnc.md §8). "
+         "Outside, the claim is only "
          "graceful degradation: no flip, and the GNC reports the envelope (`envelope` on the "
          "guidance state: 1 tilt-limited, 2 exceeded → drift-landing).", "",
          "| controller | sensors | inside: runs | inside: success [95 % CI] "
@@ -211,8 +212,8 @@ def write_report(out_dir: str | Path) -> Path:
         f"controllers {', '.join(meta['controllers'])}; sensor grades {', '.join(meta['sensors'])}. "
         "The plant and sensors are dispersed, navigation/guidance/control keep the nominal configuration; "
         "every controller and grade of one run index flies the same draw (paired).", "",
-        "Success = every checkpoint within 1 m, no ground strike, true tilt within the control tilt "
-        "limit.", "",
+        "Success = every checkpoint within 1 m, no ground strike, true tilt within the safety limit "
+        "`control.safety_tilt_deg` (the demand limit `control.max_tilt_deg` is below it).", "",
         "## Results per controller × sensor grade", "",
         "| controller | sensors | runs | success [95 % CI] | RMS 3D p50/p90/p99 [m] | max 3D p50/p90/p99 [m] "
         "| worst target p50/p90/p99 [m] | ratio h p10/p50/p90 |",

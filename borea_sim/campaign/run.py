@@ -145,7 +145,8 @@ def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any) -> dict[str
     strike = bool(airborne.size and np.any(ground[airborne[0]:] & (z_ref[airborne[0]:] > 0.5)))
     row["ground_strike"] = int(strike)
     row["flipped"] = int(not m["max_tilt_deg"] < 90.0)
-    tilt_ok = m["max_tilt_deg"] <= cfg.gnc.control.max_tilt_deg
+    # the SAFETY limit (the true tilt the vehicle must never exceed), not the demand limit the laws clip to
+    tilt_ok = m["max_tilt_deg"] <= cfg.gnc.control.safety_tilt_deg
     reached = all(e < 1.0 for e in errs)  # every checkpoint flown (a short run may check none)
     row["success"] = int(reached and not strike and tilt_ok)
     for k, a in enumerate("xyz"):

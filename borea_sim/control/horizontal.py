@@ -38,8 +38,9 @@ class HorizontalLaw:
     and drifts instead of tilting further into a flip. ``max_tilt_error_rad`` also bounds the tilt
     error ``|q_d − q̂|`` (W9), i.e. the angular acceleration ``k_q |q_d − q̂| / T²`` one step can demand, to
     what the rotors deliver: a take-off into a strong wind steps ``q_d`` by the whole drag tilt at once.
-    While no bound is active the command is computed by the original expression, term for term
-    (calm-air logs stay bit-identical).
+    While a bound is active the reference's jerk/snap feed-forward is dropped (W10): it describes the
+    reference tilt trajectory, not the clipped demand, and would carry the tilt past the demand limit.
+    While no bound is active the command is computed by the original expression, term for term.
     """
 
     def __init__(self, eigenvalues: Sequence[float], max_tilt_rad: float,
@@ -95,7 +96,10 @@ class HorizontalLaw:
             rate = kw * (j_r / a - nav.tilt_rate_1_s[axis]) * T
             dist = nav.tilt_disturbance_1_s2[axis] * T * T
             if limited:
-                u = s_r / a * T * T + kq * dq[axis] + rate - dist
+                # the clipped demand is not the reference: its jerk/snap feed-forward would carry the
+                # tilt past the demand limit (0.6 deg at 16.5 deg, docs/gnc.md §8 "Demand and safety
+                # limits"), so only the tilt-error and rate damping terms act (W10)
+                u = kq * dq[axis] - kw * nav.tilt_rate_1_s[axis] * T - dist
             else:
                 u = (s_r / a * T * T
                      + kx * ex

@@ -6,8 +6,10 @@ alone — the acceleration that station keeping must balance, whatever the vehic
 
     â_w = d̂_h + k v̂_h                                                                          (W5)
 
-and the utilisation of the tilt authority is ``ρ = |â_w| / (g tan ϑ_max)`` (W6). ``ρ`` is low-passed
-(time constant ``filter_s``) and compared with two thresholds:
+and the utilisation of the tilt authority is ``ρ = |â_w| / (g tan ϑ_max)`` (W6), ``ϑ_max`` the *demand*
+limit ``control.max_tilt_deg`` — the usable tilt, below the safety limit ``control.safety_tilt_deg`` by the
+margin for attitude overshoot and tilt-estimate error; passed in, not repeated in this block's config.
+``ρ`` is low-passed (time constant ``filter_s``) and compared with two thresholds:
 
 * ``ρ̄ ≥ limited_ratio`` → :data:`ENVELOPE_TILT_LIMITED` (the margin for manoeuvres and gusts is gone);
 * ``ρ̄ ≥ exceeded_ratio`` *and* a horizontal tracking error above ``drift_m`` (the symptom: it is not
@@ -35,7 +37,6 @@ class WindEnvelopeParams:
 
     enabled: bool
     drag_rate_per_s: float = spec(ge=0.0, le=5.0)
-    max_tilt_deg: float = spec(gt=0.0, lt=60.0)
     limited_ratio: float = spec(gt=0.0, le=2.0)
     exceeded_ratio: float = spec(gt=0.0, le=2.0)
     hold_s: float = spec(ge=0.0)
@@ -44,11 +45,16 @@ class WindEnvelopeParams:
 
 
 class WindEnvelopeMonitor:
-    """Status of the wind envelope from the navigation estimate; :meth:`update` once per control step."""
+    """Status of the wind envelope from the navigation estimate; :meth:`update` once per control step.
 
-    def __init__(self, params: WindEnvelopeParams, gravity_m_s2: float, control_dt_s: float) -> None:
+    ``max_tilt_deg``: the tilt control may demand (``control.max_tilt_deg``), whose authority
+    ``g tan ϑ_max`` the wind uses up.
+    """
+
+    def __init__(self, params: WindEnvelopeParams, gravity_m_s2: float, control_dt_s: float,
+                 max_tilt_deg: float) -> None:
         self.params = params
-        self.authority = gravity_m_s2 * math.tan(math.radians(params.max_tilt_deg))
+        self.authority = gravity_m_s2 * math.tan(math.radians(max_tilt_deg))
         self._k_lp = min(1.0, control_dt_s / params.filter_s)
         self.dt = control_dt_s
         self.ratio = 0.0

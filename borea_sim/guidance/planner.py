@@ -68,7 +68,9 @@ class Guidance:
     """Reference generator for one vehicle; call :meth:`update` once per control step."""
 
     def __init__(self, params: GuidanceParams, gravity_m_s2: float, control_dt_s: float,
-                 max_thrust_accel_m_s2: float) -> None:
+                 max_thrust_accel_m_s2: float, max_tilt_deg: float) -> None:
+        """``max_thrust_accel_m_s2`` and ``max_tilt_deg`` are control's thrust envelope and tilt demand
+        limit (``control.max_tilt_deg``; the wind-envelope monitor measures the wind against it)."""
         self.params = params
         self.g = gravity_m_s2
         self.dt = control_dt_s
@@ -91,7 +93,8 @@ class Guidance:
         self._last_acc = (0.0, 0.0)
         self._last_jerk = (0.0, 0.0)
         env = params.wind_envelope
-        self.envelope = None if env is None else WindEnvelopeMonitor(env, gravity_m_s2, control_dt_s)
+        self.envelope = None if env is None else WindEnvelopeMonitor(env, gravity_m_s2, control_dt_s,
+                                                                           max_tilt_deg)
         self._dt_ns = round(control_dt_s * 1e9)
         self._observe_ctx: dict[int, tuple[tuple[float, float], bool]] = {}
         self.envelope_status = ENVELOPE_OK
