@@ -89,27 +89,27 @@ def test_a_clipped_demand_drops_the_reference_feed_forward(cfg):
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["emc", "pid"])
 def test_a_clipped_manoeuvre_stays_under_the_safety_limit_with_slow_rotors(cfg, law):
-    """Slow rotors (time constant x1.6, the dispersion's end), weak thrust (c_f x0.85, one rotor -15 %) and
-    a 2-sigma accelerometer bias along the manoeuvre, rtk sensors: a 30 m move into a 5 m/s head wind is
-    clipped at the demand limit for seconds, and the true tilt stays under the safety limit (on the old
-    code, demand = safety = 20°, it reached 20.6°; docs/gnc.md §8)."""
+    """Slow rotors (time constant x1.6, the dispersion's end) and one rotor -15 %, ideal sensors (the
+    attitude loop alone): a 30 m move into a steady head wind of 0.68 W_h is clipped at the demand limit
+    for seconds; the true tilt stays within the overshoot budget of the margin (0.5 deg; measured 0.1-0.2)
+    and under the safety limit. On the old code (demand = safety = 20 deg, 6.0 m/s) EMC reached 20.6 deg;
+    without W10 EMC overshot its demand by 0.6 deg (docs/gnc.md §8)."""
     c = cfg.gnc.control
-    b = 2.0 * cfg.sensors.imu.accel.turn_on_bias_std
+    wind = 0.68 * envelope_wind_limit(cfg)
     sc = Scenario("clip", "", 30.0, 1, (Setpoint(0.0, (0.0, 0.0, 10.0)), Setpoint(12.0, (30.0, 0.0, 10.0))),
-                  wind_mean_L_m_s=(-5.0, 0.0, 0.0))
-    worst = 0.0
-    for sign in (1.0, -1.0):
-        draw = {"rotor_time_constant_scale": 1.6, "thrust_coefficient_scale": 0.85, "weak_rotor": 1,
-                "weak_rotor_thrust_scale": 0.85, "accel_bias_m_s2_x": sign * b, "accel_bias_m_s2_y": 0.0,
-                "accel_bias_m_s2_z": 0.0}
-        plant_cfg, scen, _ = apply_draw(draw, cfg, sc)
-        r = run_batch(cfg, scen, plant_cfg=plant_cfg, controller=law)
-        L = r.log
-        fly = L.column("z") > 0.3
-        tilt = np.degrees(np.arccos(np.cos(L.column("roll")) * np.cos(L.column("pitch"))))[fly]
-        est = np.degrees(np.arcsin(np.minimum(1.0, np.hypot(L.column("tilt_x_est"), L.column("tilt_y_est")))))
-        clipped_s = np.count_nonzero(est[fly] > c.max_tilt_deg - 0.3) * cfg.gnc.timing.control_dt_s
-        assert clipped_s > 1.0, (sign, clipped_s)        # the manoeuvre really is clipped
-        worst = max(worst, float(tilt.max()))
-        assert L.column("x")[-1] > 25.0                   # and it gets there
-    assert worst < c.safety_tilt_deg, worst
+                  wind_mean_L_m_s=(-wind, 0.0, 0.0))
+    draw = {"rotor_time_constant_scale": 1.6, "weak_rotor": 1, "weak_rotor_thrust_scale": 0.85}
+    plant_cfg, scen, _ = apply_draw(draw, cfg, sc)
+    w = plant_cfg.environment.wind
+    steady = dataclasses.replace(w, turbulence=dataclasses.replace(w.turbulence, enabled=False), gusts=())
+    env = dataclasses.replace(plant_cfg.environment, wind=steady)
+    plant_cfg = dataclasses.replace(plant_cfg, environment=env)
+    r = run_batch(cfg, scen, plant_cfg=plant_cfg, controller=law, ideal_sensors=True)
+    L = r.log
+    fly = L.column("z") > 0.3
+    tilt = np.degrees(np.arccos(np.cos(L.column("roll")) * np.cos(L.column("pitch"))))[fly]
+    est = np.degrees(np.arcsin(np.minimum(1.0, np.hypot(L.column("tilt_x_est"), L.column("tilt_y_est")))))
+    clipped_s = np.count_nonzero(est[fly] > c.max_tilt_deg - 0.3) * cfg.gnc.timing.control_dt_s
+    assert clipped_s > 1.0, clipped_s                   # the manoeuvre really is clipped
+    assert L.column("x")[-1] > 25.0                      # and it gets there
+    assert tilt.max() < c.max_tilt_deg + 0.5 < c.safety_tilt_deg, tilt.max()

@@ -31,8 +31,8 @@ from borea_sim.simulation import build_plant, plant_environment, run_batch
 # ------------------------------------------------------------------------------------------ envelope
 def test_hover_envelope_of_the_tilt_limit(cfg):
     v, e = cfg.vehicle, cfg.environment
-    for tilt_deg, lo, hi in ((20.0, 8.5, 9.3), (cfg.gnc.control.max_tilt_deg, 7.3, 7.9)):
-        tilt = math.radians(tilt_deg)   # docs/gnc.md §8: 8.88 m/s at 20 deg, 7.61 at the 17 deg demand limit
+    for tilt_deg, lo, hi in ((20.0, 8.5, 9.3), (cfg.gnc.control.max_tilt_deg, 7.1, 7.7)):
+        tilt = math.radians(tilt_deg)   # docs/gnc.md §8: 8.88 m/s at 20 deg, 7.39 at the 16.5 deg demand
         exact = hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
         approx = first_order_hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
         assert lo < exact < hi, (tilt_deg, exact)
