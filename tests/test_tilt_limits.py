@@ -113,3 +113,23 @@ def test_a_clipped_manoeuvre_stays_under_the_safety_limit_with_slow_rotors(cfg, 
     assert clipped_s > 1.0, clipped_s                   # the manoeuvre really is clipped
     assert L.column("x")[-1] > 25.0                      # and it gets there
     assert tilt.max() < c.max_tilt_deg + 0.5 < c.safety_tilt_deg, tilt.max()
+
+
+def test_campaign_success_tests_the_safety_limit_not_the_demand_limit(cfg):
+    """A run whose true tilt lies between the two limits succeeds; above the safety limit it fails."""
+    from borea_sim.campaign.run import _metrics
+    from borea_sim.simulation import plant_environment
+
+    sc = Scenario("short", "", 12.0, 1, (Setpoint(0.0, (0.0, 0.0, 5.0)), Setpoint(5.0, (5.0, 0.0, 5.0))))
+    r = run_batch(cfg, sc)
+    env = plant_environment(cfg.environment, sc)
+    row = _metrics(r, sc, cfg, env)
+    tilt = row["max_tilt_deg"]
+    assert row["success"] == 1.0 and 3.0 < tilt < cfg.gnc.control.max_tilt_deg
+
+    def limits(demand: float, safety: float):
+        control = dataclasses.replace(cfg.gnc.control, max_tilt_deg=demand, safety_tilt_deg=safety)
+        return dataclasses.replace(cfg, gnc=dataclasses.replace(cfg.gnc, control=control))
+
+    assert _metrics(r, sc, limits(tilt - 2.0, tilt + 0.1), env)["success"] == 1.0   # above the demand only
+    assert _metrics(r, sc, limits(tilt - 2.0, tilt - 0.1), env)["success"] == 0.0   # above the safety limit
