@@ -117,7 +117,9 @@ def _short(cfg, wind_L, *, duration=26.0, seed=1, gusts=()):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed,direction_deg", [(6.0, 0.0), (6.0, 135.0), (4.0, 270.0), (2.0, 45.0)])
+# 4.5 m/s: the checkpoint envelope W_h - 2 sigma_u = 4.7 m/s at the 16.5 deg demand limit (6.2 m/s at the
+# 20 deg of before, when these cases flew 6 m/s; docs/gnc.md §8)
+@pytest.mark.parametrize("speed,direction_deg", [(4.5, 0.0), (4.5, 135.0), (4.0, 270.0), (2.0, 45.0)])
 def test_inside_the_envelope_every_checkpoint_within_1_m(cfg, speed, direction_deg):
     a = math.radians(direction_deg)
     r, cols, m = _short(cfg, (speed * math.cos(a), speed * math.sin(a), 0.0))
@@ -129,9 +131,10 @@ def test_inside_the_envelope_every_checkpoint_within_1_m(cfg, speed, direction_d
 
 @pytest.mark.slow
 def test_gust_on_a_breeze(cfg):
-    """A 4 m/s 1-cos gust across a 5 m/s breeze while holding."""
+    """A 4 m/s 1-cos gust across a 3.5 m/s breeze while holding (breeze + gust = W_h at the 16.5 deg demand
+    limit; 5 m/s with the 20 deg of before)."""
     gust = GustParams(start_s=6.0, duration_s=3.0, amplitude_L_m_s=(0.0, 4.0, 0.0))
-    _, _, m = _short(cfg, (5.0, 0.0, 0.0), gusts=(gust,))
+    _, _, m = _short(cfg, (3.5, 0.0, 0.0), gusts=(gust,))
     assert m["max_tilt_deg"] < 30.0
     assert all(t["error_m"] < 1.0 for t in m["targets"]), m["targets"]
 
