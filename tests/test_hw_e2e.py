@@ -184,3 +184,67 @@ def test_bridge_latency_and_cpu_are_measured_per_sample():
         median, p99 = r[f"{leg}_latency_median_ms"], r[f"{leg}_latency_p99_ms"]
         assert 0.0 < median <= p99 and math.isfinite(p99), (leg, median, p99)
     assert 0.0 < r["bridge_cpu_pct"] < 100.0
+
+
+def test_both_way_outage_in_hover_lands_softly_after_reacquisition(tmp_path, client):
+    """`borea run hw` + the emulator: the link dies both ways for 3 s while the vehicle hovers at 3 m.
+
+    The board flies its own fallback (descend) once the commands stop; the GNC, whose IMU stream went
+    silent longer than ``link.reacquire_gap_s``, restarts navigation from the first measurements after
+    the link returns and withholds commands until the estimate has settled, then keeps the latched
+    `descend` failsafe: the vehicle lands softly and stays upright (docs/mavlink.md section 1b)."""
+    from borea_ros.mavlink.config import load_mavlink_config
+    from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
+    from borea_sim.config import config_dir
+    from borea_sim.mission.scenario import load_scenario
+
+    link = load_mavlink_config().link
+    outage_s = 3.0
+    assert outage_s > link.reacquire_gap_s                          # long enough to restart navigation
+    domain = 165
+    port = 25000 + domain
+    sc = load_scenario(config_dir() / MISSION)
+    hw = start_hw(domain, port, tmp_path / "hw")
+    veh = EmulatorThread(f"udpout:127.0.0.1:{port}", sc)
+    try:
+        time.sleep(3.0)
+        code, msg = client.apply(arm_when_ready, (True, domain))
+        assert code == 0, msg
+        code, msg = client.apply(setpoint_when_ready, (sc.setpoints[0].position_m, domain))
+        assert code == 0, msg
+        climbed = time.monotonic() + 20.0                             # the climb takes ~6 s
+        while time.monotonic() < climbed and veh.plant.truth().position_L[2] < 2.8:
+            time.sleep(0.2)
+        time.sleep(2.0)                                               # settled in hover
+        z0 = veh.plant.truth().position_L[2]
+        assert abs(z0 - 3.0) < 0.5, z0
+        cut_s = veh.emu.t_ns * 1e-9 + 0.1
+        veh.emu.add_outage(cut_s, outage_s)                           # both directions
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and not (veh.plant.truth().position_L[2] < 0.05
+                                                     and not veh.emu.armed):
+            time.sleep(0.5)
+        counters = veh.emu.counters
+        q = veh.plant.truth().quat_LB                                 # (w, x, y, z), body to L
+    finally:
+        err = stop(hw)
+        veh.close()
+        print(err[-3000:])
+    assert "Traceback" not in err and "MAVLink loop error" not in err
+    assert counters["uplink.outage_lost"] > 0 and counters["downlink.outage_lost"] > 0
+    truth = np.asarray(veh.truth)                                     # (wall_ns, vehicle_ns, x, y, z)
+    t = truth[:, 1] * 1e-9
+    z = truth[:, 4]
+    after = t >= cut_s
+    assert z[-1] < 0.05, "the vehicle did not land"
+    vz = np.gradient(z, t)
+    touch = np.flatnonzero(after & (z < 0.05))[0]
+    descent = -vz[max(0, touch - 4):touch + 1].min()
+    assert descent < 2.0, f"hard touchdown: {descent:.2f} m/s at t = {t[touch]:.2f} s (cut at {cut_s:.2f} s)"
+    assert z[after].max() < z0 + 1.0                                  # no fly-away on reacquisition
+    assert 1.0 - 2.0 * (q[1] ** 2 + q[2] ** 2) > math.cos(math.radians(10.0))  # upright on the ground
+    summary = json.loads((tmp_path / "hw" / "summary.json").read_text())
+    nav = summary["status"]["navigation"]["values"]
+    assert int(nav["reacquisition.restarts"]) >= 1 and int(nav["reacquisition.resumes"]) >= 1, nav
+    bridge = summary["status"]["mavlink_bridge"]["values"]
+    assert int(bridge["link_lost"]) >= 1, bridge

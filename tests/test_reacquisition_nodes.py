@@ -140,3 +140,31 @@ def test_guidance_node_holds_at_the_estimate_after_reacquisition():
     assert node.guidance.target == (0.0, 0.0, 15.0)
     be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + 4 * DT, True, pos=(6.0, -3.0, 9.0))))
     assert tuple(node.guidance.target) == (6.0, -3.0, 9.0)
+
+
+def test_guidance_node_holds_inside_the_envelope_when_the_estimate_is_below_ground():
+    """Re-acquired on the ground after the board's fallback landed the vehicle: the estimate is a few cm
+    below 0 m. The hold is the nearest envelope point (z = min_altitude_m), not a rejection that would
+    keep the pre-gap 15 m target (seen in a `borea run hw` flight with a 3 s both-way outage)."""
+    params = replace(load_node_params("guidance"), realtime=True)
+    be = FakeBackend(T0)
+    node = GuidanceNode("guidance", be, params)
+    node.set_target((0.0, 0.0, 15.0))
+    for k, valid in enumerate((True, True, False, False)):
+        be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + k * DT, valid)))
+    be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + 4 * DT, True, pos=(2.0, 1.0, -0.14))))
+    gp = node.guidance.params
+    assert tuple(node.guidance.target) == (2.0, 1.0, gp.min_altitude_m)
+    assert node.guidance.rejections == 0
+
+
+def test_clamp_to_envelope_projects_onto_the_geofence_and_altitude_band():
+    from borea_sim.guidance.planner import clamp_to_envelope, validate_setpoint
+    from borea_sim.simulation import load_sim_config
+
+    gp = load_sim_config().gnc.guidance
+    r = gp.geofence_radius_m
+    x, y, z = clamp_to_envelope((3.0 * r, 4.0 * r, gp.max_altitude_m + 7.0), gp)
+    assert abs(x - 0.6 * r) < 1e-9 and abs(y - 0.8 * r) < 1e-9 and z == gp.max_altitude_m
+    validate_setpoint((x, y, z), gp)                                 # on the boundary: a valid target
+    assert clamp_to_envelope((1.0, 2.0, 3.0), gp) == (1.0, 2.0, 3.0)  # inside: unchanged

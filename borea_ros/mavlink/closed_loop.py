@@ -114,10 +114,10 @@ class ClosedLoop:
         self.gate_message = gate.message
         if gate.resumed:  # take control back from where the vehicle is, not from a pre-gap plan
             self.descent.reset()
-            # hold where the vehicle is (a latched failsafe's descent overrides it below); a point
-            # outside the envelope (e.g. too low) keeps the mission's target
+            # hold where the vehicle is (a latched failsafe's descent overrides it below); only the
+            # wind-envelope drift refuses it (no new targets that flight)
             with contextlib.suppress(SetpointRejected):
-                self.guidance.set_target(est.position_m)
+                self.guidance.hold_here(est.position_m)
         ref = self.guidance.update(stamp, est)
         out = self.gnc.output
         if out.failsafe == FailsafeMode.DESCEND:

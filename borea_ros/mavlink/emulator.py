@@ -156,6 +156,14 @@ class VehicleEmulator:
             ("steps", "commands_rejected", "unsupported_commands", "frames_sent", "garbage_injected",
              "overruns"), 0)
 
+    def add_outage(self, start_s: float, duration_s: float, *, uplink: bool = True,
+                   downlink: bool = True) -> None:
+        """Cut the link from ``start_s`` (simulation time) for ``duration_s``, one way or both (the
+        ``--outage``/``--uplink-outage`` windows, scheduled at run time)."""
+        for on, channel in ((uplink, self.uplink), (downlink, self.downlink)):
+            if on:
+                channel.add_outage(start_s, duration_s)
+
     @property
     def armed(self) -> bool:
         return self.board.armed

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Generic, TypeVar
 
 import numpy as np
@@ -106,6 +106,12 @@ class FaultChannel(Generic[T]):
         self._outages_ns = [(round(s * NS_PER_S), round((s + d) * NS_PER_S)) for s, d in faults.outages]
         self.counters: dict[str, int] = dict.fromkeys(
             ("offered", "outage_lost", "burst_lost", "dropped", "duplicated", "reordered", "delivered"), 0)
+
+    def add_outage(self, start_s: float, duration_s: float) -> None:
+        """One more outage window (simulation seconds), decided while the link runs: a test or bench that
+        waits for a flight phase (hover) before it cuts the link. Same checks as ``--outage``."""
+        self.faults = replace(self.faults, outages=(*self.faults.outages, (start_s, duration_s)))
+        self._outages_ns.append((round(start_s * NS_PER_S), round((start_s + duration_s) * NS_PER_S)))
 
     def in_outage(self, t_ns: int) -> bool:
         return any(a <= t_ns < b for a, b in self._outages_ns)

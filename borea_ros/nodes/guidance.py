@@ -66,9 +66,10 @@ class GuidanceNode(SimNode):
         self.nav_flown = self.nav_lost = False  # re-acquisition after link loss (realtime)
         self.last_key: tuple | None = None  # (stamp, frame, x, y, z) of the last setpoint received
 
-    def set_target(self, target) -> str:
+    def set_target(self, target, hold: bool = False) -> str:
+        """Apply a setpoint (``hold``: the vehicle's own position, brought into the envelope)."""
         try:
-            self.guidance.set_target(target)
+            (self.guidance.hold_here if hold else self.guidance.set_target)(target)
         except SetpointRejected as exc:
             self.level, self.message = WARN, f"setpoint rejected: {exc}"
             self.log.warning(self.message)
@@ -151,7 +152,7 @@ class GuidanceNode(SimNode):
         """Realtime: an estimate valid again after invalid ones that followed valid ones is navigation
         re-acquired after link loss: hold where the vehicle is (docs/mavlink.md section 1b)."""
         if est.valid and self.nav_lost and self.guidance.target is not None:
-            res = self.set_target(est.position_m)
+            res = self.set_target(est.position_m, hold=True)
             self.log.warning("navigation re-acquired after link loss: holding at the estimate (%s)", res)
         if est.valid:
             self.nav_flown, self.nav_lost = True, False

@@ -161,6 +161,8 @@ class MavlinkBridgeNode(BoreaNode):
                 self.service()
                 errors = 0
             except Exception as exc:  # the input path must survive anything; report, keep going
+                if self._stopping():  # shutdown released the writers under this thread: not an error
+                    break
                 errors += 1
                 if errors <= 3 or errors % 1000 == 0:
                     self.log.error("MAVLink loop error (%d): %s: %s", errors, type(exc).__name__, exc)

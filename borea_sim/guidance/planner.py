@@ -29,7 +29,7 @@ from borea_sim.signals import (
     NavEstimate,
 )
 
-__all__ = ["Guidance", "SetpointRejected", "validate_setpoint"]
+__all__ = ["Guidance", "SetpointRejected", "clamp_to_envelope", "validate_setpoint"]
 
 #: Ticks of guidance context kept for estimates not yet observed (normally 1–2 are pending; 1 s at 50 Hz
 #: bounds the memory when no estimate arrives at all, e.g. navigation stopped).
@@ -56,6 +56,22 @@ def validate_setpoint(target: Sequence[float], params: GuidanceParams) -> tuple[
         raise SetpointRejected(
             f"setpoint altitude {z:g} m outside [{params.min_altitude_m:g}, {params.max_altitude_m:g}] m")
     return x, y, z
+
+
+def clamp_to_envelope(position: Sequence[float], params: GuidanceParams) -> tuple[float, float, float]:
+    """The point of the flight envelope (geofence cylinder, altitude band) nearest to ``position``.
+
+    A hold at the vehicle's own position (navigation re-acquired after a link loss) must be a valid
+    target even when the estimate lies just outside the envelope, e.g. a few cm below ground on landing.
+    """
+    x, y, z = (float(v) for v in position)
+    r = math.hypot(x, y)
+    if r > params.geofence_radius_m:
+        k = params.geofence_radius_m / r
+        x, y = x * k, y * k
+        while math.hypot(x, y) > params.geofence_radius_m:  # rounding: land on the boundary, never past it
+            x, y = math.nextafter(x, 0.0), math.nextafter(y, 0.0)
+    return x, y, min(max(z, params.min_altitude_m), params.max_altitude_m)
 
 
 @dataclass
@@ -135,6 +151,12 @@ class Guidance:
         return status
 
     # ------------------------------------------------------------------ setpoints
+    def hold_here(self, position: Sequence[float]) -> tuple[float, float, float]:
+        """Hold at ``position`` (the estimate), brought into the envelope: after navigation re-acquires
+        from a link loss the vehicle is held where it is, not sent on to a pre-gap target (a latched
+        failsafe's descent overrides the hold). Same rules as :meth:`set_target` otherwise."""
+        return self.set_target(clamp_to_envelope(position, self.params))
+
     def set_target(self, target: Sequence[float]) -> tuple[float, float, float]:
         """Validate and accept a new target; invalid ones keep the last valid target.
 
