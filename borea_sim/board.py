@@ -13,19 +13,29 @@ The batch simulator uses :func:`rotor_voltages` too. Middleware-free; parameters
   when not enabled.
 * **Commands** (:meth:`FlightBoard.command`): applied while armed; a command stamped not newer than the
   newest applied (reordered, duplicated) is stale and dropped, unless it is older by more than
-  ``stale_window_s`` (a restarted GNC: a new stream).
+  ``stale_window_s`` (a restarted GNC: a new stream). Once the fallback has latched (below) commands are
+  ignored (``ignored_latched``).
+* **Late command** (:meth:`FlightBoard.voltages`): a command not replaced after ``neutral_hold_after_s``
+  is held *neutral*, its mean voltage on every rotor: the collective thrust stays, the torque goes. A
+  command is one control period of the GNC's rotor inverse, which overdrives the voltages to reach its
+  target speeds within that period; held as sent it keeps driving the differential thrust, and at
+  take-off it spun the vehicle 12 degrees in 0.1 s (docs/mavlink.md section 1b, "Flapping uplink").
 * **Command loss** (:meth:`FlightBoard.voltages`): no fresh command for ``command_timeout_s`` while
   armed and commanded → the board's own last-resort fallback (:class:`FallbackPilot`): level attitude
   hold from its IMU (the GNC's complementary filter, :class:`borea_sim.ahrs.Ahrs`), vertical speed held
   at ``-descent_m_s`` from an IMU-propagated observer corrected by its own GNSS altitude, thrust
-  dispatched by eq. (9) (:class:`borea_sim.control.dispatch.Dispatcher`). A fresh command hands control back;
-  once landed (``|vz| < landed_speed_m_s`` for ``landed_time_s``) it stops the motors and disarms.
+  dispatched by eq. (9) (:class:`borea_sim.control.dispatch.Dispatcher`). A fresh command hands control back,
+  unless this is the ``max_command_losses``-th loss within ``loss_window_s``: on a link that keeps
+  dropping the commands (a flapping uplink) every loss and hand-back is a transient, and their sequence
+  flipped the vehicle; the fallback then *latches* and lands. Once landed
+  (``|vz| < landed_speed_m_s`` for ``landed_time_s``) it stops the motors and disarms.
 """
 
 from __future__ import annotations
 
 import enum
 import math
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -68,7 +78,10 @@ class BoardParams:
     """config/board.yaml."""
 
     command_timeout_s: float = spec(gt=0.0, le=10.0)
+    neutral_hold_after_s: float = spec(gt=0.0, le=10.0)
     stale_window_s: float = spec(gt=0.0, le=3600.0)
+    max_command_losses: int = spec(ge=1, le=1000)
+    loss_window_s: float = spec(gt=0.0, le=3600.0)
     fallback: FallbackParams
 
 
@@ -244,13 +257,19 @@ class FlightBoard:
         self._last_cmd_ns: int | None = None   # board time of the last applied command
         self._newest_stamp: int | None = None  # newest command stamp applied (sender's clock)
         self._timeout_ns = round(params.command_timeout_s * NS_PER_S)
+        self._neutral_ns = round(params.neutral_hold_after_s * NS_PER_S)
         self._stale_ns = round(params.stale_window_s * NS_PER_S)
         self._fallback_ns = 0
         self._still_ns = 0
+        self._loss_window_ns = round(params.loss_window_s * NS_PER_S)
+        self._losses: deque[int] = deque()  # board times of the command losses in the window
+        #: the link lost commands ``max_command_losses`` times within ``loss_window_s``: the fallback
+        #: keeps the vehicle until it has landed (no more hand-backs this flight)
+        self.latched = False
         self.counters: dict[str, int] = dict.fromkeys(
             ("arms", "disarms", "forced_disarms", "arm_denied", "commands_applied",
              "commands_ignored_disarmed", "commands_stale", "command_losses", "handbacks",
-             "fallback_landings"), 0)
+             "fallback_landings", "commands_ignored_latched"), 0)
 
     # -- requests ------------------------------------------------------------------------------------
     def request_arm(self, arm: bool, *, on_ground: bool, force: bool = False,
@@ -269,6 +288,8 @@ class FlightBoard:
         return v
 
     def _reset_commands(self) -> None:
+        self.latched = False
+        self._losses.clear()
         self.command_u = np.zeros(4)
         self.command_enabled = False
         self._last_cmd_ns = self._newest_stamp = None
@@ -287,6 +308,9 @@ class FlightBoard:
         if stamp_ns is not None and newest is not None and newest - self._stale_ns < stamp_ns <= newest:
             c["commands_stale"] += 1
             return "stale"
+        if self.latched:
+            c["commands_ignored_latched"] += 1
+            return "ignored_latched"
         if stamp_ns is not None:
             self._newest_stamp = stamp_ns
         self.command_u = np.asarray(normalized)
@@ -318,11 +342,19 @@ class FlightBoard:
         if not self.armed:
             return _ZERO4.copy()
         if self.commanded(now_ns) or self._last_cmd_ns is None:  # armed, never commanded: idle
+            if self._last_cmd_ns is not None and now_ns - self._last_cmd_ns > self._neutral_ns:
+                # late: the collective of the last command on every rotor (no torque), see module docstring
+                return rotor_voltages(np.full(4, float(np.mean(self.command_u))), self.v_max_V,
+                                      self.command_enabled)
             return rotor_voltages(self.command_u, self.v_max_V, self.command_enabled)
         if not self.in_fallback:
             self.in_fallback = True
             self.counters["command_losses"] += 1
             self._fallback_ns = self._still_ns = 0
+            self._losses.append(now_ns)
+            while self._losses and now_ns - self._losses[0] > self._loss_window_ns:
+                self._losses.popleft()
+            self.latched = len(self._losses) >= self.params.max_command_losses
         fp = self.params.fallback
         self._fallback_ns += dt_ns
         landed_ns = round(fp.landed_time_s * NS_PER_S)

@@ -26,13 +26,14 @@ from borea_ros.mavlink.dialect import mavlink2 as m
 from borea_ros.mavlink.emulator import LinkFaults, VehicleEmulator
 from borea_ros.mavlink.faults import ChannelFaults, FaultChannel, GilbertElliott, parse_burst, parse_outage
 from borea_ros.mavlink.link import MavLink
-from borea_sim.board import ArmResult, decide_arm, rotor_voltages
+from borea_sim.board import ArmResult, decide_arm, load_board, rotor_voltages
 from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import Truth
 from borea_sim.simulation import build_board, load_sim_config
 
 CFG = load_mavlink_config()
 SIM = load_sim_config()
+SIM_BOARD = load_board()
 
 # (armed, on_ground, arm request, force) -> (result, armed after)
 CASES = [
@@ -146,6 +147,67 @@ def test_board_drops_stale_and_reordered_commands():
     assert b.command(np.full(4, 0.3), 4, stamp_ns=140 - 5 * 10**9) == "applied"  # restarted GNC clock
     assert b.counters["commands_stale"] == 2
 
+
+
+def test_a_late_command_is_held_neutral_then_the_fallback_flies():
+    """Past ``neutral_hold_after_s`` the last command's mean goes to every rotor (no torque); past
+    ``command_timeout_s`` the fallback flies."""
+    b = build_board(SIM, armed=True)
+    p = b.params
+    u = np.array([0.8, 0.4, 0.6, 0.2])
+    b.command(u, 0, stamp_ns=0)
+    early = round(0.5 * p.neutral_hold_after_s * 1e9)
+    late = round(0.5 * (p.neutral_hold_after_s + p.command_timeout_s) * 1e9)
+    assert np.allclose(b.voltages(early), u * b.v_max_V)              # as sent
+    assert np.allclose(b.voltages(late), np.full(4, u.mean()) * b.v_max_V) and not b.in_fallback
+    b.voltages(round(1.01 * p.command_timeout_s * 1e9), 5_000_000)
+    assert b.in_fallback and b.counters["command_losses"] == 1
+
+
+def test_repeated_command_losses_latch_the_fallback_within_the_window():
+    """``max_command_losses`` losses within ``loss_window_s``: no more hand-backs, the fallback lands;
+    losses further apart than the window never latch."""
+    b = build_board(SIM, armed=True)
+    p = b.params
+    timeout, period = round(p.command_timeout_s * 1e9), 20_000_000
+    t = 0
+
+    def lose_then_resume(gap_ns: int) -> str:
+        nonlocal t
+        b.command(np.full(4, 0.5), t, stamp_ns=t)
+        t += timeout + period
+        b.voltages(t, period)                                    # the loss
+        assert b.in_fallback
+        t += gap_ns
+        return b.command(np.full(4, 0.5), t, stamp_ns=t)
+
+    spaced = round(p.loss_window_s * 1e9) + period               # further apart than the window
+    for _ in range(3 * p.max_command_losses):
+        assert lose_then_resume(spaced) == "applied" and not b.in_fallback
+    assert not b.latched
+    results = [lose_then_resume(period) for _ in range(p.max_command_losses)]
+    assert results == ["applied"] * (p.max_command_losses - 1) + ["ignored_latched"]
+    assert b.latched and b.in_fallback and b.counters["commands_ignored_latched"] == 1
+    assert not np.allclose(b.voltages(t + period, period), 0.5 * b.v_max_V)  # the fallback flies
+    b.request_arm(False, on_ground=True)                          # a new flight clears the latch
+    assert not b.latched
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_flapping_uplink_never_flips_the_vehicle(seed):
+    """An uplink that loses bursts of ~20 commands (Gilbert-Elliott p 0.02, r 0.05: bad 29 % of the
+    time) while the vehicle takes off to 3 m. Before the neutral hold, the 0.15 s timeout and the latch
+    (config/board.yaml) the held commands and the fallback/hand-back sequence flipped it in 9 of 9 such
+    flights; now it stays within 21 degrees (measured) and the latched fallback lands it."""
+    from borea_ros.mavlink.closed_loop import fly_flapping
+
+    o = fly_flapping(GilbertElliott(0.02, 0.05), seed=seed)
+    assert o.max_tilt_deg < 35.0, o
+    c = o.board_counters
+    assert c["command_losses"] >= SIM_BOARD.max_command_losses and c["fallback_landings"] == 1, o
+    assert o.final_altitude_m < 0.05, o
+    assert not o.touched_down or o.touchdown_speed_m_s < 2.0, o
 
 # -- fault channels ---------------------------------------------------------------------------------------
 def test_gilbert_elliott_loss_rate_and_burst_length():
@@ -301,7 +363,7 @@ def test_board_reports_applied_outputs_and_its_fallback_to_the_gnc():
         assert seen and not gnc.board_fallback
         assert all(np.allclose(s.normalized, 0.4) and not s.fallback for s in seen[1:])
         n0 = len(seen)
-        run(120, False)                                          # commands stop: fallback after 0.25 s
+        run(120, False)                                          # commands stop: the fallback
         assert emu.board.in_fallback and gnc.board_fallback
         fb = [s for s in seen[n0:] if s.fallback]
         assert fb and not np.allclose(fb[-1].normalized, 0.4)    # the fallback's own outputs, reported

@@ -224,10 +224,15 @@ def test_board_fallback_after_the_command_timeout_and_handback(world):
     world.run(60)                                              # commands stop
     v = world.plant.voltages[n0:]
     expect = np.float32(U).astype(float) * V_MAX
-    held = [bool(np.allclose(x, expect)) for x in v]
-    k = held.index(False)
-    steps = round(world.emu.board.params.command_timeout_s / 0.005)  # config/board.yaml, in 5 ms steps
-    assert steps - 1 <= k <= steps + 1 and not any(held[k:])   # then the board's own law
+    neutral = np.full(4, expect.mean())                        # a late command: its mean on every rotor
+    p = world.emu.board.params                                 # config/board.yaml, in 5 ms steps below
+    sent = [bool(np.allclose(x, expect)) for x in v]
+    j = sent.index(False)
+    assert abs(j - round(p.neutral_hold_after_s / 0.005)) <= 1 and not any(sent[j:])
+    held = [bool(np.allclose(x, neutral)) for x in v]
+    k = held.index(False, j)
+    assert all(held[j:k]) and abs(k - round(p.command_timeout_s / 0.005)) <= 1
+    assert not any(held[k:])                                   # then the board's own law
     assert all(x.any() for x in v[k:])                         # the fallback flies: the motors are not cut
     assert world.emu.counters["command_losses"] == 1 and world.emu.armed and world.emu.board.in_fallback
     world.run(5, rotor_cmd())                                  # commands resume: control handed back

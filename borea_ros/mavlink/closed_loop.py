@@ -33,11 +33,12 @@ from borea_sim.simulation import build_stack, load_sim_config
 from .config import load_mavlink_config
 from .emulator import LinkFaults, VehicleEmulator
 from .emulator_cli import build_world
-from .faults import ChannelFaults
+from .faults import ChannelFaults, GilbertElliott
 from .gnc_link import GncLink
 from .link import MavLink
 
-__all__ = ["ClosedLoop", "FlightOutcome", "bench_outage", "fly_outage", "outage_survival"]
+__all__ = ["ClosedLoop", "FlapOutcome", "FlightOutcome", "bench_outage", "fly_flapping", "fly_outage",
+           "outage_survival"]
 
 _NAV_INPUTS = (ImuSample, MagSample, GpsSample, RangeSample)
 
@@ -177,6 +178,50 @@ def fly_outage(outage_start_s: float, outage_s: float, *, altitude_m: float = 15
         return FlightOutcome(track["down"], track["speed"], track["min_z"], float(truth.position_L[2]), err,
                              dict(loop.emu.board.counters), loop.gnc.status().message,
                              dict(loop.gate.counters))
+    finally:
+        loop.close()
+
+
+@dataclass(frozen=True)
+class FlapOutcome:
+    """A flight on a flapping uplink, judged by the plant."""
+
+    max_tilt_deg: float
+    touched_down: bool
+    touchdown_speed_m_s: float      # |vz| at the first ground contact after take-off (nan if none)
+    final_altitude_m: float
+    board_counters: dict[str, int]
+
+
+def fly_flapping(burst: GilbertElliott, *, altitude_m: float = 3.0, duration_s: float = 20.0,
+                 seed: int = 1) -> FlapOutcome:
+    """Arm, climb to ``altitude_m`` and fly ``duration_s`` while the uplink loses bursts of commands
+    (Gilbert-Elliott ``burst``): the board's fallback, hand-back and latch (config/board.yaml)."""
+    loop = ClosedLoop(LinkFaults(uplink=ChannelFaults(burst=burst)), seed=seed)
+    try:
+        if not loop.arm():
+            raise RuntimeError("the emulator did not acknowledge arming")
+        for _ in range(100):  # 2 s armed on the ground, as fly_outage
+            loop.step()
+        loop.set_target((0.0, 0.0, altitude_m))
+        end_ns = loop.emu.t_ns + round(duration_s * NS_PER_S)
+        track = {"tilt": 0.0, "air": False, "down": False, "speed": math.nan, "vz": 0.0}
+
+        def watch(truth) -> None:
+            _, x, y, _ = (float(v) for v in truth.quat_LB)
+            up = max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y)))
+            track["tilt"] = max(track["tilt"], math.degrees(math.acos(up)))
+            if not truth.on_ground:
+                track["air"] = True
+            elif track["air"] and not track["down"]:
+                track["down"], track["speed"] = True, abs(track["vz"])
+            track["vz"] = float(truth.velocity_L[2])
+
+        while loop.emu.t_ns < end_ns:
+            loop.step(watch)
+        b = loop.emu.board
+        return FlapOutcome(track["tilt"], bool(track["down"]), track["speed"],
+                           float(loop.emu.truth.position_L[2]), dict(b.counters))
     finally:
         loop.close()
 
