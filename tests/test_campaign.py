@@ -297,7 +297,7 @@ def test_envelope_classification_against_the_hover_limit():
     cfg = load_sim_config()
     sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")
     w_h = envelope_wind_limit(cfg)
-    assert 7.1 < w_h < 7.7  # docs/gnc.md §8: 7.39 m/s at the 16.5° demand limit (8.88 at 20°)
+    assert 7.1 < w_h < 7.7  # docs/gnc.md §8: 7.61 m/s at the 17° demand limit (8.88 at 20°)
     still = replace(cfg.environment, wind=replace(cfg.environment.wind, enabled=False))
     assert worst_wind(still) == 0.0
     plant_cfg, _, _ = apply_draw({"wind_speed_m_s": 4.0, "wind_from_deg": 90.0,

@@ -25,28 +25,28 @@ def test_ideal_sensors_tracking(cfg):
     cols, m = _fly(cfg, True)
     rms, mx = m["tracking_error_m"]["rms"], m["tracking_error_m"]["max"]
     assert max(rms) < 0.05, rms
-    assert max(mx) < 0.25, mx   # 0.223 m (x): the 16.5 deg demand limit clips manoeuvres (0.154 at 20)
+    assert max(mx) < 0.25, mx   # the 17 deg demand limit clips manoeuvres (0.154 m at 20)
     assert m["all_targets_reached"]
     assert np.all(cols["z"] >= 0.0)  # never below the ground
     assert m["max_tilt_deg"] < 20.0
 
 
 # Regression guard (issue 9 §7): the figures reported for the datasheet (`rtk`) sensors, with the margin the
-# seed spread justifies. Measured with the 16.5 deg tilt demand limit (docs/gnc.md §8 W10), EMC, rtk, paper
-# mission, seeds 1-8 (per seed): RMS x 0.052-0.095 (mean 0.065, sd 0.014), y 0.029-0.052, z 0.016-0.032 m;
-# 3-D RMS 0.065-0.102 m (mean 0.080, sd 0.011); worst target error 0.059-0.141 m; max tilt 13-16 deg.
-# (With the 20 deg demand of before: x 0.049-0.066, 3-D 0.065-0.086 m, mean 0.074, sd 0.006; the clipped
-# manoeuvres lag the reference, seed 7 most: x 0.095 m.)
-# Per seed: axis RMS < 0.12 m (x: mean + 3.9 sd), targets < 0.2 m (max 0.141 m). Over the four seeds flown
-# here (1, 2, 3, 7) the MEAN 3-D RMS < 0.10 m (8-seed mean + 3.5 sd of a 4-seed mean; these four: 0.088)
-# and the mean z RMS < 0.030 m (these four: 0.0217). With every datasheet noise and offset doubled (IMU
+# seed spread justifies. Measured with the 17 deg tilt demand limit (docs/gnc.md §8 W10), EMC, rtk, paper
+# mission, seeds 1-8 (per seed): RMS x 0.051-0.081 (mean 0.061, sd 0.010), y 0.029-0.051, z 0.016-0.032 m;
+# 3-D RMS 0.065-0.089 m (mean 0.077, sd 0.008); worst target error 0.059-0.141 m; max tilt 13-16 deg.
+# (With the 20 deg demand of before: x 0.049-0.066, 3-D 0.065-0.086 m, mean 0.074, sd 0.006; clipped
+# manoeuvres lag the reference, seed 7 most: x 0.081 m.)
+# Per seed: axis RMS < 0.10 m (x: mean + 3.9 sd), targets < 0.2 m (max 0.141 m). Over the four seeds flown
+# here (1, 2, 3, 7) the MEAN 3-D RMS < 0.093 m (8-seed mean + 3.9 sd of a 4-seed mean; these four: 0.083)
+# and the mean z RMS < 0.030 m (these four: 0.0216). With every datasheet noise and offset doubled (IMU
 # noise densities, bias terms, turn-on offsets, GNSS CEP and white noise, ultrasound and magnetometer
-# noise) the four seeds give a mean 3-D RMS of 0.208 m and a mean z RMS of 0.032 m, and seed 3 an x/y RMS
-# of 0.30/0.43 m: the guard fails (measured on branch margin9).
+# noise) the four seeds give a mean 3-D RMS of 0.168 m and a mean z RMS of 0.033 m, and seed 3 an x/y RMS
+# of 0.23/0.31 m: the guard fails (measured on branch margin9).
 GUARD_SEEDS = (1, 2, 3, 7)
-MAX_AXIS_RMS_M = 0.12
+MAX_AXIS_RMS_M = 0.10
 MAX_TARGET_ERROR_M = 0.2
-MAX_MEAN_RMS_3D_M = 0.10
+MAX_MEAN_RMS_3D_M = 0.093
 MAX_MEAN_RMS_Z_M = 0.030
 
 

@@ -83,9 +83,9 @@ def test_rotors_stay_idle_until_navigation_is_initialised():
     t = log.column("t")
     assert np.all(cmd[t < first_fix_s] == 0.0)  # no prior knowledge: on the ground until the first fix
     assert np.any(cmd[t > 0.2] > 0.0) and log.column("z")[-1] > 0.5  # then it takes off
-    # ... from where it is: no horizontal transient toward O (5 m away). The take-off's own drift (0.18 m
-    # with a 20 deg demand limit, 0.22 m with 16.5 deg: seed 3's estimate reads 3 deg above the truth and
-    # the demand clips) is away from O here, and well below the 5 m a start-at-O prior would cause
+    # ... from where it is: no horizontal transient toward O (5 m away). The take-off's own drift (0.23 m
+    # with a 20 deg demand limit, 0.26 m with 17 deg: seed 3's estimate reads 3 deg above the truth and the
+    # demand clips) is away from O here, and far below the 5 m a start-at-O prior would cause
     x, y = log.column("x"), log.column("y")
     assert math.hypot(x[-1] - 4.0, y[-1] + 3.0) < 0.4
     assert np.min(np.hypot(x, y)) > 5.0 - 0.05

@@ -32,7 +32,7 @@ from borea_sim.simulation import build_plant, plant_environment, run_batch
 def test_hover_envelope_of_the_tilt_limit(cfg):
     v, e = cfg.vehicle, cfg.environment
     for tilt_deg, lo, hi in ((20.0, 8.5, 9.3), (cfg.gnc.control.max_tilt_deg, 7.1, 7.7)):
-        tilt = math.radians(tilt_deg)   # docs/gnc.md §8: 8.88 m/s at 20 deg, 7.39 at the 16.5 deg demand
+        tilt = math.radians(tilt_deg)   # docs/gnc.md §8: 8.88 m/s at 20 deg, 7.61 at the 17 deg demand
         exact = hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
         approx = first_order_hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
         assert lo < exact < hi, (tilt_deg, exact)
@@ -117,8 +117,8 @@ def _short(cfg, wind_L, *, duration=26.0, seed=1, gusts=()):
 
 
 @pytest.mark.slow
-# 4.5 m/s: the checkpoint envelope W_h - 2 sigma_u = 4.7 m/s at the 16.5 deg demand limit (6.2 m/s at the
-# 20 deg of before, when these cases flew 6 m/s; docs/gnc.md §8)
+# 4.5 m/s: inside the checkpoint envelope W_h - 2 sigma_u = 5.0 m/s at the 17 deg demand limit (6.2 m/s at
+# the 20 deg of before, when these cases flew 6 m/s; docs/gnc.md §8)
 @pytest.mark.parametrize("speed,direction_deg", [(4.5, 0.0), (4.5, 135.0), (4.0, 270.0), (2.0, 45.0)])
 def test_inside_the_envelope_every_checkpoint_within_1_m(cfg, speed, direction_deg):
     a = math.radians(direction_deg)
@@ -131,8 +131,8 @@ def test_inside_the_envelope_every_checkpoint_within_1_m(cfg, speed, direction_d
 
 @pytest.mark.slow
 def test_gust_on_a_breeze(cfg):
-    """A 4 m/s 1-cos gust across a 3.5 m/s breeze while holding (breeze + gust = W_h at the 16.5 deg demand
-    limit; 5 m/s with the 20 deg of before)."""
+    """A 4 m/s 1-cos gust across a 3.5 m/s breeze while holding (breeze + gust 7.5 m/s, W_h 7.61 m/s at the
+    17 deg demand limit; a 5 m/s breeze with the 20 deg of before)."""
     gust = GustParams(start_s=6.0, duration_s=3.0, amplitude_L_m_s=(0.0, 4.0, 0.0))
     _, _, m = _short(cfg, (3.5, 0.0, 0.0), gusts=(gust,))
     assert m["max_tilt_deg"] < 30.0

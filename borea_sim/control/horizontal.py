@@ -97,8 +97,8 @@ class HorizontalLaw:
             dist = nav.tilt_disturbance_1_s2[axis] * T * T
             if limited:
                 # the clipped demand is not the reference: its jerk/snap feed-forward would carry the
-                # tilt past the demand limit (0.6 deg at 16.5 deg, docs/gnc.md §8 "Demand and safety
-                # limits"), so only the tilt-error and rate damping terms act (W10)
+                # tilt past the demand limit (0.6 deg in a clipped manoeuvre, docs/gnc.md §8 "Demand
+                # and safety limits"), so only the tilt-error and rate damping terms act (W10)
                 u = kq * dq[axis] - kw * nav.tilt_rate_1_s[axis] * T - dist
             else:
                 u = (s_r / a * T * T
