@@ -13,9 +13,15 @@ navigation:
   # 5 Hz Nyquist of the 10 Hz fixes and above the 0.25 Hz content of the guidance profiles.
   vertical_eigenvalues: [0.8187, 0.7408, 0.6703, 0.6065]
   horizontal_eigenvalues: [0.8187, 0.7408, 0.6703, 0.6065]
-  # Attitude predictor (25) at the control rate (0.02 s): exp(-w*0.02), w = 10, 12, 15 rad/s. Faster
-  # predictor poles (15-22 rad/s) destabilise the loop with the 112 ms rotor lag (docs/gnc.md).
-  attitude_eigenvalues: [0.8187, 0.7866, 0.7408]
+  # Attitude predictor (25) at the control rate (0.02 s): exp(-w*0.02), w = 4, 5, 6 rad/s. Linear analysis
+  # of the tilt loop on the continuous plant (ZOH, rotor lag behind the deadbeat inverse, step-mean gyro;
+  # docs/gnc.md section 5.1, eqs. R1-R4): at the earlier 10, 12, 15 rad/s the loop had a 4 Hz mode on the
+  # unit circle at the NOMINAL plant (|lambda| = 1.0008) and diverged for a +13 % attitude-gain error
+  # (thrust coefficient or inertia), which flipped 4 of 24 dispersed gnss-grade runs; at 4, 5, 6 rad/s the
+  # nominal mode has |lambda| = 0.95 and the loop stays stable for gain ratios 0.6-1.4 with rotor time
+  # constants x0.7-1.6. Faster predictor poles (15-22 rad/s) are worse still. rtk paper mission unchanged
+  # within 1 mm RMS (seeds 1-3, docs/gnc.md).
+  attitude_eigenvalues: [0.9231, 0.9048, 0.8869]
   # Spin predictor, same structure: w = 8, 10, 12 rad/s.
   spin_eigenvalues: [0.8521, 0.8187, 0.7866]
   position_measurement_period_s: 0.1   # the GNSS rate of config/sensors.yaml (10 Hz)
