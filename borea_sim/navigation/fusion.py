@@ -10,7 +10,8 @@ Fusion design (the paper leaves it open; the derivation and the alternatives are
   predictor on ``(ψ, ψ̇)``.
 * **Position** — GNSS positions (converted from WGS-84 to L about the home) and, near the ground, the
   ultrasound altitude (beam geometry with the estimated tilt) are the measurements of the position
-  predictors (24) (vertical, driven by ``u_z``) and (26) (per horizontal axis, driven by ``α q̂``). They
+  predictors (24) (vertical, driven by ``u_z``) and (26) (per horizontal axis, driven by ``α q`` with
+  the attitude filter's tilt ``q``). They
   are slower than control and late: every measurement is applied at its time of validity by the
   predictors' rewind–replay, with gains of the lifted (measurement-rate) eigenvalue design. When both
   GNSS and ultrasound altitude are valid at the same instant they are fused by inverse variance.
@@ -79,6 +80,9 @@ class Navigation:
         self.horiz = (PositionPredictor(gh, hist), PositionPredictor(gh, hist))  # paper x, paper y
         ga = attitude_predictor_gains(params.attitude_eigenvalues)
         self.tilt = (AttitudePredictor(ga), AttitudePredictor(ga))
+        #: the attitude filter's tilt of the last step: the known input ``α q`` of the horizontal
+        #: predictors (26) (docs/gnc.md section 5.1, R5); None until the filter has a first estimate
+        self._tilt_meas: tuple[float, float] | None = None
         self.spin = AttitudePredictor(attitude_predictor_gains(params.spin_eigenvalues))
         self.ahrs = Ahrs(params.ahrs, gravity_m_s2, mag_declination_rad)
         self.g = gravity_m_s2
@@ -197,13 +201,17 @@ class Navigation:
         self._fixes.clear()
         self._model_error = [0.0, 0.0, 0.0]
         self._z_offset, self._z_offset_n = 0.0, 0
+        self._tilt_meas = None
 
     def _propagate(self, cmd: EmcCommand) -> None:
         T2 = self.T * self.T
         alpha = cmd.thrust_accel_m_s2 * T2
         self.vertical.propagate(cmd.u_z_m_s2 * T2)
         for k in (0, 1):
-            self.horiz[k].propagate(alpha * self.tilt[k].q)
+            # the input α q of (26) from the measured tilt, not the predictor (25)'s state: (25) is slow
+            # (4-6 rad/s, robustness of the tilt loop, docs/gnc.md R5) and lags the tilt under model error
+            q = self.tilt[k].q if self._tilt_meas is None else self._tilt_meas[k]
+            self.horiz[k].propagate(alpha * q)
             self.tilt[k].propagate(cmd.u_tilt_1_s2[k] * T2)
         self.spin.propagate(cmd.u_yaw_rad_s2 * T2)
         self.tick += 1
@@ -252,6 +260,7 @@ class Navigation:
             self.tilt[1].reset(qy)
             self.spin.reset(psi)
             self._yaw_unwrapped = psi
+        self._tilt_meas = (qx, qy)
         self.tilt[0].measure(qx, Wx * T)
         self.tilt[1].measure(qy, Wy * T)
         # spin: keep ψ continuous across ±π so the predictor never sees a 2π jump
