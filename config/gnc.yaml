@@ -18,9 +18,10 @@ navigation:
   # docs/gnc.md section 5.1, eqs. R1-R4): at the earlier 10, 12, 15 rad/s the loop had a 4 Hz mode on the
   # unit circle at the NOMINAL plant (|lambda| = 1.0008) and diverged for a +13 % attitude-gain error
   # (thrust coefficient or inertia), which flipped 4 of 24 dispersed gnss-grade runs; at 4, 5, 6 rad/s the
-  # nominal mode has |lambda| = 0.95 and the loop stays stable for gain ratios 0.6-1.4 with rotor time
-  # constants x0.7-1.6. Faster predictor poles (15-22 rad/s) are worse still. rtk paper mission unchanged
-  # within 1 mm RMS (seeds 1-3, docs/gnc.md).
+  # nominal loop has |lambda| = 0.958 (the 3 rad/s position pole) and stays stable for gain ratios
+  # 0.75-1.25 at rotor time constants x0.7-1.6 (0.75-1.5 at x1.0-1.6), the dispersions' range
+  # (borea_sim/control/tilt_robustness.py). Faster predictor poles (15-22 rad/s) are worse still.
+  # rtk paper mission: RMS within 1 mm of before (seeds 1-3, docs/gnc.md).
   attitude_eigenvalues: [0.9231, 0.9048, 0.8869]
   # Spin predictor, same structure: w = 8, 10, 12 rad/s.
   spin_eigenvalues: [0.8521, 0.8187, 0.7866]
