@@ -116,7 +116,8 @@ class PidParams:
 
     Its proportional gains are not configured: they follow from EMC's control eigenvalues (the same
     loop bandwidths). Configured here: the integrator eigenvalues (z-plane, at the control period),
-    the rate-loop D, and the limits.
+    the rate-loop D, the roll/pitch rate-gain scale (robustness to the actuator's delay, docs/gnc.md
+    §5.1) and the limits.
     """
 
     velocity_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
@@ -124,6 +125,7 @@ class PidParams:
     yaw_rate_integrator_eigenvalue: float = spec(gt=0.0, lt=1.0)
     rate_d: float = spec(ge=0.0)
     rate_d_cutoff_hz: float = spec(gt=0.0)
+    rate_gain_scale: float = spec(gt=0.0, le=1.0)
     max_rate_rad_s: tuple[float, float, float] = spec(gt=0.0)
     velocity_integrator_limit_m_s2: float = spec(gt=0.0)
     rate_integrator_limit_rad_s2: float = spec(gt=0.0)

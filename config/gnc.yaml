@@ -142,6 +142,14 @@ control:
     # role), at 10 Hz: below the 25 Hz Nyquist of the 50 Hz control rate.
     rate_d: 0.0
     rate_d_cutoff_hz: 10.0
+    # Roll/pitch rate-loop gain = the placed K_w (38.4 1/s) x this. The design model (pure inertia behind
+    # the rotor inverse) leaves out the actuator's delay (ZOH + rotor ramp behind the deadbeat inverse of
+    # (6), ~1.5 control steps); with it the rate loop at 38.4 1/s is unstable for an attitude-gain error of
+    # +13 % (thrust coefficient x1.13 or inertia x0.89) and for rotors 30 % faster than the model (linear
+    # analysis, docs/gnc.md section 5.1, eq. R6; borea_sim/control/tilt_robustness.py). 0.6 is the largest of
+    # 1.0, 0.9, ..., 0.5 that keeps the loop stable over the dispersed range (gain ratio 0.75-1.4, rotor
+    # time constant x0.7-1.6); gnss-grade campaigns: rotor saturation 88-93 % -> < 1 % in the worst runs.
+    rate_gain_scale: 0.6
     # Body-rate setpoint limits: PX4 defaults MC_ROLLRATE_MAX = MC_PITCHRATE_MAX = 220 deg/s,
     # MC_YAWRATE_MAX = 200 deg/s.
     max_rate_rad_s: [3.84, 3.84, 3.49]

@@ -257,17 +257,18 @@ def test_pid_loops_have_emcs_eigenvalues_plus_the_integrators(pid, cfg):
 
 
 def test_implemented_pid_is_the_design_model_about_hover(pid, cfg):
-    """Small-signal check that :class:`PidController` is the law :mod:`pid_design` places: one step
-    from hover with a 1 cm position error commands ``q̈ = K_ω K_q K_v K_x δ / g`` (and likewise for a
-    velocity and an attitude error)."""
+    """Small-signal check that :class:`PidController` is the law :mod:`pid_design` places (roll/pitch
+    rate gain scaled by ``rate_gain_scale``): one step from hover with a 1 cm position error commands
+    ``q̈ = K_ω K_q K_v K_x δ / g`` (and likewise for a velocity and an attitude error)."""
     g = cfg.environment.gravity_m_s2
     h = pid.h
+    k_w = h.k_w * cfg.gnc.control.pid.rate_gain_scale  # the placed rate gain, scaled for margin (§5.1)
     d = 0.01
     cases = [  # (nav, expected q̈_y) — paper y = r_x, q_y = sin θ (pitch tilts thrust towards +x)
-        (_nav(pos=(-d, 0.0, 10.0)), h.k_w * h.k_q * h.k_v * h.k_x * d / g),
-        (_nav(vel=(-d, 0.0, 0.0)), h.k_w * h.k_q * h.k_v * d / g),
-        (_nav(q=tuple(euler123_to_quat(0.0, -d, 0.0))), h.k_w * h.k_q * d),
-        (_nav(w=(0.0, -d, 0.0)), h.k_w * d),
+        (_nav(pos=(-d, 0.0, 10.0)), k_w * h.k_q * h.k_v * h.k_x * d / g),
+        (_nav(vel=(-d, 0.0, 0.0)), k_w * h.k_q * h.k_v * d / g),
+        (_nav(q=tuple(euler123_to_quat(0.0, -d, 0.0))), k_w * h.k_q * d),
+        (_nav(w=(0.0, -d, 0.0)), k_w * d),
     ]
     for nav, want in cases:
         pid.reset()

@@ -11,7 +11,9 @@ one flies the worst draw (run 18 of seed 1, inside the wind envelope) and fails 
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -51,27 +53,9 @@ def test_old_attitude_predictor_had_no_margin():
     assert _radius(OLD_ATTITUDE_EIGENVALUES, 1.13, 1.39) > 1.0
 
 
-# run 18 of `borea campaign --seed 1` (the draw of out/mc24/runs/00018-emc-gnss.json)
-RUN18_DRAW = {
-    "mass_kg": 1.3755628409393508, "inertia_scale_x": 0.905458617136721,
-    "inertia_scale_y": 1.0224636091917956, "inertia_scale_z": 0.9355788937430632,
-    "rotor_time_constant_scale": 1.389412071710207, "thrust_coefficient_scale": 1.1341865126403556,
-    "torque_coefficient_scale": 0.9856458502085573, "weak_rotor": 3, "weak_rotor_thrust_scale": 0.8956217563644916,
-    "rotor_misalignment_rad_1_phi": 0.006074593401089231, "rotor_misalignment_rad_1_theta": 0.005518916247466895,
-    "rotor_misalignment_rad_2_phi": 0.011767291092093615, "rotor_misalignment_rad_2_theta": -0.007502658701414966,
-    "rotor_misalignment_rad_3_phi": 0.0110736777564478, "rotor_misalignment_rad_3_theta": -0.004905582378440785,
-    "rotor_misalignment_rad_4_phi": -0.0031361148754497532, "rotor_misalignment_rad_4_theta": 0.019231058852075607,
-    "com_offset_m_x": -0.00517748383345336, "com_offset_m_y": 0.005252281471912796,
-    "com_offset_m_z": 0.0005010429530231137, "wind_speed_m_s": 2.1945758853084967,
-    "wind_from_deg": 120.56083291433835, "turbulence_w20_per_wind_speed": 0.7442740256300177,
-    "gust_amplitude_m_s": 3.4786153831547466, "gust_from_deg": 202.46089872883857,
-    "gust_start_s": 74.67666606006193, "gust_duration_s": 3.3058452969999004, "noise_seed": 107255613,
-    "accel_bias_m_s2_x": 0.010498150072627332, "accel_bias_m_s2_y": -0.16572686925800956,
-    "accel_bias_m_s2_z": 0.25226722876473656, "gyro_bias_rad_s_x": 0.010958851231617033,
-    "gyro_bias_rad_s_y": 0.012357004862616452, "gyro_bias_rad_s_z": 0.020695020222102022,
-    "initial_position_m_x": -4.390910982882952, "initial_position_m_y": -1.3782682096775978,
-    "initial_yaw_deg": 144.1110377718449,
-}
+# run 18 of `borea campaign --seed 1` (out/mc24/runs/00018-emc-gnss.json), its drawn plant
+RUN18_FILE = Path(__file__).parent / "data" / "campaign_seed1_run18_draw.json"
+RUN18_DRAW = json.loads(RUN18_FILE.read_text())["draw"]
 
 
 @pytest.mark.slow
@@ -93,3 +77,28 @@ def test_worst_gnss_draw_of_the_campaign_flies_without_flipping():
     assert row["ground_strike"] == 0.0
     assert row["envelope_reported"] < 2.0          # it did not have to give up and land
     assert row["target_err_max"] < 10.0            # the gnss grade's own error (σ 2.1/2.1/4.2 m) dominates
+
+
+def _pid_radius(scale, rho, tau):
+    from borea_sim.control.pid_design import place_horizontal
+    from borea_sim.control.tilt_robustness import pid_tilt_loop_matrix, spectral_radius
+
+    c = load_gnc().control
+    integrators = (c.pid.velocity_integrator_eigenvalue, c.pid.rate_integrator_eigenvalue)
+    h = place_horizontal(c.horizontal_eigenvalues, integrators, None, T, 9.81)
+    return spectral_radius(pid_tilt_loop_matrix(h, T, ROTOR_POLE, 9.81, rate_gain_scale=scale,
+                                                gain_ratio=rho, rotor_time_constant_scale=tau))
+
+
+@pytest.mark.parametrize("tau", [0.7, 1.0, 1.6])
+@pytest.mark.parametrize("rho", [0.75, 1.0, 1.13, 1.25, 1.4])
+def test_pid_rate_loop_is_stable_over_the_dispersed_gain_and_rotor_lag(rho, tau):
+    # 0.9995: above the 0.9940 of the 0.3 rad/s velocity integrator, below any growing or ringing mode
+    assert _pid_radius(load_gnc().control.pid.rate_gain_scale, rho, tau) < 0.9995
+
+
+def test_pid_at_the_placed_rate_gain_had_no_margin():
+    """The unscaled K_ω (38.4 1/s): unstable at +25 % gain and with rotors 30 % faster than the model.
+    (Stable: |λ| = 0.9940, the 0.3 rad/s velocity-integrator pole.)"""
+    assert _pid_radius(1.0, 1.25, 1.0) > 1.0
+    assert _pid_radius(1.0, 1.0, 0.7) > 1.0

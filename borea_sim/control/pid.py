@@ -158,7 +158,10 @@ class PidController(RotorActuation):
         self.yaw_weight = min(1.0, self.yaw.k_p_outer / self.h.k_q)
         self.a_min, self.a_max = thrust_envelope(params, vehicle)
         self.tan_tilt = math.tan(math.radians(params.max_tilt_deg))
-        self.k_rate = (self.h.k_w, self.h.k_w, self.yaw.k_p)
+        # roll/pitch rate gain: the placed K_ω scaled for margin against the actuator's delay, which the
+        # design model leaves out (docs/gnc.md §5.1, eq. R6; config control.pid.rate_gain_scale)
+        k_w = self.h.k_w * pid.rate_gain_scale
+        self.k_rate = (k_w, k_w, self.yaw.k_p)
         self.ki_rate = (self.h.k_iw, self.h.k_iw, self.yaw.k_i)
         self._d_gain = 1.0 - math.exp(-2.0 * math.pi * pid.rate_d_cutoff_hz * T)
         self._reset_loops()
