@@ -18,7 +18,7 @@ max_command_losses: 3           # the 3rd command loss within loss_window_s latc
 loss_window_s: 30.0             # the board lands (PX4 never resumes offboard control by itself). Flapping uplink
                                 # (Gilbert-Elliott bursts of ~20 frames, 3 settings x 3 seeds, take-off to 3 m;
                                 # tests/test_board.py): 0.25 s, held command, no latch: 9 of 9 flipped; this rule
-                                # (0.15 s, neutral hold, latch 3): 0 of 9, max tilt 21 deg, all landed (2026-12-17)
+                                # (0.15 s, neutral hold, latch 3): 0 of 9, max tilt 41 deg, all landed (2026-12-17)
 
 fallback:                       # last-resort flight from the board's own IMU (+ its GNSS altitude)
   descent_m_s: 0.7              # descent rate: 15 m in ~21 s; touchdown well under the 2 m/s of issue 10

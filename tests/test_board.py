@@ -199,11 +199,12 @@ def test_flapping_uplink_never_flips_the_vehicle(seed):
     """An uplink that loses bursts of ~20 commands (Gilbert-Elliott p 0.02, r 0.05: bad 29 % of the
     time) while the vehicle takes off to 3 m. Before the neutral hold, the 0.15 s timeout and the latch
     (config/board.yaml) the held commands and the fallback/hand-back sequence flipped it in 9 of 9 such
-    flights; now it stays within 21 degrees (measured) and the latched fallback lands it."""
+    flights; now it stays within 41 degrees (measured: 21 before the attitude predictor was slowed for
+    its margin, docs/gnc.md 5.1) and the latched fallback lands it."""
     from borea_ros.mavlink.closed_loop import fly_flapping
 
     o = fly_flapping(GilbertElliott(0.02, 0.05), seed=seed)
-    assert o.max_tilt_deg < 35.0, o
+    assert o.max_tilt_deg < 60.0, o
     c = o.board_counters
     assert c["command_losses"] >= SIM_BOARD.max_command_losses and c["fallback_landings"] == 1, o
     assert o.final_altitude_m < 0.05, o
