@@ -32,17 +32,17 @@ def test_ideal_sensors_tracking(cfg):
 
 
 # Regression guard (issue 9 §7): the figures reported for the datasheet (`rtk`) sensors, with the margin the
-# seed spread justifies. Measured with the 17 deg tilt demand limit (docs/gnc.md §8 W10), EMC, rtk, paper
-# mission, seeds 1-8 (per seed): RMS x 0.051-0.081 (mean 0.061, sd 0.010), y 0.029-0.051, z 0.016-0.032 m;
-# 3-D RMS 0.065-0.089 m (mean 0.077, sd 0.008); worst target error 0.059-0.141 m; max tilt 13-16 deg.
-# (With the 20 deg demand of before: x 0.049-0.066, 3-D 0.065-0.086 m, mean 0.074, sd 0.006; clipped
-# manoeuvres lag the reference, seed 7 most: x 0.081 m.)
-# Per seed: axis RMS < 0.10 m (x: mean + 3.9 sd), targets < 0.2 m (max 0.141 m). Over the four seeds flown
-# here (1, 2, 3, 7) the MEAN 3-D RMS < 0.093 m (8-seed mean + 3.9 sd of a 4-seed mean; these four: 0.083)
+# seed spread justifies. Measured with the 17 deg tilt demand limit (docs/gnc.md §8 W10) and the 4-6 rad/s
+# attitude predictor (§5.1), EMC, rtk, paper mission, seeds 1-8 (per seed): RMS x 0.051-0.083 (mean 0.061,
+# sd 0.010), y 0.028-0.050, z 0.016-0.032 m; 3-D RMS 0.064-0.091 m (mean 0.077, sd 0.009); worst target
+# error 0.059-0.135 m; max tilt 13-16 deg. (With the 20 deg demand of before: x 0.049-0.066, 3-D
+# 0.065-0.086 m, mean 0.074, sd 0.006; clipped manoeuvres lag the reference, seed 7 most: x 0.083 m.)
+# Per seed: axis RMS < 0.10 m (x: mean + 3.9 sd), targets < 0.2 m (max 0.135 m). Over the four seeds flown
+# here (1, 2, 3, 7) the MEAN 3-D RMS < 0.093 m (8-seed mean + 3.5 sd of a 4-seed mean; these four: 0.082)
 # and the mean z RMS < 0.030 m (these four: 0.0216). With every datasheet noise and offset doubled (IMU
 # noise densities, bias terms, turn-on offsets, GNSS CEP and white noise, ultrasound and magnetometer
-# noise) the four seeds give a mean 3-D RMS of 0.168 m and a mean z RMS of 0.033 m, and seed 3 an x/y RMS
-# of 0.23/0.31 m: the guard fails (measured on branch margin9).
+# noise) the four seeds give a mean 3-D RMS of 0.187 m, a mean z RMS of 0.032 m and an axis RMS of up
+# to 0.38 m (seed 3): the guard fails (measured on branch margin9 after merging main).
 GUARD_SEEDS = (1, 2, 3, 7)
 MAX_AXIS_RMS_M = 0.10
 MAX_TARGET_ERROR_M = 0.2
