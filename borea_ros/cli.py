@@ -36,6 +36,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
         return replay_run(args.replay, args.out, args.quiet)
     if not args.scenario or not args.out:
         raise CliError("borea sim needs --scenario and --out (or --replay DIR/runs/<id>.json)")
+    import threading
+
     from tqdm import tqdm
 
     from borea_sim.mission.report import envelope_report, write_outputs
@@ -47,6 +49,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else scenario.duration_s
     seed = args.seed if args.seed is not None else scenario.seed
     n_steps = int(round(duration / cfg.gnc.timing.control_dt_s))
+    # one process, one bar: a thread lock instead of tqdm's default multiprocessing lock, whose import
+    # and semaphore cost ~0.1 s of start-up (issue 9 section 8)
+    tqdm.set_lock(threading.RLock())
     with tqdm(total=n_steps, desc=f"borea sim {scenario.name}", unit="step", leave=False,
               disable=args.quiet, mininterval=0.5) as bar:
         result = run_batch(cfg, scenario, seed=seed, duration_s=duration, ideal_sensors=args.ideal_sensors,

@@ -177,9 +177,32 @@ def lifted_predictor_gains(eigenvalues: Sequence[complex], n_steps: int) -> Pred
 
 @lru_cache(maxsize=32)
 def _lifted_gains(lam_t: tuple[complex, ...], n_steps: int) -> PredictorGains:
-    """:func:`lifted_predictor_gains` after the checks; cached (a pure function of its arguments, and a
-    least-squares solve that every user of the same design — navigation, its covariance — repeats)."""
+    """:func:`lifted_predictor_gains` after the checks; cached in memory (a pure function of its
+    arguments, and a least-squares solve that every user of the same design — navigation, its covariance
+    — repeats) and on disk (:mod:`borea_sim.disk_cache`: the solve and scipy.optimize's import are most of
+    a ``borea sim`` process's set-up). A stored value is used only if it places the eigenvalues."""
+    from borea_sim.disk_cache import memo
+
     lam = np.asarray(lam_t)
+
+    def places(x: list[float]) -> bool:
+        got = np.sort_complex(np.linalg.eigvals(lifted_predictor_matrix(PredictorGains(*x), n_steps)))
+        return bool(np.max(np.abs(got - np.sort_complex(lam))) <= 1e-6)
+
+    x = memo("lifted_gains", (lam_t, n_steps), lambda: _solve_lifted_gains(lam, n_steps),
+             code=(_solve_lifted_gains, predictor_gains, s_polynomial, lifted_predictor_matrix,
+                   predictor_error_matrix),
+             check=lambda v: len(v) == 4 and all(type(c) is float for c in v) and places(v))
+    gains = PredictorGains(*x)
+    if not places(x):
+        raise PolePlacementError(
+            f"lifted_predictor_gains: could not place {list(lam)} with {n_steps} steps "
+            f"(got {list(np.sort_complex(np.linalg.eigvals(lifted_predictor_matrix(gains, n_steps))))})")
+    return gains
+
+
+def _solve_lifted_gains(lam: NDArray[np.complex128], n_steps: int) -> list[float]:
+    """The least-squares solve of :func:`lifted_predictor_gains` (``[beta, l0, m0, m1]``)."""
     target = np.real(np.poly(lam))
     # guess: the single-rate design of the eigenvalues λ^(1/N), velocity/disturbance gains scaled by N.
     guess = predictor_gains(np.array([complex(x) ** (1.0 / n_steps) for x in lam]))
@@ -198,12 +221,7 @@ def _lifted_gains(lam_t: tuple[complex, ...], n_steps: int) -> PredictorGains:
         if best is None or sol.cost < best.cost:
             best = sol
     assert best is not None
-    gains = PredictorGains(*(float(v) for v in best.x))
-    got = np.sort_complex(np.linalg.eigvals(lifted_predictor_matrix(gains, n_steps)))
-    if np.max(np.abs(got - np.sort_complex(lam))) > 1e-6:
-        raise PolePlacementError(
-            f"lifted_predictor_gains: could not place {list(lam)} with {n_steps} steps (got {list(got)})")
-    return gains
+    return [float(v) for v in best.x]
 
 
 def attitude_predictor_error_matrix(g: AttitudePredictorGains) -> NDArray[np.float64]:

@@ -21,12 +21,13 @@ Pure functions of the configuration: compute once per node (:func:`predictor_cov
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import solve_discrete_lyapunov
 
 from borea_sim.pole_placement import (
     AttitudePredictorGains,
@@ -70,6 +71,21 @@ class OdometryCovariance:
         return tuple(c.ravel().tolist())
 
 
+def _lyapunov(A: Mat, Q: Mat) -> Mat:
+    from scipy.linalg import solve_discrete_lyapunov  # lazy: scipy.linalg is slow to import
+
+    return solve_discrete_lyapunov(A, Q)  # type: ignore[no-any-return]
+
+
+def _memo_matrix(name: str, args: tuple[object, ...], compute: Callable[[], Mat],
+                 code: tuple[Callable[..., Any], ...]) -> Mat:
+    """``compute()`` (a matrix) through the disk cache (:mod:`borea_sim.disk_cache`), exactly."""
+    from borea_sim.disk_cache import memo
+
+    return np.array(memo(name, args, lambda: compute().tolist(), code=code,
+                         check=lambda v: np.asarray(v).dtype == np.float64))
+
+
 def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, white_std_m: float,
                               gm_std_m: float, gm_tau_s: float, accel_std_m_s2: float,
                               accel_tau_s: float, tilt_gain_rad_s: float = 0.0,
@@ -83,10 +99,20 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     disturbance error ``ε_d`` in its gravity reference, low-passed at its accelerometer crossover
     ``tilt_gain_rad_s`` (0: not modelled). A fix reaches the predictor ``latency_steps`` control steps
     after its time of validity (C7): the estimates published before that are open-loop predictions.
-    Returns the 3×3 covariance averaged over the ``n_steps`` phases of a period.
+    Returns the 3×3 covariance averaged over the ``n_steps`` phases of a period (memoised on disk: a
+    pure function of its arguments, and scipy.linalg's import is a large part of ``borea sim``'s start-up).
     """
     if not 0 <= latency_steps <= n_steps:
         raise ValueError(f"latency_steps must be in [0, {n_steps}], got {latency_steps}")
+    args = (g, n_steps, dt_s, white_std_m, gm_std_m, gm_tau_s, accel_std_m_s2, accel_tau_s, tilt_gain_rad_s,
+            gravity_m_s2, latency_steps)
+    return _memo_matrix("position_error_covariance", args, lambda: _position_error_covariance(*args),
+                        (_position_error_covariance, _lyapunov))
+
+
+def _position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, white_std_m: float,
+                               gm_std_m: float, gm_tau_s: float, accel_std_m_s2: float, accel_tau_s: float,
+                               tilt_gain_rad_s: float, gravity_m_s2: float, latency_steps: int) -> Mat:
     T = dt_s
     phi_a = math.exp(-T / accel_tau_s)
     q_a = (accel_std_m_s2 * T * T) ** 2 * (1.0 - phi_a * phi_a)
@@ -116,7 +142,7 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     Phi, Q = Fm, Qm
     for _ in range(n_steps - 1):
         Phi, Q = F @ Phi, F @ Q @ F.T + Qa
-    P = solve_discrete_lyapunov(Phi, Q)  # (C6), at the measurement step, before its correction
+    P = _lyapunov(Phi, Q)  # (C6), at the measurement step, before its correction
     S = np.diag([1.0, 1.0 / T, 1.0])
     idx = np.ix_((0, 1, 6), (0, 1, 6))
     acc = np.zeros((3, 3))
@@ -134,10 +160,17 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
 def attitude_error_covariance(g: AttitudePredictorGains, dt_s: float, *, angle_std: float,
                               rate_std_rad_s: float) -> Mat:
     """Error covariance of ``(angle, rate rad/s)`` of predictor (25), both measured every step (C8)."""
+    args = (g, dt_s, angle_std, rate_std_rad_s)
+    return _memo_matrix("attitude_error_covariance", args, lambda: _attitude_error_covariance(*args),
+                        (_attitude_error_covariance, _lyapunov, attitude_predictor_error_matrix))
+
+
+def _attitude_error_covariance(g: AttitudePredictorGains, dt_s: float, angle_std: float,
+                               rate_std_rad_s: float) -> Mat:
     A = attitude_predictor_error_matrix(g)
     L = np.array([[0.0, 0.0], [g.m0, g.l0], [g.m1, 0.0]])
     R = np.diag([angle_std ** 2, (rate_std_rad_s * dt_s) ** 2])
-    P = solve_discrete_lyapunov(A, L @ R @ L.T)
+    P = _lyapunov(A, L @ R @ L.T)
     S = np.diag([1.0, 1.0 / dt_s])
     return S @ P[:2, :2] @ S
 

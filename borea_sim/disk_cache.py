@@ -1,0 +1,99 @@
+"""A small on-disk memo for slow, pure design computations (start-up of ``borea sim``, issue 9 §8).
+
+The lifted predictor gains (a least-squares solve that needs ``scipy.optimize``, ~0.3 s with its import)
+and the predictors' error covariance (``scipy.linalg``) are pure functions of a few configuration
+numbers. :func:`memo` stores their results as JSON under a digest of
+
+* the function's name and the *code* it runs (``marshal`` of the code objects named in ``code``, so an
+  edit of the algorithm invalidates the entry without a hand-kept version number),
+* the arguments (``repr``: exact for floats), and the numpy / scipy versions.
+
+Floats go through JSON with ``repr``, which round-trips every double exactly, so a cached result is
+bit-for-bit the computed one. The cache is an optimisation only: a missing, unreadable, corrupt or
+unwritable cache directory means the value is computed (and, if possible, stored) as before; nothing is
+ever raised from here.
+
+Location: ``$BOREA_CACHE_DIR`` if set (``off`` disables the cache), else ``$XDG_CACHE_HOME/borea``, else
+``~/.cache/borea``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import marshal
+import os
+import tempfile
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["cache_dir", "memo"]
+
+_OFF = ("off", "0", "no", "false", "none")
+
+
+def cache_dir() -> Path | None:
+    """The cache directory (not created here), or None when switched off."""
+    env = os.environ.get("BOREA_CACHE_DIR")
+    if env is not None:
+        return None if env.strip().lower() in _OFF or not env.strip() else Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg) if xdg else Path.home() / ".cache"
+    return base / "borea"
+
+
+def _versions() -> str:
+    import numpy
+
+    try:
+        from importlib.metadata import version
+
+        scipy_v = version("scipy")
+    except Exception:  # scipy missing: the computation will fail on its own, the key does not matter
+        scipy_v = "?"
+    return f"numpy {numpy.__version__} scipy {scipy_v}"
+
+
+def _digest(name: str, code: Iterable[Callable[..., Any]], args: str) -> str:
+    h = hashlib.sha256()
+    h.update(name.encode())
+    for fn in code:
+        h.update(marshal.dumps(fn.__code__))
+    h.update(_versions().encode())
+    h.update(args.encode())
+    return h.hexdigest()[:32]
+
+
+def memo(name: str, args: tuple[Any, ...], compute: Callable[[], Any], *,
+         code: Iterable[Callable[..., Any]] = (), check: Callable[[Any], bool] | None = None) -> Any:
+    """``compute()``, or its stored JSON value for ``(name, args, code)``.
+
+    ``compute`` must return a JSON value (lists, floats, ...); ``check`` (optional) validates a value
+    read from disk (False: recompute). ``args`` must have an exact ``repr`` (numbers, strings, tuples).
+    """
+    root = cache_dir()
+    if root is None:
+        return compute()
+    path = root / f"{name}-{_digest(name, code, repr(args))}.json"
+    try:
+        with open(path, encoding="utf-8") as fh:
+            stored = json.load(fh)
+        if stored.get("args") == repr(args) and (check is None or check(stored["value"])):
+            return stored["value"]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass  # missing or corrupt: compute it
+    value = compute()
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=root, prefix=f".{name}-", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                json.dump({"args": repr(args), "value": value}, fh)
+            os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new one
+        except BaseException:
+            os.unlink(tmp)
+            raise
+    except (OSError, TypeError, ValueError):
+        pass  # unwritable (read-only home, full disk): the value is still returned
+    return value
