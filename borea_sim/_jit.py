@@ -12,11 +12,12 @@ Defaults are ``cache=True`` (compiled code is kept in ``__pycache__`` between pr
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-__all__ = ["JIT_ENABLED", "njit"]
+__all__ = ["JIT_ENABLED", "fma", "njit"]
 
 _log = logging.getLogger(__name__)
 
@@ -53,3 +54,35 @@ def njit(*args: Any, **kwargs: Any) -> Any:
     kwargs.setdefault("cache", True)
     kwargs.setdefault("fastmath", False)
     return _numba.njit(*args, **kwargs)
+
+
+def _fma_exact(a: float, b: float, c: float) -> float:
+    """``a·b + c`` rounded once (the Python fallback of :func:`fma`; Python 3.13 has ``math.fma``)."""
+    from fractions import Fraction
+
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        return a * b + c  # inf/nan propagate as IEEE fma does (no rational value)
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+if _numba is not None:
+    from numba.core import types as _types
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def _fma_intrinsic(typingctx, a, b, c):  # type: ignore[no-untyped-def]
+        f8 = _types.float64
+        sig = f8(a, b, c)
+
+        def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+            x, y, z = (context.cast(builder, v, t, f8) for v, t in zip(args, signature.args, strict=True))
+            return builder.fma(x, y, z)  # llvm.fma.f64: one rounding (a libm call without FMA hardware)
+
+        return sig, codegen
+
+    @njit
+    def fma(a: float, b: float, c: float) -> float:
+        """Fused multiply-add ``a·b + c`` with a single rounding (IEEE 754 fusedMultiplyAdd)."""
+        return _fma_intrinsic(a, b, c)  # type: ignore[no-any-return]
+else:
+    fma = _fma_exact

@@ -27,7 +27,7 @@ from borea_sim.guidance.planner import Guidance, SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario
 from borea_sim.navigation.fusion import Navigation
-from borea_sim.plant.dynamics import Plant
+from borea_sim.plant.dynamics import T_SF, T_W, Plant
 from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
@@ -189,6 +189,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     samples: list[SensorSample] = sensors.sample(truth)
     dt_ns = timing.control_dt_ns
     envelope_worst, envelope_t = ENVELOPE_OK, None
+    truth_of_row = Plant.truth_of_row
     for i in range(n_steps + 1):
         stamp = i * dt_ns
         for s in samples:
@@ -209,11 +210,11 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         if i == n_steps:
             break
         volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
-        samples = []
-        for _ in range(k_sub):
-            plant.step(volts)
-            truth = plant.truth()
-            samples.extend(sensors.sample(truth))
+        # k_sub plant steps in one kernel call, the sensors on each (a Truth only where one is read)
+        first = plant.stamp_ns + plant.dt_ns
+        rows = plant.advance(volts, k_sub)
+        samples = sensors.sample_packed(first, rows, T_SF, T_W, truth_of_row)
+        truth = plant.truth()
         if progress is not None and i % 50 == 0:
             progress(i)
     wall = time.perf_counter() - t_wall

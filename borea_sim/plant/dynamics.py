@@ -77,8 +77,8 @@ _WS_ZERO_V = 6 * N_STATE
 N_WS = 6 * N_STATE + 4
 
 # --- truth vector layout ----------------------------------------------------------------------------
-T_R, T_V, T_Q, T_W, T_ROT, T_F, T_SF, T_WIND = 0, 3, 6, 10, 13, 17, 21, 24
-N_TRUTH = 27
+T_R, T_V, T_Q, T_W, T_ROT, T_F, T_SF, T_WIND, T_GROUND = 0, 3, 6, 10, 13, 17, 21, 24, 27
+N_TRUTH = 28
 
 
 @njit
@@ -268,6 +268,16 @@ def _truth_vector(x, aux, wind, p, ws, out):
     out[T_WIND] = wind[0]
     out[T_WIND + 1] = wind[1]
     out[T_WIND + 2] = wind[2]
+    out[T_GROUND] = aux[A_ON_GROUND]
+
+
+@njit
+def _advance(x, aux, volt, wind_block, idx, n, p, ws, out):
+    """``n`` steps of :func:`_step` from wind row ``idx`` (``idx + n <= WIND_BLOCK``), the truth vector
+    after each one into ``out[j]`` (what :meth:`Plant.step` then :meth:`Plant.truth` compute, n times)."""
+    for j in range(n):
+        _step(x, aux, volt, wind_block, idx + j, p, ws)
+        _truth_vector(x, aux, wind_block[idx + j + 1], p, ws, out[j])
 
 
 def pack_params(vehicle: VehicleParams, environment: EnvironmentParams, dt_s: float) -> Vec:
@@ -338,9 +348,9 @@ class Plant:
         self._x = np.zeros(N_STATE)
         self._aux = np.zeros(N_AUX)
         self._ws = np.zeros(N_WS)
-        self._truth_buf = np.zeros(N_TRUTH)
         self.stamp_ns: int = 0
         self._truth: Truth | None = None
+        self._row: Vec | None = None  # truth vector of the current step, when :meth:`advance` made it
         self.reset()
 
     # -- state management ---------------------------------------------------------------------------
@@ -369,6 +379,7 @@ class Plant:
         self._aux[A_X], self._aux[A_Y] = pos[0], pos[1]
         self.stamp_ns = 0
         self._truth = None
+        self._row = None
         self._wind = WindField(self.environment.wind, self.dt_s, np.random.default_rng(self.seed),
                                block_len=self.WIND_BLOCK)
         self._wind_block = np.zeros((self.WIND_BLOCK + 1, 3))
@@ -404,6 +415,7 @@ class Plant:
         x[0:3], x[3:6], x[6:10], x[10:13], x[13:17] = r, v, q / nq, w, rot
         self._aux[A_ON_GROUND] = 0.0
         self._truth = None
+        self._row = None
 
     # -- stepping -----------------------------------------------------------------------------------
     def step(self, voltage_V: NDArray[np.float64]) -> None:
@@ -422,11 +434,55 @@ class Plant:
         _step(self._x, self._aux, v, self._wind_block, k, self._p, self._ws)
         self.stamp_ns += self.dt_ns
         self._truth = None
+        self._row = None
         k += 1
         if k == self.WIND_BLOCK:
             self._refill_wind()
             k = 0
         self._k = k
+
+    def advance(self, voltage_V: NDArray[np.float64], n: int) -> Vec:
+        """``n`` × :meth:`step` with ``voltage_V`` held; returns the truth after each step, packed.
+
+        Row ``j`` (read-only, layout ``T_*``) is what :meth:`truth` would give after step ``j + 1``;
+        :meth:`truth_of_row` makes the :class:`~borea_sim.signals.Truth` of a row. The batch simulator
+        uses this for the plant steps of one control step (one kernel call instead of ``2 n``).
+
+        Raises
+        ------
+        ValueError
+            ``voltage_V`` not of 4 elements.
+        """
+        v = voltage_V if type(voltage_V) is np.ndarray and voltage_V.dtype == np.float64 \
+            else np.asarray(voltage_V, dtype=np.float64)
+        if v.shape != (4,):
+            raise ValueError(f"voltage_V must have shape (4,), got {v.shape}")
+        out = np.empty((n, N_TRUTH))
+        done, k = 0, self._k
+        while done < n:
+            m = min(n - done, self.WIND_BLOCK - k)
+            _advance(self._x, self._aux, v, self._wind_block, k, m, self._p, self._ws, out[done:done + m])
+            done += m
+            k += m
+            if k == self.WIND_BLOCK:
+                self._refill_wind()
+                k = 0
+        self._k = k
+        self.stamp_ns += n * self.dt_ns
+        out.flags.writeable = False
+        self._truth = None
+        self._row = out[n - 1] if n else None
+        return out
+
+    @staticmethod
+    def truth_of_row(stamp_ns: int, row: Vec) -> Truth:
+        """The :class:`~borea_sim.signals.Truth` of a packed truth vector (a row of :meth:`advance`)."""
+        # positional, in field order: stamp, position, velocity, quat, omega, rotor speed and thrust,
+        # specific force, wind, on_ground (keywords cost ~0.4 µs per call on this hot path)
+        return Truth(
+            stamp_ns, row[T_R:T_R + 3], row[T_V:T_V + 3], row[T_Q:T_Q + 4], row[T_W:T_W + 3],
+            row[T_ROT:T_ROT + 4], row[T_F:T_F + 4], row[T_SF:T_SF + 3], row[T_WIND:T_WIND + 3],
+            row.item(T_GROUND) > 0.5)
 
     def _refill_wind(self) -> None:
         blk = self._wind_block
@@ -439,16 +495,12 @@ class Plant:
         """:class:`~borea_sim.signals.Truth` at ``stamp_ns`` (read-only arrays; built once per step)."""
         if self._truth is not None:
             return self._truth
-        buf = np.empty(N_TRUTH)
-        aux = self._aux
-        _truth_vector(self._x, aux, self._wind_block[self._k], self._p, self._ws, buf)
-        buf.flags.writeable = False
-        # positional, in field order: stamp, position, velocity, quat, omega, rotor speed and thrust,
-        # specific force, wind, on_ground (keywords cost ~0.4 µs per call on this hot path)
-        self._truth = Truth(
-            self.stamp_ns, buf[T_R:T_R + 3], buf[T_V:T_V + 3], buf[T_Q:T_Q + 4], buf[T_W:T_W + 3],
-            buf[T_ROT:T_ROT + 4], buf[T_F:T_F + 4], buf[T_SF:T_SF + 3], buf[T_WIND:T_WIND + 3],
-            aux.item(A_ON_GROUND) > 0.5)
+        buf = self._row
+        if buf is None:
+            buf = np.empty(N_TRUTH)
+            _truth_vector(self._x, self._aux, self._wind_block[self._k], self._p, self._ws, buf)
+            buf.flags.writeable = False
+        self._truth = self.truth_of_row(self.stamp_ns, buf)
         return self._truth
 
     @property

@@ -16,7 +16,7 @@ axis in body frame B (FLU; the IMU is assumed aligned with B at the centre of ma
   ``LSB = range / 2^(bits−1)``.
 
 The truth-independent part (``b_0 + b_GM + b_RW + n``) is pre-generated in blocks
-(:class:`ImuErrorProcess`), so a call costs one 6×6 product and the ADC arithmetic.
+(:class:`ImuErrorProcess`), so a call costs one 6×6 product and the ADC arithmetic (one compiled kernel).
 Parameter values and their datasheet sources: ``config/sensors.yaml`` (section ``imu``).
 """
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._jit import fma, njit
 from borea_sim.config import spec
 from borea_sim.sensors.noise import (
     gauss_markov_phi,
@@ -111,6 +111,36 @@ def _adc(y: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr) -> No
         if c < code_lo[i]:
             c = code_lo[i]
         y[i] = c * lsb[i]
+
+
+@njit
+def _imu_codes(Ms: Arr, sx: float, sy: float, sz: float, wx: float, wy: float, wz: float, block: Arr, k: int,
+               code_hi: Arr, code_lo: Arr, lsb: Arr, y: Arr) -> None:
+    """``y ← ADC(Ms·(f_B, ω_B) + block[k])`` (the model of the module docstring, in ADC codes → units).
+
+    The 6×6 product is summed as numpy's ``Ms @ v`` (OpenBLAS's double-precision ``gemv`` kernel for six
+    columns: the first four products pairwise, ``(p0 + p2) + (p1 + p3)``, then ``+ fma(a4, x4, p5)``),
+    so a sample is bit for bit the one the matrix product gave (``tests/test_fast_paths.py``).
+    """
+    for i in range(6):
+        y[i] = (((Ms[i, 0] * sx + Ms[i, 2] * sz) + (Ms[i, 1] * sy + Ms[i, 3] * wx))
+                + fma(Ms[i, 4], wy, Ms[i, 5] * wz))
+    _adc(y, block, k, code_hi, code_lo, lsb)
+
+
+@njit
+def _imu_measure(Ms: Arr, sf: Arr, om: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr,
+                 y: Arr) -> None:
+    """:func:`_imu_codes` of a specific force ``sf`` (3,) and a body rate ``om`` (3,)."""
+    _imu_codes(Ms, sf[0], sf[1], sf[2], om[0], om[1], om[2], block, k, code_hi, code_lo, lsb, y)
+
+
+@njit
+def _imu_measure_packed(Ms: Arr, rows: Arr, j: int, i_sf: int, i_om: int, block: Arr, k: int, code_hi: Arr,
+                        code_lo: Arr, lsb: Arr, y: Arr) -> None:
+    """:func:`_imu_codes` of row ``j`` of packed truths (specific force at ``i_sf``, rate at ``i_om``)."""
+    _imu_codes(Ms, rows[j, i_sf], rows[j, i_sf + 1], rows[j, i_sf + 2], rows[j, i_om], rows[j, i_om + 1],
+               rows[j, i_om + 2], block, k, code_hi, code_lo, lsb, y)
 
 
 def _per_axis(accel: float, gyro: float) -> Arr:
@@ -222,11 +252,29 @@ class Imu:
         if self.ideal:
             return ImuSample(truth.stamp_ns, np.array(truth.specific_force_B, dtype=float),
                              np.array(truth.omega_B, dtype=float))
+        k = self._next_error()
+        y = np.empty(6)
+        _imu_measure(self._Ms, truth.specific_force_B, truth.omega_B, self._block, k, self._code_hi,
+                     self._code_lo, self._lsb, y)
+        return ImuSample(truth.stamp_ns, y[:3], y[3:])
+
+    def measure_packed(self, stamp_ns: int, rows: Arr, j: int, i_sf: int, i_om: int) -> ImuSample:
+        """:meth:`measure` of the truth packed in ``rows[j]`` (specific force at ``rows[j, i_sf:i_sf+3]``,
+        body rate at ``rows[j, i_om:i_om+3]``): the same sample, without building a ``Truth``."""
+        if self.ideal:
+            return ImuSample(stamp_ns, np.array(rows[j, i_sf:i_sf + 3], dtype=float),
+                             np.array(rows[j, i_om:i_om + 3], dtype=float))
+        k = self._next_error()
+        y = np.empty(6)
+        _imu_measure_packed(self._Ms, rows, j, i_sf, i_om, self._block, k, self._code_hi, self._code_lo,
+                            self._lsb, y)
+        return ImuSample(stamp_ns, y[:3], y[3:])
+
+    def _next_error(self) -> int:
+        """Row of the error block for the next sample (a new block is drawn when one is used up)."""
         k = self._k
         if k >= self._block.shape[0]:
             self._block = self.errors.draw(BLOCK_SAMPLES) / self._lsb
             k = 0
         self._k = k + 1
-        y = self._Ms @ np.concatenate((truth.specific_force_B, truth.omega_B))
-        _adc(y, self._block, k, self._code_hi, self._code_lo, self._lsb)
-        return ImuSample(truth.stamp_ns, y[:3], y[3:])
+        return k

@@ -17,6 +17,7 @@ import dataclasses
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -224,6 +225,43 @@ class SensorSuite:
             out.append(self.ultrasound.measure(truth))
         if step % self._div_mag == 0:
             out.append(self.magnetometer.measure(truth))
+        return out
+
+
+    def sample_packed(self, stamp_ns: int, rows: Arr, i_sf: int, i_om: int,
+                      truth_of: Callable[[int, Arr], Truth]) -> list[SensorSample]:
+        """:meth:`sample` for ``len(rows)`` consecutive plant steps from ``stamp_ns``, all samples in order.
+
+        ``rows[j]`` packs the truth at ``stamp_ns + j·plant_dt_ns`` (specific force at ``i_sf``, body
+        rate at ``i_om``); the IMU reads it directly and ``truth_of(stamp, row)`` builds the full
+        :class:`~borea_sim.signals.Truth` only for the steps another sensor samples. Same samples,
+        same order, same noise streams as calling :meth:`sample` step by step.
+        """
+        dt = self.plant_dt_ns
+        step0, rem = divmod(stamp_ns, dt)
+        if rem:
+            raise ValueError(f"stamp_ns {stamp_ns} is not a multiple of plant_dt_ns {dt}")
+        out: list[SensorSample] = []
+        queue = self._gps_queue
+        imu, d_imu, d_gps = self.imu, self._div_imu, self._div_gps
+        d_rng, d_mag = self._div_range, self._div_mag
+        for j in range(len(rows)):
+            step = step0 + j
+            stamp = stamp_ns + j * dt
+            if step % d_imu == 0:
+                out.append(imu.measure_packed(stamp, rows, j, i_sf, i_om))
+            gps, rng, mag = step % d_gps == 0, step % d_rng == 0, step % d_mag == 0
+            if not (gps or rng or mag or (queue and queue[0][0] <= stamp)):
+                continue
+            truth = truth_of(stamp, rows[j])
+            if gps:
+                queue.append((stamp + self._gps_latency_ns, self.gps.measure(truth)))
+            while queue and queue[0][0] <= stamp:
+                out.append(queue.popleft()[1])
+            if rng:
+                out.append(self.ultrasound.measure(truth))
+            if mag:
+                out.append(self.magnetometer.measure(truth))
         return out
 
 
