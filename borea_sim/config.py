@@ -66,6 +66,23 @@ def spec(*, ge: float | None = None, gt: float | None = None, le: float | None =
     return dataclasses.field(default=default, metadata=meta)
 
 
+#: libyaml's parser when PyYAML has it: ~10× faster (config loading was ~5 % of a campaign run and of
+#: ``borea sim``'s start-up); the constructor is the same ``SafeConstructor``, so the data are the same
+#: (``tests/test_fast_paths.py`` checks every file of ``config/``).
+_FAST_LOADER = getattr(yaml, "CSafeLoader", None)
+
+
+def _parse_yaml(text: str) -> Any:
+    """``yaml.safe_load(text)``, parsed by libyaml if available. Malformed input is parsed again by the
+    pure-Python parser, so the error (and its line/column) is the one ``safe_load`` reports."""
+    if _FAST_LOADER is not None:
+        try:
+            return yaml.load(text, Loader=_FAST_LOADER)  # a safe loader (SafeConstructor)
+        except yaml.YAMLError:
+            pass
+    return yaml.safe_load(text)
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read one YAML mapping, raising :class:`ConfigError` with a one-line reason."""
     p = Path(path)
@@ -76,7 +93,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
     try:
-        data = yaml.safe_load(text)
+        data = _parse_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

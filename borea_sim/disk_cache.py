@@ -4,8 +4,8 @@ The lifted predictor gains (a least-squares solve that needs ``scipy.optimize``,
 and the predictors' error covariance (``scipy.linalg``) are pure functions of a few configuration
 numbers. :func:`memo` stores their results as JSON under a digest of
 
-* the function's name and the *code* it runs (``marshal`` of the code objects named in ``code``, so an
-  edit of the algorithm invalidates the entry without a hand-kept version number),
+* the function's name and the *source files* of the code it runs (their bytes, so any edit of those
+  modules invalidates the entry without a hand-kept version number),
 * the arguments (``repr``: exact for floats), and the numpy / scipy versions.
 
 Floats go through JSON with ``repr``, which round-trips every double exactly, so a cached result is
@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import marshal
 import os
 import tempfile
 from collections.abc import Callable, Iterable
@@ -55,19 +54,22 @@ def _versions() -> str:
     return f"numpy {numpy.__version__} scipy {scipy_v}"
 
 
-def _digest(name: str, code: Iterable[Callable[..., Any]], args: str) -> str:
+def _digest(name: str, sources: Iterable[str | Path], args: str) -> str:
     h = hashlib.sha256()
     h.update(name.encode())
-    for fn in code:
-        h.update(marshal.dumps(fn.__code__))
+    for src in sources:
+        h.update(Path(src).read_bytes())
     h.update(_versions().encode())
     h.update(args.encode())
     return h.hexdigest()[:32]
 
 
 def memo(name: str, args: tuple[Any, ...], compute: Callable[[], Any], *,
-         code: Iterable[Callable[..., Any]] = (), check: Callable[[Any], bool] | None = None) -> Any:
-    """``compute()``, or its stored JSON value for ``(name, args, code)``.
+         sources: Iterable[str | Path] = (), check: Callable[[Any], bool] | None = None) -> Any:
+    """``compute()``, or its stored JSON value for ``(name, args, sources)``.
+
+    ``sources`` are the module files whose code ``compute`` runs (typically ``__file__`` of the caller
+    and of the modules it calls into).
 
     ``compute`` must return a JSON value (lists, floats, ...); ``check`` (optional) validates a value
     read from disk (False: recompute). ``args`` must have an exact ``repr`` (numbers, strings, tuples).
@@ -75,7 +77,10 @@ def memo(name: str, args: tuple[Any, ...], compute: Callable[[], Any], *,
     root = cache_dir()
     if root is None:
         return compute()
-    path = root / f"{name}-{_digest(name, code, repr(args))}.json"
+    try:
+        path = root / f"{name}-{_digest(name, sources, repr(args))}.json"
+    except OSError:  # a source file unreadable (zipped install?): no cache
+        return compute()
     try:
         with open(path, encoding="utf-8") as fh:
             stored = json.load(fh)

@@ -18,6 +18,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from borea_sim import embedded_model
 from borea_sim.embedded_model import attitude_model, horizontal_model, position_model, vertical_model
 
 __all__ = [
@@ -190,8 +191,7 @@ def _lifted_gains(lam_t: tuple[complex, ...], n_steps: int) -> PredictorGains:
         return bool(np.max(np.abs(got - np.sort_complex(lam))) <= 1e-6)
 
     x = memo("lifted_gains", (lam_t, n_steps), lambda: _solve_lifted_gains(lam, n_steps),
-             code=(_solve_lifted_gains, predictor_gains, s_polynomial, lifted_predictor_matrix,
-                   predictor_error_matrix),
+             sources=(__file__, embedded_model.__file__),
              check=lambda v: len(v) == 4 and all(type(c) is float for c in v) and places(v))
     gains = PredictorGains(*x)
     if not places(x):

@@ -33,10 +33,42 @@ def build_stack_for(controller: str, cfg: Any) -> Any:
     return build_stack(cfg, controller)
 
 
+#: per worker process: (grade, config dir) -> (the config files' stat signature, the loaded SimConfig)
+_LOADED: dict[tuple[str, str], tuple[tuple[tuple[str, int, int], ...], Any]] = {}
+
+
+def _signature(config_dir: str | Path | None) -> tuple[tuple[str, int, int], ...]:
+    """Name, mtime and size of every YAML file a :func:`load_sim_config` reads (changes → reload)."""
+    from borea_sim.config import config_dir as default_dir
+
+    d = Path(config_dir) if config_dir is not None else default_dir()
+    sig = []
+    for name in ("environment.yaml", "sensors.yaml", "sensor_grades.yaml", "gnc.yaml", "vehicle.yaml",
+                 "site.yaml"):
+        try:
+            st = (d / name).stat()
+            sig.append((name, st.st_mtime_ns, st.st_size))
+        except OSError:
+            sig.append((name, -1, -1))
+    return tuple(sig)
+
+
 def load_grade_config(grade: str, config_dir: str | Path | None = None) -> Any:
-    """The nominal :class:`~borea_sim.simulation.SimConfig` of a sensor grade."""
+    """The nominal :class:`~borea_sim.simulation.SimConfig` of a sensor grade.
+
+    Loaded once per worker process and grade (a campaign run used to spend ~5 % of its time parsing
+    the same YAML files again); reloaded when a file's mtime or size changes. The config is frozen and
+    every run derives its dispersed copy with ``dataclasses.replace``, so sharing it is safe.
+    """
     from borea_sim.simulation import load_sim_config
 
     if grade not in SENSOR_GRADES:
         raise Unavailable(f"sensor grade '{grade}' is not available (known: {', '.join(SENSOR_GRADES)})")
-    return load_sim_config(config_dir, sensor_grade=grade)
+    key = (grade, str(config_dir))
+    sig = _signature(config_dir)
+    hit = _LOADED.get(key)
+    if hit is not None and hit[0] == sig:
+        return hit[1]
+    cfg = load_sim_config(config_dir, sensor_grade=grade)
+    _LOADED[key] = (sig, cfg)
+    return cfg

@@ -16,6 +16,7 @@ horizontal peak, conservatively in line with the mean). A run is *inside* when `
 from __future__ import annotations
 
 import math
+import pickle
 from typing import Any
 
 from borea_sim.control.wind_envelope import hover_wind_limit
@@ -41,7 +42,21 @@ def worst_wind(environment: EnvironmentParams) -> float:
     return w
 
 
+_LIMITS: dict[bytes, float] = {}
+
+
 def envelope_wind_limit(cfg: Any) -> float:
-    """``W_h`` (m/s): the steady wind the nominal vehicle holds in hover at ``control.max_tilt_deg``."""
-    return hover_wind_limit(math.radians(cfg.gnc.control.max_tilt_deg), cfg.vehicle,
-                            cfg.environment.gravity_m_s2, cfg.environment.air_density_kg_m3)
+    """``W_h`` (m/s): the steady wind the nominal vehicle holds in hover at ``control.max_tilt_deg``.
+
+    Memoised per process on the exact inputs (pickled): every row of a campaign asks for the same
+    nominal vehicle, and the bisection costs ~10 ms.
+    """
+    args = (math.radians(cfg.gnc.control.max_tilt_deg), cfg.vehicle, cfg.environment.gravity_m_s2,
+            cfg.environment.air_density_kg_m3)
+    try:
+        key = pickle.dumps(args)
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return hover_wind_limit(*args)
+    if key not in _LIMITS:
+        _LIMITS[key] = hover_wind_limit(*args)
+    return _LIMITS[key]

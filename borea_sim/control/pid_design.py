@@ -36,10 +36,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 __all__ = [
     "AxisGains",
@@ -176,6 +176,8 @@ def place(build: Callable[[NDArray[np.float64]], Mat], x0: Sequence[float],
     def residual(x: NDArray[np.float64]) -> NDArray[np.float64]:
         return (np.real(np.poly((build(x) - np.eye(n)) / T))[1:] - target) / scale
 
+    from scipy.optimize import least_squares  # lazy: scipy.optimize is slow to import
+
     sol = least_squares(residual, np.asarray(x0, dtype=float), xtol=1e-15, ftol=1e-15, gtol=1e-15)
     got = np.sort_complex(np.linalg.eigvals(build(sol.x)))
     err = float(np.max(np.abs(got - np.sort_complex(want))))
@@ -197,10 +199,31 @@ def _cascade_guess(eigenvalues: Sequence[complex], T: float) -> list[float]:
     return [c[i] / c[i - 1] for i in range(len(c) - 1, 0, -1)]   # outermost first
 
 
+def _memo(name: str, args: tuple[object, ...], compute: Callable[[], list[float]]) -> tuple[float, ...]:
+    """``compute()`` through the disk cache (:mod:`borea_sim.disk_cache`; a PID controller's three
+    least-squares placements cost ~0.2 s, per campaign run before): exact floats, recomputed if absent."""
+    from borea_sim.disk_cache import memo
+
+    return tuple(memo(name, args, compute, sources=(__file__,),
+                      check=lambda v: all(type(c) is float for c in v)))
+
+
 def place_horizontal(control_eigs: Sequence[float], integrator_eigs: tuple[float, float],
                      d_eig: float | None, T: float, g: float) -> HorizontalGains:
     """Horizontal gains: EMC's 4 horizontal eigenvalues + velocity and rate integrator eigenvalues
-    (+ the D-state's eigenvalue ``d_eig``, or no D term when ``None``)."""
+    (+ the D-state's eigenvalue ``d_eig``, or no D term when ``None``). Memoised (in memory and on disk)."""
+    return _place_horizontal(tuple(control_eigs), tuple(integrator_eigs), d_eig, T, g)
+
+
+@lru_cache(maxsize=32)
+def _place_horizontal(control_eigs: tuple[float, ...], integrator_eigs: tuple[float, ...],
+                      d_eig: float | None, T: float, g: float) -> HorizontalGains:
+    args = (control_eigs, integrator_eigs, d_eig, T, g)
+    return HorizontalGains(*_memo("pid_horizontal", args, lambda: _solve_horizontal(*args)))
+
+
+def _solve_horizontal(control_eigs: Sequence[float], integrator_eigs: tuple[float, ...],
+                      d_eig: float | None, T: float, g: float) -> list[float]:
     k_x, k_v, k_q, k_w = _cascade_guess(control_eigs, T)
     eigs = [*control_eigs, *integrator_eigs] + ([] if d_eig is None else [d_eig])
 
@@ -210,11 +233,23 @@ def place_horizontal(control_eigs: Sequence[float], integrator_eigs: tuple[float
     w_iv, w_iw = ((1.0 - e) / T for e in integrator_eigs)
     x0 = [k_x, k_v, k_v * w_iv, k_q, k_w, k_w * w_iw] + ([] if d_eig is None else [0.05])
     x = place(build, x0, eigs, T, "horizontal PID")
-    return HorizontalGains(*(float(v) for v in x[:6]), float(x[6]) if d_eig is not None else 0.0)
+    return [*(float(v) for v in x[:6]), float(x[6]) if d_eig is not None else 0.0]
 
 
 def _place_two_level(control_eigs: Sequence[float], integrator_eig: float, d_eig: float | None,
                      T: float, what: str) -> AxisGains:
+    return _place_two_level_memo(tuple(control_eigs), integrator_eig, d_eig, T, what)
+
+
+@lru_cache(maxsize=32)
+def _place_two_level_memo(control_eigs: tuple[float, ...], integrator_eig: float, d_eig: float | None,
+                          T: float, what: str) -> AxisGains:
+    args = (control_eigs, integrator_eig, d_eig, T, what)
+    return AxisGains(*_memo("pid_two_level", args, lambda: _solve_two_level(*args)))
+
+
+def _solve_two_level(control_eigs: Sequence[float], integrator_eig: float, d_eig: float | None,
+                     T: float, what: str) -> list[float]:
     k_o, k_p = _cascade_guess(control_eigs, T)
     eigs = [*control_eigs, integrator_eig] + ([] if d_eig is None else [d_eig])
 
@@ -223,7 +258,7 @@ def _place_two_level(control_eigs: Sequence[float], integrator_eig: float, d_eig
 
     x0 = [k_o, k_p, k_p * (1.0 - integrator_eig) / T] + ([] if d_eig is None else [0.05])
     x = place(build, x0, eigs, T, what)
-    return AxisGains(*(float(v) for v in x[:3]), float(x[3]) if d_eig is not None else 0.0)
+    return [*(float(v) for v in x[:3]), float(x[3]) if d_eig is not None else 0.0]
 
 
 def place_vertical(control_eigs: Sequence[float], integrator_eig: float, T: float) -> AxisGains:

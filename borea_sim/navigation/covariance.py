@@ -24,7 +24,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -77,12 +76,13 @@ def _lyapunov(A: Mat, Q: Mat) -> Mat:
     return solve_discrete_lyapunov(A, Q)  # type: ignore[no-any-return]
 
 
-def _memo_matrix(name: str, args: tuple[object, ...], compute: Callable[[], Mat],
-                 code: tuple[Callable[..., Any], ...]) -> Mat:
+def _memo_matrix(name: str, args: tuple[object, ...], compute: Callable[[], Mat]) -> Mat:
     """``compute()`` (a matrix) through the disk cache (:mod:`borea_sim.disk_cache`), exactly."""
+    from borea_sim import embedded_model, pole_placement
     from borea_sim.disk_cache import memo
 
-    return np.array(memo(name, args, lambda: compute().tolist(), code=code,
+    sources = (__file__, pole_placement.__file__, embedded_model.__file__)
+    return np.array(memo(name, args, lambda: compute().tolist(), sources=sources,
                          check=lambda v: np.asarray(v).dtype == np.float64))
 
 
@@ -106,8 +106,7 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
         raise ValueError(f"latency_steps must be in [0, {n_steps}], got {latency_steps}")
     args = (g, n_steps, dt_s, white_std_m, gm_std_m, gm_tau_s, accel_std_m_s2, accel_tau_s, tilt_gain_rad_s,
             gravity_m_s2, latency_steps)
-    return _memo_matrix("position_error_covariance", args, lambda: _position_error_covariance(*args),
-                        (_position_error_covariance, _lyapunov))
+    return _memo_matrix("position_error_covariance", args, lambda: _position_error_covariance(*args))
 
 
 def _position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, white_std_m: float,
@@ -161,8 +160,7 @@ def attitude_error_covariance(g: AttitudePredictorGains, dt_s: float, *, angle_s
                               rate_std_rad_s: float) -> Mat:
     """Error covariance of ``(angle, rate rad/s)`` of predictor (25), both measured every step (C8)."""
     args = (g, dt_s, angle_std, rate_std_rad_s)
-    return _memo_matrix("attitude_error_covariance", args, lambda: _attitude_error_covariance(*args),
-                        (_attitude_error_covariance, _lyapunov, attitude_predictor_error_matrix))
+    return _memo_matrix("attitude_error_covariance", args, lambda: _attitude_error_covariance(*args))
 
 
 def _attitude_error_covariance(g: AttitudePredictorGains, dt_s: float, angle_std: float,
