@@ -140,3 +140,96 @@ def test_imu_adc_kernel_equals_numpy_ufuncs():
         y = y0.copy()
         _adc(y, block, k, hi, lo, lsb)
         assert np.array_equal(y, ref)
+
+
+def _fma_rational(a: float, b: float, c: float) -> float:
+    from fractions import Fraction
+
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+def test_fma_rounds_once():
+    from borea_sim._jit import fma
+
+    rng = np.random.default_rng(21)
+    for a, b, c in (rng.standard_normal((3000, 3)) * 10.0 ** rng.uniform(-6, 6, (3000, 3))).tolist():
+        assert fma(a, b, c) == _fma_rational(a, b, c)
+    assert fma(0.1, 10.0, -1.0) == 2.0 ** -54  # 0.1·10 − 1 exactly (the double 0.1 is 0.1 + 2⁻⁵⁴/10), not 0.0
+
+
+def test_imu_product_kernel_is_numpy_matrix_product():
+    """The IMU's 6×6 product, summed as OpenBLAS's dgemv (the order numpy's ``@`` used before)."""
+    from borea_sim.sensors.imu import _product6
+
+    rng = np.random.default_rng(22)
+    for _ in range(3000):
+        M = rng.standard_normal((6, 6)) * 10.0 ** rng.uniform(-3, 3, (6, 6))
+        v = rng.standard_normal(6) * 10.0 ** rng.uniform(-3, 3, 6)
+        x = v.tolist()
+        exact = [((r[0] * x[0] + r[2] * x[2]) + (r[1] * x[1] + r[3] * x[3]))
+                 + _fma_rational(r[4], x[4], r[5] * x[5]) for r in M.tolist()]
+        y = np.empty(6)
+        _product6(M, *x, y)
+        assert y.tolist() == exact
+        assert np.allclose(y, M @ v, rtol=1e-13, atol=0.0)  # numpy's product (bit for bit on this BLAS)
+
+
+def test_plant_advance_equals_step_then_truth(cfg):
+    """Plant.advance (n steps in one kernel) gives the Truth of step-by-step stepping, bit for bit,
+    across a wind-block boundary and through take-off from the ground."""
+    from dataclasses import fields
+
+    from borea_sim.plant.dynamics import Plant
+
+    a = Plant(cfg.vehicle, cfg.environment, 0.005, seed=3)
+    b = Plant(cfg.vehicle, cfg.environment, 0.005, seed=3)
+    rng = np.random.default_rng(23)
+    n_done = 0
+    while n_done < Plant.WIND_BLOCK + 40:
+        volts = rng.uniform(0.6, 1.0, 4) * cfg.vehicle.rotor.v_max_V
+        n = int(rng.integers(1, 7))
+        rows = a.advance(volts, n)
+        for j in range(n):
+            b.step(volts)
+            tb, ta = b.truth(), Plant.truth_of_row(b.stamp_ns, rows[j])
+            for f in fields(tb):
+                va, vb = getattr(ta, f.name), getattr(tb, f.name)
+                assert np.array_equal(va, vb) and type(va) is type(vb), f.name
+        assert a.stamp_ns == b.stamp_ns and np.array_equal(a.state, b.state)
+        assert np.array_equal(a.truth().position_L, b.truth().position_L)
+        n_done += n
+    assert not b.on_ground
+
+
+def test_sensor_suite_packed_equals_step_by_step(cfg):
+    from borea_sim.plant.dynamics import T_SF, T_W, Plant
+    from borea_sim.sensors.suite import SensorSuite
+
+    for ideal in (False, True):
+        plant = Plant(cfg.vehicle, cfg.environment, 0.005, seed=4)
+        twin = Plant(cfg.vehicle, cfg.environment, 0.005, seed=4)
+        s1 = SensorSuite(cfg.sensors, cfg.site, 5_000_000, seed=5, ideal=ideal)
+        s2 = SensorSuite(cfg.sensors, cfg.site, 5_000_000, seed=5, ideal=ideal)
+        volts = np.full(4, cfg.vehicle.hover_voltage_V * 1.05)
+        for _ in range(400):
+            first = plant.stamp_ns + plant.dt_ns
+            got = s1.sample_packed(first, plant.advance(volts, 4), T_SF, T_W, Plant.truth_of_row)
+            want = []
+            for _ in range(4):
+                twin.step(volts)
+                want.extend(s2.sample(twin.truth()))
+            assert [type(s) for s in got] == [type(s) for s in want]
+            for g, w in zip(got, want, strict=True):
+                assert repr(g) == repr(w)
+
+
+def test_yaml_fast_parser_gives_the_same_config():
+    import yaml
+
+    from borea_sim.config import _parse_yaml, config_dir
+
+    files = sorted(config_dir().rglob("*.yaml"))
+    assert len(files) > 10
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        assert repr(_parse_yaml(text)) == repr(yaml.safe_load(text)), f

@@ -122,10 +122,16 @@ def _imu_codes(Ms: Arr, sx: float, sy: float, sz: float, wx: float, wy: float, w
     columns: the first four products pairwise, ``(p0 + p2) + (p1 + p3)``, then ``+ fma(a4, x4, p5)``),
     so a sample is bit for bit the one the matrix product gave (``tests/test_fast_paths.py``).
     """
-    for i in range(6):
-        y[i] = (((Ms[i, 0] * sx + Ms[i, 2] * sz) + (Ms[i, 1] * sy + Ms[i, 3] * wx))
-                + fma(Ms[i, 4], wy, Ms[i, 5] * wz))
+    _product6(Ms, sx, sy, sz, wx, wy, wz, y)
     _adc(y, block, k, code_hi, code_lo, lsb)
+
+
+@njit
+def _product6(M: Arr, x0: float, x1: float, x2: float, x3: float, x4: float, x5: float, y: Arr) -> None:
+    """``y ← M x`` for a 6×6 ``M``, each row summed as OpenBLAS's dgemv kernel sums it (see above)."""
+    for i in range(6):
+        y[i] = (((M[i, 0] * x0 + M[i, 2] * x2) + (M[i, 1] * x1 + M[i, 3] * x3))
+                + fma(M[i, 4], x4, M[i, 5] * x5))
 
 
 @njit
