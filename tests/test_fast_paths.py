@@ -202,20 +202,24 @@ def test_plant_advance_equals_step_then_truth(cfg):
 
 
 def test_sensor_suite_packed_equals_step_by_step(cfg):
+    from dataclasses import replace
+
     from borea_sim.plant.dynamics import T_SF, T_W, Plant
     from borea_sim.sensors.suite import SensorSuite
 
-    for ideal in (False, True):
+    imu_100 = replace(cfg.sensors, imu=replace(cfg.sensors.imu, rate_hz=100.0))  # every 2nd plant step
+    for ideal, sensors in ((False, cfg.sensors), (True, cfg.sensors), (False, imu_100)):
         plant = Plant(cfg.vehicle, cfg.environment, 0.005, seed=4)
         twin = Plant(cfg.vehicle, cfg.environment, 0.005, seed=4)
-        s1 = SensorSuite(cfg.sensors, cfg.site, 5_000_000, seed=5, ideal=ideal)
-        s2 = SensorSuite(cfg.sensors, cfg.site, 5_000_000, seed=5, ideal=ideal)
+        s1 = SensorSuite(sensors, cfg.site, 5_000_000, seed=5, ideal=ideal)
+        s2 = SensorSuite(sensors, cfg.site, 5_000_000, seed=5, ideal=ideal)
         volts = np.full(4, cfg.vehicle.hover_voltage_V * 1.05)
-        for _ in range(400):
+        for i in range(1100):   # past the IMU's first error block (4096 samples)
+            n = 4 if i % 7 else 3   # blocks that do not start on an IMU step, too
             first = plant.stamp_ns + plant.dt_ns
-            got = s1.sample_packed(first, plant.advance(volts, 4), T_SF, T_W, Plant.truth_of_row)
+            got = s1.sample_packed(first, plant.advance(volts, n), T_SF, T_W, Plant.truth_of_row)
             want = []
-            for _ in range(4):
+            for _ in range(n):
                 twin.step(volts)
                 want.extend(s2.sample(twin.truth()))
             assert [type(s) for s in got] == [type(s) for s in want]

@@ -142,11 +142,19 @@ def _imu_measure(Ms: Arr, sf: Arr, om: Arr, block: Arr, k: int, code_hi: Arr, co
 
 
 @njit
-def _imu_measure_packed(Ms: Arr, rows: Arr, j: int, i_sf: int, i_om: int, block: Arr, k: int, code_hi: Arr,
-                        code_lo: Arr, lsb: Arr, y: Arr) -> None:
-    """:func:`_imu_codes` of row ``j`` of packed truths (specific force at ``i_sf``, rate at ``i_om``)."""
-    _imu_codes(Ms, rows[j, i_sf], rows[j, i_sf + 1], rows[j, i_sf + 2], rows[j, i_om], rows[j, i_om + 1],
-               rows[j, i_om + 2], block, k, code_hi, code_lo, lsb, y)
+def _imu_measure_rows(adc: Arr, rows: Arr, j0: int, n: int, step: int, i_sf: int, i_om: int, block: Arr,
+                      k: int, y: Arr) -> None:
+    """:func:`_imu_codes` of rows ``j0, j0 + step, …`` (``n`` of them) of packed truths (specific force
+    at ``i_sf``, rate at ``i_om``) with error rows ``k, k + 1, …`` into ``y[0..n)``; ``adc`` packs
+    ``[Ms | code_hi | code_lo | lsb]`` (6×9)."""
+    Ms = adc[:, :6]
+    hi = adc[:, 6]
+    lo = adc[:, 7]
+    lsb = adc[:, 8]
+    for m in range(n):
+        j = j0 + m * step
+        _imu_codes(Ms, rows[j, i_sf], rows[j, i_sf + 1], rows[j, i_sf + 2], rows[j, i_om], rows[j, i_om + 1],
+                   rows[j, i_om + 2], block, k + m, hi, lo, lsb, y[m])
 
 
 def _per_axis(accel: float, gyro: float) -> Arr:
@@ -244,6 +252,7 @@ class Imu:
         self._code_lo = _per_axis(-(2.0 ** (a.bits - 1)), -(2.0 ** (g.bits - 1)))
         self._block = np.empty((0, 6))
         self._k = 0
+        self._adc = np.column_stack((self._Ms, self._code_hi, self._code_lo, self._lsb))
 
     @property
     def accel_turn_on_bias_m_s2(self) -> Arr:
@@ -264,17 +273,25 @@ class Imu:
                      self._code_lo, self._lsb, y)
         return ImuSample(truth.stamp_ns, y[:3], y[3:])
 
-    def measure_packed(self, stamp_ns: int, rows: Arr, j: int, i_sf: int, i_om: int) -> ImuSample:
-        """:meth:`measure` of the truth packed in ``rows[j]`` (specific force at ``rows[j, i_sf:i_sf+3]``,
-        body rate at ``rows[j, i_om:i_om+3]``): the same sample, without building a ``Truth``."""
+    def measure_packed(self, stamps: list[int], rows: Arr, j0: int, step: int, i_sf: int,
+                       i_om: int) -> list[ImuSample]:
+        """:meth:`measure` of the truths packed in ``rows[j0::step]`` (specific force at
+        ``rows[j, i_sf:i_sf+3]``, body rate at ``rows[j, i_om:i_om+3]``), stamped ``stamps``: the same
+        samples, without building a ``Truth`` and in one kernel call per error block."""
+        n = len(stamps)
         if self.ideal:
-            return ImuSample(stamp_ns, np.array(rows[j, i_sf:i_sf + 3], dtype=float),
-                             np.array(rows[j, i_om:i_om + 3], dtype=float))
-        k = self._next_error()
-        y = np.empty(6)
-        _imu_measure_packed(self._Ms, rows, j, i_sf, i_om, self._block, k, self._code_hi, self._code_lo,
-                            self._lsb, y)
-        return ImuSample(stamp_ns, y[:3], y[3:])
+            return [ImuSample(stamps[m], np.array(rows[j0 + m * step, i_sf:i_sf + 3], dtype=float),
+                              np.array(rows[j0 + m * step, i_om:i_om + 3], dtype=float)) for m in range(n)]
+        y = np.empty((n, 6))
+        done = 0
+        while done < n:
+            k = self._next_error()  # the first row of this run; a new block is drawn when one is used up
+            m = min(n - done, self._block.shape[0] - k)
+            self._k = k + m
+            _imu_measure_rows(self._adc, rows, j0 + done * step, m, step, i_sf, i_om, self._block, k,
+                              y[done:done + m])
+            done += m
+        return [ImuSample(stamps[m], y[m, :3], y[m, 3:]) for m in range(n)]
 
     def _next_error(self) -> int:
         """Row of the error block for the next sample (a new block is drawn when one is used up)."""

@@ -241,27 +241,43 @@ class SensorSuite:
         step0, rem = divmod(stamp_ns, dt)
         if rem:
             raise ValueError(f"stamp_ns {stamp_ns} is not a multiple of plant_dt_ns {dt}")
-        out: list[SensorSample] = []
+        n = len(rows)
+        d_imu, d_gps, d_rng, d_mag = self._div_imu, self._div_gps, self._div_range, self._div_mag
+        j0 = -step0 % d_imu   # the first IMU step of the block; then every d_imu-th
+        imu_steps = range(j0, n, d_imu)
+        imu = self.imu.measure_packed([stamp_ns + j * dt for j in imu_steps], rows, j0, d_imu, i_sf, i_om)
+        if len(imu) == n:
+            out: list[SensorSample] = imu.copy()
+            at = list(range(1, n + 1))  # where step j's other samples go: after its IMU sample
+        else:
+            out = []
+            at = []
+            m = 0
+            for j in range(n):
+                if m < len(imu) and imu_steps[m] == j:
+                    out.append(imu[m])
+                    m += 1
+                at.append(len(out))
         queue = self._gps_queue
-        imu, d_imu, d_gps = self.imu, self._div_imu, self._div_gps
-        d_rng, d_mag = self._div_range, self._div_mag
-        for j in range(len(rows)):
+        extra: list[tuple[int, SensorSample]] = []
+        for j in range(n):
             step = step0 + j
             stamp = stamp_ns + j * dt
-            if step % d_imu == 0:
-                out.append(imu.measure_packed(stamp, rows, j, i_sf, i_om))
             gps, rng, mag = step % d_gps == 0, step % d_rng == 0, step % d_mag == 0
             if not (gps or rng or mag or (queue and queue[0][0] <= stamp)):
                 continue
             truth = truth_of(stamp, rows[j])
+            pos = at[j]
             if gps:
                 queue.append((stamp + self._gps_latency_ns, self.gps.measure(truth)))
             while queue and queue[0][0] <= stamp:
-                out.append(queue.popleft()[1])
+                extra.append((pos, queue.popleft()[1]))
             if rng:
-                out.append(self.ultrasound.measure(truth))
+                extra.append((pos, self.ultrasound.measure(truth)))
             if mag:
-                out.append(self.magnetometer.measure(truth))
+                extra.append((pos, self.magnetometer.measure(truth)))
+        for pos, s in reversed(extra):  # insert from the end, so earlier positions stay valid
+            out.insert(pos, s)
         return out
 
 
