@@ -25,6 +25,8 @@ OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
     "realtime": ("borea_ros.graph_bench.bench_graph", {"duration_s": 20.0, "realtime": True}),
     "bridge": ("borea_ros.mavlink.bench.bench_bridge", {}),
     "campaign": ("borea_sim.campaign.bench.bench_campaign", {}),
+    # a whole `borea sim` process (100 s paper mission, rtk, figures in the background) vs its simulation
+    "startup": ("borea_ros.bench.bench_startup", {}),
     # 20 flights at 15 m with a random uplink outage, 20 with both directions (closed_loop.bench_outage)
     "outage": ("borea_ros.mavlink.closed_loop.bench_outage", {}),
     # climb_move through `run sim --realtime` beside 3 busy loops, with and without real-time priority
@@ -144,6 +146,45 @@ def _table(results: dict[str, Any]) -> str:
             val = f"{v:10.3f}" if isinstance(v, float) else str(v)
             lines.append(f"{group + ' ' + k:36s}{val}")
     return "\n".join(lines)
+
+
+def bench_startup(runs: int = 3, duration_s: float = 100.0) -> dict[str, Any]:
+    """Issue 9 section 8: the wall time of a whole ``borea sim`` process (paper mission, rtk sensors,
+    figures in the background as by default) against the simulation's own ``wall_s`` (summary.json).
+
+    One unmeasured run first (numba's and the design caches warm, as after any first use); between the
+    measured runs the background figure process is waited for, so it does not slow the next one down.
+    Target: ``process_over_simulation`` <= 2.
+    """
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from borea_sim.config import config_dir
+    from borea_sim.mission.figures import FIGURES
+
+    paper = str(config_dir() / "scenarios" / "paper.yaml")
+    procs, sims = [], []
+    with tempfile.TemporaryDirectory(prefix="borea-bench-startup-") as tmp:
+        for k in range(runs + 1):
+            out = Path(tmp) / f"run{k}"
+            t0 = time.perf_counter()
+            cmd = [sys.executable, "-m", "borea_ros.cli", "sim", "--scenario", paper, "--out", str(out),
+                   "--duration", str(duration_s), "-q"]
+            subprocess.run(cmd, check=True, capture_output=True, timeout=600)
+            wall = time.perf_counter() - t0
+            sim = json.loads((out / "summary.json").read_text())["wall_s"]
+            deadline = time.monotonic() + 300
+            while time.monotonic() < deadline and not (all((out / n).exists() for n in FIGURES)
+                                                        and not (out / "figures.log").exists()):
+                time.sleep(0.2)
+            if k:
+                procs.append(wall)
+                sims.append(sim)
+    ratios = sorted(p / s for p, s in zip(procs, sims, strict=True))
+    return {"runs": runs, "duration_s": duration_s, "process_wall_s": min(procs),
+            "simulation_wall_s": min(sims), "process_over_simulation": ratios[len(ratios) // 2],
+            "process_over_simulation_best": ratios[0]}
 
 
 #: The graphs of the ``ros`` group, flown one after the other in one ``borea bench`` run.
