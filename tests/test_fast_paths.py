@@ -237,3 +237,33 @@ def test_yaml_fast_parser_gives_the_same_config():
     for f in files:
         text = f.read_text(encoding="utf-8")
         assert repr(_parse_yaml(text)) == repr(yaml.safe_load(text)), f
+
+
+def test_magnetometer_kernel_equals_matrix_products(cfg):
+    """The magnetometer reading, summed as numpy's two 3×3 products summed it (OpenBLAS dgemv)."""
+    from borea_sim.frames import quat_to_matrix
+    from borea_sim.sensors.magnetometer import _field_B, _reading
+
+    rng = np.random.default_rng(24)
+    f = cfg.site.magnetic_field_L()
+    S = np.eye(3) + rng.standard_normal((3, 3)) * 0.05
+    h = rng.standard_normal(3) * 1e-6
+    noise = rng.standard_normal((4, 3)) * 1e-7
+    hi = np.array([1e-4, 1e-4, 2e-5])
+    for q in _random_quats(rng, 2000):
+        b = np.empty(3)
+        _field_B(q, f, b)
+        R = quat_to_matrix(q)
+        assert b.tolist() == [(R[0, i] * f[0] + R[1, i] * f[1]) + R[2, i] * f[2] for i in range(3)]
+        assert np.allclose(b, R.T @ f, rtol=1e-13, atol=1e-20)
+        k = int(rng.integers(4))
+        for res in (0.0, 1.5e-7):
+            y = np.empty(3)
+            _reading(S, b, h, noise, k, hi, res, y)
+            ref = [min(max((_fma_rational(S[i, 2], b[2], _fma_rational(S[i, 0], b[0], S[i, 1] * b[1])) + h[i])
+                           + noise[k, i], -hi[i]), hi[i]) for i in range(3)]
+            if res > 0.0:
+                ref = [float(np.rint(v / res)) * res for v in ref]
+            assert y.tolist() == ref
+            old = np.clip(S @ b + h + noise[k], -hi, hi)
+            assert np.allclose(y, np.rint(old / res) * res if res else old, rtol=1e-12, atol=res)

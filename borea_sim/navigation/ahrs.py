@@ -21,6 +21,7 @@ A gyro-bias integral state removes slow gyro bias. Gains are rad/s (inverse time
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,39 +141,53 @@ class Ahrs:
         bias, which is then learned directly with the fast ``rest_bias_gain_rad_s`` (the stationary gyro
         calibration autopilots do before take-off) instead of through the slow Mahony integral.
         """
+        return self.propagate_samples((gyro_B,), (dt_s,), at_rest)[1]
+
+    def propagate_samples(self, gyros: Sequence[Vec], dts: Sequence[float], at_rest: bool = False
+                          ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """:meth:`propagate` each gyro sample of ``gyros`` over its ``dts`` in turn; returns the sum of
+        the bias-corrected rates (added in sample order from 0.0) and the last sample's rate."""
         cx, cy, cz = self._corr_B
         ex, ey, ez = self._err_B
         b = self.bias_B
-        gx, gy, gz = _floats3(gyro_B)
         p = self.params
-        if at_rest and gx * gx + gy * gy + gz * gz < p.rest_gyro_max_rad_s * p.rest_gyro_max_rad_s:
-            k = min(1.0, p.rest_bias_gain_rad_s * dt_s)
-            b0 = b[0] + k * (gx - b[0])
-            b1 = b[1] + k * (gy - b[1])
-            b2 = b[2] + k * (gz - b[2])
-        else:
-            kb = p.bias_gain_rad_s2
-            # bias integral driven by the rotation error (Mahony's k_I term)
-            b0 = b[0] - kb * ex * dt_s
-            b1 = b[1] - kb * ey * dt_s
-            b2 = b[2] - kb * ez * dt_s
-        b[0], b[1], b[2] = b0, b1, b2
-        wx = gx - b0
-        wy = gy - b1
-        wz = gz - b2
-        ox, oy, oz = wx + cx, wy + cy, wz + cz
-        ang = math.sqrt(ox * ox + oy * oy + oz * oz) * dt_s
-        if ang > 0.0:
-            s = math.sin(0.5 * ang) / (ang / dt_s)
-            a0, a1, a2, a3 = math.cos(0.5 * ang), ox * s, oy * s, oz * s
-            w, x, y, z = self.quat
-            q0 = w * a0 - x * a1 - y * a2 - z * a3
-            q1 = w * a1 + x * a0 + y * a3 - z * a2
-            q2 = w * a2 - x * a3 + y * a0 + z * a1
-            q3 = w * a3 + x * a2 - y * a1 + z * a0
-            nq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-            self.quat = (q0 / nq, q1 / nq, q2 / nq, q3 / nq)
-        return wx, wy, wz
+        rest_max2 = p.rest_gyro_max_rad_s * p.rest_gyro_max_rad_s
+        kb = p.bias_gain_rad_s2
+        w, x, y, z = self.quat
+        sx = sy = sz = 0.0
+        wx = wy = wz = 0.0
+        for gyro_B, dt_s in zip(gyros, dts, strict=True):
+            gx, gy, gz = gyro_B.tolist() if type(gyro_B) is np.ndarray else _floats3(gyro_B)
+            if at_rest and gx * gx + gy * gy + gz * gz < rest_max2:
+                k = min(1.0, p.rest_bias_gain_rad_s * dt_s)
+                b0 = b[0] + k * (gx - b[0])
+                b1 = b[1] + k * (gy - b[1])
+                b2 = b[2] + k * (gz - b[2])
+            else:
+                # bias integral driven by the rotation error (Mahony's k_I term)
+                b0 = b[0] - kb * ex * dt_s
+                b1 = b[1] - kb * ey * dt_s
+                b2 = b[2] - kb * ez * dt_s
+            b[0], b[1], b[2] = b0, b1, b2
+            wx = gx - b0
+            wy = gy - b1
+            wz = gz - b2
+            ox, oy, oz = wx + cx, wy + cy, wz + cz
+            ang = math.sqrt(ox * ox + oy * oy + oz * oz) * dt_s
+            if ang > 0.0:
+                sn = math.sin(0.5 * ang) / (ang / dt_s)
+                a0, a1, a2, a3 = math.cos(0.5 * ang), ox * sn, oy * sn, oz * sn
+                q0 = w * a0 - x * a1 - y * a2 - z * a3
+                q1 = w * a1 + x * a0 + y * a3 - z * a2
+                q2 = w * a2 - x * a3 + y * a0 + z * a1
+                q3 = w * a3 + x * a2 - y * a1 + z * a0
+                nq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+                w, x, y, z = q0 / nq, q1 / nq, q2 / nq, q3 / nq
+                self.quat = (w, x, y, z)
+            sx += wx
+            sy += wy
+            sz += wz
+        return (sx, sy, sz), (wx, wy, wz)
 
     def euler123(self) -> tuple[float, float, float]:
         """``(phi, theta, psi)`` of the estimate (eq. 1)."""

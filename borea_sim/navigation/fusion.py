@@ -232,15 +232,13 @@ class Navigation:
             mag = None
         self.ahrs.correct(acc, self._accel_L(), None if mag is None else mag.field_B)
         at_rest = self._cmd.thrust_accel_m_s2 == 0.0  # rotors idle: resting on the ground
-        sx = sy = sz = 0.0
+        dts = []
+        last = self._last_imu_ns
         for s in imu:
-            last = self._last_imu_ns
-            dt = T / n if last is None or s.stamp_ns <= last else (s.stamp_ns - last) * 1e-9
-            self._last_imu_ns = s.stamp_ns
-            wx, wy, wz = self.ahrs.propagate(s.gyro_B, dt, at_rest)
-            sx += wx
-            sy += wy
-            sz += wz
+            dts.append(T / n if last is None or s.stamp_ns <= last else (s.stamp_ns - last) * 1e-9)
+            last = s.stamp_ns
+        self._last_imu_ns = last
+        (sx, sy, sz), _ = self.ahrs.propagate_samples([s.gyro_B for s in imu], dts, at_rest)
         w = (sx / n, sy / n, sz / n)
         self._gyro_mean = w
         self._accel_disturbance(acc)

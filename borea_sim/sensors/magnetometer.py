@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from borea_sim._jit import fma, njit
 from borea_sim.config import spec
-from borea_sim.frames import quat_to_matrix
 from borea_sim.signals import MagSample, Truth
 
 __all__ = ["Magnetometer", "MagnetometerParams"]
@@ -70,6 +70,42 @@ class MagnetometerParams:
         return np.eye(3) * self.noise_std_total_T**2
 
 
+@njit
+def _field_B(q: Arr, f: Arr, out: Arr) -> None:
+    """``out ← R_LBᵀ f`` with ``R_LB`` of the quaternion ``q`` as :func:`borea_sim.frames.quat_to_matrix`
+    forms it, each row summed as numpy's ``quat_to_matrix(q).T @ f`` did (OpenBLAS dgemv, transposed
+    3×3: ``(a0 x0 + a1 x1) + a2 x2``)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    r00 = 1 - 2 * (y * y + z * z)
+    r01 = 2 * (x * y - w * z)
+    r02 = 2 * (x * z + w * y)
+    r10 = 2 * (x * y + w * z)
+    r11 = 1 - 2 * (x * x + z * z)
+    r12 = 2 * (y * z - w * x)
+    r20 = 2 * (x * z - w * y)
+    r21 = 2 * (y * z + w * x)
+    r22 = 1 - 2 * (x * x + y * y)
+    out[0] = (r00 * f[0] + r10 * f[1]) + r20 * f[2]
+    out[1] = (r01 * f[0] + r11 * f[1]) + r21 * f[2]
+    out[2] = (r02 * f[0] + r12 * f[1]) + r22 * f[2]
+
+
+@njit
+def _reading(S: Arr, b: Arr, hard: Arr, noise: Arr, k: int, rng_hi: Arr, resolution: float, out: Arr) -> None:
+    """``out ← Q(clamp(S b + h + n_k))``: soft iron (each row summed as numpy's ``S @ b``, OpenBLAS dgemv
+    of a C-order 3×3: ``fma(a2, x2, fma(a0, x0, a1 x1))``), hard iron, noise, range, then the resolution."""
+    for i in range(3):
+        v = fma(S[i, 2], b[2], fma(S[i, 0], b[0], S[i, 1] * b[1]))
+        v = (v + hard[i]) + noise[k, i]
+        if v > rng_hi[i]:      # np.minimum(y, range), then np.maximum(y, -range)
+            v = rng_hi[i]
+        if v < -rng_hi[i]:
+            v = -rng_hi[i]
+        if resolution > 0.0:
+            v = np.rint(v / resolution) * resolution
+        out[i] = v
+
+
 class Magnetometer:
     """Magnetometer of :class:`MagnetometerParams` in the site field ``field_L``.
 
@@ -112,7 +148,8 @@ class Magnetometer:
 
     def measure(self, truth: Truth) -> MagSample:
         """The field reading in B at ``truth.stamp_ns``."""
-        b = quat_to_matrix(truth.quat_LB).T @ self.field_L
+        b = np.empty(3)
+        _field_B(truth.quat_LB, self.field_L, b)
         if self.ideal:
             return MagSample(truth.stamp_ns, b)
         p = self.params
@@ -121,9 +158,6 @@ class Magnetometer:
             self._noise = self._rng.standard_normal((BLOCK_READINGS, 3)) * p.noise_std_T
             k = 0
         self._k = k + 1
-        y = self.soft_iron @ b + self.hard_iron_T + self._noise[k]
-        np.minimum(y, self._range, out=y)
-        np.maximum(y, self._neg_range, out=y)
-        if p.resolution_T > 0.0:
-            y = np.rint(y / p.resolution_T) * p.resolution_T
+        y = np.empty(3)
+        _reading(self.soft_iron, b, self.hard_iron_T, self._noise, k, self._range, p.resolution_T, y)
         return MagSample(truth.stamp_ns, y)
