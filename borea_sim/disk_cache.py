@@ -24,12 +24,16 @@ import json
 import os
 import tempfile
 from collections.abc import Callable, Iterable
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 __all__ = ["cache_dir", "memo"]
 
 _OFF = ("off", "0", "no", "false", "none")
+
+#: values already read or computed in this process, by (name, repr(args), sources, cache dir)
+_MEMORY: dict[tuple[str, str, tuple[str, ...], str], Any] = {}
 
 
 def cache_dir() -> Path | None:
@@ -42,6 +46,7 @@ def cache_dir() -> Path | None:
     return base / "borea"
 
 
+@lru_cache(maxsize=1)
 def _versions() -> str:
     import numpy
 
@@ -73,10 +78,21 @@ def memo(name: str, args: tuple[Any, ...], compute: Callable[[], Any], *,
 
     ``compute`` must return a JSON value (lists, floats, ...); ``check`` (optional) validates a value
     read from disk (False: recompute). ``args`` must have an exact ``repr`` (numbers, strings, tuples).
+    The value is also kept in memory for the process (callers must not mutate it).
     """
     root = cache_dir()
     if root is None:
         return compute()
+    mem_key = (name, repr(args), tuple(str(s) for s in sources), str(root))
+    if mem_key in _MEMORY:
+        return _MEMORY[mem_key]
+    value = _memo_disk(root, name, args, compute, sources, check)
+    _MEMORY[mem_key] = value
+    return value
+
+
+def _memo_disk(root: Path, name: str, args: tuple[Any, ...], compute: Callable[[], Any],
+               sources: Iterable[str | Path], check: Callable[[Any], bool] | None) -> Any:
     try:
         path = root / f"{name}-{_digest(name, sources, repr(args))}.json"
     except OSError:  # a source file unreadable (zipped install?): no cache

@@ -6,10 +6,20 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
+from borea_sim import disk_cache
 from borea_sim.disk_cache import cache_dir, memo
 from borea_sim.pole_placement import _lifted_gains, lifted_predictor_gains
 
 EIGS = (0.9, 0.91, 0.92, 0.93)
+
+
+@pytest.fixture(autouse=True)
+def _fresh_process_memory():
+    disk_cache._MEMORY.clear()   # as in a new process: values come from the disk or are computed
+    yield
+    disk_cache._MEMORY.clear()
 
 
 def _counting(value):
@@ -25,7 +35,9 @@ def test_memo_stores_then_reads_without_computing(tmp_path, monkeypatch):
     monkeypatch.setenv("BOREA_CACHE_DIR", str(tmp_path))
     compute, calls = _counting([0.1, 1 / 3, 2.0 ** -1074])
     assert memo("t", (1, 0.5), compute, sources=(__file__,)) == [0.1, 1 / 3, 2.0 ** -1074]
-    assert memo("t", (1, 0.5), compute, sources=(__file__,)) == [0.1, 1 / 3, 2.0 ** -1074]
+    assert memo("t", (1, 0.5), compute, sources=(__file__,)) == [0.1, 1 / 3, 2.0 ** -1074]   # memory
+    disk_cache._MEMORY.clear()
+    assert memo("t", (1, 0.5), compute, sources=(__file__,)) == [0.1, 1 / 3, 2.0 ** -1074]   # disk
     assert len(calls) == 1 and len(list(tmp_path.glob("t-*.json"))) == 1
     memo("t", (1, 0.25), compute, sources=(__file__,))   # other arguments: another entry
     assert len(calls) == 2
@@ -37,7 +49,9 @@ def test_corrupt_or_rejected_entries_are_recomputed(tmp_path, monkeypatch):
     memo("t", (), compute)
     (entry,) = tmp_path.glob("t-*.json")
     entry.write_text("{not json")
+    disk_cache._MEMORY.clear()
     assert memo("t", (), compute) == [1.5] and len(calls) == 2
+    disk_cache._MEMORY.clear()
     assert memo("t", (), compute, check=lambda v: False) == [1.5] and len(calls) == 3
 
 
@@ -46,7 +60,9 @@ def test_unwritable_or_disabled_cache_still_computes(tmp_path, monkeypatch):
     blocker.write_text("")
     monkeypatch.setenv("BOREA_CACHE_DIR", str(blocker / "sub"))   # a path below a file: mkdir fails
     compute, calls = _counting([2.5])
-    assert memo("t", (), compute) == [2.5] and memo("t", (), compute) == [2.5] and len(calls) == 2
+    assert memo("t", (), compute) == [2.5] and len(calls) == 1
+    disk_cache._MEMORY.clear()
+    assert memo("t", (), compute) == [2.5] and len(calls) == 2   # nothing was stored
     monkeypatch.setenv("BOREA_CACHE_DIR", "off")
     assert cache_dir() is None
     assert memo("t", (), compute) == [2.5] and len(calls) == 3
@@ -57,14 +73,16 @@ def test_lifted_gains_from_the_cache_are_the_computed_ones_and_tampering_is_caug
     _lifted_gains.cache_clear()
     fresh = lifted_predictor_gains(EIGS, 5)
     monkeypatch.setenv("BOREA_CACHE_DIR", str(tmp_path))
-    for _ in range(2):   # computed and stored, then read from disk (in-memory cache cleared)
+    for _ in range(2):   # computed and stored, then read from disk (in-memory caches cleared)
         _lifted_gains.cache_clear()
+        disk_cache._MEMORY.clear()
         assert lifted_predictor_gains(EIGS, 5) == fresh
     (entry,) = Path(tmp_path).glob("lifted_gains-*.json")
     data = json.loads(entry.read_text())
     data["value"] = [v * 1.01 for v in data["value"]]   # gains that miss the eigenvalues
     entry.write_text(json.dumps(data))
     _lifted_gains.cache_clear()
+    disk_cache._MEMORY.clear()
     assert lifted_predictor_gains(EIGS, 5) == fresh
     _lifted_gains.cache_clear()
 
@@ -74,6 +92,7 @@ def test_pid_gains_are_the_same_from_the_cache(tmp_path, monkeypatch, cfg):
     from borea_sim.control.base import build_controller
 
     def gains():
+        disk_cache._MEMORY.clear()
         pid_design._place_horizontal.cache_clear()
         pid_design._place_two_level_memo.cache_clear()
         c = build_controller("pid", cfg)
