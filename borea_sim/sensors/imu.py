@@ -291,7 +291,8 @@ class Imu:
             _imu_measure_rows(self._adc, rows, j0 + done * step, m, step, i_sf, i_om, self._block, k,
                               y[done:done + m])
             done += m
-        return [ImuSample(stamps[m], y[m, :3], y[m, 3:]) for m in range(n)]
+        v = list(y.reshape(2 * n, 3))  # accel, gyro, accel, ... as (3,) views (cheaper than slicing y)
+        return [ImuSample(stamps[m], v[2 * m], v[2 * m + 1]) for m in range(n)]
 
     def _next_error(self) -> int:
         """Row of the error block for the next sample (a new block is drawn when one is used up)."""
