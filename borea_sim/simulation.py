@@ -27,7 +27,7 @@ from borea_sim.guidance.planner import Guidance, SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario
 from borea_sim.navigation.fusion import Navigation
-from borea_sim.plant.dynamics import T_SF, T_W, Plant
+from borea_sim.plant.dynamics import T_F, T_GROUND, T_Q, T_R, T_ROT, T_SF, T_V, T_W, T_WIND, Plant
 from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
@@ -185,11 +185,12 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     setpoints = list(scenario.setpoints)
     rejected: list[str] = []
     t_wall = time.perf_counter()
-    truth = plant.truth()
-    samples: list[SensorSample] = sensors.sample(truth)
+    truth_of_row = Plant.truth_of_row
+    row = plant.truth_row()  # the truth, packed (T_* layout): the log reads it without a Truth object
+    samples: list[SensorSample] = sensors.sample_packed(plant.stamp_ns, row.reshape(1, -1), T_SF, T_W,
+                                                              truth_of_row)
     dt_ns = timing.control_dt_ns
     envelope_worst, envelope_t = ENVELOPE_OK, None
-    truth_of_row = Plant.truth_of_row
     for i in range(n_steps + 1):
         stamp = i * dt_ns
         for s in samples:
@@ -206,7 +207,10 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         ref = guidance.update(stamp, est)
         cmd, emc = control.update(est, ref)
         nav.set_command(emc)
-        log.record(truth, ref, est, cmd)
+        r = row.tolist()
+        log.record_parts(plant.stamp_ns, r[T_R:T_R + 3], r[T_V:T_V + 3], r[T_Q:T_Q + 4], r[T_W:T_W + 3],
+                         r[T_F:T_F + 4], r[T_ROT:T_ROT + 4], r[T_WIND:T_WIND + 3], r[T_GROUND] > 0.5,
+                         ref, est, cmd)
         if i == n_steps:
             break
         volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
@@ -214,7 +218,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         first = plant.stamp_ns + plant.dt_ns
         rows = plant.advance(volts, k_sub)
         samples = sensors.sample_packed(first, rows, T_SF, T_W, truth_of_row)
-        truth = plant.truth()
+        row = rows[k_sub - 1]
         if progress is not None and i % 50 == 0:
             progress(i)
     wall = time.perf_counter() - t_wall

@@ -27,6 +27,8 @@ COLUMNS: tuple[str, ...] = (
 )
 _IDX = {c: k for k, c in enumerate(COLUMNS)}
 
+Seq = list[float] | tuple[float, ...]
+
 
 class FlightLog:
     """Preallocated log; :meth:`record` one row per control step."""
@@ -37,18 +39,26 @@ class FlightLog:
 
     def record(self, truth: Truth, ref: GuidanceState, est: NavEstimate, cmd: RotorCommand) -> None:
         """Append the row of one control step (truth at the step, before the command acts)."""
-        phi, theta, psi = quat_to_euler123(truth.quat_LB)
+        self.record_parts(truth.stamp_ns, _seq(truth.position_L), _seq(truth.velocity_L), _seq(truth.quat_LB),
+                          _seq(truth.omega_B), _seq(truth.rotor_thrust), _seq(truth.rotor_speed),
+                          _seq(truth.wind_L), truth.on_ground, ref, est, cmd)
+
+    def record_parts(self, stamp_ns: int, position: Seq, velocity: Seq, quat: Seq, omega: Seq, thrust: Seq,
+                     speed: Seq, wind: Seq, on_ground: bool, ref: GuidanceState, est: NavEstimate,
+                     cmd: RotorCommand) -> None:
+        """:meth:`record` from the truth's parts as float sequences (the batch simulator has them packed,
+        without a :class:`~borea_sim.signals.Truth`)."""
+        phi, theta, psi = quat_to_euler123(quat)
         ephi, etheta, epsi = quat_to_euler123(est.orientation_wxyz)
         row = [
-            truth.stamp_ns * 1e-9, *_seq(truth.position_L), *_seq(truth.velocity_L), *_seq(truth.quat_LB),
-            phi, theta, psi, *_seq(truth.omega_B),
+            stamp_ns * 1e-9, *position, *velocity, *quat, phi, theta, psi, *omega,
             *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, ref.jerk_m_s3[0], ref.jerk_m_s3[1],
             ref.snap_m_s4[0], ref.snap_m_s4[1],
             *est.position_m, *est.velocity_m_s, ephi, etheta, epsi, *est.accel_disturbance_m_s2,
             *est.tilt, math.sin(phi) * math.cos(theta), math.sin(theta),
             *est.model_error_m,
-            *_seq(truth.rotor_thrust), *_seq(truth.rotor_speed), *_seq(cmd.normalized), *_seq(truth.wind_L),
-            ref.phase_horizontal, ref.phase_vertical, float(truth.on_ground),
+            *thrust, *speed, *_seq(cmd.normalized), *wind,
+            ref.phase_horizontal, ref.phase_vertical, float(on_ground),
         ]
         if self.n >= len(self.data):
             self.data = np.vstack([self.data, np.full_like(self.data, np.nan)])

@@ -493,15 +493,18 @@ class Plant:
     # -- outputs ------------------------------------------------------------------------------------
     def truth(self) -> Truth:
         """:class:`~borea_sim.signals.Truth` at ``stamp_ns`` (read-only arrays; built once per step)."""
-        if self._truth is not None:
-            return self._truth
-        buf = self._row
-        if buf is None:
+        if self._truth is None:
+            self._truth = self.truth_of_row(self.stamp_ns, self.truth_row())
+        return self._truth
+
+    def truth_row(self) -> Vec:
+        """The packed truth vector at ``stamp_ns`` (read-only, layout ``T_*``; :meth:`truth` unpacks it)."""
+        if self._row is None:
             buf = np.empty(N_TRUTH)
             _truth_vector(self._x, self._aux, self._wind_block[self._k], self._p, self._ws, buf)
             buf.flags.writeable = False
-        self._truth = self.truth_of_row(self.stamp_ns, buf)
-        return self._truth
+            self._row = buf
+        return self._row
 
     @property
     def state(self) -> Vec:
