@@ -154,8 +154,10 @@ def bench_startup(runs: int = 3, duration_s: float = 100.0) -> dict[str, Any]:
 
     One unmeasured run first (numba's and the design caches warm, as after any first use); between the
     measured runs the background figure process is waited for, so it does not slow the next one down.
-    Target: ``process_over_simulation`` <= 2.
+    Target: ``process_over_simulation`` <= 2. ``process_cpu_s`` is the process's own CPU time (wall time
+    on a busy machine includes waiting for a core).
     """
+    import resource
     import subprocess
     import tempfile
     from pathlib import Path
@@ -164,15 +166,18 @@ def bench_startup(runs: int = 3, duration_s: float = 100.0) -> dict[str, Any]:
     from borea_sim.mission.figures import FIGURES
 
     paper = str(config_dir() / "scenarios" / "paper.yaml")
-    procs, sims = [], []
+    procs, sims, cpus = [], [], []
     with tempfile.TemporaryDirectory(prefix="borea-bench-startup-") as tmp:
         for k in range(runs + 1):
             out = Path(tmp) / f"run{k}"
-            t0 = time.perf_counter()
             cmd = [sys.executable, "-m", "borea_ros.cli", "sim", "--scenario", paper, "--out", str(out),
                    "--duration", str(duration_s), "-q"]
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True, timeout=600)
             wall = time.perf_counter() - t0
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the figures' process is not our child
+            cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
             sim = json.loads((out / "summary.json").read_text())["wall_s"]
             deadline = time.monotonic() + 300
             while time.monotonic() < deadline and not (all((out / n).exists() for n in FIGURES)
@@ -181,10 +186,13 @@ def bench_startup(runs: int = 3, duration_s: float = 100.0) -> dict[str, Any]:
             if k:
                 procs.append(wall)
                 sims.append(sim)
+                cpus.append(cpu)
     ratios = sorted(p / s for p, s in zip(procs, sims, strict=True))
     return {"runs": runs, "duration_s": duration_s, "process_wall_s": min(procs),
             "simulation_wall_s": min(sims), "process_over_simulation": ratios[len(ratios) // 2],
-            "process_over_simulation_best": ratios[0]}
+            "process_over_simulation_best": ratios[0],
+            # CPU time of the whole process (user + system): steadier than wall time on a shared machine
+            "process_cpu_s": min(cpus), "process_cpu_minus_simulation_wall_s": min(cpus) - min(sims)}
 
 
 #: The graphs of the ``ros`` group, flown one after the other in one ``borea bench`` run.
