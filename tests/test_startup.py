@@ -50,8 +50,9 @@ def test_plant_and_sensor_kernels_load_from_numba_cache():
     if not stats:
         pytest.skip("numba JIT is off (BOREA_NO_JIT or numba missing)")
     assert all(miss == 0 for _, miss, _ in stats.values()), stats  # nothing compiled again
-    hits, _, cache = stats["borea_sim.plant.dynamics._step"]
-    assert hits >= 1 and list(Path(cache).glob("dynamics._step-*.nbi"))  # the RK4 step came from the cache
+    # the RK4 steps of a control step (Plant.advance) came from the cache
+    hits, _, cache = stats["borea_sim.plant.dynamics._advance"]
+    assert hits >= 1 and list(Path(cache).glob("dynamics._advance-*.nbi"))
 
 
 def test_sim_returns_before_its_figures_and_they_follow(tmp_path: Path):
