@@ -13,9 +13,16 @@ navigation:
   # 5 Hz Nyquist of the 10 Hz fixes and above the 0.25 Hz content of the guidance profiles.
   vertical_eigenvalues: [0.8187, 0.7408, 0.6703, 0.6065]
   horizontal_eigenvalues: [0.8187, 0.7408, 0.6703, 0.6065]
-  # Attitude predictor (25) at the control rate (0.02 s): exp(-w*0.02), w = 10, 12, 15 rad/s. Faster
-  # predictor poles (15-22 rad/s) destabilise the loop with the 112 ms rotor lag (docs/gnc.md).
-  attitude_eigenvalues: [0.8187, 0.7866, 0.7408]
+  # Attitude predictor (25) at the control rate (0.02 s): exp(-w*0.02), w = 4, 5, 6 rad/s. Linear analysis
+  # of the tilt loop on the continuous plant (ZOH, rotor lag behind the deadbeat inverse, step-mean gyro;
+  # docs/gnc.md section 5.1, eqs. R1-R4): at the earlier 10, 12, 15 rad/s the loop had a 4 Hz mode on the
+  # unit circle at the NOMINAL plant (|lambda| = 1.0008) and diverged for a +13 % attitude-gain error
+  # (thrust coefficient or inertia), which flipped 4 of 24 dispersed gnss-grade runs; at 4, 5, 6 rad/s the
+  # nominal loop has |lambda| = 0.958 (the 3 rad/s position pole) and stays stable for gain ratios
+  # 0.75-1.25 at rotor time constants x0.7-1.6 (0.75-1.5 at x1.0-1.6), the dispersions' range
+  # (borea_sim/control/tilt_robustness.py). Faster predictor poles (15-22 rad/s) are worse still.
+  # rtk paper mission: RMS within 1 mm of before (seeds 1-3, docs/gnc.md).
+  attitude_eigenvalues: [0.9231, 0.9048, 0.8869]
   # Spin predictor, same structure: w = 8, 10, 12 rad/s.
   spin_eigenvalues: [0.8521, 0.8187, 0.7866]
   position_measurement_period_s: 0.1   # the GNSS rate of config/sensors.yaml (10 Hz)
@@ -135,6 +142,14 @@ control:
     # role), at 10 Hz: below the 25 Hz Nyquist of the 50 Hz control rate.
     rate_d: 0.0
     rate_d_cutoff_hz: 10.0
+    # Roll/pitch rate-loop gain = the placed K_w (38.4 1/s) x this. The design model (pure inertia behind
+    # the rotor inverse) leaves out the actuator's delay (ZOH + rotor ramp behind the deadbeat inverse of
+    # (6), ~1.5 control steps); with it the rate loop at 38.4 1/s is unstable for an attitude-gain error of
+    # +13 % (thrust coefficient x1.13 or inertia x0.89) and for rotors 30 % faster than the model (linear
+    # analysis, docs/gnc.md section 5.1, eq. R6; borea_sim/control/tilt_robustness.py). 0.6 is the largest of
+    # 1.0, 0.9, ..., 0.5 that keeps the loop stable over the dispersed range (gain ratio 0.75-1.4, rotor
+    # time constant x0.7-1.6); gnss-grade campaigns: rotor saturation 88-93 % -> < 1 % in the worst runs.
+    rate_gain_scale: 0.6
     # Body-rate setpoint limits: PX4 defaults MC_ROLLRATE_MAX = MC_PITCHRATE_MAX = 220 deg/s,
     # MC_YAWRATE_MAX = 200 deg/s.
     max_rate_rad_s: [3.84, 3.84, 3.49]
