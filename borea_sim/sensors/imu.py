@@ -16,7 +16,7 @@ axis in body frame B (FLU; the IMU is assumed aligned with B at the centre of ma
   ``LSB = range / 2^(bits−1)``.
 
 The truth-independent part (``b_0 + b_GM + b_RW + n``) is pre-generated in blocks
-(:class:`ImuErrorProcess`), so a call costs one 6×6 product and the ADC arithmetic.
+(:class:`ImuErrorProcess`), so a call costs one 6×6 product and the ADC arithmetic (one compiled kernel).
 Parameter values and their datasheet sources: ``config/sensors.yaml`` (section ``imu``).
 """
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._jit import fma, njit
 from borea_sim.config import spec
 from borea_sim.sensors.noise import (
     gauss_markov_phi,
@@ -111,6 +111,50 @@ def _adc(y: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr) -> No
         if c < code_lo[i]:
             c = code_lo[i]
         y[i] = c * lsb[i]
+
+
+@njit
+def _imu_codes(Ms: Arr, sx: float, sy: float, sz: float, wx: float, wy: float, wz: float, block: Arr, k: int,
+               code_hi: Arr, code_lo: Arr, lsb: Arr, y: Arr) -> None:
+    """``y ← ADC(Ms·(f_B, ω_B) + block[k])`` (the model of the module docstring, in ADC codes → units).
+
+    The 6×6 product is summed as numpy's ``Ms @ v`` (OpenBLAS's double-precision ``gemv`` kernel for six
+    columns: the first four products pairwise, ``(p0 + p2) + (p1 + p3)``, then ``+ fma(a4, x4, p5)``),
+    so a sample is bit for bit the one the matrix product gave (``tests/test_fast_paths.py``).
+    """
+    _product6(Ms, sx, sy, sz, wx, wy, wz, y)
+    _adc(y, block, k, code_hi, code_lo, lsb)
+
+
+@njit
+def _product6(M: Arr, x0: float, x1: float, x2: float, x3: float, x4: float, x5: float, y: Arr) -> None:
+    """``y ← M x`` for a 6×6 ``M``, each row summed as OpenBLAS's dgemv kernel sums it (see above)."""
+    for i in range(6):
+        y[i] = (((M[i, 0] * x0 + M[i, 2] * x2) + (M[i, 1] * x1 + M[i, 3] * x3))
+                + fma(M[i, 4], x4, M[i, 5] * x5))
+
+
+@njit
+def _imu_measure(Ms: Arr, sf: Arr, om: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr,
+                 y: Arr) -> None:
+    """:func:`_imu_codes` of a specific force ``sf`` (3,) and a body rate ``om`` (3,)."""
+    _imu_codes(Ms, sf[0], sf[1], sf[2], om[0], om[1], om[2], block, k, code_hi, code_lo, lsb, y)
+
+
+@njit
+def _imu_measure_rows(adc: Arr, rows: Arr, j0: int, n: int, step: int, i_sf: int, i_om: int, block: Arr,
+                      k: int, y: Arr) -> None:
+    """:func:`_imu_codes` of rows ``j0, j0 + step, …`` (``n`` of them) of packed truths (specific force
+    at ``i_sf``, rate at ``i_om``) with error rows ``k, k + 1, …`` into ``y[0..n)``; ``adc`` packs
+    ``[Ms | code_hi | code_lo | lsb]`` (6×9)."""
+    Ms = adc[:, :6]
+    hi = adc[:, 6]
+    lo = adc[:, 7]
+    lsb = adc[:, 8]
+    for m in range(n):
+        j = j0 + m * step
+        _imu_codes(Ms, rows[j, i_sf], rows[j, i_sf + 1], rows[j, i_sf + 2], rows[j, i_om], rows[j, i_om + 1],
+                   rows[j, i_om + 2], block, k + m, hi, lo, lsb, y[m])
 
 
 def _per_axis(accel: float, gyro: float) -> Arr:
@@ -208,6 +252,7 @@ class Imu:
         self._code_lo = _per_axis(-(2.0 ** (a.bits - 1)), -(2.0 ** (g.bits - 1)))
         self._block = np.empty((0, 6))
         self._k = 0
+        self._adc = np.column_stack((self._Ms, self._code_hi, self._code_lo, self._lsb))
 
     @property
     def accel_turn_on_bias_m_s2(self) -> Arr:
@@ -222,11 +267,38 @@ class Imu:
         if self.ideal:
             return ImuSample(truth.stamp_ns, np.array(truth.specific_force_B, dtype=float),
                              np.array(truth.omega_B, dtype=float))
+        k = self._next_error()
+        y = np.empty(6)
+        _imu_measure(self._Ms, truth.specific_force_B, truth.omega_B, self._block, k, self._code_hi,
+                     self._code_lo, self._lsb, y)
+        return ImuSample(truth.stamp_ns, y[:3], y[3:])
+
+    def measure_packed(self, stamps: list[int], rows: Arr, j0: int, step: int, i_sf: int,
+                       i_om: int) -> list[ImuSample]:
+        """:meth:`measure` of the truths packed in ``rows[j0::step]`` (specific force at
+        ``rows[j, i_sf:i_sf+3]``, body rate at ``rows[j, i_om:i_om+3]``), stamped ``stamps``: the same
+        samples, without building a ``Truth`` and in one kernel call per error block."""
+        n = len(stamps)
+        if self.ideal:
+            return [ImuSample(stamps[m], np.array(rows[j0 + m * step, i_sf:i_sf + 3], dtype=float),
+                              np.array(rows[j0 + m * step, i_om:i_om + 3], dtype=float)) for m in range(n)]
+        y = np.empty((n, 6))
+        done = 0
+        while done < n:
+            k = self._next_error()  # the first row of this run; a new block is drawn when one is used up
+            m = min(n - done, self._block.shape[0] - k)
+            self._k = k + m
+            _imu_measure_rows(self._adc, rows, j0 + done * step, m, step, i_sf, i_om, self._block, k,
+                              y[done:done + m])
+            done += m
+        v = list(y.reshape(2 * n, 3))  # accel, gyro, accel, ... as (3,) views (cheaper than slicing y)
+        return [ImuSample(stamps[m], v[2 * m], v[2 * m + 1]) for m in range(n)]
+
+    def _next_error(self) -> int:
+        """Row of the error block for the next sample (a new block is drawn when one is used up)."""
         k = self._k
         if k >= self._block.shape[0]:
             self._block = self.errors.draw(BLOCK_SAMPLES) / self._lsb
             k = 0
         self._k = k + 1
-        y = self._Ms @ np.concatenate((truth.specific_force_B, truth.omega_B))
-        _adc(y, self._block, k, self._code_hi, self._code_lo, self._lsb)
-        return ImuSample(truth.stamp_ns, y[:3], y[3:])
+        return k
