@@ -19,6 +19,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from borea_sim._jit import njit
+
 __all__ = [
     "euler123_rates_matrix",
     "euler123_to_matrix",
@@ -27,6 +29,7 @@ __all__ = [
     "matrix_to_euler123",
     "matrix_to_quat",
     "paper_xy_to_local",
+    "quat_matrix_entries",
     "quat_multiply",
     "quat_normalize",
     "quat_to_euler123",
@@ -105,6 +108,15 @@ def quat_to_matrix(q: Vec) -> Vec:
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
     ])
+
+
+@njit
+def quat_matrix_entries(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float, float,
+                                                                         float, float, float, float]:
+    """The nine entries of :func:`quat_to_matrix`, row by row, for the numba kernels (plant, magnetometer)."""
+    return (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
+            2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
+            2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
 def matrix_to_quat(R: Vec) -> Vec:

@@ -130,7 +130,9 @@ def test_lockstep_control_never_withholds():
     assert len(be.out["/borea/cmd/rotors"]) == 3
 
 
-def test_guidance_node_holds_at_the_estimate_after_reacquisition():
+def _guidance_reacquiring_at(pos: tuple[float, float, float]) -> GuidanceNode:
+    """A realtime guidance node flying to 15 m whose navigation goes invalid for two ticks (a link loss),
+    then comes back valid with the estimate at ``pos``."""
     params = replace(load_node_params("guidance"), realtime=True)
     be = FakeBackend(T0)
     node = GuidanceNode("guidance", be, params)
@@ -138,7 +140,12 @@ def test_guidance_node_holds_at_the_estimate_after_reacquisition():
     for k, valid in enumerate((True, True, False, False)):
         be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + k * DT, valid)))
     assert node.guidance.target == (0.0, 0.0, 15.0)
-    be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + 4 * DT, True, pos=(6.0, -3.0, 9.0))))
+    be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + 4 * DT, True, pos=pos)))
+    return node
+
+
+def test_guidance_node_holds_at_the_estimate_after_reacquisition():
+    node = _guidance_reacquiring_at((6.0, -3.0, 9.0))
     assert tuple(node.guidance.target) == (6.0, -3.0, 9.0)
 
 
@@ -146,13 +153,7 @@ def test_guidance_node_holds_inside_the_envelope_when_the_estimate_is_below_grou
     """Re-acquired on the ground after the board's fallback landed the vehicle: the estimate is a few cm
     below 0 m. The hold is the nearest envelope point (z = min_altitude_m), not a rejection that would
     keep the pre-gap 15 m target (seen in a `borea run hw` flight with a 3 s both-way outage)."""
-    params = replace(load_node_params("guidance"), realtime=True)
-    be = FakeBackend(T0)
-    node = GuidanceNode("guidance", be, params)
-    node.set_target((0.0, 0.0, 15.0))
-    for k, valid in enumerate((True, True, False, False)):
-        be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + k * DT, valid)))
-    be.deliver("/borea/nav/state", convert.nav_to_cdr(_nav(T0 + 4 * DT, True, pos=(2.0, 1.0, -0.14))))
+    node = _guidance_reacquiring_at((2.0, 1.0, -0.14))
     gp = node.guidance.params
     assert tuple(node.guidance.target) == (2.0, 1.0, gp.min_altitude_m)
     assert node.guidance.rejections == 0

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from borea_sim._jit import njit
-from borea_sim.frames import quat_to_euler123
+from borea_sim.frames import quat_matrix_entries, quat_to_euler123
 from borea_sim.plant.aerodynamics import parasitic_drag, rotor_drag
 from borea_sim.plant.rotor import speed_rate
 from borea_sim.plant.vehicle import VehicleParams
@@ -85,15 +85,7 @@ N_TRUTH = 28
 def _derivative(x, volt, wind, p, dx):
     """Right-hand side of the plant ODE at ``x`` with held ``volt`` (4,) and ``wind`` (3,) -> ``dx``."""
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r02 = 2.0 * (qx * qz + qw * qy)
-    r10 = 2.0 * (qx * qy + qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    r12 = 2.0 * (qy * qz - qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_matrix_entries(qw, qx, qy, qz)
     # body velocity w.r.t. the air, B axes: R^T (v - wind)
     ax_, ay_, az_ = x[3] - wind[0], x[4] - wind[1], x[5] - wind[2]
     ux = r00 * ax_ + r10 * ay_ + r20 * az_
@@ -308,6 +300,15 @@ def _vec(value: ArrayLike, n: int, name: str) -> Vec:
     return a
 
 
+def _voltages(voltage_V: ArrayLike) -> NDArray[np.float64]:
+    """The motor voltages as a float64 (4,) array (no copy when they already are one)."""
+    v = voltage_V if type(voltage_V) is np.ndarray and voltage_V.dtype == np.float64 \
+        else np.asarray(voltage_V, dtype=np.float64)
+    if v.shape != (4,):
+        raise ValueError(f"voltage_V must have shape (4,), got {v.shape}")
+    return v
+
+
 class Plant:
     """Fixed-step nonlinear plant of the Borea quadrotor.
 
@@ -426,10 +427,7 @@ class Plant:
         ValueError
             ``voltage_V`` not of 4 elements.
         """
-        v = voltage_V if type(voltage_V) is np.ndarray and voltage_V.dtype == np.float64 \
-            else np.asarray(voltage_V, dtype=np.float64)
-        if v.shape != (4,):
-            raise ValueError(f"voltage_V must have shape (4,), got {v.shape}")
+        v = _voltages(voltage_V)
         k = self._k
         _step(self._x, self._aux, v, self._wind_block, k, self._p, self._ws)
         self.stamp_ns += self.dt_ns
@@ -453,10 +451,7 @@ class Plant:
         ValueError
             ``voltage_V`` not of 4 elements.
         """
-        v = voltage_V if type(voltage_V) is np.ndarray and voltage_V.dtype == np.float64 \
-            else np.asarray(voltage_V, dtype=np.float64)
-        if v.shape != (4,):
-            raise ValueError(f"voltage_V must have shape (4,), got {v.shape}")
+        v = _voltages(voltage_V)
         out = np.empty((n, N_TRUTH))
         done, k = 0, self._k
         while done < n:

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from borea_sim._jit import fma, njit
 from borea_sim.config import spec
+from borea_sim.frames import quat_matrix_entries
 from borea_sim.signals import MagSample, Truth
 
 __all__ = ["Magnetometer", "MagnetometerParams"]
@@ -75,16 +76,7 @@ def _field_B(q: Arr, f: Arr, out: Arr) -> None:
     """``out ← R_LBᵀ f`` with ``R_LB`` of the quaternion ``q`` as :func:`borea_sim.frames.quat_to_matrix`
     forms it, each row summed as numpy's ``quat_to_matrix(q).T @ f`` did (OpenBLAS dgemv, transposed
     3×3: ``(a0 x0 + a1 x1) + a2 x2``)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    r00 = 1 - 2 * (y * y + z * z)
-    r01 = 2 * (x * y - w * z)
-    r02 = 2 * (x * z + w * y)
-    r10 = 2 * (x * y + w * z)
-    r11 = 1 - 2 * (x * x + z * z)
-    r12 = 2 * (y * z - w * x)
-    r20 = 2 * (x * z - w * y)
-    r21 = 2 * (y * z + w * x)
-    r22 = 1 - 2 * (x * x + y * y)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_matrix_entries(q[0], q[1], q[2], q[3])
     out[0] = (r00 * f[0] + r10 * f[1]) + r20 * f[2]
     out[1] = (r01 * f[0] + r11 * f[1]) + r21 * f[2]
     out[2] = (r02 * f[0] + r12 * f[1]) + r22 * f[2]
