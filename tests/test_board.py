@@ -210,6 +210,20 @@ def test_flapping_uplink_never_flips_the_vehicle(seed):
     assert o.final_altitude_m < 0.05, o
     assert not o.touched_down or o.touchdown_speed_m_s < 2.0, o
 
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+def test_flapping_downlink_lands_without_flipping(seed):
+    """The same bursts on the vehicle's stream: the GNC loses its IMU for ~0.1 s again and again; its
+    link-loss failsafe (`descend`, latched) lands the vehicle or keeps it on the ground (measured: max
+    tilt 12.5 degrees in 6 flights)."""
+    from borea_ros.mavlink.closed_loop import fly_flapping
+
+    o = fly_flapping(GilbertElliott(0.02, 0.05), downlink=True, seed=seed)
+    assert o.max_tilt_deg < 30.0, o
+    assert o.final_altitude_m < 0.05, o
+    assert not o.touched_down or o.touchdown_speed_m_s < 2.0, o
+
 # -- fault channels ---------------------------------------------------------------------------------------
 def test_gilbert_elliott_loss_rate_and_burst_length():
     ge = GilbertElliott(p=0.02, r=0.25)

@@ -193,11 +193,15 @@ class FlapOutcome:
     board_counters: dict[str, int]
 
 
-def fly_flapping(burst: GilbertElliott, *, altitude_m: float = 3.0, duration_s: float = 20.0,
-                 seed: int = 1) -> FlapOutcome:
+def fly_flapping(burst: GilbertElliott, *, downlink: bool = False, altitude_m: float = 3.0,
+                 duration_s: float = 20.0, seed: int = 1) -> FlapOutcome:
     """Arm, climb to ``altitude_m`` and fly ``duration_s`` while the uplink loses bursts of commands
-    (Gilbert-Elliott ``burst``): the board's fallback, hand-back and latch (config/board.yaml)."""
-    loop = ClosedLoop(LinkFaults(uplink=ChannelFaults(burst=burst)), seed=seed)
+    (Gilbert-Elliott ``burst``): the board's fallback, hand-back and latch (config/board.yaml). With
+    ``downlink`` the bursts hit the vehicle's stream instead (the GNC blind in bursts: its link-loss
+    failsafe)."""
+    channel = ChannelFaults(burst=burst)
+    faults = LinkFaults(downlink=channel) if downlink else LinkFaults(uplink=channel)
+    loop = ClosedLoop(faults, seed=seed)
     try:
         if not loop.arm():
             raise RuntimeError("the emulator did not acknowledge arming")
