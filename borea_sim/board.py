@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from borea_sim.config import load_config, spec
+from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.control.dispatch import Dispatcher
 from borea_sim.navigation.ahrs import Ahrs, AhrsParams
 from borea_sim.plant.rotor import speed_for_thrust
@@ -83,6 +83,11 @@ class BoardParams:
     max_command_losses: int = spec(ge=1, le=1000)
     loss_window_s: float = spec(gt=0.0, le=3600.0)
     fallback: FallbackParams
+
+    def __post_init__(self) -> None:
+        if not self.neutral_hold_after_s < self.command_timeout_s:
+            raise ConfigError(f"neutral_hold_after_s ({self.neutral_hold_after_s:g} s) must be shorter than "
+                              f"command_timeout_s ({self.command_timeout_s:g} s)")
 
 
 def load_board(path: str | Path | None = None) -> BoardParams:

@@ -149,6 +149,17 @@ def test_board_drops_stale_and_reordered_commands():
 
 
 
+def test_board_config_rejects_a_neutral_hold_not_shorter_than_the_timeout(tmp_path):
+    from borea_sim.config import ConfigError, config_dir
+
+    text = (config_dir() / "board.yaml").read_text()
+    bad = tmp_path / "board.yaml"
+    bad.write_text(text.replace("neutral_hold_after_s: 0.03", "neutral_hold_after_s: 0.5"))
+    with pytest.raises(ConfigError, match="neutral_hold_after_s") as err:
+        load_board(bad)
+    assert "\n" not in str(err.value)
+
+
 def test_a_late_command_is_held_neutral_then_the_fallback_flies():
     """Past ``neutral_hold_after_s`` the last command's mean goes to every rotor (no torque); past
     ``command_timeout_s`` the fallback flies."""

@@ -195,7 +195,7 @@ class PlantSimNode(SimNode):
                 "altitude_m": f"{t.position_L[2]:.2f}",
                 "speed_m_s": f"{math.sqrt(float(np.dot(t.velocity_L, t.velocity_L))):.2f}",
                 "armed": str(self.armed).lower(), "recorder_waits": str(self.recorder_waits),
-                "board_mode": self.board.mode,
+                "board_mode": self.board.mode, "fallback_latched": str(self.board.latched).lower(),
                 **{k: str(self.board.counters[k]) for k in ("commands_stale", "command_losses", "handbacks")},
                 **self.arm_ack}
 
