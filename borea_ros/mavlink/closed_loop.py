@@ -27,6 +27,7 @@ import numpy as np
 from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.navigation.reacquisition import ReacquisitionGate
+from borea_sim.sensors.ultrasound import tilt_angle
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample
 from borea_sim.simulation import build_stack, load_sim_config
 
@@ -141,6 +142,15 @@ class ClosedLoop:
         except SetpointRejected as exc:  # pragma: no cover - the callers' targets are in the envelope
             raise ValueError(str(exc)) from None
 
+    def take_off(self, altitude_m: float) -> None:
+        """Arm, stay 2 s armed on the ground (rotors idle: both ends calibrate their gyros), then climb
+        to ``altitude_m`` above O (the flights of :func:`fly_outage` and :func:`fly_flapping`)."""
+        if not self.arm():
+            raise RuntimeError("the emulator did not acknowledge arming")
+        for _ in range(100):
+            self.step()
+        self.set_target((0.0, 0.0, altitude_m))
+
 
 def fly_outage(outage_start_s: float, outage_s: float, *, altitude_m: float = 15.0, both_ways: bool = False,
                after_s: float = 40.0, seed: int = 1) -> FlightOutcome:
@@ -151,11 +161,7 @@ def fly_outage(outage_start_s: float, outage_s: float, *, altitude_m: float = 15
     down = ChannelFaults(outages=window) if both_ways else ChannelFaults()
     loop = ClosedLoop(LinkFaults(downlink=down, uplink=up), seed=seed)
     try:
-        if not loop.arm():
-            raise RuntimeError("the emulator did not acknowledge arming")
-        for _ in range(100):  # 2 s armed on the ground, rotors idle: both ends calibrate their gyros
-            loop.step()
-        loop.set_target((0.0, 0.0, altitude_m))
+        loop.take_off(altitude_m)
         t_start_ns = round(outage_start_s * NS_PER_S)
         end_ns = round((outage_start_s + outage_s + after_s) * NS_PER_S)
         track = {"down": False, "speed": math.nan, "min_z": math.inf}
@@ -203,18 +209,12 @@ def fly_flapping(burst: GilbertElliott, *, downlink: bool = False, altitude_m: f
     faults = LinkFaults(downlink=channel) if downlink else LinkFaults(uplink=channel)
     loop = ClosedLoop(faults, seed=seed)
     try:
-        if not loop.arm():
-            raise RuntimeError("the emulator did not acknowledge arming")
-        for _ in range(100):  # 2 s armed on the ground, as fly_outage
-            loop.step()
-        loop.set_target((0.0, 0.0, altitude_m))
+        loop.take_off(altitude_m)
         end_ns = loop.emu.t_ns + round(duration_s * NS_PER_S)
         track = {"tilt": 0.0, "air": False, "down": False, "speed": math.nan, "vz": 0.0}
 
         def watch(truth) -> None:
-            _, x, y, _ = (float(v) for v in truth.quat_LB)
-            up = max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y)))
-            track["tilt"] = max(track["tilt"], math.degrees(math.acos(up)))
+            track["tilt"] = max(track["tilt"], math.degrees(tilt_angle(truth.quat_LB)))
             if not truth.on_ground:
                 track["air"] = True
             elif track["air"] and not track["down"]:

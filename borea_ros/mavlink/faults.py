@@ -94,6 +94,11 @@ class ChannelFaults:
                     or self.reorder_probability or self.burst or self.outages)
 
 
+def _windows_ns(outages: tuple[tuple[float, float], ...]) -> list[tuple[int, int]]:
+    """Outage windows ``(start_s, duration_s)`` as ``[start_ns, end_ns)`` intervals."""
+    return [(round(s * NS_PER_S), round((s + d) * NS_PER_S)) for s, d in outages]
+
+
 class FaultChannel(Generic[T]):
     """One direction's fault stage: :meth:`offer` frames, take them back with :meth:`due`."""
 
@@ -103,7 +108,7 @@ class FaultChannel(Generic[T]):
         self._bad = False
         self._heap: list[tuple[int, int, T]] = []
         self._seq = 0
-        self._outages_ns = [(round(s * NS_PER_S), round((s + d) * NS_PER_S)) for s, d in faults.outages]
+        self._outages_ns = _windows_ns(faults.outages)
         self.counters: dict[str, int] = dict.fromkeys(
             ("offered", "outage_lost", "burst_lost", "dropped", "duplicated", "reordered", "delivered"), 0)
 
@@ -111,7 +116,7 @@ class FaultChannel(Generic[T]):
         """One more outage window (simulation seconds), decided while the link runs: a test or bench that
         waits for a flight phase (hover) before it cuts the link. Same checks as ``--outage``."""
         self.faults = replace(self.faults, outages=(*self.faults.outages, (start_s, duration_s)))
-        self._outages_ns.append((round(start_s * NS_PER_S), round((start_s + duration_s) * NS_PER_S)))
+        self._outages_ns = _windows_ns(self.faults.outages)
 
     def in_outage(self, t_ns: int) -> bool:
         return any(a <= t_ns < b for a, b in self._outages_ns)
