@@ -83,13 +83,14 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
         (``SetpointRejected``) the target fails the checks of config/gnc.yaml: nothing is published.
     """
     from borea_ros import convert
-    from borea_ros.runner_config import load_runner_config, runner_yaml
+    from borea_ros.runner_config import load_runner_config
     from borea_ros.status_request import status_request
+    from borea_sim.config import config_file
     from borea_sim.gnc_params import load_gnc
     from borea_sim.guidance.planner import validate_setpoint
 
-    gnc = load_gnc(None if config_dir is None else Path(config_dir) / "gnc.yaml")
-    waits = load_runner_config(runner_yaml(config_dir)).commands
+    gnc = load_gnc(config_file("gnc.yaml", config_dir))
+    waits = load_runner_config(config_file("runner.yaml", config_dir)).commands
     if timeout_s is None:
         timeout_s = waits.setpoint_ack_timeout_s
     target = validate_setpoint(target, gnc.guidance)

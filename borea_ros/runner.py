@@ -36,8 +36,8 @@ from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_m
 from borea_ros.middleware.names import normalize_namespace
 from borea_ros.params import PlantSimParams, load_node_params, params_files
 from borea_ros.procs import stop_processes
-from borea_ros.runner_config import load_runner_config, runner_yaml
-from borea_sim.config import ConfigError
+from borea_ros.runner_config import load_runner_config
+from borea_sim.config import ConfigError, config_file
 from borea_sim.control.base import control_law_names
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
@@ -225,7 +225,7 @@ class GraphRun:
         self.clock_node = next((n.name for n in nodes if n.start == "last"), None)
         self.cfg = load_sim_config(opts.config_dir, sensor_grade=opts.sensor_grade or DEFAULT_GRADE)
         #: config/runner.yaml ``runner``: waits, timeouts and the lockstep recorder's batching
-        self.waits = load_runner_config(runner_yaml(opts.config_dir)).runner
+        self.waits = load_runner_config(config_file("runner.yaml", opts.config_dir)).runner
         if opts.controller is not None and opts.controller not in control_law_names():
             known = ", ".join(control_law_names())
             raise ConfigError(f"unknown control law {opts.controller!r} (known: {known})")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from borea_sim.config import load_config, spec
 
-__all__ = ["CommandParams", "RunnerConfig", "RunnerParams", "load_runner_config", "runner_yaml"]
+__all__ = ["CommandParams", "RunnerConfig", "RunnerParams", "load_runner_config"]
 
 
 @dataclass(frozen=True)
@@ -37,11 +37,6 @@ class CommandParams:
 class RunnerConfig:
     runner: RunnerParams
     commands: CommandParams
-
-
-def runner_yaml(config_dir: str | Path | None) -> Path | None:
-    """runner.yaml of a ``--config`` directory (None: the default config/)."""
-    return Path(config_dir) / "runner.yaml" if config_dir is not None else None
 
 
 @cache

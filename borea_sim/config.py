@@ -20,7 +20,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-__all__ = ["ConfigError", "config_dir", "load_dataclass", "load_yaml", "spec"]
+__all__ = ["ConfigError", "config_dir", "config_file", "load_dataclass", "load_yaml", "spec"]
 
 T = TypeVar("T")
 
@@ -53,6 +53,11 @@ def config_dir() -> Path:
         if (installed / "vehicle.yaml").is_file():
             return installed
     return repo  # nothing installed: the loaders name the missing file
+
+
+def config_file(name: str, directory: str | Path | None) -> Path | None:
+    """The file ``name`` of a ``--config`` directory, or None for the default (:func:`config_dir`)."""
+    return Path(directory) / name if directory is not None else None
 
 
 def spec(*, ge: float | None = None, gt: float | None = None, le: float | None = None,

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
-from borea_sim.config import ConfigError
+from borea_sim.config import ConfigError, config_file
 from borea_sim.control.base import Controller, build_controller
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.gnc_params import GncParams, load_gnc
@@ -65,20 +65,20 @@ def load_sim_config(config_dir: str | Path | None = None, *, sensor_grade: str =
         Unknown grade, any file error, or a grade whose GNSS period is not the navigation's
         ``position_measurement_period_s`` (the predictor gains are designed for that period).
     """
-    d = Path(config_dir) if config_dir is not None else None
-    env = load_environment(None if d is None else d / "environment.yaml")
-    sensors = load_graded_sensors(sensor_grade, None if d is None else d / "sensors.yaml",
-                                  None if d is None else d / "sensor_grades.yaml")
-    gnc = load_gnc(None if d is None else d / "gnc.yaml")
+    d = config_dir
+    env = load_environment(config_file("environment.yaml", d))
+    sensors = load_graded_sensors(sensor_grade, config_file("sensors.yaml", d),
+                                  config_file("sensor_grades.yaml", d))
+    gnc = load_gnc(config_file("gnc.yaml", d))
     period = gnc.navigation.position_measurement_period_s
     if abs(period * sensors.gps.rate_hz - 1.0) > 1e-9:
         raise ConfigError(f"sensor grade '{sensor_grade}': gps.rate_hz {sensors.gps.rate_hz:g} Hz does not "
                           f"match gnc navigation.position_measurement_period_s {period:g} s")
     return SimConfig(
-        vehicle=load_vehicle(None if d is None else d / "vehicle.yaml", env),
+        vehicle=load_vehicle(config_file("vehicle.yaml", d), env),
         environment=env,
         sensors=sensors,
-        site=load_site(None if d is None else d / "site.yaml"),
+        site=load_site(config_file("site.yaml", d)),
         gnc=gnc,
         sensor_grade=sensor_grade,
     )
