@@ -20,6 +20,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -213,20 +214,30 @@ class SensorSuite:
         step, rem = divmod(stamp, self.plant_dt_ns)
         if rem:
             raise ValueError(f"truth.stamp_ns {stamp} is not a multiple of plant_dt_ns {self.plant_dt_ns}")
-        out: list[SensorSample] = []
-        if step % self._div_imu == 0:
-            out.append(self.imu.measure(truth))
+        out: list[SensorSample] = [self.imu.measure(truth)] if step % self._div_imu == 0 else []
+        out += self._after_imu(step, stamp, _given, truth)
+        return out
+
+    def _after_imu(self, step: int, stamp: int, truth_of: Callable[..., Truth], *args: Any
+                   ) -> list[SensorSample]:
+        """The samples of plant step ``step`` that follow its IMU sample: the GNSS fixes whose latency
+        has passed (queued when measured), then range, then magnetometer. ``truth_of(*args)`` gives the
+        step's truth, called only when one of them samples (:meth:`sample_packed` builds it lazily)."""
         queue = self._gps_queue
-        if step % self._div_gps == 0:
+        gps, rng, mag = step % self._div_gps == 0, step % self._div_range == 0, step % self._div_mag == 0
+        if not (gps or rng or mag or (queue and queue[0][0] <= stamp)):
+            return []
+        truth = truth_of(*args)
+        out: list[SensorSample] = []
+        if gps:
             queue.append((stamp + self._gps_latency_ns, self.gps.measure(truth)))
         while queue and queue[0][0] <= stamp:
             out.append(queue.popleft()[1])
-        if step % self._div_range == 0:
+        if rng:
             out.append(self.ultrasound.measure(truth))
-        if step % self._div_mag == 0:
+        if mag:
             out.append(self.magnetometer.measure(truth))
         return out
-
 
     def sample_packed(self, stamp_ns: int, rows: Arr, i_sf: int, i_om: int,
                       truth_of: Callable[[int, Arr], Truth]) -> list[SensorSample]:
@@ -242,7 +253,7 @@ class SensorSuite:
         if rem:
             raise ValueError(f"stamp_ns {stamp_ns} is not a multiple of plant_dt_ns {dt}")
         n = len(rows)
-        d_imu, d_gps, d_rng, d_mag = self._div_imu, self._div_gps, self._div_range, self._div_mag
+        d_imu = self._div_imu
         j0 = -step0 % d_imu   # the first IMU step of the block; then every d_imu-th
         imu_steps = range(j0, n, d_imu)
         imu = self.imu.measure_packed([stamp_ns + j * dt for j in imu_steps], rows, j0, d_imu, i_sf, i_om)
@@ -258,27 +269,20 @@ class SensorSuite:
                     out.append(imu[m])
                     m += 1
                 at.append(len(out))
-        queue = self._gps_queue
         extra: list[tuple[int, SensorSample]] = []
         for j in range(n):
-            step = step0 + j
             stamp = stamp_ns + j * dt
-            gps, rng, mag = step % d_gps == 0, step % d_rng == 0, step % d_mag == 0
-            if not (gps or rng or mag or (queue and queue[0][0] <= stamp)):
-                continue
-            truth = truth_of(stamp, rows[j])
-            pos = at[j]
-            if gps:
-                queue.append((stamp + self._gps_latency_ns, self.gps.measure(truth)))
-            while queue and queue[0][0] <= stamp:
-                extra.append((pos, queue.popleft()[1]))
-            if rng:
-                extra.append((pos, self.ultrasound.measure(truth)))
-            if mag:
-                extra.append((pos, self.magnetometer.measure(truth)))
+            later = self._after_imu(step0 + j, stamp, truth_of, stamp, rows[j])
+            if later:
+                pos = at[j]
+                extra.extend((pos, s) for s in later)
         for pos, s in reversed(extra):  # insert from the end, so earlier positions stay valid
             out.insert(pos, s)
         return out
+
+
+def _given(truth: Truth) -> Truth:
+    return truth
 
 
 def benchmark_sample(params: SensorParams, site: SiteParams, dt_ns: int = 5_000_000, n_steps: int = 20000,
