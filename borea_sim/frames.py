@@ -20,8 +20,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._jit import njit
+from borea_sim.pymath import py_max, py_min
 
 __all__ = [
+    "euler123_of",
     "euler123_rates_matrix",
     "euler123_to_matrix",
     "euler123_to_quat",
@@ -151,6 +153,15 @@ def quat_to_euler123(q: Vec) -> tuple[float, float, float]:
     s_theta = min(1.0, max(-1.0, float(2 * (x * z + w * y))))
     return (math.atan2(-float(2 * (y * z - w * x)), float(1 - 2 * (x * x + y * y))), math.asin(s_theta),
             math.atan2(-float(2 * (x * y - w * z)), float(1 - 2 * (y * y + z * z))))
+
+
+@njit
+def euler123_of(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """:func:`quat_to_euler123` of ``(w, x, y, z)`` as floats, for the numba kernels (control): the same
+    expressions, the ``sin θ`` clamp with the builtins' ``min``/``max`` semantics (NaN → −1)."""
+    s_theta = py_min(1.0, py_max(-1.0, 2.0 * (x * z + w * y)))
+    return (math.atan2(-(2.0 * (y * z - w * x)), 1.0 - 2.0 * (x * x + y * y)), math.asin(s_theta),
+            math.atan2(-(2.0 * (x * y - w * z)), 1.0 - 2.0 * (y * y + z * z)))
 
 
 def euler123_rates_matrix(theta: float, psi: float) -> Vec:

@@ -14,9 +14,10 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from borea_sim.control.dispatch import Dispatcher
+from borea_sim._jit import njit
+from borea_sim.control.dispatch import Dispatcher, dispatch
 from borea_sim.control.feedback_linearisation import (
     acceleration_from_torque,
     euler_accelerations_from_body,
@@ -25,12 +26,138 @@ from borea_sim.control.feedback_linearisation import (
 )
 from borea_sim.frames import quat_to_euler123
 from borea_sim.plant.vehicle import VehicleParams
+from borea_sim.pymath import py_max
 from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 if TYPE_CHECKING:
     from borea_sim.simulation import SimConfig
 
-__all__ = ["RotorActuation"]
+__all__ = ["A_SIZE", "RotorActuation", "actuate", "actuation_params", "reaction_yaw", "rotor_command",
+           "rotor_momentum_of"]
+
+Vec = NDArray[np.float64]
+
+# Layout of the actuation parameter vector (:func:`actuation_params`) the kernels read.
+A_T, A_W_MIN, A_K2, A_CF, A_JR, A_KAPPA, A_B, A_VMAX, A_DECAY, A_MASS, A_FMIN, A_FMAX = range(12)
+A_SPIN = 12    # s_k, 4 entries (the rotors' spin directions as the yaw row uses them)
+A_SIGMA = 16   # σ_k = −s_k, 4 entries
+A_ROWS = 20    # B⁻¹ row-major, 16 entries
+A_J = 36       # J_x, J_y, J_z
+A_SIZE = 39
+_ZERO4 = np.zeros(4)
+_ZERO4.flags.writeable = False
+
+
+def actuation_params(vehicle: VehicleParams, control_dt_s: float, dispatcher: Dispatcher) -> Vec:
+    """The constants of :func:`actuate` and its parts, as a flat vector (``A_*`` layout): the same
+    values the scalar code computed per step (``0.25 ω_hover``, ``2 c_f``, ``exp(−qT)``, …)."""
+    rotor = vehicle.rotor
+    p = np.zeros(A_SIZE)
+    p[A_T] = control_dt_s
+    p[A_W_MIN] = 0.25 * vehicle.hover_speed_rad_s
+    p[A_K2] = 2.0 * rotor.c_f
+    p[A_CF] = rotor.c_f
+    p[A_JR] = rotor.J_r
+    p[A_KAPPA] = rotor.kappa_m
+    p[A_B] = rotor.b_rad_per_s_per_V
+    p[A_VMAX] = rotor.v_max_V
+    p[A_DECAY] = math.exp(-rotor.q_per_s * control_dt_s)
+    p[A_MASS] = vehicle.mass_kg
+    p[A_FMIN] = dispatcher.f_min_N
+    p[A_FMAX] = dispatcher.f_max_N
+    sigma = -np.asarray(vehicle.spin_sign, dtype=float)
+    p[A_SPIN:A_SPIN + 4] = -sigma
+    p[A_SIGMA:A_SIGMA + 4] = sigma
+    p[A_ROWS:A_ROWS + 16] = dispatcher.B_inv.reshape(16)
+    p[A_J:A_J + 3] = [float(v) for v in vehicle.inertia_kg_m2]
+    return p
+
+
+@njit
+def rotor_momentum_of(p: Vec, omega: Vec) -> float:
+    """``h_r = J_r Σ σ_k ω_k``: the rotors' angular momentum along b3 (Euler equation (7))."""
+    s = A_SIGMA
+    return p[A_JR] * (p[s] * omega[0] + p[s + 1] * omega[1] + p[s + 2] * omega[2]  # type: ignore[no-any-return]
+                      + p[s + 3] * omega[3])
+
+
+@njit
+def reaction_yaw(p: Vec, omega: Vec, torque_z: float) -> float:
+    """Yaw torque demand corrected for the reaction torque of accelerating rotors.
+
+    Over one step the rotors' reaction ``J_r Σ s_k ω̇_k`` adds to the drag torque ``κ Σ s_k f_k``.
+    Linearising ``ω⁺ − ω ≈ (f⁺ − f)/(2 c_f ω)`` (deadbeat inverse of (6)), the yaw row becomes
+    ``Σ s_k κ_eff f_k⁺ = M_z + (J_r / (2 c_f ω T)) Σ s_k f_k`` with ``κ_eff = κ + J_r/(2 c_f ω T)``;
+    the dispatcher (yaw coefficient κ) is given the equivalent demand scaled by ``κ/κ_eff``.
+    ``omega`` is the rotor-speed model.
+    """
+    w_min, k2, T, c_f, J_r = p[A_W_MIN], p[A_K2], p[A_T], p[A_CF], p[A_JR]
+    c_sum = 0.0
+    cf_sum = 0.0
+    for k in range(4):
+        w = omega[k]
+        c = J_r / (k2 * py_max(w, w_min) * T)                      # per rotor
+        c_sum += c
+        cf_sum += p[A_SPIN + k] * c * (c_f * (w * w))
+    kappa = p[A_KAPPA]
+    kappa_eff = kappa + c_sum / 4.0
+    return (torque_z + cf_sum) * kappa / kappa_eff  # type: ignore[no-any-return]
+
+
+@njit
+def rotor_command(p: Vec, f: Vec, omega: Vec, omega_next: Vec, target: Vec, normalized: Vec) -> None:
+    """Speeds ``target`` for the thrusts ``f`` and the voltages (``normalized`` = V/V_max) that reach
+    them in one step against the model ``omega``, whose next value goes to ``omega_next``.
+
+    Scalar form of :func:`~borea_sim.plant.rotor.speed_for_thrust`,
+    :func:`~borea_sim.plant.rotor.voltage_for_speed` and :func:`~borea_sim.plant.rotor.propagate_speed`
+    (same operations in the same order).
+    """
+    c_f, b, v_max, decay = p[A_CF], p[A_B], p[A_VMAX], p[A_DECAY]
+    den = b * (1.0 - decay)
+    for k in range(4):
+        wk = omega[k]
+        tk = math.sqrt(py_max(f[k], 0.0) / c_f)
+        v = (tk - wk * decay) / den
+        if v != v or v < 0.0:      # saturation to [0, v_max], NaN -> 0 (rotor._saturate)
+            v = 0.0
+        elif v > v_max:
+            v = v_max
+        bv = b * v
+        target[k] = tk
+        normalized[k] = v / v_max
+        omega_next[k] = bv + (wk - bv) * decay
+
+
+@njit
+def actuate(p: Vec, thrust_N: float, torque_x: float, torque_y: float, torque_z: float, omega: Vec,
+            omega_next: Vec, target: Vec, normalized: Vec, demand: Vec) -> int:
+    """Collective thrust and body torque → rotor command: reaction correction (:func:`reaction_yaw`),
+    dispatching with saturation priorities (:func:`~borea_sim.control.dispatch.dispatch`), inverse of
+    (6) (:func:`rotor_command`).
+
+    ``demand`` (4,) receives what is dispatched, ``(F, M_x, M_y, M_z)``. Returns 1 if the dispatch
+    saturated, 0 if not, −1 (nothing else written) if the demand is not finite.
+    """
+    m_z = reaction_yaw(p, omega, torque_z)
+    demand[0] = thrust_N
+    demand[1] = torque_x
+    demand[2] = torque_y
+    demand[3] = m_z
+    if not (math.isfinite(thrust_N) and math.isfinite(torque_x) and math.isfinite(torque_y)
+            and math.isfinite(m_z)):
+        return -1
+    f = np.empty(4)
+    saturated = dispatch(p[A_ROWS:A_ROWS + 16], p[A_FMIN], p[A_FMAX], thrust_N, torque_x, torque_y, m_z, f)
+    rotor_command(p, f, omega, omega_next, target, normalized)
+    return 1 if saturated else 0
+
+
+def demand_error(demand: Vec) -> ValueError:
+    """The dispatcher's error for a non-finite demand (what :meth:`Dispatcher.thrust_list` raises)."""
+    thrust_N, tx, ty, tz = demand.tolist()
+    return ValueError(f"need a finite thrust and a finite torque of 3 elements, got {thrust_N}, "
+                      f"{[tx, ty, tz]}")
 
 
 class RotorActuation:
@@ -59,6 +186,9 @@ class RotorActuation:
         self._decay = math.exp(-vehicle.rotor.q_per_s * control_dt_s)
         if not control_dt_s > 0.0:
             raise ValueError(f"control_dt_s must be > 0, got {control_dt_s}")
+        #: constants of the control-step kernels (``A_*`` layout), fixed at construction
+        self._act = actuation_params(vehicle, control_dt_s, self.dispatcher)
+        self._demand = np.zeros(4)   # the kernels' last dispatched demand (for the error message)
 
     @classmethod
     def from_config(cls, cfg: SimConfig) -> RotorActuation:
@@ -93,74 +223,52 @@ class RotorActuation:
 
     def rotor_momentum(self, omega: list[float]) -> float:
         """``h_r = J_r Σ σ_k ω_k``: the rotors' angular momentum along b3 (Euler equation (7))."""
-        s0, s1, s2, s3 = self._sigma
-        return self.vehicle.rotor.J_r * (s0 * omega[0] + s1 * omega[1] + s2 * omega[2] + s3 * omega[3])
+        return rotor_momentum_of(self._act, np.asarray(omega, dtype=float))  # type: ignore[no-any-return]
 
     def _actuate(self, stamp: int, thrust_N: float, torque: tuple[float, float, float],
                  omega: list[float]) -> RotorCommand:
-        """Collective thrust and body torque → rotor command: reaction correction, dispatching with
-        saturation priorities (counted in :attr:`saturated_steps`), inverse of (6).
+        """Collective thrust and body torque → rotor command (:func:`actuate`): reaction correction,
+        dispatching with saturation priorities (counted in :attr:`saturated_steps`), inverse of (6).
         ``omega`` is :attr:`omega_model` as floats (read before this step's command)."""
-        tx, ty, tz = self._with_reaction(torque, omega)
-        f, saturated = self.dispatcher.thrust_list(thrust_N, tx, ty, tz)
-        if saturated:
+        old = np.array(omega, dtype=float)
+        new, target, normalized = np.empty(4), np.empty(4), np.empty(4)
+        status = actuate(self._act, thrust_N, torque[0], torque[1], torque[2], old, new, target, normalized,
+                         self._demand)
+        return self._commit(stamp, status, old, new, target, normalized)
+
+    def _commit(self, stamp: int, status: int, old: Vec, new: Vec, target: Vec, normalized: Vec
+                ) -> RotorCommand:
+        """After a kernel step from the model ``old`` (``status`` as :func:`actuate` returns it): count
+        the saturation, install the advanced model ``new`` and build the command. A non-finite demand
+        raises the dispatcher's ``ValueError`` and leaves the model as it was."""
+        if status < 0:
+            raise demand_error(self._demand)
+        if status > 0:
             self.saturated_steps += 1
-        return self._rotor_command(stamp, f, True)
+        self._omega_before = old
+        self.omega_model = new
+        return RotorCommand(stamp, target, normalized, True)
 
     def _with_reaction(self, torque: tuple[float, float, float], omega: list[float]
                        ) -> tuple[float, float, float]:
-        """Yaw torque demand corrected for the reaction torque of accelerating rotors.
+        """Yaw torque demand corrected for the reaction torque of accelerating rotors
+        (:func:`reaction_yaw`); ``omega`` is the rotor-speed model (:attr:`omega_model`) as floats."""
+        return torque[0], torque[1], reaction_yaw(self._act, np.asarray(omega, dtype=float), torque[2])
 
-        Over one step the rotors' reaction ``J_r Σ s_k ω̇_k`` adds to the drag torque ``κ Σ s_k f_k``.
-        Linearising ``ω⁺ − ω ≈ (f⁺ − f)/(2 c_f ω)`` (deadbeat inverse of (6)), the yaw row becomes
-        ``Σ s_k κ_eff f_k⁺ = M_z + (J_r / (2 c_f ω T)) Σ s_k f_k`` with ``κ_eff = κ + J_r/(2 c_f ω T)``;
-        the dispatcher (yaw coefficient κ) is given the equivalent demand scaled by ``κ/κ_eff``.
-        ``omega`` is the rotor-speed model (:attr:`omega_model`) as floats.
-        """
-        rotor = self.vehicle.rotor
-        w_min = 0.25 * self.w_hover
-        k2, T, c_f, J_r = 2.0 * rotor.c_f, self.T, rotor.c_f, rotor.J_r
-        c_sum = 0.0
-        cf_sum = 0.0
-        for w, s in zip(omega, self._spin, strict=True):
-            c = J_r / (k2 * max(w, w_min) * T)                      # per rotor
-            c_sum += c
-            cf_sum += s * c * (c_f * (w * w))
-        kappa = rotor.kappa_m
-        kappa_eff = kappa + c_sum / 4.0
-        m_z = (torque[2] + cf_sum) * kappa / kappa_eff
-        return torque[0], torque[1], m_z
-
-    def _rotor_command(self, stamp: int, f: list[float], armed: bool) -> RotorCommand:
-        """Speeds for the thrusts ``f`` and the voltages that reach them in one step against the model.
-
-        Scalar form of :func:`~borea_sim.plant.rotor.speed_for_thrust`,
-        :func:`~borea_sim.plant.rotor.voltage_for_speed` and :func:`~borea_sim.plant.rotor.propagate_speed`
-        (same operations in the same order).
-        """
-        rotor = self.vehicle.rotor
-        c_f, b, v_max, decay = rotor.c_f, rotor.b_rad_per_s_per_V, rotor.v_max_V, self._decay
-        den = b * (1.0 - decay)
-        target, normalized, omega_next = [], [], []
-        for fk, wk in zip(f, self.omega_model.tolist(), strict=True):
-            tk = math.sqrt(max(fk, 0.0) / c_f)
-            v = (tk - wk * decay) / den
-            if v != v or v < 0.0:      # saturation to [0, v_max], NaN -> 0 (rotor._saturate)
-                v = 0.0
-            elif v > v_max:
-                v = v_max
-            bv = b * v
-            target.append(tk)
-            normalized.append(v / v_max)
-            omega_next.append(bv + (wk - bv) * decay)
-        self._omega_before = self.omega_model
-        self.omega_model = np.array(omega_next)
-        return RotorCommand(stamp, np.array(target), np.array(normalized), armed)
+    def _rotor_command(self, stamp: int, f: list[float] | Vec, armed: bool) -> RotorCommand:
+        """Speeds for the thrusts ``f`` and the voltages that reach them in one step against the model
+        (:func:`rotor_command`); the model advances."""
+        old = self.omega_model
+        new, target, normalized = np.empty(4), np.empty(4), np.empty(4)
+        rotor_command(self._act, np.asarray(f, dtype=float), old, new, target, normalized)
+        self._omega_before = old
+        self.omega_model = new
+        return RotorCommand(stamp, target, normalized, armed)
 
     def _idle(self, stamp: int, armed: bool) -> tuple[RotorCommand, EmcCommand]:
         """Motors stopped: no thrust, and the embedded models are told the vehicle is supported (the
         ground reaction cancels gravity, ``u_z = 0``); navigation reads ``a = 0`` as "at rest"."""
-        cmd = self._rotor_command(stamp, [0.0, 0.0, 0.0, 0.0], armed)
+        cmd = self._rotor_command(stamp, _ZERO4, armed)
         return cmd, EmcCommand(stamp, 0.0, 0.0, (0.0, 0.0), 0.0)
 
     def applied_command(self, nav: NavEstimate, normalized: ArrayLike, gravity_m_s2: float) -> EmcCommand:

@@ -25,23 +25,82 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from borea_sim._jit import njit
 from borea_sim.plant.vehicle import VehicleParams
+from borea_sim.pymath import py_max, py_min
 
-__all__ = ["Dispatcher"]
+__all__ = ["Dispatcher", "dispatch"]
 
 Vec = NDArray[np.float64]
 _EPS = 1e-12
 
 
-def _max_fraction(base: Vec | list[float], direction: Vec | list[float], lo: float, hi: float) -> float:
+@njit
+def _clip(v: float, lo: float, hi: float) -> float:
+    """``numpy.clip`` of one float."""
+    return hi if v > hi else (lo if v < lo else v)
+
+
+@njit
+def _max_fraction(base: Vec, direction: Vec, lo: float, hi: float) -> float:
     """Largest ``alpha`` in [0, 1] with ``lo <= base + alpha direction <= hi`` (``base`` feasible)."""
     alpha = 1.0
-    for b, d in zip(base, direction, strict=True):
+    for k in range(base.shape[0]):
+        b, d = base[k], direction[k]
         if d > _EPS:
-            alpha = min(alpha, (hi - b) / d)
+            alpha = py_min(alpha, (hi - b) / d)
         elif d < -_EPS:
-            alpha = min(alpha, (lo - b) / d)
-    return max(0.0, alpha)
+            alpha = py_min(alpha, (lo - b) / d)
+    return py_max(0.0, alpha)
+
+
+@njit
+def dispatch(rows: Vec, lo: float, hi: float, thrust_N: float, torque_x: float, torque_y: float,
+             torque_z: float, f: Vec) -> bool:
+    """Rotor thrusts ``f`` (4,) for the command, with the saturation priorities of the module docstring.
+
+    ``rows`` is ``B⁻¹`` row-major (16,); ``B⁻¹ w`` is summed as ``(c0 F + c2 My) + (c1 Mx + c3 Mz)``,
+    like numpy's 4×4 matrix-vector product. Returns whether the command had to be modified. The
+    command must be finite (:meth:`Dispatcher.thrust_list` checks).
+    """
+    f_thrust = np.empty(4)
+    f_rp = np.empty(4)
+    f_yaw = np.empty(4)
+    for k in range(4):
+        r0, r1, r2, r3 = rows[4 * k], rows[4 * k + 1], rows[4 * k + 2], rows[4 * k + 3]
+        f[k] = (r0 * thrust_N + r2 * torque_y) + (r1 * torque_x + r3 * torque_z)
+        f_thrust[k] = r0 * thrust_N
+        f_rp[k] = r1 * torque_x + r2 * torque_y
+        f_yaw[k] = r3 * torque_z
+    f_lo, f_hi = f[0], f[0]   # min(f), max(f) as the builtins scan them
+    for k in range(1, 4):
+        f_lo = py_min(f_lo, f[k])
+        f_hi = py_max(f_hi, f[k])
+    if f_lo >= lo - _EPS and f_hi <= hi + _EPS:
+        for k in range(4):
+            f[k] = _clip(f[k], lo, hi)
+        return False
+    t4 = thrust_N / 4.0
+    if not lo <= t4 <= hi:  # collective itself infeasible: clip it, no torque authority left
+        v = py_min(py_max(t4, lo), hi)
+        for k in range(4):
+            f[k] = v
+        return True
+    base = np.empty(4)
+    feasible = True
+    for k in range(4):
+        base[k] = f_thrust[k] + f_rp[k]
+        if not lo - _EPS <= base[k] <= hi + _EPS:
+            feasible = False
+    if feasible:  # give up (part of) yaw
+        alpha = _max_fraction(base, f_yaw, lo, hi)
+        for k in range(4):
+            f[k] = _clip(base[k] + alpha * f_yaw[k], lo, hi)
+        return True
+    beta = _max_fraction(f_thrust, f_rp, lo, hi)  # scale roll/pitch, no yaw
+    for k in range(4):
+        f[k] = _clip(f_thrust[k] + beta * f_rp[k], lo, hi)
+    return True
 
 
 class Dispatcher:
@@ -75,7 +134,7 @@ class Dispatcher:
         self.f_max_N = vehicle.rotor.thrust_max_N if f_max_N is None else float(f_max_N)
         if not 0.0 <= self.f_min_N < self.f_max_N:
             raise ValueError(f"need 0 <= f_min < f_max, got {self.f_min_N}, {self.f_max_N}")
-        self._rows = tuple(tuple(float(v) for v in row) for row in self.B_inv)  # scalar path
+        self._rows: Vec = np.ascontiguousarray(self.B_inv, dtype=float).reshape(16)  # kernel path
 
     def wrench(self, f: ArrayLike) -> tuple[float, Vec]:
         """``(F_z, torque_B)`` produced by rotor thrusts ``f`` (4,) under the nominal map ``B``."""
@@ -117,26 +176,8 @@ class Dispatcher:
                 and math.isfinite(torque_z)):
             raise ValueError(f"need a finite thrust and a finite torque of 3 elements, got {thrust_N}, "
                              f"{[torque_x, torque_y, torque_z]}")
-        lo, hi = self.f_min_N, self.f_max_N
-        # B^-1 w, summed as (c0 F + c2 My) + (c1 Mx + c3 Mz) like numpy's 4x4 matrix-vector product
-        f = [(r0 * thrust_N + r2 * torque_y) + (r1 * torque_x + r3 * torque_z)
-             for r0, r1, r2, r3 in self._rows]
-        if min(f) >= lo - _EPS and max(f) <= hi + _EPS:
-            return [_clip(v, lo, hi) for v in f], False
-        f_thrust = [r[0] * thrust_N for r in self._rows]
-        f_rp = [r[1] * torque_x + r[2] * torque_y for r in self._rows]
-        f_yaw = [r[3] * torque_z for r in self._rows]
-        t4 = thrust_N / 4.0
-        if not lo <= t4 <= hi:  # collective itself infeasible: clip it, no torque authority left
-            return [min(max(t4, lo), hi)] * 4, True
-        base = [a + b for a, b in zip(f_thrust, f_rp, strict=True)]
-        if all(lo - _EPS <= v <= hi + _EPS for v in base):  # give up (part of) yaw
-            alpha = _max_fraction(base, f_yaw, lo, hi)
-            return [_clip(b + alpha * d, lo, hi) for b, d in zip(base, f_yaw, strict=True)], True
-        beta = _max_fraction(f_thrust, f_rp, lo, hi)  # scale roll/pitch, no yaw
-        return [_clip(b + beta * d, lo, hi) for b, d in zip(f_thrust, f_rp, strict=True)], True
+        f = np.empty(4)
+        saturated = dispatch(self._rows, self.f_min_N, self.f_max_N, thrust_N, torque_x, torque_y, torque_z,
+                             f)
+        return f.tolist(), bool(saturated)
 
-
-def _clip(v: float, lo: float, hi: float) -> float:
-    """``numpy.clip`` of one float."""
-    return hi if v > hi else (lo if v < lo else v)

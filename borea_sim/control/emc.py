@@ -17,21 +17,32 @@ from __future__ import annotations
 
 import math
 
-from borea_sim.control.actuation import RotorActuation
+import numpy as np
+from numpy.typing import NDArray
+
+from borea_sim._jit import njit
+from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.feedback_linearisation import (
-    body_angular_acceleration,
-    euler_accelerations,
-    euler_rates,
-    torque_from_acceleration,
+    body_angular_acceleration_of,
+    euler_accelerations_of,
+    euler_rates_of,
+    torque_from_acceleration_of,
 )
-from borea_sim.control.horizontal import HorizontalLaw
-from borea_sim.frames import quat_to_euler123
+from borea_sim.control.horizontal import HorizontalLaw, horizontal_command
+from borea_sim.frames import euler123_of
 from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.pole_placement import chain2_feedback
+from borea_sim.pymath import py_max, py_min, remainder
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
-__all__ = ["EmcController", "paper_axes", "thrust_envelope", "vertical_law"]
+__all__ = ["EmcController", "emc_step", "paper_axes", "thrust_envelope", "vertical_law", "vertical_law_of"]
+
+Vec = NDArray[np.float64]
+
+# Layout of the EMC law's constant vector (:meth:`EmcController._law`).
+E_G, E_A_MIN, E_A_MAX, E_KZ, E_KV, E_KPSI, E_KR, E_C1, E_C2, E_C3, E_C4, E_QMAX, E_LIMIT, E_DQMAX = range(14)
+E_SIZE = 14
 
 
 def vertical_law(ref_z: float, ref_vz: float, ref_az: float, z: float, vz: float, dz: float,
@@ -40,9 +51,15 @@ def vertical_law(ref_z: float, ref_vz: float, ref_az: float, z: float, vz: float
 
     In model units ``u = ū + k_z (z_r − ẑ) + k_v (v_r − v̂) − ẑ_d`` with ``v = ż T``, ``u = z̈ T²``.
     """
-    k_z, k_v = gains
+    return vertical_law_of(ref_z, ref_vz, ref_az, z, vz, dz, gains[0], gains[1], T)  # type: ignore[no-any-return]
+
+
+@njit
+def vertical_law_of(ref_z: float, ref_vz: float, ref_az: float, z: float, vz: float, dz: float, k_z: float,
+                    k_v: float, T: float) -> float:
+    """:func:`vertical_law` with the gains ``(k_z, k_v)`` as floats (the kernel form)."""
     u = ref_az * T * T + k_z * (ref_z - z) + k_v * (ref_vz - vz) * T - dz * T * T
-    return u / (T * T)
+    return u / (T * T)  # type: ignore[no-any-return]
 
 
 def paper_axes(v_L: tuple[float, float, float] | tuple[float, ...]) -> tuple[float, float]:
@@ -56,6 +73,57 @@ def thrust_envelope(params: ControlParams, vehicle: VehicleParams) -> tuple[floa
     rotor = vehicle.rotor
     a_full = 4.0 * rotor.c_f * rotor.omega_max_rad_s ** 2 / vehicle.mass_kg
     return params.min_thrust_ratio * a_full, params.max_thrust_ratio * a_full
+
+
+@njit
+def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, normalized: Vec, demand: Vec,
+             out: Vec, qw: float, qx: float, qy: float, qz: float,
+             ref_x: float, ref_y: float, ref_z: float, ref_vx: float, ref_vy: float, ref_vz: float,
+             ref_ax: float, ref_ay: float, ref_az: float, ref_jx: float, ref_jy: float, ref_sx: float,
+             ref_sy: float, ref_yaw: float,
+             est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
+             est_dx: float, est_dy: float, est_dz: float, tilt_x: float, tilt_y: float, rate_x: float,
+             rate_y: float, dist_x: float, dist_y: float, yaw: float, yaw_rate: float, yaw_dist: float,
+             wx: float, wy: float, wz: float) -> int:
+    """One armed, flying EMC step (steps 1–5 of the module docstring) on floats.
+
+    Inputs: the law's constants ``law`` (``E_*``), the actuation's ``act`` (``A_*``), the rotor-speed
+    model ``omega``; the estimate's attitude quaternion ``q``, the reference (L frame; jerk and snap
+    horizontal), the estimate (L; tilt, tilt rate and tilt disturbance on the paper axes (11), spin
+    angle, rate and disturbance, body rate ``ω``). Outputs: ``omega_next``, the command's ``target``
+    speeds and ``normalized`` voltages, ``demand`` as :func:`~borea_sim.control.actuation.actuate`
+    writes it, and ``out = (a, u_z, q̈_x, q̈_y, ψ̈, tilt_limited)`` of the embedded-model command.
+    Returns :func:`~borea_sim.control.actuation.actuate`'s status (−1: non-finite demand).
+    """
+    T, g = act[A_T], law[E_G]
+    phi, theta, psi = euler123_of(qw, qx, qy, qz)
+    # 1. vertical (27) and thrust (12)
+    u_z = vertical_law_of(ref_z, ref_vz, ref_az, est_z, est_vz, est_dz, law[E_KZ], law[E_KV], T)
+    cc = math.cos(phi) * math.cos(theta)
+    a = py_min(py_max((g + u_z) / cc, law[E_A_MIN]), law[E_A_MAX])
+    # 2. horizontal, per paper axis (16)
+    q_ddx, q_ddy, limited = horizontal_command(
+        law[E_C1], law[E_C2], law[E_C3], law[E_C4], law[E_QMAX], law[E_LIMIT] != 0.0, law[E_DQMAX], a, T,
+        ref_x, ref_y, ref_vx, ref_vy, ref_ax, ref_ay, ref_jx, ref_jy, ref_sx, ref_sy,
+        est_x, est_y, est_vx, est_vy, est_dx, est_dy, tilt_x, tilt_y, rate_x, rate_y, dist_x, dist_y)
+    # 3. spin (17), same form as (27)
+    e_psi = remainder(ref_yaw - yaw, 2.0 * math.pi)
+    u_psi = (law[E_KPSI] * e_psi - law[E_KR] * yaw_rate * T) / (T * T) - yaw_dist
+    # 4. feedback linearisation → torque (5), (7), (10)
+    dphi, dtheta, dpsi = euler_rates_of(theta, psi, wx, wy, wz)
+    ddphi, ddtheta, ddpsi = euler_accelerations_of(phi, theta, dphi, dtheta, q_ddx, q_ddy, u_psi)
+    wdx, wdy, wdz = body_angular_acceleration_of(theta, psi, dphi, dtheta, dpsi, ddphi, ddtheta, ddpsi)
+    mx, my, mz = torque_from_acceleration_of(act[A_J], act[A_J + 1], act[A_J + 2], wx, wy, wz, wdx, wdy, wdz,
+                                             rotor_momentum_of(act, omega))
+    # 5. dispatching, rotor speeds and the inverse of (6)
+    out[0] = a
+    out[1] = a * cc - g
+    out[2] = q_ddx
+    out[3] = q_ddy
+    out[4] = u_psi
+    out[5] = 1.0 if limited else 0.0
+    return actuate(act, act[A_MASS] * a, mx, my, mz, omega, omega_next, target, normalized,  # type: ignore[no-any-return]
+                   demand)
 
 
 class EmcController(RotorActuation):
@@ -73,31 +141,26 @@ class EmcController(RotorActuation):
             params.horizontal_eigenvalues, math.radians(params.max_tilt_deg), params.limit_total_tilt,
             None if params.max_tilt_error_deg is None else math.radians(params.max_tilt_error_deg))
 
+        #: constants of :func:`emc_step` (``E_*`` layout), fixed at construction
+        self._law = np.zeros(E_SIZE)
+        h = self.horizontal
+        self._law[:] = (self.g, self.a_min, self.a_max, *self.k_vertical, *self.k_spin, *h.c, h.q_max,
+                        1.0 if h.limit_total_tilt else 0.0, math.nan if h.dq_max is None else h.dq_max)
+        self._out = np.zeros(6)
+
     def _step(self, nav: NavEstimate, ref: GuidanceState) -> tuple[RotorCommand, EmcCommand]:
-        """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`)."""
-        T, g = self.T, self.g
-        stamp = nav.stamp_ns
-        phi, theta, psi = quat_to_euler123(nav.orientation_wxyz)
-        # 1. vertical (27) and thrust (12)
-        u_z = vertical_law(ref.position_m[2], ref.velocity_m_s[2], ref.acceleration_m_s2[2],
-                           nav.position_m[2], nav.velocity_m_s[2], nav.accel_disturbance_m_s2[2],
-                           self.k_vertical, T)
-        cc = math.cos(phi) * math.cos(theta)
-        a = min(max((g + u_z) / cc, self.a_min), self.a_max)
-        # 2. horizontal, per paper axis
-        tilt_acc = self.horizontal.command(ref, nav, a, T)
-        # 3. spin
-        k_psi, k_r = self.k_spin
-        e_psi = math.remainder(ref.yaw_rad - nav.yaw_rad, 2.0 * math.pi)
-        u_psi = (k_psi * e_psi - k_r * nav.yaw_rate_rad_s * T) / (T * T) - nav.yaw_disturbance_rad_s2
-        # 4. feedback linearisation → torque
-        w = nav.angular_velocity_rad_s
-        rates = euler_rates(theta, psi, w)
-        accels = euler_accelerations(phi, theta, rates, tilt_acc, u_psi)
-        wdot = body_angular_acceleration(theta, psi, rates, accels)
-        omega = self.omega_model.tolist()
-        torque = torque_from_acceleration(self.inertia, w, wdot, self.rotor_momentum(omega))
-        # 5. dispatching, rotor speeds and the inverse of (6)
-        cmd = self._actuate(stamp, self.vehicle.mass_kg * a, torque, omega)
-        emc = EmcCommand(stamp, a, a * cc - g, tilt_acc, u_psi)
-        return cmd, emc
+        """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`):
+        :func:`emc_step`."""
+        old = self.omega_model
+        new, target, normalized = np.empty(4), np.empty(4), np.empty(4)
+        rj, rs = ref.jerk_m_s3, ref.snap_m_s4
+        status = emc_step(self._law, self._act, old, new, target, normalized, self._demand, self._out,
+                          *nav.orientation_wxyz, *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2,
+                          rj[0], rj[1], rs[0], rs[1], ref.yaw_rad,
+                          *nav.position_m, *nav.velocity_m_s, *nav.accel_disturbance_m_s2, *nav.tilt,
+                          *nav.tilt_rate_1_s, *nav.tilt_disturbance_1_s2, nav.yaw_rad, nav.yaw_rate_rad_s,
+                          nav.yaw_disturbance_rad_s2, *nav.angular_velocity_rad_s)
+        a, u_z, q_ddx, q_ddy, u_psi, limited = self._out.tolist()
+        self.horizontal.tilt_limited = limited != 0.0
+        cmd = self._commit(nav.stamp_ns, status, old, new, target, normalized)
+        return cmd, EmcCommand(nav.stamp_ns, a, u_z, (q_ddx, q_ddy), u_psi)

@@ -22,10 +22,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from borea_sim._jit import njit
 from borea_sim.pole_placement import _check_eigenvalues, s_polynomial
+from borea_sim.pymath import hypot, py_max, py_min
 from borea_sim.signals import GuidanceState, NavEstimate
 
-__all__ = ["HorizontalLaw"]
+__all__ = ["HorizontalLaw", "horizontal_command"]
 
 
 class HorizontalLaw:
@@ -59,53 +61,81 @@ class HorizontalLaw:
         return c4 / alpha, c3 / alpha, c2, c1
 
     def command(self, ref: GuidanceState, nav: NavEstimate, a: float, T: float) -> tuple[float, float]:
-        """Tilt accelerations ``(q̈_x, q̈_y)`` in 1/s² for the thrust acceleration ``a``."""
-        kx, kv, kq, kw = self.gains(a * T * T)
-        terms = []
-        q_d = []
-        for axis in (0, 1):
-            # paper x = -r_y (L index 1, sign -1); paper y = r_x (L index 0, sign +1)
-            li, sg = (1, -1.0) if axis == 0 else (0, 1.0)
-            x_r = sg * ref.position_m[li]
-            v_r = sg * ref.velocity_m_s[li]
-            a_r = sg * ref.acceleration_m_s2[li]
-            j_r = sg * ref.jerk_m_s3[li]
-            s_r = sg * ref.snap_m_s4[li]
-            x_h = sg * nav.position_m[li]
-            v_h = sg * nav.velocity_m_s[li]
-            d_h = sg * nav.accel_disturbance_m_s2[li]
-            q_t = max(-self.q_max, min(self.q_max, (a_r - d_h) / a))
-            terms.append((s_r, x_r - x_h, v_r - v_h, q_t, j_r))
-            q_d.append(q_t + (kx * (x_r - x_h) + kv * (v_r - v_h) * T) / kq)
-        # bound on the tilt demand (vector: |q| = sin of the total tilt)
-        scale = 1.0
-        n = math.hypot(q_d[0], q_d[1])
-        limited = self.limit_total_tilt and n > self.q_max
-        if limited:
-            scale = self.q_max / n
-        dq = (scale * q_d[0] - nav.tilt[0], scale * q_d[1] - nav.tilt[1])
-        if self.dq_max is not None:
-            ne = math.hypot(dq[0], dq[1])
-            if ne > self.dq_max:
-                dq = (dq[0] * self.dq_max / ne, dq[1] * self.dq_max / ne)
-                limited = True
-        self.tilt_limited = limited
-        out = []
-        for axis in (0, 1):
-            s_r, ex, ev, q_t, j_r = terms[axis]
-            rate = kw * (j_r / a - nav.tilt_rate_1_s[axis]) * T
-            dist = nav.tilt_disturbance_1_s2[axis] * T * T
-            if limited:
-                # the clipped demand is not the reference: its jerk/snap feed-forward would carry the
-                # tilt past the demand limit (0.6 deg in a clipped manoeuvre, docs/gnc.md §8 "Demand
-                # and safety limits"), so only the tilt-error and rate damping terms act (W10)
-                u = kq * dq[axis] - kw * nav.tilt_rate_1_s[axis] * T - dist
-            else:
-                u = (s_r / a * T * T
-                     + kx * ex
-                     + kv * ev * T
-                     + kq * (q_t - nav.tilt[axis])
-                     + rate
-                     - dist)
-            out.append(u / (T * T))
-        return out[0], out[1]
+        """Tilt accelerations ``(q̈_x, q̈_y)`` in 1/s² for the thrust acceleration ``a``
+        (:func:`horizontal_command`)."""
+        c1, c2, c3, c4 = self.c
+        rp, rv, ra = ref.position_m, ref.velocity_m_s, ref.acceleration_m_s2
+        rj, rs = ref.jerk_m_s3, ref.snap_m_s4
+        np_, nv, nd = nav.position_m, nav.velocity_m_s, nav.accel_disturbance_m_s2
+        tq, tr, td = nav.tilt, nav.tilt_rate_1_s, nav.tilt_disturbance_1_s2
+        ux, uy, limited = horizontal_command(
+            c1, c2, c3, c4, self.q_max, self.limit_total_tilt,
+            math.nan if self.dq_max is None else self.dq_max, a, T,
+            rp[0], rp[1], rv[0], rv[1], ra[0], ra[1], rj[0], rj[1], rs[0], rs[1],
+            np_[0], np_[1], nv[0], nv[1], nd[0], nd[1], tq[0], tq[1], tr[0], tr[1], td[0], td[1])
+        self.tilt_limited = bool(limited)
+        return ux, uy
+
+
+@njit
+def _axis_demand(sg: float, kx: float, kv: float, kq: float, q_max: float, a: float, T: float, x_r: float,
+                 v_r: float, a_r: float, x_h: float, v_h: float, d_h: float) -> tuple[float, float]:
+    """``(q_t, q_d)`` of one paper axis; inputs in L, ``sg`` the sign of eq. (11) for this axis."""
+    q_t = py_max(-q_max, py_min(q_max, (sg * a_r - sg * d_h) / a))
+    return q_t, q_t + (kx * (sg * x_r - sg * x_h) + kv * (sg * v_r - sg * v_h) * T) / kq
+
+
+@njit
+def horizontal_command(c1: float, c2: float, c3: float, c4: float, q_max: float, limit_total_tilt: bool,
+                       dq_max: float, a: float, T: float,
+                       ref_x: float, ref_y: float, ref_vx: float, ref_vy: float, ref_ax: float, ref_ay: float,
+                       ref_jx: float, ref_jy: float, ref_sx: float, ref_sy: float,
+                       est_x: float, est_y: float, est_vx: float, est_vy: float, est_dx: float, est_dy: float,
+                       tilt_x: float, tilt_y: float, rate_x: float, rate_y: float, dist_x: float,
+                       dist_y: float) -> tuple[float, float, bool]:
+    """The horizontal law of :class:`HorizontalLaw` on floats: ``(q̈_x, q̈_y, limited)``.
+
+    ``c1..c4`` the closed-loop polynomial (gains ``k_x = c_4/α``, ``k_v = c_3/α``, ``k_q = c_2``,
+    ``k_Ω = c_1``, ``α = a T²``); reference and estimate in L (the paper axes are formed here by
+    eq. (11): ``x = −r_y``, ``y = r_x``); tilt, tilt rate and tilt disturbance on the paper axes.
+    ``dq_max`` NaN: no bound on the tilt error (W9).
+    """
+    alpha = a * T * T
+    kx, kv, kq, kw = c4 / alpha, c3 / alpha, c2, c1
+    # paper x = -r_y (L index 1, sign -1); paper y = r_x (L index 0, sign +1)
+    sx, sy = -1.0, 1.0
+    q_tx, q_dx = _axis_demand(sx, kx, kv, kq, q_max, a, T, ref_y, ref_vy, ref_ay, est_y, est_vy, est_dy)
+    q_ty, q_dy = _axis_demand(sy, kx, kv, kq, q_max, a, T, ref_x, ref_vx, ref_ax, est_x, est_vx, est_dx)
+    # bound on the tilt demand (vector: |q| = sin of the total tilt)
+    scale = 1.0
+    n = hypot(q_dx, q_dy)
+    limited = limit_total_tilt and n > q_max
+    if limited:
+        scale = q_max / n
+    dqx, dqy = scale * q_dx - tilt_x, scale * q_dy - tilt_y
+    if not math.isnan(dq_max):
+        ne = hypot(dqx, dqy)
+        if ne > dq_max:
+            dqx, dqy = dqx * dq_max / ne, dqy * dq_max / ne
+            limited = True
+    TT = T * T
+    if limited:
+        # the clipped demand is not the reference: its jerk/snap feed-forward would carry the
+        # tilt past the demand limit (0.6 deg in a clipped manoeuvre, docs/gnc.md §8 "Demand
+        # and safety limits"), so only the tilt-error and rate damping terms act (W10)
+        ux = kq * dqx - kw * rate_x * T - dist_x * T * T
+        uy = kq * dqy - kw * rate_y * T - dist_y * T * T
+    else:
+        ux = (sx * ref_sy / a * T * T
+              + kx * (sx * ref_y - sx * est_y)
+              + kv * (sx * ref_vy - sx * est_vy) * T
+              + kq * (q_tx - tilt_x)
+              + kw * (sx * ref_jy / a - rate_x) * T
+              - dist_x * T * T)
+        uy = (sy * ref_sx / a * T * T
+              + kx * (sy * ref_x - sy * est_x)
+              + kv * (sy * ref_vx - sy * est_vx) * T
+              + kq * (q_ty - tilt_y)
+              + kw * (sy * ref_jx / a - rate_y) * T
+              - dist_y * T * T)
+    return ux / TT, uy / TT, limited
