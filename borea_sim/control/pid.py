@@ -26,33 +26,52 @@ what it commands in the embedded models' terms (:class:`~borea_sim.signals.EmcCo
 ``u_z = a cos φ cos θ − g``, and the tilt/spin accelerations its torque produces through (5), (7), (10).
 
 Gains: :mod:`borea_sim.control.pid_design` — EMC's control eigenvalues plus the integrators'.
+
+The whole step is one numba kernel, :func:`pid_step`, on floats and flat arrays (constants in ``K_*``
+layout, loop state in ``S_*`` layout); :class:`PidController` is its Python shell.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+from numpy.typing import NDArray
+
+from borea_sim._jit import njit
 from borea_sim.config import ConfigError
-from borea_sim.control.actuation import RotorActuation
+from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.control.feedback_linearisation import (
-    acceleration_from_torque,
-    euler_accelerations_from_body,
-    euler_rates,
-    tilt_accelerations,
+    acceleration_from_torque_of,
+    euler_accelerations_from_body_of,
+    euler_rates_of,
+    tilt_accelerations_of,
 )
 from borea_sim.control.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
-from borea_sim.frames import quat_to_euler123
+from borea_sim.frames import euler123_of
 from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
+from borea_sim.pymath import hypot, py_max, py_min
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
-__all__ = ["PidController", "attitude_error", "attitude_from_thrust"]
+__all__ = ["PidController", "attitude_error", "attitude_error_of", "attitude_from_thrust",
+           "attitude_from_thrust_of", "pid_step"]
 
 Q = tuple[float, float, float, float]
 V3 = tuple[float, float, float]
+Vec = NDArray[np.float64]
+
+# Layout of the law's constant vector (:attr:`PidController._law`).
+(K_G, K_A_MIN, K_A_MAX, K_TAN_TILT, K_X, K_XZ, K_V, K_VZ, K_IV, K_IVZ, K_ARW, K_VEL_LIM, K_YAW_WEIGHT, K_Q,
+ K_W_MAX, _, _, K_D_GAIN, K_RATE_LIM, K_RATE_D, K_RATE, _, _, K_IRATE, _, _) = range(26)
+K_SIZE = 26
+# Layout of the loop state (:attr:`PidController._state`): integrators, filtered derivative, last rate.
+S_IVEL, S_IRATE, S_DRATE, S_WPREV, S_HAS_PREV, S_SATURATED = 0, 3, 6, 9, 12, 13
+S_SIZE = 14
 
 
+@njit
 def _qmul(a: Q, b: Q) -> Q:
     """Hamilton product ``a ⊗ b`` (same as :func:`borea_sim.frames.quat_multiply`, on floats)."""
     aw, ax, ay, az = a
@@ -63,15 +82,18 @@ def _qmul(a: Q, b: Q) -> Q:
             aw * bz + ax * by - ay * bx + az * bw)
 
 
+@njit
 def _qconj(q: Q) -> Q:
     return q[0], -q[1], -q[2], -q[3]
 
 
+@njit
 def _qnorm(q: Q) -> Q:
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return q[0] / n, q[1] / n, q[2] / n, q[3] / n
 
 
+@njit
 def _body_z(q: Q) -> V3:
     """Third column of ``R_LB(q)``: the body thrust axis b3 in L."""
     w, x, y, z = q
@@ -82,10 +104,15 @@ def attitude_from_thrust(z_d: V3, yaw: float) -> Q:
     """Body-to-L quaternion with body z along the unit vector ``z_d`` and heading ``yaw`` (ENU, about l3).
 
     ``x_d = normalise(y_c × z_d)``, ``y_d = z_d × x_d`` with ``y_c = (−sin ψ, cos ψ, 0)``; the matrix
-    ``[x_d y_d z_d]`` → quaternion (Shepperd), ``w ≥ 0``.
+    ``[x_d y_d z_d]`` → quaternion (Shepperd), ``w ≥ 0`` (:func:`attitude_from_thrust_of`).
     """
+    return attitude_from_thrust_of(z_d[0], z_d[1], z_d[2], yaw)  # type: ignore[no-any-return]
+
+
+@njit
+def attitude_from_thrust_of(zx: float, zy: float, zz: float, yaw: float) -> Q:
+    """:func:`attitude_from_thrust` of ``z_d = (zx, zy, zz)`` on floats."""
     yc = (-math.sin(yaw), math.cos(yaw), 0.0)
-    zx, zy, zz = z_d
     xx, xy, xz = yc[1] * zz - yc[2] * zy, yc[2] * zx - yc[0] * zz, yc[0] * zy - yc[1] * zx
     n = math.sqrt(xx * xx + xy * xy + xz * xz)
     xx, xy, xz = xx / n, xy / n, xz / n
@@ -114,8 +141,19 @@ def attitude_error(q: Q, q_d: Q, yaw_weight: float) -> V3:
     The reduced desired attitude ``q_red`` tilts the current body z onto the desired one by the
     shortest rotation (no yaw); the yaw part ``q_mix = q_red⁻¹ ⊗ q_d`` (a rotation about the desired
     body z) is applied only by the fraction ``yaw_weight`` of its angle, so a yaw error never costs tilt
-    authority (Brescianini et al. 2013). ``yaw_weight = 1`` gives the plain quaternion error.
+    authority (Brescianini et al. 2013). ``yaw_weight = 1`` gives the plain quaternion error
+    (:func:`attitude_error_of`).
     """
+    return attitude_error_of(q[0], q[1], q[2], q[3], q_d[0], q_d[1], q_d[2], q_d[3],  # type: ignore[no-any-return]
+                             yaw_weight)
+
+
+@njit
+def attitude_error_of(qw: float, qx: float, qy: float, qz: float, dw: float, dx: float, dy: float, dz: float,
+                      yaw_weight: float) -> V3:
+    """:func:`attitude_error` of ``q = (qw, qx, qy, qz)`` and ``q_d = (dw, dx, dy, dz)`` on floats."""
+    q = (qw, qx, qy, qz)
+    q_d = (dw, dx, dy, dz)
     e_z, e_zd = _body_z(q), _body_z(q_d)
     c = e_z[0] * e_zd[0] + e_z[1] * e_zd[1] + e_z[2] * e_zd[2]
     ax = e_z[1] * e_zd[2] - e_z[2] * e_zd[1]
@@ -127,13 +165,110 @@ def attitude_error(q: Q, q_d: Q, yaw_weight: float) -> V3:
     m = _qmul(_qconj(q_red), q_d)
     if m[0] < 0.0:
         m = (-m[0], -m[1], -m[2], -m[3])
-    mw = min(1.0, max(-1.0, m[0]))
-    mz = min(1.0, max(-1.0, m[3]))
+    mw = py_min(1.0, py_max(-1.0, m[0]))
+    mz = py_min(1.0, py_max(-1.0, m[3]))
     q_yaw = (math.cos(yaw_weight * math.acos(mw)), 0.0, 0.0, math.sin(yaw_weight * math.asin(mz)))
     q_mixed = _qmul(q_red, q_yaw)
     e = _qmul(_qconj(q), q_mixed)
     s = 2.0 if e[0] >= 0.0 else -2.0
     return s * e[1], s * e[2], s * e[3]
+
+
+@njit
+def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target: Vec, normalized: Vec,
+             demand: Vec, out: Vec, ref_x: float, ref_y: float, ref_z: float, ref_vx: float, ref_vy: float,
+             ref_vz: float, ref_ax: float, ref_ay: float, ref_az: float, ref_yaw: float,
+             est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
+             qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> int:
+    """One armed, flying PID step (steps 1–6 of the module docstring) on floats.
+
+    ``law`` the constants (``K_*``), ``act`` the actuation's (``A_*``), ``state`` the loop state
+    (``S_*``, updated in place), ``omega`` the rotor-speed model; reference and estimate in L, the
+    estimate's attitude quaternion ``q`` and body rate ``ω``. Outputs as
+    :func:`~borea_sim.control.emc.emc_step`: ``omega_next``, ``target``, ``normalized``, ``demand``
+    and ``out = (a, u_z, q̈_x, q̈_y, ψ̈)``.
+    Returns :func:`~borea_sim.control.actuation.actuate`'s status (−1: non-finite demand).
+    """
+    T, g = act[A_T], law[K_G]
+    a_min, a_max = law[K_A_MIN], law[K_A_MAX]
+    # 1.-2. position P, velocity PI with acceleration feed-forward (L frame)
+    k_pos = (law[K_X], law[K_X], law[K_XZ])
+    k_vel = (law[K_V], law[K_V], law[K_VZ])
+    k_ivel = (law[K_IV], law[K_IV], law[K_IVZ])
+    r_p = (ref_x, ref_y, ref_z)
+    r_v = (ref_vx, ref_vy, ref_vz)
+    r_a = (ref_ax, ref_ay, ref_az)
+    e_p = (est_x, est_y, est_z)
+    e_vel = (est_vx, est_vy, est_vz)
+    e_v = np.empty(3)
+    a_sp = np.empty(3)
+    for i in range(3):
+        v_sp = r_v[i] + k_pos[i] * (r_p[i] - e_p[i])
+        e_v[i] = v_sp - e_vel[i]
+        a_sp[i] = r_a[i] + k_vel[i] * e_v[i] + state[S_IVEL + i]
+    # 3. thrust vector: vertical priority, tilt limit, thrust envelope
+    f_z_raw = a_sp[2] + g
+    f_z = py_min(py_max(f_z_raw, a_min), a_max)
+    h_max = py_min(f_z * law[K_TAN_TILT], math.sqrt(py_max(a_max * a_max - f_z * f_z, 0.0)))
+    n_h = hypot(a_sp[0], a_sp[1])
+    scale = h_max / n_h if n_h > h_max else 1.0
+    f_x, f_y = a_sp[0] * scale, a_sp[1] * scale
+    # anti-windup: vertical conditional integration, horizontal tracking (gain 2/K_v, as PX4)
+    if (f_z_raw > a_max and e_v[2] > 0.0) or (f_z_raw < a_min and e_v[2] < 0.0):
+        e_v[2] = 0.0
+    arw = law[K_ARW]
+    e_v[0] -= arw * (a_sp[0] - f_x)
+    e_v[1] -= arw * (a_sp[1] - f_y)
+    lim = law[K_VEL_LIM]
+    for i in range(3):
+        state[S_IVEL + i] = py_min(py_max(state[S_IVEL + i] + k_ivel[i] * e_v[i] * T, -lim), lim)
+    a = math.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
+    dw, dx, dy, dz = attitude_from_thrust_of(f_x / a, f_y / a, f_z / a, ref_yaw)
+    # 4. attitude P on the tilt-prioritised quaternion error
+    e_q = attitude_error_of(qw, qx, qy, qz, dw, dx, dy, dz, law[K_YAW_WEIGHT])
+    k_q = law[K_Q]
+    w = (wx, wy, wz)
+    # 5. body-rate PID, derivative on the measurement, integrator frozen while saturated
+    if state[S_HAS_PREV] != 0.0:
+        d_gain = law[K_D_GAIN]
+        for i in range(3):
+            state[S_DRATE + i] += d_gain * ((w[i] - state[S_WPREV + i]) / T - state[S_DRATE + i])
+    state[S_WPREV] = wx
+    state[S_WPREV + 1] = wy
+    state[S_WPREV + 2] = wz
+    state[S_HAS_PREV] = 1.0
+    lim = law[K_RATE_LIM]
+    rate_d = law[K_RATE_D]
+    frozen = state[S_SATURATED] != 0.0
+    torque = np.empty(3)
+    for i in range(3):
+        w_max = law[K_W_MAX + i]
+        w_sp = py_min(py_max(k_q * e_q[i], -w_max), w_max)
+        e_w = w_sp - w[i]
+        wdot_c = law[K_RATE + i] * e_w + state[S_IRATE + i] - rate_d * state[S_DRATE + i]
+        if not frozen:
+            state[S_IRATE + i] = py_min(py_max(state[S_IRATE + i] + law[K_IRATE + i] * e_w * T, -lim), lim)
+        torque[i] = act[A_J + i] * wdot_c
+    # 6. the same dispatching and rotor-command inversion as EMC
+    h_r = rotor_momentum_of(act, omega)
+    status = actuate(act, act[A_MASS] * a, torque[0], torque[1], torque[2], omega, omega_next, target,
+                     normalized, demand)
+    if status < 0:
+        return status
+    state[S_SATURATED] = 1.0 if status > 0 else 0.0
+    # what this command does in the embedded models' terms (navigation's propagation input)
+    phi, theta, psi = euler123_of(qw, qx, qy, qz)
+    dphi, dtheta, dpsi = euler_rates_of(theta, psi, wx, wy, wz)
+    wdx, wdy, wdz = acceleration_from_torque_of(act[A_J], act[A_J + 1], act[A_J + 2], wx, wy, wz,
+                                                torque[0], torque[1], torque[2], h_r)
+    ddphi, ddtheta, ddpsi = euler_accelerations_from_body_of(theta, psi, dphi, dtheta, dpsi, wdx, wdy, wdz)
+    q_ddx, q_ddy = tilt_accelerations_of(phi, theta, dphi, dtheta, ddphi, ddtheta)
+    out[0] = a
+    out[1] = a * math.cos(phi) * math.cos(theta) - g
+    out[2] = q_ddx
+    out[3] = q_ddy
+    out[4] = ddpsi
+    return status
 
 
 class PidController(RotorActuation):
@@ -164,14 +299,40 @@ class PidController(RotorActuation):
         self.k_rate = (k_w, k_w, self.yaw.k_p)
         self.ki_rate = (self.h.k_iw, self.h.k_iw, self.yaw.k_i)
         self._d_gain = 1.0 - math.exp(-2.0 * math.pi * pid.rate_d_cutoff_hz * T)
-        self._reset_loops()
+        #: constants of :func:`pid_step` (``K_*`` layout), fixed at construction
+        self._law = np.zeros(K_SIZE)
+        law = self._law
+        law[K_G], law[K_A_MIN], law[K_A_MAX], law[K_TAN_TILT] = g, self.a_min, self.a_max, self.tan_tilt
+        law[K_X], law[K_XZ], law[K_V], law[K_VZ] = self.h.k_x, self.v.k_p_outer, self.h.k_v, self.v.k_p
+        law[K_IV], law[K_IVZ], law[K_ARW] = self.h.k_iv, self.v.k_i, 2.0 / self.h.k_v
+        law[K_VEL_LIM], law[K_YAW_WEIGHT] = pid.velocity_integrator_limit_m_s2, self.yaw_weight
+        law[K_Q] = self.h.k_q
+        law[K_W_MAX:K_W_MAX + 3] = pid.max_rate_rad_s
+        law[K_D_GAIN], law[K_RATE_LIM] = self._d_gain, pid.rate_integrator_limit_rad_s2
+        law[K_RATE_D] = pid.rate_d
+        law[K_RATE:K_RATE + 3] = self.k_rate
+        law[K_IRATE:K_IRATE + 3] = self.ki_rate
+        self._state = np.zeros(S_SIZE)
+        self._out = np.zeros(5)
+
+    # the loop state as lists (views of the kernel's state vector)
+    @property
+    def i_vel(self) -> list[float]:
+        """Velocity integrators, m/s², L."""
+        return self._state[S_IVEL:S_IVEL + 3].tolist()  # type: ignore[no-any-return]
+
+    @property
+    def i_rate(self) -> list[float]:
+        """Rate integrators, rad/s², B."""
+        return self._state[S_IRATE:S_IRATE + 3].tolist()  # type: ignore[no-any-return]
+
+    @property
+    def d_rate(self) -> list[float]:
+        """Low-passed ``d(ω̂)/dt``, rad/s²."""
+        return self._state[S_DRATE:S_DRATE + 3].tolist()  # type: ignore[no-any-return]
 
     def _reset_loops(self) -> None:
-        self.i_vel = [0.0, 0.0, 0.0]     # velocity integrators, m/s², L
-        self.i_rate = [0.0, 0.0, 0.0]    # rate integrators, rad/s², B
-        self.d_rate = [0.0, 0.0, 0.0]    # low-passed d(ω̂)/dt, rad/s²
-        self._w_prev: V3 | None = None
-        self._saturated = False
+        self._state[:] = 0.0   # integrators, derivative filter, no previous rate, not saturated
 
     def reset(self) -> None:
         super().reset()
@@ -181,68 +342,14 @@ class PidController(RotorActuation):
         self._reset_loops()          # landed: PX4 resets its integrators too
 
     def _step(self, nav: NavEstimate, ref: GuidanceState) -> tuple[RotorCommand, EmcCommand]:
-        """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`)."""
-        T, g = self.T, self.g
-        stamp = nav.stamp_ns
-        h, v, pid = self.h, self.v, self.pid
-        # 1.-2. position P, velocity PI with acceleration feed-forward (L frame)
-        k_pos = (h.k_x, h.k_x, v.k_p_outer)
-        k_vel = (h.k_v, h.k_v, v.k_p)
-        k_ivel = (h.k_iv, h.k_iv, v.k_i)
-        e_v = [0.0, 0.0, 0.0]
-        a_sp = [0.0, 0.0, 0.0]
-        for i in range(3):
-            v_sp = ref.velocity_m_s[i] + k_pos[i] * (ref.position_m[i] - nav.position_m[i])
-            e_v[i] = v_sp - nav.velocity_m_s[i]
-            a_sp[i] = ref.acceleration_m_s2[i] + k_vel[i] * e_v[i] + self.i_vel[i]
-        # 3. thrust vector: vertical priority, tilt limit, thrust envelope
-        f_z_raw = a_sp[2] + g
-        f_z = min(max(f_z_raw, self.a_min), self.a_max)
-        h_max = min(f_z * self.tan_tilt, math.sqrt(max(self.a_max * self.a_max - f_z * f_z, 0.0)))
-        n_h = math.hypot(a_sp[0], a_sp[1])
-        scale = h_max / n_h if n_h > h_max else 1.0
-        f_x, f_y = a_sp[0] * scale, a_sp[1] * scale
-        # anti-windup: vertical conditional integration, horizontal tracking (gain 2/K_v, as PX4)
-        if (f_z_raw > self.a_max and e_v[2] > 0.0) or (f_z_raw < self.a_min and e_v[2] < 0.0):
-            e_v[2] = 0.0
-        arw = 2.0 / h.k_v
-        e_v[0] -= arw * (a_sp[0] - f_x)
-        e_v[1] -= arw * (a_sp[1] - f_y)
-        lim = pid.velocity_integrator_limit_m_s2
-        for i in range(3):
-            self.i_vel[i] = min(max(self.i_vel[i] + k_ivel[i] * e_v[i] * T, -lim), lim)
-        a = math.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
-        q_d = attitude_from_thrust((f_x / a, f_y / a, f_z / a), ref.yaw_rad)
-        # 4. attitude P on the tilt-prioritised quaternion error
-        q = tuple(float(c) for c in nav.orientation_wxyz)
-        e_q = attitude_error(q, q_d, self.yaw_weight)  # type: ignore[arg-type]
-        w_max = pid.max_rate_rad_s
-        w_sp = [min(max(h.k_q * e_q[i], -w_max[i]), w_max[i]) for i in range(3)]
-        # 5. body-rate PID, derivative on the measurement, integrator frozen while saturated
-        w = tuple(float(c) for c in nav.angular_velocity_rad_s)
-        if self._w_prev is not None:
-            for i in range(3):
-                self.d_rate[i] += self._d_gain * ((w[i] - self._w_prev[i]) / T - self.d_rate[i])
-        self._w_prev = w  # type: ignore[assignment]
-        lim = pid.rate_integrator_limit_rad_s2
-        wdot_c = [0.0, 0.0, 0.0]
-        for i in range(3):
-            e_w = w_sp[i] - w[i]
-            wdot_c[i] = self.k_rate[i] * e_w + self.i_rate[i] - pid.rate_d * self.d_rate[i]
-            if not self._saturated:
-                self.i_rate[i] = min(max(self.i_rate[i] + self.ki_rate[i] * e_w * T, -lim), lim)
-        J = self.inertia
-        torque = (J[0] * wdot_c[0], J[1] * wdot_c[1], J[2] * wdot_c[2])
-        # 6. the same dispatching and rotor-command inversion as EMC
-        omega = self.omega_model.tolist()
-        h_r = self.rotor_momentum(omega)
-        n_sat = self.saturated_steps
-        cmd = self._actuate(stamp, self.vehicle.mass_kg * a, torque, omega)
-        self._saturated = self.saturated_steps > n_sat
-        # what this command does in the embedded models' terms (navigation's propagation input)
-        phi, theta, psi = quat_to_euler123(q)
-        rates = euler_rates(theta, psi, w)  # type: ignore[arg-type]
-        wdot = acceleration_from_torque(J, w, torque, h_r)  # type: ignore[arg-type]
-        accels = euler_accelerations_from_body(theta, psi, rates, wdot)
-        tilt_acc = tilt_accelerations(phi, theta, rates, accels)
-        return cmd, EmcCommand(stamp, a, a * math.cos(phi) * math.cos(theta) - g, tilt_acc, accels[2])
+        """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`):
+        :func:`pid_step`."""
+        old = self.omega_model
+        new, target, normalized = np.empty(4), np.empty(4), np.empty(4)
+        status = pid_step(self._law, self._act, self._state, old, new, target, normalized, self._demand,
+                          self._out, *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, ref.yaw_rad,
+                          *nav.position_m, *nav.velocity_m_s, *nav.orientation_wxyz,
+                          *nav.angular_velocity_rad_s)
+        cmd = self._commit(nav.stamp_ns, status, old, new, target, normalized)
+        a, u_z, q_ddx, q_ddy, u_psi = self._out.tolist()
+        return cmd, EmcCommand(nav.stamp_ns, a, u_z, (q_ddx, q_ddy), u_psi)
