@@ -9,6 +9,9 @@ and tilt rate never jump ("the attitude variables are not forced").
 
 ``T_m`` is the shortest time for which the acceleration (tilt), jerk (tilt rate), velocity and total
 thrust stay within their limits along the path, found by bisection on a sampled evaluation.
+
+The per-step evaluation is a numba kernel (:func:`manoeuvre_at`) on the manoeuvre packed once
+(:attr:`PolynomialManoeuvre.packed`).
 """
 
 from __future__ import annotations
@@ -16,13 +19,23 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["A_MATRIX", "PolynomialManoeuvre", "chain_state", "choose_manoeuvre_time", "solve_coefficients"]
+from borea_sim._jit import njit
+from borea_sim.pymath import py_max, py_min
+
+__all__ = ["A_MATRIX", "PolynomialManoeuvre", "chain_state", "choose_manoeuvre_time", "manoeuvre_at",
+           "solve_coefficients"]
 
 Vec = NDArray[np.float64]
+
+#: :attr:`PolynomialManoeuvre.packed`: start, duration, end (``t0 + t_m``), target (x, y), then per axis
+#: the initial chain state ``[jerk, acceleration, velocity, position]`` and the coefficients ``a0..a3``.
+M_T0, M_TM, M_END, M_TARGET, M_X0, M_COEFFS = 0, 1, 2, 3, 5, 13
+M_SIZE = 21
 
 #: The constant matrix A of eq. (20).
 A_MATRIX = np.array([
@@ -66,18 +79,50 @@ def chain_state(x0: Sequence[float], a: Vec, t: float | Vec) -> Vec:
     return np.array([u, w, q, v, x])
 
 
-def _chain_state_floats(x0: Sequence[float], a: Sequence[float], tp: Sequence[float]) -> list[float]:
-    """:func:`chain_state` at one time on Python floats; ``tp = (t, t², …, t⁷)``, same operation order."""
-    w0, q0, v0, p0 = x0
-    a0, a1, a2, a3 = a
-    t, t2, t3, t4, t5, t6, t7 = tp
+@njit
+def _chain_state_of(w0: float, q0: float, v0: float, p0: float, a0: float, a1: float, a2: float, a3: float,
+                    t: float, t2: float, t3: float, t4: float, t5: float, t6: float, t7: float
+                    ) -> tuple[float, float, float, float, float]:
+    """:func:`chain_state` at one time on floats; ``t2…t7`` the powers of ``t``, same operation order."""
     u = a0 + a1 * t + a2 * t2 + a3 * t3
     w = w0 + a0 * t + a1 * t2 / 2 + a2 * t3 / 3 + a3 * t4 / 4
     q = q0 + w0 * t + a0 * t2 / 2 + a1 * t3 / 6 + a2 * t4 / 12 + a3 * t5 / 20
     v = v0 + q0 * t + w0 * t2 / 2 + a0 * t3 / 6 + a1 * t4 / 24 + a2 * t5 / 60 + a3 * t6 / 120
     x = (p0 + v0 * t + q0 * t2 / 2 + w0 * t3 / 6 + a0 * t4 / 24 + a1 * t5 / 120 + a2 * t6 / 360
          + a3 * t7 / 840)
-    return [u, w, q, v, x]
+    return u, w, q, v, x
+
+
+@njit
+def manoeuvre_at(packed: Vec, t: float, out: Vec) -> None:
+    """:meth:`PolynomialManoeuvre.evaluate` of a packed manoeuvre into ``out`` (10,): per axis
+    ``[snap, jerk, acceleration, velocity, position]``.
+
+    The powers of ``τ`` are those numpy forms for a 0-d array, as :func:`chain_state` did: ``τ²`` is
+    ``τ·τ`` (numpy's square), ``τ³…τ⁷`` libm's ``pow`` (numba does not rewrite ``pow(τ, n)`` for
+    ``n ≥ 3`` without fastmath; for ``n = 2`` LLVM would, hence the product).
+    """
+    t0, t_m = packed[M_T0], packed[M_TM]
+    if t - t0 >= t_m:
+        for k in range(2):
+            for j in range(4):
+                out[5 * k + j] = 0.0
+            out[5 * k + 4] = packed[M_TARGET + k]
+        return
+    tau = py_min(py_max(t - t0, 0.0), t_m)
+    t2 = tau * tau
+    t3, t4, t5 = math.pow(tau, 3.0), math.pow(tau, 4.0), math.pow(tau, 5.0)
+    t6, t7 = math.pow(tau, 6.0), math.pow(tau, 7.0)
+    for k in range(2):
+        x, c = M_X0 + 4 * k, M_COEFFS + 4 * k
+        u, w, q, v, p = _chain_state_of(packed[x], packed[x + 1], packed[x + 2], packed[x + 3], packed[c],
+                                        packed[c + 1], packed[c + 2], packed[c + 3],
+                                        tau, t2, t3, t4, t5, t6, t7)
+        out[5 * k] = u
+        out[5 * k + 1] = w
+        out[5 * k + 2] = q
+        out[5 * k + 3] = v
+        out[5 * k + 4] = p
 
 
 @dataclass(frozen=True)
@@ -101,17 +146,17 @@ class PolynomialManoeuvre:
                        for k in range(2))
         return cls(t0, t_m, xs, coeffs, (float(target[0]), float(target[1])))  # type: ignore[arg-type]
 
+    @cached_property
+    def packed(self) -> Vec:
+        """The manoeuvre as :func:`manoeuvre_at` reads it (``M_*`` layout; not to be modified)."""
+        return np.array([self.t0, self.t_m, self.t0 + self.t_m, *self.target, *self.x0[0], *self.x0[1],
+                         *self.coeffs[0], *self.coeffs[1]], dtype=float)
+
     def evaluate(self, t: float) -> NDArray[np.float64]:
         """``(2, 5)`` array: per axis ``[snap, jerk, acceleration, velocity, position]`` at ``t``."""
-        tau = min(max(t - self.t0, 0.0), self.t_m)
-        if t - self.t0 >= self.t_m:
-            return np.array([[0.0, 0.0, 0.0, 0.0, self.target[0]], [0.0, 0.0, 0.0, 0.0, self.target[1]]])
-        # the powers of tau once, by numpy exactly as chain_state forms them, then both axes on floats
-        ta = np.asarray(tau, dtype=float)
-        tp = (tau, float(ta ** 2), float(ta ** 3), float(ta ** 4), float(ta ** 5), float(ta ** 6),
-              float(ta ** 7))
-        return np.array([_chain_state_floats(self.x0[0], self.coeffs[0], tp),
-                         _chain_state_floats(self.x0[1], self.coeffs[1], tp)])
+        out = np.empty(10)
+        manoeuvre_at(self.packed, t, out)
+        return out.reshape(2, 5)
 
 
 def _peaks(x0s: Sequence[Sequence[float]], targets: Sequence[float], t_m: float, n: int

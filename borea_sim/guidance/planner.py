@@ -7,6 +7,9 @@ after a landing. A manoeuvre starts from the *navigation estimate* of position a
 guidance "adapts to the measurements"), so it never starts with a position or speed tracking error,
 and from the current reference acceleration and jerk, so the commanded tilt never jumps; the target
 may be replaced at any time, which starts a new manoeuvre the same way.
+
+Per control step the reference of the planned manoeuvres (both channels and their phases) is one numba
+kernel call, :func:`reference_at`; planning, the state machine and the envelope logic stay in Python.
 """
 
 from __future__ import annotations
@@ -15,10 +18,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
+
+from borea_sim._jit import njit
 from borea_sim.gnc_params import GuidanceParams
 from borea_sim.guidance.envelope import WindEnvelopeMonitor
-from borea_sim.guidance.horizontal import PolynomialManoeuvre, choose_manoeuvre_time
-from borea_sim.guidance.vertical import MinimumTimeProfile, plan_minimum_time
+from borea_sim.guidance.horizontal import M_END, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at
+from borea_sim.guidance.vertical import V_END, MinimumTimeProfile, plan_minimum_time, profile_at
 from borea_sim.signals import (
     ENVELOPE_EXCEEDED,
     ENVELOPE_OK,
@@ -29,7 +36,10 @@ from borea_sim.signals import (
     NavEstimate,
 )
 
-__all__ = ["Guidance", "SetpointRejected", "clamp_to_envelope", "validate_setpoint"]
+__all__ = ["Guidance", "SetpointRejected", "clamp_to_envelope", "reference_at", "validate_setpoint"]
+
+Vec = NDArray[np.float64]
+_NO_MANOEUVRE = np.zeros(0)  # the packed manoeuvre of "none planned"
 
 #: Ticks of guidance context kept for estimates not yet observed (normally 1–2 are pending; 1 s at 50 Hz
 #: bounds the memory when no estimate arrives at all, e.g. navigation stopped).
@@ -72,6 +82,35 @@ def clamp_to_envelope(position: Sequence[float], params: GuidanceParams) -> tupl
         while math.hypot(x, y) > params.geofence_radius_m:  # rounding: land on the boundary, never past it
             x, y = math.nextafter(x, 0.0), math.nextafter(y, 0.0)
     return x, y, min(max(z, params.min_altitude_m), params.max_altitude_m)
+
+
+@njit
+def reference_at(t: float, vertical: Vec, manoeuvre: Vec, hold_x: float, hold_y: float, out: Vec) -> None:
+    """The reference of the planned channels at ``t`` into ``out`` (15,):
+    ``(z, ż, z̈, x, y, ẋ, ẏ, ẍ, ÿ, jerk x, y, snap x, y, vertical phase, horizontal phase)``.
+
+    ``vertical`` is :attr:`MinimumTimeProfile.packed`, ``manoeuvre`` :attr:`PolynomialManoeuvre.packed`
+    (empty: none planned). A channel is in MANOEUVRE before its end time, else in HOLD; the horizontal
+    HOLD reference is ``(hold_x, hold_y)`` at rest.
+    """
+    z, vz, az = profile_at(vertical, t)
+    out[0] = z
+    out[1] = vz
+    out[2] = az
+    out[13] = PHASE_MANOEUVRE if t < vertical[V_END] else PHASE_HOLD
+    if manoeuvre.shape[0] > 0 and t < manoeuvre[M_END]:
+        st = np.empty(10)  # per axis [snap, jerk, acceleration, velocity, position]
+        manoeuvre_at(manoeuvre, t, st)
+        for j in range(5):   # position, velocity, acceleration, jerk, snap: x then y
+            out[3 + 2 * j] = st[4 - j]
+            out[4 + 2 * j] = st[9 - j]
+        out[14] = PHASE_MANOEUVRE
+    else:
+        out[3] = hold_x
+        out[4] = hold_y
+        for j in range(5, 13):
+            out[j] = 0.0
+        out[14] = PHASE_HOLD
 
 
 @dataclass
@@ -117,6 +156,7 @@ class Guidance:
         self._drift = False   # landing where the wind takes the vehicle (envelope exceeded)
         self.envelope_landed = False   # latched: an envelope landing ends the flight (no re-launch)
         self._last_pos = (0.0, 0.0)    # horizontal reference of the last update (for the monitor)
+        self._ref_out = np.zeros(15)   # reference_at's output
 
     # ------------------------------------------------------------------ wind envelope
     def observe(self, nav: NavEstimate) -> int:
@@ -238,29 +278,20 @@ class Guidance:
             assert nav is not None
             return self._idle_reference(stamp_ns, nav)
         assert self._vertical is not None
-        z, vz, az = self._vertical.evaluate(t)
-        v_phase, h_phase = self._phases(t)
         m = self._h.manoeuvre
-        if h_phase == PHASE_MANOEUVRE:
-            assert m is not None
-            s0, s1 = m.evaluate(t).tolist()
-            pos = (s0[4], s1[4])
-            vel = (s0[3], s1[3])
-            acc = (s0[2], s1[2])
-            jerk = (s0[1], s1[1])
-            snap = (s0[0], s1[0])
-            t_m = m.t_m
-        else:
-            pos = self._h.hold
-            vel = acc = jerk = snap = (0.0, 0.0)
-            t_m = 0.0 if m is None else m.t_m
+        hold_x, hold_y = self._h.hold
+        reference_at(t, self._vertical.packed, _NO_MANOEUVRE if m is None else m.packed, hold_x, hold_y,
+                     self._ref_out)
+        z, vz, az, px, py, vx, vy, ax, ay, jx, jy, sx, sy, v_ph, h_ph = self._ref_out.tolist()
+        v_phase, h_phase = int(v_ph), int(h_ph)
+        t_m = 0.0 if m is None else m.t_m
         if self._drift:
             assert nav is not None  # needs_estimate() is True while drifting
-            pos = (nav.position_m[0], nav.position_m[1])
+            px, py = float(nav.position_m[0]), float(nav.position_m[1])
             h_phase = PHASE_HOLD
-        self._last_acc = (float(acc[0]), float(acc[1]))
-        self._last_jerk = (float(jerk[0]), float(jerk[1]))
-        self._last_pos = (float(pos[0]), float(pos[1]))
+        self._last_acc = (ax, ay)
+        self._last_jerk = (jx, jy)
+        self._last_pos = (px, py)
         landing = self.target[2] <= self.params.landing_altitude_m
         if landing and v_phase == PHASE_HOLD and h_phase == PHASE_HOLD:
             assert nav is not None  # needs_estimate() is True here
@@ -269,12 +300,8 @@ class Guidance:
                 if self._drift:
                     self._drift = False
                     self.envelope_landed = True
-        return GuidanceState(
-            stamp_ns,
-            (float(pos[0]), float(pos[1]), z), (float(vel[0]), float(vel[1]), vz),
-            (float(acc[0]), float(acc[1]), az), (float(jerk[0]), float(jerk[1]), 0.0),
-            (float(snap[0]), float(snap[1]), 0.0), self.yaw_ref, self.target, h_phase, v_phase, t_m,
-            self.envelope_status)
+        return GuidanceState(stamp_ns, (px, py, z), (vx, vy, vz), (ax, ay, az), (jx, jy, 0.0), (sx, sy, 0.0),
+                             self.yaw_ref, self.target, h_phase, v_phase, t_m, self.envelope_status)
 
     def _idle_reference(self, stamp_ns: int, nav: NavEstimate) -> GuidanceState:
         """On the ground (IDLE): the reference follows the estimate; control keeps the rotors idle."""

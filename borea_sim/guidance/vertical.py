@@ -4,14 +4,29 @@ The time-optimal transfer of a double integrator from ``(z0, v0)`` to rest at ``
 ``|z̈| ≤ a_max`` and ``|ż| ≤ v_max`` is bang–(coast)–bang (Yanushevsky 2011): accelerate toward the
 target, cruise at ``v_max`` if reached, brake at ``a_max`` to stop exactly on the target. The profile is
 planned once per manoeuvre as a list of constant-acceleration segments and evaluated in closed form.
+
+Evaluation is a numba kernel (:func:`profile_at`) on the profile packed once
+(:attr:`MinimumTimeProfile.packed`: the segments with the state at the start of each).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
-__all__ = ["MinimumTimeProfile", "Segment", "plan_minimum_time"]
+import numpy as np
+from numpy.typing import NDArray
+
+from borea_sim._jit import njit
+
+__all__ = ["MinimumTimeProfile", "Segment", "plan_minimum_time", "profile_at"]
+
+Vec = NDArray[np.float64]
+
+#: :attr:`MinimumTimeProfile.packed`: start time, end time (``t0 + duration``), start state, target, then
+#: per segment ``(duration, accel, z at its start, ż at its start)``.
+V_T0, V_END, V_Z0, V_V0, V_TARGET, V_SEG = range(6)
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,19 +51,38 @@ class MinimumTimeProfile:
     def duration(self) -> float:
         return sum(s.duration for s in self.segments)
 
-    def evaluate(self, t: float) -> tuple[float, float, float]:
-        """Reference ``(z, ż, z̈)`` at time ``t`` (held at the target after the end)."""
-        tau = t - self.t0
+    @cached_property
+    def packed(self) -> Vec:
+        """The profile as :func:`profile_at` reads it (``V_*`` layout; not to be modified)."""
+        p = [self.t0, self.t0 + self.duration, self.z0, self.v0, self.target]
         z, v = self.z0, self.v0
-        if tau <= 0.0:
-            return z, v, 0.0
         for s in self.segments:
-            if tau < s.duration:
-                return z + v * tau + 0.5 * s.accel * tau * tau, v + s.accel * tau, s.accel
+            p += [s.duration, s.accel, z, v]
             z += v * s.duration + 0.5 * s.accel * s.duration ** 2
             v += s.accel * s.duration
-            tau -= s.duration
-        return self.target, 0.0, 0.0
+        return np.array(p, dtype=float)
+
+    def evaluate(self, t: float) -> tuple[float, float, float]:
+        """Reference ``(z, ż, z̈)`` at time ``t`` (held at the target after the end)."""
+        return profile_at(self.packed, t)  # type: ignore[no-any-return]
+
+
+@njit
+def profile_at(packed: Vec, t: float) -> tuple[float, float, float]:
+    """:meth:`MinimumTimeProfile.evaluate` of a packed profile: ``(z, ż, z̈)`` at ``t``.
+
+    Within segment ``k`` (start state ``z_k, ż_k``, acceleration ``a_k``):
+    ``z = z_k + ż_k τ + a_k τ²/2``, ``ż = ż_k + a_k τ``, ``τ`` the time into the segment.
+    """
+    tau = t - packed[V_T0]
+    if tau <= 0.0:
+        return packed[V_Z0], packed[V_V0], 0.0
+    for k in range(V_SEG, packed.shape[0], 4):
+        d, acc, z, v = packed[k], packed[k + 1], packed[k + 2], packed[k + 3]
+        if tau < d:
+            return z + v * tau + 0.5 * acc * tau * tau, v + acc * tau, acc
+        tau -= d
+    return packed[V_TARGET], 0.0, 0.0
 
 
 def plan_minimum_time(t0: float, z0: float, v0: float, target: float, a_max: float,
