@@ -7,6 +7,8 @@ ordinary Python: slower, but bit-for-bit the same algorithm (the test suite chec
 
 Defaults are ``cache=True`` (compiled code is kept in ``__pycache__`` between processes) and
 ``fastmath=False`` (IEEE semantics, no reassociation, so JIT and Python results stay comparable).
+A cached kernel is invalidated when any module of the package that uses this one changes
+(:mod:`borea_sim._jit_cache`): kernels call kernels of other modules.
 """
 
 from __future__ import annotations
@@ -38,6 +40,14 @@ except ImportError as _exc:  # numba missing or switched off
 
 #: True when :func:`njit` compiles with numba.
 JIT_ENABLED: bool = _numba is not None
+
+if _numba is not None:
+    try:  # cached kernels are recompiled when any kernel module changes, not only their own file
+        from borea_sim import _jit_cache
+
+        _jit_cache.install()
+    except (ImportError, AttributeError) as _exc:  # numba's caching internals moved: its default keys
+        _log.debug("numba cache stamps per file only: %s", _exc)
 
 
 def njit(*args: Any, **kwargs: Any) -> Any:
