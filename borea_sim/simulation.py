@@ -27,7 +27,7 @@ from borea_sim.guidance.planner import Guidance, SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario
 from borea_sim.navigation.fusion import Navigation
-from borea_sim.plant.dynamics import T_F, T_GROUND, T_Q, T_R, T_ROT, T_SF, T_V, T_W, T_WIND, Plant
+from borea_sim.plant.dynamics import T_SF, T_W, Plant
 from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
@@ -208,10 +208,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         ref = guidance.update(stamp, est)
         cmd, emc = control.update(est, ref)
         nav.set_command(emc)
-        r = row.tolist()
-        log.record_parts(plant.stamp_ns, r[T_R:T_R + 3], r[T_V:T_V + 3], r[T_Q:T_Q + 4], r[T_W:T_W + 3],
-                         r[T_F:T_F + 4], r[T_ROT:T_ROT + 4], r[T_WIND:T_WIND + 3], r[T_GROUND] > 0.5,
-                         ref, est, cmd)
+        log.record_packed(plant.stamp_ns, row, ref, est, cmd)
         if i == n_steps:
             break
         volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)

@@ -316,3 +316,27 @@ def test_cache_stamp_covers_the_kernels_callees(tmp_path):
         from borea_sim.control.emc import emc_step
 
         assert emc_step._cache._impl._locator.get_source_stamp()[1] == package_stamp()
+
+
+# ------------------------------------------------------------------------------------ flight log
+def test_flight_log_row_kernel_equals_record_parts():
+    from borea_sim.mission.flight_log import FlightLog
+    from borea_sim.plant.dynamics import N_TRUTH, T_F, T_GROUND, T_Q, T_R, T_ROT, T_V, T_W, T_WIND
+    from borea_sim.signals import RotorCommand
+
+    rng = np.random.default_rng(49)
+    a, b = FlightLog(4), FlightLog(4)   # grows past 4 rows
+    for k in range(N // 100 + 10):
+        nav = _nav(rng, 2.0)
+        ref = _ref(rng, nav, 2.0)
+        truth = rng.standard_normal(N_TRUTH) * 5.0
+        truth[T_Q:T_Q + 4] = _nav(rng).orientation_wxyz
+        truth[T_GROUND] = float(k % 2)
+        truth.flags.writeable = False   # as Plant.advance returns it
+        cmd = RotorCommand(nav.stamp_ns, rng.uniform(0, 900, 4), rng.uniform(0, 1, 4), True)
+        r = truth.tolist()
+        a.record_parts(nav.stamp_ns, r[T_R:T_R + 3], r[T_V:T_V + 3], r[T_Q:T_Q + 4], r[T_W:T_W + 3],
+                       r[T_F:T_F + 4], r[T_ROT:T_ROT + 4], r[T_WIND:T_WIND + 3], r[T_GROUND] > 0.5,
+                       ref, nav, cmd)
+        b.record_packed(nav.stamp_ns, truth, ref, nav, cmd)
+    assert a.n == b.n and a.rows().tolist() == b.rows().tolist()

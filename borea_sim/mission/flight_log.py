@@ -1,4 +1,9 @@
-"""The per-control-step flight log (``log.csv``) shared by the batch simulator and the node graph."""
+"""The per-control-step flight log (``log.csv``) shared by the batch simulator and the node graph.
+
+The batch simulator writes a row with one numba kernel (:meth:`FlightLog.record_packed`, from the
+plant's packed truth); the node graph with :meth:`FlightLog.record` (from a :class:`Truth`). Both give
+the same row.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim.frames import quat_to_euler123
+from borea_sim._jit import njit
+from borea_sim.frames import euler123_of, quat_to_euler123
+from borea_sim.plant.dynamics import T_F, T_GROUND, T_Q, T_R, T_ROT, T_V, T_W, T_WIND
 from borea_sim.signals import GuidanceState, NavEstimate, RotorCommand, Truth
 
 __all__ = ["COLUMNS", "FlightLog", "read_log"]
@@ -60,10 +67,26 @@ class FlightLog:
             *thrust, *speed, *_seq(cmd.normalized), *wind,
             ref.phase_horizontal, ref.phase_vertical, float(on_ground),
         ]
-        if self.n >= len(self.data):
-            self.data = np.vstack([self.data, np.full_like(self.data, np.nan)])
+        self._grow()
         self.data[self.n] = row
         self.n += 1
+
+    def record_packed(self, stamp_ns: int, truth: NDArray[np.float64], ref: GuidanceState, est: NavEstimate,
+                      cmd: RotorCommand) -> None:
+        """:meth:`record` from the plant's packed truth row (``borea_sim.plant.dynamics`` ``T_*``
+        layout), in one kernel call (:func:`_write_row`): the same row as :meth:`record_parts`."""
+        self._grow()
+        rj, rs = ref.jerk_m_s3, ref.snap_m_s4
+        _write_row(self.data, self.n, stamp_ns * 1e-9, truth, cmd.normalized,
+                   *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, rj[0], rj[1], rs[0], rs[1],
+                   ref.phase_horizontal, ref.phase_vertical,
+                   *est.position_m, *est.velocity_m_s, *est.orientation_wxyz, *est.accel_disturbance_m_s2,
+                   *est.tilt, *est.model_error_m)
+        self.n += 1
+
+    def _grow(self) -> None:
+        if self.n >= len(self.data):
+            self.data = np.vstack([self.data, np.full_like(self.data, np.nan)])
 
     def rows(self) -> NDArray[np.float64]:
         return self.data[: self.n]
@@ -74,6 +97,46 @@ class FlightLog:
     def write_csv(self, path: str | Path) -> None:
         """Write ``log.csv`` with full float precision (``%.17g``: lossless round trip)."""
         np.savetxt(path, self.rows(), delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
+
+
+@njit
+def _write_row(data: NDArray[np.float64], n: int, t_s: float, truth: NDArray[np.float64],
+               normalized: NDArray[np.float64], ref_x: float, ref_y: float, ref_z: float, ref_vx: float,
+               ref_vy: float, ref_vz: float, ref_ax: float, ref_ay: float, ref_az: float, ref_jx: float,
+               ref_jy: float, ref_sx: float, ref_sy: float, phase_h: int, phase_v: int,
+               est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
+               qw: float, qx: float, qy: float, qz: float, est_dx: float, est_dy: float, est_dz: float,
+               tilt_x: float, tilt_y: float, ex: float, ey: float, ez: float) -> None:
+    """Row ``n`` of ``data`` in :data:`COLUMNS` order: the truth (packed, ``T_*``) with its Euler angles
+    and tilt (eq. 10), the reference, the estimate (its Euler angles from ``q``), the command."""
+    row = data[n]
+    row[0] = t_s
+    for k in range(3):
+        row[1 + k] = truth[T_R + k]
+        row[4 + k] = truth[T_V + k]
+        row[14 + k] = truth[T_W + k]
+        row[61 + k] = truth[T_WIND + k]
+    for k in range(4):
+        row[7 + k] = truth[T_Q + k]
+        row[49 + k] = truth[T_F + k]
+        row[53 + k] = truth[T_ROT + k]
+        row[57 + k] = normalized[k]
+    phi, theta, psi = euler123_of(truth[T_Q], truth[T_Q + 1], truth[T_Q + 2], truth[T_Q + 3])
+    row[11], row[12], row[13] = phi, theta, psi
+    row[17], row[18], row[19] = ref_x, ref_y, ref_z
+    row[20], row[21], row[22] = ref_vx, ref_vy, ref_vz
+    row[23], row[24], row[25] = ref_ax, ref_ay, ref_az
+    row[26], row[27], row[28], row[29] = ref_jx, ref_jy, ref_sx, ref_sy
+    row[30], row[31], row[32] = est_x, est_y, est_z
+    row[33], row[34], row[35] = est_vx, est_vy, est_vz
+    ephi, etheta, epsi = euler123_of(qw, qx, qy, qz)
+    row[36], row[37], row[38] = ephi, etheta, epsi
+    row[39], row[40], row[41] = est_dx, est_dy, est_dz
+    row[42], row[43] = tilt_x, tilt_y
+    row[44], row[45] = math.sin(phi) * math.cos(theta), math.sin(theta)
+    row[46], row[47], row[48] = ex, ey, ez
+    row[64], row[65] = phase_h, phase_v
+    row[66] = 1.0 if truth[T_GROUND] > 0.5 else 0.0
 
 
 def _seq(v: NDArray[np.float64] | tuple[float, ...]) -> list[float] | tuple[float, ...]:
