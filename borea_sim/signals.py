@@ -10,7 +10,8 @@ Frames: L = ENU (origin O), B = FLU; quaternions ``(w, x, y, z)`` body-to-L (see
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +40,33 @@ __all__ = [
 
 Vec = NDArray[np.float64]
 NS_PER_S = 1_000_000_000
+_C = TypeVar("_C", bound=type)
+
+
+def _direct_init(cls: _C) -> _C:
+    """Give the frozen slots dataclass ``cls`` an ``__init__`` that stores each field through its slot.
+
+    The dataclass ``__init__`` of a frozen class stores each field with ``object.__setattr__`` (its own
+    ``__setattr__`` raises); calling the slots' descriptors directly stores the same values in half the
+    time, and signals are built several times per control step. Same parameters and defaults; the class
+    is otherwise unchanged (immutable, ``==``, ``hash``, ``repr``, pickling, ``dataclasses.replace``).
+    """
+    ns: dict[str, Any] = {}
+    params, body = [], []
+    for f in fields(cls):
+        ns[f"_set_{f.name}"] = getattr(cls, f.name).__set__
+        if f.default is MISSING:
+            params.append(f.name)
+        else:
+            ns[f"_default_{f.name}"] = f.default
+            params.append(f"{f.name}=_default_{f.name}")
+        body.append(f"    _set_{f.name}(self, {f.name})")
+    exec(f"def __init__(self, {', '.join(params)}):\n" + "\n".join(body), ns)  # as dataclasses does
+    init = ns["__init__"]
+    init.__qualname__ = f"{cls.__qualname__}.__init__"
+    init.__doc__ = cls.__init__.__doc__
+    cls.__init__ = init  # type: ignore[misc]
+    return cls
 
 
 def s_to_ns(t_s: float) -> int:
@@ -51,6 +79,7 @@ def ns_to_s(t_ns: int) -> float:
     return t_ns / NS_PER_S
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class Truth:
     """The plant's true state at ``stamp_ns``, with the quantities sensors need.
@@ -80,6 +109,7 @@ class Truth:
     on_ground: bool
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class ImuSample:
     """Accelerometer (specific force, m/s², B) and gyro (rad/s, B) at ``stamp_ns``."""
@@ -89,6 +119,7 @@ class ImuSample:
     gyro_B: Vec
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class GpsSample:
     """A GNSS fix, valid at ``stamp_ns`` (the receiver's time of validity; it is delivered later).
@@ -106,6 +137,7 @@ class GpsSample:
     v_std_m: float
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class RangeSample:
     """Down-looking ultrasound range (m) along the beam axis at ``stamp_ns``.
@@ -126,6 +158,7 @@ class RangeSample:
         return self.min_range_m <= self.range_m <= self.max_range_m
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class MagSample:
     """Magnetometer reading in B, tesla, at ``stamp_ns``."""
@@ -137,6 +170,7 @@ class MagSample:
 SensorSample = ImuSample | GpsSample | RangeSample | MagSample
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class RotorCommand:
     """What control sends to the motor controllers (custom message borea_msgs/RotorCommand).
@@ -151,6 +185,7 @@ class RotorCommand:
     armed: bool
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class EmcCommand:
     """The commands that drive the embedded models (control → navigation; borea_msgs/EmcCommand).
@@ -169,6 +204,7 @@ class EmcCommand:
     u_yaw_rad_s2: float
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class NavEstimate:
     """Navigation output at ``stamp_ns`` (borea_msgs/NavState), physical units, frame L unless noted.
@@ -205,6 +241,7 @@ ENVELOPE_TILT_LIMITED = 1
 ENVELOPE_EXCEEDED = 2
 
 
+@_direct_init
 @dataclass(frozen=True, slots=True)
 class GuidanceState:
     """Guidance reference at ``stamp_ns`` (borea_msgs/GuidanceState), frame L.
