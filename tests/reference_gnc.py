@@ -496,3 +496,37 @@ def profile_evaluate(p, t):
         v += s.accel * s.duration
         tau -= s.duration
     return p.target, 0.0, 0.0
+
+
+class EnvelopeMonitor:
+    """``WindEnvelopeMonitor.update`` as it was (its constants from the monitor ``m``)."""
+
+    def __init__(self, m):
+        self.m = m
+        self.ratio = 0.0
+        self.status = 0
+        self._above_s = 0.0
+
+    def update(self, nav, flying, tracking_error_m=math.inf):
+        m, p = self.m, self.m.params
+        if not p.enabled or not nav.valid:
+            return self.status
+        if not flying:
+            self.ratio, self.status, self._above_s = 0.0, 0, 0.0
+            return self.status
+        k = p.drag_rate_per_s
+        d, v = nav.accel_disturbance_m_s2, nav.velocity_m_s
+        ax, ay = d[0] + k * v[0], d[1] + k * v[1]
+        rho = math.hypot(ax, ay) / m.authority
+        self.ratio += m._k_lp * (rho - self.ratio)
+        if self.status == 2:
+            return self.status
+        if self.ratio >= p.exceeded_ratio and tracking_error_m >= p.drift_m:
+            self._above_s += m.dt
+            if self._above_s >= p.hold_s:
+                self.status = 2
+                return self.status
+        else:
+            self._above_s = 0.0
+        self.status = 1 if self.ratio >= p.limited_ratio else 0
+        return self.status

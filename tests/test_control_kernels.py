@@ -23,7 +23,15 @@ from borea_sim.frames import euler123_of, quat_to_euler123
 from borea_sim.guidance.horizontal import PolynomialManoeuvre
 from borea_sim.guidance.vertical import plan_minimum_time
 from borea_sim.pymath import hypot, hypot_port, py_max, py_min, remainder, remainder_port
-from borea_sim.signals import PHASE_HOLD, PHASE_MANOEUVRE, GuidanceState, NavEstimate
+from borea_sim.signals import (
+    ENVELOPE_EXCEEDED,
+    ENVELOPE_OK,
+    ENVELOPE_TILT_LIMITED,
+    PHASE_HOLD,
+    PHASE_MANOEUVRE,
+    GuidanceState,
+    NavEstimate,
+)
 
 N = 3000 if JIT_ENABLED else 300   # the Python ports (exact fma by fractions) are slow without numba
 
@@ -340,3 +348,24 @@ def test_flight_log_row_kernel_equals_record_parts():
                        ref, nav, cmd)
         b.record_packed(nav.stamp_ns, truth, ref, nav, cmd)
     assert a.n == b.n and a.rows().tolist() == b.rows().tolist()
+
+
+def test_wind_envelope_kernel_equals_former_monitor(cfg):
+    from borea_sim.guidance.envelope import WindEnvelopeMonitor
+
+    p = dataclasses.replace(cfg.gnc.guidance.wind_envelope, hold_s=0.5)
+    rng = np.random.default_rng(50)
+    seen = set()
+    for _ in range(20):
+        new = WindEnvelopeMonitor(p, cfg.environment.gravity_m_s2, 0.02, cfg.gnc.control.max_tilt_deg)
+        old = ref_gnc.EnvelopeMonitor(new)
+        wind = rng.uniform(0.0, 30.0)
+        for k in range(400):
+            nav = _nav(rng)
+            d = (-wind * 0.35 + rng.normal(0.0, 0.5), rng.normal(0.0, 0.5), 0.0)
+            nav = dataclasses.replace(nav, accel_disturbance_m_s2=d, valid=k % 97 != 5)
+            flying, err = k % 350 != 3, float(rng.uniform(0.0, 12.0))
+            assert new.update(nav, flying, err) == old.update(nav, flying, err)
+            assert (new.ratio, new.status, new._above_s) == (old.ratio, old.status, old._above_s)
+            seen.add(new.status)
+    assert seen == {ENVELOPE_OK, ENVELOPE_TILT_LIMITED, ENVELOPE_EXCEEDED}

@@ -18,6 +18,8 @@ margin for attitude overshoot and tilt-estimate error; passed in, not repeated i
   excursions that the margins still absorb from ending a flight.
 
 ``k`` is the nominal hover drag rate of ``config/vehicle.yaml`` (GNC's model, not the plant's draw).
+
+One step of the monitor in flight is a numba kernel (:func:`envelope_step`) on its state vector.
 """
 
 from __future__ import annotations
@@ -25,10 +27,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
+
+from borea_sim._jit import njit
 from borea_sim.config import spec
+from borea_sim.pymath import hypot
 from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK, ENVELOPE_TILT_LIMITED, NavEstimate
 
-__all__ = ["WindEnvelopeMonitor", "WindEnvelopeParams"]
+__all__ = ["WindEnvelopeMonitor", "WindEnvelopeParams", "envelope_step"]
+
+Vec = NDArray[np.float64]
+# the monitor's constants (W_*) and state (S_*) as envelope_step reads them
+W_K, W_AUTHORITY, W_K_LP, W_DT, W_LIMITED, W_EXCEEDED, W_HOLD, W_DRIFT = range(8)
+S_RATIO, S_STATUS, S_ABOVE = range(3)
 
 
 @dataclass(frozen=True)
@@ -44,6 +56,30 @@ class WindEnvelopeParams:
     drift_m: float = spec(ge=0.0, default=3.0)
 
 
+@njit
+def envelope_step(p: Vec, state: Vec, tracking_error_m: float, dx: float, dy: float, vx: float, vy: float
+                  ) -> int:
+    """One in-flight step of :meth:`WindEnvelopeMonitor.update` on floats: the wind acceleration (W5)
+    from the horizontal disturbance ``(dx, dy)`` and velocity ``(vx, vy)`` estimates, its utilisation of
+    the tilt authority (W6) low-passed, the thresholds and the EXCEEDED hold time. Returns the status."""
+    k = p[W_K]
+    ax, ay = dx + k * vx, dy + k * vy
+    rho = hypot(ax, ay) / p[W_AUTHORITY]
+    state[S_RATIO] += p[W_K_LP] * (rho - state[S_RATIO])
+    if state[S_STATUS] == ENVELOPE_EXCEEDED:
+        return ENVELOPE_EXCEEDED
+    if state[S_RATIO] >= p[W_EXCEEDED] and tracking_error_m >= p[W_DRIFT]:
+        state[S_ABOVE] += p[W_DT]
+        if state[S_ABOVE] >= p[W_HOLD]:
+            state[S_STATUS] = ENVELOPE_EXCEEDED
+            return ENVELOPE_EXCEEDED
+    else:
+        state[S_ABOVE] = 0.0
+    status = ENVELOPE_TILT_LIMITED if state[S_RATIO] >= p[W_LIMITED] else ENVELOPE_OK
+    state[S_STATUS] = status
+    return status
+
+
 class WindEnvelopeMonitor:
     """Status of the wind envelope from the navigation estimate; :meth:`update` once per control step.
 
@@ -57,9 +93,23 @@ class WindEnvelopeMonitor:
         self.authority = gravity_m_s2 * math.tan(math.radians(max_tilt_deg))
         self._k_lp = min(1.0, control_dt_s / params.filter_s)
         self.dt = control_dt_s
-        self.ratio = 0.0
-        self.status = ENVELOPE_OK
-        self._above_s = 0.0
+        self._p = np.array([params.drag_rate_per_s, self.authority, self._k_lp, control_dt_s,
+                            params.limited_ratio, params.exceeded_ratio, params.hold_s, params.drift_m])
+        self._state = np.zeros(3)   # ratio ρ̄, status, time above the exceedance conditions
+
+    @property
+    def ratio(self) -> float:
+        """Low-passed utilisation ``ρ̄`` of the tilt authority (W6)."""
+        return float(self._state[S_RATIO])
+
+    @property
+    def status(self) -> int:
+        """The envelope status (``ENVELOPE_*``)."""
+        return int(self._state[S_STATUS])
+
+    @property
+    def _above_s(self) -> float:
+        return float(self._state[S_ABOVE])
 
     @property
     def counting(self) -> bool:
@@ -68,9 +118,7 @@ class WindEnvelopeMonitor:
 
     def reset(self) -> None:
         """Back to OK (after a landing)."""
-        self.ratio = 0.0
-        self.status = ENVELOPE_OK
-        self._above_s = 0.0
+        self._state[:] = 0.0
 
     def wind_acceleration(self, nav: NavEstimate) -> tuple[float, float]:
         """(W5): the horizontal acceleration the wind imposes at hover, L axes (m/s²)."""
@@ -89,17 +137,5 @@ class WindEnvelopeMonitor:
         if not flying:
             self.reset()
             return self.status
-        ax, ay = self.wind_acceleration(nav)
-        rho = math.hypot(ax, ay) / self.authority
-        self.ratio += self._k_lp * (rho - self.ratio)
-        if self.status == ENVELOPE_EXCEEDED:
-            return self.status
-        if self.ratio >= p.exceeded_ratio and tracking_error_m >= p.drift_m:
-            self._above_s += self.dt
-            if self._above_s >= p.hold_s:
-                self.status = ENVELOPE_EXCEEDED
-                return self.status
-        else:
-            self._above_s = 0.0
-        self.status = ENVELOPE_TILT_LIMITED if self.ratio >= p.limited_ratio else ENVELOPE_OK
-        return self.status
+        d, v = nav.accel_disturbance_m_s2, nav.velocity_m_s
+        return envelope_step(self._p, self._state, tracking_error_m, d[0], d[1], v[0], v[1])  # type: ignore[no-any-return]
