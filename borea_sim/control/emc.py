@@ -127,7 +127,11 @@ def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, norma
 
 
 class EmcController(RotorActuation):
-    """The EMC control unit of one vehicle (satisfies :class:`borea_sim.control.base.Controller`)."""
+    """The EMC control unit of one vehicle (satisfies :class:`borea_sim.control.base.Controller`).
+
+    The step's constants (gains, envelope, tilt bounds, vehicle) are packed for :func:`emc_step` at
+    construction: build a new unit to change them.
+    """
 
     def __init__(self, params: ControlParams, vehicle: VehicleParams, gravity_m_s2: float,
                  control_dt_s: float) -> None:

@@ -272,7 +272,10 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
 
 
 class PidController(RotorActuation):
-    """Cascaded-PID control unit of one vehicle (satisfies :class:`borea_sim.control.base.Controller`)."""
+    """Cascaded-PID control unit of one vehicle (satisfies :class:`borea_sim.control.base.Controller`).
+
+    The step's constants are packed for :func:`pid_step` at construction: build a new unit to change them.
+    """
 
     def __init__(self, params: ControlParams, vehicle: VehicleParams, gravity_m_s2: float,
                  control_dt_s: float) -> None:

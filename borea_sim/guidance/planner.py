@@ -170,13 +170,14 @@ class Guidance:
         if self.envelope is None:
             return ENVELOPE_OK
         ctx = self._observe_ctx.pop(nav.stamp_ns, None)
-        for stale in [k for k in self._observe_ctx if k < nav.stamp_ns]:  # estimates that never came
-            del self._observe_ctx[stale]
+        if self._observe_ctx:  # (run_batch: empty, each tick observed before the next is served)
+            for stale in [k for k in self._observe_ctx if k < nav.stamp_ns]:  # estimates that never came
+                del self._observe_ctx[stale]
         if ctx is None:  # no update before it (first tick), or run_batch: the state is that of the last one
             ctx = (self._last_pos, not self.idle and self.target is not None)
         last_pos, flying = ctx
         err = math.hypot(last_pos[0] - nav.position_m[0], last_pos[1] - nav.position_m[1])
-        status = self.envelope.update(nav, flying=flying, tracking_error_m=err)
+        status = self.envelope.update(nav, flying, err)
         self.envelope_status = status
         if self.envelope_landed:
             self.envelope_status = ENVELOPE_EXCEEDED
