@@ -101,12 +101,12 @@ def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, norma
     u_z = vertical_law_of(ref_z, ref_vz, ref_az, est_z, est_vz, est_dz, law[E_KZ], law[E_KV], T)
     cc = math.cos(phi) * math.cos(theta)
     a = py_min(py_max((g + u_z) / cc, law[E_A_MIN]), law[E_A_MAX])
-    # 2. horizontal, per paper axis (16)
+    # 2. horizontal, per paper axis of (16), with α = a T² (17)
     q_ddx, q_ddy, limited = horizontal_command(
         law[E_C1], law[E_C2], law[E_C3], law[E_C4], law[E_QMAX], law[E_LIMIT] != 0.0, law[E_DQMAX], a, T,
         ref_x, ref_y, ref_vx, ref_vy, ref_ax, ref_ay, ref_jx, ref_jy, ref_sx, ref_sy,
         est_x, est_y, est_vx, est_vy, est_dx, est_dy, tilt_x, tilt_y, rate_x, rate_y, dist_x, dist_y)
-    # 3. spin (17), same form as (27)
+    # 3. spin, same form as (27)
     e_psi = remainder(ref_yaw - yaw, 2.0 * math.pi)
     u_psi = (law[E_KPSI] * e_psi - law[E_KR] * yaw_rate * T) / (T * T) - yaw_dist
     # 4. feedback linearisation → torque (5), (7), (10)

@@ -96,7 +96,7 @@ def horizontal_command(c1: float, c2: float, c3: float, c4: float, q_max: float,
     """The horizontal law of :class:`HorizontalLaw` on floats: ``(q̈_x, q̈_y, limited)``.
 
     ``c1..c4`` the closed-loop polynomial (gains ``k_x = c_4/α``, ``k_v = c_3/α``, ``k_q = c_2``,
-    ``k_Ω = c_1``, ``α = a T²``); reference and estimate in L (the paper axes are formed here by
+    ``k_Ω = c_1``, ``α = a T²`` of (17)); reference and estimate in L (the paper axes are formed here by
     eq. (11): ``x = −r_y``, ``y = r_x``); tilt, tilt rate and tilt disturbance on the paper axes.
     ``dq_max`` NaN: no bound on the tilt error (W9).
     """
