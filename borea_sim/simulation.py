@@ -183,7 +183,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     nav, guidance, control = stack.navigation, stack.guidance, stack.control
     log = FlightLog(n_steps + 1)
     v_max = truth_cfg.vehicle.rotor.v_max_V
-    setpoints = list(scenario.setpoints)
+    setpoints = [(round(sp.t_s * 1e9), sp.position_m) for sp in scenario.setpoints]  # (due stamp, target)
     rejected: list[str] = []
     t_wall = time.perf_counter()
     truth_of_row = Plant.truth_of_row
@@ -200,9 +200,9 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         envelope = guidance.observe(est)
         if envelope > envelope_worst:
             envelope_worst, envelope_t = envelope, stamp * 1e-9
-        while setpoints and round(setpoints[0].t_s * 1e9) <= stamp:
+        while setpoints and setpoints[0][0] <= stamp:
             try:
-                guidance.set_target(setpoints.pop(0).position_m)
+                guidance.set_target(setpoints.pop(0)[1])
             except SetpointRejected as exc:
                 rejected.append(str(exc))
         ref = guidance.update(stamp, est)
