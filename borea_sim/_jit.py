@@ -1,59 +1,187 @@
-"""Optional numba compilation, switchable off.
+"""Compiled kernels: ahead-of-time, else numba JIT, else plain Python.
 
-The plant kernel is written once, in plain scalar Python on flat ``float64`` arrays, and compiled with
-numba when it is available. Setting the environment variable ``BOREA_NO_JIT=1`` (or running without
-numba installed) turns :func:`njit` into the identity decorator, so the very same functions run as
-ordinary Python: slower, but bit-for-bit the same algorithm (the test suite checks both agree to 1e-12).
+Every kernel is written once, in plain scalar Python on flat ``float64`` arrays, and decorated with
+:func:`njit`, which registers it in :data:`KERNELS` and returns, in this order of preference:
 
-Defaults are ``cache=True`` (compiled code is kept in ``__pycache__`` between processes) and
-``fastmath=False`` (IEEE semantics, no reassociation, so JIT and Python results stay comparable).
+1. **AOT**: the function of the extension module ``borea_sim._kernels_aot``, built by
+   ``python -m borea_sim.aot`` (``make aot``; ``make .venv/.installed`` runs it), when that extension is
+   *fresh*: its stored digest equals :func:`source_digest` of the sources now on disk. A process then
+   never imports numba (its import and CPU-target start-up were half of ``borea sim``'s start-up).
+2. **JIT**: ``numba.njit`` with ``cache=True`` (compiled code kept in ``__pycache__``) and
+   ``fastmath=False`` (IEEE semantics, no reassociation or FMA contraction), when the extension is
+   missing, stale or unusable (said once, at INFO level) or ``BOREA_NO_AOT=1``.
+3. **Python**: the undecorated function when ``BOREA_NO_JIT=1`` or numba is not installed: slower, the
+   very same algorithm (the test suite checks the modes agree).
+
+The AOT exports are the signatures numba compiled while the build flew a short set of simulations, with
+every array in any layout (``'A'``: strides honoured). A kernel with one signature is the extension's
+function itself (no per-call cost); one with several goes through a selector on the arguments' dtypes
+and dimensions; a call matching none, or a kernel the build did not see, runs as plain Python (said
+once). ``BOREA_AOT_CHECK=1`` puts every kernel behind the selector and makes a mismatch a ``TypeError``
+(a test mode: an AOT function does not check what it is given beyond the item size).
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib
+import json
 import logging
 import math
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
-__all__ = ["JIT_ENABLED", "fma", "njit"]
+import numpy as np
+
+__all__ = ["AOT_ENABLED", "AOT_MODULE", "JIT_ENABLED", "KERNELS", "MODE", "arg_kind", "fma", "njit",
+           "source_digest"]
 
 _log = logging.getLogger(__name__)
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+#: The extension module the AOT build writes (next to this file; gitignored).
+AOT_MODULE = "borea_sim._kernels_aot"
 
-def _jit_requested() -> bool:
-    return os.environ.get("BOREA_NO_JIT", "").strip().lower() not in ("1", "true", "yes", "on")
+#: Every kernel decorated with :func:`njit`, by ``module.qualname``: what :func:`njit` returned (the AOT
+#: function or selector, the numba dispatcher, or the Python function).
+KERNELS: dict[str, Callable[..., Any]] = {}
 
 
-try:
-    if not _jit_requested():
-        raise ImportError("disabled by BOREA_NO_JIT")
-    import numba as _numba
-except ImportError as _exc:  # numba missing or switched off
-    _numba = None
-    _log.debug("numba JIT off: %s", _exc)
+def _flag(name: str) -> bool:
+    return os.environ.get(name, "").strip().lower() in ("1", "true", "yes", "on")
 
-#: True when :func:`njit` compiles with numba.
-JIT_ENABLED: bool = _numba is not None
+
+def source_digest() -> str:
+    """SHA-256 of every ``borea_sim`` source file that mentions ``njit`` (path and bytes) and numpy's version.
+
+    The AOT extension stores the digest of the sources it was built from; a different digest now means
+    a kernel (or this module, or the build) changed since, and the extension is not used.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256(np.__version__.encode())
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
+        for name in sorted(filenames):
+            if name.endswith(".py"):
+                path = Path(dirpath, name)
+                data = path.read_bytes()
+                if b"njit" in data:
+                    h.update(path.relative_to(root).as_posix().encode() + b"\0" + data + b"\0")
+    return h.hexdigest()
+
+
+_SCALAR_KINDS: dict[type, str] = {float: "f8", int: "i8", bool: "b1", np.float64: "f8", np.int64: "i8",
+                                  np.bool_: "b1", np.float32: "f4", np.int32: "i4", tuple: "tuple"}
+
+
+def arg_kind(value: Any) -> str:
+    """What a selector matches an argument on: ``'f8:2'`` for a 2-D float64 array, ``'i8'`` for an int, …"""
+    if type(value) is np.ndarray:
+        return f"{value.dtype.kind}{value.dtype.itemsize}:{value.ndim}"
+    return _SCALAR_KINDS.get(type(value), type(value).__name__)
+
+
+Entries = list[tuple[Callable[..., Any], tuple[str, ...]]]
+
+
+def _load_aot() -> dict[str, Entries] | None:
+    """The fresh extension's kernels (``key → [(function, argument kinds), …]``), else None (and why, once)."""
+    try:
+        ext = importlib.import_module(AOT_MODULE)
+    except ImportError:
+        _log.debug("no AOT kernels (%s not built: python -m borea_sim.aot): numba JIT", AOT_MODULE)
+        return None
+    except Exception as exc:  # a broken file: never used
+        _log.info("AOT kernels unusable (%s): numba JIT", exc)
+        return None
+    try:
+        manifest = json.loads(ext.manifest())
+        if manifest["digest"] != source_digest():
+            _log.info("AOT kernels stale (kernel sources changed since the build; python -m borea_sim.aot "
+                      "rebuilds): numba JIT")
+            return None
+        return {key: [(getattr(ext, name), tuple(kinds)) for name, kinds in entries]
+                for key, entries in manifest["kernels"].items()}
+    except Exception as exc:
+        _log.info("AOT kernels unusable (%s): numba JIT", exc)
+        return None
+
+
+_numba: Any = None
+_aot: dict[str, Entries] | None = None
+if _flag("BOREA_NO_JIT"):
+    _log.debug("compiled kernels off (BOREA_NO_JIT): plain Python")
+else:
+    _aot = None if _flag("BOREA_NO_AOT") else _load_aot()
+    if _aot is None:
+        try:
+            import numba as _numba
+        except ImportError as _exc:
+            _log.debug("numba JIT off: %s", _exc)
+
+#: ``"aot"``, ``"jit"`` or ``"python"``: how :func:`njit` kernels run in this process.
+MODE: str = "aot" if _aot is not None else "jit" if _numba is not None else "python"
+#: True when kernels run compiled (AOT or JIT).
+JIT_ENABLED: bool = MODE != "python"
+#: True when kernels run from the ahead-of-time extension.
+AOT_ENABLED: bool = MODE == "aot"
+_CHECK = _flag("BOREA_AOT_CHECK")
+
+
+def _selector(key: str, func: Callable[..., Any], entries: Entries) -> Callable[..., Any]:
+    """A call of the export whose argument kinds match, else of ``func`` (plain Python; said once)."""
+    warned = []
+
+    def select(*args: Any) -> Any:
+        kinds = tuple(arg_kind(a) for a in args)
+        for f, k in entries:
+            if k == kinds:
+                return f(*args)
+        if _CHECK:
+            raise TypeError(f"AOT kernel {key}: no export for {kinds} (exported: {[k for _, k in entries]})")
+        if not warned:
+            warned.append(True)
+            _log.info("AOT kernel %s: no export for arguments %s: plain Python", key, kinds)
+        return func(*args)
+
+    select.__doc__, select.__name__, select.__wrapped__ = func.__doc__, func.__name__, func  # type: ignore[attr-defined]
+    return select
+
+
+def _aot_kernel(key: str, func: Callable[..., Any]) -> Callable[..., Any]:
+    assert _aot is not None
+    entries = _aot.get(key)
+    if not entries:
+        _log.info("kernel %s is not in the AOT extension (the build never ran it): plain Python", key)
+        return func
+    if len(entries) == 1 and not _CHECK:
+        return entries[0][0]
+    return _selector(key, func, entries)
 
 
 def njit(*args: Any, **kwargs: Any) -> Any:
-    """``numba.njit`` with ``cache=True, fastmath=False`` defaults, or the identity when JIT is off.
+    """Register a kernel and compile it (AOT, numba JIT with ``cache=True, fastmath=False``, or Python).
 
-    Usable bare (``@njit``) or with options (``@njit(cache=False)``).
+    Usable bare (``@njit``) or with ``numba.njit`` options (``@njit(cache=False)``).
     """
     if len(args) == 1 and callable(args[0]) and not kwargs:
         return njit()(args[0])
-    if _numba is None:
-        def identity(func: F) -> F:
-            return func
-        return identity
-    kwargs.setdefault("cache", True)
-    kwargs.setdefault("fastmath", False)
-    return _numba.njit(*args, **kwargs)
+
+    def decorate(func: F) -> F:
+        key = f"{func.__module__}.{func.__qualname__}"
+        if MODE == "aot":
+            out = _aot_kernel(key, func)
+        elif MODE == "jit":
+            out = _numba.njit(*args, **{"cache": True, "fastmath": False, **kwargs})(func)
+        else:
+            out = func
+        KERNELS[key] = out
+        return out  # type: ignore[return-value]
+
+    return decorate
 
 
 def _fma_exact(a: float, b: float, c: float) -> float:
@@ -65,7 +193,7 @@ def _fma_exact(a: float, b: float, c: float) -> float:
     return float(Fraction(a) * Fraction(b) + Fraction(c))
 
 
-if _numba is not None:
+if MODE == "jit":
     from numba.core import types as _types
     from numba.extending import intrinsic as _intrinsic
 
@@ -84,5 +212,8 @@ if _numba is not None:
     def fma(a: float, b: float, c: float) -> float:
         """Fused multiply-add ``a·b + c`` with a single rounding (IEEE 754 fusedMultiplyAdd)."""
         return _fma_intrinsic(a, b, c)  # type: ignore[no-any-return]
+elif MODE == "aot":
+    fma = _aot_kernel("borea_sim._jit.fma", _fma_exact)
+    KERNELS["borea_sim._jit.fma"] = fma
 else:
     fma = _fma_exact

@@ -1,0 +1,148 @@
+"""Build the ahead-of-time kernel extension: ``python -m borea_sim.aot`` (``make aot``).
+
+Generic, no kernel list: with numba JIT on (``BOREA_NO_AOT=1``), fly a short set of simulations that runs
+every kernel (each control law on each sensor grade, ideal sensors, the climb-and-move scenario, a GNSS
+outage, the per-sample sensor path), then export every kernel of :data:`borea_sim._jit.KERNELS` with each
+signature numba compiled for it (arrays as ``'A'``: any layout) through ``numba.pycc.CC`` (deprecated in
+numba but present, and the one AOT compiler of numba 0.68; its modules need neither numba nor LLVM at
+run time). The extension stores :func:`borea_sim._jit.source_digest` of the sources it was built from and
+the export table; :mod:`borea_sim._jit` uses it only while that digest matches.
+
+Failure (no C compiler, no ``numba.pycc``, a kernel pycc cannot export) prints one line and exits 1; the
+kernels then run on numba's JIT as before.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+__all__ = ["build", "exercise", "main"]
+
+
+def exercise() -> None:
+    """Fly what makes numba compile every kernel a simulation uses (a few simulated seconds each)."""
+    import numpy as np
+
+    from borea_sim.config import config_dir
+    from borea_sim.mission.scenario import load_scenario
+    from borea_sim.plant.dynamics import Plant
+    from borea_sim.sensors.suite import SensorSuite
+    from borea_sim.simulation import load_sim_config, run_batch
+
+    scenarios = config_dir() / "scenarios"
+    paper = load_scenario(scenarios / "paper.yaml")
+    for grade in ("rtk", "gnss", "paper"):
+        cfg = load_sim_config(sensor_grade=grade)
+        for law in ("emc", "pid"):
+            run_batch(cfg, paper, seed=1, duration_s=12.0, controller=law)
+    cfg = load_sim_config(sensor_grade="rtk")
+    run_batch(cfg, paper, seed=1, duration_s=12.0, ideal_sensors=True)
+    run_batch(cfg, load_scenario(scenarios / "climb_move.yaml"), seed=1)
+    # the node graph's path: one Truth at a time through SensorSuite.sample
+    plant = Plant(cfg.vehicle, cfg.environment, 0.005, seed=1)
+    suite = SensorSuite(cfg.sensors, cfg.site, plant.dt_ns, seed=1)
+    for _ in range(400):
+        plant.step(np.full(4, cfg.vehicle.hover_voltage_V * 1.05))
+        suite.sample(plant.truth())
+
+
+def _kind(t: Any) -> str:
+    """:func:`borea_sim._jit.arg_kind` of a value of numba type ``t``."""
+    from numba import types
+    from numba.np.numpy_support import as_dtype
+
+    if isinstance(t, types.Array):
+        d = as_dtype(t.dtype)
+        return f"{d.kind}{d.itemsize}:{t.ndim}"
+    if isinstance(t, types.BaseTuple):
+        return "tuple"
+    d = as_dtype(t)
+    return f"{d.kind}{d.itemsize}"
+
+
+def build(out_dir: Path | None = None, verbose: bool = False) -> Path:
+    """Exercise, then compile every kernel numba compiled into ``borea_sim/_kernels_aot*.so``; its path.
+
+    Run it in a process of its own (as ``python -m borea_sim.aot`` does): it switches numba's cache to a
+    temporary directory and must be the first to import :mod:`borea_sim._jit`."""
+    os.environ["BOREA_NO_AOT"] = "1"
+    os.environ.pop("BOREA_NO_JIT", None)
+    with tempfile.TemporaryDirectory(prefix="borea-aot-") as tmp:
+        # an empty numba cache: every kernel compiles here, callees included (from the cache, a callee
+        # comes linked into its caller and has no signatures of its own)
+        os.environ["NUMBA_CACHE_DIR"] = tmp
+        return _build(out_dir, verbose)
+
+
+def _build(out_dir: Path | None, verbose: bool) -> Path:
+    from borea_sim import _jit
+
+    if _jit.MODE != "jit":
+        raise RuntimeError(f"numba JIT is not available here (kernels run as {_jit.MODE})")
+    from numba import types
+    from numba.pycc import CC
+
+    digest = _jit.source_digest()  # of the sources the exercise compiles
+    exercise()
+    cc = CC(_jit.AOT_MODULE.rpartition(".")[2])
+    cc.verbose = verbose
+    table: dict[str, list[tuple[str, tuple[str, ...]]]] = {}
+    unused = []
+    for n, (key, disp) in enumerate(sorted(_jit.KERNELS.items())):
+        entries: dict[tuple[str, ...], str] = {}
+        for sig in disp.nopython_signatures:
+            kinds = tuple(_kind(t) for t in sig.args)
+            if kinds in entries:
+                continue  # e.g. the same dtypes in another layout: one 'A' export serves both
+            name = f"k{n}_{len(entries)}"
+            args = [types.Array(t.dtype, t.ndim, "A") if isinstance(t, types.Array) else t for t in sig.args]
+            cc.export(name, sig.return_type(*args))(disp.py_func)
+            entries[kinds] = name
+        if entries:
+            table[key] = [(name, kinds) for kinds, name in entries.items()]
+        else:
+            unused.append(key)
+    manifest = json.dumps({"digest": digest, "kernels": table}, sort_keys=True)
+
+    def manifest_fn() -> str:
+        return manifest
+
+    cc.export("manifest", types.unicode_type())(manifest_fn)
+    target = Path(_jit.__file__).parent if out_dir is None else out_dir
+    with tempfile.TemporaryDirectory(prefix="borea-aot-") as tmp:
+        cc.output_dir = tmp
+        cc.compile()
+        built = Path(tmp) / cc.output_file
+        final = target / built.name
+        shutil.copy2(built, target / (built.name + ".part"))
+        os.replace(target / (built.name + ".part"), final)  # a running process keeps the old file
+    if unused:
+        print(f"borea aot: not exported (never run by the build's simulations; plain Python): {', '.join(unused)}")
+    return final
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m borea_sim.aot [-v]``: build; one line on success or failure (exit 0 / 1)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if any(a not in ("-v", "--verbose") for a in argv):
+        print("usage: python -m borea_sim.aot [-v]", file=sys.stderr)
+        return 2
+    try:
+        path = build(verbose=bool(argv))
+    except Exception as exc:  # no compiler, no pycc, an unexportable kernel: the JIT stays
+        msg = str(exc).strip().splitlines()
+        print(f"borea aot: build failed, kernels stay on numba JIT ({type(exc).__name__}: "
+              f"{msg[-1] if msg else ''})", file=sys.stderr)
+        return 1
+    print(f"borea aot: {path.name} built ({path.stat().st_size // 1024} KiB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
