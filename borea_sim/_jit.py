@@ -88,7 +88,7 @@ Entries = list[tuple[Callable[..., Any], tuple[str, ...]]]
 
 
 def _load_aot() -> dict[str, Entries] | None:
-    """The fresh extension's kernels (``key → [(function, argument kinds), …]``), else None (and why, once)."""
+    """The fresh extension's kernels, ``key → [(function, argument kinds), …]``; else None (and why)."""
     try:
         ext = importlib.import_module(AOT_MODULE)
     except ImportError:

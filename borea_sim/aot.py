@@ -14,15 +14,17 @@ kernels then run on numba's JIT as before.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["build", "exercise", "main"]
+__all__ = ["build", "exercise", "fresh", "main"]
 
 
 def exercise() -> None:
@@ -50,6 +52,32 @@ def exercise() -> None:
     for _ in range(400):
         plant.step(np.full(4, cfg.vehicle.hover_voltage_V * 1.05))
         suite.sample(plant.truth())
+
+
+@contextlib.contextmanager
+def _quiet(log: Path) -> Iterator[None]:
+    """File descriptors 1 and 2 (the C compiler's output too) into ``log``; on an error, its last line
+    ends the exception's message."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(log, "wb") as f:
+        os.dup2(f.fileno(), 1)
+        os.dup2(f.fileno(), 2)
+        try:
+            yield
+        except Exception as exc:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            lines = log.read_text(errors="replace").strip().splitlines()
+            raise RuntimeError(f"{exc} ({lines[-1]})" if lines else str(exc)) from exc
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
 
 
 def _kind(t: Any) -> str:
@@ -88,9 +116,9 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     from numba import types
     from numba.pycc import CC
 
+    cc = CC(_jit.AOT_MODULE.rpartition(".")[2])  # first: it checks for a C compiler
     digest = _jit.source_digest()  # of the sources the exercise compiles
     exercise()
-    cc = CC(_jit.AOT_MODULE.rpartition(".")[2])
     cc.verbose = verbose
     table: dict[str, list[tuple[str, tuple[str, ...]]]] = {}
     unused = []
@@ -117,28 +145,45 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     target = Path(_jit.__file__).parent if out_dir is None else out_dir
     with tempfile.TemporaryDirectory(prefix="borea-aot-") as tmp:
         cc.output_dir = tmp
-        cc.compile()
+        with _quiet(Path(tmp) / "compiler.log"):
+            cc.compile()
         built = Path(tmp) / cc.output_file
         final = target / built.name
         shutil.copy2(built, target / (built.name + ".part"))
         os.replace(target / (built.name + ".part"), final)  # a running process keeps the old file
     if unused:
-        print(f"borea aot: not exported (never run by the build's simulations; plain Python): {', '.join(unused)}")
+        print("borea aot: not exported (never run by the build's simulations; plain Python): "
+              + ", ".join(unused))
     return final
 
 
+def fresh() -> bool:
+    """Whether the built extension matches the sources (checked in a fresh interpreter: this one may
+    have imported :mod:`borea_sim._jit` already)."""
+    import subprocess
+
+    code = "import borea_sim._jit as j; print(j.MODE)"
+    env = {k: v for k, v in os.environ.items() if k not in ("BOREA_NO_AOT", "BOREA_NO_JIT")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    return r.stdout.strip() == "aot"
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m borea_sim.aot [-v]``: build; one line on success or failure (exit 0 / 1)."""
+    """``python -m borea_sim.aot [--if-stale] [-v]``: build (``--if-stale``: unless the extension is
+    fresh); one line on success or failure (exit 0 / 1)."""
     argv = sys.argv[1:] if argv is None else argv
-    if any(a not in ("-v", "--verbose") for a in argv):
-        print("usage: python -m borea_sim.aot [-v]", file=sys.stderr)
+    if any(a not in ("-v", "--verbose", "--if-stale") for a in argv):
+        print("usage: python -m borea_sim.aot [--if-stale] [-v]", file=sys.stderr)
         return 2
+    if "--if-stale" in argv and fresh():
+        print("borea aot: up to date")
+        return 0
     try:
         path = build(verbose=bool(argv))
     except Exception as exc:  # no compiler, no pycc, an unexportable kernel: the JIT stays
         msg = str(exc).strip().splitlines()
         print(f"borea aot: build failed, kernels stay on numba JIT ({type(exc).__name__}: "
-              f"{msg[-1] if msg else ''})", file=sys.stderr)
+              f"{msg[0] if msg else ''})", file=sys.stderr)
         return 1
     print(f"borea aot: {path.name} built ({path.stat().st_size // 1024} KiB)")
     return 0
