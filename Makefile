@@ -46,4 +46,4 @@ msgs: $(STAMP)  ## regenerate the DDS mirrors and the CMake list from the .msg d
 	$(BIN)/python -m borea_msgs_schema.mirrorgen
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache borea_sim/_kernels_aot*.so

@@ -54,13 +54,14 @@ def _flag(name: str) -> bool:
     return os.environ.get(name, "").strip().lower() in ("1", "true", "yes", "on")
 
 
-def source_digest() -> str:
-    """SHA-256 of every ``borea_sim`` source file that mentions ``njit`` (path and bytes) and numpy's version.
+def source_digest(root: Path | None = None) -> str:
+    """SHA-256 of every source file under ``root`` (default: the ``borea_sim`` package) that mentions
+    ``njit`` (its path and bytes), and of numpy's version.
 
     The AOT extension stores the digest of the sources it was built from; a different digest now means
     a kernel (or this module, or the build) changed since, and the extension is not used.
     """
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parent if root is None else root
     h = hashlib.sha256(np.__version__.encode())
     for dirpath, dirnames, filenames in os.walk(root):
         dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")

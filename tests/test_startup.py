@@ -1,9 +1,11 @@
-"""`borea sim` start-up (issue 9 section 8): what a process imports, compiled kernels from numba's cache,
-figures that do not hold up the command. Behaviour only (no timing assertion)."""
+"""`borea sim` start-up (issue 9 section 8): what a process imports, compiled kernels from numba's cache
+(the JIT fallback of the AOT kernels: tests/test_aot.py), figures that do not hold up the command.
+Behaviour only (no timing assertion)."""
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -19,8 +21,9 @@ pytestmark = pytest.mark.slow  # fresh interpreters: sys.modules and numba's cac
 PAPER = str(config_dir() / "scenarios" / "paper.yaml")
 
 
-def _python(code: str) -> str:
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+def _python(code: str, **env: str) -> str:
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                       env=dict(os.environ, **env))
     assert r.returncode == 0, r.stderr
     return r.stdout.strip().splitlines()[-1]
 
@@ -45,8 +48,9 @@ def test_plant_and_sensor_kernels_load_from_numba_cache():
             "print(json.dumps({f'{d.py_func.__module__}.{d.py_func.__name__}': "
             "[sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values()), d.stats.cache_path] "
             "for d in ds}))")
-    _python(code)  # the first process may compile (a fresh checkout) and writes the cache
-    stats = json.loads(_python(code))
+    # the JIT path (the AOT kernels, when built and fresh, need no cache: tests/test_aot.py)
+    _python(code, BOREA_NO_AOT="1")  # the first process may compile (a fresh checkout) and writes the cache
+    stats = json.loads(_python(code, BOREA_NO_AOT="1"))
     if not stats:
         pytest.skip("numba JIT is off (BOREA_NO_JIT or numba missing)")
     assert all(miss == 0 for _, miss, _ in stats.values()), stats  # nothing compiled again
