@@ -125,7 +125,10 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     for n, (key, disp) in enumerate(sorted(_jit.KERNELS.items())):
         entries: dict[tuple[str, ...], str] = {}
         for sig in disp.nopython_signatures:
-            kinds = tuple(_kind(t) for t in sig.args)
+            try:
+                kinds = tuple(_kind(t) for t in sig.args)
+            except Exception as exc:
+                raise TypeError(f"kernel {key}: argument types {sig.args} not exportable ({exc})") from exc
             if kinds in entries:
                 continue  # e.g. the same dtypes in another layout: one 'A' export serves both
             name = f"k{n}_{len(entries)}"
