@@ -8,9 +8,10 @@ Ctrl-C exits 130 without a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from borea_ros.argtypes import non_negative_int, positive_float
@@ -36,10 +37,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
         return replay_run(args.replay, args.out, args.quiet)
     if not args.scenario or not args.out:
         raise CliError("borea sim needs --scenario and --out (or --replay DIR/runs/<id>.json)")
-    import threading
-
-    from tqdm import tqdm
-
     from borea_sim.mission.report import envelope_report, write_outputs
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.simulation import load_sim_config, run_batch
@@ -49,14 +46,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else scenario.duration_s
     seed = args.seed if args.seed is not None else scenario.seed
     n_steps = int(round(duration / cfg.gnc.timing.control_dt_s))
-    # one process, one bar: a thread lock instead of tqdm's default multiprocessing lock, whose import
-    # and semaphore cost ~0.1 s of start-up (issue 9 section 8)
-    tqdm.set_lock(threading.RLock())
-    with tqdm(total=n_steps, desc=f"borea sim {scenario.name}", unit="step", leave=False,
-              disable=args.quiet, mininterval=0.5) as bar:
+    with _progress_bar(n_steps, f"borea sim {scenario.name}", args.quiet) as progress:
         result = run_batch(cfg, scenario, seed=seed, duration_s=duration, ideal_sensors=args.ideal_sensors,
-                           progress=lambda i: bar.update(i - bar.n), controller=args.controller)
-        bar.update(n_steps - bar.n)
+                           progress=progress, controller=args.controller)
     summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration,
                             timing=cfg.gnc.timing, wall_s=result.wall_s,
                             extra={"ideal_sensors": args.ideal_sensors, "sensor_grade": cfg.sensor_grade,
@@ -79,6 +71,25 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
         write_figures({n: result.log.column(n) for n in COLUMNS}, args.out)
     return 0
+
+
+@contextlib.contextmanager
+def _progress_bar(total: int, desc: str, quiet: bool) -> Iterator[Callable[[int], None] | None]:
+    """A tqdm bar of ``total`` steps and its update callback (steps done so far); None when ``quiet``
+    (tqdm is not even imported: ~30 ms of start-up, its version lookup)."""
+    if quiet:
+        yield None
+        return
+    import threading
+
+    from tqdm import tqdm
+
+    # one process, one bar: a thread lock instead of tqdm's default multiprocessing lock, whose import
+    # and semaphore cost ~0.1 s of start-up (issue 9 section 8)
+    tqdm.set_lock(threading.RLock())
+    with tqdm(total=total, desc=desc, unit="step", leave=False, mininterval=0.5) as bar:
+        yield lambda i: bar.update(i - bar.n)
+        bar.update(total - bar.n)
 
 
 def start_figures(out: str | Path) -> int:

@@ -27,3 +27,22 @@ def test_sim_log_is_byte_identical_to_the_golden_log(tmp_path, grade):
     result.log.write_csv(tmp_path / "log.csv")
     digest = hashlib.sha256((tmp_path / "log.csv").read_bytes()).hexdigest()
     assert digest == GOLDEN[grade], f"{grade} log differs from the golden log ({GOLDEN['_comment']})"
+
+
+def test_write_csv_writes_the_bytes_of_np_savetxt(tmp_path):
+    """The one-format writer is ``np.savetxt(fmt="%.17g")`` byte for byte: NaN, ±inf, −0, extremes, empty."""
+    import numpy as np
+
+    from borea_sim.mission.flight_log import COLUMNS, FlightLog
+
+    rng = np.random.default_rng(5)
+    for n in (0, 1, 7):
+        log = FlightLog(n)
+        log.data = rng.standard_normal((n, len(COLUMNS))) * 10.0 ** rng.integers(-300, 300, (n, len(COLUMNS)))
+        if n:
+            log.data[0, :5] = [np.nan, np.inf, -np.inf, -0.0, 5e-324]
+        log.n = n
+        log.write_csv(tmp_path / "a.csv")
+        np.savetxt(tmp_path / "b.csv", log.data, delimiter=",", header=",".join(COLUMNS), comments="",
+                   fmt="%.17g")
+        assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()

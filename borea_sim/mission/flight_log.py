@@ -72,8 +72,16 @@ class FlightLog:
         return self.data[: self.n, _IDX[name]]
 
     def write_csv(self, path: str | Path) -> None:
-        """Write ``log.csv`` with full float precision (``%.17g``: lossless round trip)."""
-        np.savetxt(path, self.rows(), delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
+        """Write ``log.csv`` with full float precision (``%.17g``: lossless round trip).
+
+        The bytes of ``np.savetxt(path, rows, delimiter=",", header=…, comments="", fmt="%.17g")``, with
+        the same ``%`` formatting, in one operation over the whole table instead of one per row (the
+        per-row work was ~15 % of writing the log; the float formatting itself is the rest).
+        """
+        rows = self.rows()
+        line = ",".join(["%.17g"] * rows.shape[1]) + "\n"
+        text = ",".join(COLUMNS) + "\n" + (line * rows.shape[0]) % tuple(rows.ravel().tolist())
+        Path(path).write_bytes(text.encode("latin-1"))
 
 
 def _seq(v: NDArray[np.float64] | tuple[float, ...]) -> list[float] | tuple[float, ...]:
