@@ -51,12 +51,15 @@ def cache_dir() -> Path | None:
 
 @lru_cache(maxsize=1)
 def _versions() -> str:
+    import importlib.util
+
     import numpy
 
-    try:
-        from importlib.metadata import version
-
-        scipy_v = version("scipy")
+    try:  # scipy's own version.py (version and git revision), found without importing scipy or
+        # importlib.metadata (~35 ms of a `borea sim` start-up)
+        spec = importlib.util.find_spec("scipy")
+        assert spec is not None and spec.origin is not None
+        scipy_v = hashlib.sha256(Path(spec.origin).with_name("version.py").read_bytes()).hexdigest()[:16]
     except Exception:  # scipy missing: the computation will fail on its own, the key does not matter
         scipy_v = "?"
     return f"numpy {numpy.__version__} scipy {scipy_v}"
