@@ -254,3 +254,19 @@ def test_a_borea_sim_process_with_a_fresh_extension_never_imports_numba(tmp_path
     assert (rc, mode, heavy) == (0, "aot", [])
     log = np.genfromtxt(tmp_path / "o" / "log.csv", delimiter=",", names=True)
     assert len(log) > 100 and np.nanmax(log[log.dtype.names[0]]) > 1.5  # it flew the 2 s
+
+
+@pytest.mark.slow
+def test_every_call_of_the_build_simulations_matches_an_export():
+    """``BOREA_AOT_CHECK=1``: a call whose argument dtypes or dimensions no export has raises (an AOT
+    function itself would take the bytes as they come)."""
+    from borea_sim.aot import fresh
+
+    if not fresh():
+        pytest.skip("the AOT extension is not built or stale (python -m borea_sim.aot)")
+    code = ("import borea_sim._jit as j; assert j.MODE == 'aot' and j._CHECK; "
+            "from borea_sim.aot import exercise; exercise(); print('ok')")
+    env = {k: v for k, v in os.environ.items() if k not in ("BOREA_NO_AOT", "BOREA_NO_JIT")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+                       env=env | {"BOREA_AOT_CHECK": "1"})
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr[-2000:]
