@@ -23,6 +23,7 @@ once). ``BOREA_AOT_CHECK=1`` puts every kernel behind the selector and makes a m
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import json
@@ -148,8 +149,7 @@ def _selector(key: str, func: Callable[..., Any], entries: Entries) -> Callable[
             _log.info("AOT kernel %s: no export for arguments %s: plain Python", key, kinds)
         return func(*args)
 
-    select.__doc__, select.__name__, select.__wrapped__ = func.__doc__, func.__name__, func  # type: ignore[attr-defined]
-    return select
+    return functools.wraps(func)(select)
 
 
 def _aot_kernel(key: str, func: Callable[..., Any]) -> Callable[..., Any]:
