@@ -123,6 +123,9 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     table: dict[str, list[tuple[str, tuple[str, ...]]]] = {}
     unused = []
     for n, (key, disp) in enumerate(sorted(_jit.KERNELS.items())):
+        if not key.startswith("borea_sim."):  # outside the sources source_digest covers: never stale-checked
+            unused.append(key)
+            continue
         entries: dict[tuple[str, ...], str] = {}
         for sig in disp.nopython_signatures:
             try:
@@ -155,8 +158,8 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
         shutil.copy2(built, target / (built.name + ".part"))
         os.replace(target / (built.name + ".part"), final)  # a running process keeps the old file
     if unused:
-        print("borea aot: not exported (never run by the build's simulations; plain Python): "
-              + ", ".join(unused))
+        print("borea aot: not exported (outside borea_sim, or never run by the build's simulations; "
+              "plain Python): " + ", ".join(unused))
     return final
 
 
