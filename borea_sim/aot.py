@@ -1,12 +1,14 @@
 """Build the ahead-of-time kernel extension: ``python -m borea_sim.aot`` (``make aot``).
 
-Generic, no kernel list: with numba JIT on (``BOREA_NO_AOT=1``), fly a short set of simulations that runs
-every kernel (each control law on each sensor grade, ideal sensors, the climb-and-move scenario, a GNSS
-outage, the per-sample sensor path), then export every kernel of :data:`borea_sim._jit.KERNELS` with each
-signature numba compiled for it (arrays as ``'A'``: any layout) through ``numba.pycc.CC`` (deprecated in
-numba but present, and the one AOT compiler of numba 0.68; its modules need neither numba nor LLVM at
-run time). The extension stores :func:`borea_sim._jit.source_digest` of the sources it was built from and
-the export table; :mod:`borea_sim._jit` uses it only while that digest matches.
+Generic, no kernel list: with numba JIT on (``BOREA_NO_AOT=1``), fly a short set of simulations that
+runs every kernel (each control law on each sensor grade, ideal sensors, every scenario of
+``config/scenarios``, the per-sample sensor path of the node graph), then export every kernel (each
+``@njit`` of :mod:`borea_sim._jit`, registered in :data:`borea_sim._jit.KERNELS`; this file mentions
+``njit``, so it is digested too) with each signature numba compiled for it (arrays as ``'A'``: any
+layout) through ``numba.pycc.CC`` (deprecated in numba but present, and the one AOT compiler of numba
+0.68; its modules need neither numba nor LLVM at run time). The extension stores
+:func:`borea_sim._jit.source_digest` of the sources it was built from and the export table;
+:mod:`borea_sim._jit` uses it only while that digest matches.
 
 Failure (no C compiler, no ``numba.pycc``, a kernel pycc cannot export) prints one line and exits 1; the
 kernels then run on numba's JIT as before.
@@ -45,7 +47,9 @@ def exercise() -> None:
             run_batch(cfg, paper, seed=1, duration_s=12.0, controller=law)
     cfg = load_sim_config(sensor_grade="rtk")
     run_batch(cfg, paper, seed=1, duration_s=12.0, ideal_sensors=True)
-    run_batch(cfg, load_scenario(scenarios / "climb_move.yaml"), seed=1)
+    for path in sorted(scenarios.glob("*.yaml")):
+        scenario = load_scenario(path)
+        run_batch(cfg, scenario, seed=1, duration_s=min(scenario.duration_s, 40.0))
     # the node graph's path: one Truth at a time through SensorSuite.sample
     plant = Plant(cfg.vehicle, cfg.environment, 0.005, seed=1)
     suite = SensorSuite(cfg.sensors, cfg.site, plant.dt_ns, seed=1)
