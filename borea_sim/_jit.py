@@ -105,8 +105,10 @@ def _load_aot() -> dict[str, Entries] | None:
             _log.info("AOT kernels stale (kernel sources changed since the build; python -m borea_sim.aot "
                       "rebuilds): numba JIT")
             return None
-        return {key: [(getattr(ext, name), tuple(kinds)) for name, kinds in entries]
-                for key, entries in manifest["kernels"].items()}
+        table = {key: [(getattr(ext, name), tuple(kinds)) for name, kinds in entries]
+                 for key, entries in manifest["kernels"].items()}
+        _log.debug("AOT kernels: %d from %s", len(table), ext.__file__)
+        return table
     except Exception as exc:
         _log.info("AOT kernels unusable (%s): numba JIT", exc)
         return None
