@@ -26,20 +26,22 @@ $(ROS_STAMP): $(STAMP) pyproject.toml
 ros: $(ROS_STAMP)
 	$(BIN)/python -m borea_ros.ros_build
 
-run: $(RUN_DEPS)  ## fly the paper mission on the node graph (lockstep sim time; embedded Cyclone DDS)
+run: $(RUN_DEPS) aot  ## fly the paper mission on the node graph (lockstep sim time; embedded Cyclone DDS)
 	$(BIN)/borea run sim --scenario config/scenarios/paper.yaml --out $(OUT)
 
-sim: $(STAMP)  ## fly the paper mission in the batch simulator (no middleware)
+sim: $(STAMP) aot  ## fly the paper mission in the batch simulator (no middleware)
 	$(BIN)/borea sim --scenario config/scenarios/paper.yaml --out out/batch
 
-test: $(STAMP) ros  ## ruff and the whole suite, the rclpy tests included
+test: $(STAMP) ros aot  ## ruff and the whole suite, the rclpy tests included
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
 
-aot: $(STAMP)  ## rebuild the ahead-of-time kernels if a kernel source changed (python -m borea_sim.aot)
-	$(BIN)/python -m borea_sim.aot --if-stale
+# ahead-of-time kernels, rebuilt when a kernel source changed (a no-op otherwise); on failure one line and
+# numba's JIT serves (borea_sim/_jit.py)
+aot: $(STAMP)  ## python -m borea_sim.aot --if-stale
+	$(BIN)/python -m borea_sim.aot --if-stale || true
 
-bench: $(STAMP)
+bench: $(STAMP) aot
 	$(BIN)/borea bench
 
 msgs: $(STAMP)  ## regenerate the DDS mirrors and the CMake list from the .msg definitions
