@@ -5,8 +5,9 @@ Every kernel is written once, in plain scalar Python on flat ``float64`` arrays,
 
 1. **AOT**: the function of the extension module ``borea_sim._kernels_aot``, built by
    ``python -m borea_sim.aot`` (``make aot``; ``make .venv/.installed`` runs it), when that extension is
-   *fresh*: its stored digest equals :func:`source_digest` of the sources now on disk. A process then
-   never imports numba (its import and CPU-target start-up were half of ``borea sim``'s start-up).
+   *fresh*: its stored digest equals :func:`source_digest` of the package's sources now on disk (any
+   edit of ``borea_sim`` makes it stale). A process then never imports numba (its import and CPU-target
+   start-up were half of ``borea sim``'s start-up).
 2. **JIT**: ``numba.njit`` with ``cache=True`` (compiled code kept in ``__pycache__``) and
    ``fastmath=False`` (IEEE semantics, no reassociation or FMA contraction), when the extension is
    missing, stale or unusable (said once, at INFO level) or ``BOREA_NO_AOT=1``.
@@ -56,11 +57,13 @@ def _flag(name: str) -> bool:
 
 
 def source_digest(root: Path | None = None) -> str:
-    """SHA-256 of every source file under ``root`` (default: the ``borea_sim`` package) that mentions
-    ``njit`` (its path and bytes), and of numpy's version.
+    """SHA-256 of every source file under ``root`` (default: the ``borea_sim`` package; path and bytes)
+    and of numpy's version; ~2 ms.
 
     The AOT extension stores the digest of the sources it was built from; a different digest now means
-    a kernel (or this module, or the build) changed since, and the extension is not used.
+    some source changed since, and the extension is not used. Every file, not only those with kernels:
+    a kernel compiles in the constants and the functions it reaches in other modules (a layout index, a
+    plain function another module wraps with :func:`njit`), and numba would not say which.
     """
     root = Path(__file__).resolve().parent if root is None else root
     h = hashlib.sha256(np.__version__.encode())
@@ -69,9 +72,7 @@ def source_digest(root: Path | None = None) -> str:
         for name in sorted(filenames):
             if name.endswith(".py"):
                 path = Path(dirpath, name)
-                data = path.read_bytes()
-                if b"njit" in data:
-                    h.update(path.relative_to(root).as_posix().encode() + b"\0" + data + b"\0")
+                h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -102,8 +103,8 @@ def _load_aot() -> dict[str, Entries] | None:
     try:
         manifest = json.loads(ext.manifest())
         if manifest["digest"] != source_digest():
-            _log.info("AOT kernels stale (kernel sources changed since the build; python -m borea_sim.aot "
-                      "rebuilds): numba JIT")
+            _log.info("AOT kernels stale (borea_sim sources changed since the build; make aot rebuilds): "
+                      "numba JIT")
             return None
         table = {key: [(getattr(ext, name), tuple(kinds)) for name, kinds in entries]
                  for key, entries in manifest["kernels"].items()}

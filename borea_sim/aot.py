@@ -3,12 +3,11 @@
 Generic, no kernel list: with numba JIT on (``BOREA_NO_AOT=1``), fly a short set of simulations that
 runs every kernel (each control law on each sensor grade, ideal sensors, every scenario of
 ``config/scenarios``, the per-sample sensor path of the node graph), then export every kernel (each
-``@njit`` of :mod:`borea_sim._jit`, registered in :data:`borea_sim._jit.KERNELS`; this file mentions
-``njit``, so it is digested too) with each signature numba compiled for it (arrays as ``'A'``: any
-layout) through ``numba.pycc.CC`` (deprecated in numba but present, and the one AOT compiler of numba
-0.68; its modules need neither numba nor LLVM at run time). The extension stores
-:func:`borea_sim._jit.source_digest` of the sources it was built from and the export table;
-:mod:`borea_sim._jit` uses it only while that digest matches.
+``@njit`` of :mod:`borea_sim._jit`, registered in :data:`borea_sim._jit.KERNELS`) with each signature
+numba compiled for it (arrays as ``'A'``: any layout) through ``numba.pycc.CC`` (deprecated in numba but
+present, and the one AOT compiler of numba 0.68; its modules need neither numba nor LLVM at run time).
+The extension stores :func:`borea_sim._jit.source_digest` of the sources it was built from and the
+export table; :mod:`borea_sim._jit` uses it only while that digest matches.
 
 Failure (no C compiler, no ``numba.pycc``, a kernel pycc cannot export) prints one line and exits 1; the
 kernels then run on numba's JIT as before.
@@ -127,7 +126,7 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     table: dict[str, list[tuple[str, tuple[str, ...]]]] = {}
     unused = []
     for n, (key, disp) in enumerate(sorted(_jit.KERNELS.items())):
-        if not key.startswith("borea_sim."):  # outside the sources source_digest covers: never stale-checked
+        if not key.startswith("borea_sim."):  # outside the sources source_digest covers
             unused.append(key)
             continue
         entries: dict[tuple[str, ...], str] = {}

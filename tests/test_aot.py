@@ -78,19 +78,24 @@ def test_the_real_extension_is_stale_when_the_digest_differs(monkeypatch, caplog
     assert _jit._load_aot() is None and "stale" in caplog.text
 
 
-def test_source_digest_follows_the_kernel_sources_only(tmp_path):
+def test_source_digest_follows_every_source_file(tmp_path):
     root = tmp_path / "borea_sim"
     shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
     d0 = _jit.source_digest(root)
     assert d0 == _jit.source_digest()  # paths relative to the package: the copy digests the same
-    (root / "config.py").write_text((root / "config.py").read_text() + "\n# no kernel here\n")
+    (root / "notes.txt").write_text("not a source file\n")
     assert _jit.source_digest(root) == d0
     imu = root / "sensors" / "imu.py"
     imu.write_text(imu.read_text().replace("c = code_lo[i]", "c = code_lo[i] + 0.0"))
     d1 = _jit.source_digest(root)
     assert d1 != d0
+    # a module without kernels: its constants and functions may be compiled into kernels elsewhere
+    signals = root / "signals.py"
+    signals.write_text(signals.read_text() + "\nX = 1\n")
+    d2 = _jit.source_digest(root)
+    assert d2 not in (d0, d1)
     (root / "navigation" / "new_kernels.py").write_text("from borea_sim._jit import njit\n")
-    assert _jit.source_digest(root) not in (d0, d1)
+    assert _jit.source_digest(root) not in (d0, d1, d2)
 
 
 def test_selector_calls_the_matching_export_else_python(monkeypatch, caplog):
@@ -119,7 +124,7 @@ def test_arg_kind():
 
 
 def _kernel_modules() -> list[str]:
-    """Every borea_sim module whose source mentions ``njit`` (the ones :func:`source_digest` reads)."""
+    """Every borea_sim module whose source mentions ``njit``."""
     mods = []
     for path in sorted(PACKAGE.rglob("*.py")):
         if b"njit" in path.read_bytes() and path.name != "__init__.py":
