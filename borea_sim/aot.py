@@ -36,7 +36,8 @@ def exercise() -> None:
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.plant.dynamics import Plant
     from borea_sim.sensors.suite import SensorSuite
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.signals import ImuSample
+    from borea_sim.simulation import build_board, load_sim_config, run_batch
 
     scenarios = config_dir() / "scenarios"
     paper = load_scenario(scenarios / "paper.yaml")
@@ -49,12 +50,19 @@ def exercise() -> None:
     for path in sorted(scenarios.glob("*.yaml")):
         scenario = load_scenario(path)
         run_batch(cfg, scenario, seed=1, duration_s=min(scenario.duration_s, 40.0))
-    # the node graph's path: one Truth at a time through SensorSuite.sample
+    # the node graph's path: one Truth at a time through SensorSuite.sample; the flight board's (HIL,
+    # plant_sim) estimators on those samples, and its fallback pilot once the commands stop
     plant = Plant(cfg.vehicle, cfg.environment, 0.005, seed=1)
     suite = SensorSuite(cfg.sensors, cfg.site, plant.dt_ns, seed=1)
+    board = build_board(cfg, armed=True)
+    board.command(np.full(4, 0.6), 0)
     for _ in range(400):
-        plant.step(np.full(4, cfg.vehicle.hover_voltage_V * 1.05))
-        suite.sample(plant.truth())
+        plant.step(board.voltages(plant.stamp_ns, plant.dt_ns))
+        truth = plant.truth()
+        for s in suite.sample(truth):
+            if isinstance(s, ImuSample):
+                board.imu(s.accel_B, s.gyro_B, s.stamp_ns, truth.on_ground)
+        board.altitude(float(truth.position_L[2]), truth.stamp_ns)
 
 
 @contextlib.contextmanager
