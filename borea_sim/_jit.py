@@ -77,14 +77,18 @@ def source_digest(root: Path | None = None) -> str:
 
 
 _SCALAR_KINDS: dict[type, str] = {float: "f8", int: "i8", bool: "b1", np.float64: "f8", np.int64: "i8",
-                                  np.bool_: "b1", np.float32: "f4", np.int32: "i4", tuple: "tuple"}
+                                  np.bool_: "b1", np.float32: "f4", np.int32: "i4"}
 
 
 def arg_kind(value: Any) -> str:
-    """What a selector matches an argument on: ``'f8:2'`` for a 2-D float64 array, ``'i8'`` for an int, …"""
-    if type(value) is np.ndarray:
+    """What a selector matches an argument on: ``'f8:2'`` for a 2-D float64 array, ``'i8'`` for an int,
+    ``'tuple3'`` for a 3-tuple, …"""
+    t = type(value)
+    if t is np.ndarray:
         return f"{value.dtype.kind}{value.dtype.itemsize}:{value.ndim}"
-    return _SCALAR_KINDS.get(type(value), type(value).__name__)
+    if t is tuple:
+        return f"tuple{len(value)}"
+    return _SCALAR_KINDS.get(t, t.__name__)
 
 
 Entries = list[tuple[Callable[..., Any], tuple[str, ...]]]

@@ -91,6 +91,19 @@ def _quiet(log: Path) -> Iterator[None]:
             os.close(saved[1])
 
 
+def _export_type(t: Any) -> Any:
+    """The numba type an export takes for argument type ``t``: arrays in any layout (``'A'``, writable),
+    literals as their type (a callee typed for a constant argument must not keep the constant)."""
+    from numba import types
+
+    t = types.unliteral(t)
+    if isinstance(t, types.Array):
+        return types.Array(t.dtype, t.ndim, "A")
+    if not isinstance(t, types.Number | types.Boolean | types.BaseTuple):
+        raise TypeError(f"no export for an argument of type {t}")
+    return t
+
+
 def _kind(t: Any) -> str:
     """:func:`borea_sim._jit.arg_kind` of a value of numba type ``t``."""
     from numba import types
@@ -100,7 +113,7 @@ def _kind(t: Any) -> str:
         d = as_dtype(t.dtype)
         return f"{d.kind}{d.itemsize}:{t.ndim}"
     if isinstance(t, types.BaseTuple):
-        return "tuple"
+        return f"tuple{len(t)}"
     d = as_dtype(t)
     return f"{d.kind}{d.itemsize}"
 
@@ -132,7 +145,8 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     exercise()
     cc.verbose = verbose
     table: dict[str, list[tuple[str, tuple[str, ...]]]] = {}
-    unused = []
+    unused: list[str] = []
+    skipped: list[str] = []
     for n, (key, disp) in enumerate(sorted(_jit.KERNELS.items())):
         if not key.startswith("borea_sim."):  # outside the sources source_digest covers
             unused.append(key)
@@ -140,14 +154,15 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
         entries: dict[tuple[str, ...], str] = {}
         for sig in disp.nopython_signatures:
             try:
-                kinds = tuple(_kind(t) for t in sig.args)
-            except Exception as exc:
-                raise TypeError(f"kernel {key}: argument types {sig.args} not exportable ({exc})") from exc
+                args = [_export_type(t) for t in sig.args]
+                kinds = tuple(_kind(t) for t in args)
+            except Exception:  # e.g. an omitted optional argument (a callee's signature): not exported
+                skipped.append(f"{key}{tuple(map(str, sig.args))}")
+                continue
             if kinds in entries:
                 continue  # e.g. the same dtypes in another layout: one 'A' export serves both
             name = f"k{n}_{len(entries)}"
-            args = [types.Array(t.dtype, t.ndim, "A") if isinstance(t, types.Array) else t for t in sig.args]
-            cc.export(name, sig.return_type(*args))(disp.py_func)
+            cc.export(name, types.unliteral(sig.return_type)(*args))(disp.py_func)
             entries[kinds] = name
         if entries:
             table[key] = [(name, kinds) for kinds, name in entries.items()]
@@ -168,6 +183,8 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
         final = target / built.name
         shutil.copy2(built, target / (built.name + ".part"))
         os.replace(target / (built.name + ".part"), final)  # a running process keeps the old file
+    if skipped:
+        print("borea aot: signatures not exported (callers compile their own): " + ", ".join(skipped))
     if unused:
         print("borea aot: not exported (outside borea_sim, or never run by the build's simulations; "
               "plain Python): " + ", ".join(unused))

@@ -119,8 +119,23 @@ def test_selector_calls_the_matching_export_else_python(monkeypatch, caplog):
 
 
 def test_arg_kind():
-    assert [_jit.arg_kind(v) for v in (1.0, 2, True, np.float64(1), np.zeros((2, 3)), np.zeros(2, bool))] == [
-        "f8", "i8", "b1", "f8", "f8:2", "b1:1"]
+    values = (1.0, 2, True, np.float64(1), np.zeros((2, 3)), np.zeros(2, bool), (1.0, 2.0, 3.0))
+    assert [_jit.arg_kind(v) for v in values] == ["f8", "i8", "b1", "f8", "f8:2", "b1:1", "tuple3"]
+
+
+def test_exports_drop_literal_types_and_take_any_layout():
+    """A callee typed for a constant argument (``Literal[int](3)``) is exported for every int, an array
+    for any layout; an omitted optional argument has no export."""
+    types = pytest.importorskip("numba").types
+    from borea_sim.aot import _export_type, _kind
+
+    assert _export_type(types.IntegerLiteral(3)) == types.int64
+    assert _export_type(types.BooleanLiteral(True)) == types.boolean
+    a = _export_type(types.Array(types.float64, 2, "C", readonly=True))
+    assert (a.layout, a.mutable, _kind(a)) == ("A", True, "f8:2")
+    assert _kind(_export_type(types.UniTuple(types.float64, 3))) == "tuple3" == _jit.arg_kind((1.0, 2.0, 3.0))
+    with pytest.raises(TypeError):
+        _export_type(types.Omitted(None))
 
 
 def _kernel_modules() -> list[str]:
