@@ -136,7 +136,8 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     from borea_sim import _jit
 
     if _jit.MODE != "jit":
-        raise RuntimeError(f"numba JIT is not available here (kernels run as {_jit.MODE})")
+        why = "numba is not installed" if _jit.MODE == "python" else "borea_sim._jit was imported first"
+        raise RuntimeError(f"the build needs numba's JIT, kernels run as {_jit.MODE} ({why})")
     from numba import types
     from numba.pycc import CC
 
