@@ -123,6 +123,9 @@ def build(out_dir: Path | None = None, verbose: bool = False) -> Path:
 
     Run it in a process of its own (as ``python -m borea_sim.aot`` does): it switches numba's cache to a
     temporary directory and must be the first to import :mod:`borea_sim._jit`."""
+    if "borea_sim._jit" in sys.modules or "numba" in sys.modules:  # too late for the settings below
+        raise RuntimeError("the build needs a process of its own (python -m borea_sim.aot): numba or "
+                           "borea_sim._jit was imported already")
     os.environ["BOREA_NO_AOT"] = "1"
     os.environ.pop("BOREA_NO_JIT", None)
     with tempfile.TemporaryDirectory(prefix="borea-aot-") as tmp:
@@ -136,8 +139,7 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
     from borea_sim import _jit
 
     if _jit.MODE != "jit":
-        why = "numba is not installed" if _jit.MODE == "python" else "borea_sim._jit was imported first"
-        raise RuntimeError(f"the build needs numba's JIT, kernels run as {_jit.MODE} ({why})")
+        raise RuntimeError("the build needs numba's JIT (numba is not installed)")
     from numba import types
     from numba.pycc import CC
 
