@@ -16,6 +16,12 @@ Pflimlin, IEEE TAC 2008) with two specifics:
 
 A gyro-bias integral state removes slow gyro bias. Gains are rad/s (inverse time constants) from
 ``config/gnc.yaml``.
+
+The filter's state and gains live in one flat ``float64`` array (layout ``H_*``), worked on by the numba
+kernels :func:`ahrs_correct`, :func:`ahrs_propagate` and :func:`ahrs_euler`, which the navigation kernel
+(:mod:`borea_sim.navigation.fusion`) calls directly; :class:`Ahrs` is the Python view of one such array.
+The kernels use the same operations in the same order as the scalar Python they replace (logs are
+byte-identical; ``tests/test_nav_kernels.py``).
 """
 
 from __future__ import annotations
@@ -27,10 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from borea_sim._jit import njit
 from borea_sim.config import spec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
 
-__all__ = ["Ahrs", "AhrsParams"]
+__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "hover_gate"]
 
 Vec = NDArray[np.float64]
 
@@ -48,6 +55,18 @@ class AhrsParams:
     rest_gyro_max_rad_s: float = spec(gt=0.0)    # a reading above this is motion, not bias
 
 
+# layout of the state array: quaternion (w, x, y, z) body → L, gyro bias, correction rate, rotation error,
+# then the gains and constants (written from ``params``, ``g`` and the heading reference) and the
+# initialised flag
+H_Q, H_B, H_C, H_E = 0, 4, 7, 10
+H_KA, H_KM, H_KB, H_REJ, H_GATE, H_KREST, H_REST, H_G, H_MAGREF, H_INIT = range(13, 23)
+H_SIZE = 23
+
+#: :func:`hover_gate` when ``hypot(lx, ly)`` is too close to the gate to decide without CPython's hypot
+HOVER_UNDECIDED = -1
+_HOVER_MARGIN = 1e-15  # relative: > 4 ulp, both hypot implementations are within 1 ulp of the true value
+
+
 def _floats3(v: Vec | tuple[float, float, float]) -> tuple[float, float, float] | list[float]:
     """The three components of a vector as Python floats (cheap for arrays and tuples)."""
     if type(v) is np.ndarray:
@@ -56,7 +75,9 @@ def _floats3(v: Vec | tuple[float, float, float]) -> tuple[float, float, float] 
     return float(a), float(b), float(c)
 
 
-def _rot(q: tuple[float, float, float, float]) -> tuple[tuple[float, ...], ...]:
+@njit
+def _rot(q: tuple[float, float, float, float]) -> tuple[tuple[float, float, float], ...]:
+    """Rotation matrix (body → L) of a unit quaternion ``(w, x, y, z)``, as nested tuples."""
     w, x, y, z = q
     return (
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
@@ -65,19 +86,210 @@ def _rot(q: tuple[float, float, float, float]) -> tuple[tuple[float, ...], ...]:
     )
 
 
-class Ahrs:
-    """Body-to-L attitude estimate ``quat`` (w, x, y, z) and gyro bias ``bias_B``."""
+@njit
+def _wrap(a: float) -> float:
+    """``a`` wrapped to ``[−π, π)`` (Python's float ``%``, which numba implements as CPython does)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
-    def __init__(self, params: AhrsParams, gravity_m_s2: float, mag_declination_rad: float) -> None:
+
+@njit
+def hover_gate(lx: float, ly: float, gate: float) -> int:
+    """``hypot(lx, ly) < gate`` as 1 or 0, or :data:`HOVER_UNDECIDED` when the two are within a few ulp.
+
+    numba's ``math.hypot`` is libm's, CPython's is its own algorithm; both are within 1 ulp of the true
+    value but differ in the last bit in ~0.5 % of the cases, so a result this close to the gate is left
+    to the caller, who decides with Python's ``math.hypot``.
+    """
+    h = math.hypot(lx, ly)
+    if abs(h - gate) <= _HOVER_MARGIN * gate:
+        return HOVER_UNDECIDED
+    return 1 if h < gate else 0
+
+
+@njit
+def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: float, ly: float, lz: float,
+                 hover: bool, has_mag: bool, mx: float, my: float, mz: float) -> None:
+    """Correction rate ``k_a e_acc + k_m e_mag`` and rotation error ``e_acc + e_mag`` (:meth:`Ahrs.correct`).
+
+    ``(bx, by, bz)`` mean specific force (B), ``(lx, ly, lz)`` estimated translational acceleration (L),
+    ``hover`` whether ``hypot(lx, ly)`` is below the gate, ``(mx, my, mz)`` the magnetometer sample
+    (used if ``has_mag``).
+    """
+    R = _rot((x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]))
+    # gravity ("up") direction measured in B: f_B - R^T a_L
+    fx = bx - (R[0][0] * lx + R[1][0] * ly + R[2][0] * lz)
+    fy = by - (R[0][1] * lx + R[1][1] * ly + R[2][1] * lz)
+    fz = bz - (R[0][2] * lx + R[1][2] * ly + R[2][2] * lz)
+    n = math.sqrt(fx * fx + fy * fy + fz * fz)
+    cx = cy = cz = 0.0   # correction rate k_a e_acc + k_m e_mag (rad/s)
+    ex = ey = ez = 0.0   # rotation error e_acc + e_mag (dimensionless), drives the bias integral
+    if hover and n > 0.0 and abs(n - x[H_G]) < x[H_REJ]:
+        mx_, my_, mz_ = fx / n, fy / n, fz / n
+        ux, uy, uz = R[2][0], R[2][1], R[2][2]  # predicted up in B = R^T e3
+        # measured × predicted: the rotation that turns the estimate toward the measurement
+        ax_ = my_ * uz - mz_ * uy
+        ay_ = mz_ * ux - mx_ * uz
+        az_ = mx_ * uy - my_ * ux
+        k = x[H_KA]
+        cx, cy, cz = k * ax_, k * ay_, k * az_
+        ex, ey, ez = ax_, ay_, az_
+    if has_mag and x[H_KM] > 0.0:
+        east = R[0][0] * mx + R[0][1] * my + R[0][2] * mz
+        north = R[1][0] * mx + R[1][1] * my + R[1][2] * mz
+        err = _wrap(x[H_MAGREF] - math.atan2(north, east))
+        # heading correction about the local vertical (R^T e3 in B): never tilts the estimate
+        k = x[H_KM] * err
+        cx += k * R[2][0]
+        cy += k * R[2][1]
+        cz += k * R[2][2]
+        ex += err * R[2][0]
+        ey += err * R[2][1]
+        ez += err * R[2][2]
+    x[H_C] = cx
+    x[H_C + 1] = cy
+    x[H_C + 2] = cz
+    x[H_E] = ex
+    x[H_E + 1] = ey
+    x[H_E + 2] = ez
+
+
+@njit
+def ahrs_propagate(x: NDArray[np.float64], g: NDArray[np.float64], off: int, stride: int,
+                   dts: NDArray[np.float64], n: int, at_rest: bool
+                   ) -> tuple[float, float, float, float, float, float]:
+    """Integrate ``n`` gyro samples ``g[off + stride k : off + stride k + 3]`` over ``dts[k]`` in turn
+    (:meth:`Ahrs.propagate_samples`); returns the sum of the bias-corrected rates (added in sample order
+    from 0.0) and the last sample's rate."""
+    cx, cy, cz = x[H_C], x[H_C + 1], x[H_C + 2]
+    ex, ey, ez = x[H_E], x[H_E + 1], x[H_E + 2]
+    b0, b1, b2 = x[H_B], x[H_B + 1], x[H_B + 2]
+    rest_max2 = x[H_REST] * x[H_REST]
+    kb = x[H_KB]
+    k_rest = x[H_KREST]
+    w, qx, qy, qz = x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]
+    sx = sy = sz = 0.0
+    wx = wy = wz = 0.0
+    for i in range(n):
+        j = off + stride * i
+        gx, gy, gz = g[j], g[j + 1], g[j + 2]
+        dt_s = dts[i]
+        if at_rest and gx * gx + gy * gy + gz * gz < rest_max2:
+            k = k_rest * dt_s
+            if not k < 1.0:  # Python's min(1.0, k)
+                k = 1.0
+            b0 = b0 + k * (gx - b0)
+            b1 = b1 + k * (gy - b1)
+            b2 = b2 + k * (gz - b2)
+        else:
+            # bias integral driven by the rotation error (Mahony's k_I term)
+            b0 = b0 - kb * ex * dt_s
+            b1 = b1 - kb * ey * dt_s
+            b2 = b2 - kb * ez * dt_s
+        wx = gx - b0
+        wy = gy - b1
+        wz = gz - b2
+        ox, oy, oz = wx + cx, wy + cy, wz + cz
+        ang = math.sqrt(ox * ox + oy * oy + oz * oz) * dt_s
+        if ang > 0.0:
+            sn = math.sin(0.5 * ang) / (ang / dt_s)
+            a0, a1, a2, a3 = math.cos(0.5 * ang), ox * sn, oy * sn, oz * sn
+            q0 = w * a0 - qx * a1 - qy * a2 - qz * a3
+            q1 = w * a1 + qx * a0 + qy * a3 - qz * a2
+            q2 = w * a2 - qx * a3 + qy * a0 + qz * a1
+            q3 = w * a3 + qx * a2 - qy * a1 + qz * a0
+            nq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+            w, qx, qy, qz = q0 / nq, q1 / nq, q2 / nq, q3 / nq
+        sx += wx
+        sy += wy
+        sz += wz
+    x[H_Q] = w
+    x[H_Q + 1] = qx
+    x[H_Q + 2] = qy
+    x[H_Q + 3] = qz
+    x[H_B] = b0
+    x[H_B + 1] = b1
+    x[H_B + 2] = b2
+    return sx, sy, sz, wx, wy, wz
+
+
+@njit
+def ahrs_euler(x: NDArray[np.float64]) -> tuple[float, float, float]:
+    """``(phi, theta, psi)`` (eq. 1) of the estimate, from the five entries of ``_rot`` that are needed."""
+    w, qx, qy, qz = x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]
+    s = 2 * (qx * qz + w * qy)
+    if not s < 1.0:  # Python's max(-1.0, min(1.0, s))
+        s = 1.0
+    if not s > -1.0:
+        s = -1.0
+    theta = math.asin(s)
+    return (math.atan2(-(2 * (qy * qz - w * qx)), 1 - 2 * (qx * qx + qy * qy)), theta,
+            math.atan2(-(2 * (qx * qy - w * qz)), 1 - 2 * (qy * qy + qz * qz)))
+
+
+def _scalar(i: int, doc: str) -> property:
+    return property(lambda self: self._x.item(i), lambda self, v: self._x.__setitem__(i, float(v)), doc=doc)
+
+
+class Ahrs:
+    """Body-to-L attitude estimate ``quat`` (w, x, y, z) and gyro bias ``bias_B``.
+
+    ``state`` (optional): the ``H_SIZE`` float64 array to keep the state in (a view into the
+    navigation's state vector); a new one by default.
+    """
+
+    g = _scalar(H_G, "gravity (m/s²)")
+    mag_ref_heading = _scalar(H_MAGREF, "ENU heading of the horizontal Earth field (rad)")
+
+    def __init__(self, params: AhrsParams, gravity_m_s2: float, mag_declination_rad: float,
+                 state: NDArray[np.float64] | None = None) -> None:
+        self._x = np.zeros(H_SIZE) if state is None else state
+        if self._x.shape != (H_SIZE,) or self._x.dtype != np.float64:
+            raise ValueError(f"state must be a float64 array of shape ({H_SIZE},)")
+        self._x[:] = 0.0
         self.params = params
         self.g = gravity_m_s2
         # ENU heading of the horizontal Earth field (north rotated east by the declination)
         self.mag_ref_heading = mag_reference_heading(mag_declination_rad)
         self.quat = (1.0, 0.0, 0.0, 0.0)
-        self.bias_B = [0.0, 0.0, 0.0]
-        self.initialised = False
-        self._corr_B = (0.0, 0.0, 0.0)
-        self._err_B = (0.0, 0.0, 0.0)
+
+    @property
+    def params(self) -> AhrsParams:
+        return self._params
+
+    @params.setter
+    def params(self, p: AhrsParams) -> None:
+        self._params = p
+        self._x[H_KA:H_REST + 1] = (p.accel_gain_rad_s, p.mag_gain_rad_s, p.bias_gain_rad_s2, p.accel_reject_m_s2,
+                                    p.accel_gate_m_s2, p.rest_bias_gain_rad_s, p.rest_gyro_max_rad_s)
+
+    @property
+    def quat(self) -> tuple[float, float, float, float]:
+        """The attitude estimate, body → L, ``(w, x, y, z)``."""
+        w, x, y, z = self._x[H_Q:H_Q + 4].tolist()
+        return w, x, y, z
+
+    @quat.setter
+    def quat(self, q: Sequence[float]) -> None:
+        w, x, y, z = _floats4(q)
+        self._x[H_Q:H_Q + 4] = (w, x, y, z)
+
+    @property
+    def bias_B(self) -> list[float]:
+        """The gyro bias estimate (rad/s, B; a copy)."""
+        return self._x[H_B:H_B + 3].tolist()  # type: ignore[no-any-return]
+
+    @bias_B.setter
+    def bias_B(self, b: Sequence[float]) -> None:
+        self._x[H_B:H_B + 3] = _floats3(b)
+
+    @property
+    def initialised(self) -> bool:
+        """Whether the attitude has been initialised (:meth:`initialise`)."""
+        return self._x.item(H_INIT) != 0.0
+
+    @initialised.setter
+    def initialised(self, v: bool) -> None:
+        self._x[H_INIT] = 1.0 if v else 0.0
 
     # ------------------------------------------------------------------ initialisation
     def initialise(self, accel_B: Vec, mag_B: Vec | None) -> None:
@@ -85,53 +297,20 @@ class Ahrs:
         self.quat = initial_attitude(accel_B, mag_B, self.mag_ref_heading)
         self.initialised = True
 
-    def _heading_of(self, mag_B: Vec) -> float:
-        R = _rot(self.quat)
-        mx, my, mz = _floats3(mag_B)
-        e = R[0][0] * mx + R[0][1] * my + R[0][2] * mz
-        n = R[1][0] * mx + R[1][1] * my + R[1][2] * mz
-        return math.atan2(n, e)
-
     # ------------------------------------------------------------------ corrections
     def correct(self, accel_B: Vec, accel_L: Vec, mag_B: Vec | None) -> None:
         """Set the correction rate from a mean specific force and (optionally) a magnetometer sample.
 
         ``accel_L`` is the estimated translational acceleration in L (from the position predictors).
         """
-        p = self.params
-        R = _rot(self.quat)
         bx, by, bz = _floats3(accel_B)
-        lx, ly, lz = accel_L
-        # gravity ("up") direction measured in B: f_B - R^T a_L
-        fx = bx - (R[0][0] * lx + R[1][0] * ly + R[2][0] * lz)
-        fy = by - (R[0][1] * lx + R[1][1] * ly + R[2][1] * lz)
-        fz = bz - (R[0][2] * lx + R[1][2] * ly + R[2][2] * lz)
-        n = math.sqrt(fx * fx + fy * fy + fz * fz)
-        cx = cy = cz = 0.0   # correction rate k_a e_acc + k_m e_mag (rad/s)
-        ex = ey = ez = 0.0   # rotation error e_acc + e_mag (dimensionless), drives the bias integral
-        hover = math.hypot(lx, ly) < p.accel_gate_m_s2
-        if hover and n > 0.0 and abs(n - self.g) < p.accel_reject_m_s2:
-            mx_, my_, mz_ = fx / n, fy / n, fz / n
-            ux, uy, uz = R[2][0], R[2][1], R[2][2]  # predicted up in B = R^T e3
-            # measured × predicted: the rotation that turns the estimate toward the measurement
-            ax_ = my_ * uz - mz_ * uy
-            ay_ = mz_ * ux - mx_ * uz
-            az_ = mx_ * uy - my_ * ux
-            k = p.accel_gain_rad_s
-            cx, cy, cz = k * ax_, k * ay_, k * az_
-            ex, ey, ez = ax_, ay_, az_
-        if mag_B is not None and p.mag_gain_rad_s > 0.0:
-            err = _wrap(self.mag_ref_heading - self._heading_of(mag_B))
-            # heading correction about the local vertical (R^T e3 in B): never tilts the estimate
-            k = p.mag_gain_rad_s * err
-            cx += k * R[2][0]
-            cy += k * R[2][1]
-            cz += k * R[2][2]
-            ex += err * R[2][0]
-            ey += err * R[2][1]
-            ez += err * R[2][2]
-        self._corr_B = (cx, cy, cz)
-        self._err_B = (ex, ey, ez)
+        lx, ly, lz = _floats3(accel_L)
+        hover = math.hypot(lx, ly) < self._params.accel_gate_m_s2
+        if mag_B is None:
+            ahrs_correct(self._x, bx, by, bz, lx, ly, lz, hover, False, 0.0, 0.0, 0.0)
+        else:
+            mx, my, mz = _floats3(mag_B)
+            ahrs_correct(self._x, bx, by, bz, lx, ly, lz, hover, True, mx, my, mz)
 
     # ------------------------------------------------------------------ propagation
     def propagate(self, gyro_B: Vec, dt_s: float, at_rest: bool = False) -> tuple[float, float, float]:
@@ -147,56 +326,19 @@ class Ahrs:
                           ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """:meth:`propagate` each gyro sample of ``gyros`` over its ``dts`` in turn; returns the sum of
         the bias-corrected rates (added in sample order from 0.0) and the last sample's rate."""
-        cx, cy, cz = self._corr_B
-        ex, ey, ez = self._err_B
-        b = self.bias_B
-        p = self.params
-        rest_max2 = p.rest_gyro_max_rad_s * p.rest_gyro_max_rad_s
-        kb = p.bias_gain_rad_s2
-        w, x, y, z = self.quat
-        sx = sy = sz = 0.0
-        wx = wy = wz = 0.0
-        for gyro_B, dt_s in zip(gyros, dts, strict=True):
-            gx, gy, gz = gyro_B.tolist() if type(gyro_B) is np.ndarray else _floats3(gyro_B)
-            if at_rest and gx * gx + gy * gy + gz * gz < rest_max2:
-                k = min(1.0, p.rest_bias_gain_rad_s * dt_s)
-                b0 = b[0] + k * (gx - b[0])
-                b1 = b[1] + k * (gy - b[1])
-                b2 = b[2] + k * (gz - b[2])
-            else:
-                # bias integral driven by the rotation error (Mahony's k_I term)
-                b0 = b[0] - kb * ex * dt_s
-                b1 = b[1] - kb * ey * dt_s
-                b2 = b[2] - kb * ez * dt_s
-            b[0], b[1], b[2] = b0, b1, b2
-            wx = gx - b0
-            wy = gy - b1
-            wz = gz - b2
-            ox, oy, oz = wx + cx, wy + cy, wz + cz
-            ang = math.sqrt(ox * ox + oy * oy + oz * oz) * dt_s
-            if ang > 0.0:
-                sn = math.sin(0.5 * ang) / (ang / dt_s)
-                a0, a1, a2, a3 = math.cos(0.5 * ang), ox * sn, oy * sn, oz * sn
-                q0 = w * a0 - x * a1 - y * a2 - z * a3
-                q1 = w * a1 + x * a0 + y * a3 - z * a2
-                q2 = w * a2 - x * a3 + y * a0 + z * a1
-                q3 = w * a3 + x * a2 - y * a1 + z * a0
-                nq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-                w, x, y, z = q0 / nq, q1 / nq, q2 / nq, q3 / nq
-                self.quat = (w, x, y, z)
-            sx += wx
-            sy += wy
-            sz += wz
+        n = len(gyros)
+        if len(dts) != n:
+            raise ValueError(f"{n} gyro samples but {len(dts)} time steps")
+        g = np.array([_floats3(v) for v in gyros], dtype=np.float64).reshape(3 * n)
+        sx, sy, sz, wx, wy, wz = ahrs_propagate(self._x, g, 0, 3, np.array(dts, dtype=np.float64), n,
+                                                bool(at_rest))
         return (sx, sy, sz), (wx, wy, wz)
 
     def euler123(self) -> tuple[float, float, float]:
         """``(phi, theta, psi)`` of the estimate (eq. 1)."""
-        w, x, y, z = self.quat   # the five entries of _rot(quat) that are needed
-        theta = math.asin(max(-1.0, min(1.0, 2 * (x * z + w * y))))
-        return (math.atan2(-(2 * (y * z - w * x)), 1 - 2 * (x * x + y * y)), theta,
-                math.atan2(-(2 * (x * y - w * z)), 1 - 2 * (y * y + z * z)))
+        return ahrs_euler(self._x)  # type: ignore[no-any-return]
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
+def _floats4(q: Sequence[float]) -> tuple[float, float, float, float]:
+    w, x, y, z = q
+    return float(w), float(x), float(y), float(z)

@@ -13,41 +13,95 @@ makes the error polynomial ``s³ + l0 s² + m0 s + m1``.) The angle measurement 
 filter (:mod:`borea_sim.navigation.ahrs`:
 gyro integration corrected by the accelerometer and, at its lower rate,
 the magnetometer); the rate measurement from the gyro through (14).
+
+The state lives in a flat ``float64`` array (layout ``A_*``) so that the navigation kernel
+(:mod:`borea_sim.navigation.fusion`) runs :func:`attitude_measure` and :func:`attitude_propagate` on it
+directly; :class:`AttitudePredictor` is the Python view of one such array.
 """
 
 from __future__ import annotations
 
+import numpy as np
+from numpy.typing import NDArray
+
+from borea_sim._jit import njit
 from borea_sim.pole_placement import AttitudePredictorGains
 
-__all__ = ["AttitudePredictor"]
+__all__ = ["A_SIZE", "AttitudePredictor", "attitude_measure", "attitude_propagate", "attitude_reset"]
+
+# layout of the state array
+A_Q, A_W, A_D, A_EQ, A_EW, A_L0, A_M0, A_M1 = range(8)
+A_SIZE = 8
+
+
+@njit
+def attitude_reset(x: NDArray[np.float64], q: float, w: float, d: float) -> None:
+    """Restart at ``(q, w, d)`` with no pending model error."""
+    x[A_Q] = q
+    x[A_W] = w
+    x[A_D] = d
+    x[A_EQ] = 0.0
+    x[A_EW] = 0.0
+
+
+@njit
+def attitude_measure(x: NDArray[np.float64], y_q: float, y_w: float) -> None:
+    """Model errors ``e_q, e_Ω`` of (25) at the current step (used by the next propagation)."""
+    x[A_EQ] = y_q - x[A_Q]
+    x[A_EW] = y_w - x[A_W]
+
+
+@njit
+def attitude_propagate(x: NDArray[np.float64], u: float) -> None:
+    """One step of (25) with the command ``u`` (model units); the model errors are then used up."""
+    q = x[A_Q]
+    w = x[A_W]
+    d = x[A_D]
+    x[A_Q] = q + w
+    x[A_W] = w + d + u + x[A_M0] * x[A_EQ] + x[A_L0] * x[A_EW]
+    x[A_D] = d + x[A_M1] * x[A_EQ]
+    x[A_EQ] = 0.0
+    x[A_EW] = 0.0
 
 
 class AttitudePredictor:
-    """Predictor (25); call :meth:`measure` then :meth:`propagate` once per control step."""
+    """Predictor (25); call :meth:`measure` then :meth:`propagate` once per control step.
 
-    def __init__(self, gains: AttitudePredictorGains) -> None:
+    ``state`` (optional): the ``A_SIZE`` float64 array to keep the state in (a view into the
+    navigation's state vector); a new one by default.
+    """
+
+    def __init__(self, gains: AttitudePredictorGains, state: NDArray[np.float64] | None = None) -> None:
+        self._x = np.zeros(A_SIZE) if state is None else state
+        if self._x.shape != (A_SIZE,) or self._x.dtype != np.float64:
+            raise ValueError(f"state must be a float64 array of shape ({A_SIZE},)")
+        self._x[:] = 0.0
         self.gains = gains
-        self.q = 0.0
-        self.w = 0.0
-        self.d = 0.0
-        self._eq = 0.0
-        self._ew = 0.0
+
+    @property
+    def gains(self) -> AttitudePredictorGains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, g: AttitudePredictorGains) -> None:
+        self._gains = g
+        self._x[A_L0], self._x[A_M0], self._x[A_M1] = g.l0, g.m0, g.m1
+
+    q = property(lambda self: self._x.item(A_Q), lambda self, v: self._x.__setitem__(A_Q, v),
+                 doc="tilt (or yaw) estimate q̂")
+    w = property(lambda self: self._x.item(A_W), lambda self, v: self._x.__setitem__(A_W, v),
+                 doc="rate estimate Ω̂ = q̇ T (model units)")
+    d = property(lambda self: self._x.item(A_D), lambda self, v: self._x.__setitem__(A_D, v),
+                 doc="disturbance estimate d̂_q (per step²)")
 
     def reset(self, q: float = 0.0, w: float = 0.0, d: float = 0.0) -> None:
-        self.q, self.w, self.d = q, w, d
-        self._eq = self._ew = 0.0
+        attitude_reset(self._x, float(q), float(w), float(d))
 
     def measure(self, y_q: float, y_w: float) -> tuple[float, float]:
         """Model errors of the current step (used by the next :meth:`propagate`)."""
-        self._eq = y_q - self.q
-        self._ew = y_w - self.w
-        return self._eq, self._ew
+        attitude_measure(self._x, float(y_q), float(y_w))
+        return self._x.item(A_EQ), self._x.item(A_EW)
 
     def propagate(self, u: float) -> None:
         """Advance one control step with the command ``u`` (model units) of the current step."""
-        g = self.gains
-        q, w, d = self.q, self.w, self.d
-        self.q = q + w
-        self.w = w + d + u + g.m0 * self._eq + g.l0 * self._ew
-        self.d = d + g.m1 * self._eq
-        self._eq = self._ew = 0.0
+        attitude_propagate(self._x, float(u))

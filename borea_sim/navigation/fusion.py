@@ -19,23 +19,63 @@ Fusion design (the paper leaves it open; the derivation and the alternatives are
 Call order per control step ``i``: :meth:`Navigation.ingest` for every sample delivered since the last
 step, :meth:`update` (propagates the predictors with the command of step ``i−1``, then forms the model
 errors of step ``i``) and, once control has run, :meth:`set_command` with the command of step ``i``.
+
+Implementation: the whole state (attitude filter, the three attitude and three position predictors, the
+accelerometer disturbance channel) is two flat arrays, ``float64`` and ``int64``, the predictors' and the
+filter's own arrays being views into them. A control step is one call of the numba kernel
+:func:`nav_update` (propagation, attitude step, estimate); Python handles the rare parts (first
+attitude, position measurements: their bookkeeping is dicts and lists) with the same kernels of
+:mod:`ahrs`, :mod:`attitude_predictor` and :mod:`position_predictor`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from borea_sim.control.feedback_linearisation import euler_rates, tilt_from_euler, tilt_rate_from_body_rate
+from borea_sim._jit import njit
+from borea_sim.control import feedback_linearisation as _fl
 from borea_sim.geodesy import geodetic_to_enu
 from borea_sim.gnc_params import NavigationParams, TimingParams
-from borea_sim.navigation.ahrs import Ahrs, _floats3
-from borea_sim.navigation.attitude_predictor import AttitudePredictor
+from borea_sim.navigation.ahrs import (
+    H_GATE,
+    H_INIT,
+    H_Q,
+    H_SIZE,
+    HOVER_UNDECIDED,
+    Ahrs,
+    _rot,
+    ahrs_correct,
+    ahrs_euler,
+    ahrs_propagate,
+    hover_gate,
+)
+from borea_sim.navigation.attitude_predictor import (
+    A_D,
+    A_Q,
+    A_SIZE,
+    A_W,
+    AttitudePredictor,
+    attitude_measure,
+    attitude_propagate,
+    attitude_reset,
+)
 from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights
-from borea_sim.navigation.position_predictor import PositionPredictor
+from borea_sim.navigation.position_predictor import (
+    P_D,
+    P_V,
+    P_Z,
+    PositionPredictor,
+    position_propagate,
+    position_reset,
+    position_sizes,
+)
 from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
 from borea_sim.signals import (
     EmcCommand,
@@ -47,9 +87,271 @@ from borea_sim.signals import (
     SensorSample,
 )
 
-__all__ = ["Navigation"]
+__all__ = ["Navigation", "nav_attitude", "nav_output", "nav_update"]
 
 _MIN_VARIANCE = 1e-8  # m², floor for inverse-variance weights (ideal sensors report 0)
+
+
+def _kernel(f: Callable[..., Any]) -> Any:
+    """The numba kernel of a pure scalar function of another module (the function itself if it is one)."""
+    return f if hasattr(f, "py_func") else njit(f)
+
+
+# eqs (5), (10), (14) of borea_sim.control.feedback_linearisation, compiled for the navigation kernel
+_euler_rates = _kernel(_fl.euler_rates)
+_tilt_from_euler = _kernel(_fl.tilt_from_euler)
+_tilt_rate_from_body_rate = _kernel(_fl.tilt_rate_from_body_rate)
+
+# ---------------------------------------------------------------------------- state layout
+# float64 state: the attitude filter, the attitude predictors (tilt x, tilt y, spin), the navigation's own
+# values, then the position predictors (vertical, paper x, paper y; position_sizes(history) each)
+X_AHRS = 0
+X_TILT = (X_AHRS + H_SIZE, X_AHRS + H_SIZE + A_SIZE)
+X_SPIN = X_AHRS + H_SIZE + 2 * A_SIZE
+_XN = X_SPIN + A_SIZE
+X_DRAW = _XN           # 3: low-passed raw accelerometer disturbance (paper x, paper y, vertical)
+X_DFAST = _XN + 3      # 3: its high-frequency part, added to the estimated disturbance
+X_GYRO = _XN + 6       # 3: mean bias-corrected body rate of the step
+X_YAW = _XN + 9        # unwrapped yaw (continuous across ±π)
+X_TM = _XN + 10        # 2: the attitude filter's tilt of the last step (input α q of (26))
+X_HAS_TM = _XN + 12    # 1 once X_TM holds a tilt
+X_LP = _XN + 13        # gain of the disturbance channel's low-pass
+X_T = _XN + 14         # control step (s)
+X_G = _XN + 15         # gravity (m/s²)
+X_ACC = _XN + 16       # 3: mean specific force of the step (B)
+X_AL = _XN + 19        # 3: translational acceleration estimate (L) handed to the attitude filter
+X_POS = _XN + 22       # the position predictors
+# int64 state: tick, last IMU stamp and whether there is one, then the position predictors
+J_TICK, J_LAST, J_HAS_LAST = 0, 1, 2
+J_POS = 3
+# the estimate written by nav_output
+O_POS, O_VEL, O_DIST, O_TILT, O_TILT_RATE, O_TILT_DIST = 0, 3, 6, 9, 11, 13
+O_YAW, O_YAW_RATE, O_YAW_DIST, O_QUAT, O_GYRO = 15, 16, 17, 18, 22
+O_SIZE = 25
+# return codes of nav_update / nav_attitude
+NAV_DONE = 0
+NAV_NO_ATTITUDE = 1   # the attitude filter is not initialised: the caller initialises it, or waits
+NAV_UNDECIDED = 2     # the hover gate needs Python's hypot (ahrs.hover_gate): the caller decides
+
+
+@njit
+def _pos_views(X: NDArray[np.float64], I: NDArray[np.int64], k: int
+               ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The float64 and int64 state of position predictor ``k`` (0 vertical, 1 paper x, 2 paper y)."""
+    nf = (X.size - X_POS) // 3
+    ni = (I.size - J_POS) // 3
+    return X[X_POS + k * nf:X_POS + (k + 1) * nf], I[J_POS + k * ni:J_POS + (k + 1) * ni]
+
+
+@njit
+def _propagate(X: NDArray[np.float64], I: NDArray[np.int64], thrust: float, u_z: float, u_tx: float,
+               u_ty: float, u_yaw: float) -> None:
+    """Predictors (24)–(26) one step ahead with the command of the current step."""
+    T = X[X_T]
+    T2 = T * T
+    alpha = thrust * T2
+    xz, iz = _pos_views(X, I, 0)
+    position_propagate(xz, iz, u_z * T2)
+    for k in range(2):
+        # the input α q of (26) from the measured tilt, not the predictor (25)'s state: (25) is slow
+        # (4-6 rad/s, robustness of the tilt loop, docs/gnc.md R5) and lags the tilt under model error
+        tilt = X[X_TILT[k]:X_TILT[k] + A_SIZE]
+        q = tilt[A_Q] if X[X_HAS_TM] == 0.0 else X[X_TM + k]
+        xh, ih = _pos_views(X, I, k + 1)
+        position_propagate(xh, ih, alpha * q)
+        attitude_propagate(tilt, (u_tx if k == 0 else u_ty) * T2)
+    attitude_propagate(X[X_SPIN:X_SPIN + A_SIZE], u_yaw * T2)
+    I[J_TICK] += 1
+
+
+@njit
+def _remainder(x: float, y: float) -> float:
+    """IEEE 754 remainder ``x − n y``, ``n`` the integer nearest ``x / y`` (ties to even), as Python's
+    ``math.remainder`` (exact: CPython's algorithm; ``fmod`` of non-negative operands is Python's float
+    ``%``, which numba has); ``y`` finite and non-zero."""
+    if not math.isfinite(x):
+        return math.nan
+    absx = abs(x)
+    absy = abs(y)
+    m = absx % absy
+    c = absy - m
+    if m < c:
+        r = m
+    elif m > c:
+        r = -c
+    else:  # halfway between two multiples of y: the even one
+        r = m - 2.0 * ((0.5 * (absx - m)) % absy)
+    return math.copysign(1.0, x) * r
+
+
+@njit
+def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.float64],
+                 stamps: NDArray[np.int64], n: int, mag: NDArray[np.float64], has_mag: bool, first: bool,
+                 hover: int, started: bool, thrust: float, u_z: float, am_x: float, am_y: float,
+                 am_z: float) -> int:
+    """The attitude step of a control step with ``n`` IMU samples (``imu[6k:6k+6]`` specific force and
+    rate of sample ``k``, stamped ``stamps[k]``; mean specific force in ``X[X_ACC:]``): attitude filter
+    correction and propagation, accelerometer disturbance channel, and the measurements of the attitude
+    predictors (25) (tilt (10), tilt rate (14), yaw and yaw rate (5)).
+
+    ``hover``: the hover gate (:func:`ahrs.hover_gate`) decided by the caller, or ``HOVER_UNDECIDED`` to
+    decide here; returns ``NAV_UNDECIDED`` (nothing changed, the acceleration estimate in
+    ``X[X_AL:]``) when it cannot be decided here, else ``NAV_DONE``. ``first``: the filter has just
+    been initialised; the attitude predictors start at the measured attitude.
+    """
+    T = X[X_T]
+    ahrs = X[X_AHRS:X_AHRS + H_SIZE]
+    tx = X[X_TILT[0]:X_TILT[0] + A_SIZE]
+    ty = X[X_TILT[1]:X_TILT[1] + A_SIZE]
+    spin = X[X_SPIN:X_SPIN + A_SIZE]
+    xz, _ = _pos_views(X, I, 0)
+    xh0, _ = _pos_views(X, I, 1)
+    xh1, _ = _pos_views(X, I, 2)
+    # translational acceleration estimate in L (command + disturbance), for the attitude filter
+    T2 = T * T
+    ax = thrust * tx[A_Q] + xh0[P_D] / T2
+    ay = thrust * ty[A_Q] + xh1[P_D] / T2
+    az = u_z + xz[P_D] / T2
+    lx, ly, lz = ay, -ax, az
+    if hover == HOVER_UNDECIDED:
+        hover = hover_gate(lx, ly, ahrs[H_GATE])
+        if hover == HOVER_UNDECIDED:
+            X[X_AL] = lx
+            X[X_AL + 1] = ly
+            X[X_AL + 2] = lz
+            return NAV_UNDECIDED
+    acc_x, acc_y, acc_z = X[X_ACC], X[X_ACC + 1], X[X_ACC + 2]
+    ahrs_correct(ahrs, acc_x, acc_y, acc_z, lx, ly, lz, hover == 1, has_mag, mag[0], mag[1], mag[2])
+    at_rest = thrust == 0.0  # rotors idle: resting on the ground
+    dts = np.empty(n)
+    last = I[J_LAST]
+    has_last = I[J_HAS_LAST] != 0
+    for k in range(n):
+        s = stamps[k]
+        dts[k] = T / n if not has_last or s <= last else (s - last) * 1e-9
+        last = s
+        has_last = True
+    I[J_LAST] = last
+    I[J_HAS_LAST] = 1
+    sx, sy, sz, _, _, _ = ahrs_propagate(ahrs, imu, 3, 6, dts, n, at_rest)
+    w = (sx / n, sy / n, sz / n)
+    X[X_GYRO] = w[0]
+    X[X_GYRO + 1] = w[1]
+    X[X_GYRO + 2] = w[2]
+    if started:
+        _accel_disturbance(X, acc_x, acc_y, acc_z, am_x, am_y, am_z)
+    phi, theta, psi = ahrs_euler(ahrs)
+    qx, qy = _tilt_from_euler(phi, theta)
+    Wx, Wy = _tilt_rate_from_body_rate(phi, theta, psi, w)
+    if first:  # the attitude predictors start at the measured attitude, at rest
+        attitude_reset(tx, qx, 0.0, 0.0)
+        attitude_reset(ty, qy, 0.0, 0.0)
+        attitude_reset(spin, psi, 0.0, 0.0)
+        X[X_YAW] = psi
+    X[X_TM] = qx
+    X[X_TM + 1] = qy
+    X[X_HAS_TM] = 1.0
+    attitude_measure(tx, qx, Wx * T)
+    attitude_measure(ty, qy, Wy * T)
+    # spin: keep ψ continuous across ±π so the predictor never sees a 2π jump
+    dpsi = _remainder(psi - X[X_YAW], 2.0 * math.pi)
+    X[X_YAW] += dpsi
+    attitude_measure(spin, X[X_YAW], _euler_rates(theta, psi, w)[2] * T)
+    return NAV_DONE
+
+
+@njit
+def _accel_disturbance(X: NDArray[np.float64], ax: float, ay: float, az: float, am_x: float, am_y: float,
+                       am_z: float) -> None:
+    """High-pass accelerometer disturbance: measured minus model acceleration ``a_model`` of the last step.
+
+    ``r = (R̂ f̄_B − g e3) − a_model``; its low-frequency part (including accelerometer bias, which
+    the GNSS-driven disturbance states already carry unbiased) is removed by a first-order
+    complementary split with crossover ``accel_disturbance_crossover_s``. A tilt error enters both
+    ``R̂ f̄_B`` and ``a q̂`` with the same sign and cancels.
+    """
+    R = _rot((X[X_AHRS + H_Q], X[X_AHRS + H_Q + 1], X[X_AHRS + H_Q + 2], X[X_AHRS + H_Q + 3]))
+    aL0 = R[0][0] * ax + R[0][1] * ay + R[0][2] * az
+    aL1 = R[1][0] * ax + R[1][1] * ay + R[1][2] * az
+    aL2 = R[2][0] * ax + R[2][1] * ay + R[2][2] * az - X[X_G]
+    meas = (-aL1, aL0, aL2)  # paper x, paper y, vertical
+    a_model = (am_x, am_y, am_z)
+    k = X[X_LP]
+    for i in range(3):
+        r = meas[i] - a_model[i]
+        X[X_DRAW + i] += k * (r - X[X_DRAW + i])
+        X[X_DFAST + i] = r - X[X_DRAW + i]
+
+
+@njit
+def nav_output(X: NDArray[np.float64], I: NDArray[np.int64], out: NDArray[np.float64]) -> None:
+    """The estimate in physical units (layout ``O_*``; paper axes → L: ``r_x = y``, ``r_y = −x``)."""
+    T = X[X_T]
+    s, _ = _pos_views(X, I, 0)
+    hx, _ = _pos_views(X, I, 1)
+    hy, _ = _pos_views(X, I, 2)
+    out[O_POS] = hy[P_Z]
+    out[O_POS + 1] = -hx[P_Z]
+    out[O_POS + 2] = s[P_Z]
+    out[O_VEL] = hy[P_V] / T
+    out[O_VEL + 1] = -hx[P_V] / T
+    out[O_VEL + 2] = s[P_V] / T
+    out[O_DIST] = hy[P_D] / (T * T) + X[X_DFAST + 1]
+    out[O_DIST + 1] = -hx[P_D] / (T * T) - X[X_DFAST]
+    out[O_DIST + 2] = s[P_D] / (T * T) + X[X_DFAST + 2]
+    for k in range(2):
+        o = X_TILT[k]
+        out[O_TILT + k] = X[o + A_Q]
+        out[O_TILT_RATE + k] = X[o + A_W] / T
+        out[O_TILT_DIST + k] = X[o + A_D] / (T * T)
+    out[O_YAW] = X[X_SPIN + A_Q]
+    out[O_YAW_RATE] = X[X_SPIN + A_W] / T
+    out[O_YAW_DIST] = X[X_SPIN + A_D] / (T * T)
+    for k in range(4):
+        out[O_QUAT + k] = X[X_AHRS + H_Q + k]
+    for k in range(3):
+        out[O_GYRO + k] = X[X_GYRO + k]
+
+
+@njit
+def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started: bool,
+               position_initialised: bool, imu: NDArray[np.float64], stamps: NDArray[np.int64], n: int,
+               mag: NDArray[np.float64], has_mag: bool, thrust: float, u_z: float, u_tx: float, u_ty: float,
+               u_yaw: float, am_x: float, am_y: float, am_z: float, out: NDArray[np.float64]) -> int:
+    """One control step up to the position measurements (:meth:`Navigation.update`): propagate the
+    predictors to ``tick`` with the command of the last step, hold the position predictors until the
+    first fix, the attitude step (:func:`nav_attitude`) and the estimate (:func:`nav_output`).
+
+    Returns ``NAV_DONE``, or ``NAV_NO_ATTITUDE`` / ``NAV_UNDECIDED`` (the attitude step is left to the
+    caller, the mean specific force in ``X[X_ACC:]``).
+    """
+    if started:
+        while I[J_TICK] < tick:
+            _propagate(X, I, thrust, u_z, u_tx, u_ty, u_yaw)
+    else:
+        I[J_TICK] = tick
+    if not position_initialised:
+        for k in range(3):  # held (at O) until the first fix initialises them
+            xk, ik = _pos_views(X, I, k)
+            position_reset(xk, ik, 0.0, 0.0, 0.0, tick)
+    if n > 0:
+        # mean specific force, summed in sample order (as numpy's sum over axis 0 does)
+        ax, ay, az = imu[0], imu[1], imu[2]
+        for k in range(1, n):
+            ax += imu[6 * k]
+            ay += imu[6 * k + 1]
+            az += imu[6 * k + 2]
+        X[X_ACC] = ax / n
+        X[X_ACC + 1] = ay / n
+        X[X_ACC + 2] = az / n
+        if X[X_AHRS + H_INIT] == 0.0:
+            return NAV_NO_ATTITUDE
+        status = nav_attitude(X, I, imu, stamps, n, mag, has_mag, False, HOVER_UNDECIDED, started, thrust,
+                              u_z, am_x, am_y, am_z)
+        if status != NAV_DONE:
+            return status
+    nav_output(X, I, out)
+    return NAV_DONE
 
 
 @dataclass
@@ -57,6 +359,11 @@ class _PositionFix:
     gps: tuple[float, float, float, float] | None = None   # paper x, paper y, z, var_z
     h_std: float = 0.0  # reported horizontal σ of the fix (m)
     alt: list[tuple[float, float]] = field(default_factory=list)  # (z, var) from the ultrasound
+
+
+_NO_MAG = np.zeros(3)
+_NO_IMU = np.zeros(0)
+_NO_STAMPS = np.zeros(0, dtype=np.int64)
 
 
 class Navigation:
@@ -72,41 +379,46 @@ class Navigation:
         if n < 1 or abs(ratio - n) > 1e-9:
             raise ValueError("position_measurement_period_s must be a multiple of control_dt_s")
         hist = max(8, math.ceil(params.max_latency_s / timing.control_dt_s) + 2)
+        self._max_late = math.ceil(params.max_latency_s / timing.control_dt_s)
         self._n_fix = n
+        nf, ni = position_sizes(hist)
+        self._x = X = np.zeros(X_POS + 3 * nf)
+        self._i = I = np.zeros(J_POS + 3 * ni, dtype=np.int64)
+        self._out = np.zeros(O_SIZE)
+
+        def pos_view(k: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+            return X[X_POS + k * nf:X_POS + (k + 1) * nf], I[J_POS + k * ni:J_POS + (k + 1) * ni]
+
         gz = lifted_predictor_gains(params.vertical_eigenvalues, n)
         gh = lifted_predictor_gains(params.horizontal_eigenvalues, n)
-        self.vertical = PositionPredictor(gz, hist)
+        self.vertical = PositionPredictor(gz, hist, *pos_view(0))
         self._nominal_gains = (gh, gz)
-        self.horiz = (PositionPredictor(gh, hist), PositionPredictor(gh, hist))  # paper x, paper y
+        # paper x, paper y
+        self.horiz = (PositionPredictor(gh, hist, *pos_view(1)), PositionPredictor(gh, hist, *pos_view(2)))
         ga = attitude_predictor_gains(params.attitude_eigenvalues)
-        self.tilt = (AttitudePredictor(ga), AttitudePredictor(ga))
-        #: the attitude filter's tilt of the last step: the known input ``α q`` of the horizontal
-        #: predictors (26) (docs/gnc.md section 5.1, R5); None until the filter has a first estimate
-        self._tilt_meas: tuple[float, float] | None = None
-        self.spin = AttitudePredictor(attitude_predictor_gains(params.spin_eigenvalues))
-        self.ahrs = Ahrs(params.ahrs, gravity_m_s2, mag_declination_rad)
+        self.tilt = tuple(AttitudePredictor(ga, X[o:o + A_SIZE]) for o in X_TILT)
+        self.spin = AttitudePredictor(attitude_predictor_gains(params.spin_eigenvalues),
+                                      X[X_SPIN:X_SPIN + A_SIZE])
+        self.ahrs = Ahrs(params.ahrs, gravity_m_s2, mag_declination_rad, X[X_AHRS:X_AHRS + H_SIZE])
         self.g = gravity_m_s2
+        X[X_T], X[X_G] = self.T, gravity_m_s2
         self.home = home
-        self.tick = 0
         self._started = False
         #: position predictors initialised from a first GNSS fix (until then the estimate is not valid)
         self.position_initialised = False
         #: predictor designs chosen from the first fix's reported accuracy (bandwidth rule B2, docs/gnc.md)
         self.designs: dict[str, PredictorDesign] = {}
         self._aligned_tick = 0  # the estimate is valid from this tick (at-rest alignment, docs/gnc.md)
-        self._imu: list[ImuSample] = []
+        self._imu_v: list[Any] = []   # accel_B, gyro_B, accel_B, ... of the IMU samples of the step
+        self._imu_t: list[int] = []   # their stamps
         self._mag: MagSample | None = None
         self._fixes: dict[int, _PositionFix] = {}
         self._cmd = EmcCommand(0, 0.0, 0.0, (0.0, 0.0), 0.0)  # idle until control says otherwise
+        self._cmd_f = (0.0, 0.0, 0.0, 0.0, 0.0)  # its floats: thrust, u_z, u_tilt x, y, u_yaw
         self._model_error = [0.0, 0.0, 0.0]  # L axes
-        self._last_imu_ns: int | None = None
-        self._gyro_mean = (0.0, 0.0, 0.0)
-        self._yaw_unwrapped = 0.0
         # accelerometer disturbance channel (complementary to the predictors' disturbance states)
         self._a_model = (0.0, 0.0, 0.0)   # paper x, paper y, vertical: model acceleration of the step
-        self._d_raw_lp = [0.0, 0.0, 0.0]
-        self._d_fast = [0.0, 0.0, 0.0]
-        self._lp_gain = 1.0 - math.exp(-self.T / params.accel_disturbance_crossover_s)
+        X[X_LP] = 1.0 - math.exp(-self.T / params.accel_disturbance_crossover_s)
         # GNSS height offset from the ultrasound (height reference, docs/gnc.md)
         period = params.position_measurement_period_s
         self._z_offset, self._z_offset_n = 0.0, 0
@@ -116,11 +428,17 @@ class Navigation:
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
         self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0}
 
+    @property
+    def tick(self) -> int:
+        """The control step the predictors are at."""
+        return self._i.item(J_TICK)  # type: ignore[no-any-return]
+
     # ------------------------------------------------------------------ inputs
     def ingest(self, sample: SensorSample) -> None:
         """Queue one sensor sample (any order within a step)."""
         if isinstance(sample, ImuSample):
-            self._imu.append(sample)
+            self._imu_v += (sample.accel_B, sample.gyro_B)
+            self._imu_t.append(sample.stamp_ns)
         elif isinstance(sample, MagSample):
             self._mag = sample
         elif isinstance(sample, GpsSample):
@@ -155,40 +473,68 @@ class Navigation:
     def set_command(self, cmd: EmcCommand) -> None:
         """The command of the current step, used to propagate the embedded models to the next."""
         self._cmd = cmd
-        a = cmd.thrust_accel_m_s2
-        self._a_model = (a * self.tilt[0].q, a * self.tilt[1].q, cmd.u_z_m_s2)
+        a = float(cmd.thrust_accel_m_s2)
+        u_z = float(cmd.u_z_m_s2)
+        ut = cmd.u_tilt_1_s2
+        self._cmd_f = (a, u_z, float(ut[0]), float(ut[1]), float(cmd.u_yaw_rad_s2))
+        x = self._x
+        self._a_model = (a * x.item(X_TILT[0] + A_Q), a * x.item(X_TILT[1] + A_Q), u_z)
 
     # ------------------------------------------------------------------ step
     def update(self, stamp_ns: int) -> NavEstimate:
         """Estimate at ``stamp_ns`` (a multiple of the control step)."""
-        T = self.T
         tick = stamp_ns // self.dt_ns
-        cmd = self._cmd
-        if self._started:
-            while self.tick < tick:
-                self._propagate(cmd)
+        n = len(self._imu_t)
+        if n:
+            imu = np.concatenate(self._imu_v, dtype=np.float64)
+            if imu.shape != (6 * n,):
+                raise ValueError("IMU samples must have 3-vectors accel_B and gyro_B")
+            stamps = np.array(self._imu_t, dtype=np.int64)
+            self._imu_v, self._imu_t = [], []
         else:
-            self.tick = tick
-        if not self.position_initialised:
-            for p in (self.vertical, *self.horiz):  # held (at O) until the first fix initialises them
-                p.reset(0.0, tick=tick)
-        self._attitude_step()
-        self._position_step(tick)
+            imu, stamps = _NO_IMU, _NO_STAMPS
+        mag, self._mag = self._mag, None
+        mag_B = _NO_MAG if mag is None else np.asarray(mag.field_B, dtype=np.float64)
+        cmd = self._cmd_f
+        am = self._a_model
+        X, I, out = self._x, self._i, self._out
+        status = nav_update(X, I, tick, self._started, self.position_initialised, imu, stamps, n, mag_B,
+                            mag is not None, cmd[0], cmd[1], cmd[2], cmd[3], cmd[4], am[0], am[1], am[2], out)
+        if status != NAV_DONE:
+            first = status == NAV_NO_ATTITUDE
+            if first:
+                if mag is not None:  # heading comes from the magnetometer: else wait for its first sample
+                    self.ahrs.initialise(X[X_ACC:X_ACC + 3].tolist(), mag.field_B)
+                    I[J_LAST], I[J_HAS_LAST] = stamps.item(n - 1), 1
+                    self._attitude(imu, stamps, n, True)
+            else:
+                self._attitude(imu, stamps, n, False, mag_B, mag is not None)
+        if self._fixes:
+            self._position_step(tick)
+        if status != NAV_DONE or self._fixes_used:
+            nav_output(X, I, out)
+            self._fixes_used = False
         self._started = True
-
-        s = self.vertical.state
-        hx, hy = self.horiz[0].state, self.horiz[1].state
-        # paper axes → L: r_x = y, r_y = -x
-        pos = (hy.z, -hx.z, s.z)
-        vel = (hy.v / T, -hx.v / T, s.v / T)
-        f = self._d_fast
-        dist = (hy.d / (T * T) + f[1], -hx.d / (T * T) - f[0], s.d / (T * T) + f[2])
-        tx, ty = self.tilt
+        o = out.tolist()
         return NavEstimate(
-            stamp_ns, pos, vel, dist, (tx.q, ty.q), (tx.w / T, ty.w / T),
-            (tx.d / (T * T), ty.d / (T * T)), self.spin.q, self.spin.w / T, self.spin.d / (T * T),
-            self.ahrs.quat, self._gyro_mean, tuple(self._model_error),
+            stamp_ns, (o[0], o[1], o[2]), (o[3], o[4], o[5]), (o[6], o[7], o[8]), (o[9], o[10]),
+            (o[11], o[12]), (o[13], o[14]), o[15], o[16], o[17], (o[18], o[19], o[20], o[21]),
+            (o[22], o[23], o[24]), tuple(self._model_error),
             self.ahrs.initialised and self.position_initialised and tick >= self._aligned_tick)
+
+    _fixes_used = False
+
+    def _attitude(self, imu: NDArray[np.float64], stamps: NDArray[np.int64], n: int, first: bool,
+                  mag_B: NDArray[np.float64] = _NO_MAG, has_mag: bool = False) -> None:
+        """:func:`nav_attitude`, the hover gate decided with Python's ``math.hypot`` when the kernel
+        cannot decide it (:func:`ahrs.hover_gate`)."""
+        cmd, am = self._cmd_f, self._a_model
+        args = (self._started, cmd[0], cmd[1], am[0], am[1], am[2])
+        X, I = self._x, self._i
+        if nav_attitude(X, I, imu, stamps, n, mag_B, has_mag, first, HOVER_UNDECIDED, *args) == NAV_UNDECIDED:
+            lx, ly, _ = X[X_AL:X_AL + 3].tolist()
+            hover = 1 if math.hypot(lx, ly) < self.ahrs.params.accel_gate_m_s2 else 0
+            nav_attitude(X, I, imu, stamps, n, mag_B, has_mag, first, hover, *args)
 
     def restart(self) -> None:
         """Forget the state: the next measurements initialise navigation again, as at power-up.
@@ -201,105 +547,10 @@ class Navigation:
         self._fixes.clear()
         self._model_error = [0.0, 0.0, 0.0]
         self._z_offset, self._z_offset_n = 0.0, 0
-        self._tilt_meas = None
-
-    def _propagate(self, cmd: EmcCommand) -> None:
-        T2 = self.T * self.T
-        alpha = cmd.thrust_accel_m_s2 * T2
-        self.vertical.propagate(cmd.u_z_m_s2 * T2)
-        for k in (0, 1):
-            # the input α q of (26) from the measured tilt, not the predictor (25)'s state: (25) is slow
-            # (4-6 rad/s, robustness of the tilt loop, docs/gnc.md R5) and lags the tilt under model error
-            q = self.tilt[k].q if self._tilt_meas is None else self._tilt_meas[k]
-            self.horiz[k].propagate(alpha * q)
-            self.tilt[k].propagate(cmd.u_tilt_1_s2[k] * T2)
-        self.spin.propagate(cmd.u_yaw_rad_s2 * T2)
-        self.tick += 1
-
-    def _attitude_step(self) -> None:
-        imu, self._imu = self._imu, []
-        mag, self._mag = self._mag, None
-        T = self.T
-        if not imu:
-            return
-        n = len(imu)
-        # mean specific force, summed in sample order (as numpy's sum over axis 0 does)
-        ax, ay, az = _floats3(imu[0].accel_B)
-        for k in range(1, n):
-            bx, by, bz = _floats3(imu[k].accel_B)
-            ax += bx
-            ay += by
-            az += bz
-        acc = (ax / n, ay / n, az / n)
-        first = not self.ahrs.initialised
-        if first:
-            if mag is None:
-                return  # heading comes from the magnetometer: wait for its first sample
-            self.ahrs.initialise(acc, mag.field_B)
-            self._last_imu_ns = imu[-1].stamp_ns
-            mag = None
-        self.ahrs.correct(acc, self._accel_L(), None if mag is None else mag.field_B)
-        at_rest = self._cmd.thrust_accel_m_s2 == 0.0  # rotors idle: resting on the ground
-        dts = []
-        last = self._last_imu_ns
-        for s in imu:
-            dts.append(T / n if last is None or s.stamp_ns <= last else (s.stamp_ns - last) * 1e-9)
-            last = s.stamp_ns
-        self._last_imu_ns = last
-        (sx, sy, sz), _ = self.ahrs.propagate_samples([s.gyro_B for s in imu], dts, at_rest)
-        w = (sx / n, sy / n, sz / n)
-        self._gyro_mean = w
-        self._accel_disturbance(acc)
-        phi, theta, psi = self.ahrs.euler123()
-        qx, qy = tilt_from_euler(phi, theta)
-        Wx, Wy = tilt_rate_from_body_rate(phi, theta, psi, w)
-        if first:  # the attitude predictors start at the measured attitude, at rest
-            self.tilt[0].reset(qx)
-            self.tilt[1].reset(qy)
-            self.spin.reset(psi)
-            self._yaw_unwrapped = psi
-        self._tilt_meas = (qx, qy)
-        self.tilt[0].measure(qx, Wx * T)
-        self.tilt[1].measure(qy, Wy * T)
-        # spin: keep ψ continuous across ±π so the predictor never sees a 2π jump
-        dpsi = math.remainder(psi - self._yaw_unwrapped, 2.0 * math.pi)
-        self._yaw_unwrapped += dpsi
-        self.spin.measure(self._yaw_unwrapped, euler_rates(theta, psi, w)[2] * T)
-
-    def _accel_disturbance(self, acc_B: np.ndarray | tuple[float, float, float]) -> None:
-        """High-pass accelerometer disturbance: measured minus model acceleration of the last step.
-
-        ``r = (R̂ f̄_B − g e3) − a_model``; its low-frequency part (including accelerometer bias, which
-        the GNSS-driven disturbance states already carry unbiased) is removed by a first-order
-        complementary split with crossover ``accel_disturbance_crossover_s``. A tilt error enters both
-        ``R̂ f̄_B`` and ``a q̂`` with the same sign and cancels.
-        """
-        if not self._started:
-            return
-        q = self.ahrs.quat
-        R = _rot3(q)
-        ax, ay, az = _floats3(acc_B)
-        aL = (R[0][0] * ax + R[0][1] * ay + R[0][2] * az,
-              R[1][0] * ax + R[1][1] * ay + R[1][2] * az,
-              R[2][0] * ax + R[2][1] * ay + R[2][2] * az - self.g)
-        meas = (-aL[1], aL[0], aL[2])  # paper x, paper y, vertical
-        k = self._lp_gain
-        for i in range(3):
-            r = meas[i] - self._a_model[i]
-            self._d_raw_lp[i] += k * (r - self._d_raw_lp[i])
-            self._d_fast[i] = r - self._d_raw_lp[i]
-
-    def _accel_L(self) -> tuple[float, float, float]:
-        """Translational acceleration estimate in L (command + disturbance), for the attitude filter."""
-        T2 = self.T * self.T
-        cmd = self._cmd
-        ax = cmd.thrust_accel_m_s2 * self.tilt[0].q + self.horiz[0].state.d / T2
-        ay = cmd.thrust_accel_m_s2 * self.tilt[1].q + self.horiz[1].state.d / T2
-        az = cmd.u_z_m_s2 + self.vertical.state.d / T2
-        return ay, -ax, az
+        self._x[X_HAS_TM] = 0.0  # no measured tilt: (26) takes the predictor's until the next one
 
     def _position_step(self, tick: int) -> None:
-        max_late = math.ceil(self.params.max_latency_s / self.T)
+        max_late = self._max_late
         for j in sorted(self._fixes):
             fix = self._fixes[j]
             if j > tick:
@@ -307,6 +558,7 @@ class Navigation:
             if fix.gps is None and tick - j <= max_late:
                 continue  # GNSS for this instant may still arrive
             del self._fixes[j]
+            self._fixes_used = True
             zs = list(fix.alt)
             if not self.position_initialised:
                 if fix.gps is not None and self.ahrs.initialised:
@@ -328,7 +580,6 @@ class Navigation:
                 if ez is not None:
                     self._model_error[2] = ez
                 self.counters["altitude_dropped" if ez is None else "altitude_applied"] += 1
-
 
     def _initialise_position(self, tick: int, gps: tuple[float, float, float, float],
                              heights: list[tuple[float, float]], h_std: float) -> None:
@@ -380,11 +631,3 @@ class Navigation:
             self._z_offset *= self._z_offset_decay
         return z_gnss - self._z_offset
 
-
-def _rot3(q: tuple[float, float, float, float]) -> tuple[tuple[float, float, float], ...]:
-    w, x, y, z = q
-    return (
-        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )

@@ -17,15 +17,40 @@ rewinds to that step, applies the noise estimator there and replays the stored i
 linear predictor, so latency does not change the closed-loop eigenvalues). Between measurements the
 noise estimator is silent and ``p`` is frozen; the gains come from the lifted eigenvalue design
 (:func:`borea_sim.pole_placement.lifted_predictor_gains`).
+
+The state lives in two flat arrays, ``float64`` (layout ``P_*``: state, pending error, gains, then one
+history row ``(z, v, d, p, u, e)`` per slot of a ring of ``history_steps``) and ``int64`` (``I_*``: tick,
+pending flag, the tick held by each history slot and whether it carries a model error), so the
+navigation kernel (:mod:`borea_sim.navigation.fusion`) runs :func:`position_propagate` on them
+directly; :class:`PositionPredictor` is the Python view of one such pair.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
+
+from borea_sim._jit import njit
 from borea_sim.pole_placement import PredictorGains
 
-__all__ = ["PositionPredictor", "PredictorState"]
+__all__ = ["PositionPredictor", "PredictorState", "position_measure", "position_propagate", "position_reset",
+           "position_sizes"]
+
+# float64 layout: state, pending model error, last model error, gains, then the history ring
+P_Z, P_V, P_D, P_P, P_PEND, P_LAST, P_BETA, P_L0, P_M0, P_M1 = range(10)
+P_HIST = 10
+P_ROW = 6  # z, v, d, p, u, e of one history slot
+# int64 layout: current tick, pending flag, then the ring's ticks and has-error flags
+I_TICK, I_HAS_PEND = 0, 1
+I_SLOT = 2
+_NO_TICK = np.iinfo(np.int64).min  # an empty history slot
+
+
+def position_sizes(history_steps: int) -> tuple[int, int]:
+    """Lengths of the float64 and int64 state arrays of a predictor with ``history_steps``."""
+    return P_HIST + P_ROW * history_steps, I_SLOT + 2 * history_steps
 
 
 @dataclass(slots=True)
@@ -38,6 +63,104 @@ class PredictorState:
     p: float = 0.0
 
 
+@njit
+def position_reset(x: NDArray[np.float64], xi: NDArray[np.int64], z: float, v: float, d: float,
+                   tick: int) -> None:
+    """Restart at ``tick`` with the state ``(z, v, d, p = 0)`` and an empty history."""
+    x[P_Z] = z
+    x[P_V] = v
+    x[P_D] = d
+    x[P_P] = 0.0
+    x[P_PEND] = 0.0
+    x[P_LAST] = 0.0
+    xi[I_TICK] = tick
+    xi[I_HAS_PEND] = 0
+    for k in range(I_SLOT, xi.size):
+        xi[k] = _NO_TICK
+
+
+@njit
+def _advance(x: NDArray[np.float64], src: int, u: float, has_e: bool, e: float) -> None:
+    """The state ``x[P_Z:P_P+1]`` becomes one step of (24)/(26) from the state at ``x[src:src+4]``
+    with input ``u`` and, if ``has_e``, the model error ``e`` (23) of that step."""
+    z = x[src]
+    v = x[src + 1]
+    d = x[src + 2]
+    p = x[src + 3]
+    if has_e:
+        x[P_Z] = z + v
+        x[P_V] = v + d + u + x[P_L0] * e + x[P_M0] * p
+        x[P_D] = d + x[P_M1] * p
+        x[P_P] = (1.0 - x[P_BETA]) * p + e
+    else:
+        x[P_Z] = z + v
+        x[P_V] = v + d + u
+        x[P_D] = d
+        x[P_P] = p
+
+
+@njit
+def _store(x: NDArray[np.float64], row: int) -> None:
+    """Copy the current state into the history row at ``x[row:row+4]``."""
+    x[row] = x[P_Z]
+    x[row + 1] = x[P_V]
+    x[row + 2] = x[P_D]
+    x[row + 3] = x[P_P]
+
+
+@njit
+def position_propagate(x: NDArray[np.float64], xi: NDArray[np.int64], u: float) -> None:
+    """Advance from the current step to the next with the input ``u`` of the current step (and the
+    model error measured at it, if any), keeping the step in the history."""
+    h = (xi.size - I_SLOT) // 2
+    tick = xi[I_TICK]
+    slot = tick % h
+    row = P_HIST + P_ROW * slot
+    has_e = xi[I_HAS_PEND] != 0
+    e = x[P_PEND]
+    _store(x, row)
+    x[row + 4] = u
+    x[row + 5] = e if has_e else 0.0
+    xi[I_SLOT + slot] = tick
+    xi[I_SLOT + h + slot] = 1 if has_e else 0
+    _advance(x, P_Z, u, has_e, e)
+    xi[I_HAS_PEND] = 0
+    x[P_PEND] = 0.0
+    xi[I_TICK] = tick + 1
+
+
+@njit
+def position_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y: float) -> tuple[bool, float]:
+    """A position measurement ``y`` valid at ``tick`` (≤ the current one): ``(True, e)`` with the model
+    error ``e`` (23), or ``(False, 0.0)`` when it is ignored (older than the history, or a second one for
+    a step already corrected). A late one rewinds to its step and replays the stored inputs."""
+    cur = xi[I_TICK]
+    if tick == cur:
+        if xi[I_HAS_PEND] != 0:
+            return False, 0.0
+        e = y - x[P_Z]
+        x[P_PEND] = e
+        xi[I_HAS_PEND] = 1
+        x[P_LAST] = e
+        return True, e
+    h = (xi.size - I_SLOT) // 2
+    slot = tick % h
+    if tick > cur or xi[I_SLOT + slot] != tick or xi[I_SLOT + h + slot] != 0:
+        return False, 0.0
+    row = P_HIST + P_ROW * slot
+    e = y - x[row]
+    x[row + 5] = e
+    xi[I_SLOT + h + slot] = 1
+    _advance(x, row, x[row + 4], True, e)
+    for k in range(tick + 1, cur):  # replay from the corrected step to now
+        sk = k % h
+        rk = P_HIST + P_ROW * sk
+        _store(x, rk)
+        _advance(x, P_Z, x[rk + 4], xi[I_SLOT + h + sk] != 0, x[rk + 5])
+    x[P_LAST] = e
+    return True, e
+
+
 class PositionPredictor:
     """Multi-rate, latency-compensating implementation of (24)/(26).
 
@@ -47,47 +170,66 @@ class PositionPredictor:
         Noise-estimator gains (lifted design for the measurement period).
     history_steps : int
         How many past steps a late measurement may reach back.
+    state, istate : optional
+        The float64 and int64 arrays (lengths :func:`position_sizes`) to keep the state in (views into
+        the navigation's state vectors); new ones by default.
     """
 
-    def __init__(self, gains: PredictorGains, history_steps: int = 16) -> None:
+    def __init__(self, gains: PredictorGains, history_steps: int = 16, state: NDArray[np.float64] | None = None,
+                 istate: NDArray[np.int64] | None = None) -> None:
         if history_steps < 1:
             raise ValueError(f"history_steps must be >= 1, got {history_steps}")
+        nf, ni = position_sizes(history_steps)
+        self._x = np.zeros(nf) if state is None else state
+        self._i = np.zeros(ni, dtype=np.int64) if istate is None else istate
+        if self._x.shape != (nf,) or self._x.dtype != np.float64 or self._i.shape != (ni,) \
+                or self._i.dtype != np.int64:
+            raise ValueError(f"state/istate must be float64 ({nf},) and int64 ({ni},) arrays")
+        self._history_steps = history_steps
         self.gains = gains
-        self.history_steps = history_steps
-        self.tick = 0
-        self.state = PredictorState()
-        # per past tick: (state at that tick, input applied at that tick, measurement error or None)
-        self._hist: dict[int, tuple[PredictorState, float, float | None]] = {}
-        self._pending: float | None = None  # model error measured at the current tick
-        self.last_error = 0.0
+        self.reset(0.0)
+
+    @property
+    def history_steps(self) -> int:
+        return self._history_steps
+
+    @property
+    def gains(self) -> PredictorGains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, g: PredictorGains) -> None:
+        self._gains = g
+        x = self._x
+        x[P_BETA], x[P_L0], x[P_M0], x[P_M1] = g.beta, g.l0, g.m0, g.m1
+
+    @property
+    def tick(self) -> int:
+        """The current step."""
+        return self._i.item(I_TICK)  # type: ignore[no-any-return]
+
+    @property
+    def state(self) -> PredictorState:
+        """The state at the current step (a copy)."""
+        z, v, d, p = self._x[P_Z:P_P + 1].tolist()
+        return PredictorState(z, v, d, p)
+
+    @state.setter
+    def state(self, s: PredictorState) -> None:
+        self._x[P_Z:P_P + 1] = (s.z, s.v, s.d, s.p)
+
+    @property
+    def last_error(self) -> float:
+        """The model error (23) of the last measurement used (0 after a reset)."""
+        return self._x.item(P_LAST)  # type: ignore[no-any-return]
 
     def reset(self, z: float, v: float = 0.0, d: float = 0.0, tick: int = 0) -> None:
         """Restart at ``tick`` with the given state and an empty history."""
-        self.tick = tick
-        self.state = PredictorState(z, v, d, 0.0)
-        self._hist.clear()
-        self._pending = None
-        self.last_error = 0.0
-
-    def _advance(self, s: PredictorState, u: float, e: float | None) -> PredictorState:
-        g = self.gains
-        if e is None:
-            return PredictorState(s.z + s.v, s.v + s.d + u, s.d, s.p)
-        return PredictorState(
-            s.z + s.v,
-            s.v + s.d + u + g.l0 * e + g.m0 * s.p,
-            s.d + g.m1 * s.p,
-            (1.0 - g.beta) * s.p + e,
-        )
+        position_reset(self._x, self._i, float(z), float(v), float(d), int(tick))
 
     def propagate(self, u: float) -> None:
         """Advance from the current step to the next with the input ``u`` of the current step."""
-        e = self._pending
-        self._hist[self.tick] = (self.state, u, e)
-        self._hist.pop(self.tick - self.history_steps, None)
-        self.state = self._advance(self.state, u, e)
-        self._pending = None
-        self.tick += 1
+        position_propagate(self._x, self._i, float(u))
 
     def measure(self, tick: int, y: float) -> float | None:
         """Use a position measurement valid at ``tick`` (≤ current); returns the model error (23).
@@ -97,25 +239,5 @@ class PositionPredictor:
         """
         if tick > self.tick:
             raise ValueError(f"measurement from the future: tick {tick} > current {self.tick}")
-        if tick == self.tick:
-            if self._pending is not None:
-                return None
-            e = y - self.state.z
-            self._pending = e
-            self.last_error = e
-            return e
-        entry = self._hist.get(tick)
-        if entry is None or entry[2] is not None:
-            return None
-        s, u, _ = entry
-        e = y - s.z
-        self._hist[tick] = (s, u, e)
-        # replay from the corrected step to now
-        state = self._advance(s, u, e)
-        for k in range(tick + 1, self.tick):
-            _, u_k, e_k = self._hist[k]
-            self._hist[k] = (state, u_k, e_k)
-            state = self._advance(state, u_k, e_k)
-        self.state = state
-        self.last_error = e
-        return e
+        used, e = position_measure(self._x, self._i, int(tick), float(y))
+        return e if used else None
