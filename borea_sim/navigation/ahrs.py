@@ -259,8 +259,9 @@ class Ahrs:
     @params.setter
     def params(self, p: AhrsParams) -> None:
         self._params = p
-        self._x[H_KA:H_REST + 1] = (p.accel_gain_rad_s, p.mag_gain_rad_s, p.bias_gain_rad_s2, p.accel_reject_m_s2,
-                                    p.accel_gate_m_s2, p.rest_bias_gain_rad_s, p.rest_gyro_max_rad_s)
+        self._x[H_KA:H_REST + 1] = (p.accel_gain_rad_s, p.mag_gain_rad_s, p.bias_gain_rad_s2,
+                                    p.accel_reject_m_s2, p.accel_gate_m_s2, p.rest_bias_gain_rad_s,
+                                    p.rest_gyro_max_rad_s)
 
     @property
     def quat(self) -> tuple[float, float, float, float]:

@@ -361,6 +361,7 @@ class _PositionFix:
     alt: list[tuple[float, float]] = field(default_factory=list)  # (z, var) from the ultrasound
 
 
+_concatenate, _array, _F64, _I64 = np.concatenate, np.array, np.float64, np.int64
 _NO_MAG = np.zeros(3)
 _NO_IMU = np.zeros(0)
 _NO_STAMPS = np.zeros(0, dtype=np.int64)
@@ -437,7 +438,9 @@ class Navigation:
     def ingest(self, sample: SensorSample) -> None:
         """Queue one sensor sample (any order within a step)."""
         if isinstance(sample, ImuSample):
-            self._imu_v += (sample.accel_B, sample.gyro_B)
+            v = self._imu_v
+            v.append(sample.accel_B)
+            v.append(sample.gyro_B)
             self._imu_t.append(sample.stamp_ns)
         elif isinstance(sample, MagSample):
             self._mag = sample
@@ -486,10 +489,10 @@ class Navigation:
         tick = stamp_ns // self.dt_ns
         n = len(self._imu_t)
         if n:
-            imu = np.concatenate(self._imu_v, dtype=np.float64)
-            if imu.shape != (6 * n,):
+            imu = _concatenate(self._imu_v, dtype=_F64)
+            if imu.size != 6 * n or imu.ndim != 1:
                 raise ValueError("IMU samples must have 3-vectors accel_B and gyro_B")
-            stamps = np.array(self._imu_t, dtype=np.int64)
+            stamps = _array(self._imu_t, dtype=_I64)
             self._imu_v, self._imu_t = [], []
         else:
             imu, stamps = _NO_IMU, _NO_STAMPS
@@ -520,7 +523,7 @@ class Navigation:
             stamp_ns, (o[0], o[1], o[2]), (o[3], o[4], o[5]), (o[6], o[7], o[8]), (o[9], o[10]),
             (o[11], o[12]), (o[13], o[14]), o[15], o[16], o[17], (o[18], o[19], o[20], o[21]),
             (o[22], o[23], o[24]), tuple(self._model_error),
-            self.ahrs.initialised and self.position_initialised and tick >= self._aligned_tick)
+            X.item(X_AHRS + H_INIT) != 0.0 and self.position_initialised and tick >= self._aligned_tick)
 
     _fixes_used = False
 

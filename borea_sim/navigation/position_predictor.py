@@ -130,7 +130,8 @@ def position_propagate(x: NDArray[np.float64], xi: NDArray[np.int64], u: float) 
 
 
 @njit
-def position_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y: float) -> tuple[bool, float]:
+def position_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y: float
+                     ) -> tuple[bool, float]:
     """A position measurement ``y`` valid at ``tick`` (≤ the current one): ``(True, e)`` with the model
     error ``e`` (23), or ``(False, 0.0)`` when it is ignored (older than the history, or a second one for
     a step already corrected). A late one rewinds to its step and replays the stored inputs."""
@@ -175,8 +176,8 @@ class PositionPredictor:
         the navigation's state vectors); new ones by default.
     """
 
-    def __init__(self, gains: PredictorGains, history_steps: int = 16, state: NDArray[np.float64] | None = None,
-                 istate: NDArray[np.int64] | None = None) -> None:
+    def __init__(self, gains: PredictorGains, history_steps: int = 16,
+                 state: NDArray[np.float64] | None = None, istate: NDArray[np.int64] | None = None) -> None:
         if history_steps < 1:
             raise ValueError(f"history_steps must be >= 1, got {history_steps}")
         nf, ni = position_sizes(history_steps)
