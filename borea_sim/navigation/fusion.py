@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from borea_sim._jit import njit
 from borea_sim.control import feedback_linearisation as _fl
-from borea_sim.geodesy import geodetic_to_enu
+from borea_sim.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import (
     H_GATE,
@@ -72,6 +72,7 @@ from borea_sim.navigation.position_predictor import (
     P_V,
     P_Z,
     PositionPredictor,
+    position_measure,
     position_propagate,
     position_reset,
     position_sizes,
@@ -392,10 +393,12 @@ class Navigation:
 
         gz = lifted_predictor_gains(params.vertical_eigenvalues, n)
         gh = lifted_predictor_gains(params.horizontal_eigenvalues, n)
-        self.vertical = PositionPredictor(gz, hist, *pos_view(0))
+        self._pos_state = tuple(pos_view(k) for k in range(3))  # vertical, paper x, paper y
+        self.vertical = PositionPredictor(gz, hist, *self._pos_state[0])
         self._nominal_gains = (gh, gz)
         # paper x, paper y
-        self.horiz = (PositionPredictor(gh, hist, *pos_view(1)), PositionPredictor(gh, hist, *pos_view(2)))
+        self.horiz = (PositionPredictor(gh, hist, *self._pos_state[1]),
+                      PositionPredictor(gh, hist, *self._pos_state[2]))
         ga = attitude_predictor_gains(params.attitude_eigenvalues)
         self.tilt = tuple(AttitudePredictor(ga, X[o:o + A_SIZE]) for o in X_TILT)
         self.spin = AttitudePredictor(attitude_predictor_gains(params.spin_eigenvalues),
@@ -404,6 +407,7 @@ class Navigation:
         self.g = gravity_m_s2
         X[X_T], X[X_G] = self.T, gravity_m_s2
         self.home = home
+        self._ltp: tuple[object, LocalTangentPlane] | None = None  # (home, its ENU frame), see _enu
         self._started = False
         #: position predictors initialised from a first GNSS fix (until then the estimate is not valid)
         self.position_initialised = False
@@ -447,12 +451,19 @@ class Navigation:
         elif isinstance(sample, GpsSample):
             if sample.status < 0:
                 return
-            enu = geodetic_to_enu(sample.latitude_deg, sample.longitude_deg, sample.altitude_m, self.home)
+            east, north, up = self._enu(sample.latitude_deg, sample.longitude_deg, sample.altitude_m)
             fix = self._fixes.setdefault(sample.stamp_ns // self.dt_ns, _PositionFix())
-            fix.gps = (-float(enu[1]), float(enu[0]), float(enu[2]), max(sample.v_std_m ** 2, _MIN_VARIANCE))
+            fix.gps = (-north, east, up, max(sample.v_std_m ** 2, _MIN_VARIANCE))
             fix.h_std = float(sample.h_std_m)
         elif isinstance(sample, RangeSample):
             self._ingest_range(sample)
+
+    def _enu(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
+        """ENU position about ``self.home`` (:func:`borea_sim.geodesy.geodetic_to_enu`, as floats; the
+        frame is looked up again when ``home`` is replaced)."""
+        if self._ltp is None or self._ltp[0] != self.home:
+            self._ltp = (tuple(self.home), _home(self.home))
+        return self._ltp[1].ecef_to_enu(*geodetic_to_ecef(lat_deg, lon_deg, alt_m))
 
     def _ingest_range(self, s: RangeSample) -> None:
         if s.range_m < s.min_range_m:  # REP-117 -inf: closer than min_range to the ground, at any tilt
@@ -570,8 +581,8 @@ class Navigation:
             if fix.gps is not None:
                 x, y, z, var = fix.gps
                 z = self._gnss_height(z, zs)
-                ex = self.horiz[0].measure(j, x)
-                ey = self.horiz[1].measure(j, y)
+                ex = self._measure(1, j, x)
+                ey = self._measure(2, j, y)
                 if ex is not None and ey is not None:
                     self._model_error[0], self._model_error[1] = ey, -ex
                 self.counters["gnss_dropped" if ex is None or ey is None else "gnss_applied"] += 1
@@ -579,10 +590,16 @@ class Navigation:
             if zs:
                 w = sum(1.0 / v for _, v in zs)
                 z = sum(zz / v for zz, v in zs) / w
-                ez = self.vertical.measure(j, z)
+                ez = self._measure(0, j, z)
                 if ez is not None:
                     self._model_error[2] = ez
                 self.counters["altitude_dropped" if ez is None else "altitude_applied"] += 1
+
+    def _measure(self, k: int, tick: int, y: float) -> float | None:
+        """:meth:`PositionPredictor.measure` of predictor ``k`` (0 vertical, 1 paper x, 2 paper y) for a
+        fix of a past or the current step."""
+        used, e = position_measure(*self._pos_state[k], tick, y)
+        return e if used else None
 
     def _initialise_position(self, tick: int, gps: tuple[float, float, float, float],
                              heights: list[tuple[float, float]], h_std: float) -> None:
