@@ -136,12 +136,12 @@ NAV_UNDECIDED = 2     # the hover gate needs Python's hypot (ahrs.hover_gate): t
 
 
 @njit
-def _pos_views(X: NDArray[np.float64], I: NDArray[np.int64], k: int
-               ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """The float64 and int64 state of position predictor ``k`` (0 vertical, 1 paper x, 2 paper y)."""
+def _pos_slices(X: NDArray[np.float64], I: NDArray[np.int64], k: int) -> tuple[int, int, int, int]:
+    """Where position predictor ``k`` (0 vertical, 1 paper x, 2 paper y) keeps its state:
+    ``X[a:b]``, ``I[c:d]`` (bounds, not views: an AOT export cannot return a view's layout)."""
     nf = (X.size - X_POS) // 3
     ni = (I.size - J_POS) // 3
-    return X[X_POS + k * nf:X_POS + (k + 1) * nf], I[J_POS + k * ni:J_POS + (k + 1) * ni]
+    return X_POS + k * nf, X_POS + (k + 1) * nf, J_POS + k * ni, J_POS + (k + 1) * ni
 
 
 @njit
@@ -151,15 +151,15 @@ def _propagate(X: NDArray[np.float64], I: NDArray[np.int64], thrust: float, u_z:
     T = X[X_T]
     T2 = T * T
     alpha = thrust * T2
-    xz, iz = _pos_views(X, I, 0)
-    position_propagate(xz, iz, u_z * T2)
+    a, b, c, d = _pos_slices(X, I, 0)
+    position_propagate(X[a:b], I[c:d], u_z * T2)
     for k in range(2):
         # the input α q of (26) from the measured tilt, not the predictor (25)'s state: (25) is slow
         # (4-6 rad/s, robustness of the tilt loop, docs/gnc.md R5) and lags the tilt under model error
         tilt = X[X_TILT[k]:X_TILT[k] + A_SIZE]
         q = tilt[A_Q] if X[X_HAS_TM] == 0.0 else X[X_TM + k]
-        xh, ih = _pos_views(X, I, k + 1)
-        position_propagate(xh, ih, alpha * q)
+        a, b, c, d = _pos_slices(X, I, k + 1)
+        position_propagate(X[a:b], I[c:d], alpha * q)
         attitude_propagate(tilt, (u_tx if k == 0 else u_ty) * T2)
     attitude_propagate(X[X_SPIN:X_SPIN + A_SIZE], u_yaw * T2)
     I[J_TICK] += 1
@@ -205,9 +205,12 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     tx = X[X_TILT[0]:X_TILT[0] + A_SIZE]
     ty = X[X_TILT[1]:X_TILT[1] + A_SIZE]
     spin = X[X_SPIN:X_SPIN + A_SIZE]
-    xz, _ = _pos_views(X, I, 0)
-    xh0, _ = _pos_views(X, I, 1)
-    xh1, _ = _pos_views(X, I, 2)
+    a, b, _, _ = _pos_slices(X, I, 0)
+    xz = X[a:b]
+    a, b, _, _ = _pos_slices(X, I, 1)
+    xh0 = X[a:b]
+    a, b, _, _ = _pos_slices(X, I, 2)
+    xh1 = X[a:b]
     # translational acceleration estimate in L (command + disturbance), for the attitude filter
     T2 = T * T
     ax = thrust * tx[A_Q] + xh0[P_D] / T2
@@ -288,9 +291,12 @@ def _accel_disturbance(X: NDArray[np.float64], ax: float, ay: float, az: float, 
 def nav_output(X: NDArray[np.float64], I: NDArray[np.int64], out: NDArray[np.float64]) -> None:
     """The estimate in physical units (layout ``O_*``; paper axes → L: ``r_x = y``, ``r_y = −x``)."""
     T = X[X_T]
-    s, _ = _pos_views(X, I, 0)
-    hx, _ = _pos_views(X, I, 1)
-    hy, _ = _pos_views(X, I, 2)
+    a, b, _, _ = _pos_slices(X, I, 0)
+    s = X[a:b]
+    a, b, _, _ = _pos_slices(X, I, 1)
+    hx = X[a:b]
+    a, b, _, _ = _pos_slices(X, I, 2)
+    hy = X[a:b]
     out[O_POS] = hy[P_Z]
     out[O_POS + 1] = -hx[P_Z]
     out[O_POS + 2] = s[P_Z]
@@ -333,8 +339,8 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
         I[J_TICK] = tick
     if not position_initialised:
         for k in range(3):  # held (at O) until the first fix initialises them
-            xk, ik = _pos_views(X, I, k)
-            position_reset(xk, ik, 0.0, 0.0, 0.0, tick)
+            a, b, c, d = _pos_slices(X, I, k)
+            position_reset(X[a:b], I[c:d], 0.0, 0.0, 0.0, tick)
     if n > 0:
         # mean specific force, summed in sample order (as numpy's sum over axis 0 does)
         ax, ay, az = imu[0], imu[1], imu[2]
