@@ -265,6 +265,18 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
 
 
 @njit
+def _nav_attitude_entry(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.float64],
+                        stamps: NDArray[np.int64], n: int, mag: NDArray[np.float64], has_mag: bool,
+                        first: bool, hover: int, started: bool, thrust: float, u_z: float, am_x: float,
+                        am_y: float, am_z: float) -> int:
+    """:func:`nav_attitude` for Python callers (:meth:`Navigation._attitude`): :func:`nav_update` calls it
+    with constant ``first, hover`` (numba literals, which an ahead-of-time export would keep; see
+    :func:`borea_sim.navigation.ahrs._ahrs_propagate_entry`)."""
+    return nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, hover, started, thrust, u_z, am_x, am_y,
+                        am_z)
+
+
+@njit
 def _accel_disturbance(X: NDArray[np.float64], ax: float, ay: float, az: float, am_x: float, am_y: float,
                        am_z: float) -> None:
     """High-pass accelerometer disturbance: measured minus model acceleration ``a_model`` of the last step.
@@ -551,10 +563,11 @@ class Navigation:
         cmd, am = self._cmd_f, self._a_model
         args = (self._started, cmd[0], cmd[1], am[0], am[1], am[2])
         X, I = self._x, self._i
-        if nav_attitude(X, I, imu, stamps, n, mag_B, has_mag, first, HOVER_UNDECIDED, *args) == NAV_UNDECIDED:
+        attitude = _nav_attitude_entry
+        if attitude(X, I, imu, stamps, n, mag_B, has_mag, first, HOVER_UNDECIDED, *args) == NAV_UNDECIDED:
             lx, ly, _ = X[X_AL:X_AL + 3].tolist()
             hover = 1 if math.hypot(lx, ly) < self.ahrs.params.accel_gate_m_s2 else 0
-            nav_attitude(X, I, imu, stamps, n, mag_B, has_mag, first, hover, *args)
+            attitude(X, I, imu, stamps, n, mag_B, has_mag, first, hover, *args)
 
     def restart(self) -> None:
         """Forget the state: the next measurements initialise navigation again, as at power-up.
