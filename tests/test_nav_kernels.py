@@ -20,6 +20,7 @@ import nav_reference as ref
 import numpy as np
 import pytest
 
+from borea_sim import _jit
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.navigation import fusion
 from borea_sim.navigation.ahrs import HOVER_UNDECIDED, Ahrs, _wrap, hover_gate
@@ -352,3 +353,28 @@ def test_navigation_late_and_irregular_imu_equal_reference(cfg):
         old.set_command(cmd)
         assert new.counters == old.counters
     assert old.counters["gnss_dropped"] > 0 and old.counters["gnss_applied"] > 20
+
+
+@pytest.mark.skipif(not _jit.JIT_ENABLED, reason="numba JIT off: nothing is compiled")
+def test_no_navigation_kernel_is_compiled_for_constant_arguments(cfg):
+    """A kernel called by another with a constant int or bool is typed by numba with a literal type; an
+    ahead-of-time export made from that signature would keep the constant for every caller. The entry
+    kernels are typed afresh (their callees then record the signatures they are compiled for)."""
+    import numba
+    from numba.core import types
+
+    from borea_sim.navigation import ahrs as ahrs_mod
+    from borea_sim.navigation import attitude_predictor, position_predictor
+
+    test_navigation_late_and_irregular_imu_equal_reference(cfg)  # every entry kernel called from Python
+    for entry in (fusion.nav_update, fusion.nav_attitude, fusion.nav_output):
+        fresh = numba.njit(cache=False)(entry.py_func)
+        for sig in entry.signatures:
+            fresh.compile(sig)
+    modules = (fusion, ahrs_mod, attitude_predictor, position_predictor)
+    kernels = {f"{m.__name__}.{k}": v for m in modules for k, v in vars(m).items()
+               if hasattr(v, "nopython_signatures")}
+    assert len(kernels) > 15
+    literal = {name: [str(s) for s in d.nopython_signatures
+                      if any(isinstance(t, types.Literal) for t in s.args)] for name, d in kernels.items()}
+    assert not {k: v for k, v in literal.items() if v}

@@ -213,19 +213,6 @@ def ahrs_propagate(x: NDArray[np.float64], g: NDArray[np.float64], off: int, str
 
 
 @njit
-def _ahrs_propagate_entry(x: NDArray[np.float64], g: NDArray[np.float64], off: int, stride: int,
-                          dts: NDArray[np.float64], n: int, at_rest: bool
-                          ) -> tuple[float, float, float, float, float, float]:
-    """:func:`ahrs_propagate` for Python callers.
-
-    The navigation kernel calls :func:`ahrs_propagate` with constant ``off, stride``, which numba types as
-    literals; an ahead-of-time export (``borea_sim.aot``) made from such a signature would keep those
-    constants, so Python calls an entry kernel that no kernel calls.
-    """
-    return ahrs_propagate(x, g, off, stride, dts, n, at_rest)
-
-
-@njit
 def ahrs_euler(x: NDArray[np.float64]) -> tuple[float, float, float]:
     """``(phi, theta, psi)`` (eq. 1) of the estimate, from the five entries of ``_rot`` that are needed."""
     w, qx, qy, qz = x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]
@@ -344,7 +331,7 @@ class Ahrs:
         if len(dts) != n:
             raise ValueError(f"{n} gyro samples but {len(dts)} time steps")
         g = np.array([_floats3(v) for v in gyros], dtype=np.float64).reshape(3 * n)
-        sx, sy, sz, wx, wy, wz = _ahrs_propagate_entry(self._x, g, 0, 3, np.array(dts, dtype=np.float64), n,
+        sx, sy, sz, wx, wy, wz = ahrs_propagate(self._x, g, 0, 3, np.array(dts, dtype=np.float64), n,
                                                 bool(at_rest))
         return (sx, sy, sz), (wx, wy, wz)
 

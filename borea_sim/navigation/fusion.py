@@ -136,12 +136,10 @@ NAV_UNDECIDED = 2     # the hover gate needs Python's hypot (ahrs.hover_gate): t
 
 
 @njit
-def _pos_slices(X: NDArray[np.float64], I: NDArray[np.int64], k: int) -> tuple[int, int, int, int]:
-    """Where position predictor ``k`` (0 vertical, 1 paper x, 2 paper y) keeps its state:
-    ``X[a:b]``, ``I[c:d]`` (bounds, not views: an AOT export cannot return a view's layout)."""
-    nf = (X.size - X_POS) // 3
-    ni = (I.size - J_POS) // 3
-    return X_POS + k * nf, X_POS + (k + 1) * nf, J_POS + k * ni, J_POS + (k + 1) * ni
+def _pos_sizes(X: NDArray[np.float64], I: NDArray[np.int64]) -> tuple[int, int]:
+    """Lengths of one position predictor's float64 and int64 state: predictor ``k`` (0 vertical, 1 paper x,
+    2 paper y) is ``X[X_POS + k nf : X_POS + (k+1) nf]``, ``I[J_POS + k ni : J_POS + (k+1) ni]``."""
+    return (X.size - X_POS) // 3, (I.size - J_POS) // 3
 
 
 @njit
@@ -151,15 +149,16 @@ def _propagate(X: NDArray[np.float64], I: NDArray[np.int64], thrust: float, u_z:
     T = X[X_T]
     T2 = T * T
     alpha = thrust * T2
-    a, b, c, d = _pos_slices(X, I, 0)
-    position_propagate(X[a:b], I[c:d], u_z * T2)
+    nf, ni = _pos_sizes(X, I)
+    position_propagate(X[X_POS:X_POS + nf], I[J_POS:J_POS + ni], u_z * T2)
     for k in range(2):
         # the input α q of (26) from the measured tilt, not the predictor (25)'s state: (25) is slow
         # (4-6 rad/s, robustness of the tilt loop, docs/gnc.md R5) and lags the tilt under model error
         tilt = X[X_TILT[k]:X_TILT[k] + A_SIZE]
         q = tilt[A_Q] if X[X_HAS_TM] == 0.0 else X[X_TM + k]
-        a, b, c, d = _pos_slices(X, I, k + 1)
-        position_propagate(X[a:b], I[c:d], alpha * q)
+        a = X_POS + (k + 1) * nf
+        c = J_POS + (k + 1) * ni
+        position_propagate(X[a:a + nf], I[c:c + ni], alpha * q)
         attitude_propagate(tilt, (u_tx if k == 0 else u_ty) * T2)
     attitude_propagate(X[X_SPIN:X_SPIN + A_SIZE], u_yaw * T2)
     I[J_TICK] += 1
@@ -205,12 +204,10 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     tx = X[X_TILT[0]:X_TILT[0] + A_SIZE]
     ty = X[X_TILT[1]:X_TILT[1] + A_SIZE]
     spin = X[X_SPIN:X_SPIN + A_SIZE]
-    a, b, _, _ = _pos_slices(X, I, 0)
-    xz = X[a:b]
-    a, b, _, _ = _pos_slices(X, I, 1)
-    xh0 = X[a:b]
-    a, b, _, _ = _pos_slices(X, I, 2)
-    xh1 = X[a:b]
+    nf, _ = _pos_sizes(X, I)
+    xz = X[X_POS:X_POS + nf]
+    xh0 = X[X_POS + nf:X_POS + 2 * nf]
+    xh1 = X[X_POS + 2 * nf:X_POS + 3 * nf]
     # translational acceleration estimate in L (command + disturbance), for the attitude filter
     T2 = T * T
     ax = thrust * tx[A_Q] + xh0[P_D] / T2
@@ -237,7 +234,8 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
         has_last = True
     I[J_LAST] = last
     I[J_HAS_LAST] = 1
-    sx, sy, sz, _, _, _ = ahrs_propagate(ahrs, imu, 3, 6, dts, n, at_rest)
+    row = imu.size // n  # 6: specific force, then rate
+    sx, sy, sz, _, _, _ = ahrs_propagate(ahrs, imu, row // 2, row, dts, n, at_rest)
     w = (sx / n, sy / n, sz / n)
     X[X_GYRO] = w[0]
     X[X_GYRO + 1] = w[1]
@@ -262,18 +260,6 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     X[X_YAW] += dpsi
     attitude_measure(spin, X[X_YAW], _euler_rates(theta, psi, w)[2] * T)
     return NAV_DONE
-
-
-@njit
-def _nav_attitude_entry(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.float64],
-                        stamps: NDArray[np.int64], n: int, mag: NDArray[np.float64], has_mag: bool,
-                        first: bool, hover: int, started: bool, thrust: float, u_z: float, am_x: float,
-                        am_y: float, am_z: float) -> int:
-    """:func:`nav_attitude` for Python callers (:meth:`Navigation._attitude`): :func:`nav_update` calls it
-    with constant ``first, hover`` (numba literals, which an ahead-of-time export would keep; see
-    :func:`borea_sim.navigation.ahrs._ahrs_propagate_entry`)."""
-    return nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, hover, started, thrust, u_z, am_x, am_y,
-                        am_z)
 
 
 @njit
@@ -303,12 +289,10 @@ def _accel_disturbance(X: NDArray[np.float64], ax: float, ay: float, az: float, 
 def nav_output(X: NDArray[np.float64], I: NDArray[np.int64], out: NDArray[np.float64]) -> None:
     """The estimate in physical units (layout ``O_*``; paper axes → L: ``r_x = y``, ``r_y = −x``)."""
     T = X[X_T]
-    a, b, _, _ = _pos_slices(X, I, 0)
-    s = X[a:b]
-    a, b, _, _ = _pos_slices(X, I, 1)
-    hx = X[a:b]
-    a, b, _, _ = _pos_slices(X, I, 2)
-    hy = X[a:b]
+    nf, _ = _pos_sizes(X, I)
+    s = X[X_POS:X_POS + nf]
+    hx = X[X_POS + nf:X_POS + 2 * nf]
+    hy = X[X_POS + 2 * nf:X_POS + 3 * nf]
     out[O_POS] = hy[P_Z]
     out[O_POS + 1] = -hx[P_Z]
     out[O_POS + 2] = s[P_Z]
@@ -335,14 +319,17 @@ def nav_output(X: NDArray[np.float64], I: NDArray[np.int64], out: NDArray[np.flo
 @njit
 def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started: bool,
                position_initialised: bool, imu: NDArray[np.float64], stamps: NDArray[np.int64], n: int,
-               mag: NDArray[np.float64], has_mag: bool, thrust: float, u_z: float, u_tx: float, u_ty: float,
-               u_yaw: float, am_x: float, am_y: float, am_z: float, out: NDArray[np.float64]) -> int:
+               mag: NDArray[np.float64], has_mag: bool, first: bool, hover: int, thrust: float, u_z: float,
+               u_tx: float, u_ty: float, u_yaw: float, am_x: float, am_y: float, am_z: float,
+               out: NDArray[np.float64]) -> int:
     """One control step up to the position measurements (:meth:`Navigation.update`): propagate the
     predictors to ``tick`` with the command of the last step, hold the position predictors until the
     first fix, the attitude step (:func:`nav_attitude`) and the estimate (:func:`nav_output`).
 
     Returns ``NAV_DONE``, or ``NAV_NO_ATTITUDE`` / ``NAV_UNDECIDED`` (the attitude step is left to the
-    caller, the mean specific force in ``X[X_ACC:]``).
+    caller, the mean specific force in ``X[X_ACC:]``). ``first`` and ``hover`` are passed on to
+    :func:`nav_attitude` (the caller's ``False`` and ``HOVER_UNDECIDED``: arguments, not constants here,
+    see :mod:`position_predictor` on literals).
     """
     if started:
         while I[J_TICK] < tick:
@@ -350,9 +337,11 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
     else:
         I[J_TICK] = tick
     if not position_initialised:
+        nf, ni = _pos_sizes(X, I)
         for k in range(3):  # held (at O) until the first fix initialises them
-            a, b, c, d = _pos_slices(X, I, k)
-            position_reset(X[a:b], I[c:d], 0.0, 0.0, 0.0, tick)
+            a = X_POS + k * nf
+            c = J_POS + k * ni
+            position_reset(X[a:a + nf], I[c:c + ni], 0.0, 0.0, 0.0, tick)
     if n > 0:
         # mean specific force, summed in sample order (as numpy's sum over axis 0 does)
         ax, ay, az = imu[0], imu[1], imu[2]
@@ -365,8 +354,8 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
         X[X_ACC + 2] = az / n
         if X[X_AHRS + H_INIT] == 0.0:
             return NAV_NO_ATTITUDE
-        status = nav_attitude(X, I, imu, stamps, n, mag, has_mag, False, HOVER_UNDECIDED, started, thrust,
-                              u_z, am_x, am_y, am_z)
+        status = nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, hover, started, thrust, u_z, am_x,
+                              am_y, am_z)
         if status != NAV_DONE:
             return status
     nav_output(X, I, out)
@@ -531,7 +520,8 @@ class Navigation:
         am = self._a_model
         X, I, out = self._x, self._i, self._out
         status = nav_update(X, I, tick, self._started, self.position_initialised, imu, stamps, n, mag_B,
-                            mag is not None, cmd[0], cmd[1], cmd[2], cmd[3], cmd[4], am[0], am[1], am[2], out)
+                            mag is not None, False, HOVER_UNDECIDED, cmd[0], cmd[1], cmd[2], cmd[3], cmd[4],
+                            am[0], am[1], am[2], out)
         if status != NAV_DONE:
             first = status == NAV_NO_ATTITUDE
             if first:
@@ -563,7 +553,7 @@ class Navigation:
         cmd, am = self._cmd_f, self._a_model
         args = (self._started, cmd[0], cmd[1], am[0], am[1], am[2])
         X, I = self._x, self._i
-        attitude = _nav_attitude_entry
+        attitude = nav_attitude
         if attitude(X, I, imu, stamps, n, mag_B, has_mag, first, HOVER_UNDECIDED, *args) == NAV_UNDECIDED:
             lx, ly, _ = X[X_AL:X_AL + 3].tolist()
             hover = 1 if math.hypot(lx, ly) < self.ahrs.params.accel_gate_m_s2 else 0

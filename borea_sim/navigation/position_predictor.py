@@ -22,7 +22,9 @@ The state lives in two flat arrays, ``float64`` (layout ``P_*``: state, pending 
 history row ``(z, v, d, p, u, e)`` per slot of a ring of ``history_steps``) and ``int64`` (``I_*``: tick,
 pending flag, the tick held by each history slot and whether it carries a model error), so the
 navigation kernel (:mod:`borea_sim.navigation.fusion`) runs :func:`position_propagate` on them
-directly; :class:`PositionPredictor` is the Python view of one such pair.
+directly; :class:`PositionPredictor` is the Python view of one such pair. (No kernel passes another
+a constant int or bool: numba would type it as a literal, and an ahead-of-time export made from that
+signature, ``borea_sim.aot``, would keep the constant.)
 """
 
 from __future__ import annotations
@@ -80,13 +82,10 @@ def position_reset(x: NDArray[np.float64], xi: NDArray[np.int64], z: float, v: f
 
 
 @njit
-def _advance(x: NDArray[np.float64], src: int, u: float, has_e: bool, e: float) -> None:
-    """The state ``x[P_Z:P_P+1]`` becomes one step of (24)/(26) from the state at ``x[src:src+4]``
-    with input ``u`` and, if ``has_e``, the model error ``e`` (23) of that step."""
-    z = x[src]
-    v = x[src + 1]
-    d = x[src + 2]
-    p = x[src + 3]
+def _advance(x: NDArray[np.float64], z: float, v: float, d: float, p: float, u: float, has_e: bool,
+             e: float) -> None:
+    """The state ``x[P_Z:P_P+1]`` becomes one step of (24)/(26) from the state ``(z, v, d, p)`` with
+    input ``u`` and, if ``has_e``, the model error ``e`` (23) of that step."""
     if has_e:
         x[P_Z] = z + v
         x[P_V] = v + d + u + x[P_L0] * e + x[P_M0] * p
@@ -123,7 +122,7 @@ def position_propagate(x: NDArray[np.float64], xi: NDArray[np.int64], u: float) 
     x[row + 5] = e if has_e else 0.0
     xi[I_SLOT + slot] = tick
     xi[I_SLOT + h + slot] = 1 if has_e else 0
-    _advance(x, P_Z, u, has_e, e)
+    _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], u, has_e, e)
     xi[I_HAS_PEND] = 0
     x[P_PEND] = 0.0
     xi[I_TICK] = tick + 1
@@ -152,12 +151,12 @@ def position_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y
     e = y - x[row]
     x[row + 5] = e
     xi[I_SLOT + h + slot] = 1
-    _advance(x, row, x[row + 4], True, e)
+    _advance(x, x[row], x[row + 1], x[row + 2], x[row + 3], x[row + 4], xi[I_SLOT + h + slot] != 0, e)
     for k in range(tick + 1, cur):  # replay from the corrected step to now
         sk = k % h
         rk = P_HIST + P_ROW * sk
         _store(x, rk)
-        _advance(x, P_Z, x[rk + 4], xi[I_SLOT + h + sk] != 0, x[rk + 5])
+        _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], x[rk + 4], xi[I_SLOT + h + sk] != 0, x[rk + 5])
     x[P_LAST] = e
     return True, e
 
