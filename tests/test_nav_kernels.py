@@ -20,7 +20,6 @@ import nav_reference as ref
 import numpy as np
 import pytest
 
-from borea_sim import _jit
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.navigation import fusion
 from borea_sim.navigation.ahrs import HOVER_UNDECIDED, Ahrs, _wrap, hover_gate
@@ -355,7 +354,7 @@ def test_navigation_late_and_irregular_imu_equal_reference(cfg):
     assert old.counters["gnss_dropped"] > 0 and old.counters["gnss_applied"] > 20
 
 
-@pytest.mark.skipif(not _jit.JIT_ENABLED, reason="numba JIT off: nothing is compiled")
+@pytest.mark.skipif(not hasattr(fusion.nav_update, "signatures"), reason="kernels are not numba dispatchers")
 def test_no_navigation_kernel_is_compiled_for_constant_arguments(cfg):
     """A kernel called by another with a constant int or bool is typed by numba with a literal type; an
     ahead-of-time export made from that signature would keep the constant for every caller. The entry
