@@ -88,7 +88,7 @@ from borea_sim.signals import (
     SensorSample,
 )
 
-__all__ = ["Navigation", "nav_attitude", "nav_output", "nav_update"]
+__all__ = ["Navigation", "nav_attitude", "nav_command", "nav_output", "nav_update"]
 
 _MIN_VARIANCE = 1e-8  # m², floor for inverse-variance weights (ideal sensors report 0)
 
@@ -121,7 +121,9 @@ X_T = _XN + 14         # control step (s)
 X_G = _XN + 15         # gravity (m/s²)
 X_ACC = _XN + 16       # 3: mean specific force of the step (B)
 X_AL = _XN + 19        # 3: translational acceleration estimate (L) handed to the attitude filter
-X_POS = _XN + 22       # the position predictors
+X_CMD = _XN + 22       # 5: the command of the last step: a, u_z, u_tilt x, u_tilt y, u_yaw (set_command)
+X_AM = _XN + 27        # 3: its model acceleration a q̂ (paper x, paper y), u_z: the disturbance channel's
+X_POS = _XN + 30       # the position predictors
 # int64 state: tick, last IMU stamp and whether there is one, then the position predictors
 J_TICK, J_LAST, J_HAS_LAST = 0, 1, 2
 J_POS = 3
@@ -143,9 +145,9 @@ def _pos_sizes(X: NDArray[np.float64], I: NDArray[np.int64]) -> tuple[int, int]:
 
 
 @njit
-def _propagate(X: NDArray[np.float64], I: NDArray[np.int64], thrust: float, u_z: float, u_tx: float,
-               u_ty: float, u_yaw: float) -> None:
-    """Predictors (24)–(26) one step ahead with the command of the current step."""
+def _propagate(X: NDArray[np.float64], I: NDArray[np.int64]) -> None:
+    """Predictors (24)–(26) one step ahead with the command of the current step (``X[X_CMD:]``)."""
+    thrust, u_z, u_tx, u_ty, u_yaw = X[X_CMD], X[X_CMD + 1], X[X_CMD + 2], X[X_CMD + 3], X[X_CMD + 4]
     T = X[X_T]
     T2 = T * T
     alpha = thrust * T2
@@ -187,8 +189,7 @@ def _remainder(x: float, y: float) -> float:
 @njit
 def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.float64],
                  stamps: NDArray[np.int64], n: int, mag: NDArray[np.float64], has_mag: bool, first: bool,
-                 hover: int, started: bool, thrust: float, u_z: float, am_x: float, am_y: float,
-                 am_z: float) -> int:
+                 hover: int, started: bool) -> int:
     """The attitude step of a control step with ``n`` IMU samples (``imu[6k:6k+6]`` specific force and
     rate of sample ``k``, stamped ``stamps[k]``; mean specific force in ``X[X_ACC:]``): attitude filter
     correction and propagation, accelerometer disturbance channel, and the measurements of the attitude
@@ -208,6 +209,7 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     xz = X[X_POS:X_POS + nf]
     xh0 = X[X_POS + nf:X_POS + 2 * nf]
     xh1 = X[X_POS + 2 * nf:X_POS + 3 * nf]
+    thrust, u_z = X[X_CMD], X[X_CMD + 1]
     # translational acceleration estimate in L (command + disturbance), for the attitude filter
     T2 = T * T
     ax = thrust * tx[A_Q] + xh0[P_D] / T2
@@ -241,7 +243,7 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     X[X_GYRO + 1] = w[1]
     X[X_GYRO + 2] = w[2]
     if started:
-        _accel_disturbance(X, acc_x, acc_y, acc_z, am_x, am_y, am_z)
+        _accel_disturbance(X, acc_x, acc_y, acc_z, X[X_AM], X[X_AM + 1], X[X_AM + 2])
     phi, theta, psi = ahrs_euler(ahrs)
     qx, qy = _tilt_from_euler(phi, theta)
     Wx, Wy = _tilt_rate_from_body_rate(phi, theta, psi, w)
@@ -317,10 +319,24 @@ def nav_output(X: NDArray[np.float64], I: NDArray[np.int64], out: NDArray[np.flo
 
 
 @njit
+def nav_command(X: NDArray[np.float64], thrust: float, u_z: float, u_tx: float, u_ty: float,
+                u_yaw: float) -> None:
+    """The command of the current step (:meth:`Navigation.set_command`) and its model acceleration
+    ``(a q̂_x, a q̂_y, u_z)`` with the tilt predictors' estimate now."""
+    X[X_CMD] = thrust
+    X[X_CMD + 1] = u_z
+    X[X_CMD + 2] = u_tx
+    X[X_CMD + 3] = u_ty
+    X[X_CMD + 4] = u_yaw
+    X[X_AM] = thrust * X[X_TILT[0] + A_Q]
+    X[X_AM + 1] = thrust * X[X_TILT[1] + A_Q]
+    X[X_AM + 2] = u_z
+
+
+@njit
 def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started: bool,
                position_initialised: bool, imu: NDArray[np.float64], stamps: NDArray[np.int64], n: int,
-               mag: NDArray[np.float64], has_mag: bool, first: bool, hover: int, thrust: float, u_z: float,
-               u_tx: float, u_ty: float, u_yaw: float, am_x: float, am_y: float, am_z: float,
+               mag: NDArray[np.float64], has_mag: bool, first: bool, hover: int,
                out: NDArray[np.float64]) -> int:
     """One control step up to the position measurements (:meth:`Navigation.update`): propagate the
     predictors to ``tick`` with the command of the last step, hold the position predictors until the
@@ -333,7 +349,7 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
     """
     if started:
         while I[J_TICK] < tick:
-            _propagate(X, I, thrust, u_z, u_tx, u_ty, u_yaw)
+            _propagate(X, I)
     else:
         I[J_TICK] = tick
     if not position_initialised:
@@ -354,8 +370,7 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
         X[X_ACC + 2] = az / n
         if X[X_AHRS + H_INIT] == 0.0:
             return NAV_NO_ATTITUDE
-        status = nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, hover, started, thrust, u_z, am_x,
-                              am_y, am_z)
+        status = nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, hover, started)
         if status != NAV_DONE:
             return status
     nav_output(X, I, out)
@@ -426,10 +441,8 @@ class Navigation:
         self._mag: MagSample | None = None
         self._fixes: dict[int, _PositionFix] = {}
         self._cmd = EmcCommand(0, 0.0, 0.0, (0.0, 0.0), 0.0)  # idle until control says otherwise
-        self._cmd_f = (0.0, 0.0, 0.0, 0.0, 0.0)  # its floats: thrust, u_z, u_tilt x, y, u_yaw
         self._model_error = [0.0, 0.0, 0.0]  # L axes
         # accelerometer disturbance channel (complementary to the predictors' disturbance states)
-        self._a_model = (0.0, 0.0, 0.0)   # paper x, paper y, vertical: model acceleration of the step
         X[X_LP] = 1.0 - math.exp(-self.T / params.accel_disturbance_crossover_s)
         # GNSS height offset from the ultrasound (height reference, docs/gnc.md)
         period = params.position_measurement_period_s
@@ -494,12 +507,9 @@ class Navigation:
     def set_command(self, cmd: EmcCommand) -> None:
         """The command of the current step, used to propagate the embedded models to the next."""
         self._cmd = cmd
-        a = float(cmd.thrust_accel_m_s2)
-        u_z = float(cmd.u_z_m_s2)
         ut = cmd.u_tilt_1_s2
-        self._cmd_f = (a, u_z, float(ut[0]), float(ut[1]), float(cmd.u_yaw_rad_s2))
-        x = self._x
-        self._a_model = (a * x.item(X_TILT[0] + A_Q), a * x.item(X_TILT[1] + A_Q), u_z)
+        nav_command(self._x, float(cmd.thrust_accel_m_s2), float(cmd.u_z_m_s2), float(ut[0]), float(ut[1]),
+                    float(cmd.u_yaw_rad_s2))
 
     # ------------------------------------------------------------------ step
     def update(self, stamp_ns: int) -> NavEstimate:
@@ -516,12 +526,9 @@ class Navigation:
             imu, stamps = _NO_IMU, _NO_STAMPS
         mag, self._mag = self._mag, None
         mag_B = _NO_MAG if mag is None else np.asarray(mag.field_B, dtype=np.float64)
-        cmd = self._cmd_f
-        am = self._a_model
         X, I, out = self._x, self._i, self._out
         status = nav_update(X, I, tick, self._started, self.position_initialised, imu, stamps, n, mag_B,
-                            mag is not None, False, HOVER_UNDECIDED, cmd[0], cmd[1], cmd[2], cmd[3], cmd[4],
-                            am[0], am[1], am[2], out)
+                            mag is not None, False, HOVER_UNDECIDED, out)
         if status != NAV_DONE:
             first = status == NAV_NO_ATTITUDE
             if first:
@@ -550,14 +557,12 @@ class Navigation:
                   mag_B: NDArray[np.float64] = _NO_MAG, has_mag: bool = False) -> None:
         """:func:`nav_attitude`, the hover gate decided with Python's ``math.hypot`` when the kernel
         cannot decide it (:func:`ahrs.hover_gate`)."""
-        cmd, am = self._cmd_f, self._a_model
-        args = (self._started, cmd[0], cmd[1], am[0], am[1], am[2])
-        X, I = self._x, self._i
+        X, I, started = self._x, self._i, self._started
         attitude = nav_attitude
-        if attitude(X, I, imu, stamps, n, mag_B, has_mag, first, HOVER_UNDECIDED, *args) == NAV_UNDECIDED:
+        if attitude(X, I, imu, stamps, n, mag_B, has_mag, first, HOVER_UNDECIDED, started) == NAV_UNDECIDED:
             lx, ly, _ = X[X_AL:X_AL + 3].tolist()
             hover = 1 if math.hypot(lx, ly) < self.ahrs.params.accel_gate_m_s2 else 0
-            attitude(X, I, imu, stamps, n, mag_B, has_mag, first, hover, *args)
+            attitude(X, I, imu, stamps, n, mag_B, has_mag, first, hover, started)
 
     def restart(self) -> None:
         """Forget the state: the next measurements initialise navigation again, as at power-up.
