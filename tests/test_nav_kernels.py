@@ -377,3 +377,14 @@ def test_no_navigation_kernel_is_compiled_for_constant_arguments(cfg):
     literal = {name: [str(s) for s in d.nopython_signatures
                       if any(isinstance(t, types.Literal) for t in s.args)] for name, d in kernels.items()}
     assert not {k: v for k, v in literal.items() if v}
+
+
+def test_malformed_imu_or_magnetometer_vectors_are_rejected(cfg):
+    new, _ = _nav_pair(cfg)
+    new.ingest(ImuSample(0, np.zeros(2), np.zeros(3)))
+    with pytest.raises(ValueError, match="3-vectors"):
+        new.update(0)
+    new.ingest(ImuSample(0, np.array([0.0, 0.0, 9.8]), np.zeros(3)))
+    new.ingest(MagSample(0, np.zeros(4)))
+    with pytest.raises(ValueError, match="3-vector"):
+        new.update(0)

@@ -440,6 +440,7 @@ class Navigation:
         self._imu_t: list[int] = []   # their stamps
         self._mag: MagSample | None = None
         self._fixes: dict[int, _PositionFix] = {}
+        self._fixes_used = False  # a position step changed the predictors: the estimate is formed again
         self._cmd = EmcCommand(0, 0.0, 0.0, (0.0, 0.0), 0.0)  # idle until control says otherwise
         self._model_error = [0.0, 0.0, 0.0]  # L axes
         # accelerometer disturbance channel (complementary to the predictors' disturbance states)
@@ -526,6 +527,8 @@ class Navigation:
             imu, stamps = _NO_IMU, _NO_STAMPS
         mag, self._mag = self._mag, None
         mag_B = _NO_MAG if mag is None else np.asarray(mag.field_B, dtype=np.float64)
+        if mag_B.shape != (3,):
+            raise ValueError("a magnetometer sample must have a 3-vector field_B")
         X, I, out = self._x, self._i, self._out
         status = nav_update(X, I, tick, self._started, self.position_initialised, imu, stamps, n, mag_B,
                             mag is not None, False, HOVER_UNDECIDED, out)
@@ -550,8 +553,6 @@ class Navigation:
             (o[11], o[12]), (o[13], o[14]), o[15], o[16], o[17], (o[18], o[19], o[20], o[21]),
             (o[22], o[23], o[24]), tuple(self._model_error),
             X.item(X_AHRS + H_INIT) != 0.0 and self.position_initialised and tick >= self._aligned_tick)
-
-    _fixes_used = False
 
     def _attitude(self, imu: NDArray[np.float64], stamps: NDArray[np.int64], n: int, first: bool,
                   mag_B: NDArray[np.float64] = _NO_MAG, has_mag: bool = False) -> None:
