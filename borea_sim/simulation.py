@@ -32,7 +32,7 @@ from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_site
-from borea_sim.signals import ENVELOPE_OK, SensorSample
+from borea_sim.signals import ENVELOPE_OK
 
 __all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
            "build_navigation", "build_plant", "build_stack", "load_sim_config", "plant_environment",
@@ -188,12 +188,13 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     t_wall = time.perf_counter()
     truth_of_row = Plant.truth_of_row
     row = plant.truth_row()  # the truth, packed (T_* layout): the log reads it without a Truth object
-    samples: list[SensorSample] = sensors.sample_packed(plant.stamp_ns, row.reshape(1, -1), T_SF, T_W,
-                                                              truth_of_row)
+    # the IMU samples packed (stamps, (n, 6) array) straight to navigation, the others as sample objects
+    imu_t, imu_y, samples = sensors.sample_block(plant.stamp_ns, row.reshape(1, -1), T_SF, T_W, truth_of_row)
     dt_ns = timing.control_dt_ns
     envelope_worst, envelope_t = ENVELOPE_OK, None
     for i in range(n_steps + 1):
         stamp = i * dt_ns
+        nav.ingest_imu_block(imu_t, imu_y)
         for s in samples:
             nav.ingest(s)
         est = nav.update(stamp)
@@ -218,7 +219,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         # k_sub plant steps in one kernel call, the sensors on each (a Truth only where one is read)
         first = plant.stamp_ns + plant.dt_ns
         rows = plant.advance(volts, k_sub)
-        samples = sensors.sample_packed(first, rows, T_SF, T_W, truth_of_row)
+        imu_t, imu_y, samples = sensors.sample_block(first, rows, T_SF, T_W, truth_of_row)
         row = rows[k_sub - 1]
         if progress is not None and i % 50 == 0:
             progress(i)

@@ -388,3 +388,58 @@ def test_malformed_imu_or_magnetometer_vectors_are_rejected(cfg):
     new.ingest(MagSample(0, np.zeros(4)))
     with pytest.raises(ValueError, match="3-vector"):
         new.update(0)
+
+
+def _sample_eq(a, b) -> bool:
+    """Two sensor samples of the same type with equal fields (arrays element by element)."""
+    return type(a) is type(b) and all(
+        np.array_equal(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+
+
+@pytest.mark.parametrize("ideal", [False, True])
+def test_packed_imu_path_equals_sample_objects(ideal):
+    """``SensorSuite.sample_block`` + ``Navigation.ingest_imu_block`` (the batch loop) against
+    ``sample_packed`` + ``ingest`` of every sample into the replaced navigation: same samples (values,
+    stamps, order of the others, noise streams), same estimates."""
+    from borea_sim.board import rotor_voltages
+
+    c = load_sim_config(sensor_grade="gnss")
+    scenario = load_scenario("config/scenarios/paper.yaml")
+    timing = c.gnc.timing
+    plant = build_plant(c, scenario, 3)
+    suite_a = SensorSuite(c.sensors, c.site, timing.plant_dt_ns, 3, ideal=ideal)
+    suite_b = SensorSuite(c.sensors, c.site, timing.plant_dt_ns, 3, ideal=ideal)
+    stack = build_stack(c, "emc")
+    new, old = _nav_pair(c)
+    setpoints = list(scenario.setpoints)
+    rows = plant.truth_row().reshape(1, -1)
+    first = plant.stamp_ns
+    n_imu = 0
+    for i in range(int(round(8.0 / timing.control_dt_s))):
+        samples = suite_a.sample_packed(first, rows, T_SF, T_W, Plant.truth_of_row)
+        imu_t, imu_y, others = suite_b.sample_block(first, rows, T_SF, T_W, Plant.truth_of_row)
+        imu = [s for s in samples if isinstance(s, ImuSample)]
+        assert [s.stamp_ns for s in imu] == imu_t and len(imu_y) == len(imu_t)
+        assert all(np.array_equal(np.concatenate([s.accel_B, s.gyro_B]), r) for s, r in zip(imu, imu_y))
+        rest = [s for s in samples if not isinstance(s, ImuSample)]
+        assert len(rest) == len(others) and all(_sample_eq(a, b) for a, b in zip(rest, others))
+        n_imu += len(imu)
+        for s in samples:
+            old.ingest(s)
+        new.ingest_imu_block(imu_t, imu_y)
+        for s in others:
+            new.ingest(s)
+        stamp = i * timing.control_dt_ns
+        est, est_old = new.update(stamp), old.update(stamp)
+        assert _same(dataclasses.astuple(est), dataclasses.astuple(est_old)), i
+        while setpoints and round(setpoints[0].t_s * 1e9) <= stamp:
+            stack.guidance.set_target(setpoints.pop(0).position_m)
+        cmd, emc = stack.control.update(est, stack.guidance.update(stamp, est))
+        new.set_command(emc)
+        old.set_command(emc)
+        first = plant.stamp_ns + plant.dt_ns
+        rows = plant.advance(rotor_voltages(cmd.normalized, c.vehicle.rotor.v_max_V, cmd.armed),
+                             timing.steps_per_control)
+    assert est.valid and n_imu == 4 * (i + 1) - 3
+    with pytest.raises(ValueError, match="needs"):
+        new.ingest_imu_block([0, 1], np.zeros((3, 6)))

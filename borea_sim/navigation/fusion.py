@@ -31,7 +31,7 @@ attitude, position measurements: their bookkeeping is dicts and lists) with the 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -479,6 +479,16 @@ class Navigation:
         elif isinstance(sample, RangeSample):
             self._ingest_range(sample)
 
+    def ingest_imu_block(self, stamps_ns: Sequence[int], samples: NDArray[np.float64]) -> None:
+        """Queue IMU samples given packed: ``samples[m]`` is the specific force (m/s², B) and the rate
+        (rad/s, B) of the sample at ``stamps_ns[m]`` (``SensorSuite.sample_block``); the same as
+        :meth:`ingest` of each as an ``ImuSample``, in order."""
+        y = np.ascontiguousarray(samples, dtype=np.float64)
+        if y.ndim != 2 or y.shape[1] != 6 or y.shape[0] != len(stamps_ns):
+            raise ValueError(f"IMU block of shape {samples.shape} for {len(stamps_ns)} stamps (needs (n, 6))")
+        self._imu_v.append(y.reshape(-1))
+        self._imu_t += stamps_ns
+
     def _enu(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
         """ENU position about ``self.home`` (:func:`borea_sim.geodesy.geodetic_to_enu`, as floats; the
         frame is looked up again when ``home`` is replaced)."""
@@ -518,7 +528,8 @@ class Navigation:
         tick = stamp_ns // self.dt_ns
         n = len(self._imu_t)
         if n:
-            imu = _concatenate(self._imu_v, dtype=_F64)
+            v = self._imu_v  # one packed block (ingest_imu_block) as it is, else the vectors joined
+            imu = v[0] if len(v) == 1 else _concatenate(v, dtype=_F64)
             if imu.size != 6 * n or imu.ndim != 1:
                 raise ValueError("IMU samples must have 3-vectors accel_B and gyro_B")
             stamps = _array(self._imu_t, dtype=_I64)

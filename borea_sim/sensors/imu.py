@@ -279,10 +279,19 @@ class Imu:
         ``rows[j, i_sf:i_sf+3]``, body rate at ``rows[j, i_om:i_om+3]``), stamped ``stamps``: the same
         samples, without building a ``Truth`` and in one kernel call per error block."""
         n = len(stamps)
-        if self.ideal:
-            return [ImuSample(stamps[m], np.array(rows[j0 + m * step, i_sf:i_sf + 3], dtype=float),
-                              np.array(rows[j0 + m * step, i_om:i_om + 3], dtype=float)) for m in range(n)]
+        v = list(self.measure_rows(n, rows, j0, step, i_sf, i_om).reshape(2 * n, 3))
+        # accel, gyro, accel, ... as (3,) views (cheaper than slicing y)
+        return [ImuSample(stamps[m], v[2 * m], v[2 * m + 1]) for m in range(n)]
+
+    def measure_rows(self, n: int, rows: Arr, j0: int, step: int, i_sf: int, i_om: int) -> Arr:
+        """The ``n`` samples of :meth:`measure_packed` as one ``(n, 6)`` array: row ``m`` is the specific
+        force and the body rate of ``rows[j0 + m step]`` as measured."""
         y = np.empty((n, 6))
+        if self.ideal:
+            for m in range(n):
+                y[m, :3] = rows[j0 + m * step, i_sf:i_sf + 3]
+                y[m, 3:] = rows[j0 + m * step, i_om:i_om + 3]
+            return y
         done = 0
         while done < n:
             k = self._next_error()  # the first row of this run; a new block is drawn when one is used up
@@ -291,8 +300,7 @@ class Imu:
             _imu_measure_rows(self._adc, rows, j0 + done * step, m, step, i_sf, i_om, self._block, k,
                               y[done:done + m])
             done += m
-        v = list(y.reshape(2 * n, 3))  # accel, gyro, accel, ... as (3,) views (cheaper than slicing y)
-        return [ImuSample(stamps[m], v[2 * m], v[2 * m + 1]) for m in range(n)]
+        return y
 
     def _next_error(self) -> int:
         """Row of the error block for the next sample (a new block is drawn when one is used up)."""

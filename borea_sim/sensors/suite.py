@@ -30,7 +30,7 @@ from borea_sim.sensors.gps import Gps, GpsParams
 from borea_sim.sensors.imu import Imu, ImuParams
 from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
 from borea_sim.sensors.ultrasound import Ultrasound, UltrasoundParams
-from borea_sim.signals import NS_PER_S, GpsSample, SensorSample, Truth
+from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, SensorSample, Truth
 
 __all__ = [
     "SensorCovariances",
@@ -248,6 +248,32 @@ class SensorSuite:
         :class:`~borea_sim.signals.Truth` only for the steps another sensor samples. Same samples,
         same order, same noise streams as calling :meth:`sample` step by step.
         """
+        imu_steps, stamps, y, extra = self._packed(stamp_ns, rows, i_sf, i_om, truth_of)
+        v = list(y.reshape(2 * len(stamps), 3))  # accel, gyro, accel, ... as (3,) views
+        out: list[SensorSample] = []
+        m = e = 0
+        for j in range(len(rows)):  # step j: its IMU sample, then the others
+            if m < len(stamps) and imu_steps[m] == j:
+                out.append(ImuSample(stamps[m], v[2 * m], v[2 * m + 1]))
+                m += 1
+            while e < len(extra) and extra[e][0] == j:
+                out.append(extra[e][1])
+                e += 1
+        return out
+
+    def sample_block(self, stamp_ns: int, rows: Arr, i_sf: int, i_om: int,
+                     truth_of: Callable[[int, Arr], Truth]) -> tuple[list[int], Arr, list[SensorSample]]:
+        """:meth:`sample_packed` with the IMU samples as their stamps and one ``(n, 6)`` array (row: specific
+        force, body rate; :meth:`~borea_sim.sensors.imu.Imu.measure_rows`), for a consumer that takes them
+        packed (:meth:`borea_sim.navigation.fusion.Navigation.ingest_imu_block`); the other samples in
+        order. Same values and noise streams as :meth:`sample_packed`."""
+        _, stamps, y, extra = self._packed(stamp_ns, rows, i_sf, i_om, truth_of)
+        return stamps, y, [s for _, s in extra]
+
+    def _packed(self, stamp_ns: int, rows: Arr, i_sf: int, i_om: int, truth_of: Callable[[int, Arr], Truth]
+                ) -> tuple[range, list[int], Arr, list[tuple[int, SensorSample]]]:
+        """The IMU steps of the block, their stamps and samples ``(n, 6)``, and the other samples with
+        their step (in order): the IMU's noise first, then the other sensors' step by step."""
         dt = self.plant_dt_ns
         step0, rem = divmod(stamp_ns, dt)
         if rem:
@@ -256,29 +282,15 @@ class SensorSuite:
         d_imu = self._div_imu
         j0 = -step0 % d_imu   # the first IMU step of the block; then every d_imu-th
         imu_steps = range(j0, n, d_imu)
-        imu = self.imu.measure_packed([stamp_ns + j * dt for j in imu_steps], rows, j0, d_imu, i_sf, i_om)
-        if len(imu) == n:
-            out: list[SensorSample] = imu.copy()
-            at = list(range(1, n + 1))  # where step j's other samples go: after its IMU sample
-        else:
-            out = []
-            at = []
-            m = 0
-            for j in range(n):
-                if m < len(imu) and imu_steps[m] == j:
-                    out.append(imu[m])
-                    m += 1
-                at.append(len(out))
+        stamps = [stamp_ns + j * dt for j in imu_steps]
+        y = self.imu.measure_rows(len(stamps), rows, j0, d_imu, i_sf, i_om)
         extra: list[tuple[int, SensorSample]] = []
         for j in range(n):
             stamp = stamp_ns + j * dt
             later = self._after_imu(step0 + j, stamp, truth_of, stamp, rows[j])
             if later:
-                pos = at[j]
-                extra.extend((pos, s) for s in later)
-        for pos, s in reversed(extra):  # insert from the end, so earlier positions stay valid
-            out.insert(pos, s)
-        return out
+                extra.extend((j, s) for s in later)
+        return imu_steps, stamps, y, extra
 
 
 def _given(truth: Truth) -> Truth:
