@@ -1,50 +1,35 @@
-"""numba's on-disk cache for the package's kernels, invalidated when *any* kernel source changes.
+"""numba's on-disk cache for the package's kernels, invalidated when *any* package source changes.
 
 numba keys a cached kernel on its own source file only. A kernel that calls kernels of other modules
 (the EMC step calls the dispatcher, the feedback linearisation, :mod:`borea_sim.pymath`, the frames …;
-the plant calls the rotor model) would otherwise keep the compiled code of an edited callee and run it
-silently. The locators here add a digest of every module of ``borea_sim`` that uses
-:mod:`borea_sim._jit` to the source stamp, so an edit of any of them recompiles the kernels (once).
-Functions outside the package are cached as numba does by default.
+the plant calls the rotor model) or compiles in another module's constants would otherwise keep the
+compiled code of an edited callee and run it silently. The locators here add the digest the AOT
+extension is checked against (:func:`borea_sim._jit.source_digest`: every source of the package) to the
+source stamp, so an edit of any of them recompiles the kernels (once). Functions outside the package are
+cached as numba does by default.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
 from typing import Any
 
 from numba.core import caching
 
-__all__ = ["install", "package_stamp", "tree_digest"]
+__all__ = ["install", "package_stamp"]
 
 _ROOT = os.path.dirname(os.path.abspath(__file__))
 _stamp: str | None = None
 
 
 def package_stamp() -> str:
-    """:func:`tree_digest` of the package (computed once per process)."""
+    """:func:`borea_sim._jit.source_digest` of the package (computed once per process)."""
     global _stamp
     if _stamp is None:
-        _stamp = tree_digest(_ROOT)
+        from borea_sim._jit import source_digest
+
+        _stamp = source_digest()
     return _stamp
-
-
-def tree_digest(root: str) -> str:
-    """sha256 over the relative path and bytes of each ``*.py`` under ``root`` that uses ``_jit``."""
-    h = hashlib.sha256()
-    for dirpath, dirnames, filenames in os.walk(root):
-        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
-        for name in sorted(filenames):
-            if not name.endswith(".py"):
-                continue
-            path = os.path.join(dirpath, name)
-            with open(path, "rb") as fh:
-                data = fh.read()
-            if b"_jit" in data:
-                h.update(os.path.relpath(path, root).encode())
-                h.update(data)
-    return h.hexdigest()
 
 
 class _PackageStamp:

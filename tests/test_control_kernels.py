@@ -307,22 +307,23 @@ def test_guidance_reference_phases(cfg):
 # ------------------------------------------------------------------------------------ kernel cache
 def test_cache_stamp_covers_the_kernels_callees(tmp_path):
     """A kernel's cache is invalidated by an edit of a callee in another module (numba alone keys on the
-    kernel's own file: the EMC step would keep an edited horizontal law's old code)."""
-    from borea_sim._jit_cache import tree_digest
+    kernel's own file: the EMC step kept an edited horizontal law's old code): its stamp carries the
+    package's source digest, which any edit changes."""
+    from pathlib import Path
+
+    from borea_sim._jit import MODE, source_digest
 
     (tmp_path / "sub").mkdir()
     (tmp_path / "a.py").write_text("from borea_sim._jit import njit\n")
-    (tmp_path / "sub" / "b.py").write_text("from borea_sim._jit import njit\nX = 1\n")
-    (tmp_path / "c.py").write_text("X = 1\n")   # no kernels: not part of the stamp
-    d0 = tree_digest(str(tmp_path))
-    (tmp_path / "c.py").write_text("X = 2\n")
-    assert tree_digest(str(tmp_path)) == d0
-    (tmp_path / "sub" / "b.py").write_text("from borea_sim._jit import njit\nX = 2\n")
-    assert tree_digest(str(tmp_path)) != d0
-    if JIT_ENABLED:
+    (tmp_path / "sub" / "b.py").write_text("X = 1\n")
+    d0 = source_digest(Path(tmp_path))
+    (tmp_path / "sub" / "b.py").write_text("X = 2\n")
+    assert source_digest(Path(tmp_path)) != d0
+    if MODE == "jit":
         from borea_sim._jit_cache import package_stamp
         from borea_sim.control.emc import emc_step
 
+        assert package_stamp() == source_digest()
         assert emc_step._cache._impl._locator.get_source_stamp()[1] == package_stamp()
 
 
