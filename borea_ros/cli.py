@@ -37,6 +37,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         return replay_run(args.replay, args.out, args.quiet)
     if not args.scenario or not args.out:
         raise CliError("borea sim needs --scenario and --out (or --replay DIR/runs/<id>.json)")
+    from borea_sim.mission.log_stream import open_log_stream
     from borea_sim.mission.report import envelope_report, write_outputs
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.simulation import load_sim_config, run_batch
@@ -46,10 +47,19 @@ def cmd_sim(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else scenario.duration_s
     seed = args.seed if args.seed is not None else scenario.seed
     n_steps = int(round(duration / cfg.gnc.timing.control_dt_s))
-    with _progress_bar(n_steps, f"borea sim {scenario.name}", args.quiet) as progress:
-        result = run_batch(cfg, scenario, seed=seed, duration_s=duration, ideal_sensors=args.ideal_sensors,
-                           progress=progress, controller=args.controller)
-    summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration,
+    # log.csv is formatted by a second process during the flight (issue 9 section 8; or at the end here)
+    with open_log_stream(Path(args.out) / "log.csv", n_steps + 1) as stream:
+        with _progress_bar(n_steps, f"borea sim {scenario.name}", args.quiet) as bar:
+            def progress(i: int) -> None:
+                if bar is not None:
+                    bar(i)
+                stream.advance()
+
+            result = run_batch(cfg, scenario, seed=seed, duration_s=duration,
+                               ideal_sensors=args.ideal_sensors, progress=progress,
+                               controller=args.controller, log=stream.log)
+        stream.finish()
+    summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration, log_written=True,
                             timing=cfg.gnc.timing, wall_s=result.wall_s,
                             extra={"ideal_sensors": args.ideal_sensors, "sensor_grade": cfg.sensor_grade,
                                    "mode": "batch",

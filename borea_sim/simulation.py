@@ -161,7 +161,7 @@ class BatchResult:
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
               ideal_sensors: bool = False, progress: Callable[[int], None] | None = None,
               controller: str | None = None, plant_cfg: SimConfig | None = None,
-              stack: Stack | None = None) -> BatchResult:
+              stack: Stack | None = None, log: FlightLog | None = None) -> BatchResult:
     """Fly ``scenario`` in lockstep; returns the log and timing.
 
     ``cfg`` is what the GNC knows (its model of vehicle, environment and sensors: the nominal
@@ -169,7 +169,9 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     Monte Carlo campaign passes a dispersed copy here, so control, guidance and navigation never see
     the drawn values. ``stack`` (default ``build_stack(cfg, controller)``) gives pre-built GNC units;
     ``controller`` names the control law (default ``config/gnc.yaml`` ``control.law``). ``progress``
-    (optional) is called with the number of control steps done, every 50 steps.
+    (optional) is called with the number of control steps done, every 50 steps. ``log`` (optional) is
+    an empty :class:`FlightLog` of at least ``duration / control_dt + 1`` rows to record into (``borea
+    sim`` streams it to ``log.csv`` during the flight: :mod:`borea_sim.mission.log_stream`).
     """
     seed = scenario.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
@@ -181,7 +183,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     sensors = SensorSuite(truth_cfg.sensors, truth_cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
     stack = build_stack(cfg, controller) if stack is None else stack
     nav, guidance, control = stack.navigation, stack.guidance, stack.control
-    log = FlightLog(n_steps + 1)
+    log = FlightLog(n_steps + 1) if log is None else log
     v_max = truth_cfg.vehicle.rotor.v_max_V
     setpoints = [(round(sp.t_s * 1e9), sp.position_m) for sp in scenario.setpoints]  # (due stamp, target)
     rejected: list[str] = []

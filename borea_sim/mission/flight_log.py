@@ -18,7 +18,7 @@ from borea_sim.frames import euler123_of, quat_to_euler123
 from borea_sim.plant.dynamics import T_F, T_GROUND, T_Q, T_R, T_ROT, T_V, T_W, T_WIND
 from borea_sim.signals import GuidanceState, NavEstimate, RotorCommand, Truth
 
-__all__ = ["COLUMNS", "FlightLog", "read_log"]
+__all__ = ["COLUMNS", "CSV_HEADER", "FlightLog", "format_rows", "read_log"]
 
 #: Column names of log.csv (SI units, frame L; q rotates body to L; angles are the 123 Euler angles).
 COLUMNS: tuple[str, ...] = (
@@ -33,6 +33,9 @@ COLUMNS: tuple[str, ...] = (
     "wind_x", "wind_y", "wind_z", "phase_h", "phase_v", "on_ground",
 )
 _IDX = {c: k for k, c in enumerate(COLUMNS)}
+#: The first line of log.csv.
+CSV_HEADER: str = ",".join(COLUMNS) + "\n"
+_CSV_LINE = ",".join(["%.17g"] * len(COLUMNS)) + "\n"
 
 Seq = list[float] | tuple[float, ...]
 
@@ -40,8 +43,16 @@ Seq = list[float] | tuple[float, ...]
 class FlightLog:
     """Preallocated log; :meth:`record` one row per control step."""
 
-    def __init__(self, n_rows: int) -> None:
-        self.data = np.full((n_rows, len(COLUMNS)), np.nan)
+    def __init__(self, n_rows: int, storage: NDArray[np.float64] | None = None) -> None:
+        """``n_rows`` rows of NaN; in ``storage`` (shape ``(n_rows, len(COLUMNS))``, e.g. shared memory:
+        :mod:`borea_sim.mission.log_stream`) when given."""
+        if storage is None:
+            self.data = np.full((n_rows, len(COLUMNS)), np.nan)
+        else:
+            if storage.shape != (n_rows, len(COLUMNS)):
+                raise ValueError(f"log storage of shape {storage.shape}, expected {(n_rows, len(COLUMNS))}")
+            storage.fill(np.nan)
+            self.data = storage
         self.n = 0
 
     def record(self, truth: Truth, ref: GuidanceState, est: NavEstimate, cmd: RotorCommand) -> None:
@@ -101,10 +112,13 @@ class FlightLog:
         the same ``%`` formatting, in one operation over the whole table instead of one per row (the
         per-row work was ~15 % of writing the log; the float formatting itself is the rest).
         """
-        rows = self.rows()
-        line = ",".join(["%.17g"] * rows.shape[1]) + "\n"
-        text = ",".join(COLUMNS) + "\n" + (line * rows.shape[0]) % tuple(rows.ravel().tolist())
-        Path(path).write_bytes(text.encode("latin-1"))
+        Path(path).write_bytes((CSV_HEADER + format_rows(self.rows())).encode("latin-1"))
+
+
+def format_rows(rows: NDArray[np.float64]) -> str:
+    """The lines of log.csv for ``rows`` (after :data:`CSV_HEADER`): ``%.17g``, comma-separated. Rows
+    format independently, so the lines of consecutive slices concatenate to those of the whole table."""
+    return (_CSV_LINE * rows.shape[0]) % tuple(rows.ravel().tolist())
 
 
 @njit

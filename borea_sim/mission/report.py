@@ -18,11 +18,13 @@ __all__ = ["write_outputs"]
 
 def write_outputs(out_dir: str | Path, log: FlightLog, scenario: Scenario, *, seed: int, duration_s: float,
                   timing: TimingParams, wall_s: float, extra: dict[str, Any] | None = None,
-                  figures: bool = True) -> dict[str, Any]:
-    """Write everything into ``out_dir`` (created) and return the summary dictionary."""
+                  figures: bool = True, log_written: bool = False) -> dict[str, Any]:
+    """Write everything into ``out_dir`` (created) and return the summary dictionary (``log_written``:
+    ``log.csv`` is there already, e.g. streamed during the flight by :mod:`borea_sim.mission.log_stream`)."""
     d = Path(out_dir)
     d.mkdir(parents=True, exist_ok=True)
-    log.write_csv(d / "log.csv")
+    if not log_written:
+        log.write_csv(d / "log.csv")
     cols = {name: log.column(name) for name in COLUMNS}
     summary: dict[str, Any] = {
         "scenario": scenario.name,
