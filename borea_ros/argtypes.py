@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 
-from borea_ros.middleware.base import MAX_DOMAIN_ID
-
 __all__ = [
     "domain_id",
     "finite_float",
@@ -69,6 +67,9 @@ def positive_int(text: str) -> int:
 
 
 def domain_id(text: str) -> int:
+    # imported here: the middleware's base module is ~10 ms of `borea sim`'s start-up (issue 9 section 8)
+    from borea_ros.middleware.base import MAX_DOMAIN_ID
+
     v = non_negative_int(text)
     if v > MAX_DOMAIN_ID:
         raise argparse.ArgumentTypeError(f"ROS domain id must be 0..{MAX_DOMAIN_ID}, got {text!r}")

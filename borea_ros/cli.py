@@ -47,7 +47,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else scenario.duration_s
     seed = args.seed if args.seed is not None else scenario.seed
     n_steps = int(round(duration / cfg.gnc.timing.control_dt_s))
-    # log.csv is formatted by a second process during the flight (issue 9 section 8; or at the end here)
+    # log.csv is formatted by a second process during the flight (issue 9 section 8; or at the end here);
+    # the block's end reaps that process (after the summary: it is exiting meanwhile)
     with open_log_stream(Path(args.out) / "log.csv", n_steps + 1) as stream:
         with _progress_bar(n_steps, f"borea sim {scenario.name}", args.quiet) as bar:
             def progress(i: int) -> None:
@@ -59,18 +60,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
                                ideal_sensors=args.ideal_sensors, progress=progress,
                                controller=args.controller, log=stream.log)
         stream.finish()
-    summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration, log_written=True,
-                            timing=cfg.gnc.timing, wall_s=result.wall_s,
-                            extra={"ideal_sensors": args.ideal_sensors, "sensor_grade": cfg.sensor_grade,
-                                   "mode": "batch",
-                                   "controller": args.controller or cfg.gnc.control.law,
-                                   "rejected_setpoints": result.rejected_setpoints,
-                                   "wind_envelope": envelope_report(result.envelope_status,
-                                                                    result.envelope_time_s)},
-                            figures=False)
-    from borea_ros.commands import print_flight_summary
+        summary = write_outputs(args.out, result.log, scenario, seed=seed, duration_s=duration,
+                                timing=cfg.gnc.timing, wall_s=result.wall_s,
+                                extra={"ideal_sensors": args.ideal_sensors, "sensor_grade": cfg.sensor_grade,
+                                       "mode": "batch",
+                                       "controller": args.controller or cfg.gnc.control.law,
+                                       "rejected_setpoints": result.rejected_setpoints,
+                                       "wind_envelope": envelope_report(result.envelope_status,
+                                                                        result.envelope_time_s)},
+                                figures=False, log_written=True)
+        from borea_ros.commands import print_flight_summary
 
-    print_flight_summary(summary, args.out)  # the result first; the figures do not hold it up
+        print_flight_summary(summary, args.out)  # the result first; the figures do not hold it up
     if args.figures == "background":
         pid = start_figures(args.out)
         print(f"  figures: drawn in the background (pid {pid}) into {args.out}/fig*.png")

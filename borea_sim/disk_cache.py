@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Callable, Iterable
 from functools import lru_cache
 from pathlib import Path
@@ -111,6 +110,8 @@ def _memo_disk(root: Path, name: str, args: tuple[Any, ...], compute: Callable[[
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         pass  # missing or corrupt: compute it
     value = compute()
+    import tempfile  # only on a miss (with shutil, random, bz2, lzma: ~5 ms of start-up otherwise)
+
     try:
         root.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=root, prefix=f".{name}-", suffix=".tmp")
