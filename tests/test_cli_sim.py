@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -108,3 +111,62 @@ def test_graph_and_batch_print_one_flight_summary(capsys):
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "graph graph-lockstep: 10.0 s sim in 0.50 s wall"
     assert "0.050" in out[1] and "[MISS]" in out[-2] and out[-1] == "  outputs in out/x"
+
+
+def _living_children(pid: int) -> set[int]:
+    kids = set()
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                kids.add(int(d.name))
+    return kids
+
+
+def test_sim_log_csv_is_the_same_bytes_streamed_or_written_at_the_end(tmp_path: Path):
+    """log.csv is formatted by a writer process during the flight (borea_sim/mission/log_stream.py);
+    the bytes are those of FlightLog.write_csv of the same flight, as when it is written at the end."""
+    from borea_sim.mission.scenario import load_scenario
+    from borea_sim.simulation import load_sim_config, run_batch
+
+    args = ("sim", "--scenario", PAPER, "--duration", "12", "--seed", "5", "-q", "--figures", "none")
+    r = borea(*args, "--out", str(tmp_path / "streamed"))
+    assert r.returncode == 0, r.stderr
+    off = subprocess.run([sys.executable, "-m", "borea_ros.cli", *args, "--out", str(tmp_path / "end")],
+                         capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "BOREA_LOG_STREAM": "0"})
+    assert off.returncode == 0, off.stderr
+    flight = run_batch(load_sim_config(), load_scenario(PAPER), seed=5, duration_s=12.0)
+    flight.log.write_csv(tmp_path / "x.csv")
+    streamed = (tmp_path / "streamed" / "log.csv").read_bytes()
+    assert streamed == (tmp_path / "end" / "log.csv").read_bytes() == (tmp_path / "x.csv").read_bytes()
+    assert sorted(p.name for p in (tmp_path / "streamed").iterdir()) == ["log.csv", "summary.json"]
+
+
+def test_ctrl_c_exits_130_and_leaves_no_writer_process(tmp_path: Path):
+    """SIGINT to the process group (a terminal's Ctrl-C) mid-flight: exit 130 with one line, the
+    log's writer process is gone, no partial log.csv (and the output directory it made is removed)."""
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, "-m", "borea_ros.cli", "sim", "--scenario", PAPER,
+                          "--out", str(out), "--duration", "600", "-q", "--figures", "none"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (writers := _living_children(p.pid)) and time.monotonic() < deadline and p.poll() is None:
+            time.sleep(0.05)
+        assert writers, "no writer process started"
+        time.sleep(0.5)  # mid-flight: the writer has written part of the log
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    for w in writers:
+        assert not Path(f"/proc/{w}").exists()
+    assert not out.exists()
