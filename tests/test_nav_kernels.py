@@ -3,7 +3,7 @@
 ``nav_reference`` is the navigation code as it was before the kernels (main 8fe2d08). Each kernel (the
 attitude filter's correction / propagation / Euler angles, the attitude and position predictors, the
 whole :class:`~borea_sim.navigation.fusion.Navigation` step, and the scalar helpers: IEEE remainder,
-Python's float ``%``, the hover gate) is checked against it on seeded random inputs, including the
+Python's float ``%``, the hover gate's hypot) is checked against it on seeded random inputs, including the
 edge cases (at rest, saturated bias gain, rejected and gated accelerometer corrections, late, duplicate
 and too-old position measurements, ties of the remainder, a hover gate hit exactly). The file also
 passes with ``BOREA_NO_JIT=1`` (the kernels then run as Python).
@@ -22,11 +22,12 @@ import pytest
 
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.navigation import fusion
-from borea_sim.navigation.ahrs import HOVER_UNDECIDED, Ahrs, _wrap, hover_gate
+from borea_sim.navigation.ahrs import Ahrs, _wrap
 from borea_sim.navigation.attitude_predictor import AttitudePredictor
 from borea_sim.navigation.position_predictor import PositionPredictor
 from borea_sim.plant.dynamics import T_SF, T_W, Plant
 from borea_sim.pole_placement import AttitudePredictorGains, PredictorGains
+from borea_sim.pymath import hypot, remainder_port
 from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import EmcCommand, GpsSample, ImuSample, MagSample
 from borea_sim.simulation import build_plant, build_stack, load_sim_config
@@ -52,7 +53,8 @@ def _random_quat(rng: np.random.Generator) -> tuple[float, float, float, float]:
 
 
 # ------------------------------------------------------------------------------------------ scalar helpers
-def test_remainder_equals_math_remainder():
+def test_yaw_remainder_equals_math_remainder():
+    """The yaw unwrapping's remainder by 2π (``pymath.remainder_port``), ties included."""
     rng = np.random.default_rng(21)
     two_pi = 2.0 * math.pi
     xs = list(rng.uniform(-20.0, 20.0, 20000)) + list(rng.standard_normal(2000) * 1e-9)
@@ -61,8 +63,8 @@ def test_remainder_equals_math_remainder():
     xs += [0.0, -0.0, 1e300, -1e300, 5e-324, -5e-324, math.pi, -math.pi, two_pi, -two_pi]
     for x in xs:
         x = float(x)
-        assert _bits(fusion._remainder(x, two_pi)) == _bits(math.remainder(x, two_pi)), x
-    assert math.isnan(fusion._remainder(math.inf, two_pi)) and math.isnan(fusion._remainder(math.nan, two_pi))
+        assert _bits(remainder_port(x, two_pi)) == _bits(math.remainder(x, two_pi)), x
+    assert math.isnan(remainder_port(math.inf, two_pi)) and math.isnan(remainder_port(math.nan, two_pi))
 
 
 def test_wrap_equals_python_modulo():
@@ -75,23 +77,17 @@ def test_wrap_equals_python_modulo():
         assert _same(_wrap(x), r) or (math.isnan(r) and math.isnan(_wrap(x))), x
 
 
-def test_hover_gate_decides_as_python_hypot_or_defers():
+def test_hover_gate_decides_as_python_hypot():
+    """The kernel's hover gate ``hypot(lx, ly) < gate`` is Python's, also on the gate and one ulp off it
+    (numba's own math.hypot is libm's, which differs from CPython's in the last bit for ~0.5 % of inputs)."""
     rng = np.random.default_rng(23)
-    gate = 0.8
-    undecided = 0
     for _ in range(20000):
         lx, ly = (rng.standard_normal(2) * rng.uniform(0.1, 2.0)).tolist()
-        h = hover_gate(lx, ly, gate)
-        if h == HOVER_UNDECIDED:
-            undecided += 1
-        else:
-            assert h == (1 if math.hypot(lx, ly) < gate else 0)
-    assert undecided == 0  # random values are never within a few ulp of the gate
-    # on the gate, and one ulp either side: left to Python
+        assert _bits(hypot(lx, ly)) == _bits(math.hypot(lx, ly)), (lx, ly)
     for lx, ly in ((0.3, 0.4), (0.6, 0.8), (0.123, -0.456), (-1e-3, 0.7)):
         g = math.hypot(lx, ly)
         for gg in (g, math.nextafter(g, 0.0), math.nextafter(g, 1.0)):
-            assert hover_gate(lx, ly, gg) == HOVER_UNDECIDED
+            assert (hypot(lx, ly) < gg) == (math.hypot(lx, ly) < gg)
 
 
 # ------------------------------------------------------------------------------------------ attitude filter
@@ -249,18 +245,10 @@ def _accel_L_at(nav: ref.Navigation, stamp_ns: int) -> tuple[float, float]:
 
 @pytest.mark.parametrize(("grade", "law", "ideal"), [("rtk", "emc", False), ("gnss", "pid", False),
                                                      ("paper", "emc", False), ("rtk", "emc", True)])
-def test_navigation_equals_reference_in_flight(grade, law, ideal, monkeypatch):
+def test_navigation_equals_reference_in_flight(grade, law, ideal):
     """The new Navigation and the replaced one, fed the same samples of a flight (closed by the new one),
     give the same estimates at every step; samples dropped, a restart, a magnetometer gap and a hover
-    gate hit exactly (decided by Python's hypot) included."""
-    deferred = []  # the steps whose hover gate the kernel left to Python's hypot
-    attitude = fusion.Navigation._attitude
-
-    def counting(self, imu, stamps, n, first, *args):
-        deferred.append(first)
-        return attitude(self, imu, stamps, n, first, *args)
-
-    monkeypatch.setattr(fusion.Navigation, "_attitude", counting)
+    gate hit exactly included."""
     c = load_sim_config(sensor_grade=grade)
     scenario = load_scenario("config/scenarios/paper.yaml")
     timing = c.gnc.timing
@@ -310,7 +298,7 @@ def test_navigation_equals_reference_in_flight(grade, law, ideal, monkeypatch):
         rows = plant.advance(volts, timing.steps_per_control)
         samples = sensors.sample_packed(first, rows, T_SF, T_W, Plant.truth_of_row)
     # (a later step may sit on the gate too)
-    assert est.valid and gate_hits >= 3 and deferred.count(False) >= gate_hits
+    assert est.valid and gate_hits >= 3
     assert new.designs == old.designs
 
 

@@ -37,7 +37,7 @@ from borea_sim._jit import njit
 from borea_sim.config import spec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
 
-__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "hover_gate"]
+__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate"]
 
 Vec = NDArray[np.float64]
 
@@ -61,10 +61,6 @@ class AhrsParams:
 H_Q, H_B, H_C, H_E = 0, 4, 7, 10
 H_KA, H_KM, H_KB, H_REJ, H_GATE, H_KREST, H_REST, H_G, H_MAGREF, H_INIT = range(13, 23)
 H_SIZE = 23
-
-#: :func:`hover_gate` when ``hypot(lx, ly)`` is too close to the gate to decide without CPython's hypot
-HOVER_UNDECIDED = -1
-_HOVER_MARGIN = 1e-15  # relative: > 4 ulp, both hypot implementations are within 1 ulp of the true value
 
 
 def _floats3(v: Vec | tuple[float, float, float]) -> tuple[float, float, float] | list[float]:
@@ -90,20 +86,6 @@ def _rot(q: tuple[float, float, float, float]) -> tuple[tuple[float, float, floa
 def _wrap(a: float) -> float:
     """``a`` wrapped to ``[−π, π)`` (Python's float ``%``, which numba implements as CPython does)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@njit
-def hover_gate(lx: float, ly: float, gate: float) -> int:
-    """``hypot(lx, ly) < gate`` as 1 or 0, or :data:`HOVER_UNDECIDED` when the two are within a few ulp.
-
-    numba's ``math.hypot`` is libm's, CPython's is its own algorithm; both are within 1 ulp of the true
-    value but differ in the last bit in ~0.5 % of the cases, so a result this close to the gate is left
-    to the caller, who decides with Python's ``math.hypot``.
-    """
-    h = math.hypot(lx, ly)
-    if abs(h - gate) <= _HOVER_MARGIN * gate:
-        return HOVER_UNDECIDED
-    return 1 if h < gate else 0
 
 
 @njit

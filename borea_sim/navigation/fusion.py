@@ -47,13 +47,11 @@ from borea_sim.navigation.ahrs import (
     H_INIT,
     H_Q,
     H_SIZE,
-    HOVER_UNDECIDED,
     Ahrs,
     _rot,
     ahrs_correct,
     ahrs_euler,
     ahrs_propagate,
-    hover_gate,
 )
 from borea_sim.navigation.attitude_predictor import (
     A_D,
@@ -78,6 +76,7 @@ from borea_sim.navigation.position_predictor import (
     position_sizes,
 )
 from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
+from borea_sim.pymath import hypot, remainder_port
 from borea_sim.signals import (
     EmcCommand,
     GpsSample,
@@ -120,10 +119,9 @@ X_LP = _XN + 13        # gain of the disturbance channel's low-pass
 X_T = _XN + 14         # control step (s)
 X_G = _XN + 15         # gravity (m/s²)
 X_ACC = _XN + 16       # 3: mean specific force of the step (B)
-X_AL = _XN + 19        # 3: translational acceleration estimate (L) handed to the attitude filter
-X_CMD = _XN + 22       # 5: the command of the last step: a, u_z, u_tilt x, u_tilt y, u_yaw (set_command)
-X_AM = _XN + 27        # 3: its model acceleration a q̂ (paper x, paper y), u_z: the disturbance channel's
-X_POS = _XN + 30       # the position predictors
+X_CMD = _XN + 19       # 5: the command of the last step: a, u_z, u_tilt x, u_tilt y, u_yaw (set_command)
+X_AM = _XN + 24        # 3: its model acceleration a q̂ (paper x, paper y), u_z: the disturbance channel's
+X_POS = _XN + 27       # the position predictors
 # int64 state: tick, last IMU stamp and whether there is one, then the position predictors
 J_TICK, J_LAST, J_HAS_LAST = 0, 1, 2
 J_POS = 3
@@ -134,7 +132,6 @@ O_SIZE = 25
 # return codes of nav_update / nav_attitude
 NAV_DONE = 0
 NAV_NO_ATTITUDE = 1   # the attitude filter is not initialised: the caller initialises it, or waits
-NAV_UNDECIDED = 2     # the hover gate needs Python's hypot (ahrs.hover_gate): the caller decides
 
 
 @njit
@@ -167,38 +164,18 @@ def _propagate(X: NDArray[np.float64], I: NDArray[np.int64]) -> None:
 
 
 @njit
-def _remainder(x: float, y: float) -> float:
-    """IEEE 754 remainder ``x − n y``, ``n`` the integer nearest ``x / y`` (ties to even), as Python's
-    ``math.remainder`` (exact: CPython's algorithm; ``fmod`` of non-negative operands is Python's float
-    ``%``, which numba has); ``y`` finite and non-zero."""
-    if not math.isfinite(x):
-        return math.nan
-    absx = abs(x)
-    absy = abs(y)
-    m = absx % absy
-    c = absy - m
-    if m < c:
-        r = m
-    elif m > c:
-        r = -c
-    else:  # halfway between two multiples of y: the even one
-        r = m - 2.0 * ((0.5 * (absx - m)) % absy)
-    return math.copysign(1.0, x) * r
-
-
-@njit
 def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.float64],
                  stamps: NDArray[np.int64], n: int, mag: NDArray[np.float64], has_mag: bool, first: bool,
-                 hover: int, started: bool) -> int:
+                 started: bool) -> None:
     """The attitude step of a control step with ``n`` IMU samples (``imu[6k:6k+6]`` specific force and
     rate of sample ``k``, stamped ``stamps[k]``; mean specific force in ``X[X_ACC:]``): attitude filter
     correction and propagation, accelerometer disturbance channel, and the measurements of the attitude
     predictors (25) (tilt (10), tilt rate (14), yaw and yaw rate (5)).
 
-    ``hover``: the hover gate (:func:`ahrs.hover_gate`) decided by the caller, or ``HOVER_UNDECIDED`` to
-    decide here; returns ``NAV_UNDECIDED`` (nothing changed, the acceleration estimate in
-    ``X[X_AL:]``) when it cannot be decided here, else ``NAV_DONE``. ``first``: the filter has just
-    been initialised; the attitude predictors start at the measured attitude.
+    The correction is gated to near-hover: ``hypot(lx, ly)`` of the estimated horizontal acceleration
+    below the gate (:func:`borea_sim.pymath.hypot`, CPython's ``math.hypot`` bit for bit, as the Python
+    path :meth:`Ahrs.correct` uses). ``first``: the filter has just been initialised; the attitude
+    predictors start at the measured attitude.
     """
     T = X[X_T]
     ahrs = X[X_AHRS:X_AHRS + H_SIZE]
@@ -216,15 +193,9 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     ay = thrust * ty[A_Q] + xh1[P_D] / T2
     az = u_z + xz[P_D] / T2
     lx, ly, lz = ay, -ax, az
-    if hover == HOVER_UNDECIDED:
-        hover = hover_gate(lx, ly, ahrs[H_GATE])
-        if hover == HOVER_UNDECIDED:
-            X[X_AL] = lx
-            X[X_AL + 1] = ly
-            X[X_AL + 2] = lz
-            return NAV_UNDECIDED
+    hover = hypot(lx, ly) < ahrs[H_GATE]
     acc_x, acc_y, acc_z = X[X_ACC], X[X_ACC + 1], X[X_ACC + 2]
-    ahrs_correct(ahrs, acc_x, acc_y, acc_z, lx, ly, lz, hover == 1, has_mag, mag[0], mag[1], mag[2])
+    ahrs_correct(ahrs, acc_x, acc_y, acc_z, lx, ly, lz, hover, has_mag, mag[0], mag[1], mag[2])
     at_rest = thrust == 0.0  # rotors idle: resting on the ground
     dts = np.empty(n)
     last = I[J_LAST]
@@ -258,10 +229,9 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     attitude_measure(tx, qx, Wx * T)
     attitude_measure(ty, qy, Wy * T)
     # spin: keep ψ continuous across ±π so the predictor never sees a 2π jump
-    dpsi = _remainder(psi - X[X_YAW], 2.0 * math.pi)
+    dpsi = remainder_port(psi - X[X_YAW], 2.0 * math.pi)
     X[X_YAW] += dpsi
     attitude_measure(spin, X[X_YAW], _euler_rates(theta, psi, w)[2] * T)
-    return NAV_DONE
 
 
 @njit
@@ -336,16 +306,15 @@ def nav_command(X: NDArray[np.float64], thrust: float, u_z: float, u_tx: float, 
 @njit
 def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started: bool,
                position_initialised: bool, imu: NDArray[np.float64], stamps: NDArray[np.int64], n: int,
-               mag: NDArray[np.float64], has_mag: bool, first: bool, hover: int,
-               out: NDArray[np.float64]) -> int:
+               mag: NDArray[np.float64], has_mag: bool, first: bool, out: NDArray[np.float64]) -> int:
     """One control step up to the position measurements (:meth:`Navigation.update`): propagate the
     predictors to ``tick`` with the command of the last step, hold the position predictors until the
     first fix, the attitude step (:func:`nav_attitude`) and the estimate (:func:`nav_output`).
 
-    Returns ``NAV_DONE``, or ``NAV_NO_ATTITUDE`` / ``NAV_UNDECIDED`` (the attitude step is left to the
-    caller, the mean specific force in ``X[X_ACC:]``). ``first`` and ``hover`` are passed on to
-    :func:`nav_attitude` (the caller's ``False`` and ``HOVER_UNDECIDED``: arguments, not constants here,
-    see :mod:`position_predictor` on literals).
+    Returns ``NAV_DONE``, or ``NAV_NO_ATTITUDE`` (the filter is not initialised: the attitude step is left
+    to the caller, the mean specific force in ``X[X_ACC:]``). ``first`` is passed on to
+    :func:`nav_attitude` (the caller's ``False``: an argument, not a constant here, see
+    :mod:`position_predictor` on literals).
     """
     if started:
         while I[J_TICK] < tick:
@@ -370,9 +339,7 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
         X[X_ACC + 2] = az / n
         if X[X_AHRS + H_INIT] == 0.0:
             return NAV_NO_ATTITUDE
-        status = nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, hover, started)
-        if status != NAV_DONE:
-            return status
+        nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, started)
     nav_output(X, I, out)
     return NAV_DONE
 
@@ -542,16 +509,12 @@ class Navigation:
             raise ValueError("a magnetometer sample must have a 3-vector field_B")
         X, I, out = self._x, self._i, self._out
         status = nav_update(X, I, tick, self._started, self.position_initialised, imu, stamps, n, mag_B,
-                            mag is not None, False, HOVER_UNDECIDED, out)
-        if status != NAV_DONE:
-            first = status == NAV_NO_ATTITUDE
-            if first:
-                if mag is not None:  # heading comes from the magnetometer: else wait for its first sample
-                    self.ahrs.initialise(X[X_ACC:X_ACC + 3].tolist(), mag.field_B)
-                    I[J_LAST], I[J_HAS_LAST] = stamps.item(n - 1), 1
-                    self._attitude(imu, stamps, n, True)
-            else:
-                self._attitude(imu, stamps, n, False, mag_B, mag is not None)
+                            mag is not None, False, out)
+        # not initialised: heading comes from the magnetometer, else wait for its first sample
+        if status == NAV_NO_ATTITUDE and mag is not None:
+            self.ahrs.initialise(X[X_ACC:X_ACC + 3].tolist(), mag.field_B)
+            I[J_LAST], I[J_HAS_LAST] = stamps.item(n - 1), 1
+            nav_attitude(X, I, imu, stamps, n, _NO_MAG, False, True, self._started)
         if self._fixes:
             self._position_step(tick)
         if status != NAV_DONE or self._fixes_used:
@@ -564,17 +527,6 @@ class Navigation:
             (o[11], o[12]), (o[13], o[14]), o[15], o[16], o[17], (o[18], o[19], o[20], o[21]),
             (o[22], o[23], o[24]), tuple(self._model_error),
             X.item(X_AHRS + H_INIT) != 0.0 and self.position_initialised and tick >= self._aligned_tick)
-
-    def _attitude(self, imu: NDArray[np.float64], stamps: NDArray[np.int64], n: int, first: bool,
-                  mag_B: NDArray[np.float64] = _NO_MAG, has_mag: bool = False) -> None:
-        """:func:`nav_attitude`, the hover gate decided with Python's ``math.hypot`` when the kernel
-        cannot decide it (:func:`ahrs.hover_gate`)."""
-        X, I, started = self._x, self._i, self._started
-        attitude = nav_attitude
-        if attitude(X, I, imu, stamps, n, mag_B, has_mag, first, HOVER_UNDECIDED, started) == NAV_UNDECIDED:
-            lx, ly, _ = X[X_AL:X_AL + 3].tolist()
-            hover = 1 if math.hypot(lx, ly) < self.ahrs.params.accel_gate_m_s2 else 0
-            attitude(X, I, imu, stamps, n, mag_B, has_mag, first, hover, started)
 
     def restart(self) -> None:
         """Forget the state: the next measurements initialise navigation again, as at power-up.
