@@ -86,6 +86,20 @@ def _axis_demand(sg: float, kx: float, kv: float, kq: float, q_max: float, a: fl
 
 
 @njit
+def _axis_law(sg: float, kx: float, kv: float, kq: float, kw: float, a: float, T: float, x_r: float,
+              v_r: float, j_r: float, s_r: float, x_h: float, v_h: float, q_t: float, q: float, w: float,
+              d: float) -> float:
+    """Eq. (16) of one paper axis in model units, with the reference's snap and jerk as feed-forward;
+    inputs in L, ``sg`` the sign of eq. (11) for this axis."""
+    return (sg * s_r / a * T * T  # type: ignore[no-any-return]
+            + kx * (sg * x_r - sg * x_h)
+            + kv * (sg * v_r - sg * v_h) * T
+            + kq * (q_t - q)
+            + kw * (sg * j_r / a - w) * T
+            - d * T * T)
+
+
+@njit
 def horizontal_command(c1: float, c2: float, c3: float, c4: float, q_max: float, limit_total_tilt: bool,
                        dq_max: float, a: float, T: float,
                        ref_x: float, ref_y: float, ref_vx: float, ref_vy: float, ref_ax: float, ref_ay: float,
@@ -126,16 +140,8 @@ def horizontal_command(c1: float, c2: float, c3: float, c4: float, q_max: float,
         ux = kq * dqx - kw * rate_x * T - dist_x * T * T
         uy = kq * dqy - kw * rate_y * T - dist_y * T * T
     else:
-        ux = (sx * ref_sy / a * T * T
-              + kx * (sx * ref_y - sx * est_y)
-              + kv * (sx * ref_vy - sx * est_vy) * T
-              + kq * (q_tx - tilt_x)
-              + kw * (sx * ref_jy / a - rate_x) * T
-              - dist_x * T * T)
-        uy = (sy * ref_sx / a * T * T
-              + kx * (sy * ref_x - sy * est_x)
-              + kv * (sy * ref_vx - sy * est_vx) * T
-              + kq * (q_ty - tilt_y)
-              + kw * (sy * ref_jx / a - rate_y) * T
-              - dist_y * T * T)
+        ux = _axis_law(sx, kx, kv, kq, kw, a, T, ref_y, ref_vy, ref_jy, ref_sy, est_y, est_vy, q_tx, tilt_x,
+                       rate_x, dist_x)
+        uy = _axis_law(sy, kx, kv, kq, kw, a, T, ref_x, ref_vx, ref_jx, ref_sx, est_x, est_vx, q_ty, tilt_y,
+                       rate_y, dist_y)
     return ux / TT, uy / TT, limited
