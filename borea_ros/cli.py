@@ -195,7 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CliError as exc:
         print(f"borea: error: {exc}", file=sys.stderr)
         return exc.code
-    except (ConfigError, ValueError, FileNotFoundError) as exc:
+    except (ConfigError, ValueError, OSError) as exc:  # OSError: e.g. --out names a file, no permission
         print(f"borea: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -79,6 +79,14 @@ def test_missing_scenario_and_bad_arguments(tmp_path: Path):
     assert r.returncode == 2 and "Traceback" not in r.stderr
 
 
+def test_out_that_is_a_file_is_one_line_exit_2(tmp_path: Path):
+    (tmp_path / "taken").write_text("not a directory")
+    r = borea("sim", "--scenario", PAPER, "--out", str(tmp_path / "taken"), "--duration", "1", "-q")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "File exists" in lines[0], r.stderr
+    assert (tmp_path / "taken").read_text() == "not a directory"
+
+
 def test_bad_config_directory_value(tmp_path: Path):
     import shutil
 
