@@ -54,6 +54,8 @@ def _direct_init(cls: _C) -> _C:
     ns: dict[str, Any] = {}
     params, body = [], []
     for f in fields(cls):
+        if f.default_factory is not MISSING or not f.init:
+            raise TypeError(f"{cls.__name__}.{f.name}: _direct_init takes plain fields and defaults only")
         ns[f"_set_{f.name}"] = getattr(cls, f.name).__set__
         if f.default is MISSING:
             params.append(f.name)
