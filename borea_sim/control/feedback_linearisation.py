@@ -60,11 +60,13 @@ def euler_rates(theta: float, psi: float, omega_B: V3) -> V3:
     return euler_rates_of(theta, psi, omega_B[0], omega_B[1], omega_B[2])  # type: ignore[no-any-return]
 
 
+@njit
 def tilt_from_euler(phi: float, theta: float) -> tuple[float, float]:
     """Eq. (10): ``(q_x, q_y) = (sin φ cos θ, sin θ)``."""
     return math.sin(phi) * math.cos(theta), math.sin(theta)
 
 
+@njit
 def tilt_rate_from_body_rate(phi: float, theta: float, psi: float, omega_B: V3) -> tuple[float, float]:
     """Eq. (14): ``(Ω_x, Ω_y) = [[cφ, −sφ sθ], [0, cθ]] Z(ψ) (ω_x, ω_y)``."""
     c, s = math.cos(psi), math.sin(psi)

@@ -31,7 +31,7 @@ attitude, position measurements: their bookkeeping is dicts and lists) with the 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -90,17 +90,6 @@ from borea_sim.signals import (
 __all__ = ["Navigation", "nav_attitude", "nav_command", "nav_output", "nav_update"]
 
 _MIN_VARIANCE = 1e-8  # m², floor for inverse-variance weights (ideal sensors report 0)
-
-
-def _kernel(f: Callable[..., Any]) -> Any:
-    """The numba kernel of a pure scalar function of another module (the function itself if it is one)."""
-    return f if hasattr(f, "py_func") else njit(f)
-
-
-# eqs (5), (10), (14) of borea_sim.control.feedback_linearisation, compiled for the navigation kernel
-_euler_rates = _kernel(_fl.euler_rates)
-_tilt_from_euler = _kernel(_fl.tilt_from_euler)
-_tilt_rate_from_body_rate = _kernel(_fl.tilt_rate_from_body_rate)
 
 # ---------------------------------------------------------------------------- state layout
 # float64 state: the attitude filter, the attitude predictors (tilt x, tilt y, spin), the navigation's own
@@ -216,8 +205,8 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     if started:
         _accel_disturbance(X, acc_x, acc_y, acc_z, X[X_AM], X[X_AM + 1], X[X_AM + 2])
     phi, theta, psi = ahrs_euler(ahrs)
-    qx, qy = _tilt_from_euler(phi, theta)
-    Wx, Wy = _tilt_rate_from_body_rate(phi, theta, psi, w)
+    qx, qy = _fl.tilt_from_euler(phi, theta)  # eq. (10)
+    Wx, Wy = _fl.tilt_rate_from_body_rate(phi, theta, psi, w)  # eq. (14)
     if first:  # the attitude predictors start at the measured attitude, at rest
         attitude_reset(tx, qx, 0.0, 0.0)
         attitude_reset(ty, qy, 0.0, 0.0)
@@ -231,7 +220,7 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     # spin: keep ψ continuous across ±π so the predictor never sees a 2π jump
     dpsi = remainder_port(psi - X[X_YAW], 2.0 * math.pi)
     X[X_YAW] += dpsi
-    attitude_measure(spin, X[X_YAW], _euler_rates(theta, psi, w)[2] * T)
+    attitude_measure(spin, X[X_YAW], _fl.euler_rates_of(theta, psi, w[0], w[1], w[2])[2] * T)  # eq. (5)
 
 
 @njit
