@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from borea_sim._jit import njit
-from borea_sim.control.dispatch import Dispatcher, dispatch
+from borea_sim.control.dispatch import Dispatcher, dispatch, non_finite_demand
 from borea_sim.control.feedback_linearisation import (
     acceleration_from_torque,
     euler_accelerations_from_body,
@@ -153,13 +153,6 @@ def actuate(p: Vec, thrust_N: float, torque_x: float, torque_y: float, torque_z:
     return 1 if saturated else 0
 
 
-def demand_error(demand: Vec) -> ValueError:
-    """The dispatcher's error for a non-finite demand (what :meth:`Dispatcher.thrust_list` raises)."""
-    thrust_N, tx, ty, tz = demand.tolist()
-    return ValueError(f"need a finite thrust and a finite torque of 3 elements, got {thrust_N}, "
-                      f"{[tx, ty, tz]}")
-
-
 class RotorActuation:
     """Dispatching, reaction-torque correction and rotor-command inversion of one vehicle.
 
@@ -180,14 +173,13 @@ class RotorActuation:
         self.saturated_steps = 0
         self.steps = 0
         self.w_hover = vehicle.hover_speed_rad_s
-        # constants of the per-step scalar paths (same values the array functions of :mod:`rotor` use)
-        self._sigma = tuple(float(v) for v in self.sigma)
-        self._spin = tuple(-v for v in self._sigma)
-        self._decay = math.exp(-vehicle.rotor.q_per_s * control_dt_s)
         if not control_dt_s > 0.0:
             raise ValueError(f"control_dt_s must be > 0, got {control_dt_s}")
         #: constants of the control-step kernels (``A_*`` layout), fixed at construction
         self._act = actuation_params(vehicle, control_dt_s, self.dispatcher)
+        # the same constants for applied_command's array path
+        self._spin = tuple(self._act[A_SPIN:A_SPIN + 4].tolist())
+        self._decay = self._act.item(A_DECAY)
         self._demand = np.zeros(4)   # the kernels' last dispatched demand (for the error message)
 
     @classmethod
@@ -242,7 +234,7 @@ class RotorActuation:
         the saturation, install the advanced model ``new`` and build the command. A non-finite demand
         raises the dispatcher's ``ValueError`` and leaves the model as it was."""
         if status < 0:
-            raise demand_error(self._demand)
+            raise non_finite_demand(*self._demand.tolist())
         if status > 0:
             self.saturated_steps += 1
         self._omega_before = old

@@ -29,7 +29,7 @@ from borea_sim._jit import njit
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.pymath import py_max, py_min
 
-__all__ = ["Dispatcher", "dispatch"]
+__all__ = ["Dispatcher", "dispatch", "non_finite_demand"]
 
 Vec = NDArray[np.float64]
 _EPS = 1e-12
@@ -52,6 +52,12 @@ def _max_fraction(base: Vec, direction: Vec, lo: float, hi: float) -> float:
         elif d < -_EPS:
             alpha = py_min(alpha, (lo - b) / d)
     return py_max(0.0, alpha)
+
+
+def non_finite_demand(thrust_N: float, torque_x: float, torque_y: float, torque_z: float) -> ValueError:
+    """The error for a command that is not finite (the dispatcher's, and the actuation kernels' caller's)."""
+    return ValueError(f"need a finite thrust and a finite torque of 3 elements, got {thrust_N}, "
+                      f"{[torque_x, torque_y, torque_z]}")
 
 
 @njit
@@ -174,8 +180,7 @@ class Dispatcher:
         """
         if not (math.isfinite(thrust_N) and math.isfinite(torque_x) and math.isfinite(torque_y)
                 and math.isfinite(torque_z)):
-            raise ValueError(f"need a finite thrust and a finite torque of 3 elements, got {thrust_N}, "
-                             f"{[torque_x, torque_y, torque_z]}")
+            raise non_finite_demand(thrust_N, torque_x, torque_y, torque_z)
         f = np.empty(4)
         saturated = dispatch(self._rows, self.f_min_N, self.f_max_N, thrust_N, torque_x, torque_y, torque_z,
                              f)
