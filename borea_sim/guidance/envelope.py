@@ -57,13 +57,19 @@ class WindEnvelopeParams:
 
 
 @njit
+def wind_acceleration_of(k: float, dx: float, dy: float, vx: float, vy: float) -> tuple[float, float]:
+    """(W5): the horizontal acceleration the wind imposes at hover, from the disturbance ``(dx, dy)`` and
+    velocity ``(vx, vy)`` estimates and the hover drag rate ``k`` (L axes, m/s²)."""
+    return dx + k * vx, dy + k * vy
+
+
+@njit
 def envelope_step(p: Vec, state: Vec, tracking_error_m: float, dx: float, dy: float, vx: float, vy: float
                   ) -> int:
     """One in-flight step of :meth:`WindEnvelopeMonitor.update` on floats: the wind acceleration (W5)
     from the horizontal disturbance ``(dx, dy)`` and velocity ``(vx, vy)`` estimates, its utilisation of
     the tilt authority (W6) low-passed, the thresholds and the EXCEEDED hold time. Returns the status."""
-    k = p[W_K]
-    ax, ay = dx + k * vx, dy + k * vy
+    ax, ay = wind_acceleration_of(p[W_K], dx, dy, vx, vy)
     rho = hypot(ax, ay) / p[W_AUTHORITY]
     state[S_RATIO] += p[W_K_LP] * (rho - state[S_RATIO])
     if state[S_STATUS] == ENVELOPE_EXCEEDED:
@@ -122,9 +128,8 @@ class WindEnvelopeMonitor:
 
     def wind_acceleration(self, nav: NavEstimate) -> tuple[float, float]:
         """(W5): the horizontal acceleration the wind imposes at hover, L axes (m/s²)."""
-        k = self.params.drag_rate_per_s
         d, v = nav.accel_disturbance_m_s2, nav.velocity_m_s
-        return d[0] + k * v[0], d[1] + k * v[1]
+        return wind_acceleration_of(self.params.drag_rate_per_s, d[0], d[1], v[0], v[1])  # type: ignore[no-any-return]
 
     def update(self, nav: NavEstimate, flying: bool, tracking_error_m: float = math.inf) -> int:
         """Status after the estimate ``nav``; on the ground (``flying`` False) the monitor rests.
