@@ -7,13 +7,13 @@ the same row.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._jit import njit
+from borea_sim.control.feedback_linearisation import tilt_from_euler
 from borea_sim.frames import euler123_of, quat_to_euler123
 from borea_sim.plant.dynamics import T_F, T_GROUND, T_Q, T_R, T_ROT, T_V, T_W, T_WIND
 from borea_sim.signals import GuidanceState, NavEstimate, RotorCommand, Truth
@@ -73,7 +73,7 @@ class FlightLog:
             *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, ref.jerk_m_s3[0], ref.jerk_m_s3[1],
             ref.snap_m_s4[0], ref.snap_m_s4[1],
             *est.position_m, *est.velocity_m_s, ephi, etheta, epsi, *est.accel_disturbance_m_s2,
-            *est.tilt, math.sin(phi) * math.cos(theta), math.sin(theta),
+            *est.tilt, *tilt_from_euler(phi, theta),
             *est.model_error_m,
             *thrust, *speed, *_seq(cmd.normalized), *wind,
             ref.phase_horizontal, ref.phase_vertical, float(on_ground),
@@ -155,7 +155,7 @@ def _write_row(data: NDArray[np.float64], n: int, t_s: float, truth: NDArray[np.
     row[36], row[37], row[38] = ephi, etheta, epsi
     row[39], row[40], row[41] = est_dx, est_dy, est_dz
     row[42], row[43] = tilt_x, tilt_y
-    row[44], row[45] = math.sin(phi) * math.cos(theta), math.sin(theta)
+    row[44], row[45] = tilt_from_euler(phi, theta)
     row[46], row[47], row[48] = ex, ey, ez
     row[64], row[65] = phase_h, phase_v
     row[66] = 1.0 if truth[T_GROUND] > 0.5 else 0.0
