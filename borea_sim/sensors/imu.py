@@ -273,19 +273,11 @@ class Imu:
                      self._code_lo, self._lsb, y)
         return ImuSample(truth.stamp_ns, y[:3], y[3:])
 
-    def measure_packed(self, stamps: list[int], rows: Arr, j0: int, step: int, i_sf: int,
-                       i_om: int) -> list[ImuSample]:
-        """:meth:`measure` of the truths packed in ``rows[j0::step]`` (specific force at
-        ``rows[j, i_sf:i_sf+3]``, body rate at ``rows[j, i_om:i_om+3]``), stamped ``stamps``: the same
-        samples, without building a ``Truth`` and in one kernel call per error block."""
-        n = len(stamps)
-        v = list(self.measure_rows(n, rows, j0, step, i_sf, i_om).reshape(2 * n, 3))
-        # accel, gyro, accel, ... as (3,) views (cheaper than slicing y)
-        return [ImuSample(stamps[m], v[2 * m], v[2 * m + 1]) for m in range(n)]
-
     def measure_rows(self, n: int, rows: Arr, j0: int, step: int, i_sf: int, i_om: int) -> Arr:
-        """The ``n`` samples of :meth:`measure_packed` as one ``(n, 6)`` array: row ``m`` is the specific
-        force and the body rate of ``rows[j0 + m step]`` as measured."""
+        """:meth:`measure` of the ``n`` truths packed in ``rows[j0::step]`` (specific force at
+        ``rows[j, i_sf:i_sf+3]``, body rate at ``rows[j, i_om:i_om+3]``) as one ``(n, 6)`` array: row ``m``
+        is the specific force and the body rate of ``rows[j0 + m step]`` as measured. The same values,
+        without building a ``Truth`` and in one kernel call per error block."""
         y = np.empty((n, 6))
         if self.ideal:
             for m in range(n):
