@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from borea_sim._jit import njit
 from borea_sim.config import spec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
+from borea_sim.pymath import hypot
 
 __all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate"]
 
@@ -90,13 +91,15 @@ def _wrap(a: float) -> float:
 
 @njit
 def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: float, ly: float, lz: float,
-                 hover: bool, has_mag: bool, mx: float, my: float, mz: float) -> None:
+                 has_mag: bool, mx: float, my: float, mz: float) -> None:
     """Correction rate ``k_a e_acc + k_m e_mag`` and rotation error ``e_acc + e_mag`` (:meth:`Ahrs.correct`).
 
     ``(bx, by, bz)`` mean specific force (B), ``(lx, ly, lz)`` estimated translational acceleration (L),
-    ``hover`` whether ``hypot(lx, ly)`` is below the gate, ``(mx, my, mz)`` the magnetometer sample
-    (used if ``has_mag``).
+    ``(mx, my, mz)`` the magnetometer sample (used if ``has_mag``). The accelerometer correction is gated
+    to near-hover: ``hypot(lx, ly)`` below the gate (:func:`borea_sim.pymath.hypot`, CPython's
+    ``math.hypot`` bit for bit).
     """
+    hover = hypot(lx, ly) < x[H_GATE]
     R = _rot((x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]))
     # gravity ("up") direction measured in B: f_B - R^T a_L
     fx = bx - (R[0][0] * lx + R[1][0] * ly + R[2][0] * lz)
@@ -288,12 +291,11 @@ class Ahrs:
         """
         bx, by, bz = _floats3(accel_B)
         lx, ly, lz = _floats3(accel_L)
-        hover = math.hypot(lx, ly) < self._params.accel_gate_m_s2
         if mag_B is None:
-            ahrs_correct(self._x, bx, by, bz, lx, ly, lz, hover, False, 0.0, 0.0, 0.0)
+            ahrs_correct(self._x, bx, by, bz, lx, ly, lz, False, 0.0, 0.0, 0.0)
         else:
             mx, my, mz = _floats3(mag_B)
-            ahrs_correct(self._x, bx, by, bz, lx, ly, lz, hover, True, mx, my, mz)
+            ahrs_correct(self._x, bx, by, bz, lx, ly, lz, True, mx, my, mz)
 
     # ------------------------------------------------------------------ propagation
     def propagate(self, gyro_B: Vec, dt_s: float, at_rest: bool = False) -> tuple[float, float, float]:

@@ -43,7 +43,6 @@ from borea_sim.control import feedback_linearisation as _fl
 from borea_sim.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import (
-    H_GATE,
     H_INIT,
     H_Q,
     H_SIZE,
@@ -76,7 +75,7 @@ from borea_sim.navigation.position_predictor import (
     position_sizes,
 )
 from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
-from borea_sim.pymath import hypot, remainder_port
+from borea_sim.pymath import remainder_port
 from borea_sim.signals import (
     EmcCommand,
     GpsSample,
@@ -161,9 +160,8 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     correction and propagation, accelerometer disturbance channel, and the measurements of the attitude
     predictors (25) (tilt (10), tilt rate (14), yaw and yaw rate (5)).
 
-    The correction is gated to near-hover: ``hypot(lx, ly)`` of the estimated horizontal acceleration
-    below the gate (:func:`borea_sim.pymath.hypot`, CPython's ``math.hypot`` bit for bit, as the Python
-    path :meth:`Ahrs.correct` uses). ``first``: the filter has just been initialised; the attitude
+    The correction is gated to near-hover on the estimated horizontal acceleration (:func:`ahrs_correct`).
+    ``first``: the filter has just been initialised; the attitude
     predictors start at the measured attitude.
     """
     T = X[X_T]
@@ -182,9 +180,8 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     ay = thrust * ty[A_Q] + xh1[P_D] / T2
     az = u_z + xz[P_D] / T2
     lx, ly, lz = ay, -ax, az
-    hover = hypot(lx, ly) < ahrs[H_GATE]
     acc_x, acc_y, acc_z = X[X_ACC], X[X_ACC + 1], X[X_ACC + 2]
-    ahrs_correct(ahrs, acc_x, acc_y, acc_z, lx, ly, lz, hover, has_mag, mag[0], mag[1], mag[2])
+    ahrs_correct(ahrs, acc_x, acc_y, acc_z, lx, ly, lz, has_mag, mag[0], mag[1], mag[2])
     at_rest = thrust == 0.0  # rotors idle: resting on the ground
     dts = np.empty(n)
     last = I[J_LAST]
