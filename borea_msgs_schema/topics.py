@@ -37,6 +37,7 @@ __all__ = [
     "QOS_ROSOUT",
     "QOS_SENSOR",
     "QOS_STREAM",
+    "RECORDED_TOPICS",
     "SENSOR_READER_QOS",
     "TOPICS",
     "QosSpec",
@@ -129,6 +130,11 @@ class TopicSpec:
         simulation, the MAVLink bridge in hardware mode). :attr:`publishers` splits them.
     description : str
         Content, units and frames.
+    recorded : bool
+        The runner's bag recorder subscribes to it. False for an operator's command topic, whose only
+        subscriber must be the node that takes it: ``ros2 topic pub --once`` publishes as soon as the
+        first subscriber matches, and a second one (the recorder) could be that first. What the node
+        accepted is recorded from its own topic (``/borea/guidance/setpoint``, ``/borea/status``).
 
     Raises
     ------
@@ -143,6 +149,7 @@ class TopicSpec:
     rate_hz: float | None
     publisher: str
     description: str
+    recorded: bool = True
 
     def __post_init__(self) -> None:
         dds_topic_name(self.name)
@@ -178,8 +185,8 @@ class TopicSpec:
 
 
 def _spec(name: str, ros_type: str, qos: QosSpec, rate_hz: float | None, publisher: str,
-          description: str) -> TopicSpec:
-    return TopicSpec(name, ros_type, idl_type_for(ros_type), qos, rate_hz, publisher, description)
+          description: str, recorded: bool = True) -> TopicSpec:
+    return TopicSpec(name, ros_type, idl_type_for(ros_type), qos, rate_hz, publisher, description, recorded)
 
 
 _TABLE: tuple[TopicSpec, ...] = (
@@ -209,7 +216,13 @@ _TABLE: tuple[TopicSpec, ...] = (
     _spec("/borea/guidance/state", "borea_msgs/msg/GuidanceState", QOS_STREAM, _RATE_CONTROL_HZ, "guidance",
           "Reference state and derivatives for control (eq. 18-22), L."),
     _spec("/borea/setpoint", "geometry_msgs/msg/PointStamped", QOS_COMMAND, None, "user",
-          "Target position in 'map' (L, ENU), m; from the CLI or an operator."),
+          "Target position in 'map' (L, ENU), m; from the CLI or an operator. Guidance is its only "
+          "subscriber (`ros2 topic pub --once` waits for exactly that one); not recorded: see "
+          "/borea/guidance/setpoint.", recorded=False),
+    _spec("/borea/guidance/setpoint", "geometry_msgs/msg/PointStamped", QOS_LATCHED, None, "guidance",
+          "Each setpoint guidance accepted, as received (stamp, frame, point); latched: a late joiner sees "
+          "the target flown. Recorded in place of /borea/setpoint; refusals are WARN on /rosout and "
+          "/borea/status."),
     _spec("/borea/cmd/rotors", "borea_msgs/msg/RotorCommand", QOS_STREAM, _RATE_CONTROL_HZ, "control",
           "Rotor speeds (rad/s) and ESC commands in [0, 1] (eq. 6), rotor order of eq. (9)."),
     _spec("/borea/control/emc_command", "borea_msgs/msg/EmcCommand", QOS_STREAM, _RATE_CONTROL_HZ, "control",
@@ -224,7 +237,8 @@ _TABLE: tuple[TopicSpec, ...] = (
     _spec("/borea/esc", "borea_msgs/msg/EscTelemetry", QOS_STREAM, None, "mavlink_bridge",
           "Per-rotor ESC telemetry from MAVLink ESC_TELEMETRY_1_TO_4."),
     _spec("/borea/cmd/arm", "borea_msgs/msg/ArmCommand", QOS_COMMAND, None, "user",
-          "Arm/disarm request to the board (mavlink_bridge or plant_sim); answered in /borea/status."),
+          "Arm/disarm request to the board (mavlink_bridge or plant_sim); answered in /borea/status and on "
+          "/rosout. The board is its only subscriber (not recorded, as /borea/setpoint).", recorded=False),
     _spec("/borea/failsafe", "borea_msgs/msg/Failsafe", QOS_STREAM, None, "mavlink_bridge",
           "Link failsafe (NONE, CUT, DESCEND) for the control node; on change and with each bridge status."),
     _spec("/borea/sensors/sync", "borea_msgs/msg/LockstepSync", QOS_STREAM, _RATE_CONTROL_HZ,
@@ -266,6 +280,8 @@ def _index(table: tuple[TopicSpec, ...]) -> dict[str, TopicSpec]:
 
 
 TOPICS: dict[str, TopicSpec] = _index(_TABLE)
+#: What a bag of the graph records (``borea run``'s recorder): every topic but the operators' commands.
+RECORDED_TOPICS: tuple[TopicSpec, ...] = tuple(t for t in _TABLE if t.recorded)
 
 DISCOVERY_INFO = TopicSpec(
     "ros_discovery_info", "rmw_dds_common/msg/ParticipantEntitiesInfo",

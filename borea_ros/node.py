@@ -32,16 +32,34 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from borea_ros.middleware.base import Backend, make_backend, validate_node_name
+from borea_ros.middleware.base import Backend, make_backend, ros_started, validate_node_name
 from borea_ros.params import NodeParams
 
-__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "SimNode", "main",
+__all__ = ["DIAGNOSTIC_LEVELS", "ERROR", "OK", "WARN", "BoreaNode", "SimNode", "event_level", "main",
            "parse_args", "run_node"]
 
 #: diagnostic_msgs/DiagnosticStatus levels (OK, WARN, ERROR, STALE).
 DIAGNOSTIC_LEVELS = {"ok": 0, "warn": 1, "error": 2, "stale": 3}
 OK, WARN, ERROR = 0, 1, 2
 _LOG_FORMAT = "%(asctime)s [%(name)s] %(levelname)s: %(message)s"
+
+
+_EVENT_LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "ok": logging.INFO, "warn": logging.WARNING,
+                 "warning": logging.WARNING, "error": logging.ERROR, "fatal": logging.CRITICAL,
+                 "critical": logging.CRITICAL, "stale": logging.WARNING}
+_DIAGNOSTIC_TO_LOG = (logging.INFO, logging.WARNING, logging.ERROR, logging.WARNING)
+
+
+def event_level(level: int | str) -> int:
+    """The ``logging`` level of an event level (see :meth:`BoreaNode.log_event`). Raises ValueError."""
+    if isinstance(level, str):
+        try:
+            return _EVENT_LEVELS[level.strip().lower()]
+        except KeyError:
+            raise ValueError(f"unknown event level {level!r} (info, warn, error)") from None
+    if isinstance(level, bool) or not isinstance(level, int) or level < 0:
+        raise ValueError(f"event level must be a name, a logging level or 0..3, got {level!r}")
+    return _DIAGNOSTIC_TO_LOG[level] if level < len(_DIAGNOSTIC_TO_LOG) else level
 
 
 class BoreaNode:
@@ -290,6 +308,22 @@ class BoreaNode:
                                 hardware_id=hw, values=kv)
         self._diag_pub.publish(DiagnosticArray(header=stamp, status=[diag]))
 
+    # --- operator events -----------------------------------------------------------------------------
+    def log_event(self, level: int | str, text: str, *, _depth: int = 0) -> None:
+        """One event an operator follows (arming, a setpoint accepted or refused and why, take-off, phase
+        changes, failsafes, landing, disarm) as one line of this node's log: stderr and ``/rosout``
+        (rcl_interfaces/Log) on both backends — rcl's own under rclpy, the node's Log writer on the
+        embedded one. ``level``: ``"info" | "warn" | "error"``, a ``logging`` level, or a
+        DiagnosticStatus level (0 OK → INFO, 1 WARN, 2 ERROR, 3 STALE → WARN)."""
+        self.log.log(event_level(level), "%s", text, stacklevel=2 + _depth)
+
+    def log_events(self, events: Any) -> None:
+        """:meth:`log_event` for each event: objects with ``level`` and ``text`` (the flight supervisor's,
+        ``borea_ros.flight_events.FlightEvent``) or ``(level, text)`` pairs, in order."""
+        for e in events:
+            level, text = (e.level, e.text) if hasattr(e, "text") else e
+            self.log_event(level, text, _depth=1)
+
     def close(self) -> None:
         """Release node resources before the backend shuts down (override as needed)."""
 
@@ -394,7 +428,7 @@ def load_node_parameters(node_cls: type[BoreaNode], args: argparse.Namespace, de
     if files is None and node_cls.params_type is None:  # an untyped node (tests, tools): only -p values
         return dict(parse_override(text) for text in args.param)
     return load_node_params(args.node_name, files, args.param, node_cls.params_type,
-                            shipped_as=default_name)
+                            shipped_as=default_name, namespace=args.namespace)
 
 
 def main(node_cls: type[BoreaNode], argv: Sequence[str] | None = None,
@@ -405,11 +439,14 @@ def main(node_cls: type[BoreaNode], argv: Sequence[str] | None = None,
     until SIGINT/SIGTERM (or the node calls ``backend.shutdown()``).
     """
     default_name = default_name or getattr(node_cls, "default_name", None) or _snake(node_cls.__name__)
+    raw_argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = parse_args(argv, default_name)
+        args = parse_args(raw_argv, default_name)
     except SystemExit as exc:  # argparse already printed its one-line usage error
         return 0 if exc.code == 0 else 2
     logging.basicConfig(level=args.log_level.upper(), format=_LOG_FORMAT, stream=sys.stderr)
+    # the nodes' loggers (borea.<node>) at the chosen level even if something configured logging before
+    logging.getLogger("borea").setLevel(args.log_level.upper())
     name = args.node_name
     try:
         validate_node_name(name)
@@ -417,7 +454,7 @@ def main(node_cls: type[BoreaNode], argv: Sequence[str] | None = None,
         sim_time = bool(getattr(params, "use_sim_time", False) if dataclasses.is_dataclass(params)
                         else params.get("use_sim_time", False))
         backend = make_backend(name, args.domain_id, namespace=args.namespace, remaps=args.remap,
-                               use_sim_time=sim_time)
+                               use_sim_time=sim_time, ros_env=ros_started(raw_argv))
     except ValueError as exc:  # ConfigError is a ValueError
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2

@@ -30,7 +30,7 @@ from borea_msgs_schema import cdr
 from borea_msgs_schema.cdr import header
 from borea_msgs_schema.graph import LOCKSTEP_CHAIN, NODES, graph_nodes, node_spec
 from borea_msgs_schema.idl.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
-from borea_msgs_schema.topics import TOPICS, TopicSpec
+from borea_msgs_schema.topics import RECORDED_TOPICS, TOPICS, TopicSpec
 from borea_ros import convert
 from borea_ros.middleware.base import MIDDLEWARE_ENV, make_backend, middleware_map, resolve_domain_id
 from borea_ros.middleware.names import normalize_namespace
@@ -429,7 +429,7 @@ class GraphRun:
         o = self.opts
         if o.out_dir is not None:
             Path(o.out_dir).mkdir(parents=True, exist_ok=True)
-        specs = list(TOPICS.values())
+        specs = list(RECORDED_TOPICS)  # not the operators' command topics (TopicSpec.recorded)
         backend = self.backend = make_backend("borea_runner", self.domain, self.middleware[RECORDER],
                                               namespace=self.namespace)
         self.status_pub = backend.create_publisher(TOPICS["/borea/status"])

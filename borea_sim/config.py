@@ -77,9 +77,12 @@ def spec(*, ge: float | None = None, gt: float | None = None, le: float | None =
 _FAST_LOADER = getattr(yaml, "CSafeLoader", None)
 
 
-def _parse_yaml(text: str) -> Any:
+def _parse_yaml(text: str, loader: type | None = None) -> Any:
     """``yaml.safe_load(text)``, parsed by libyaml if available. Malformed input is parsed again by the
-    pure-Python parser, so the error (and its line/column) is the one ``safe_load`` reports."""
+    pure-Python parser, so the error (and its line/column) is the one ``safe_load`` reports. ``loader``:
+    a ``yaml.SafeLoader`` subclass instead (e.g. ``borea_ros.params.RosParamsLoader``)."""
+    if loader is not None:
+        return yaml.load(text, Loader=loader)
     if _FAST_LOADER is not None:
         try:
             return yaml.load(text, Loader=_FAST_LOADER)  # a safe loader (SafeConstructor)
@@ -88,8 +91,9 @@ def _parse_yaml(text: str) -> Any:
     return yaml.safe_load(text)
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read one YAML mapping, raising :class:`ConfigError` with a one-line reason."""
+def load_yaml(path: str | Path, loader: type | None = None) -> dict[str, Any]:
+    """Read one YAML mapping, raising :class:`ConfigError` with a one-line reason (``loader``: a
+    ``yaml.SafeLoader`` subclass to parse with, default ``safe_load``'s)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -98,7 +102,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
     try:
-        data = _parse_yaml(text)
+        data = _parse_yaml(text, loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

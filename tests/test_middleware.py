@@ -456,8 +456,9 @@ def test_params_file(tmp_path):
         guidance:
           ros__parameters: {}
         """))
-    assert load_params_file(p, "navigation") == {"use_sim_time": True, "rate_hz": 100.0,
-                                                "gains": {"k1": 1.0, "k2": [1, 2]}}
+    assert load_params_file(p, "navigation", "/borea") == {"use_sim_time": True, "rate_hz": 100.0,
+                                                          "gains.k1": 1.0, "gains.k2": [1, 2]}
+    assert load_params_file(p, "navigation") == {"use_sim_time": True, "rate_hz": 50.0}  # not /borea
     assert load_params_file(p, "guidance") == {"use_sim_time": True, "rate_hz": 50.0}
     only_other = tmp_path / "o.yaml"
     only_other.write_text("control:\n  ros__parameters: {a: 1}\n")
@@ -466,9 +467,14 @@ def test_params_file(tmp_path):
         load_node_params("sensors", [only_other])
     bad = {
         "navigation: [1, 2\n": "malformed YAML",
-        "navigation:\n  params: {a: 1}\n": "must contain exactly 'ros__parameters:'",
+        "navigation:\n  params: {a: 1}\n": "must contain 'ros__parameters:'",
         "navigation:\n  ros__parameters: [1]\n": "must be a mapping",
         "- a\n": "expected a mapping at top level",
+        "ros__parameters: {a: 1}\n": "needs a node name above it",
+        "nav-x:\n  ros__parameters: {a: 1}\n": "is not a node name",
+        "navigation:\n  ros__parameters: {a: [1, x]}\n": "values of one type",
+        "navigation:\n  ros__parameters: {a: [[1]]}\n": "a list parameter holds only",
+        "navigation:\n  ros__parameters: {a: !!python/object:os.system x}\n": "malformed YAML",
     }
     for text, msg in bad.items():
         p.write_text(text)

@@ -344,6 +344,7 @@ EXPECTED_TOPICS = {  # the fixed interface: name → (ROS type, publisher)
     "/borea/guidance/reference": ("nav_msgs/msg/Odometry", "guidance"),
     "/borea/guidance/state": ("borea_msgs/msg/GuidanceState", "guidance"),
     "/borea/setpoint": ("geometry_msgs/msg/PointStamped", "user"),
+    "/borea/guidance/setpoint": ("geometry_msgs/msg/PointStamped", "guidance"),
     "/borea/cmd/rotors": ("borea_msgs/msg/RotorCommand", "control"),
     "/borea/control/emc_command": ("borea_msgs/msg/EmcCommand", "control"),
     "/borea/status": ("diagnostic_msgs/msg/DiagnosticArray", "all"),
@@ -387,7 +388,8 @@ def test_topic_spec_consistency(name, store):
     assert spec.idl_type.__idl_typename__ == spec.dds_type_name == dds_type_name(spec.ros_type)
     assert spec.ros_type in store.fielddefs  # a Jazzy type or a registered borea_msgs type
     assert spec.idl_type is IDL_TYPES[spec.ros_type]
-    latched = name in ("/rosout", "/tf_static", "/robot_description", "/borea/guidance/path")
+    latched = name in ("/rosout", "/tf_static", "/robot_description", "/borea/guidance/path",
+                       "/borea/guidance/setpoint")
     assert spec.qos.reliability == "reliable"
     assert spec.qos.durability == ("transient_local" if latched else "volatile")
     if spec.rate_hz is not None:  # keep-last depth holds at least 0.05 s of the topic's stream

@@ -20,7 +20,7 @@ import logging
 import os
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
@@ -41,6 +41,7 @@ __all__ = [
     "rclpy_status",
     "resolve_domain_id",
     "resolve_middleware",
+    "ros_started",
     "validate_node_name",
 ]
 
@@ -271,11 +272,29 @@ def rclpy_available() -> bool:
     return rclpy_status()[0]
 
 
-def resolve_middleware(middleware: str | None = None) -> str:
+def ros_started(argv: Sequence[str]) -> str | None:
+    """Why a node process counts as started by ROS (``ros2 launch`` / ``ros2 run``), or None.
+
+    ``ros2 launch`` (launch_ros) always passes ``--ros-args`` (node name, params files); ``ros2 run`` finds
+    the executable through ``AMENT_PREFIX_PATH``, which every ROS 2 environment sets (``source
+    /opt/ros/jazzy/setup.bash``, a colcon workspace's ``install/setup.bash``). ``borea run`` sets
+    ``$BOREA_MIDDLEWARE`` for each node it starts, so its graph keeps the embedded default.
+    """
+    if "--ros-args" in argv:
+        return "started with --ros-args (ros2 launch / ros2 run)"
+    if os.environ.get("AMENT_PREFIX_PATH", "").strip():
+        return "started in a ROS 2 environment (AMENT_PREFIX_PATH set)"
+    return None
+
+
+def resolve_middleware(middleware: str | None = None, *, ros_env: str | None = None) -> str:
     """``"dds"`` or ``"rclpy"`` from the argument or ``$BOREA_MIDDLEWARE`` (default ``dds``).
 
     ``dds`` is the embedded Cyclone DDS backend (no ROS needed); ``auto`` picks rclpy only when rclpy
-    and ``borea_msgs`` are importable, else dds, and says which and why in one INFO line.
+    and ``borea_msgs`` are importable, else dds, and says which and why in one INFO line. ``ros_env``
+    (:func:`ros_started`: the process was started by ROS) makes the default ``auto`` instead of ``dds``:
+    under ``ros2 launch``/``ros2 run`` every node is an rclpy node when rclpy and ``borea_msgs`` import
+    (else embedded, with one WARNING naming why).
 
     Raises
     ------
@@ -284,8 +303,15 @@ def resolve_middleware(middleware: str | None = None) -> str:
     """
     source = "middleware"
     if middleware is None:
-        middleware = os.environ.get(MIDDLEWARE_ENV, "").strip() or "dds"
+        middleware = os.environ.get(MIDDLEWARE_ENV, "").strip()
         source = MIDDLEWARE_ENV
+        if not middleware and ros_env:
+            ok, why = rclpy_status()
+            what = "rclpy (Fast DDS)" if ok else "dds (embedded Cyclone DDS)"
+            (_log.info if ok else _log.warning)("middleware %s (%s; %s unset: %s)", what, ros_env,
+                                                MIDDLEWARE_ENV, why)
+            return "rclpy" if ok else "dds"
+        middleware = middleware or "dds"
     choice = middleware.strip().lower()
     if choice not in _MIDDLEWARES:
         raise ValueError(f"{source}={middleware!r} is unknown (choose one of {', '.join(_MIDDLEWARES)})")
@@ -343,7 +369,7 @@ def middleware_map(spec: str | None, names: tuple[str, ...] | list[str]) -> dict
 
 def make_backend(node_name: str, domain_id: int | None = None, middleware: str | None = None, *,
                  namespace: str | None = None, remaps: tuple | list = (),
-                 use_sim_time: bool = False) -> Backend:
+                 use_sim_time: bool = False, ros_env: str | None = None) -> Backend:
     """Create the backend of one node.
 
     Parameters
@@ -360,6 +386,8 @@ def make_backend(node_name: str, domain_id: int | None = None, middleware: str |
         Topic remap rules (``"/borea/imu:=/x"``, :func:`borea_ros.middleware.names.parse_remap`).
     use_sim_time : bool
         Node time (:meth:`Backend.now_ns`) follows ``/clock`` instead of the wall clock.
+    ros_env : str, optional
+        The process was started by ROS (:func:`ros_started`): default middleware ``auto``, not ``dds``.
 
     Raises
     ------
@@ -372,7 +400,7 @@ def make_backend(node_name: str, domain_id: int | None = None, middleware: str |
     domain = resolve_domain_id(domain_id)
     ns = normalize_namespace(namespace)
     rules = tuple(parse_remap(r) if isinstance(r, str) else r for r in remaps)
-    choice = resolve_middleware(middleware)
+    choice = resolve_middleware(middleware, ros_env=ros_env)
     if choice == "rclpy":
         from borea_ros.middleware.rclpy_backend import RclpyBackend
 

@@ -86,9 +86,10 @@ class ControlNode(SimNode):
         if mode == FailsafeMode.NONE:
             self.descent.reset()
             self.level, self.message = OK, "running"
+            self.log_event("info", f"failsafe cleared: {msg.reason}" if msg.reason else "failsafe cleared")
         else:
             self.level, self.message = ERROR, f"failsafe {mode.label}: {msg.reason}"
-            self.log.error(self.message)
+            self.log_event("error", self.message)
         self.publish_status()
 
     def on_input(self, store: dict, value) -> None:

@@ -12,6 +12,10 @@ and is reported on ``/borea/status`` at WARN. Each received setpoint is acknowle
 values ``setpoint_stamp_ns`` / ``setpoint_result``. A setpoint whose ``frame_id`` is neither ``map`` nor
 empty is rejected (WARN); ``ros2 topic pub`` setpoints (stamp 0) are applied each time the point changes.
 ``/borea/guidance/path`` (nav_msgs/Path, latched) holds the reference flown so far and the target.
+Guidance is the only subscriber of ``/borea/setpoint`` (``ros2 topic pub --once`` waits for one
+subscriber); each accepted target is republished, latched, on ``/borea/guidance/setpoint`` (what the bag
+records). Operator events (setpoint accepted/refused, take-off, phases, landing, wind-envelope failsafe)
+are log lines (``BoreaNode.log_event``: stderr and ``/rosout``).
 """
 
 from __future__ import annotations
@@ -21,10 +25,11 @@ import sys
 from collections import deque
 
 from borea_msgs_schema.cdr import header, stamp_ns
-from borea_msgs_schema.idl.geometry_msgs import Point, Pose, PoseStamped, Quaternion
+from borea_msgs_schema.idl.geometry_msgs import Point, PointStamped, Pose, PoseStamped, Quaternion
 from borea_msgs_schema.idl.nav_msgs import Path
 from borea_msgs_schema.topics import FRAME_LOCAL
 from borea_ros import convert
+from borea_ros.flight_events import PhaseWatch
 from borea_ros.node import OK, WARN, SimNode, run_node
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.mission.scenario import load_scenario
@@ -61,20 +66,29 @@ class GuidanceNode(SimNode):
         if not params.realtime:
             self.sub_cdr("/clock", self.on_clock)
         self.sub("/borea/setpoint", self.on_setpoint, need=0)
+        self.p_accepted = self.pub("/borea/guidance/setpoint")
+        self.phases = PhaseWatch()
         self.p_path = self.pub("/borea/guidance/path")
         self.path: deque = deque(maxlen=_PATH_POSES)
         self.nav_flown = self.nav_lost = False  # re-acquisition after link loss (realtime)
         self.last_key: tuple | None = None  # (stamp, frame, x, y, z) of the last setpoint received
 
-    def set_target(self, target, hold: bool = False) -> str:
-        """Apply a setpoint (``hold``: the vehicle's own position, brought into the envelope)."""
+    def set_target(self, target, hold: bool = False, stamp_ns: int | None = None,
+                   what: str = "setpoint") -> str:
+        """Apply a setpoint (``hold``: the vehicle's own position, brought into the envelope); an accepted
+        one is republished on ``/borea/guidance/setpoint`` stamped ``stamp_ns`` (default: node time)."""
         try:
             (self.guidance.hold_here if hold else self.guidance.set_target)(target)
         except SetpointRejected as exc:
-            self.level, self.message = WARN, f"setpoint rejected: {exc}"
-            self.log.warning(self.message)
+            self.level, self.message = WARN, f"{what} rejected: {exc}"
+            self.log_event("warn", self.message)
             return f"rejected: {exc}"
-        self.level, self.message = OK, f"target {tuple(round(v, 3) for v in self.guidance.target)}"
+        flown = tuple(float(v) for v in self.guidance.target)
+        self.level, self.message = OK, f"target {tuple(round(v, 3) for v in flown)}"
+        if not hold:
+            self.log_event("info", f"{what} accepted: target ({', '.join(f'{v:.2f}' for v in flown)}) m")
+        stamp = self.backend.now_ns() if stamp_ns is None else stamp_ns
+        self.p_accepted.publish(PointStamped(header=header(stamp, FRAME_LOCAL), point=Point(*flown)))
         return "accepted"
 
     def on_setpoint(self, msg) -> None:
@@ -91,7 +105,7 @@ class GuidanceNode(SimNode):
                 self.guidance.rejections += 1
                 self.level, self.message = WARN, (f"setpoint rejected: frame_id {frame!r} is not "
                                                   f"'{FRAME_LOCAL}' (targets are in the map frame L, ENU)")
-                self.log.warning(self.message)
+                self.log_event("warn", self.message)
                 result = f"rejected: frame_id {frame!r} is not '{FRAME_LOCAL}'"
             else:
                 result = self.set_target((p.x, p.y, p.z))
@@ -129,7 +143,7 @@ class GuidanceNode(SimNode):
 
     def apply_due_setpoints(self, stamp: int) -> None:
         while self.setpoints and self.setpoints[0][0] <= stamp:
-            self.set_target(self.setpoints.pop(0)[1])
+            self.set_target(self.setpoints.pop(0)[1], stamp_ns=stamp, what="scenario setpoint")
 
     def serve(self, stamp: int, est: NavEstimate | None) -> None:
         self.apply_due_setpoints(stamp)
@@ -138,6 +152,7 @@ class GuidanceNode(SimNode):
         ref = self.guidance.update(stamp, est)
         self.served = stamp
         self.last = ref
+        self.log_events(self.phases.update(ref))
         self.p_state.publish_cdr(convert.guidance_to_cdr(ref))
         if self.viewer_due(stamp):  # viewer-only topic (viewer_rate_hz)
             self.p_ref.publish_cdr(convert.reference_odometry_cdr(ref))

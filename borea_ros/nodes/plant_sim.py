@@ -91,6 +91,10 @@ class PlantSimNode(SimNode):
         self.volts = self.board.voltages(truth.stamp_ns)
         self.arm_ack = {"arm_request_id": str(msg.request_id),
                         "arm_result": "acked" if verdict.accepted else "denied", "arm_reason": verdict.reason}
+        word = "arm" if msg.arm else "disarm"
+        self.log_event("info" if verdict.accepted else "warn",
+                       f"{word} request {msg.request_id} {'acked' if verdict.accepted else 'denied'}: "
+                       f"{verdict.reason}; board {'armed' if self.armed else 'disarmed'}")
         self.publish_status()
 
     def on_status(self, msg) -> None:
@@ -107,6 +111,7 @@ class PlantSimNode(SimNode):
             return
         self.started = True
         self.message = "running"
+        self.log_event("info", f"clock started; simulated board {'armed' if self.armed else 'disarmed'}")
         self.publish([self.plant.truth()])
         if self.params.realtime:
             self.backend.create_timer(self.timing.plant_dt_s, self.step_realtime)

@@ -2,7 +2,7 @@
 # config/ros/common.yaml, which is read first (fields: borea_ros/mavlink/bridge_params.py BridgeParams).
 # `borea run hw` overrides mavlink_url, signing_key, config_dir with -p key:=value. The MAVLink contract's
 # numbers (ids, timeouts, streams) are config/mavlink.yaml.
-mavlink_bridge:
+/**/mavlink_bridge:  # in any namespace (rcl wildcard; a bare 'mavlink_bridge:' is the root namespace's only)
   ros__parameters:
     realtime: true          # hardware is wall-clock by nature
     # --- bridge (borea_ros/mavlink/bridge_params.py BridgeParams) ---

@@ -1,6 +1,6 @@
 # ROS 2 params-file of the plant_sim node (borea_ros/nodes/plant_sim.py): only what differs from
 # config/ros/common.yaml, which is read first (fields: borea_ros/params.py PlantSimParams).
-plant_sim:
+/**/plant_sim:  # in any namespace (rcl wildcard; a bare 'plant_sim:' is the root namespace's only)
   ros__parameters:
     # Lockstep with a recorder: step tick i only once the recorder has every stream up to tick i - 16. The
     # recorder runs at idle priority (borea_ros/runner.py) and may fall behind; a reliable keep-last writer
