@@ -1,0 +1,384 @@
+"""A ROS 2 user's own tools (issue 20), the parts that need no fetched code: parameter files in
+launch_ros's exact format read as rcl reads them, the middleware of a node started by ROS, guidance the
+only subscriber of /borea/setpoint (a `ros2 topic pub --once`-style publisher is never lost), and the
+operator's events as INFO lines on /rosout read by a stock rclpy node, on both backends.
+
+The real ros2cli/launch/launch_ros (not on PyPI) were run once by hand: docs/middleware.md section 10.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from borea_msgs_schema.graph import graph_nodes
+from borea_msgs_schema.topics import RECORDED_TOPICS, TOPICS
+from borea_ros.launch_graph import ARGUMENTS, launched_nodes
+from borea_ros.middleware.base import rclpy_status, resolve_middleware, ros_started
+from borea_ros.node import load_node_parameters, parse_args
+from borea_ros.params import load_params_file, node_key_matches, parse_override
+from borea_sim.config import ConfigError, config_dir
+
+REPO = Path(__file__).resolve().parent.parent
+_OK, _WHY = rclpy_status()
+needs_rclpy = pytest.mark.skipif(not _OK and not os.environ.get("CI"), reason=f"rclpy unavailable: {_WHY}")
+
+
+def _domain(k: int) -> int:
+    return 20 + (os.getpid() * 13 + 37 * k) % 200
+
+
+def _node_class(name: str) -> type:
+    import importlib
+
+    from borea_msgs_schema.graph import node_spec
+
+    spec = node_spec(name)
+    module = importlib.import_module(spec.module)
+    return next(v for v in vars(module).values() if isinstance(v, type) and v.__module__ == spec.module
+                and hasattr(v, "params_type"))
+
+
+def _launch_ros_params_file(path: Path, name: str, namespace: str, params: dict) -> Path:
+    """The file launch_ros writes for ``Node(name=..., namespace=..., parameters=[{...}])``
+    (``launch_ros.actions.Node._create_params_file_from_dict``): evaluated list values are tuples, the
+    key is the full node name when the namespace is given, else ``/**``; written by ``yaml.dump``."""
+    evaluated = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()}
+    key = f"/{namespace}/{name}" if namespace else "/**"
+    path.write_text(yaml.dump({key: {"ros__parameters": evaluated}}, default_flow_style=False))
+    return path
+
+
+# --- 1. parameter files as ROS tools write them ----------------------------------------------------
+@pytest.mark.parametrize("graph", ["sim", "hw"])
+@pytest.mark.parametrize("namespace", ["", "uav1"])
+def test_launch_files_parameters_in_launch_ros_format(tmp_path, graph, namespace):
+    """Every node of sim.launch.py / hw.launch.py reads what launch_ros passes it (`--ros-args -r
+    __node:= -r __ns:= --params-file common --params-file own --params-file <yaml.dump of the launch
+    parameters>`): plant_sim's `wait_for` arrives as `!!python/tuple`, every value typed and checked."""
+    values = {"namespace": namespace, "controller": "pid", "sensor_grade": "gnss"}
+    if graph == "sim":
+        values.update(scenario="paper", realtime="false", seed="3")
+    nodes = launched_nodes(graph, values)
+    assert [n.name for n in nodes] == [n.name for n in graph_nodes(graph)]
+    for n in nodes:
+        f = _launch_ros_params_file(tmp_path / f"launch_params_{n.name}", n.name, n.namespace, n.parameters)
+        ns = ["-r", f"__ns:=/{namespace}"] if namespace else []
+        argv = ["--ros-args", "-r", f"__node:={n.name}", *ns,
+                *(a for p in (*n.params_files, str(f)) for a in ("--params-file", p))]
+        cls = _node_class(n.name)
+        params = load_node_parameters(cls, parse_args(argv, n.name), n.name)
+        assert params.sensor_grade == "gnss" and params.realtime == (graph == "hw")
+        if n.name == "control":
+            assert params.controller == "pid"
+        if graph == "sim":
+            assert params.seed == 3 and params.use_sim_time
+            assert Path(params.scenario) == config_dir() / "scenarios" / "paper.yaml"
+        if n.name == "plant_sim":
+            assert "!!python/tuple" in f.read_text()
+            assert params.wait_for == tuple(m.name for m in nodes if m.name != "plant_sim")
+        if n.name == "navigation" and graph == "hw":
+            assert params.home == "first_fix"
+
+
+def test_launch_arguments_bad_values_are_one_line():
+    assert {a.name for a in ARGUMENTS} >= {"namespace", "middleware", "controller", "sensor_grade",
+                                           "scenario", "realtime"}
+    for values, msg in (({"realtime": "maybe"}, "expected true or false"),
+                        ({"scenario": "nope"}, "no scenario of that name"),
+                        ({"seed": "x"}, "expected int"),
+                        ({"mavlink_url": "udpin:1.2.3.4:5"}, "unknown launch argument")):
+        with pytest.raises(ConfigError, match=msg) as exc:
+            launched_nodes("sim", values)
+        assert "\n" not in str(exc.value)
+    nodes = launched_nodes("sim", {"middleware": "dds"})
+    assert all(n.env["BOREA_MIDDLEWARE"] == "dds" for n in nodes)
+    assert all("BOREA_MIDDLEWARE" not in n.env for n in launched_nodes("sim", {}))  # the ROS default
+
+
+def test_override_values_as_launch_writes_them():
+    """launch_ros passes `-p name:=<yaml.dump(value)>`: a tuple is tagged, a string ends in `...`."""
+    assert parse_override("wait_for:=" + yaml.dump(("a", "b"))) == ("wait_for", ["a", "b"])
+    assert parse_override("scenario:=" + yaml.dump("x.yaml")) == ("scenario", "x.yaml")
+    with pytest.raises(ConfigError, match="values of one type"):
+        parse_override("w:=[1, a]")
+
+
+def test_node_keys_match_as_rclpy():
+    assert node_key_matches("/**", "/uav1/guidance") and node_key_matches("/**", "/guidance")
+    assert node_key_matches("/**/guidance", "/guidance")
+    assert node_key_matches("/**/guidance", "/a/b/guidance")
+    assert node_key_matches("/*/guidance", "/uav1/guidance")
+    assert not node_key_matches("/*/guidance", "/guidance")
+    assert node_key_matches("guidance", "/guidance") and not node_key_matches("guidance", "/uav1/guidance")
+    assert node_key_matches("/uav1/guidance", "/uav1/guidance")
+    assert not node_key_matches("/uav1/guidance", "/uav2/guidance")
+    assert not node_key_matches("/**/guidance", "/uav1/guidance_x")
+
+
+_RCL_FORMS = {
+    "launch_ros": "/**:\n  ros__parameters:\n" + textwrap.indent(yaml.dump(
+        {"wait_for": ("a", "b"), "seed": 3, "scenario": "", "gain": 0.5, "on": True}), "    "),
+    "nested_namespace": ("uav1:\n  guidance:\n    ros__parameters:\n      seed: 4\n"
+                         "      g: {k1: 1.5, k2: [1, 2]}\n"),
+    "fqn_and_wildcards": ("/**:\n  ros__parameters: {seed: 1, x: a}\n"
+                          "/*/guidance:\n  ros__parameters: {seed: 2}\n"
+                          "/uav1/guidance:\n  ros__parameters: {x: b}\n"
+                          "/uav2/guidance:\n  ros__parameters: {x: c}\n"),
+    "param_dump": ("/uav1/guidance:\n  ros__parameters:\n    use_sim_time: false\n"
+                   "    names:\n    - p\n    - q\n"),
+}
+
+
+@needs_rclpy
+@pytest.mark.parametrize("form", sorted(_RCL_FORMS))
+def test_params_files_read_as_rcl_reads_them(tmp_path, form):
+    """Independent check: rcl's own YAML parser (a stock rclpy node given the file with --params-file)
+    gives the node `/uav1/guidance` exactly the parameters our loader gives it."""
+    import rclpy
+    from rclpy.context import Context
+
+    f = tmp_path / "p.yaml"
+    f.write_text(_RCL_FORMS[form])
+    ctx = Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(f)], context=ctx, domain_id=_domain(9))
+    try:
+        node = rclpy.create_node("guidance", namespace="/uav1", context=ctx,
+                                 automatically_declare_parameters_from_overrides=True)
+        theirs = {p.name: (list(p.value) if isinstance(p.value, list | tuple) or hasattr(p.value, "tolist")
+                           else p.value) for p in node._parameters.values()
+                  if p.name not in ("use_sim_time", "start_type_description_service")}
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    ours = {k: v for k, v in load_params_file(f, "guidance", "/uav1").items() if k != "use_sim_time"}
+    assert ours == theirs
+
+
+# --- 2. the middleware of a node started by ROS -----------------------------------------------------
+def test_middleware_of_a_node_started_by_ros(monkeypatch):
+    monkeypatch.delenv("BOREA_MIDDLEWARE", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    assert ros_started(["--node-name", "x"]) is None
+    assert resolve_middleware(None, ros_env=None) == "dds"  # borea's own default (make run: no ROS needed)
+    why = ros_started(["--ros-args", "-r", "__node:=x"])
+    assert why and "--ros-args" in why
+    assert resolve_middleware(None, ros_env=why) == ("rclpy" if _OK else "dds")
+    monkeypatch.setenv("AMENT_PREFIX_PATH", "/opt/ros/jazzy")
+    assert "AMENT_PREFIX_PATH" in ros_started([])
+    monkeypatch.setenv("BOREA_MIDDLEWARE", "dds")  # the user's choice wins (and `borea run` sets it)
+    assert resolve_middleware(None, ros_env=why) == "dds"
+
+
+def _stop(*procs: subprocess.Popen) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+@pytest.fixture
+def stock_node():
+    """A plain rclpy node (own context) in the test process: a ROS user's own node or tool."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from borea_ros.middleware.rclpy_backend import ensure_fastdds_profile
+
+    ensure_fastdds_profile()
+    made = []
+
+    def make(domain: int):
+        ctx = Context()
+        rclpy.init(args=[], context=ctx, domain_id=domain)
+        node = rclpy.create_node("stock_user", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        made.append((ctx, node, ex))
+        return node, ex
+
+    yield make
+    for ctx, node, ex in made:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.slow
+@needs_rclpy
+def test_node_started_as_ros_run_does_is_an_rclpy_node(stock_node):
+    """`ros2 run borea_ros guidance --ros-args -r __ns:=/uav3` without BOREA_MIDDLEWARE: an rclpy node,
+    so a stock node reaches its parameter services (the embedded backend serves none)."""
+    from rcl_interfaces.srv import GetParameters
+
+    dom = _domain(2)
+    env = {k: v for k, v in os.environ.items() if k != "BOREA_MIDDLEWARE"}
+    proc = subprocess.Popen([sys.executable, "-m", "borea_ros.nodes.guidance", "--domain-id", str(dom),
+                             "--ros-args", "-r", "__ns:=/uav3", "-p", "seed:=7"], cwd=REPO,
+                            env={**env, "PYTHONUNBUFFERED": "1"}, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        node, ex = stock_node(dom)
+        cli = node.create_client(GetParameters, "/uav3/guidance/get_parameters")
+        deadline = time.monotonic() + 90
+        while not cli.wait_for_service(timeout_sec=0.5):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline, "no parameter service: not an rclpy node"
+        fut = cli.call_async(GetParameters.Request(names=["seed"]))
+        while not fut.done():
+            ex.spin_once(timeout_sec=0.1)
+            assert time.monotonic() < deadline
+        assert fut.result().values[0].integer_value == 7
+    finally:
+        _stop(proc)
+    err = proc.stderr.read()
+    assert "middleware rclpy" in err and "--ros-args" in err and "Traceback" not in err
+
+
+# --- 3 and 4. one setpoint subscriber; operator events on /rosout --------------------------------------
+def test_operator_command_topics_are_not_recorded():
+    recorded = {t.name for t in RECORDED_TOPICS}
+    assert "/borea/setpoint" not in recorded and "/borea/cmd/arm" not in recorded
+    assert "/borea/guidance/setpoint" in recorded
+    assert set(TOPICS) - recorded == {"/borea/setpoint", "/borea/cmd/arm"}
+
+
+@pytest.mark.slow
+@needs_rclpy
+def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
+    """A realtime graph with its recorder, guidance on rclpy and the other nodes embedded (both
+    backends at once): /borea/setpoint has exactly one subscriber, guidance; each setpoint sent the way
+    `ros2 topic pub --once` sends it (publish as soon as one subscriber matches, then leave) is taken;
+    a stock rclpy node reads the flight's INFO lines on /rosout: clock start and arming (plant_sim,
+    embedded), setpoint accepted, take-off, phase changes, landing (guidance, rclpy), a refusal with its
+    reason at WARN, a disarm."""
+    from borea_msgs.msg import ArmCommand
+    from geometry_msgs.msg import PointStamped
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    dom = _domain(3)
+    out = tmp_path / "run"
+    env = {k: v for k, v in os.environ.items() if k != "BOREA_MIDDLEWARE"}
+    runner = subprocess.Popen([sys.executable, "-m", "borea_ros.cli", "run", "sim", "--realtime",
+                               "--duration", "600", "--out", str(out), "--domain-id", str(dom), "-q",
+                               "--middleware", "guidance=rclpy"], cwd=REPO, env=env,
+                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
+    latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    try:
+        node, ex = stock_node(dom)
+        logs: list = []
+        accepted: list = []
+        node.create_subscription(Log, "/rosout", logs.append, latched)
+        node.create_subscription(PointStamped, "/borea/guidance/setpoint", accepted.append,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+
+        def spin_until(pred, what, timeout=120.0):
+            deadline = time.monotonic() + timeout
+            while not pred():
+                assert runner.poll() is None, runner.stderr.read()
+                assert time.monotonic() < deadline, f"{what}: {[(lg.name, lg.msg) for lg in logs][-15:]}"
+                ex.spin_once(timeout_sec=0.1)
+
+        def logged(name, level, text):
+            return any(lg.name == name and lg.level == level and text in lg.msg for lg in logs)
+
+        spin_until(lambda: logged("plant_sim", Log.INFO, "clock started"), "plant_sim start")
+        # the graph is up: guidance alone listens to /borea/setpoint, the recorder included in the graph
+        spin_until(lambda: node.count_subscribers("/borea/setpoint") >= 1, "setpoint subscriber")
+        spin_until(lambda: node.count_subscribers("/borea/guidance/setpoint") >= 2, "recorder reader")
+        infos = node.get_subscriptions_info_by_topic("/borea/setpoint")
+        assert [i.node_name for i in infos] == ["guidance"]
+
+        def pub_once(target, frame="map"):  # ros2 topic pub --once: -w 1, publish, keep alive 0.1 s, leave
+            pub = node.create_publisher(PointStamped, "/borea/setpoint", 10)
+            spin_until(lambda: pub.get_subscription_count() >= 1, "match")
+            m = PointStamped()
+            m.header.frame_id = frame
+            m.point.x, m.point.y, m.point.z = map(float, target)
+            pub.publish(m)
+            time.sleep(0.1)
+            node.destroy_publisher(pub)
+
+        targets = [(0.0, 0.0, 1.0 + 0.1 * k) for k in range(5)]
+        for k, t in enumerate(targets):
+            pub_once(t)
+            spin_until(lambda k=k: len(accepted) > k, f"setpoint {k} taken")
+            assert accepted[k].point.z == pytest.approx(t[2]) and accepted[k].header.frame_id == "map"
+        spin_until(lambda: logged("guidance", Log.INFO, "take-off"), "take-off")
+        spin_until(lambda: logged("guidance", Log.INFO, "phase: vertical hold"), "phase change")
+        pub_once((0.0, 0.0, 2.0), frame="odom")
+        spin_until(lambda: logged("guidance", Log.WARN, "setpoint rejected: frame_id 'odom'"), "refusal")
+        assert len(accepted) == len(targets)  # the refused one is not republished
+        pub_once((0.0, 0.0, 0.0))
+        spin_until(lambda: logged("guidance", Log.INFO, "landed"), "landing", timeout=180)
+        arm = node.create_publisher(ArmCommand, "/borea/cmd/arm", 10)
+        spin_until(lambda: arm.get_subscription_count() >= 1, "arm subscriber")
+        assert arm.get_subscription_count() == 1  # the board alone: not recorded either
+        arm.publish(ArmCommand(arm=False, request_id=11))
+        spin_until(lambda: logged("plant_sim", Log.INFO, "disarm request 11 acked"), "disarm")
+        assert logged("guidance", Log.INFO, "setpoint accepted: target (0.00, 0.00, 1.40) m")
+    finally:
+        _stop(runner)
+    assert "Traceback" not in runner.stderr.read()
+    # the bag holds what guidance accepted, not the raw operator topic
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([out / "bag"]) as reader:
+        names = {c.topic for c in reader.connections}
+        ours = [c for c in reader.connections if c.topic == "/borea/guidance/setpoint"]
+        n = sum(1 for _ in reader.messages(connections=ours))
+    assert "/borea/setpoint" not in names and n == len(targets) + 1
+
+
+def test_node_event_levels():
+    import logging
+
+    from borea_ros.node import event_level
+
+    i, w, e = logging.INFO, logging.WARNING, logging.ERROR
+    assert [event_level(x) for x in ("info", "warn", "error", 0, 1, 2, i)] == [i, w, e, i, w, e, i]
+    with pytest.raises(ValueError, match="unknown event level"):
+        event_level("loud")
+
+
+def test_flight_events_from_the_reference():
+    from borea_ros.flight_events import PhaseWatch
+    from borea_sim.signals import (
+        ENVELOPE_EXCEEDED,
+        PHASE_HOLD,
+        PHASE_IDLE,
+        PHASE_MANOEUVRE,
+        GuidanceState,
+    )
+
+    def ref(v, h, env=0, t=0.0):
+        z = (0.0, 0.0, 0.0)
+        return GuidanceState(int(t * 1e9), z, z, z, z, z, 0.0, (1.0, 2.0, 3.0), h, v, 0.0, env)
+
+    w = PhaseWatch()
+    seq = [ref(PHASE_IDLE, PHASE_IDLE), ref(PHASE_MANOEUVRE, PHASE_MANOEUVRE, t=1),
+           ref(PHASE_HOLD, PHASE_MANOEUVRE, t=2), ref(PHASE_HOLD, PHASE_HOLD, ENVELOPE_EXCEEDED, t=3),
+           ref(PHASE_IDLE, PHASE_IDLE, ENVELOPE_EXCEEDED, t=4)]
+    events = [e for r in seq for e in w.update(r)]
+    texts = [e.text.split(":")[0] for e in events]
+    assert texts == ["take-off", "phase", "phase", "wind envelope exceeded", "landed"]
+    assert [e.level for e in events] == ["info", "info", "info", "error", "info"]
+    assert dataclasses.is_dataclass(seq[0])
