@@ -30,6 +30,7 @@ __all__ = [
     "FRAME_LOCAL",
     "FRAME_RANGE",
     "PUBLISHERS",
+    "QOS_ACCEPTED",
     "QOS_CLOCK",
     "QOS_COMMAND",
     "QOS_DISCOVERY",
@@ -105,6 +106,10 @@ SENSOR_READER_QOS = QosSpec("best_effort", "volatile", _DEPTH_STREAM)
 #: Latched: tf2's ``/tf_static`` and ``/robot_description`` (reliable, transient local, depth 1, as
 #: tf2_ros.StaticTransformBroadcaster and robot_state_publisher).
 QOS_LATCHED = QosSpec("reliable", "transient_local", 1)
+#: What a node accepted of an operator's commands (``/borea/guidance/setpoint``): transient local, so a late
+#: joiner gets the last ones (the newest is the target flown); the command depth, so that a recorder slower
+#: to acknowledge than the operator is to send loses none (a keep-last-1 writer drops an unacked sample).
+QOS_ACCEPTED = QosSpec("reliable", "transient_local", _DEPTH_COMMAND)
 #: ``/rosout`` as rcl creates it (reliable, transient local, depth 1000; rcl's 10 s lifespan is not set).
 QOS_ROSOUT = QosSpec("reliable", "transient_local", 1000)
 
@@ -219,10 +224,10 @@ _TABLE: tuple[TopicSpec, ...] = (
           "Target position in 'map' (L, ENU), m; from the CLI or an operator. Guidance is its only "
           "subscriber (`ros2 topic pub --once` waits for exactly that one); not recorded: see "
           "/borea/guidance/setpoint.", recorded=False),
-    _spec("/borea/guidance/setpoint", "geometry_msgs/msg/PointStamped", QOS_LATCHED, None, "guidance",
-          "Each setpoint guidance accepted, as received (stamp, frame, point); latched: a late joiner sees "
-          "the target flown. Recorded in place of /borea/setpoint; refusals are WARN on /rosout and "
-          "/borea/status."),
+    _spec("/borea/guidance/setpoint", "geometry_msgs/msg/PointStamped", QOS_ACCEPTED, None, "guidance",
+          "Each target guidance accepted (operator and scenario setpoints), in 'map'; transient local: a "
+          "late joiner gets the last ones, the newest is the target flown. Recorded in place of "
+          "/borea/setpoint; refusals are WARN on /rosout and /borea/status."),
     _spec("/borea/cmd/rotors", "borea_msgs/msg/RotorCommand", QOS_STREAM, _RATE_CONTROL_HZ, "control",
           "Rotor speeds (rad/s) and ESC commands in [0, 1] (eq. 6), rotor order of eq. (9)."),
     _spec("/borea/control/emc_command", "borea_msgs/msg/EmcCommand", QOS_STREAM, _RATE_CONTROL_HZ, "control",
