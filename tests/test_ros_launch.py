@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -332,10 +333,23 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
         arm = node.create_publisher(ArmCommand, "/borea/cmd/arm", 10)
         spin_until(lambda: arm.get_subscription_count() >= 1, "arm subscriber")
         assert arm.get_subscription_count() == 1  # the board alone: not recorded either
-        arm.publish(ArmCommand(arm=False, request_id=11))
-        spin_until(lambda: logged("plant_sim", Log.INFO, "disarm request 11 acked"), "disarm")
+        # guidance's touchdown is its estimate's; the board disarms once the plant has ground contact: a
+        # disarm just before that is denied with its reason at WARN, as an operator would retry it
+        answers = []
+        for rid in range(11, 41):
+            arm.publish(ArmCommand(arm=False, request_id=rid))
+            spin_until(lambda rid=rid: any(f"disarm request {rid} " in lg.msg for lg in logs), "disarm")
+            answers.append(next(lg for lg in logs if f"disarm request {rid} " in lg.msg))
+            if "acked" in answers[-1].msg:
+                break
+            time.sleep(1.0)
+        last = answers[-1]
+        assert last.level == Log.INFO and "acked" in last.msg and last.name == "plant_sim"
+        assert all(a.level == Log.WARN and "denied: airborne" in a.msg for a in answers[:-1])
         assert logged("guidance", Log.INFO, "setpoint accepted: target (0.00, 0.00, 1.40) m")
     finally:
+        if runner.poll() is None:
+            runner.send_signal(signal.SIGINT)  # Ctrl-C: the runner closes the bag
         _stop(runner)
     assert "Traceback" not in runner.stderr.read()
     # the bag holds what guidance accepted, not the raw operator topic
@@ -344,8 +358,9 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
     with AnyReader([out / "bag"]) as reader:
         names = {c.topic for c in reader.connections}
         ours = [c for c in reader.connections if c.topic == "/borea/guidance/setpoint"]
-        n = sum(1 for _ in reader.messages(connections=ours))
-    assert "/borea/setpoint" not in names and n == len(targets) + 1
+        zs = [reader.deserialize(raw, c.msgtype).point.z for c, _, raw in reader.messages(connections=ours)]
+    assert "/borea/setpoint" not in names
+    assert zs == pytest.approx([t[2] for t in targets] + [0.0]), zs
 
 
 def test_node_event_levels():
