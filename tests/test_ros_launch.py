@@ -318,16 +318,19 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
             time.sleep(0.1)
             node.destroy_publisher(pub)
 
+        def taken(t):  # guidance republishes what it accepted (and a re-acquisition hold, in realtime)
+            return any(a.header.frame_id == "map" and max(abs(a.point.x - t[0]), abs(a.point.y - t[1]),
+                                                          abs(a.point.z - t[2])) < 1e-9 for a in accepted)
+
         targets = [(0.0, 0.0, 1.0 + 0.1 * k) for k in range(5)]
         for k, t in enumerate(targets):
             pub_once(t)
-            spin_until(lambda k=k: len(accepted) > k, f"setpoint {k} taken")
-            assert accepted[k].point.z == pytest.approx(t[2]) and accepted[k].header.frame_id == "map"
+            spin_until(lambda t=t: taken(t), f"setpoint {k} taken")
         spin_until(lambda: logged("guidance", Log.INFO, "take-off"), "take-off")
         spin_until(lambda: logged("guidance", Log.INFO, "phase: vertical hold"), "phase change")
         pub_once((0.0, 0.0, 2.0), frame="odom")
         spin_until(lambda: logged("guidance", Log.WARN, "setpoint rejected: frame_id 'odom'"), "refusal")
-        assert len(accepted) == len(targets)  # the refused one is not republished
+        assert not taken((0.0, 0.0, 2.0))  # the refused one is not republished
         pub_once((0.0, 0.0, 0.0))
         spin_until(lambda: logged("guidance", Log.INFO, "landed"), "landing", timeout=180)
         arm = node.create_publisher(ArmCommand, "/borea/cmd/arm", 10)
@@ -360,7 +363,12 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
         ours = [c for c in reader.connections if c.topic == "/borea/guidance/setpoint"]
         zs = [reader.deserialize(raw, c.msgtype).point.z for c, _, raw in reader.messages(connections=ours)]
     assert "/borea/setpoint" not in names
-    assert zs == pytest.approx([t[2] for t in targets] + [0.0]), zs
+    want = iter([t[2] for t in targets] + [0.0])  # in order (holds may come between)
+    nxt = next(want)
+    for z in zs:
+        if nxt is not None and abs(z - nxt) < 1e-9:
+            nxt = next(want, None)
+    assert nxt is None, zs
 
 
 def test_node_event_levels():
