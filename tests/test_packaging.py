@@ -103,6 +103,7 @@ def test_colcon_build_installs_the_ros_packages(tmp_path):
     assert sorted(p.name for p in lib.iterdir()) == SCRIPTS  # `ros2 run borea_ros <node>` finds them here
     share = inst / "borea_ros" / "share" / "borea_ros"
     assert (share / "package.xml").is_file() and (share / "launch" / "sim.launch.py").is_file()
+    assert (share / "launch" / "hw.launch.py").is_file()
     installed = sorted(str(p.relative_to(share / "config")) for p in (share / "config").rglob("*.yaml"))
     assert installed == CONFIG_FILES
     index = inst / "borea_ros" / "share" / "ament_index" / "resource_index" / "packages"
