@@ -76,6 +76,10 @@ plausibility:             # a frame reporting more than a sensor can measure is 
                                 # is within -106..+85 m (EGM96), so -500 m is below any place on land
   altitude_max_m: 10000.0       # far above the Borea's ceiling (a quadrotor of eq. 1; no oxygen for its pilot)
   battery_voltage_max_V: 60.0   # a 14S LiPo full is 58.8 V (4.2 V/cell); above that no pack we fly exists
+  dead_stream_warn_s: 0.5       # a sensor whose every sample was rejected this long: WARN on /borea/status
+                                # and the node log (issue 19 target: within 1 s; 100 IMU or 5 GNSS samples)
+  dead_stream_error_s: 2.0      # ... and this long: ERROR (target: within 3 s; 2 s leaves the 0.1 s status
+                                # refresh and a loaded machine's scheduling gaps inside the 3 s)
 
 inputs:                   # what the GNC flies on
   imu_id: 0                     # HIGHRES_IMU.id of the IMU to use (other instances are ignored, counted)
@@ -105,6 +109,18 @@ time_sync:
   timesync_window: 16           # offset + drift fitted over the last 16 good round trips (16 s at 1 Hz)
   max_drift_ppm: 200.0          # without TIMESYNC the receive-time offset may grow this fast (a crystal is
                                 # within ±100 ppm, x2 margin): a vehicle clock slower than ours is tracked
+  epoch_min_s: 1000000000.0     # a time_usec above this (2001-09-09) is UNIX epoch time, not boot time
+                                # (common.xml time_usec: "the receiving end can infer the format by its
+                                # magnitude"; ArduPilot's GPS_RAW_INT carries GNSS epoch time once it has
+                                # one): it gets its own offset, so it never re-syncs the boot clock
+
+servo_outputs:            # SERVO_OUTPUT_RAW (#36) = the applied outputs of a stock ArduPilot board
+  pwm_min_us: 1000              # u = 0: MOT_PWM_MIN of hardware/ardupilot/borea.parm (the Lua board writes
+                                # PWM = min + (max - min) u); 1000-2000 us is the standard RC/ESC range
+  pwm_max_us: 2000              # u = 1: MOT_PWM_MAX of the same file
+  first_channel: 1              # Borea rotor k on SERVO(first_channel + k - 1): SERVOk_FUNCTION = Motor k there
+  ardupilot_fallback_mode: 9    # ArduCopter mode number of LAND (ArduCopter/mode.h): the Lua board's
+                                # command-loss fallback, so an ArduPilot heartbeat in it = board fallback
 
 emulator:                 # the vehicle side (borea vehicle-emulator); plant step: config/gnc.yaml timing;
                           # the board's rules (command timeout, fallback): config/board.yaml

@@ -22,6 +22,7 @@ __all__ = [
     "MavlinkConfig",
     "NodeId",
     "PlausibilityLimits",
+    "ServoOutputParams",
     "SigningParams",
     "StreamIntervals",
     "TimeSyncParams",
@@ -101,6 +102,13 @@ class PlausibilityLimits:
     altitude_min_m: float = spec(ge=-10_000.0, le=0.0)
     altitude_max_m: float = spec(gt=0.0, le=100_000.0)
     battery_voltage_max_V: float = spec(gt=0.0, le=1_000.0)
+    dead_stream_warn_s: float = spec(gt=0.0, le=60.0)
+    dead_stream_error_s: float = spec(gt=0.0, le=60.0)
+
+    def __post_init__(self) -> None:
+        if self.dead_stream_error_s <= self.dead_stream_warn_s:
+            raise ValueError(f"dead_stream_error_s ({self.dead_stream_error_s}) must exceed "
+                             f"dead_stream_warn_s ({self.dead_stream_warn_s})")
 
 
 @dataclass(frozen=True)
@@ -142,6 +150,23 @@ class TimeSyncParams:
     timesync_max_rtt_s: float = spec(gt=0.0, le=10.0)
     timesync_window: int = spec(ge=2, le=1000)
     max_drift_ppm: float = spec(ge=0.0, le=10_000.0)
+    epoch_min_s: float = spec(gt=0.0)
+
+
+@dataclass(frozen=True)
+class ServoOutputParams:
+    """SERVO_OUTPUT_RAW (#36) read as the board's applied outputs (a stock ArduPilot board,
+    hardware/ardupilot/): Borea rotor k on servo ``first_channel + k - 1``, ``u = (pwm - min)/(max - min)``;
+    the board flies its own fallback while an ArduPilot heartbeat reports ``ardupilot_fallback_mode``."""
+
+    pwm_min_us: int = spec(ge=500, le=2500)
+    pwm_max_us: int = spec(ge=500, le=2500)
+    first_channel: int = spec(ge=1, le=13)
+    ardupilot_fallback_mode: int = spec(ge=0, le=255)
+
+    def __post_init__(self) -> None:
+        if self.pwm_max_us <= self.pwm_min_us:
+            raise ValueError(f"pwm_max_us ({self.pwm_max_us}) must exceed pwm_min_us ({self.pwm_min_us})")
 
 
 @dataclass(frozen=True)
@@ -179,6 +204,7 @@ class MavlinkConfig:
     battery: BatteryFailsafeParams
     signing: SigningParams
     time_sync: TimeSyncParams
+    servo_outputs: ServoOutputParams
     emulator: EmulatorParams
     hw: HwParams
 

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, RotorCommand
 
-from .config import NodeId
+from .config import NodeId, ServoOutputParams
 from .dialect import BOARD_OUTPUTS_FALLBACK
 from .dialect import mavlink2 as m
 from .frames_ned import flu_to_frd, frd_to_flu
@@ -38,6 +38,7 @@ __all__ = [
     "battery_from_battery_status",
     "battery_status_from_sample",
     "board_outputs_from_actuator_output_status",
+    "board_outputs_from_servo_output_raw",
     "distance_sensor_from_sample",
     "esc_from_esc_telemetry",
     "esc_telemetry_from_sample",
@@ -100,13 +101,16 @@ def _clip_int(x: float, lo: int, hi: int) -> int:
 
 # -- time ------------------------------------------------------------------------------------------
 def vehicle_time_ns(msg: Any) -> int | None:
-    """The vehicle (boot) time of a message in ns: ``time_usec`` or ``time_boot_ms``; None if absent."""
+    """The vehicle time of a message in ns: ``time_usec`` or ``time_boot_ms``; None if absent or 0.
+
+    0 means "not set" (MAVLink convention): ArduPilot sends GPS_RAW_INT with ``time_usec = 0`` before
+    its GNSS has a time, and taken literally that is a clock jump back to the vehicle's boot."""
     t_us = getattr(msg, "time_usec", None)
     if t_us is not None:
-        return int(t_us) * NS_PER_US
+        return int(t_us) * NS_PER_US or None
     t_ms = getattr(msg, "time_boot_ms", None)
     if t_ms is not None:
-        return int(t_ms) * NS_PER_MS
+        return int(t_ms) * NS_PER_MS or None
     return None
 
 
@@ -404,3 +408,29 @@ def board_outputs_from_actuator_output_status(msg: Any, stamp_ns: int) -> BoardO
     if not np.all(np.isfinite(u)):
         raise ValueError(f"ACTUATOR_OUTPUT_STATUS: non-finite outputs {u!r}")
     return BoardOutputSample(stamp_ns, np.clip(u, 0.0, 1.0), bool(active & BOARD_OUTPUTS_FALLBACK))
+
+
+# -- applied outputs of a stock ArduPilot board (SERVO_OUTPUT_RAW #36) -------------------------------------
+def board_outputs_from_servo_output_raw(msg: Any, stamp_ns: int, p: ServoOutputParams,
+                                        fallback: bool) -> BoardOutputSample | None:
+    """SERVO_OUTPUT_RAW → BoardOutputSample: Borea rotor k on ``servo(first_channel + k - 1)_raw``,
+    ``u = (pwm − pwm_min) / (pwm_max − pwm_min)`` clipped to [0, 1] (config/mavlink.yaml
+    ``servo_outputs``). ``fallback`` comes from the heartbeat (ArduPilot's own LAND), which this message
+    cannot tell. None for another output port (``port`` ≠ 0: outputs 9–16 of a 16-channel board).
+
+    Raises
+    ------
+    ValueError
+        A rotor channel reads 0 (output not enabled) or beyond the configured PWM range by more than
+        the range itself (not a motor output).
+    """
+    if int(getattr(msg, "port", 0)) != 0:
+        return None
+    span = float(p.pwm_max_us - p.pwm_min_us)
+    names = [f"servo{p.first_channel + k}_raw" for k in range(4)]
+    pwm = np.array([float(getattr(msg, n, 0)) for n in names])
+    if np.any(pwm == 0) or np.any(np.abs(pwm - (p.pwm_min_us + p.pwm_max_us) / 2) > 1.5 * span):
+        raise ValueError(f"SERVO_OUTPUT_RAW: rotor channels {names[0]}..{names[-1]} = "
+                         f"{pwm.astype(int).tolist()} are not motor outputs "
+                         f"in [{p.pwm_min_us}, {p.pwm_max_us}] us")
+    return BoardOutputSample(stamp_ns, np.clip((pwm - p.pwm_min_us) / span, 0.0, 1.0), bool(fallback))

@@ -31,7 +31,10 @@ from .dialect import mavlink2 as m
 from .link import REJECT_KEYS, MavLink
 from .plausibility import implausible
 from .samples import BatteryStateSample, BoardOutputSample, EscSample
+from .sensor_health import SensorHealth, describe, sensor_name
 from .supervisor import (
+    ERROR,
+    WARN,
     AckSeen,
     ArmOutcome,
     ArmRequest,
@@ -93,12 +96,17 @@ class GncLink:
         graph (default ``time.time_ns``, the ROS system clock).
     failsafe : FailsafeMode
         Link-loss failsafe (the bridge passes config/gnc.yaml ``control.failsafe``).
+    logger : logging.Logger, optional
+        Where operator-facing events go (the bridge passes its node logger, which reaches /rosout);
+        default this module's logger.
     """
 
     def __init__(self, link: MavLink, cfg: MavlinkConfig, *, failsafe: FailsafeMode = FailsafeMode.DESCEND,
                  monotonic_ns: Callable[[], int] = time.monotonic_ns,
-                 stamp_clock_ns: Callable[[], int] = time.time_ns) -> None:
+                 stamp_clock_ns: Callable[[], int] = time.time_ns,
+                 logger: logging.Logger | None = None) -> None:
         self.link = link
+        self.log = logger or log
         self._cfg = cfg
         self._mono = monotonic_ns
         self._stamp_clock = stamp_clock_ns
@@ -107,6 +115,13 @@ class GncLink:
         self.timesync = TimeSync(ts.policy, round(ts.resync_threshold_s * NS_PER_S), ts.max_drift_ppm)
         self.timesync.timesync = self.clock = TimesyncEstimator(round(ts.timesync_max_rtt_s * NS_PER_S),
                                                                 ts.timesync_window)
+        #: UNIX-epoch stamps (a GNSS time, e.g. ArduPilot's GPS_RAW_INT after its fix) are another clock:
+        #: their own receive-time offset, so they never re-sync the boot clock (config epoch_min_s)
+        self.epoch_sync = TimeSync("first_sample_offset", round(ts.resync_threshold_s * NS_PER_S),
+                                   ts.max_drift_ppm)
+        self._epoch_min_ns = round(ts.epoch_min_s * NS_PER_S)
+        pl = cfg.plausibility
+        self.sensor_health = SensorHealth(pl.dead_stream_warn_s, pl.dead_stream_error_s)
         self._next_timesync_s = 0.0
         self.altitude = convert.AltitudeReference()
         self.vehicle_info: dict[str, str] = {"landed_state": "unknown", "board_mode": "unknown"}
@@ -123,6 +138,7 @@ class GncLink:
         self.last_rejection = ""
         self._texts: dict[int, str] = {}
         self._poll_end_s: float | None = None   # end of the last poll (own-stall detection)
+        self._ardupilot = False                  # the board's heartbeat says MAV_AUTOPILOT_ARDUPILOTMEGA
 
     def _now_s(self) -> float:
         return self._mono() / NS_PER_S
@@ -154,12 +170,15 @@ class GncLink:
             except ValueError as exc:
                 self.counters["rejected"] += 1
                 self.last_rejection = f"{msg.get_type()}: {exc}"
+                self.sensor_health.rejected(msg.get_type(), str(exc), start_s)
                 log.debug("rejected %s", self.last_rejection)
         good: list[Sample] = []
         for msg, s in samples:
             why = implausible(s, self._cfg.plausibility)
             if why is None:  # stamped only now: a rejected frame must not move the time sync
                 good.append(dataclasses.replace(s, stamp_ns=self._stamp(msg, local_ns)))
+                self.sensor_health.accepted(sensor_name(s))
+                self.sensor_health.accepted(msg.get_type())
                 if isinstance(s, ImuSample):
                     events.append(ImuSeen())
                 elif isinstance(s, BoardOutputSample):
@@ -167,6 +186,7 @@ class GncLink:
             else:
                 self.counters["implausible"] += 1
                 self.last_rejection = why
+                self.sensor_health.rejected(sensor_name(s), why, start_s)
                 log.debug("implausible: %s", why)
         if seen:
             events.append(MessagesSeen(frozenset(seen)))
@@ -176,6 +196,7 @@ class GncLink:
             events.append(self._requests.popleft())
         out = self.supervisor.update(now_s, events)
         self._last = out
+        self._report_health(now_s)
         for action in out.actions:
             self._act(action)
         if self.supervisor.link_healthy and now_s >= self._next_timesync_s:
@@ -219,7 +240,15 @@ class GncLink:
         counters["bridge.timesync_round_trips"] = self.clock.accepted
         counters["bridge.timesync_rejected"] = self.clock.rejected
         st = self.supervisor.status(counters)
+        dead = self.sensor_health.problems()
+        if dead:                       # a dead sensor escalates the level; a worse state keeps its message
+            level = max(st.level, *(lv for lv, _ in dead))
+            lines = "; ".join(line for _, line in dead)
+            ok_before = st.level < WARN
+            msg = lines if ok_before else f"{st.message}; {lines}"
+            st = dataclasses.replace(st, level=level, message=msg)
         extra = dict(self.vehicle_info)
+        extra.update({f"sensor.{k}": v for k, v in self.sensor_health.states().items()})
         if self.clock.ready:
             extra["timesync_offset_ms"] = f"{self.clock.offset_ns(self._stamp_clock()) / 1e6:.3f}"
             extra["timesync_drift_ppm"] = f"{self.clock.drift_ppm:.1f}"
@@ -229,16 +258,45 @@ class GncLink:
 
     # -- internals ---------------------------------------------------------------------------------
     def _stamp(self, msg: Any, local_ns: int) -> int:
-        t = convert.vehicle_time_ns(msg)
-        return self.timesync.stamp_untimed(local_ns) if t is None else self.timesync.stamp(t, local_ns)
+        """Time of validity on our clock. No vehicle time (absent, 0 = "not set", or SERVO_OUTPUT_RAW's
+        32-bit µs that wraps every 71.6 min): the receive time. A UNIX-epoch time: its own offset."""
+        t = None if msg.get_type() == "SERVO_OUTPUT_RAW" else convert.vehicle_time_ns(msg)
+        if t is None:
+            return self.timesync.stamp_untimed(local_ns)
+        if t >= self._epoch_min_ns:
+            return self.timesync.stamp_untimed(self.epoch_sync.stamp(t, local_ns))
+        return self.timesync.stamp(t, local_ns)
+
+    def _report_health(self, now_s: float) -> None:
+        """Dead sensor streams and one-time supervisor notes → the node log (WARN/ERROR at the change)."""
+        for name, d, old in self.sensor_health.update(now_s):
+            if d.level == ERROR:
+                self.log.error("%s", describe(name, d))
+            elif d.level == WARN and old < WARN:
+                self.log.warning("%s", describe(name, d))
+            elif d.level < WARN:
+                self.log.info("%s: samples accepted again, or the stream stopped", name)
+        while self.supervisor.notes:
+            self.log.info("%s", self.supervisor.notes.pop(0))
 
     def _decode(self, msg: Any, local_ns: int, events: list[Event], samples: list[tuple[Any, Sample]]
                 ) -> None:
         """Events and (message, sample) pairs of one message; samples are stamped after the checks."""
         kind = msg.get_type()
         if kind == "HEARTBEAT":
-            events.append(HeartbeatSeen(commands.heartbeat_armed(msg)))
-            self._board_mode(commands.heartbeat_armed(msg) and commands.heartbeat_fallback(msg))
+            armed = commands.heartbeat_armed(msg)
+            events.append(HeartbeatSeen(armed))
+            self._ardupilot = int(msg.autopilot) == m.MAV_AUTOPILOT_ARDUPILOTMEGA
+            fallback = (int(msg.custom_mode) == self._cfg.servo_outputs.ardupilot_fallback_mode
+                        if self._ardupilot else commands.heartbeat_fallback(msg))
+            self._board_mode(armed and fallback)
+        elif kind == "SERVO_OUTPUT_RAW":
+            s = convert.board_outputs_from_servo_output_raw(msg, 0, self._cfg.servo_outputs,
+                                                            self.board_fallback)
+            if s is None:
+                self.counters["other_instance"] += 1
+            else:
+                samples.append((msg, s))
         elif kind == "ACTUATOR_OUTPUT_STATUS":
             s = convert.board_outputs_from_actuator_output_status(msg, 0)
             self._board_mode(s.fallback)
@@ -284,7 +342,7 @@ class GncLink:
         if fallback != self.board_fallback:
             what = ("board flies its own fallback (it lost our commands)" if fallback
                     else "board flies our commands again (hand-back)")
-            log.log(logging.ERROR if fallback else logging.INFO, "vehicle: %s", what)
+            self.log.log(logging.ERROR if fallback else logging.INFO, "vehicle: %s", what)
         self.board_fallback = fallback
         self.vehicle_info["board_mode"] = "fallback" if fallback else "commanded"
 
@@ -313,7 +371,7 @@ class GncLink:
                 return
             text = self._texts.pop(key)
         level = _SEVERITY_TO_LOG.get(int(msg.severity), logging.INFO)
-        log.log(level, "vehicle: %s", text)
+        self.log.log(level, "vehicle: %s", text)
         self.vehicle_info["last_statustext"] = text
 
     def _on_sys_status(self, msg: Any) -> None:
@@ -355,5 +413,5 @@ class GncLink:
             self.link.send(commands.message_interval_command(MSG_ID[action.message_name], action.interval_s,
                                                              target))
         elif isinstance(action, ArmOutcome):
-            log.info("%s %s after %d attempt(s)", "arm" if action.arm else "disarm", action.outcome,
-                     action.attempts)
+            self.log.info("%s %s after %d attempt(s)", "arm" if action.arm else "disarm", action.outcome,
+                          action.attempts)

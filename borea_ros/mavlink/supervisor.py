@@ -14,6 +14,9 @@ What it decides (docs/mavlink.md, "Supervision"):
   a stream not seen ``stream_retry_s`` after its ACK (plus three intervals) is requested again, up to
   ``stream_retries`` times; a DENIED/UNSUPPORTED/FAILED answer or the retries used up make the stream
   ``denied``/``missing``: an ERROR naming the message (it recovers by itself if the message shows up).
+  A stream whose requests were never acknowledged (all ``stream_retries`` used up) but whose message
+  flows is ``unacked``: OK, not asked again, with a one-time note in :attr:`Supervisor.notes` (MAVSDK in
+  the autopilot role never answers 511 by itself).
 * **Arming state** — from the vehicle heartbeats (``base_mode`` bit 128) and, between heartbeats, from an
   accepted ARM/DISARM ACK.
 * **Arm/disarm requests** — COMMAND_LONG 400 with ``confirmation`` 0, resent with ``confirmation``
@@ -203,7 +206,7 @@ class _Stream:
 
     name: str
     interval_s: float
-    state: Literal["pending", "requested", "acked", "ok", "denied", "missing"] = "pending"
+    state: Literal["pending", "requested", "acked", "ok", "unacked", "denied", "missing"] = "pending"
     attempts: int = 0
     due_s: float = 0.0            # next request (pending) / ACK deadline (requested) / seen deadline (acked)
     last_seen_s: float | None = None
@@ -250,6 +253,9 @@ class Supervisor:
         self._arm_wait_until: float | None = None
         self._last_outcome: ArmOutcome | None = None
         self._now = 0.0
+        #: one-time notes for the node log (a stream that flows unacknowledged); the caller drains them
+        self.notes: list[str] = []
+        self._noted: set[str] = set()
         self.counts: dict[str, int] = dict.fromkeys(
             ("heartbeats", "imu", "arm_commands_sent", "acked", "denied", "timeouts", "refused",
              "superseded", "stray_acks", "stream_requests", "stream_acks", "link_lost", "failsafes",
@@ -407,8 +413,18 @@ class Supervisor:
     def _seen_window(self, st: _Stream) -> float:
         return self._p.stream_retry_s + _SEEN_INTERVALS * st.interval_s
 
+    def _flowing(self, st: _Stream, now_s: float) -> bool:
+        return st.last_seen_s is not None and now_s - st.last_seen_s <= self._seen_window(st)
+
     def _stream_retry(self, st: _Stream, now_s: float) -> None:
-        if st.attempts > self._p.stream_retries:
+        if st.attempts > self._p.stream_retries and st.result is None and self._flowing(st, now_s):
+            st.state = "unacked"                       # never an ACK, but the data flows: 511 is ignored
+            if st.name not in self._noted:
+                self._noted.add(st.name)
+                self.notes.append(f"stream {st.name} flows but its SET_MESSAGE_INTERVAL was never "
+                                  f"acknowledged ({st.attempts} requests; the board does not answer "
+                                  "MAV_CMD 511): it runs at the board's own rate")
+        elif st.attempts > self._p.stream_retries:
             st.state = "missing"
         else:
             st.state, st.due_s = "pending", now_s + self._p.stream_retry_s
@@ -417,12 +433,12 @@ class Supervisor:
         if not self._contact:
             return
         for st in self.streams.values():
+            flowing = self._flowing(st, now_s)
             if st.state == "requested" and now_s >= st.due_s:
                 self._stream_retry(st, now_s)          # ACK lost
             elif st.state == "acked" and now_s >= st.due_s:
                 self._stream_retry(st, now_s)          # ACKed but the message never came
-            elif st.state == "ok" and st.last_seen_s is not None \
-                    and now_s - st.last_seen_s > self._seen_window(st):
+            elif st.state in ("ok", "unacked") and not flowing:
                 st.attempts = 0                        # it stopped (vehicle reset?): ask again
                 st.state, st.due_s = "pending", now_s
         if self._stream_in_flight() is not None:

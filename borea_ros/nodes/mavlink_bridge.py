@@ -94,7 +94,7 @@ class MavlinkBridgeNode(BoreaNode):
         self.tlog = TlogWriter(bridge.tlog) if bridge.tlog else None
         link = MavLink.for_gnc(bridge.mavlink_url, cfg, key, tlog=self.tlog)
         link.shed_stale_input(cfg.link.max_input_age_s)   # realtime: old input is shed, not queued
-        self.gnc = GncLink(link, cfg, failsafe=gnc.control.failsafe)
+        self.gnc = GncLink(link, cfg, failsafe=gnc.control.failsafe, logger=self.log)  # → /rosout
         self.dt_ns, self.poll_s = gnc.timing.control_dt_ns, bridge.poll_period_s
         self.lock = threading.Lock()     # status snapshot, arm bookkeeping, sync counts: never held long
         topics = {ImuSample: "/borea/imu", MagSample: "/borea/mag", GpsSample: "/borea/gps/fix",

@@ -1,0 +1,233 @@
+"""The bridge copes with real firmware (issue 19 item 3): quirks seen on stock ArduPilot and MAVSDK.
+
+* GPS_RAW_INT ``time_usec = 0`` before a fix (ArduPilot), then UNIX-epoch time after it: no time-sync
+  resyncs, stamps at the receive time / on the epoch clock's own offset;
+* a stream whose every sample is implausible (a HIGHRES_IMU magnetometer 10⁶ too large): WARN within
+  1 s, ERROR within 3 s on the status and in the node log, naming the sensor and the reason;
+* SERVO_OUTPUT_RAW as the applied-outputs report, PWM range from config/mavlink.yaml, fallback from an
+  ArduPilot heartbeat in LAND;
+* a stream that flows but whose SET_MESSAGE_INTERVAL is never acknowledged: OK with one note.
+
+Frames are built with pymavlink's message classes and parsed by our link, on a fake clock.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+import pytest
+
+from borea_ros.mavlink import convert
+from borea_ros.mavlink.config import load_mavlink_config
+from borea_ros.mavlink.dialect import mavlink2 as m
+from borea_ros.mavlink.sensor_health import SensorHealth
+from borea_ros.mavlink.supervisor import (
+    ERROR,
+    OK,
+    WARN,
+    AckSeen,
+    HeartbeatSeen,
+    ImuSeen,
+    MessagesSeen,
+    SendMessageInterval,
+    Supervisor,
+)
+from borea_sim.signals import GpsSample, MagSample
+from tests.test_mavlink_inputs import Pair
+
+CFG = load_mavlink_config()
+S = 1_000_000_000
+LAT, LON = 47.3977, 8.5456
+EPOCH_2026_US = 1_798_000_000 * 1_000_000          # a UNIX time in 2026, µs
+
+
+def gps_raw(time_usec: int, fix: int = m.GPS_FIX_TYPE_3D_FIX):
+    return m.MAVLink_gps_raw_int_message(time_usec, fix, round(LAT * 1e7), round(LON * 1e7), 500_000, 80, 120,
+                                         0, 0, 12, 520_000, 1500, 2500, 0, 0, 0)
+
+
+def test_gps_time_zero_before_the_fix_then_epoch_time_never_resyncs():
+    """ArduPilot: GPS_RAW_INT time_usec 0 until its GNSS has a time, then GNSS epoch time (µs since
+    1970), while HIGHRES_IMU is on the boot clock. 25 s at 5 Hz GNSS: the boot clock never re-syncs."""
+    p = Pair()
+    try:
+        fixes: list[tuple[int, GpsSample]] = []
+        for k in range(5000):                                        # 25 s of 5 ms steps
+            msgs = []
+            if k % 40 == 0:                                          # GNSS at 5 Hz
+                t_s = k * 0.005
+                msgs = [gps_raw(0, m.GPS_FIX_TYPE_NO_FIX) if t_s < 12.0
+                        else gps_raw(EPOCH_2026_US + round(t_s * 1e6) - 30_000)]   # epoch, 30 ms old
+            res = p.step(msgs)
+            fixes += [(p.t_ns, s) for s in res.samples if isinstance(s, GpsSample)]
+        st = dict(p.gnc.status().values)
+        assert p.gnc.timesync.resyncs == 0 and st["bridge.timesync_resyncs"] == "0"
+        assert p.gnc.epoch_sync.resyncs == 0
+        assert len(fixes) >= 110                                      # the fixes were not thrown away
+        before = [(t, s) for t, s in fixes if s.status < 0]
+        after = [(t, s) for t, s in fixes if s.status >= 0]
+        assert before and after
+        for t, s in fixes:                                            # never in the future, never stale
+            assert t - 100_000_000 <= s.stamp_ns <= t
+        gaps = np.diff([s.stamp_ns for _, s in after])                # the GNSS spacing, kept exactly
+        assert np.allclose(gaps, 0.2 * S, atol=2_000_000)
+    finally:
+        p.close()
+
+
+def test_time_zero_is_not_set_for_every_timed_message():
+    imu0 = m.MAVLink_highres_imu_message(0, *[0.0] * 13, 0, 0)
+    rng0 = m.MAVLink_distance_sensor_message(0, 20, 700, 100, 0, 0, 25, 0, 0.1, 0.1, (0, 0, 0, 0), 0)
+    assert convert.vehicle_time_ns(imu0) is None and convert.vehicle_time_ns(rng0) is None
+    assert convert.vehicle_time_ns(gps_raw(7)) == 7_000
+
+
+def _mag_x1e6(t_ns: int):
+    """HIGHRES_IMU of a board whose magnetometer reads 10⁶ too large (accel/gyro fine)."""
+    return m.MAVLink_highres_imu_message(t_ns // 1000, 0.0, 0.0, -9.81, 0.0, 0.0, 0.0, 0.21e6, 0.02e6, 0.43e6,
+                                         0.0, 0.0, 0.0, 0.0, 0x1FF, 0)
+
+
+def test_a_dead_magnetometer_is_a_warn_within_1s_then_an_error_within_3s_naming_it(caplog):
+    p = Pair()
+    logger = logging.getLogger("test.bridge")
+    p.gnc.log = logger
+    try:
+        levels: list[tuple[float, int, str]] = []
+        t0 = p.t_ns
+        with caplog.at_level(logging.INFO, logger="test.bridge"):
+            for _ in range(800):                                      # 4 s
+                res = p.step([_mag_x1e6(p.t_ns)])
+                assert not any(isinstance(s, MagSample) for s in res.samples)
+                st = p.gnc.status()
+                levels.append(((p.t_ns - t0) / S, st.level, st.message))
+        first_warn = next(t for t, lv, _ in levels if lv >= WARN)
+        first_error = next(t for t, lv, _ in levels if lv == ERROR)
+        assert first_warn <= 1.0 and first_error <= 3.0, (first_warn, first_error)
+        msg = levels[-1][2]
+        assert "magnetometer" in msg and "beyond" in msg and "gauss" in msg      # sensor and reason
+        assert dict(p.gnc.status().values)["sensor.magnetometer (HIGHRES_IMU mag)"] == "error"
+        warns = [r for r in caplog.records if r.levelno == logging.WARNING and "magnetometer" in r.message]
+        errors = [r for r in caplog.records if r.levelno == logging.ERROR and "magnetometer" in r.message]
+        assert len(warns) == 1 and len(errors) == 1                  # once at each change, not per sample
+        assert p.gnc.output.link_healthy                             # the IMU part still flies
+        # the magnetometer recovers: one good sample clears it
+        good = m.MAVLink_highres_imu_message(p.t_ns // 1000, 0.0, 0.0, -9.81, 0, 0, 0, 0.21, 0.02, 0.43,
+                                             0, 0, 0, 0, 0x1FF, 0)
+        p.step([good])
+        p.step()
+        assert p.gnc.status().level == OK, p.gnc.status().message
+    finally:
+        p.close()
+
+
+def test_occasional_rejections_are_not_a_dead_stream():
+    h = SensorHealth(0.5, 2.0)
+    for k in range(1000):
+        t = k * 0.005
+        if k % 10 == 0:
+            h.rejected("IMU", "spike", t)
+        else:
+            h.accepted("IMU")
+        h.update(t)
+    assert h.problems() == []
+    h.rejected("GNSS", "off the globe", 10.0)                       # one bad frame, then the stream stops
+    assert h.update(10.4) == [] and h.update(11.0) == [] and h.problems() == []
+    with pytest.raises(ValueError):
+        SensorHealth(2.0, 1.0)
+
+
+def servo_raw(pwm, port: int = 0):
+    return m.MAVLink_servo_output_raw_message(123_456, port, *pwm, *[0] * 8)
+
+
+def ardupilot_heartbeat(armed: bool, mode: int):
+    base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (m.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    return m.MAVLink_heartbeat_message(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode,
+                                       m.MAV_STATE_ACTIVE, 3)
+
+
+def test_servo_output_raw_is_the_applied_outputs_report_with_the_configured_pwm_range():
+    p = Pair()
+    try:
+        res = p.step([ardupilot_heartbeat(True, 4), servo_raw([1110, 1120, 1130, 1140, 1000, 0, 0, 0])])
+        outs = [s for s in res.samples if type(s).__name__ == "BoardOutputSample"]
+        assert len(outs) == 1 and not outs[0].fallback
+        assert np.allclose(outs[0].normalized, [0.11, 0.12, 0.13, 0.14])
+        assert outs[0].stamp_ns <= p.t_ns                               # 32-bit µs: receive time
+        # ArduPilot in LAND (its own fallback): the report is the board's fallback, and says so
+        res = p.step([ardupilot_heartbeat(True, CFG.servo_outputs.ardupilot_fallback_mode),
+                      servo_raw([1400, 1400, 1400, 1400, 0, 0, 0, 0])])
+        outs = [s for s in res.samples if type(s).__name__ == "BoardOutputSample"]
+        assert outs[-1].fallback and p.gnc.board_fallback and np.allclose(outs[-1].normalized, 0.4)
+        assert dict(p.gnc.status().values)["board_mode"] == "fallback"
+        # another PWM range from config: u = (pwm - min) / (max - min)
+        cfg = dataclasses.replace(CFG.servo_outputs, pwm_min_us=1100, pwm_max_us=1900)
+        s = convert.board_outputs_from_servo_output_raw(servo_raw([1100, 1500, 1900, 2000, 0, 0, 0, 0]), 0,
+                                                        cfg, False)
+        assert np.allclose(s.normalized, [0.0, 0.5, 1.0, 1.0])
+        # junk: a disabled channel is one line, never a traceback; another port is not ours
+        with pytest.raises(ValueError, match="not motor outputs"):
+            convert.board_outputs_from_servo_output_raw(servo_raw([1500, 0, 1500, 1500, 0, 0, 0, 0]), 0,
+                                                        CFG.servo_outputs, False)
+        assert convert.board_outputs_from_servo_output_raw(servo_raw([1500] * 8, port=1), 0,
+                                                           CFG.servo_outputs, False) is None
+        res = p.step([servo_raw([1500, 0, 1500, 1500, 0, 0, 0, 0])])
+        assert "SERVO_OUTPUT_RAW" in p.gnc.last_rejection
+    finally:
+        p.close()
+
+
+def test_a_generic_board_heartbeat_keeps_custom_mode_bit_0_as_the_fallback_flag():
+    p = Pair()
+    try:
+        p.step([ardupilot_heartbeat(True, 5)])                 # LOITER = 5: bit 0 set, but not a fallback
+        assert not p.gnc.board_fallback
+    finally:
+        p.close()
+
+
+def _answer(sup: Supervisor, seen: frozenset[str], ack: bool, seconds: float = 60.0):
+    """Drive the supervisor for ``seconds``; the vehicle streams ``seen`` and ACKs 511 only if ``ack``."""
+    t, acks, requests, levels = 0.0, [], [], []
+    while t < seconds:
+        t += 0.01
+        out = sup.update(t, [HeartbeatSeen(False), ImuSeen(), MessagesSeen(seen), *acks])
+        asked = [a.message_name for a in out.actions if isinstance(a, SendMessageInterval)]
+        requests += asked
+        acks = [AckSeen(m.MAV_CMD_SET_MESSAGE_INTERVAL, m.MAV_RESULT_ACCEPTED)] * len(asked) if ack else []
+        levels.append(sup.status().level)
+    return requests, levels
+
+
+def test_a_stream_that_flows_but_is_never_acknowledged_is_ok_with_one_note():
+    sup = Supervisor(CFG.link, CFG.streams)
+    names = list(CFG.streams.by_message_name())
+    requests, levels = _answer(sup, frozenset(names), ack=False)
+    assert max(levels) == OK                                    # never an ERROR while the data flows
+    values = dict(sup.status().values)
+    assert all(values[f"stream.{n}"] == "unacked" for n in names), values
+    assert [requests.count(n) for n in names] == [1 + CFG.link.stream_retries] * len(names)  # then quiet
+    assert len(sup.notes) == len(names) and all("never acknowledged" in n for n in sup.notes)
+    # a stream that is neither acknowledged nor seen is still missing: an ERROR naming it
+    sup = Supervisor(CFG.link, CFG.streams)
+    _, levels = _answer(sup, frozenset(n for n in names if n != "DISTANCE_SENSOR"), ack=False)
+    st = sup.status()
+    assert st.level == ERROR and "DISTANCE_SENSOR missing" in st.message
+
+
+def test_unacknowledged_streams_note_reaches_the_node_log_once(caplog):
+    p = Pair(dataclasses.replace(CFG, link=dataclasses.replace(CFG.link, stream_retries=0,
+                                                                stream_retry_s=0.05)))
+    p.gnc.log = logging.getLogger("test.bridge.notes")
+    try:
+        with caplog.at_level(logging.INFO, logger="test.bridge.notes"):
+            for _ in range(400):                                 # only HIGHRES_IMU flows, never an ACK
+                p.step()
+        notes = [r.message for r in caplog.records if "never acknowledged" in r.message]
+        assert notes == [notes[0]] and "HIGHRES_IMU" in notes[0]
+        assert dict(p.gnc.status().values)["stream.HIGHRES_IMU"] == "unacked"
+    finally:
+        p.close()
