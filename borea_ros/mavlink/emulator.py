@@ -39,7 +39,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from borea_sim.board import FlightBoard
+from borea_sim.board import FlightBoard, decide_arm
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample, SensorSample, Truth
 
 from . import commands, convert
@@ -167,6 +167,15 @@ class VehicleEmulator:
     @property
     def armed(self) -> bool:
         return self.board.armed
+
+    def arm_flags(self) -> tuple[bool, bool, bool, bool]:
+        """(arm, force arm, disarm, force disarm) the board would accept now (:func:`decide_arm`): for a
+        MAVLink stack that answers MAV_CMD 400 itself (MAVSDK's ActionServer, :mod:`.mavsdk_board`)."""
+        hb = self._last_gnc_hb_ns
+        present = hb is not None and self.t_ns - hb <= self._gnc_timeout_ns
+        kw = {"armed": self.armed, "on_ground": bool(self.truth.on_ground), "commander_present": present}
+        return (decide_arm(True, **kw).accepted, decide_arm(True, force=True, **kw).accepted,
+                decide_arm(False, **kw).accepted, decide_arm(False, force=True, **kw).accepted)
 
     @property
     def command(self) -> np.ndarray:

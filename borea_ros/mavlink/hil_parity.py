@@ -78,7 +78,8 @@ class EmulatorThread:
     ``truth`` collects ``(wall_ns, vehicle_ns, x, y, z)`` per plant step.
     """
 
-    def __init__(self, url: str, scenario: Any, drop: float = 0.0) -> None:
+    def __init__(self, url: str, scenario: Any, drop: float = 0.0, stack: str = "borea",
+                 ack_message_interval: bool = True) -> None:
         import math
 
         from .config import load_mavlink_config
@@ -89,8 +90,15 @@ class EmulatorThread:
         cfg = load_mavlink_config()
         self.plant, sensors, board, seed = build_world(cfg, scenario.seed, None)
         self.plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
-        self.link = MavLink.for_vehicle(url, cfg).open()
+        if stack == "mavsdk":   # MAVSDK's MAVLink stack in the autopilot role (mavsdk_board.py)
+            from .mavsdk_board import MavsdkLink
+
+            self.link: Any = MavsdkLink(url, cfg, ack_message_interval)
+        else:
+            self.link = MavLink.for_vehicle(url, cfg).open()
         self.emu = VehicleEmulator(self.link, self.plant, sensors, cfg, board, LinkFaults(drop), seed=seed)
+        if stack == "mavsdk":
+            self.link.arm_rule = self.emu.arm_flags
         self.truth: list[tuple[int, int, float, float, float]] = []
         step = self.emu.step
 
@@ -111,6 +119,8 @@ class EmulatorThread:
 
             elevate(load_realtime().scheduling.for_vehicle())
             self.policy = describe_policy(threading.get_native_id())
+            if hasattr(self.link, "share_scheduling"):   # MAVSDK's threads carry this board's frames
+                self.link.share_scheduling()
             self.emu.run(realtime=True, stop=self.stop)
 
         self.thread = threading.Thread(target=run, name="emulator", daemon=True)

@@ -1,0 +1,146 @@
+"""`borea run hw` against a board whose MAVLink stack is MAVSDK's (issue 19 item 4; registry-only, CI).
+
+MAVSDK (PyPI ``mavsdk``, C++ core) plays the autopilot: its heartbeat, its ActionServer's arming
+handshake, its encoder for every frame the GNC receives and its decoder for every frame the GNC sends
+(:mod:`borea_ros.mavlink.mavsdk_board`); the project's plant, sensors and board rules stand behind it.
+Two boards: one that answers SET_MESSAGE_INTERVAL (511), and MAVSDK's default that never does.
+Skipped with one line if MAVSDK cannot start here. No wall-clock assertion: the flight is judged by the
+plant's truth, the link by counts.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from borea_ros.mavlink.hil_parity import arm_when_ready, setpoint_when_ready
+from tests.test_bridge import collect, stop
+from tests.test_hw_e2e import start_hw
+
+pytestmark = pytest.mark.slow
+
+
+def _mavsdk_or_skip() -> None:
+    from borea_ros.mavlink.config import load_mavlink_config
+    from borea_ros.mavlink.mavsdk_board import MavsdkLink, MavsdkUnavailable
+
+    try:
+        MavsdkLink("udpout:127.0.0.1:9", load_mavlink_config()).close()
+    except MavsdkUnavailable as exc:
+        pytest.skip(str(exc))
+
+
+@pytest.fixture(scope="module")
+def client():
+    """DDS client calls in a separate process (as tests/test_hw_e2e.py: the board thread must not be
+    paused by a participant's set-up in this process)."""
+    import multiprocessing
+
+    _mavsdk_or_skip()
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        yield pool
+
+
+def _probe(domain: int, seconds: float) -> tuple[list[tuple[int, str]], list[tuple[int, str]]]:
+    """mavlink_bridge's (level, message) on /borea/status and (level, msg) of its /rosout records."""
+    got = collect(domain, ["/borea/status", "/rosout"], seconds)
+    status = [(int(s.level), s.message) for a in got["/borea/status"] for s in a.status
+              if s.name == "mavlink_bridge"]
+    logs = [(int(r.level), r.msg) for r in got["/rosout"] if r.name.endswith("mavlink_bridge")]
+    return status, logs
+
+
+def fly_against_mavsdk(domain: int, tmp_path, client, ack_message_interval: bool) -> dict:
+    """Arm and fly config/scenarios/hil_short.yaml through `borea run hw` + the MAVSDK board."""
+    from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
+    from borea_sim.config import config_dir
+    from borea_sim.mission.scenario import load_scenario
+
+    sc = replace(load_scenario(config_dir() / MISSION), initial_position_m=(0.0, 0.0, 0.0))
+    port = 25000 + domain
+    hw = start_hw(domain, port, tmp_path / "hw")
+    veh = EmulatorThread(f"udpout:127.0.0.1:{port}", sc, stack="mavsdk",
+                         ack_message_interval=ack_message_interval)
+    out: dict = {}
+    try:
+        probe = client.apply_async(_probe, (domain, 45.0))
+        time.sleep(3.0)
+        code, msg = client.apply(arm_when_ready, (True, domain))
+        assert code == 0, msg                                     # arm acked by MAVSDK's ActionServer
+        t_armed = veh.emu.t_ns
+        t0 = None
+        for k, sp in enumerate(sc.setpoints):
+            if t0 is not None:
+                time.sleep(max(0.0, t0 + sp.t_s - time.monotonic()))
+                here = veh.plant.truth().position_L
+                assert np.linalg.norm(here - sc.setpoints[k - 1].position_m) < 0.5, here
+            code, msg = client.apply(setpoint_when_ready, (sp.position_m, domain))
+            assert code == 0, msg
+            t0 = time.monotonic() - sp.t_s if t0 is None else t0
+        time.sleep(max(0.0, t0 + sc.duration_s - time.monotonic()))
+        out["end"] = veh.plant.truth().position_L - np.asarray(sc.setpoints[-1].position_m)
+        out["armed_s"] = (veh.emu.t_ns - t_armed) / 1e9                   # on the board's own clock
+        out["applied"] = veh.emu.counters["commands_applied"]
+        out["link"] = dict(veh.link.counters)
+        out["status"], out["logs"] = probe.get(timeout=120)
+    finally:
+        err = stop(hw)                                            # the graph first (see test_hw_e2e)
+        veh.close()
+        print(err[-3000:])
+    assert "Traceback" not in err
+    out["summary"] = json.loads((tmp_path / "hw" / "summary.json").read_text())
+    out["sent_139"] = _count_sent_139(tmp_path / "hw" / "mavlink.tlog")
+    return out
+
+
+def _count_sent_139(tlog) -> int:
+    import os
+
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega")
+    n = 0
+    while (msg := log.recv_match(type="SET_ACTUATOR_CONTROL_TARGET")) is not None:
+        n += int(msg.get_srcComponent() == 191)
+    return n
+
+
+def _common_checks(r: dict) -> dict:
+    bridge = r["summary"]["status"]["mavlink_bridge"]["values"]
+    err = float(np.linalg.norm(r["end"]))
+    rate = r["applied"] / r["armed_s"]
+    print(f"end error {err:.3f} m, #139 decoded by MAVSDK {r['applied']} of {r['sent_139']} sent, "
+          f"{rate:.1f} Hz on the board clock")
+    assert err < 0.1, r["end"]                                    # the short mission to < 0.1 m
+    assert r["sent_139"] > 500 and r["applied"] >= 0.99 * r["sent_139"]   # decoded by MAVSDK's parser
+    assert rate > 25.0                                           # the 50 Hz control stream (generous)
+    assert bridge["failsafes"] == "0" and bridge["bridge.timesync_resyncs"] == "0"
+    assert r["link"]["rx_undecodable"] == 0 and r["link"]["tx_failed"] == 0
+    return bridge
+
+
+def test_short_mission_through_a_mavsdk_board_that_answers_511(tmp_path, client):
+    r = fly_against_mavsdk(171, tmp_path, client, ack_message_interval=True)
+    bridge = _common_checks(r)
+    streams = {k: v for k, v in bridge.items() if k.startswith("stream.")}
+    assert streams and all(v == "ok" for v in streams.values()), streams      # all five acked and seen
+    assert int(bridge["stream_acks"]) == len(streams)
+
+
+def test_short_mission_through_mavsdk_that_never_acknowledges_511(tmp_path, client):
+    """MAVSDK's default: no COMMAND_ACK for SET_MESSAGE_INTERVAL at all. The data flows, so the bridge
+    stays OK (never an ERROR "stream missing") and says once per stream that it was not acknowledged."""
+    r = fly_against_mavsdk(172, tmp_path, client, ack_message_interval=False)
+    bridge = _common_checks(r)
+    assert bridge["stream_acks"] == "0" and r["link"]["intervals_ignored"] > 0
+    assert r["status"] and max(level for level, _ in r["status"]) < 2, \
+        [m for lv, m in r["status"] if lv == 2][:3]
+    unacked = [k for k, v in bridge.items() if k.startswith("stream.") and v == "unacked"]
+    assert "stream.HIGHRES_IMU" in unacked
+    notes = [m for _, m in r["logs"] if "never acknowledged" in m]
+    assert notes and len(notes) == len(set(notes))               # on /rosout, once per stream
