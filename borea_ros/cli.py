@@ -182,6 +182,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from borea_ros.mavlink import emulator_cli
 
         return emulator_cli.main(argv[1:])
+    if argv and argv[0] == "ardupilot-physics":      # the plant as ArduPilot SITL's JSON physics
+        from borea_ros.mavlink import ardupilot_physics
+
+        return ardupilot_physics.main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
