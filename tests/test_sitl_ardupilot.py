@@ -1,0 +1,188 @@
+"""The whole chain through stock ArduPilot firmware (issue 19 item 5; ``pytest -m sitl``):
+
+Borea plant (``ArdupilotPhysics``, JSON backend) → ArduPilot SITL's own sensor simulation and EKF →
+the Lua board (hardware/ardupilot/scripts/borea_board.lua) → MAVLink → `borea run hw` → the EMC.
+
+The SITL binary is not part of the project (nothing fetched or built from fetched source is): the test
+runs the stock ``arducopter`` named by the environment variable ``BOREA_ARDUCOPTER`` and skips with one
+line without it. A ground-station link (pymavlink, SITL's SERIAL0 on TCP 5760) selects GUIDED, as an
+operator would, and watches the vehicle's own reports (heartbeat mode, SERVO_OUTPUT_RAW).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from borea_ros.mavlink.hil_parity import arm_when_ready, setpoint_when_ready
+from tests.test_bridge import ROOT, stop
+from tests.test_hw_e2e import start_hw
+
+pytestmark = [pytest.mark.sitl, pytest.mark.slow]
+
+HW = Path(ROOT) / "hardware" / "ardupilot"
+MODE_GUIDED, MODE_LAND = 4, 9
+SITL_GCS_PORT = 5760          # SITL's SERIAL0 (TCP server)
+
+
+def _binary() -> str:
+    path = os.environ.get("BOREA_ARDUCOPTER", "")
+    if not path:
+        pytest.skip("BOREA_ARDUCOPTER not set: no stock ArduPilot Copter SITL binary to fly")
+    if not (os.path.isfile(path) and os.access(path, os.X_OK)):
+        pytest.skip(f"BOREA_ARDUCOPTER={path} is not an executable file")
+    return path
+
+
+@pytest.fixture(scope="module")
+def client():
+    import multiprocessing
+
+    _binary()
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        yield pool
+
+
+class Chain:
+    """Physics thread + SITL process + a ground-station link; `borea run hw` is started by the test."""
+
+    def __init__(self, tmp: Path, gnc_port: int, scenario) -> None:
+        import math
+
+        from borea_ros.mavlink.ardupilot_physics import ArdupilotPhysics
+        from borea_ros.mavlink.config import load_mavlink_config
+        from borea_ros.mavlink.emulator_cli import build_world
+        from borea_sim.sensors.suite import load_site
+        from borea_sim.simulation import load_sim_config
+
+        cfg = load_mavlink_config()
+        self.plant, _, board, _ = build_world(cfg, scenario.seed, None)
+        self.plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
+        us = load_sim_config().sensors.ultrasound
+        self.physics = ArdupilotPhysics(self.plant, cfg.servo_outputs, ("127.0.0.1", 9002), board.v_max_V,
+                                        (us.min_range_m, us.max_range_m))
+        self.truth: list[tuple[float, np.ndarray, np.ndarray]] = []
+        step = self.plant.step
+
+        def logged(v):
+            step(v)
+            t = self.plant.truth()
+            self.truth.append((time.monotonic(), np.array(t.position_L), np.array(t.velocity_L)))
+
+        self.plant.step = logged
+        self.stop_evt = threading.Event()
+        self.thread = threading.Thread(target=self.physics.serve, kwargs={"stop": self.stop_evt}, daemon=True)
+        self.thread.start()
+        (tmp / "scripts").mkdir(parents=True, exist_ok=True)
+        shutil.copy(HW / "scripts" / "borea_board.lua", tmp / "scripts")
+        site = load_site()
+        home = f"{site.home_latitude_deg},{site.home_longitude_deg},{site.home_altitude_m},90"  # ENU yaw 0
+        cmd = [_binary(), "--model", "JSON:127.0.0.1", "--speedup", "1", "-I0", "--home", home,
+               "--defaults", f"{HW / 'borea.parm'},{HW / 'sitl.parm'}",
+               "--serial2", f"udpclient:127.0.0.1:{gnc_port}"]
+        self.sitl_log = open(tmp / "sitl.log", "w")  # noqa: SIM115 - lives as long as the process
+        self.sitl = subprocess.Popen(cmd, cwd=tmp, stdin=subprocess.DEVNULL, stdout=self.sitl_log,
+                                     stderr=subprocess.STDOUT)
+        os.environ["MAVLINK20"] = "1"
+        from pymavlink import mavutil
+
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                self.gcs = mavutil.mavlink_connection(f"tcp:127.0.0.1:{SITL_GCS_PORT}", source_system=255)
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(1.0)
+        self.gcs.wait_heartbeat(timeout=60)
+        self.reports: list = []
+        self._rx_stop = threading.Event()
+        self._rx = threading.Thread(target=self._recv, daemon=True)
+        self._rx.start()
+
+    def _recv(self) -> None:
+        while not self._rx_stop.is_set():
+            msg = self.gcs.recv_match(type=["HEARTBEAT", "SERVO_OUTPUT_RAW", "STATUSTEXT"], blocking=True,
+                                      timeout=0.5)
+            if msg is not None and msg.get_srcSystem() == 1 and msg.get_srcComponent() == 1:
+                self.reports.append((time.monotonic(), msg))
+
+    def set_mode(self, mode: int) -> None:
+        self.gcs.mav.set_mode_send(1, 1, mode)   # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Copter mode number
+
+    def close(self) -> None:
+        self._rx_stop.set()
+        self._rx.join(5)
+        self.gcs.close()
+        self.sitl.terminate()
+        try:
+            self.sitl.wait(10)
+        except subprocess.TimeoutExpired:
+            self.sitl.kill()
+        self.sitl_log.close()
+        self.stop_evt.set()
+        self.thread.join(5)
+        self.physics.close()
+
+
+def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, client):
+    from borea_ros.mavlink.hil_parity import MISSION
+    from borea_sim.config import config_dir
+    from borea_sim.mission.scenario import load_scenario
+
+    sc = replace(load_scenario(config_dir() / MISSION), initial_position_m=(0.0, 0.0, 0.0))
+    domain, port = 176, 25176
+    hw = start_hw(domain, port, tmp_path / "hw")
+    chain = Chain(tmp_path / "sitl", port, sc)
+    err = ""
+    try:
+        chain.set_mode(MODE_GUIDED)
+        deadline = time.monotonic() + 180.0                     # ArduPilot's EKF and GNSS fix take a while:
+        while True:                                             # its pre-arm checks refuse until then
+            code, msg = client.apply(arm_when_ready, (True, domain))
+            if code == 0 or time.monotonic() > deadline:
+                break
+            time.sleep(2.0)
+        assert code == 0, msg
+        t0 = None
+        for sp in sc.setpoints:
+            if t0 is not None:
+                time.sleep(max(0.0, t0 + sp.t_s - time.monotonic()))
+            code, msg = client.apply(setpoint_when_ready, (sp.position_m, domain))
+            assert code == 0, msg
+            t0 = time.monotonic() - sp.t_s if t0 is None else t0
+        time.sleep(max(0.0, t0 + sc.duration_s - time.monotonic()))
+        end = chain.plant.truth().position_L - np.asarray(sc.setpoints[-1].position_m)
+        t_cut = time.monotonic()
+        err = stop(hw)                                          # the GNC goes away: #139 stops
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:                      # LAND, then disarm at touchdown
+            hbs = [m for t, m in chain.reports if t > t_cut and m.get_type() == "HEARTBEAT"]
+            if hbs and not hbs[-1].base_mode & 128:
+                break
+            time.sleep(0.5)
+    finally:
+        if hw.poll() is None:
+            err = stop(hw)
+        chain.close()
+    assert "Traceback" not in err
+    assert np.linalg.norm(end) < 0.1, end                       # the short mission through firmware
+    modes = [m.custom_mode for t, m in chain.reports if t > t_cut and m.get_type() == "HEARTBEAT"]
+    assert MODE_LAND in modes                                   # ArduPilot's own LAND after the loss
+    hb = [m for t, m in chain.reports if t > t_cut and m.get_type() == "HEARTBEAT"]
+    assert hb and not hb[-1].base_mode & 128                    # disarmed at touchdown
+    touchdown = [float(np.linalg.norm(v)) for t, p, v in chain.truth if t > t_cut and p[2] < 0.05]
+    assert touchdown and touchdown[0] < 1.0, touchdown[:5]      # touchdown speed
+    summary = json.loads((tmp_path / "hw" / "summary.json").read_text())
+    bridge = summary["status"]["mavlink_bridge"]["values"]
+    assert bridge["bridge.timesync_resyncs"] == "0"             # across ArduPilot's GNSS fix
