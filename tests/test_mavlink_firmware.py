@@ -231,3 +231,73 @@ def test_unacknowledged_streams_note_reaches_the_node_log_once(caplog):
         assert dict(p.gnc.status().values)["stream.HIGHRES_IMU"] == "unacked"
     finally:
         p.close()
+
+
+def _probe_bridge(domain: int, ready_file: str, seconds: float):
+    """mavlink_bridge's /borea/status and /rosout; ``ready_file`` is written once an OK status came."""
+    import time
+    from pathlib import Path
+
+    from borea_msgs_schema.topics import topic
+    from borea_ros.middleware.base import make_backend
+
+    status, logs = [], []
+    be = make_backend("test_firmware_probe", domain)
+    try:
+        be.create_subscription(topic("/borea/status"), lambda a: status.extend(
+            (int(s.level), s.message) for s in a.status if s.name == "mavlink_bridge"))
+        be.create_subscription(topic("/rosout"), lambda r: logs.append((int(r.level), r.msg))
+                               if r.name.endswith("mavlink_bridge") else None)
+        deadline, end = time.monotonic() + 120.0, None
+        while time.monotonic() < (end or deadline):
+            be.spin_once(0.02)
+            if end is None and any(lv == 0 for lv, _ in status):
+                Path(ready_file).write_text("ok")
+                end = time.monotonic() + seconds
+    finally:
+        be.shutdown()
+    return status, logs
+
+
+@pytest.mark.slow
+def test_the_bridge_node_reports_a_dead_magnetometer_on_status_and_rosout():
+    """The real bridge process against an emulator whose board reports the magnetometer 10⁶ too large
+    (the ArduPilot release of issue 19): /borea/status WARN then ERROR naming it, and /rosout says so."""
+    import multiprocessing
+
+    from tests.test_bridge import Vehicle, start_bridge, stop
+
+    domain, port = 173, 25173
+    bridge = start_bridge(domain, f"udpin:127.0.0.1:{port}")
+    veh = Vehicle(f"udpout:127.0.0.1:{port}")
+    emit = veh.emu._emit
+
+    def broken_mag(msg):
+        if msg.get_type() == "HIGHRES_IMU" and msg.fields_updated & 0x1C0:
+            msg.xmag, msg.ymag, msg.zmag = msg.xmag * 1e6, msg.ymag * 1e6, msg.zmag * 1e6
+        emit(msg)
+
+    try:
+        import tempfile
+        import time
+        from pathlib import Path
+
+        ready = Path(tempfile.mkdtemp()) / "ready"
+        with multiprocessing.get_context("spawn").Pool(1) as pool:
+            probe = pool.apply_async(_probe_bridge, (domain, str(ready), 8.0))
+            deadline = time.monotonic() + 120.0
+            while not ready.exists() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            veh.emu._emit = broken_mag                         # the probe saw OK: now the sensor dies
+            status, logs = probe.get(timeout=200)
+    finally:
+        veh.close()
+        err = stop(bridge)
+    assert "Traceback" not in err
+    levels = [lv for lv, _ in status]
+    assert 0 in levels and WARN in levels and ERROR in levels, status[-3:]
+    assert levels.index(WARN) < levels.index(ERROR)
+    worst = [msg for lv, msg in status if lv == ERROR][-1]
+    assert "magnetometer" in worst and "gauss" in worst
+    assert any(lv == 30 and "magnetometer" in msg for lv, msg in logs)      # rcl WARN on /rosout
+    assert any(lv == 40 and "magnetometer" in msg for lv, msg in logs)      # rcl ERROR on /rosout

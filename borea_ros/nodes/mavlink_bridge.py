@@ -184,7 +184,8 @@ class MavlinkBridgeNode(BoreaNode):
                     rid = self.arm_ids.popleft() if self.arm_ids else 0
                     self.arm_ack = {"arm_request_id": str(rid), "arm_result": o.outcome}
         out = res.output
-        state = (out.link_healthy, out.failsafe, out.vehicle_armed, self.gnc.supervisor.arm_waiting)
+        state = (out.link_healthy, out.failsafe, out.vehicle_armed, self.gnc.supervisor.arm_waiting,
+                 tuple(sorted(self.gnc.sensor_health.states().items())))   # a sensor dying: at once
         changed, self.state = state != self.state or bool(res.outcomes), state
         now = time.monotonic()
         t1 = time.perf_counter()
