@@ -78,6 +78,7 @@ assert(pwm_min and pwm_max and pwm_max > pwm_min, "Borea: MOT_PWM_MIN/MOT_PWM_MA
 
 -- state
 local last_hb_ms = nil          -- last GNC heartbeat (uint32 ms)
+local auth_passed = nil         -- what ArduPilot's auxiliary arming authority was last told
 local cmd = nil                 -- newest fresh command {u = {4}, rx_ms}, not applied yet
 local last_cmd = nil            -- the command applied last (its mean is the neutral hold)
 local applied_ms = nil          -- when the newest command was applied
@@ -151,7 +152,7 @@ local function on_message(msg)
     return
   end
   local stamp, u, group, tsys, tcomp = decode_139(string.sub(msg, 13, 12 + len))
-  local me = param:get("SYSID_THISMAV")
+  local me = param:get("SYSID_THISMAV") or param:get("MAV_SYSID") or 1   -- renamed in newer releases
   if group ~= 0 or (tsys ~= 0 and tsys ~= me) or (tcomp ~= 0 and tcomp ~= 1) then
     counts.rejected = counts.rejected + 1
     return
@@ -210,10 +211,14 @@ local function update()
     end
     on_message(msg)
   end
-  if last_hb_ms ~= nil and age_ms(last_hb_ms) <= P_HB_TMO:get() then
-    arming:set_aux_auth_passed(aux_id)
-  else
-    arming:set_aux_auth_failed(aux_id, "Borea: no GNC heartbeat")
+  local gnc_present = last_hb_ms ~= nil and age_ms(last_hb_ms) <= P_HB_TMO:get()
+  if gnc_present ~= auth_passed then               -- tell ArduPilot's arming checks on a change only
+    auth_passed = gnc_present
+    if gnc_present then
+      arming:set_aux_auth_passed(aux_id)
+    else
+      arming:set_aux_auth_failed(aux_id, "Borea: no GNC heartbeat")
+    end
   end
   if not arming:is_armed() then
     if commanded or fallback then
