@@ -92,8 +92,25 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                        help="no scenario: start landed at O, heading 0")
     p.add_argument("--config", metavar="FILE", help="MAVLink config (default config/mavlink.yaml)")
     p.add_argument("--duration", type=non_negative_float, metavar="S", help="stop after S simulated seconds")
+    p.add_argument("--stack", choices=("borea", "mavsdk"), default="borea",
+                   help="the board's MAVLink stack: the project's (default) or MAVSDK's in the autopilot "
+                        "role (PyPI mavsdk; no signing, no downlink byte faults)")
+    p.add_argument("--mavsdk-ignore-511", action="store_true",
+                   help="with --stack mavsdk: never answer SET_MESSAGE_INTERVAL (MAVSDK's default)")
     p.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     return p.parse_args(list(argv))
+
+
+def _mavsdk_link(args: argparse.Namespace, cfg: MavlinkConfig, key: bytes | None, faults: LinkFaults) -> Any:
+    """The board's link through MAVSDK (:mod:`.mavsdk_board`); what it cannot do is refused in one line."""
+    from .mavsdk_board import MavsdkLink
+
+    if key is not None:
+        raise ValueError("--stack mavsdk cannot sign (MAVSDK's C++ core has no MAVLink 2 signing)")
+    d = faults.downlink_channel()
+    if faults.garbage_probability > 0.0 or d.active:
+        raise ValueError("--stack mavsdk: downlink faults act on bytes, which MAVSDK encodes itself")
+    return MavsdkLink(args.mavlink, cfg, ack_message_interval=not args.mavsdk_ignore_511)
 
 
 def _burst(text: str):
@@ -159,21 +176,29 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
         cfg = load_mavlink_config(args.config)
         key = load_signing_key(args.signing_key) if args.signing_key else None
         faults = faults_from_args(args)
-        link = MavLink.for_vehicle(args.mavlink, cfg, key)
         scenario = None if args.scenario_free else (args.scenario or config_dir() / DEFAULT_SCENARIO)
         plant, sensors, board, seed = build_world(cfg, args.seed, scenario)
-        link.open()
-    except (ConfigError, ValueError, LinkOpenError) as exc:
+        if args.stack == "mavsdk":
+            link = _mavsdk_link(args, cfg, key, faults)
+        else:
+            link = MavLink.for_vehicle(args.mavlink, cfg, key)
+            link.open()
+    except (ConfigError, ValueError, LinkOpenError, RuntimeError) as exc:
         print(f"borea vehicle-emulator: {exc}", file=sys.stderr)
         return 2
     emulator = VehicleEmulator(link, plant, sensors, cfg, board, faults, seed=seed)
+    if args.stack == "mavsdk":
+        link.arm_rule = emulator.arm_flags
     # the board is its own computer; beside the graph on one machine it gets the graph's scheduling
     # (config/realtime.yaml, this thread), or a busy machine starves the "vehicle" (IMU silent)
     from borea_ros.realtime import describe_policy, elevate, load_realtime
 
     elevate(load_realtime().scheduling.for_vehicle())
-    log.info("vehicle emulator on %s (signed=%s, seed=%d, faults %s, scheduling %s)", args.mavlink,
-             link.signed, seed, faults, describe_policy(threading.get_native_id()))
+    if args.stack == "mavsdk":
+        link.share_scheduling()
+    log.info("vehicle emulator on %s (stack %s, signed=%s, seed=%d, faults %s, scheduling %s)", args.mavlink,
+             args.stack, getattr(link, "signed", False), seed, faults,
+             describe_policy(threading.get_native_id()))
     try:
         emulator.run(realtime=True, duration_s=args.duration, stop=stop)
     except KeyboardInterrupt:
