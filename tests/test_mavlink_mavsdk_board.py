@@ -144,3 +144,54 @@ def test_short_mission_through_mavsdk_that_never_acknowledges_511(tmp_path, clie
     assert "stream.HIGHRES_IMU" in unacked
     notes = [m for _, m in r["logs"] if "never acknowledged" in m]
     assert notes and len(notes) == len(set(notes))               # on /rosout, once per stream
+
+
+@pytest.mark.parametrize("ack", [True, False], ids=["answers-511", "never-acks-511"])
+def test_gnc_link_against_the_mavsdk_board_in_process(ack):
+    """Our GncLink against the MAVSDK board, no graph: what MAVSDK's stack does with the contract."""
+    import dataclasses
+
+    from borea_ros.mavlink.config import load_mavlink_config
+    from borea_ros.mavlink.gnc_link import GncLink
+    from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
+    from borea_ros.mavlink.link import MavLink
+    from borea_sim.config import config_dir
+    from borea_sim.mission.scenario import load_scenario
+    from borea_sim.signals import RotorCommand
+
+    _mavsdk_or_skip()
+    cfg = load_mavlink_config()
+    cfg = dataclasses.replace(cfg, link=dataclasses.replace(cfg.link, stream_retries=1))   # settle sooner
+    gl = MavLink.for_gnc("udpin:127.0.0.1:0", cfg).open()
+    gnc = GncLink(gl, cfg)
+    veh = EmulatorThread(f"udpout:127.0.0.1:{gl.local_address[1]}", load_scenario(config_dir() / MISSION),
+                         stack="mavsdk", ack_message_interval=ack)
+    outcomes, sent, levels = [], 0, []
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            res = gnc.poll(0.005)
+            outcomes += res.outcomes
+            if gnc.output.link_healthy and not outcomes and not gnc.supervisor.arm_pending:
+                gnc.request_arm(True)
+            if gnc.output.vehicle_armed and gnc.send_rotors(
+                    RotorCommand(time.time_ns(), np.zeros(4), np.full(4, 0.1), True)):
+                sent += 1
+                time.sleep(0.015)                               # ~50 Hz
+            levels.append(gnc.status().level)
+            states = {k: v for k, v in gnc.status().values if k.startswith("stream.")}
+            if sent > 300 and states and all(v in ("ok", "unacked") for v in states.values()):
+                break
+        st = gnc.status()
+        applied = veh.emu.counters["commands_applied"]
+    finally:
+        veh.close()
+        gl.close()
+    assert [o.outcome for o in outcomes] == ["acked"]            # MAVSDK's ActionServer answered
+    assert sent > 300 and applied >= 0.99 * sent - 2, (applied, sent)   # decoded by MAVSDK's parser
+    values = dict(st.values)
+    streams = {k: v for k, v in values.items() if k.startswith("stream.")}
+    assert set(streams.values()) == ({"ok"} if ack else {"unacked"}), streams
+    assert values["stream_acks"] == (str(len(streams)) if ack else "0")
+    assert st.level == 0 and values["bridge.timesync_resyncs"] == "0"
+    assert max(levels) < 2 and max(levels[-100:]) == 0            # never an ERROR "stream missing"
