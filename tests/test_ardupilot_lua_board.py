@@ -58,10 +58,16 @@ end
 vehicle = {}
 function vehicle:get_mode() return T.mode end
 function vehicle:set_mode(mode) T.mode = mode; T.modes[#T.modes + 1] = mode; return true end
-function vehicle:set_target_velocity_NED() return true end
-ahrs = {get_velocity_NED = function() return nil end}
+function vehicle:set_target_velocity_NED() T.vel_targets = (T.vel_targets or 0) + 1; return true end
+function vehicle:start_takeoff(alt) T.takeoff = alt; return T.mode == 4 end
+T.down = 0.0
+ahrs = {get_velocity_NED = function() return {} end,
+        get_relative_position_D_home = function() return T.down end}
 gcs = {}
 function gcs:send_text(sev, text) T.texts[#T.texts + 1] = text end
+-- the script may define no global and read no undefined one (a misspelt local is a bug on the board)
+setmetatable(_G, {__newindex = function(_, k) error("global assigned: " .. tostring(k), 2) end,
+                  __index = function(_, k) error("undefined global: " .. tostring(k), 2) end})
 """
 
 
@@ -99,6 +105,8 @@ class Board:
         for _ in range(n):
             self.T.now += LOOP_MS
             self.fn, _delay = self.fn()
+            errors = [t for t in self.texts() if "script error" in t]
+            assert not errors, errors                     # the script's pcall would hide it on a board
 
     def outputs(self) -> list[int | None]:
         """What ArduPilot would drive on servo 1..4 now (None: the override lapsed, its own mixer)."""
@@ -224,3 +232,28 @@ def test_junk_and_strangers_never_move_the_motors_and_arming_needs_the_gnc_heart
     b._push(struct.pack("<H", 0) + bytes([0xFD, 3, 0, 0, 0, 1, 191, 139, 0, 0]) + b"\x01")
     b.step()                                   # MAVLink 2 trims trailing zeros: a 1-byte #139 is u = 0
     assert b.outputs() == [1000] * 4 and not any("script error" in t for t in b.texts())
+
+
+def test_lift_off_declares_an_ardupilot_take_off_then_its_targets_follow_the_vehicle():
+    """ArduCopter's GUIDED stays "landed" until a take-off: without one, its LAND after a loss would
+    start at ground idle. The script declares one at lift-off, then lets its velocity target follow."""
+    b = Board()
+    armed_and_commanded(b)
+    for _ in range(20):                                   # on the ground: nothing declared
+        b.push(cmd139((0.3,) * 4))
+        b.step(4)
+    assert b.T.takeoff is None and not b.T.vel_targets
+    b.T.down = -0.5                                       # 0.5 m up in ArduPilot's estimate
+    b.push(cmd139((0.6,) * 4))
+    b.step()
+    assert b.T.takeoff == pytest.approx(1.5) and any("lift-off" in t for t in b.texts())
+    for _ in range(150):                                  # 3 s: spool-up time, then follow
+        b.push(cmd139((0.6,) * 4))
+        b.step(4)
+    assert b.T.vel_targets and b.T.vel_targets > 100
+    b.T.armed = False                                     # disarmed: the next flight declares again
+    b.step()
+    b.T.armed, b.T.takeoff = True, None
+    b.push(cmd139((0.6,) * 4))
+    b.step()
+    assert b.T.takeoff == pytest.approx(1.5)

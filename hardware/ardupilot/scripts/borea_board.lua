@@ -89,6 +89,7 @@ local latched = false           -- no more hand-backs until disarmed
 local mode_before = MODE_GUIDED
 local losses = {}               -- times (ms) of recent command losses
 local newest_stamp = nil        -- newest applied stamp, four 16-bit words (high first)
+local takeoff_ms = nil          -- when ArduPilot was told of the lift-off (GUIDED take-off)
 local counts = {applied = 0, stale = 0, rejected = 0, losses = 0, handbacks = 0}
 
 local function age_ms(t)
@@ -180,7 +181,7 @@ end
 
 local function reset()
   cmd, last_cmd, applied_ms, neutral, newest_stamp = nil, nil, nil, false, nil
-  commanded, fallback, latched, losses = false, false, false, {}
+  commanded, fallback, latched, losses, takeoff_ms = false, false, false, {}, nil
 end
 
 local function command_loss()
@@ -201,6 +202,31 @@ local function command_loss()
   vehicle:set_mode(MODE_LAND)
   gcs:send_text(SEV_CRITICAL, string.format("Borea: GNC commands lost (%d in %d s)%s: LAND", #losses,
     P_LOSS_WIN:get(), latched and ", latched" or ""))
+end
+
+-- ArduPilot must know it flies, or its LAND after a loss would start "landed" (motors at ground idle,
+-- then disarm: ArduCopter's GUIDED stays land_complete until a take-off). When the GNC lifts the
+-- vehicle off, ArduPilot is told with a GUIDED take-off; once its motors are at full range
+-- (TAKEOFF_SPOOL_MS later) its velocity target follows the measured velocity, so its overridden
+-- controllers hold what the vehicle does instead of winding up.
+local TAKEOFF_ABOVE_M = 0.3       -- lift-off: 0.3 m above home in ArduPilot's own estimate
+local TAKEOFF_SPOOL_MS = 2000     -- ArduPilot's spool-up to full range (MOT_SPOOL_TIME 0.5 s) with margin
+local function guided_follow()
+  local d = ahrs:get_relative_position_D_home()
+  if takeoff_ms == nil then
+    if d ~= nil and -d > TAKEOFF_ABOVE_M and vehicle:start_takeoff(-d + 1.0) then
+      takeoff_ms = millis()
+      gcs:send_text(SEV_INFO, "Borea: lift-off, ArduPilot take-off declared")
+    end
+    return
+  end
+  if age_ms(takeoff_ms) < TAKEOFF_SPOOL_MS then
+    return
+  end
+  local v = ahrs:get_velocity_NED()
+  if v then
+    vehicle:set_target_velocity_NED(v)
+  end
 end
 
 local function update()
@@ -256,10 +282,7 @@ local function update()
       neutral = true
     end
     if vehicle:get_mode() == MODE_GUIDED then
-      local v = ahrs:get_velocity_NED()
-      if v then
-        vehicle:set_target_velocity_NED(v)        -- ArduPilot's (overridden) controllers follow the vehicle
-      end
+      guided_follow()
     end
   end
 end
