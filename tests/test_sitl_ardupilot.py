@@ -25,13 +25,22 @@ import pytest
 
 from borea_ros.mavlink.hil_parity import arm_when_ready, setpoint_when_ready
 from tests.test_bridge import ROOT, stop
-from tests.test_hw_e2e import start_hw
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
 HW = Path(ROOT) / "hardware" / "ardupilot"
 MODE_GUIDED, MODE_LAND = 4, 9
 SITL_GCS_PORT = 5760          # SITL's SERIAL0 (TCP server)
+
+
+def start_hw(domain: int, port: int, out: Path, duration_s: float = 600.0) -> subprocess.Popen:
+    """`borea run hw` on udpin (ArduPilot's SERIAL2 is the UDP client), long enough for SITL's start."""
+    import sys
+
+    cmd = [sys.executable, "-m", "borea_ros.cli", "run", "hw", "--mavlink", f"udpin:127.0.0.1:{port}",
+           "--domain-id", str(domain), "--out", str(out), "-q", "--duration", str(duration_s)]
+    return subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
 
 
 def _binary() -> str:
@@ -135,34 +144,48 @@ class Chain:
         self.physics.close()
 
 
-def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, client):
-    from borea_ros.mavlink.hil_parity import MISSION
+def _arm_and_fly(chain: Chain, client, domain: int, sc) -> list[float]:
+    """GUIDED, arm (retried while ArduPilot's pre-arm checks refuse), fly ``sc``'s setpoints at their
+    times; the error to each target at the end of its leg (the checkpoints)."""
+    chain.set_mode(MODE_GUIDED)
+    deadline = time.monotonic() + 180.0                     # ArduPilot's EKF and GNSS fix take a while:
+    while True:                                             # its pre-arm checks refuse until then
+        code, msg = client.apply(arm_when_ready, (True, domain))
+        if code == 0 or time.monotonic() > deadline:
+            break
+        time.sleep(2.0)
+    assert code == 0, msg
+    start = np.asarray(sc.initial_position_m)
+    errors, t0 = [], None
+    for k, sp in enumerate(sc.setpoints):
+        if t0 is not None:
+            time.sleep(max(0.0, t0 + sp.t_s - time.monotonic()))
+            here = chain.plant.truth().position_L - start
+            errors.append(float(np.linalg.norm(here - sc.setpoints[k - 1].position_m)))
+        code, msg = client.apply(setpoint_when_ready, (sp.position_m, domain))
+        assert code == 0, msg
+        t0 = time.monotonic() - sp.t_s if t0 is None else t0
+    time.sleep(max(0.0, t0 + sc.duration_s - time.monotonic()))
+    errors.append(float(np.linalg.norm(chain.plant.truth().position_L - start - sc.setpoints[-1].position_m)))
+    return errors
+
+
+def _mission(name: str):
     from borea_sim.config import config_dir
     from borea_sim.mission.scenario import load_scenario
 
-    sc = replace(load_scenario(config_dir() / MISSION), initial_position_m=(0.0, 0.0, 0.0))
+    sc = load_scenario(config_dir() / "scenarios" / f"{name}.yaml")
+    return replace(sc, initial_position_m=(0.0, 0.0, 0.0))
+
+
+def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, client):
+    sc = _mission("hil_short")
     domain, port = 176, 25176
     hw = start_hw(domain, port, tmp_path / "hw")
     chain = Chain(tmp_path / "sitl", port, sc)
     err = ""
     try:
-        chain.set_mode(MODE_GUIDED)
-        deadline = time.monotonic() + 180.0                     # ArduPilot's EKF and GNSS fix take a while:
-        while True:                                             # its pre-arm checks refuse until then
-            code, msg = client.apply(arm_when_ready, (True, domain))
-            if code == 0 or time.monotonic() > deadline:
-                break
-            time.sleep(2.0)
-        assert code == 0, msg
-        t0 = None
-        for sp in sc.setpoints:
-            if t0 is not None:
-                time.sleep(max(0.0, t0 + sp.t_s - time.monotonic()))
-            code, msg = client.apply(setpoint_when_ready, (sp.position_m, domain))
-            assert code == 0, msg
-            t0 = time.monotonic() - sp.t_s if t0 is None else t0
-        time.sleep(max(0.0, t0 + sc.duration_s - time.monotonic()))
-        end = chain.plant.truth().position_L - np.asarray(sc.setpoints[-1].position_m)
+        errors = _arm_and_fly(chain, client, domain, sc)
         t_cut = time.monotonic()
         err = stop(hw)                                          # the GNC goes away: #139 stops
         deadline = time.monotonic() + 60
@@ -176,13 +199,29 @@ def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, c
             err = stop(hw)
         chain.close()
     assert "Traceback" not in err
-    assert np.linalg.norm(end) < 0.1, end                       # the short mission through firmware
-    modes = [m.custom_mode for t, m in chain.reports if t > t_cut and m.get_type() == "HEARTBEAT"]
-    assert MODE_LAND in modes                                   # ArduPilot's own LAND after the loss
+    assert errors[-1] < 0.1, errors                             # the short mission through firmware
     hb = [m for t, m in chain.reports if t > t_cut and m.get_type() == "HEARTBEAT"]
+    assert MODE_LAND in [m.custom_mode for m in hb]             # ArduPilot's own LAND after the loss
     assert hb and not hb[-1].base_mode & 128                    # disarmed at touchdown
     touchdown = [float(np.linalg.norm(v)) for t, p, v in chain.truth if t > t_cut and p[2] < 0.05]
     assert touchdown and touchdown[0] < 1.0, touchdown[:5]      # touchdown speed
+    outs = [m for t, m in chain.reports if t < t_cut and m.get_type() == "SERVO_OUTPUT_RAW"]
+    assert outs and all(1000 <= m.servo1_raw <= 2000 for m in outs)
     summary = json.loads((tmp_path / "hw" / "summary.json").read_text())
     bridge = summary["status"]["mavlink_bridge"]["values"]
     assert bridge["bridge.timesync_resyncs"] == "0"             # across ArduPilot's GNSS fix
+    assert bridge["failsafes"] == "0"
+
+
+def test_paper_mission_checkpoints_through_ardupilot_sitl(tmp_path, client):
+    sc = _mission("paper")
+    domain, port = 177, 25177
+    hw = start_hw(domain, port, tmp_path / "hw")
+    chain = Chain(tmp_path / "sitl", port, sc)
+    try:
+        errors = _arm_and_fly(chain, client, domain, sc)
+    finally:
+        err = stop(hw)
+        chain.close()
+    assert "Traceback" not in err
+    assert max(errors) < 0.2, errors                            # every checkpoint within 0.2 m
