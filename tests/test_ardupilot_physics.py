@@ -53,7 +53,19 @@ def exchange(phys, sitl, data: bytes) -> dict:
     sitl.sendto(data, phys.address)
     line = sitl.recv(65536).decode()
     assert line.startswith("\n") and line.endswith("\n")          # as SITL's parser wants it
+    _sitl_parse(line)
     return json.loads(line)
+
+
+def _sitl_parse(line: str) -> None:
+    """What SITL's JSON reader does (libraries/SITL/SIM_JSON.cpp, read here to learn the format): find
+    `key"` then skip the `":`, and scan the value right there: vectors as "[%lf, %lf, %lf]"."""
+    import re
+
+    for key, n in (("gyro", 3), ("accel_body", 3), ("position", 3), ("velocity", 3), ("quaternion", 4)):
+        i = line.index(f'"{key}"') + len(key) + 3                 # past `"key":`
+        m = re.match(r"\[" + r",\s*".join([r"(-?[0-9.e+-]+)"] * n) + r"\]", line[i:])
+        assert m is not None, (key, line[i:i + 40])               # sscanf would fail: SITL stops
 
 
 def test_servo_frames_parse_and_scale_with_the_configured_pwm_range():

@@ -90,7 +90,9 @@ def state_json(truth: Truth, t0_ns: int, range_m: float | None = None) -> str:
     }
     if range_m is not None:
         state["rng_1"] = float(range_m)
-    return "\n" + json.dumps(state) + "\n"
+    # SITL's parser is not a JSON parser: it finds `"key":` and sscanf()s the value right after the colon
+    # ("[%lf, %lf, %lf]"), so no space may follow a colon (json.dumps' default ": " breaks every vector)
+    return "\n" + json.dumps(state, separators=(",", ":")) + "\n"
 
 
 def ultrasound_range_m(truth: Truth, min_m: float, max_m: float) -> float:
