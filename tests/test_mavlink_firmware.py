@@ -54,13 +54,13 @@ def test_gps_time_zero_before_the_fix_then_epoch_time_never_resyncs():
     p = Pair()
     try:
         fixes: list[tuple[int, GpsSample]] = []
-        for k in range(5000):                                        # 25 s of 5 ms steps
+        for k in range(1000):                                        # 25 s of 25 ms steps (IMU 40 Hz)
             msgs = []
-            if k % 40 == 0:                                          # GNSS at 5 Hz
-                t_s = k * 0.005
+            if k % 8 == 0:                                           # GNSS at 5 Hz
+                t_s = k * 0.025
                 msgs = [gps_raw(0, m.GPS_FIX_TYPE_NO_FIX) if t_s < 12.0
                         else gps_raw(EPOCH_2026_US + round(t_s * 1e6) - 30_000)]   # epoch, 30 ms old
-            res = p.step(msgs)
+            res = p.step(msgs, dt_ns=25_000_000)
             fixes += [(p.t_ns, s) for s in res.samples if isinstance(s, GpsSample)]
         st = dict(p.gnc.status().values)
         assert p.gnc.timesync.resyncs == 0 and st["bridge.timesync_resyncs"] == "0"
