@@ -118,7 +118,7 @@ class ArdupilotPhysics:
         self.sock.settimeout(0.5)
         self.address = self.sock.getsockname()
         self.t0_ns = plant.truth().stamp_ns
-        self.counters = dict.fromkeys(("frames", "junk", "repeated", "resets", "steps"), 0)
+        self.counters = dict.fromkeys(("frames", "junk", "repeated", "resets", "steps", "socket_errors"), 0)
         self._last_count: int | None = None
         self.u = np.zeros(4)
 
@@ -133,6 +133,10 @@ class ArdupilotPhysics:
             try:
                 data, peer = self.sock.recvfrom(1024)
             except TimeoutError:
+                continue
+            except OSError as exc:                    # e.g. an ICMP error reported on the socket
+                self.counters["socket_errors"] += 1
+                log.debug("recv: %s", exc)
                 continue
             frame = parse_servo_frame(data)
             if frame is None:
@@ -155,7 +159,11 @@ class ArdupilotPhysics:
                         time.sleep(anchor - now)
             self._last_count = frame.frame_count
             rng = ultrasound_range_m(truth, *self.range_limits_m)
-            self.sock.sendto(state_json(truth, self.t0_ns, rng).encode(), peer)
+            try:
+                self.sock.sendto(state_json(truth, self.t0_ns, rng).encode(), peer)
+            except OSError as exc:                    # SITL went away: it re-sends when it is back
+                self.counters["socket_errors"] += 1
+                log.debug("send to %s: %s", peer, exc)
 
     def close(self) -> None:
         self.sock.close()
