@@ -39,6 +39,7 @@ STANDARD_TYPES = (
     "diagnostic_msgs/msg/DiagnosticArray",
     "geometry_msgs/msg/PointStamped",
     "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/TwistWithCovarianceStamped",
     "geometry_msgs/msg/Vector3Stamped",
     "nav_msgs/msg/Odometry",
     "nav_msgs/msg/Path",

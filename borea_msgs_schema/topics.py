@@ -192,6 +192,10 @@ _TABLE: tuple[TopicSpec, ...] = (
           "(orientation_covariance[0] = -1)."),
     _spec("/borea/gps/fix", "sensor_msgs/msg/NavSatFix", QOS_STREAM, None, "sensors|mavlink_bridge",
           "GNSS fix stamped at its time of validity; covariance ENU, DIAGONAL_KNOWN (h², h², v²)."),
+    _spec("/borea/gps/velocity", "geometry_msgs/msg/TwistWithCovarianceStamped", QOS_STREAM, None,
+          "sensors|mavlink_bridge",
+          "GNSS (Doppler) velocity in 'map' (L, ENU), stamped at the time of validity of its fix; linear "
+          "covariance diag(h², h², v²) (v = inf: no vertical velocity), angular part unmeasured (1e6)."),
     _spec("/borea/range", "sensor_msgs/msg/Range", QOS_STREAM, None, "sensors|mavlink_bridge",
           "Down-looking ultrasound range (m) along +x of 'range_link'; ±inf outside [min, max] (REP-117)."),
     _spec("/borea/mag", "sensor_msgs/msg/MagneticField", QOS_STREAM, None, "sensors|mavlink_bridge",

@@ -26,7 +26,16 @@ import numpy as np
 from borea_msgs_schema.cdr import header, stamp_ns
 from borea_msgs_schema.flatcdr import FlatCodec, FlatSeqCodec
 from borea_msgs_schema.idl import borea_msgs as bm
-from borea_msgs_schema.idl.geometry_msgs import Point, PointStamped, Quaternion, Vector3, Vector3Stamped
+from borea_msgs_schema.idl.geometry_msgs import (
+    Point,
+    PointStamped,
+    Quaternion,
+    Twist,
+    TwistWithCovariance,
+    TwistWithCovarianceStamped,
+    Vector3,
+    Vector3Stamped,
+)
 from borea_msgs_schema.idl.nav_msgs import Odometry
 from borea_msgs_schema.idl.rosgraph_msgs import Clock
 from borea_msgs_schema.idl.sensor_msgs import Imu, MagneticField, NavSatFix, NavSatStatus, Range
@@ -34,7 +43,15 @@ from borea_msgs_schema.recordcdr import RecordCodec
 from borea_msgs_schema.topics import FRAME_BODY, FRAME_LOCAL, FRAME_RANGE
 from borea_sim import signals as sig
 from borea_sim.frames import quat_to_matrix
-from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, SensorSample, Truth
+from borea_sim.signals import (
+    GpsSample,
+    GpsVelocitySample,
+    ImuSample,
+    MagSample,
+    RangeSample,
+    SensorSample,
+    Truth,
+)
 
 __all__ = [
     "TRUTH_NAMES",
@@ -48,6 +65,10 @@ __all__ = [
     "gps_from_msg",
     "gps_to_cdr",
     "gps_to_msg",
+    "gps_velocity_from_cdr",
+    "gps_velocity_from_msg",
+    "gps_velocity_to_cdr",
+    "gps_velocity_to_msg",
     "guidance_from_cdr",
     "guidance_from_msg",
     "guidance_to_cdr",
@@ -212,6 +233,34 @@ def gps_from_msg(m: NavSatFix) -> GpsSample:
                      math.sqrt(m.position_covariance[0]), math.sqrt(m.position_covariance[8]))
 
 
+#: variance of the twist's angular part, which a GNSS velocity does not measure (REP-145 style "large")
+UNMEASURED_VARIANCE = 1.0e6
+
+
+def _twist_covariance(h2: float, v2: float) -> list[float]:
+    c = [0.0] * 36
+    c[0], c[7], c[14] = h2, h2, v2
+    c[21] = c[28] = c[35] = UNMEASURED_VARIANCE
+    return c
+
+
+def gps_velocity_to_msg(s: GpsVelocitySample) -> TwistWithCovarianceStamped:
+    """Doppler velocity in ``map`` (L, ENU), stamped at its time of validity; covariance ``diag(h², h², v²)``
+    for the linear part (``v = inf``: no vertical velocity), the angular part unmeasured."""
+    vx, vy, vz = _l(s.velocity_L_m_s)
+    cov = _twist_covariance(s.h_std_m_s * s.h_std_m_s, s.v_std_m_s * s.v_std_m_s)
+    return TwistWithCovarianceStamped(
+        header=header(s.stamp_ns, FRAME_LOCAL),
+        twist=TwistWithCovariance(twist=Twist(linear=Vector3(vx, vy, vz), angular=Vector3(0.0, 0.0, 0.0)),
+                                  covariance=cov))
+
+
+def gps_velocity_from_msg(m: TwistWithCovarianceStamped) -> GpsVelocitySample:
+    v, c = m.twist.twist.linear, m.twist.covariance
+    return GpsVelocitySample(stamp_ns(m.header.stamp), (float(v.x), float(v.y), float(v.z)),
+                             math.sqrt(c[0]), math.sqrt(c[14]))
+
+
 def range_to_msg(s: RangeSample) -> Range:
     return Range(header=header(s.stamp_ns, FRAME_RANGE), radiation_type=Range.ULTRASOUND,
                  field_of_view=s.field_of_view_rad, min_range=s.min_range_m, max_range=s.max_range_m,
@@ -238,6 +287,8 @@ def sample_to_msg(s: SensorSample):
         return imu_to_msg(s)
     if isinstance(s, GpsSample):
         return gps_to_msg(s)
+    if isinstance(s, GpsVelocitySample):
+        return gps_velocity_to_msg(s)
     if isinstance(s, RangeSample):
         return range_to_msg(s)
     if isinstance(s, MagSample):
@@ -287,6 +338,7 @@ _CLOCK = FlatCodec(Clock)
 _ODOM = FlatCodec(Odometry)
 _IMU = FlatCodec(Imu)
 _GPS = FlatCodec(NavSatFix)
+_GVEL = FlatCodec(TwistWithCovarianceStamped)
 _RANGE = FlatCodec(Range)
 _MAG = FlatCodec(MagneticField)
 _SYNC = FlatCodec(bm.LockstepSync)
@@ -415,6 +467,28 @@ def gps_from_cdr(data: bytes) -> GpsSample:
                      math.sqrt(v[_GPS_XX]), math.sqrt(v[_GPS_ZZ]))
 
 
+_GVEL_T = _GVEL.template(gps_velocity_to_msg(GpsVelocitySample(0, (0.0, 0.0, 0.0), 0.0, 0.0)))  # frame map
+_GVEL_V = _GVEL.span("twist.twist.linear")
+_GVEL_XX, _GVEL_YY, _GVEL_ZZ = (_GVEL.index(f"twist.covariance[{i}]") for i in (0, 7, 14))
+
+
+def gps_velocity_to_cdr(s: GpsVelocitySample) -> bytes:
+    """``cdr.serialize(gps_velocity_to_msg(s))``, fast."""
+    h2, v2 = s.h_std_m_s * s.h_std_m_s, s.v_std_m_s * s.v_std_m_s
+    v = _GVEL_T.copy()
+    v[_HEADER_STAMP] = divmod(s.stamp_ns, _NS)
+    v[_GVEL_V] = _seq(s.velocity_L_m_s)
+    v[_GVEL_XX], v[_GVEL_YY], v[_GVEL_ZZ] = h2, h2, v2
+    return _GVEL.encode(v)
+
+
+def gps_velocity_from_cdr(data: bytes) -> GpsVelocitySample:
+    """``gps_velocity_from_msg`` of TwistWithCovarianceStamped bytes, fast."""
+    v = _GVEL.decode(data)
+    x, y, z = v[_GVEL_V]
+    return GpsVelocitySample(_stamp(v), (x, y, z), math.sqrt(v[_GVEL_XX]), math.sqrt(v[_GVEL_ZZ]))
+
+
 _RANGE_T = _RANGE.template(range_to_msg(RangeSample(0, 0.0, 0.0, 0.0, 0.0, 0.0)))  # ULTRASOUND, range_link
 _RANGE_R, _RANGE_MIN, _RANGE_MAX, _RANGE_FOV, _RANGE_VAR = (
     _RANGE.index(n) for n in ("range", "min_range", "max_range", "field_of_view", "variance"))
@@ -460,6 +534,8 @@ def sample_to_cdr(s: SensorSample) -> bytes:
         return imu_to_cdr(s)
     if kind is GpsSample:
         return gps_to_cdr(s)
+    if kind is GpsVelocitySample:
+        return gps_velocity_to_cdr(s)
     if kind is RangeSample:
         return range_to_cdr(s)
     if kind is MagSample:

@@ -74,9 +74,19 @@ class NavigationParams:
     #: bandwidth rule (B2): the predictors' steady-state velocity-error σ from the reported fix σ (taken
     #: as white) stays at or below this; an RTK fix keeps the configured eigenvalues (docs/gnc.md §3.5)
     max_velocity_error_std_m_s: float = spec(gt=0.0)
-    #: at rest on the ground, hold the estimate invalid this long after the first fix when (B2) slowed the
-    #: predictors (gyro offset learned at rest, predictors settled before take-off)
+    #: pre-flight alignment (docs/gnc.md "Pre-flight alignment"): the vehicle must rest this long, still,
+    #: after the first fix (gyro bias learned at rest, level and heading averaged, predictors settled);
+    #: the estimate is neither aligned nor valid until then
     alignment_s: float = spec(ge=0.0)
+    #: still = rotors idle, every gyro sample below ``ahrs.rest_gyro_max_rad_s`` and the step's mean
+    #: specific force within this of g
+    alignment_accel_tolerance_m_s2: float = spec(gt=0.0)
+    #: velocity-aided attitude: a GNSS velocity change over at most this interval is compared with the
+    #: integrated specific force (a longer gap only restarts the comparison)
+    velocity_aiding_max_interval_s: float = spec(gt=0.0)
+    #: the tilt error of one comparison serves the attitude filter this long; without a newer one the
+    #: filter falls back to the hover-gated accelerometer correction
+    velocity_aiding_timeout_s: float = spec(gt=0.0)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ __all__ = [
     "PHASE_MANOEUVRE",
     "EmcCommand",
     "GpsSample",
+    "GpsVelocitySample",
     "GuidanceState",
     "ImuSample",
     "MagSample",
@@ -169,7 +170,23 @@ class MagSample:
     field_B: Vec
 
 
-SensorSample = ImuSample | GpsSample | RangeSample | MagSample
+@_direct_init
+@dataclass(frozen=True, slots=True)
+class GpsVelocitySample:
+    """A GNSS (Doppler) velocity, valid at ``stamp_ns`` like the fix of the same epoch (delivered with it).
+
+    ``velocity_L_m_s`` is ENU (frame L, m/s); ``h_std_m_s`` / ``v_std_m_s`` the 1-σ per-axis accuracies of
+    the horizontal and vertical components. A receiver that reports no vertical velocity (MAVLink
+    GPS_RAW_INT: ground speed and course only) gives ``velocity_L_m_s[2] = 0`` with ``v_std_m_s = inf``.
+    """
+
+    stamp_ns: int
+    velocity_L_m_s: tuple[float, float, float]
+    h_std_m_s: float
+    v_std_m_s: float
+
+
+SensorSample = ImuSample | GpsSample | GpsVelocitySample | RangeSample | MagSample
 
 
 @_direct_init
@@ -229,6 +246,9 @@ class NavEstimate:
     angular_velocity_rad_s: tuple[float, float, float]
     model_error_m: tuple[float, float, float]
     valid: bool
+    #: the pre-flight alignment at rest is complete (gyro bias, level and heading estimated; docs/gnc.md
+    #: "Pre-flight alignment"): take-off is allowed only once this is true
+    aligned: bool = False
 
 
 PHASE_HOLD = 0

@@ -52,11 +52,22 @@ navigation:
   # to 22 m (too slow to correct the tilt-estimate drift), 0.5 -> up to 13 m, 0.7 -> up to 9.7 m, max tilt
   # 17.5 deg; 1.0 -> 17 % of ticks saturated in the first 20 s.
   max_velocity_error_std_m_s: 0.7
-  # At-rest alignment: when the rule slowed the predictors and the vehicle rests on the ground at the first
-  # fix, the estimate stays invalid (guidance keeps the rotors idle) for 2 s: 4 time constants of the AHRS
-  # at-rest gyro-offset learning (ahrs.rest_bias_gain_rad_s = 2, 0.5 s) and 20 fixes for the height offset
-  # average above. Not applied at s = 1 (RTK: the fast predictors absorb the offset in the climb; logs unchanged).
-  alignment_s: 2.0
+  # Pre-flight alignment (docs/gnc.md "Pre-flight alignment"), every grade: after the first fix the vehicle
+  # must rest still (rotors idle, gyro below ahrs.rest_gyro_max_rad_s, |f| within 1 m/s^2 of g) for 3 s
+  # before the estimate is aligned and valid: 6 time constants of the at-rest gyro-offset learning
+  # (ahrs.rest_bias_gain_rad_s = 2: the BMI088's 2.5 deg/s turn-on offset of seed 3 -> 0.006 deg/s), level and
+  # heading by TRIAD of the 3 s means (magnetometer noise 0.75 deg/sample -> 0.1 deg), and 30 fixes for the
+  # height-offset average above (2 s). Any motion restarts the window. 1 m/s^2: 5 sigma of the BMI088 20 mg
+  # zero-g offset, far below the 9.8 m/s^2 a pick-up or a spin-up adds.
+  alignment_s: 3.0
+  alignment_accel_tolerance_m_s2: 1.0
+  # Velocity-aided attitude (INS-style; docs/gnc.md "Velocity-aided attitude"): the GNSS Doppler velocity
+  # change between fixes against the specific force integrated in L over the same interval (ArduPilot's
+  # DCM drift correction does the same with GPS velocity). 0.5 s: 5 fix periods, a lost fix or two only
+  # lengthens the interval; the tilt error of one comparison serves 0.5 s, after which (no GNSS velocity:
+  # a board that sends none, an outage) the hover-gated correction below takes over.
+  velocity_aiding_max_interval_s: 0.5
+  velocity_aiding_timeout_s: 0.5
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of
     # the magnetometer 0.3 rad/s; the bias integral k_I = 0.03 rad/s^2 gives a bias time constant

@@ -20,6 +20,7 @@ gnss:
     white_std_m: 0.3             # ASSUMPTION: epoch-to-epoch code-tracking noise of a carrier-smoothed L1 C/A fix (~0.3 m); the rest of sigma is correlated
     correlation_time_s: 300.0    # ASSUMPTION: standalone errors are dominated by ionosphere, troposphere, ephemeris/clock residuals and multipath, correlated over minutes (GM models use 100-1000 s)
     status: 0                    # sensor_msgs/NavSatStatus STATUS_FIX (unaugmented)
+    velocity_accuracy_m_s: 0.05  # DS: velocity accuracy 0.05 m/s (50 % @ 30 m/s), Doppler: as good as RTK's
 
 # What the paper's section 7 simulation assumes: "just accelerometer integration (no fusion with GPS).
 # Accelerometer errors were simulated according to data sheet values ... Also the attitude was obtained by
@@ -61,3 +62,6 @@ paper:
     white_std_m: 0.001           # DERIVED: the integrated error is smooth (epoch-to-epoch change ~ N sqrt(t) * 0.1 s ~ 2 mm at t = 100 s)
     correlation_time_s: 100.0    # DERIVED: a double-integrated random walk is correlated over the whole mission (T = 100 s)
     status: 0                    # a plain fix (STATUS_FIX)
+    # DERIVED: the single integral of the same noise, RMS over T = 100 s: N sqrt(T/2) = 0.0121 m/s per axis
+    # (x 1.1774 as an accuracy figure); what accelerometer-integrated velocity would give
+    velocity_accuracy_m_s: 0.0143

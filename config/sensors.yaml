@@ -39,6 +39,7 @@ gps:
   white_std_m: 0.002                     # ASSUMPTION: carrier-phase tracking noise, mm level, epoch to epoch; the rest of σ is correlated
   correlation_time_s: 60.0               # ASSUMPTION: RTK errors are dominated by multipath and residual atmosphere, correlated over ~1 min for a slowly moving antenna
   status: 2                              # sensor_msgs/NavSatStatus STATUS_GBAS_FIX (RTK)
+  velocity_accuracy_m_s: 0.05            # DS: velocity accuracy 0.05 m/s (50 % @ 30 m/s); Doppler, per-axis sigma 0.05/1.1774 = 0.042 m/s, vertical x vertical_to_horizontal
 
 ultrasound:
   part: "MaxBotix MB1242 I2CXL-MaxSonar-EZ4"   # DS: I2CXL-MaxSonar-EZ series data sheet

@@ -1,5 +1,9 @@
 """The navigation classes as they were before the numba kernels (main 8fe2d08), kept verbatim as the
-reference the kernels are checked against bit for bit (tests/test_nav_kernels.py). Test code only."""
+reference the kernels are checked against bit for bit (tests/test_nav_kernels.py). Test code only.
+
+Behaviour added since, written here in the same plain form (issue 17): the velocity-aided attitude
+correction (``Ahrs.set_aided``, ``Navigation._velocity_step``, the specific-force integral) and the
+pre-flight alignment at rest (``Navigation._align_step``, ``NavEstimate.aligned``)."""
 # ruff: noqa
 from __future__ import annotations
 
@@ -19,7 +23,8 @@ from borea_sim.navigation.initialisation import (below_minimum_height, fuse_heig
                                                   mag_reference_heading)
 from borea_sim.pole_placement import (AttitudePredictorGains, PredictorGains, attitude_predictor_gains,
                                       lifted_predictor_gains)
-from borea_sim.signals import EmcCommand, GpsSample, ImuSample, MagSample, NavEstimate, RangeSample, SensorSample
+from borea_sim.signals import (EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample, NavEstimate,
+                               RangeSample, SensorSample)
 
 Vec = NDArray[np.float64]
 
@@ -59,6 +64,13 @@ class Ahrs:
         self.initialised = False
         self._corr_B = (0.0, 0.0, 0.0)
         self._err_B = (0.0, 0.0, 0.0)
+        self._aided_L = (0.0, 0.0, 0.0)  # velocity-aided tilt error (L) ...
+        self._aided_n = 0.0              # ... for this many more corrections
+
+    def set_aided(self, e_L: tuple[float, float, float], corrections: float) -> None:
+        """The velocity-aided tilt error ``e_L`` for the next ``corrections`` calls of :meth:`correct`."""
+        self._aided_L = e_L
+        self._aided_n = corrections
 
     # ------------------------------------------------------------------ initialisation
     def initialise(self, accel_B: Vec, mag_B: Vec | None) -> None:
@@ -91,7 +103,16 @@ class Ahrs:
         cx = cy = cz = 0.0   # correction rate k_a e_acc + k_m e_mag (rad/s)
         ex = ey = ez = 0.0   # rotation error e_acc + e_mag (dimensionless), drives the bias integral
         hover = math.hypot(lx, ly) < p.accel_gate_m_s2
-        if hover and n > 0.0 and abs(n - self.g) < p.accel_reject_m_s2:
+        if self._aided_n > 0.0:
+            self._aided_n -= 1.0
+            e0, e1, e2 = self._aided_L  # turned into B: R^T e_L
+            ax_ = R[0][0] * e0 + R[1][0] * e1 + R[2][0] * e2
+            ay_ = R[0][1] * e0 + R[1][1] * e1 + R[2][1] * e2
+            az_ = R[0][2] * e0 + R[1][2] * e1 + R[2][2] * e2
+            k = p.accel_gain_rad_s
+            cx, cy, cz = k * ax_, k * ay_, k * az_
+            ex, ey, ez = ax_, ay_, az_
+        elif hover and n > 0.0 and abs(n - self.g) < p.accel_reject_m_s2:
             mx_, my_, mz_ = fx / n, fy / n, fz / n
             ux, uy, uz = R[2][0], R[2][1], R[2][2]  # predicted up in B = R^T e3
             # measured × predicted: the rotation that turns the estimate toward the measurement
@@ -355,7 +376,13 @@ class Navigation:
         self.position_initialised = False
         #: predictor designs chosen from the first fix's reported accuracy (bandwidth rule B2, docs/gnc.md)
         self.designs: dict[str, PredictorDesign] = {}
-        self._aligned_tick = 0  # the estimate is valid from this tick (at-rest alignment, docs/gnc.md)
+        self.aligned = False
+        self._in_flight_start = False
+        self._align: list[float] | None = None
+        self._vels: dict[int, tuple[tuple[float, float, float], bool]] = {}
+        self._vel_base = None
+        self._vins = [0.0, 0.0, 0.0]           # specific force integrated in L
+        self._vins_at: dict[int, list[float]] = {}  # ... at the end of each tick
         self._imu: list[ImuSample] = []
         self._mag: MagSample | None = None
         self._fixes: dict[int, _PositionFix] = {}
@@ -376,7 +403,8 @@ class Navigation:
         self._z_offset_decay = math.exp(-period / params.gnss_height_offset_correlation_s)
         #: position measurements applied / ignored by the predictors (older than their history, or a
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
-        self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0}
+        self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
+                         "velocity_applied": 0, "velocity_dropped": 0}
 
     # ------------------------------------------------------------------ inputs
     def ingest(self, sample: SensorSample) -> None:
@@ -392,6 +420,13 @@ class Navigation:
             fix = self._fixes.setdefault(sample.stamp_ns // self.dt_ns, _PositionFix())
             fix.gps = (-float(enu[1]), float(enu[0]), float(enu[2]), max(sample.v_std_m ** 2, _MIN_VARIANCE))
             fix.h_std = float(sample.h_std_m)
+        elif isinstance(sample, GpsVelocitySample):
+            ve, vn, vu = (float(c) for c in sample.velocity_L_m_s)
+            if not (math.isfinite(ve) and math.isfinite(vn) and math.isfinite(sample.h_std_m_s)):
+                self.counters["velocity_dropped"] += 1
+                return
+            has_up = math.isfinite(vu) and math.isfinite(sample.v_std_m_s)
+            self._vels[sample.stamp_ns // self.dt_ns] = ((ve, vn, vu if has_up else 0.0), has_up)
         elif isinstance(sample, RangeSample):
             self._ingest_range(sample)
 
@@ -434,8 +469,12 @@ class Navigation:
         if not self.position_initialised:
             for p in (self.vertical, *self.horiz):  # held (at O) until the first fix initialises them
                 p.reset(0.0, tick=tick)
+        imu, mag = self._imu, self._mag
         self._attitude_step()
         self._position_step(tick)
+        self._velocity_step(tick)
+        if not self.aligned and not self._in_flight_start:
+            self._align_step(imu, mag)
         self._started = True
 
         s = self.vertical.state
@@ -450,7 +489,8 @@ class Navigation:
             stamp_ns, pos, vel, dist, (tx.q, ty.q), (tx.w / T, ty.w / T),
             (tx.d / (T * T), ty.d / (T * T)), self.spin.q, self.spin.w / T, self.spin.d / (T * T),
             self.ahrs.quat, self._gyro_mean, tuple(self._model_error),
-            self.ahrs.initialised and self.position_initialised and tick >= self._aligned_tick)
+            self.ahrs.initialised and self.position_initialised and (self.aligned or self._in_flight_start),
+            self.aligned)
 
     def restart(self) -> None:
         """Forget the state: the next measurements initialise navigation again, as at power-up.
@@ -464,6 +504,99 @@ class Navigation:
         self._model_error = [0.0, 0.0, 0.0]
         self._z_offset, self._z_offset_n = 0.0, 0
         self._tilt_meas = None
+        self.aligned = self._in_flight_start = False
+        self._align = None
+        self._vels.clear()
+        self._vel_base = None
+        self.ahrs.set_aided((0.0, 0.0, 0.0), 0.0)
+
+    def _align_step(self, imu: list[ImuSample], mag: MagSample | None) -> None:
+        """Pre-flight alignment: ``alignment_s`` of still steps at rest, then level and heading by TRIAD of
+        their mean specific force and field; started with the rotors running: no alignment."""
+        if not (self.ahrs.initialised and self.position_initialised):
+            return
+        p = self.params
+        rest = self._cmd.thrust_accel_m_s2 == 0.0
+        if self._align is None:
+            if not rest:
+                self._in_flight_start = True
+                return
+            self._align = [0.0] * 8
+        a = self._align
+        still = False
+        if rest and imu:
+            n = len(imu)
+            ax, ay, az = _floats3(imu[0].accel_B)
+            for k in range(1, n):
+                bx, by, bz = _floats3(imu[k].accel_B)
+                ax += bx
+                ay += by
+                az += bz
+            ax, ay, az = ax / n, ay / n, az / n
+            still = abs(math.sqrt(ax * ax + ay * ay + az * az) - self.g) < p.alignment_accel_tolerance_m_s2
+            g2 = p.ahrs.rest_gyro_max_rad_s * p.ahrs.rest_gyro_max_rad_s
+            still = still and all(float(s.gyro_B[0]) ** 2 + float(s.gyro_B[1]) ** 2 + float(s.gyro_B[2]) ** 2
+                                  < g2 for s in imu)
+        if not still:
+            self._align = [0.0] * 8
+            return
+        a[0] += 1.0
+        a[1] += ax
+        a[2] += ay
+        a[3] += az
+        if mag is not None:
+            a[4] += 1.0
+            a[5] += float(mag.field_B[0])
+            a[6] += float(mag.field_B[1])
+            a[7] += float(mag.field_B[2])
+        if a[0] < round(p.alignment_s / self.T):
+            return
+        if a[4] > 0.0:
+            k, m = a[0], a[4]
+            self.ahrs.quat = initial_attitude((a[1] / k, a[2] / k, a[3] / k), (a[5] / m, a[6] / m, a[7] / m),
+                                              self.ahrs.mag_ref_heading)
+            phi, theta, psi = self.ahrs.euler123()
+            qx, qy = tilt_from_euler(phi, theta)
+            self.tilt[0].reset(qx)
+            self.tilt[1].reset(qy)
+            self.spin.reset(psi)
+            self._yaw_unwrapped = psi
+            self._tilt_meas = (qx, qy)
+            self.ahrs.set_aided((0.0, 0.0, 0.0), 0.0)
+            self._vel_base = None
+        self.aligned = True
+
+    def _velocity_step(self, tick: int) -> None:
+        """Velocity-aided tilt error: GNSS velocity change against the integrated specific force."""
+        p = self.params
+        for j in sorted(self._vels):
+            if j > tick:
+                continue
+            v, has_up = self._vels.pop(j)
+            s = self._vins_at.get(j)
+            base = self._vel_base
+            if s is None or (base is not None and j <= base[0]):
+                self.counters["velocity_dropped"] += 1
+                continue
+            self._vel_base = (j, v, has_up, s)
+            if base is None or j - base[0] > round(p.velocity_aiding_max_interval_s / self.T):
+                continue
+            j0, v0, has_up0, s0 = base
+            dt = (j - j0) * self.T
+            g = self.g
+            b = ((s[0] - s0[0]) / dt, (s[1] - s0[1]) / dt, (s[2] - s0[2]) / dt + g)   # IMU: R f
+            a = [(v[0] - v0[0]) / dt, (v[1] - v0[1]) / dt, (v[2] - v0[2]) / dt + g]   # GNSS: dv/dt + g
+            if not (has_up and has_up0):
+                a[2] = b[2]
+            na = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+            nb = math.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
+            if not (na > 0.5 * g and nb > 0.0):
+                self.counters["velocity_dropped"] += 1
+                continue
+            d = na * nb
+            e = ((b[1] * a[2] - b[2] * a[1]) / d, (b[2] * a[0] - b[0] * a[2]) / d, 0.0)  # b x a, tilt part
+            self.ahrs.set_aided(e, float(round(p.velocity_aiding_timeout_s / self.T)))
+            self.counters["velocity_applied"] += 1
 
     def _propagate(self, cmd: EmcCommand) -> None:
         T2 = self.T * self.T
@@ -512,6 +645,13 @@ class Navigation:
         w = (sx / n, sy / n, sz / n)
         self._gyro_mean = w
         self._accel_disturbance(acc)
+        R = _rot3(self.ahrs.quat)  # the specific force integrated in L, kept per tick
+        T = self.T
+        self._vins[0] += (R[0][0] * acc[0] + R[0][1] * acc[1] + R[0][2] * acc[2]) * T
+        self._vins[1] += (R[1][0] * acc[0] + R[1][1] * acc[1] + R[1][2] * acc[2]) * T
+        self._vins[2] += (R[2][0] * acc[0] + R[2][1] * acc[1] + R[2][2] * acc[2] - self.g) * T
+        self._vins_at[self.tick] = list(self._vins)
+        self._vins_at.pop(self.tick - 64, None)
         phi, theta, psi = self.ahrs.euler123()
         qx, qy = tilt_from_euler(phi, theta)
         Wx, Wy = tilt_rate_from_body_rate(phi, theta, psi, w)
@@ -621,9 +761,6 @@ class Navigation:
         gh, gz = self._nominal_gains  # s = 1: exactly the configured design
         self.horiz[0].gains = self.horiz[1].gains = hd.gains if hd.scale < 1.0 else gh
         self.vertical.gains = vd.gains if vd.scale < 1.0 else gz
-        at_rest = self._cmd.thrust_accel_m_s2 == 0.0
-        if at_rest and min(hd.scale, vd.scale) < 1.0:
-            self._aligned_tick = tick + round(p.alignment_s / self.T)
 
     def _gnss_height(self, z_gnss: float, heights: list[tuple[float, float]]) -> float:
         """The GNSS height on the ultrasound's reference: minus the averaged GNSS−ultrasound offset.

@@ -29,7 +29,7 @@ from borea_sim.plant.dynamics import T_SF, T_W, Plant
 from borea_sim.pole_placement import AttitudePredictorGains, PredictorGains
 from borea_sim.pymath import hypot, remainder_port
 from borea_sim.sensors.suite import SensorSuite
-from borea_sim.signals import EmcCommand, GpsSample, ImuSample, MagSample
+from borea_sim.signals import EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample
 from borea_sim.simulation import build_plant, build_stack, load_sim_config
 
 
@@ -272,7 +272,8 @@ def test_navigation_equals_reference_in_flight(grade, law, ideal):
             new.restart()
             old.restart()
         for s in samples:
-            if i > 50 and isinstance(s, (GpsSample, ImuSample, MagSample)) and rng.uniform() < 0.03:
+            lossy = (GpsSample, GpsVelocitySample, ImuSample, MagSample)
+            if i > 50 and isinstance(s, lossy) and rng.uniform() < 0.03:
                 continue  # lost on the way
             new.ingest(s)
             old.ingest(s)

@@ -78,6 +78,9 @@ class NavigationNode(SimNode):
         qos = None if not params.realtime else SENSOR_READER_QOS
         self.sub_cdr("/borea/imu", lambda b: self.ingest("imu", convert.imu_from_cdr(b)), qos=qos)
         self.sub_cdr("/borea/gps/fix", lambda b: self.ingest_gps(convert.gps_from_cdr(b)), qos=qos)
+        # the velocity of a fix counts with the fixes (the sensors' sync adds both)
+        self.sub_cdr("/borea/gps/velocity", lambda b: self.ingest("gps", convert.gps_velocity_from_cdr(b)),
+                     qos=qos)
         self.sub_cdr("/borea/range", lambda b: self.ingest("range", convert.range_from_cdr(b)), qos=qos)
         self.sub_cdr("/borea/mag", lambda b: self.ingest("mag", convert.mag_from_cdr(b)), qos=qos)
         self.sub_cdr("/borea/sensors/sync", self.on_sync)

@@ -2,8 +2,9 @@
 
 On each ``/borea/truth/batch`` (the truths of one control tick, internal): for every truth in step
 order ``SensorSuite.sample(truth)`` → one message per sample on ``/borea/imu``, ``/borea/gps/fix``
-(home from config/site.yaml), ``/borea/range``, ``/borea/mag``; after the control-tick step the
-``/borea/sensors/sync`` barrier with the cumulative counts (once per control tick).
+(home from config/site.yaml), ``/borea/gps/velocity``, ``/borea/range``, ``/borea/mag``; after the
+control-tick step the ``/borea/sensors/sync`` barrier with the cumulative counts (once per control tick;
+its GNSS count is fixes plus velocities, both on the GNSS reader side of navigation).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import sys
 from borea_ros import convert
 from borea_ros.node import SimNode, run_node
 from borea_sim.sensors.suite import SensorSuite
-from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
+from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample
 
 
 class SensorsNode(SimNode):
@@ -28,7 +29,9 @@ class SensorsNode(SimNode):
         # IMU: one sample per plant step, all of a tick used together by navigation -> a batching
         # writer, flushed before each sync (one network message per reader instead of one per sample)
         self.pubs = {ImuSample: self.pub("/borea/imu", 1, batch=True),
-                     GpsSample: self.pub("/borea/gps/fix", 1), RangeSample: self.pub("/borea/range", 1),
+                     GpsSample: self.pub("/borea/gps/fix", 1),
+                     GpsVelocitySample: self.pub("/borea/gps/velocity", 1),
+                     RangeSample: self.pub("/borea/range", 1),
                      MagSample: self.pub("/borea/mag", 1)}
         self.counts = dict.fromkeys(self.pubs, 0)
         self.p_sync = self.pub("/borea/sensors/sync", 1)
@@ -54,7 +57,8 @@ class SensorsNode(SimNode):
         if step % self.timing.steps_per_control == 0:
             self.flush()  # every counted sample is on its way before the barrier
             c = self.counts
-            self.p_sync.publish_cdr(convert.sync_to_cdr(truth.stamp_ns, step, c[ImuSample], c[GpsSample],
+            self.p_sync.publish_cdr(convert.sync_to_cdr(truth.stamp_ns, step, c[ImuSample],
+                                                        c[GpsSample] + c[GpsVelocitySample],
                                                         c[RangeSample], c[MagSample]))
             self.tick_served(truth.stamp_ns)
 

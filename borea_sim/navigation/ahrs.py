@@ -8,9 +8,13 @@ Pflimlin, IEEE TAC 2008) with two specifics:
   gravity direction is recovered as ``f_B − R̂ᵀ a_L`` with ``a_L`` the translational acceleration the
   position predictors (24)/(26) estimate from GNSS (command plus estimated disturbance), so the
   correction is valid in manoeuvres and not only in hover;
-* the correction is gated to near-hover (estimated horizontal acceleration below a threshold): "when
-  hovering the attitude is obtained using lateral accelerometers" (section 5.1); in manoeuvres the
-  filter integrates the gyros;
+* with GNSS velocity (the INS-style, velocity-aided correction; docs/gnc.md "Velocity-aided attitude")
+  the navigation compares the specific force integrated in L with the GNSS velocity change over the
+  same interval and hands the filter the resulting tilt error in L (:func:`ahrs_set_aided`); that
+  correction holds in manoeuvres, sustained acceleration and downwind runs. Without a fresh one the
+  correction falls back to the hover gate: near-hover only (estimated horizontal acceleration below a
+  threshold: "when hovering the attitude is obtained using lateral accelerometers", section 5.1),
+  the gyros alone in manoeuvres;
 * the magnetometer (lower rate, multi-rate) corrects heading only: its error is projected on the
   local vertical so that magnetic disturbances never tilt the estimate.
 
@@ -38,7 +42,7 @@ from borea_sim.config import spec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
 from borea_sim.pymath import hypot
 
-__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate"]
+__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "ahrs_set_aided"]
 
 Vec = NDArray[np.float64]
 
@@ -58,10 +62,11 @@ class AhrsParams:
 
 # layout of the state array: quaternion (w, x, y, z) body → L, gyro bias, correction rate, rotation error,
 # then the gains and constants (written from ``params``, ``g`` and the heading reference) and the
-# initialised flag
+# initialised flag, then the velocity-aided tilt error (L) and how many more corrections it serves
 H_Q, H_B, H_C, H_E = 0, 4, 7, 10
 H_KA, H_KM, H_KB, H_REJ, H_GATE, H_KREST, H_REST, H_G, H_MAGREF, H_INIT = range(13, 23)
-H_SIZE = 23
+H_AID, H_AIDN = 23, 26
+H_SIZE = 27
 
 
 def _floats3(v: Vec | tuple[float, float, float]) -> tuple[float, float, float] | list[float]:
@@ -95,12 +100,14 @@ def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: fl
     """Correction rate ``k_a e_acc + k_m e_mag`` and rotation error ``e_acc + e_mag`` (:meth:`Ahrs.correct`).
 
     ``(bx, by, bz)`` mean specific force (B), ``(lx, ly, lz)`` estimated translational acceleration (L),
-    ``(mx, my, mz)`` the magnetometer sample (used if ``has_mag``). The accelerometer correction is gated
-    to near-hover: ``hypot(lx, ly)`` below the gate (:func:`borea_sim.pymath.hypot`, CPython's
-    ``math.hypot`` bit for bit).
+    ``(mx, my, mz)`` the magnetometer sample (used if ``has_mag``). While a velocity-aided tilt error is
+    fresh (:func:`ahrs_set_aided`) it is the accelerometer correction, turned into B; otherwise the
+    correction is gated to near-hover: ``hypot(lx, ly)`` below the gate (:func:`borea_sim.pymath.hypot`,
+    CPython's ``math.hypot`` bit for bit).
     """
     hover = hypot(lx, ly) < x[H_GATE]
     R = _rot((x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]))
+    aided = x[H_AIDN] > 0.0
     # gravity ("up") direction measured in B: f_B - R^T a_L
     fx = bx - (R[0][0] * lx + R[1][0] * ly + R[2][0] * lz)
     fy = by - (R[0][1] * lx + R[1][1] * ly + R[2][1] * lz)
@@ -108,7 +115,17 @@ def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: fl
     n = math.sqrt(fx * fx + fy * fy + fz * fz)
     cx = cy = cz = 0.0   # correction rate k_a e_acc + k_m e_mag (rad/s)
     ex = ey = ez = 0.0   # rotation error e_acc + e_mag (dimensionless), drives the bias integral
-    if hover and n > 0.0 and abs(n - x[H_G]) < x[H_REJ]:
+    if aided:
+        x[H_AIDN] -= 1.0
+        # the tilt error e_L of the velocity comparison, in B: R^T e_L
+        e0, e1, e2 = x[H_AID], x[H_AID + 1], x[H_AID + 2]
+        ax_ = R[0][0] * e0 + R[1][0] * e1 + R[2][0] * e2
+        ay_ = R[0][1] * e0 + R[1][1] * e1 + R[2][1] * e2
+        az_ = R[0][2] * e0 + R[1][2] * e1 + R[2][2] * e2
+        k = x[H_KA]
+        cx, cy, cz = k * ax_, k * ay_, k * az_
+        ex, ey, ez = ax_, ay_, az_
+    elif hover and n > 0.0 and abs(n - x[H_G]) < x[H_REJ]:
         mx_, my_, mz_ = fx / n, fy / n, fz / n
         ux, uy, uz = R[2][0], R[2][1], R[2][2]  # predicted up in B = R^T e3
         # measured × predicted: the rotation that turns the estimate toward the measurement
@@ -136,6 +153,16 @@ def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: fl
     x[H_E] = ex
     x[H_E + 1] = ey
     x[H_E + 2] = ez
+
+
+@njit
+def ahrs_set_aided(x: NDArray[np.float64], ex: float, ey: float, ez: float, corrections: float) -> None:
+    """The velocity-aided tilt error ``(ex, ey, ez)`` (L, rad: the rotation that turns the estimate toward
+    the measurement) for the next ``corrections`` calls of :func:`ahrs_correct`."""
+    x[H_AID] = ex
+    x[H_AID + 1] = ey
+    x[H_AID + 2] = ez
+    x[H_AIDN] = corrections
 
 
 @njit

@@ -51,6 +51,7 @@ from borea_sim.navigation.ahrs import (
     ahrs_correct,
     ahrs_euler,
     ahrs_propagate,
+    ahrs_set_aided,
 )
 from borea_sim.navigation.attitude_predictor import (
     A_D,
@@ -63,7 +64,7 @@ from borea_sim.navigation.attitude_predictor import (
     attitude_reset,
 )
 from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
-from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights
+from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights, initial_attitude
 from borea_sim.navigation.position_predictor import (
     P_D,
     P_V,
@@ -79,6 +80,7 @@ from borea_sim.pymath import remainder_port
 from borea_sim.signals import (
     EmcCommand,
     GpsSample,
+    GpsVelocitySample,
     ImuSample,
     MagSample,
     NavEstimate,
@@ -109,7 +111,10 @@ X_G = _XN + 15         # gravity (m/s²)
 X_ACC = _XN + 16       # 3: mean specific force of the step (B)
 X_CMD = _XN + 19       # 5: the command of the last step: a, u_z, u_tilt x, u_tilt y, u_yaw (set_command)
 X_AM = _XN + 24        # 3: its model acceleration a q̂ (paper x, paper y), u_z: the disturbance channel's
-X_POS = _XN + 27       # the position predictors
+X_VINS = _XN + 27      # 3: the specific force integrated in L, Σ (R̂ f̄_B − g e3) T (velocity-aided attitude)
+X_VRING = _XN + 30     # VR_N rows (tick, X_VINS at the end of that tick): the integral at past ticks
+VR_N = 32              # 0.64 s of ticks: a fix interval (velocity_aiding_max_interval_s) plus its latency
+X_POS = X_VRING + 4 * VR_N  # the position predictors
 # int64 state: tick, last IMU stamp and whether there is one, then the position predictors
 J_TICK, J_LAST, J_HAS_LAST = 0, 1, 2
 J_POS = 3
@@ -160,7 +165,9 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     correction and propagation, accelerometer disturbance channel, and the measurements of the attitude
     predictors (25) (tilt (10), tilt rate (14), yaw and yaw rate (5)).
 
-    The correction is gated to near-hover on the estimated horizontal acceleration (:func:`ahrs_correct`).
+    The accelerometer correction is the velocity-aided one while fresh, else gated to near-hover on the
+    estimated horizontal acceleration (:func:`ahrs_correct`); the specific force of the step is added to
+    the integral the velocity aiding compares with GNSS (:func:`_integrate_specific_force`).
     ``first``: the filter has just been initialised; the attitude
     predictors start at the measured attitude.
     """
@@ -201,6 +208,7 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     X[X_GYRO + 2] = w[2]
     if started:
         _accel_disturbance(X, acc_x, acc_y, acc_z, X[X_AM], X[X_AM + 1], X[X_AM + 2])
+    _integrate_specific_force(X, I[J_TICK], acc_x, acc_y, acc_z)
     phi, theta, psi = ahrs_euler(ahrs)
     qx, qy = _fl.tilt_from_euler(phi, theta)  # eq. (10)
     Wx, Wy = _fl.tilt_rate_from_body_rate(phi, theta, psi, w)  # eq. (14)
@@ -218,6 +226,22 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     dpsi = remainder_port(psi - X[X_YAW], 2.0 * math.pi)
     X[X_YAW] += dpsi
     attitude_measure(spin, X[X_YAW], _fl.euler_rates_of(theta, psi, w[0], w[1], w[2])[2] * T)  # eq. (5)
+
+
+@njit
+def _integrate_specific_force(X: NDArray[np.float64], tick: int, ax: float, ay: float, az: float) -> None:
+    """Add the step's ``(R̂ f̄_B − g e3) T`` to the integral ``X[X_VINS:]`` and keep it as the value at
+    ``tick`` in the ring (the velocity the IMU alone says was gained; docs/gnc.md, velocity aiding)."""
+    R = _rot((X[X_AHRS + H_Q], X[X_AHRS + H_Q + 1], X[X_AHRS + H_Q + 2], X[X_AHRS + H_Q + 3]))
+    T = X[X_T]
+    X[X_VINS] += (R[0][0] * ax + R[0][1] * ay + R[0][2] * az) * T
+    X[X_VINS + 1] += (R[1][0] * ax + R[1][1] * ay + R[1][2] * az) * T
+    X[X_VINS + 2] += (R[2][0] * ax + R[2][1] * ay + R[2][2] * az - X[X_G]) * T
+    r = X_VRING + 4 * (tick % VR_N)
+    X[r] = tick
+    X[r + 1] = X[X_VINS]
+    X[r + 2] = X[X_VINS + 1]
+    X[r + 3] = X[X_VINS + 2]
 
 
 @njit
@@ -388,12 +412,21 @@ class Navigation:
         self.position_initialised = False
         #: predictor designs chosen from the first fix's reported accuracy (bandwidth rule B2, docs/gnc.md)
         self.designs: dict[str, PredictorDesign] = {}
-        self._aligned_tick = 0  # the estimate is valid from this tick (at-rest alignment, docs/gnc.md)
+        #: the pre-flight alignment at rest is complete (:meth:`_align_step`, docs/gnc.md)
+        self.aligned = False
+        self._in_flight_start = False  # initialised with the rotors running: valid without an alignment
+        self._align_steps = round(params.alignment_s / self.T)
+        self._align: list[float] | None = None  # still steps, Σ f̄ (3), magnetometer samples, Σ field (3)
+        self._vels: dict[int, tuple[tuple[float, float, float], bool]] = {}  # tick -> ENU velocity, has up
+        self._vel_base: tuple[int, tuple[float, float, float], bool, list[float]] | None = None
+        self._vel_max_ticks = round(params.velocity_aiding_max_interval_s / self.T)
+        self._vel_hold = float(round(params.velocity_aiding_timeout_s / self.T))
+        X[X_VRING:X_VRING + 4 * VR_N:4] = -1.0  # no tick in the ring yet
         self._imu_v: list[Any] = []   # accel_B, gyro_B, accel_B, ... of the IMU samples of the step
         self._imu_t: list[int] = []   # their stamps
         self._mag: MagSample | None = None
         self._fixes: dict[int, _PositionFix] = {}
-        self._fixes_used = False  # a position step changed the predictors: the estimate is formed again
+        self._fixes_used = False  # a position step (or the alignment) changed the state: form the estimate
         self._cmd = EmcCommand(0, 0.0, 0.0, (0.0, 0.0), 0.0)  # idle until control says otherwise
         self._model_error = [0.0, 0.0, 0.0]  # L axes
         # accelerometer disturbance channel (complementary to the predictors' disturbance states)
@@ -405,7 +438,8 @@ class Navigation:
         self._z_offset_decay = math.exp(-period / params.gnss_height_offset_correlation_s)
         #: position measurements applied / ignored by the predictors (older than their history, or a
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
-        self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0}
+        self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
+                         "velocity_applied": 0, "velocity_dropped": 0}
 
     @property
     def tick(self) -> int:
@@ -429,6 +463,13 @@ class Navigation:
             fix = self._fixes.setdefault(sample.stamp_ns // self.dt_ns, _PositionFix())
             fix.gps = (-north, east, up, max(sample.v_std_m ** 2, _MIN_VARIANCE))
             fix.h_std = float(sample.h_std_m)
+        elif isinstance(sample, GpsVelocitySample):
+            ve, vn, vu = (float(c) for c in sample.velocity_L_m_s)
+            if not (math.isfinite(ve) and math.isfinite(vn) and math.isfinite(sample.h_std_m_s)):
+                self.counters["velocity_dropped"] += 1  # junk: no horizontal velocity in it
+                return
+            has_up = math.isfinite(vu) and math.isfinite(sample.v_std_m_s)
+            self._vels[sample.stamp_ns // self.dt_ns] = ((ve, vn, vu if has_up else 0.0), has_up)
         elif isinstance(sample, RangeSample):
             self._ingest_range(sample)
 
@@ -503,6 +544,10 @@ class Navigation:
             nav_attitude(X, I, imu, stamps, n, _NO_MAG, False, True, self._started)
         if self._fixes:
             self._position_step(tick)
+        if self._vels:
+            self._velocity_step(tick)
+        if not self.aligned and not self._in_flight_start:
+            self._align_step(imu, n, mag)
         if status != NAV_DONE or self._fixes_used:
             nav_output(X, I, out)
             self._fixes_used = False
@@ -512,7 +557,8 @@ class Navigation:
             stamp_ns, (o[0], o[1], o[2]), (o[3], o[4], o[5]), (o[6], o[7], o[8]), (o[9], o[10]),
             (o[11], o[12]), (o[13], o[14]), o[15], o[16], o[17], (o[18], o[19], o[20], o[21]),
             (o[22], o[23], o[24]), tuple(self._model_error),
-            X.item(X_AHRS + H_INIT) != 0.0 and self.position_initialised and tick >= self._aligned_tick)
+            X.item(X_AHRS + H_INIT) != 0.0 and self.position_initialised
+            and (self.aligned or self._in_flight_start), self.aligned)
 
     def restart(self) -> None:
         """Forget the state: the next measurements initialise navigation again, as at power-up.
@@ -526,6 +572,125 @@ class Navigation:
         self._model_error = [0.0, 0.0, 0.0]
         self._z_offset, self._z_offset_n = 0.0, 0
         self._x[X_HAS_TM] = 0.0  # no measured tilt: (26) takes the predictor's until the next one
+        self.aligned = self._in_flight_start = False
+        self._align = None
+        self._vels.clear()
+        self._vel_base = None
+        ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
+
+    # ------------------------------------------------------------------ pre-flight alignment
+    def _align_step(self, imu: NDArray[np.float64], n: int, mag: MagSample | None) -> None:
+        """One step of the pre-flight alignment at rest (docs/gnc.md "Pre-flight alignment").
+
+        From the first step with attitude and position initialised: if the rotors run (navigation started
+        in flight) there is no alignment and the estimate is valid at once; otherwise every still step
+        (rotors idle, each gyro sample below ``rest_gyro_max_rad_s`` — the filter learns the gyro bias
+        meanwhile —, mean specific force within ``alignment_accel_tolerance_m_s2`` of g) adds its mean
+        specific force and magnetometer field, any other step restarts the window. After
+        ``alignment_s`` still: level and heading by TRIAD of the means, the attitude predictors (25)
+        restarted at it, and the estimate is aligned (and valid).
+        """
+        if not (self.ahrs.initialised and self.position_initialised):
+            return
+        X = self._x
+        rest = self._cmd.thrust_accel_m_s2 == 0.0
+        if self._align is None:
+            if not rest:
+                self._in_flight_start = True
+                return
+            self._align = [0.0] * 8
+        a = self._align
+        ax, ay, az = X[X_ACC:X_ACC + 3].tolist()
+        g_max = self.params.ahrs.rest_gyro_max_rad_s
+        still = rest and n > 0 and abs(math.sqrt(ax * ax + ay * ay + az * az) - self.g) \
+            < self.params.alignment_accel_tolerance_m_s2
+        if still:
+            rates = imu.reshape(n, 6)[:, 3:]
+            still = bool(np.max(np.sum(rates * rates, axis=1)) < g_max * g_max)
+        if not still:
+            a[:] = [0.0] * 8
+            return
+        a[0] += 1.0
+        a[1] += ax
+        a[2] += ay
+        a[3] += az
+        if mag is not None:
+            mx, my, mz = (float(c) for c in mag.field_B)
+            a[4] += 1.0
+            a[5] += mx
+            a[6] += my
+            a[7] += mz
+        if a[0] < self._align_steps:
+            return
+        if a[4] > 0.0:
+            k, m = a[0], a[4]
+            self.ahrs.quat = initial_attitude((a[1] / k, a[2] / k, a[3] / k), (a[5] / m, a[6] / m, a[7] / m),
+                                              self.ahrs.mag_ref_heading)
+            self._restart_attitude_predictors()
+        self.aligned = True
+
+    def _restart_attitude_predictors(self) -> None:
+        """The attitude predictors (25) at the filter's attitude, at rest; the velocity aiding restarts."""
+        X = self._x
+        phi, theta, psi = ahrs_euler(X[X_AHRS:X_AHRS + H_SIZE])
+        qx, qy = _fl.tilt_from_euler(phi, theta)
+        attitude_reset(X[X_TILT[0]:X_TILT[0] + A_SIZE], qx, 0.0, 0.0)
+        attitude_reset(X[X_TILT[1]:X_TILT[1] + A_SIZE], qy, 0.0, 0.0)
+        attitude_reset(X[X_SPIN:X_SPIN + A_SIZE], psi, 0.0, 0.0)
+        X[X_YAW] = psi
+        X[X_TM], X[X_TM + 1], X[X_HAS_TM] = qx, qy, 1.0
+        ahrs_set_aided(X[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
+        self._vel_base = None
+        self._fixes_used = True  # the estimate is formed again
+
+    # ------------------------------------------------------------------ velocity-aided attitude
+    def _ins_velocity_at(self, j: int) -> list[float] | None:
+        """The specific-force integral ``X_VINS`` at the end of tick ``j``, if still in the ring."""
+        r = X_VRING + 4 * (j % VR_N)
+        row = self._x[r:r + 4].tolist()
+        return row[1:] if row[0] == j else None
+
+    def _velocity_step(self, tick: int) -> None:
+        """Velocity-aided tilt error from the GNSS velocities valid up to ``tick`` (docs/gnc.md).
+
+        Between two velocities valid at ticks ``j0 < j`` (at most ``velocity_aiding_max_interval_s``
+        apart, aligned on their time of validity: the integral is read back at those ticks, so latency
+        does not bias it) the IMU says the specific force in L was ``b = ΔV_imu/Δt + g e3``, GNSS that it
+        was ``a = Δv/Δt + g e3`` (the acceleration the vehicle really had, plus gravity). The estimate is
+        then rotated from the truth by the angle between them: the tilt error ``e = b × a / (|a| |b|)``,
+        its vertical (heading) part left to the magnetometer, is handed to the attitude filter
+        (:func:`~borea_sim.navigation.ahrs.ahrs_set_aided`). Without a vertical velocity ``a_z = b_z``.
+        """
+        for j in sorted(self._vels):
+            if j > tick:
+                continue
+            v, has_up = self._vels.pop(j)
+            s = self._ins_velocity_at(j)
+            base = self._vel_base
+            if s is None or (base is not None and j <= base[0]):
+                self.counters["velocity_dropped"] += 1  # before the attitude, too late, or out of order
+                continue
+            self._vel_base = (j, v, has_up, s)
+            if base is None or j - base[0] > self._vel_max_ticks:
+                continue  # the first of a new comparison
+            j0, v0, has_up0, s0 = base
+            dt = (j - j0) * self.T
+            g = self.g
+            bx = (s[0] - s0[0]) / dt
+            by = (s[1] - s0[1]) / dt
+            bz = (s[2] - s0[2]) / dt + g
+            ax = (v[0] - v0[0]) / dt
+            ay = (v[1] - v0[1]) / dt
+            az = (v[2] - v0[2]) / dt + g if has_up and has_up0 else bz
+            na = math.sqrt(ax * ax + ay * ay + az * az)
+            nb = math.sqrt(bx * bx + by * by + bz * bz)
+            if not (na > 0.5 * g and nb > 0.0):  # (free fall: no direction to compare)
+                self.counters["velocity_dropped"] += 1
+                continue
+            d = na * nb
+            ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], (by * az - bz * ay) / d, (bz * ax - bx * az) / d,
+                           0.0, self._vel_hold)
+            self.counters["velocity_applied"] += 1
 
     def _position_step(self, tick: int) -> None:
         max_late = self._max_late
@@ -570,9 +735,8 @@ class Navigation:
         """Start the position predictors at rest at the first fix (paper axes), height fused with the
         ultrasound of the same instant (:func:`~borea_sim.navigation.initialisation.fuse_heights`).
 
-        The predictor gains follow from the fix's reported accuracy (:func:`design_for_fix`, B2). When
-        they are slower than configured and the vehicle is at rest, the estimate is not valid (guidance
-        keeps the vehicle on the ground) for ``alignment_s``: the gyro offset is learned at rest and the
+        The predictor gains follow from the fix's reported accuracy (:func:`design_for_fix`, B2). At
+        rest the pre-flight alignment starts here (:meth:`_align_step`): the gyro offset is learned, the
         slow predictors settle before take-off (docs/gnc.md §3.5).
         """
         x, y, z, var = gps
@@ -594,9 +758,6 @@ class Navigation:
         gh, gz = self._nominal_gains  # s = 1: exactly the configured design
         self.horiz[0].gains = self.horiz[1].gains = hd.gains if hd.scale < 1.0 else gh
         self.vertical.gains = vd.gains if vd.scale < 1.0 else gz
-        at_rest = self._cmd.thrust_accel_m_s2 == 0.0
-        if at_rest and min(hd.scale, vd.scale) < 1.0:
-            self._aligned_tick = tick + round(p.alignment_s / self.T)
 
     def _gnss_height(self, z_gnss: float, heights: list[tuple[float, float]]) -> float:
         """The GNSS height on the ultrasound's reference: minus the averaged GNSS−ultrasound offset.

@@ -1,4 +1,5 @@
-"""GNSS receiver model (RTK fix): correlated + white position error, geodetic output, latency.
+"""GNSS receiver model (RTK fix): correlated + white position error, Doppler velocity, geodetic output,
+latency.
 
 Model, per ENU axis ``i`` of the antenna position (the antenna is assumed at the centre of mass):
 
@@ -10,6 +11,12 @@ Model, per ENU axis ``i`` of the antenna position (the antenna is assumed at the
 * ``σ_g² + σ_v² = σ²`` with the per-axis σ derived from the datasheet CEP:
   horizontal ``σ_h = CEP / √(2 ln 2)`` (CEP of a circular normal with per-axis σ is
   ``σ √(2 ln 2) ≈ 1.1774 σ``), vertical ``σ_v = ratio × σ_h``.
+
+Velocity: every receiver also reports a Doppler (carrier-rate) velocity, far more accurate than its
+position; per ENU axis ``v_meas,i(t_v) = v_i(t_v) + w_i`` with ``w`` white, per-axis σ derived from the
+datasheet velocity accuracy as for the CEP (horizontal ``σ = acc / √(2 ln 2)``, vertical scaled by the
+same ``vertical_to_horizontal``). Its noise has its own random stream (spawned from the receiver's), so
+the position errors of a seed do not change with it.
 
 The fix is valid at ``t_v`` (the sample's ``stamp_ns``, the receiver's time of validity) and is
 handed over ``latency_s`` later by :class:`borea_sim.sensors.suite.SensorSuite`. Output is WGS-84
@@ -27,7 +34,7 @@ from numpy.typing import NDArray
 from borea_sim.config import spec
 from borea_sim.geodesy import Home, ecef_to_geodetic, local_tangent_plane
 from borea_sim.sensors.noise import gauss_markov_phi, gauss_markov_series
-from borea_sim.signals import GpsSample, Truth
+from borea_sim.signals import GpsSample, GpsVelocitySample, Truth
 
 __all__ = ["CEP_PER_SIGMA", "Gps", "GpsErrorProcess", "GpsParams"]
 
@@ -59,6 +66,8 @@ class GpsParams:
     white_std_m: float = spec(ge=0.0)
     correlation_time_s: float = spec(gt=0.0)
     status: int = spec(ge=-1, le=2)
+    #: datasheet velocity accuracy (horizontal, 50 % like the CEP), m/s
+    velocity_accuracy_m_s: float = spec(ge=0.0)
 
     def __post_init__(self) -> None:
         if self.white_std_m > self.horizontal_std_m:
@@ -87,6 +96,12 @@ class GpsParams:
         """σ of the white part per ENU axis."""
         w = self.white_std_m
         return np.array([w, w, self.vertical_to_horizontal * w])
+
+    @property
+    def velocity_std_m_s(self) -> tuple[float, float]:
+        """1-σ per-axis error of the Doppler velocity, (horizontal, vertical), m/s."""
+        h = self.velocity_accuracy_m_s / CEP_PER_SIGMA
+        return h, self.vertical_to_horizontal * h
 
     def covariance_enu(self) -> Arr:
         """3×3 ENU position covariance of one fix (m²), diag(σ_h², σ_h², σ_v²)."""
@@ -139,6 +154,10 @@ class Gps:
         self._k = 0
         self._h_std = params.horizontal_std_m
         self._v_std = params.vertical_std_m
+        self._vel_std = params.velocity_std_m_s
+        self._vel_rng = rng.spawn(1)[0]  # its own stream: the position errors stay those of the seed
+        self._vel_block = np.empty((0, 3))
+        self._vk = 0
 
     @property
     def latency_ns(self) -> int:
@@ -160,3 +179,19 @@ class Gps:
             u += du
         lat, lon, alt = ecef_to_geodetic(*self._ltp.enu_to_ecef(e, n, u))
         return GpsSample(truth.stamp_ns, lat, lon, alt, self.params.status, self._h_std, self._v_std)
+
+    def measure_velocity(self, truth: Truth) -> GpsVelocitySample:
+        """The Doppler velocity valid at ``truth.stamp_ns`` (ENU, white error of ``velocity_std_m_s``)."""
+        ve, vn, vu = truth.velocity_L.tolist()
+        sh, sv = self._vel_std
+        if not self.ideal:
+            k = self._vk
+            if k >= self._vel_block.shape[0]:
+                self._vel_block = self._vel_rng.standard_normal((BLOCK_FIXES, 3))
+                k = 0
+            self._vk = k + 1
+            we, wn, wu = self._vel_block[k].tolist()
+            ve += sh * we
+            vn += sh * wn
+            vu += sv * wu
+        return GpsVelocitySample(truth.stamp_ns, (ve, vn, vu), sh, sv)

@@ -30,7 +30,7 @@ from borea_sim.sensors.gps import Gps, GpsParams
 from borea_sim.sensors.imu import Imu, ImuParams
 from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
 from borea_sim.sensors.ultrasound import Ultrasound, UltrasoundParams
-from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, SensorSample, Truth
+from borea_sim.signals import NS_PER_S, GpsSample, GpsVelocitySample, ImuSample, SensorSample, Truth
 
 __all__ = [
     "SensorCovariances",
@@ -200,7 +200,7 @@ class SensorSuite:
         self._div_range = div["ultrasound"]
         self._div_mag = div["magnetometer"]
         self._gps_latency_ns = self.gps.latency_ns
-        self._gps_queue: deque[tuple[int, GpsSample]] = deque()
+        self._gps_queue: deque[tuple[int, GpsSample | GpsVelocitySample]] = deque()
 
     def sample(self, truth: Truth) -> list[SensorSample]:
         """The samples delivered at ``truth.stamp_ns``: IMU, then GNSS, range, magnetometer.
@@ -229,8 +229,10 @@ class SensorSuite:
             return []
         truth = truth_of(*args)
         out: list[SensorSample] = []
-        if gps:
-            queue.append((stamp + self._gps_latency_ns, self.gps.measure(truth)))
+        if gps:  # the fix, then the velocity of the same epoch (delivered together)
+            due = stamp + self._gps_latency_ns
+            queue.append((due, self.gps.measure(truth)))
+            queue.append((due, self.gps.measure_velocity(truth)))
         while queue and queue[0][0] <= stamp:
             out.append(queue.popleft()[1])
         if rng:

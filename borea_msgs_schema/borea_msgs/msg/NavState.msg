@@ -36,3 +36,7 @@ float64[3] model_error_m
 
 # False until the predictors have been initialised from measurements.
 bool valid
+
+# True once the pre-flight alignment at rest is complete (gyro bias, level and heading estimated; docs/gnc.md
+# "Pre-flight alignment"): arming and take-off wait for it.
+bool aligned
