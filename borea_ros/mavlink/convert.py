@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, RotorCommand
+from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample, RotorCommand
 
 from .config import NodeId
 from .dialect import BOARD_OUTPUTS_FALLBACK
@@ -44,6 +44,8 @@ __all__ = [
     "gps_from_gps_raw_int",
     "gps_from_hil_gps",
     "gps_raw_int_from_sample",
+    "gps_velocity_from_gps_raw_int",
+    "gps_velocity_from_hil_gps",
     "highres_imu_from_samples",
     "imu_mag_from_highres",
     "range_from_distance_sensor",
@@ -188,6 +190,39 @@ def gps_from_hil_gps(msg: Any, stamp_ns: int, uere_m: float = DEFAULT_UERE_M) ->
         h_std_m=_accuracy_m(0, int(msg.eph), uere_m),
         v_std_m=_accuracy_m(0, int(msg.epv), uere_m),
     )
+
+
+#: 1-σ per-axis velocity accuracy assumed when the board reports none (GPS_RAW_INT without ``vel_acc``,
+#: HIL_GPS): ASSUMPTION 0.3 m/s, six times the u-blox datasheet figure (0.05 m/s for ZED-F9P and NEO-M8),
+#: so an unknown receiver is trusted less than a known one.
+DEFAULT_VELOCITY_STD_M_S = 0.3
+CM_TO_M = 0.01
+CDEG_TO_RAD = math.pi / 18000.0
+
+
+def gps_velocity_from_gps_raw_int(msg: Any, stamp_ns: int, default_std_m_s: float = DEFAULT_VELOCITY_STD_M_S
+                                  ) -> GpsVelocitySample | None:
+    """GPS_RAW_INT ``vel`` (ground speed, cm/s) and ``cog`` (course over ground, cdeg from north, clockwise)
+    → the horizontal Doppler velocity in ENU; GPS_RAW_INT has no vertical velocity (``v_std = inf``).
+    ``vel_acc`` (mm/s, MAVLink 2 extension) is its accuracy, else ``default_std_m_s``. None without a 3D
+    fix or when ``vel`` or ``cog`` is unknown (UINT16_MAX)."""
+    if int(msg.fix_type) < m.GPS_FIX_TYPE_3D_FIX or msg.vel == UINT16_MAX or msg.cog == UINT16_MAX:
+        return None
+    speed, course = msg.vel * CM_TO_M, msg.cog * CDEG_TO_RAD
+    acc = int(getattr(msg, "vel_acc", 0) or 0)
+    std = acc / M_TO_MM if acc > 0 else default_std_m_s
+    east, north = speed * math.sin(course), speed * math.cos(course)
+    return GpsVelocitySample(stamp_ns, (east, north, 0.0), std, math.inf)
+
+
+def gps_velocity_from_hil_gps(msg: Any, stamp_ns: int, default_std_m_s: float = DEFAULT_VELOCITY_STD_M_S
+                              ) -> GpsVelocitySample | None:
+    """HIL_GPS ``vn``/``ve``/``vd`` (cm/s, NED) → the Doppler velocity in ENU (σ ``default_std_m_s``, HIL_GPS
+    reports no velocity accuracy). None without a 3D fix."""
+    if int(msg.fix_type) < m.GPS_FIX_TYPE_3D_FIX:
+        return None
+    enu = (msg.ve * CM_TO_M, msg.vn * CM_TO_M, -msg.vd * CM_TO_M)
+    return GpsVelocitySample(stamp_ns, enu, default_std_m_s, default_std_m_s)
 
 
 class AltitudeReference:
