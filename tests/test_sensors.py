@@ -14,10 +14,10 @@ from borea_sim.config import ConfigError, config_dir
 from borea_sim.frames import euler123_to_quat, quat_to_matrix
 from borea_sim.geodesy import geodetic_to_enu
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
-from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, Truth
+from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample, Truth
 
 DT_NS = 5_000_000          # paper Table 2: 5 ms time unit
-ORDER = {ImuSample: 0, GpsSample: 1, RangeSample: 2, MagSample: 3}
+ORDER = {ImuSample: 0, GpsSample: 1, GpsVelocitySample: 1, RangeSample: 2, MagSample: 3}
 
 
 def make_truth(k: int) -> Truth:
@@ -160,7 +160,7 @@ def test_rates_stamps_and_order(params, site, truths):
             if isinstance(s, RangeSample | MagSample):
                 assert s.stamp_ns == stamp                      # measured and delivered at once
     counts = {cls: sum(isinstance(s, cls) for v in per_step.values() for s in v) for cls in ORDER}
-    assert counts == {ImuSample: 400, GpsSample: 20, RangeSample: 20, MagSample: 40}
+    assert counts == {ImuSample: 400, GpsSample: 20, GpsVelocitySample: 20, RangeSample: 20, MagSample: 40}
     mag_stamps = [s.stamp_ns for v in per_step.values() for s in v if isinstance(s, MagSample)]
     assert np.all(np.diff(mag_stamps) == 50_000_000)        # 20 Hz
 
@@ -172,8 +172,9 @@ def test_ideal_suite_gives_truth_exactly(params, site, truths):
     noisy = run(SensorSuite(params, site, DT_NS, seed=2), truths)
     by_stamp = {t.stamp_ns: t for t in truths}
     # Same rates and validity stamps as the noisy suite (GNSS delivered 0 s after validity).
-    assert [(type(s), s.stamp_ns) for _, s in ideal if not isinstance(s, GpsSample)] == \
-        [(type(s), s.stamp_ns) for _, s in noisy if not isinstance(s, GpsSample)]
+    gnss = (GpsSample, GpsVelocitySample)
+    assert [(type(s), s.stamp_ns) for _, s in ideal if not isinstance(s, gnss)] == \
+        [(type(s), s.stamp_ns) for _, s in noisy if not isinstance(s, gnss)]
     gps_ideal = [s.stamp_ns for s in of_type(ideal, GpsSample)]
     assert gps_ideal == [s.stamp_ns for s in of_type(noisy, GpsSample)]
     field_L = site.magnetic_field_L()
@@ -186,6 +187,8 @@ def test_ideal_suite_gives_truth_exactly(params, site, truths):
             assert delivered == s.stamp_ns
             enu = geodetic_to_enu(s.latitude_deg, s.longitude_deg, s.altitude_m, site.home)
             np.testing.assert_allclose(enu, tr.position_L, atol=1e-6)
+        elif isinstance(s, GpsVelocitySample):
+            assert delivered == s.stamp_ns and s.velocity_L_m_s == tuple(tr.velocity_L.tolist())
         elif isinstance(s, RangeSample):
             R = quat_to_matrix(tr.quat_LB)
             tilt = math.acos(R[2, 2])
@@ -209,6 +212,8 @@ def flatten(samples) -> np.ndarray:
             vals.extend([*s.accel_B, *s.gyro_B])
         elif isinstance(s, GpsSample):
             vals.extend([s.latitude_deg, s.longitude_deg, s.altitude_m])
+        elif isinstance(s, GpsVelocitySample):
+            vals.extend(s.velocity_L_m_s)
         elif isinstance(s, RangeSample):
             vals.append(s.range_m)
         else:
