@@ -17,7 +17,6 @@ from borea_ros.mavlink.dialect import mavlink2 as m
 from borea_sim.frames import euler123_to_quat
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.sensors import gps as gps_mod
 from borea_sim.sensors.gps import CEP_PER_SIGMA, Gps
 from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample, Truth
@@ -73,7 +72,8 @@ def test_velocity_message_is_exact_and_reads_as_the_standard_type():
     data = convert.gps_velocity_to_cdr(s)
     assert convert.gps_velocity_from_cdr(data) == s
     assert convert.gps_velocity_from_msg(convert.gps_velocity_to_msg(s)) == s
-    ros = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, "geometry_msgs/msg/TwistWithCovarianceStamped")
+    ros = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data,
+                                                           "geometry_msgs/msg/TwistWithCovarianceStamped")
     assert ros.header.frame_id == "map"
     assert (ros.header.stamp.sec, ros.header.stamp.nanosec) == (1234, 567_890_123)
     lin = ros.twist.twist.linear
@@ -83,6 +83,12 @@ def test_velocity_message_is_exact_and_reads_as_the_standard_type():
     assert convert.gps_velocity_from_cdr(convert.gps_velocity_to_cdr(no_up)) == no_up
 
 
+def _raw(fix_type, vel, cog, vel_acc=0):
+    """A GPS_RAW_INT with the given fix type, vel (cm/s), cog (cdeg) and vel_acc (mm/s), over the wire."""
+    return _wire(m.MAVLink_gps_raw_int_message(0, fix_type, 1, 2, 5000, 150, 90, vel, cog, 10, 0, 800, 1200,
+                                               vel_acc, 0, 0))
+
+
 def _wire(msg):
     tx, rx = m.MAVLink(None, 1, 1), m.MAVLink(None)
     return rx.decode(bytearray(msg.pack(tx)))
@@ -90,18 +96,18 @@ def _wire(msg):
 
 def test_mavlink_ground_speed_and_course_become_enu_velocity():
     # 5 m/s on a course of 90 deg (east), vel_acc 120 mm/s
-    raw = _wire(m.MAVLink_gps_raw_int_message(0, 3, 1, 2, 5000, 150, 90, 500, 9000, 10, 0, 800, 1200, 120, 0, 0))
+    raw = _raw(3, 500, 9000, 120)
     s = mconvert.gps_velocity_from_gps_raw_int(raw, 7)
     assert s.stamp_ns == 7 and s.velocity_L_m_s == pytest.approx((5.0, 0.0, 0.0), abs=1e-12)
     assert s.h_std_m_s == pytest.approx(0.12) and s.v_std_m_s == math.inf
     # course 225 deg (south-west), no vel_acc: the documented default
-    raw = _wire(m.MAVLink_gps_raw_int_message(0, 3, 1, 2, 5000, 150, 90, 200, 22500, 10, 0, 0, 0, 0, 0, 0))
+    raw = _raw(3, 200, 22500)
     s = mconvert.gps_velocity_from_gps_raw_int(raw, 0)
     assert s.velocity_L_m_s[:2] == pytest.approx((-math.sqrt(2), -math.sqrt(2)))
     assert s.h_std_m_s == mconvert.DEFAULT_VELOCITY_STD_M_S
-    unknown = _wire(m.MAVLink_gps_raw_int_message(0, 3, 1, 2, 5000, 150, 90, 65535, 9000, 10, 0, 0, 0, 0, 0, 0))
+    unknown = _raw(3, 65535, 9000)
     assert mconvert.gps_velocity_from_gps_raw_int(unknown, 0) is None
-    no_fix = _wire(m.MAVLink_gps_raw_int_message(0, 1, 1, 2, 5000, 150, 90, 500, 9000, 10, 0, 0, 0, 0, 0, 0))
+    no_fix = _raw(1, 500, 9000)
     assert mconvert.gps_velocity_from_gps_raw_int(no_fix, 0) is None
     hil = _wire(m.MAVLink_hil_gps_message(0, 3, 1, 2, 5000, 150, 90, 300, 120, -340, 56, 9000, 10))
     s = mconvert.gps_velocity_from_hil_gps(hil, 0)
@@ -147,7 +153,7 @@ def test_alignment_waits_for_a_still_rest_and_learns_the_gyro_offset():
     assert all(not e.valid for e in est[:first]) and all(e.valid and e.aligned for e in est[first:])
     # the 1.1-1.7 deg/s turn-on offset is learned: the body rate is ~0 and the attitude stays level
     assert max(abs(w) for w in est[-1].angular_velocity_rad_s) < 1e-4
-    w, x, y, z = est[-1].orientation_wxyz
+    _, x, y, _ = est[-1].orientation_wxyz
     assert math.degrees(2 * math.asin(math.hypot(x, y))) < 0.05
 
 
@@ -187,15 +193,16 @@ def _accelerating_flight(cfg, *, velocity: bool, seconds: float = 20.0, a: float
     theta = math.atan2(a, G)
     f = math.hypot(a, G)
     up_true = np.array([math.sin(theta), 0.0, math.cos(theta)])
-    R = np.array([[math.cos(theta), 0.0, math.sin(theta)], [0.0, 1.0, 0.0], [-math.sin(theta), 0.0, math.cos(theta)]])
+    c, s = math.cos(theta), math.sin(theta)
+    R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     field_B = R.T @ site.magnetic_field_L()
     err = []
     for i in range(round(seconds / t.control_dt_s) + 1):
         stamp = i * t.control_dt_ns
         nav.set_command(EmcCommand(stamp, f, 0.0, (0.0, 0.0), 0.0))
         for k in range(t.steps_per_control):
-            nav.ingest(ImuSample(stamp - (t.steps_per_control - 1 - k) * t.plant_dt_ns, np.array([0.0, 0.0, f]),
-                                 np.array([bias, -bias, 0.0])))
+            stamp_k = stamp - (t.steps_per_control - 1 - k) * t.plant_dt_ns
+            nav.ingest(ImuSample(stamp_k, np.array([0.0, 0.0, f]), np.array([bias, -bias, 0.0])))
         if i % 2 == 0:
             nav.ingest(MagSample(stamp, field_B.copy()))
         if i % 5 == 0:
@@ -248,7 +255,8 @@ def test_tilt_estimate_in_a_strong_wind_is_limited_by_accelerometer_bias_and_hea
     i = COLUMNS.index
     heading = abs(math.remainder(d[200, i("yaw")] - d[200, i("yaw_est")], 2 * math.pi))  # at rest, aligned
     tilt = np.arccos(np.cos(d[:, i("roll")]) * np.cos(d[:, i("pitch")]))[d[:, i("on_ground")] == 0]
-    floor = math.degrees(heading) * np.sin(tilt) + 2.0  # + 1.7 sigma of the BMI088 20 mg offset (1.15 deg/sigma)
+    # + 2 deg: 1.7 sigma of the BMI088 20 mg offset (1.15 deg per sigma)
+    floor = math.degrees(heading) * np.sin(tilt) + 2.0
     assert e.size > 2000 and np.all(e < floor), (e - floor).max()
     assert np.percentile(e, 99) < 3.5
 
@@ -258,4 +266,5 @@ def test_euler_helper_is_the_flight_log_convention():
     q = euler123_to_quat(0.3, -0.2, 1.0)
     w, x, y, z = q
     up = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
-    assert up == pytest.approx((math.sin(-0.2), -math.sin(0.3) * math.cos(-0.2), math.cos(0.3) * math.cos(-0.2)))
+    c = math.cos(-0.2)
+    assert up == pytest.approx((math.sin(-0.2), -math.sin(0.3) * c, math.cos(0.3) * c))
