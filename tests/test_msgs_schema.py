@@ -336,6 +336,7 @@ EXPECTED_TOPICS = {  # the fixed interface: name → (ROS type, publisher)
     "/borea/truth/odometry": ("nav_msgs/msg/Odometry", "plant_sim"),
     "/borea/imu": ("sensor_msgs/msg/Imu", "sensors|mavlink_bridge"),
     "/borea/gps/fix": ("sensor_msgs/msg/NavSatFix", "sensors|mavlink_bridge"),
+    "/borea/gps/velocity": ("geometry_msgs/msg/TwistWithCovarianceStamped", "sensors|mavlink_bridge"),
     "/borea/range": ("sensor_msgs/msg/Range", "sensors|mavlink_bridge"),
     "/borea/mag": ("sensor_msgs/msg/MagneticField", "sensors|mavlink_bridge"),
     "/borea/nav/odometry": ("nav_msgs/msg/Odometry", "navigation"),

@@ -77,12 +77,14 @@ def test_rotors_stay_idle_until_navigation_is_initialised():
     cfg = load_sim_config()
     from borea_sim.mission.scenario import Setpoint
 
-    log = _fly(cfg, (4.0, -3.0, 0.0), 0.0, 2.0, setpoints=(Setpoint(0.0, (4.0, -3.0, 2.0)),))
+    align = cfg.gnc.navigation.alignment_s
+    log = _fly(cfg, (4.0, -3.0, 0.0), 0.0, align + 2.0, setpoints=(Setpoint(0.0, (4.0, -3.0, 2.0)),))
     cmd = np.column_stack([log.column(f"cmd{k}") for k in (1, 2, 3, 4)])
     first_fix_s = cfg.sensors.gps.latency_s  # the fix valid at t = 0 arrives after the receiver latency
     t = log.column("t")
-    assert np.all(cmd[t < first_fix_s] == 0.0)  # no prior knowledge: on the ground until the first fix
-    assert np.any(cmd[t > 0.2] > 0.0) and log.column("z")[-1] > 0.5  # then it takes off
+    # no prior knowledge: on the ground until the first fix and the pre-flight alignment after it
+    assert np.all(cmd[t < max(first_fix_s, align)] == 0.0)
+    assert np.any(cmd[t > align + 0.2] > 0.0) and log.column("z")[-1] > 0.5  # then it takes off
     # ... from where it is: no horizontal transient toward O (5 m away). The take-off's own drift (0.23 m
     # with a 20 deg demand limit, 0.26 m with 17 deg: seed 3's estimate reads 3 deg above the truth and the
     # demand clips) is away from O here, and far below the 5 m a start-at-O prior would cause
@@ -102,8 +104,9 @@ def test_restart_reinitialises_from_the_next_measurements():
     sensors = SensorSuite(cfg.sensors, cfg.site, cfg.gnc.timing.plant_dt_ns, 1)
     dt_ns, k_sub = cfg.gnc.timing.control_dt_ns, cfg.gnc.timing.steps_per_control
     valid = []
-    for i in range(40):
-        if i == 20:
+    steps = round(cfg.gnc.navigation.alignment_s / cfg.gnc.timing.control_dt_s) + 20  # aligned, then some
+    for i in range(2 * steps):
+        if i == steps:
             nav.restart()
         for _ in range(k_sub if i else 1):
             if i:
@@ -112,5 +115,5 @@ def test_restart_reinitialises_from_the_next_measurements():
                 nav.ingest(s)
         est = nav.update(i * dt_ns)
         valid.append(est.valid)
-    assert not valid[0] and valid[19] and not valid[20] and valid[-1]
+    assert not valid[0] and valid[steps - 1] and not valid[steps] and valid[-1]
     assert abs(est.position_m[0] - 7.0) < 0.1 and abs(est.position_m[1] - 2.0) < 0.1

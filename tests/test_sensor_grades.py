@@ -112,11 +112,11 @@ def test_borea_sim_flies_the_gnss_grade(tmp_path):
     assert s["final_position_m"][2] > 20.0
     rms = s["tracking_error_m"]["rms"]
     assert math.sqrt(sum(v * v for v in rms)) < 3.0 * 4.25
-    # at-rest alignment (docs/gnc.md 3.5): the slowed predictors keep the vehicle on the ground for 2 s
+    # pre-flight alignment (docs/gnc.md §3 item 7): on the ground for alignment_s (3 s) after the first fix
     cols = read_table(tmp_path / "log.csv")[1]
     t = np.array([float(r["t"]) for r in cols])
     z = np.array([float(r["z"]) for r in cols])
-    assert np.max(z[t < 2.0]) < 0.02 and np.max(z[t < 3.0]) > 0.05
+    assert np.max(z[t < 3.0]) < 0.02 and np.max(z[t < 4.0]) > 0.05
 
 
 @pytest.mark.slow

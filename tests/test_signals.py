@@ -17,7 +17,7 @@ def _classes() -> list[type]:
 
 
 def test_every_signal_class_has_the_direct_init_with_the_dataclass_signature():
-    assert len(_classes()) == 9
+    assert len(_classes()) == 10
     for cls in _classes():
         params = list(inspect.signature(cls).parameters.values())
         assert [p.name for p in params] == [f.name for f in dataclasses.fields(cls)]

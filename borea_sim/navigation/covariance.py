@@ -12,7 +12,8 @@ covariance"). Noise sources, all from config:
 * attitude predictors (25): the gyro white noise (``imu.gyro.noise_density``) on the rate measurement
   and the attitude filter's angle error on the angle measurement (gyro noise through the complementary
   filter's crossover, eqs. C8–C9), plus the filter's reference errors: the disturbance-estimate error
-  in its gravity reference (C10), the residual hard iron in its heading reference (C11), the
+  in its gravity reference (C10; without GNSS velocity only — with it, the velocity noise, V2), the
+  residual hard iron in its heading reference (C11), the
   accelerometer offset (C12) and the tilt error seen through the field inclination (C13).
 
 Pure functions of the configuration: compute once per node (:func:`predictor_covariance`).
@@ -204,10 +205,14 @@ def predictor_covariance(cfg) -> OdometryCovariance:
     gz = design_for_fix(tuple(nav.vertical_eigenvalues), n, T, gps.vertical_std_m, bound).gains
     gains = (gh, gh, gz)
     ahrs = nav.ahrs
+    # (C10) the tilt error from the predictors' disturbance error is the hover-gated fallback's; the receiver
+    # gives Doppler velocity, so the filter's gravity reference is the GNSS velocity change (docs/gnc.md §3
+    # item 6), whose white noise σ_v leaves a tilt error of σ ≈ k_a σ_v / g (V2)
+    aided = gps.velocity_accuracy_m_s > 0.0
     pos = [position_error_covariance(gains[i], n, T, white_std_m=float(white[i]), gm_std_m=float(gm[i]),
                                      gm_tau_s=gps.correlation_time_s, accel_std_m_s2=float(accel_std[i]),
                                      accel_tau_s=float(tau_w[i]),
-                                     tilt_gain_rad_s=ahrs.accel_gain_rad_s if i < 2 else 0.0,
+                                     tilt_gain_rad_s=ahrs.accel_gain_rad_s if i < 2 and not aided else 0.0,
                                      gravity_m_s2=env.gravity_m_s2, latency_steps=latency)
            for i in range(3)]
     imu = cfg.sensors.imu
@@ -230,6 +235,8 @@ def predictor_covariance(cfg) -> OdometryCovariance:
         pose[i, i], twist[i, i] = pos[i][0, 0], pos[i][1, 1]
     # (C12) an accelerometer offset b tilts the gravity reference by b/g (unobservable in hover)
     tilt_bias_var = (imu.accel.turn_on_bias_std / env.gravity_m_s2) ** 2
+    if aided:
+        tilt_bias_var += (ahrs.accel_gain_rad_s * gps.velocity_std_m_s[0] / env.gravity_m_s2) ** 2  # (V2)
     # roll (about L x) follows the north axis' tilt reference, pitch the east axis' (C10)
     roll_var = att[0, 0] + pos[1][2, 2] + tilt_bias_var
     pitch_var = att[0, 0] + pos[0][2, 2] + tilt_bias_var
