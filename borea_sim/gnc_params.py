@@ -87,12 +87,16 @@ class VerticalGuidanceParams:
 
 @dataclass(frozen=True)
 class HorizontalGuidanceParams:
+    #: the manoeuvre's own tilt budget (the reference acceleration alone, calm air)
     max_tilt_deg: float = spec(gt=0.0, lt=60.0)
     max_tilt_rate_deg_s: float = spec(gt=0.0)
     max_speed_m_s: float = spec(gt=0.0)
     min_manoeuvre_s: float = spec(gt=0.0)
     max_manoeuvre_s: float = spec(gt=0.0)
     retarget_threshold_m: float = spec(gt=0.0)
+    #: tilt kept below control's demand limit for feedback and gusts: a manoeuvre's total tilt (reference,
+    #: wind share, own-motion drag; docs/gnc.md §8 B1-B2) is planned within ``max_tilt - this``
+    feedback_margin_deg: float = spec(ge=0.0, lt=60.0)
 
 
 @dataclass(frozen=True)

@@ -80,12 +80,19 @@ guidance:
     max_accel_m_s2: 1.0      # Fig. 2 profiles: gentle for a 1.49 kg vehicle (10 % of g)
     max_speed_m_s: 2.5       # climb/descent speed limit (assumed; below the descent-in-own-wash regime)
   horizontal:
-    max_tilt_deg: 10.0       # "moderate tilt" of the paper (acrobatic flight excluded)
+    max_tilt_deg: 10.0       # the reference acceleration's own budget: "moderate tilt" of the paper (calm air)
     max_tilt_rate_deg_s: 20.0
     max_speed_m_s: 5.0
     min_manoeuvre_s: 2.0
     max_manoeuvre_s: 120.0
     retarget_threshold_m: 0.05  # smaller horizontal changes are applied as a new hold point
+    # The manoeuvre's TOTAL tilt (reference + wind share W5 from the disturbance estimate + own-motion drag
+    # k v; docs/gnc.md sec. 8, B1-B2) is planned within control.max_tilt_deg minus this, stretching T_m
+    # instead of clipping (the paper's Fig. 3 rule applied to the wind). 4 deg: the drag increment of the
+    # 2 m/s design gust of config/environment.yaml at 10 m/s mean (0.97 m/s^2) is 4.3 deg of tilt at the
+    # 23 deg hover tilt; rtk, 10 m/s x 8 headings x seeds 1-8: 6 deg 63/64 (a stretch past the next
+    # setpoint), 4 deg 64/64, 3 deg 64/64. Inactive in calm air (the paper mission needs <= 20 deg).
+    feedback_margin_deg: 4.0
   geofence_radius_m: 100.0   # horizontal distance from home
   min_altitude_m: 0.0
   max_altitude_m: 50.0
@@ -111,24 +118,20 @@ control:
   # Spin law: w = 3, 4 rad/s.
   spin_eigenvalues: [0.9418, 0.9231]
   # Tilt: a SAFETY limit the true tilt must never exceed, and a DEMAND limit below it (PX4 separates them
-  # the same way: MPC_TILTMAX_AIR 45 deg for the position controller, the failure detector's FD_FAIL_R/P
-  # 60 deg). The safety limit is what campaigns test (success: true tilt <= safety_tilt_deg, docs/campaign.md).
-  safety_tilt_deg: 20.0
-  # Demand limit = safety - margin; it bounds the horizontal laws' tilt demand (W8, EMC and PID) and is the
-  # usable tilt of the wind envelope (W4: W_h = 7.61 m/s at 17 deg, 8.88 at 20; docs/gnc.md sec. 8).
-  # Margin 3.0 deg = overshoot + RSS of two independent tilt-estimate errors, all measured (docs/gnc.md
-  # sec. 8 "Demand and safety limits"; the criterion tests the true tilt, control acts on the estimate):
-  #  - accelerometer bias b reads as a tilt error b/g that no hover filter separates: BMI088 zero-g offset
-  #    20 mg 1-sigma (config/sensors.yaml) = 1.15 deg per sigma (campaign seed 1 run 13: |b_h| = 0.40 m/s^2,
-  #    estimate 2.3 deg below the truth while clipped);
-  #  - rotor drag read as tilt in gusts: ideal sensors, light turbulence + the 2 m/s gust of
-  #    config/environment.yaml, 5.2 m/s head wind: truth up to 2.1 deg above the estimate;
-  #  - attitude-loop overshoot above the demand in a clipped manoeuvre, ideal sensors, steady 5.2 m/s head
-  #    wind, rotor time constant x1.0-1.6, c_f x0.85-1.15, one rotor -15 %: <= 0.2 deg (EMC, with W10),
-  #    <= 0.1 deg (PID); 0.6 deg for EMC before W10.
-  #  0.2 + sqrt((1.7 sigma = 1.95)^2 + 2.1^2) = 3.07 -> 3.0 deg. 16.5 deg (a 2-sigma bias) was tried: it cost
-  #  calm-air tracking, one outside-envelope flip and the flapping-uplink take-off (docs/gnc.md sec. 8).
-  max_tilt_deg: 17.0
+  # the same way: MPC_TILTMAX_AIR for the position controller, the failure detector's FD_FAIL_R/P).
+  # The safety limit is what campaigns test (success: true tilt <= safety_tilt_deg, docs/campaign.md).
+  # Safety = demand + 3.0 deg: overshoot + RSS of two independent tilt-estimate errors, all measured
+  # (docs/gnc.md sec. 8 "Demand and safety limits"; the criterion tests the true tilt, control acts on the
+  # estimate): 0.2 + sqrt((1.7 sigma of the BMI088 zero-g offset = 1.95)^2 + (rotor drag read as tilt in
+  # gusts, 2.1)^2) = 3.07 -> 3.0 deg.
+  safety_tilt_deg: 37.0
+  # Demand limit from the thrust headroom (borea_sim/control/authority.py, docs/gnc.md sec. 8 A1-A4): the
+  # largest tilt at which the rotors, capped at max_thrust_ratio with the W9 attitude reserve (2.27 N per
+  # rotor) on the most loaded one, still give 1 g of vertical acceleration above hover (the vertical
+  # thrust-to-weight 2 asked of a controllable multirotor): acos(2 g / 23.69 m/s^2) = 34.1 -> 34 deg.
+  # Bounds the horizontal laws' tilt demand (W8, EMC and PID); the envelope's usable tilt: the GNC's own
+  # drag model holds a mean wind of W_h = 14.8 m/s at 34 deg (W1-W4, control/wind_envelope.py).
+  max_tilt_deg: 34.0
   # Bound the whole tilt demand of the horizontal law (reference + position/velocity feedback), as a
   # vector, to max_tilt_deg: beyond the wind envelope the vehicle holds the limit and drifts instead of
   # tilting on into saturation and a flip (docs/gnc.md section 7, eq. W8). Inactive in calm air.

@@ -159,29 +159,40 @@ class PolynomialManoeuvre:
         return out.reshape(2, 5)
 
 
-def _peaks(x0s: Sequence[Sequence[float]], targets: Sequence[float], t_m: float, n: int
-           ) -> tuple[float, float, float]:
+def _peaks(x0s: Sequence[Sequence[float]], targets: Sequence[float], t_m: float, n: int,
+           wind_accel: Sequence[float] = (0.0, 0.0), drag_rate: float = 0.0
+           ) -> tuple[float, float, float, float]:
+    """Peaks along the path of the reference acceleration, jerk and speed, and of the *total* horizontal
+    acceleration the thrust must give, ``|a(t) − â_w + k v(t)|`` (B1: the manoeuvre's acceleration, the
+    wind's share (W5) and the drag of the vehicle's own motion, linear model of W5)."""
     tau = np.linspace(0.0, t_m, n)
     states = [chain_state(x0s[k], solve_coefficients(x0s[k], (0, 0, 0, targets[k]), t_m), tau)
               for k in range(2)]
     acc = np.hypot(states[0][2], states[1][2])
     jerk = np.hypot(states[0][1], states[1][1])
     vel = np.hypot(states[0][3], states[1][3])
-    return float(acc.max()), float(jerk.max()), float(vel.max())
+    total = np.hypot(states[0][2] - wind_accel[0] + drag_rate * states[0][3],
+                     states[1][2] - wind_accel[1] + drag_rate * states[1][3])
+    return float(acc.max()), float(jerk.max()), float(vel.max()), float(total.max())
 
 
 def choose_manoeuvre_time(x0s: Sequence[Sequence[float]], targets: Sequence[float], *, accel_max: float,
                           jerk_max: float, speed_max: float, t_min: float, t_max: float, quantum: float,
-                          samples: int = 96) -> float:
+                          samples: int = 96, wind_accel: Sequence[float] = (0.0, 0.0), drag_rate: float = 0.0,
+                          total_accel_max: float = math.inf) -> float:
     """Shortest ``T_m`` (a multiple of ``quantum``) for which the limits hold along the path.
 
-    ``accel_max`` is the horizontal acceleration of the tilt/thrust limit (``g·tan(tilt_max)`` bounded by
-    the thrust margin), ``jerk_max`` the tilt-rate limit times ``g``. If even ``t_max`` violates a
-    limit (a start state far outside the envelope), ``t_max`` is returned.
+    ``accel_max`` is the horizontal acceleration of the manoeuvre's own tilt budget (``g·tan(tilt_max)``
+    bounded by the thrust margin), ``jerk_max`` the tilt-rate limit times ``g``. ``total_accel_max`` bounds
+    the whole horizontal thrust acceleration along the path, manoeuvre plus wind share ``wind_accel`` (W5)
+    plus own-motion drag ``drag_rate · v`` (B1–B2, docs/gnc.md §8): the paper's rule "an appropriate
+    maneuver time is selected" (Fig. 3) applied to the wind — a manoeuvre that would clip at the tilt
+    demand limit is stretched instead. If even ``t_max`` violates a limit (a start state far outside
+    the envelope, or a wind that leaves no budget), ``t_max`` is returned.
     """
     def ok(t: float) -> bool:
-        a, j, v = _peaks(x0s, targets, t, samples)
-        return a <= accel_max and j <= jerk_max and v <= speed_max
+        a, j, v, tot = _peaks(x0s, targets, t, samples, wind_accel, drag_rate)
+        return a <= accel_max and j <= jerk_max and v <= speed_max and tot <= total_accel_max
 
     lo, hi = t_min, t_min
     while not ok(hi):

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from borea_sim._jit import njit
 from borea_sim.gnc_params import GuidanceParams
-from borea_sim.guidance.envelope import WindEnvelopeMonitor
+from borea_sim.guidance.envelope import WindEnvelopeMonitor, wind_acceleration_of
 from borea_sim.guidance.horizontal import M_END, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at
 from borea_sim.guidance.vertical import V_END, MinimumTimeProfile, plan_minimum_time, profile_at
 from borea_sim.signals import (
@@ -137,6 +137,14 @@ class Guidance:
         thrust_room = math.sqrt(max(max_thrust_accel_m_s2 ** 2 - a_z ** 2, 0.0))
         self.accel_max_h = min(gravity_m_s2 * math.tan(tilt), thrust_room)
         self.jerk_max_h = gravity_m_s2 * math.radians(hp.max_tilt_rate_deg_s)
+        # the whole horizontal thrust acceleration a manoeuvre may plan (B2): control's demand limit less
+        # the feedback margin; the wind's share of it is read from the estimate when a manoeuvre starts
+        budget = max(max_tilt_deg - hp.feedback_margin_deg, 0.0)
+        self.total_accel_max_h = min(gravity_m_s2 * math.tan(math.radians(budget)), thrust_room)
+        env = params.wind_envelope
+        self._drag_rate = 0.0 if env is None else env.drag_rate_per_s
+        #: the wind acceleration (W5) the last manoeuvre was planned for (L x, y; m/s², diagnostics)
+        self.planned_wind_accel = (0.0, 0.0)
         self.target: tuple[float, float, float] | None = None
         self._new_target = False
         self._vertical: MinimumTimeProfile | None = None
@@ -147,7 +155,6 @@ class Guidance:
         self.last_rejection = ""
         self._last_acc = (0.0, 0.0)
         self._last_jerk = (0.0, 0.0)
-        env = params.wind_envelope
         self.envelope = None if env is None else WindEnvelopeMonitor(env, gravity_m_s2, control_dt_s,
                                                                            max_tilt_deg)
         self._dt_ns = round(control_dt_s * 1e9)
@@ -333,10 +340,16 @@ class Guidance:
         # continuous (the tilt that balances the estimated disturbance is added by control, not here).
         acc, jerk = self._last_acc, self._last_jerk
         x0 = ((jerk[0], acc[0], vx, px), (jerk[1], acc[1], vy, py))
+        # the wind's share of the tilt (W5) from the disturbance estimate: the manoeuvre is planned in
+        # what the wind leaves of the demand limit, stretched rather than clipped (B1-B2)
+        d = nav.accel_disturbance_m_s2
+        wind = wind_acceleration_of(self._drag_rate, d[0], d[1], vx, vy)
+        self.planned_wind_accel = (float(wind[0]), float(wind[1]))
         t_m = choose_manoeuvre_time(
             x0, (tx, ty), accel_max=self.accel_max_h, jerk_max=self.jerk_max_h,
             speed_max=hp.max_speed_m_s, t_min=hp.min_manoeuvre_s, t_max=hp.max_manoeuvre_s,
-            quantum=self.dt)
+            quantum=self.dt, wind_accel=self.planned_wind_accel, drag_rate=self._drag_rate,
+            total_accel_max=self.total_accel_max_h)
         self._h.manoeuvre = PolynomialManoeuvre.plan(t, x0, (tx, ty), t_m)
         self._h.hold = (tx, ty)
 
