@@ -133,6 +133,8 @@ class PidParams:
     max_rate_rad_s: tuple[float, float, float] = spec(gt=0.0)
     velocity_integrator_limit_m_s2: float = spec(gt=0.0)
     rate_integrator_limit_rad_s2: float = spec(gt=0.0)
+    #: EMC's jerk/snap feed-forward on the rate loop (docs/gnc.md §7, P1-P2)
+    jerk_snap_feedforward: bool = True
 
 
 @dataclass(frozen=True)

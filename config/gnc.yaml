@@ -174,7 +174,12 @@ control:
     # Body-rate setpoint limits: PX4 defaults MC_ROLLRATE_MAX = MC_PITCHRATE_MAX = 220 deg/s,
     # MC_YAWRATE_MAX = 200 deg/s.
     max_rate_rad_s: [3.84, 3.84, 3.49]
-    # Integrator clamps: 2 m/s^2 = 20 % of g (a disturbance beyond that is a different vehicle);
-    # 20 rad/s^2 x J_x = 0.34 N m, ~20 % of the roll authority at hover (d/2 x 2 x m g/4 = 1.8 N m).
-    velocity_integrator_limit_m_s2: 2.0
+    # Integrator clamps. Velocity: the integrator is the PID's only disturbance estimate, so it must hold
+    # the wind's whole share up to the envelope: g tan(control.max_tilt_deg = 34) = 6.61 -> 6.7 m/s^2
+    # (the mean wind W_h = 14.8 m/s of the GNC's drag model; was 2.0, below the 2.75 of 7 m/s).
+    # Rate: 20 rad/s^2 x J_x = 0.34 N m, ~20 % of the roll authority at hover (d/2 x 2 x m g/4 = 1.8 N m).
+    velocity_integrator_limit_m_s2: 6.7
     rate_integrator_limit_rad_s2: 20.0
+    # EMC's jerk/snap feed-forward (the reference's tilt rate and tilt acceleration, P1-P2 of docs/gnc.md
+    # sec. 7) on the rate loop: the same feed-forward as EMC, so the comparison is of the feedback laws.
+    jerk_snap_feedforward: true

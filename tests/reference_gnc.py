@@ -447,12 +447,25 @@ class Pid(Actuation):
         for i in range(3):
             self.i_vel[i] = min(max(self.i_vel[i] + k_ivel[i] * e_v[i] * T, -lim), lim)
         a = math.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
-        q_d = attitude_from_thrust((f_x / a, f_y / a, f_z / a), ref.yaw_rad)
+        n = (f_x / a, f_y / a, f_z / a)
+        q_d = attitude_from_thrust(n, ref.yaw_rad)
         # 4. attitude P on the tilt-prioritised quaternion error
         q = tuple(float(x) for x in nav.orientation_wxyz)
         e_q = attitude_error(q, q_d, c.yaw_weight)
+        # jerk/snap feed-forward (issue 17: added to the kernel and here alike): n x j/a, n x s/a in L,
+        # into B by R_LB^T of the estimate; off while the thrust vector is clipped
+        w_ff, wd_ff = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        if pid.jerk_snap_feedforward and scale == 1.0 and f_z == f_z_raw:
+            qw_, qx_, qy_, qz_ = q
+            R = ((1.0 - 2.0 * (qy_ * qy_ + qz_ * qz_), 2.0 * (qx_ * qy_ - qw_ * qz_), 2.0 * (qx_ * qz_ + qw_ * qy_)),
+                 (2.0 * (qx_ * qy_ + qw_ * qz_), 1.0 - 2.0 * (qx_ * qx_ + qz_ * qz_), 2.0 * (qy_ * qz_ - qw_ * qx_)),
+                 (2.0 * (qx_ * qz_ - qw_ * qy_), 2.0 * (qy_ * qz_ + qw_ * qx_), 1.0 - 2.0 * (qx_ * qx_ + qy_ * qy_)))
+            for (vx_, vy_), out in ((ref.jerk_m_s3[:2], w_ff), (ref.snap_m_s4[:2], wd_ff)):
+                o = (-n[2] * vy_ / a, n[2] * vx_ / a, (n[0] * vy_ - n[1] * vx_) / a)
+                for i in range(3):
+                    out[i] = R[0][i] * o[0] + R[1][i] * o[1] + R[2][i] * o[2]
         w_max = pid.max_rate_rad_s
-        w_sp = [min(max(h.k_q * e_q[i], -w_max[i]), w_max[i]) for i in range(3)]
+        w_sp = [min(max(h.k_q * e_q[i] + w_ff[i], -w_max[i]), w_max[i]) for i in range(3)]
         # 5. body-rate PID, derivative on the measurement, integrator frozen while saturated
         w = tuple(float(x) for x in nav.angular_velocity_rad_s)
         if self._w_prev is not None:
@@ -463,7 +476,7 @@ class Pid(Actuation):
         wdot_c = [0.0, 0.0, 0.0]
         for i in range(3):
             e_w = w_sp[i] - w[i]
-            wdot_c[i] = c.k_rate[i] * e_w + self.i_rate[i] - pid.rate_d * self.d_rate[i]
+            wdot_c[i] = c.k_rate[i] * e_w + self.i_rate[i] - pid.rate_d * self.d_rate[i] + wd_ff[i]
             if not self._saturated:
                 self.i_rate[i] = min(max(self.i_rate[i] + c.ki_rate[i] * e_w * T, -lim), lim)
         J = c.inertia

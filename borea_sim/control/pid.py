@@ -49,7 +49,7 @@ from borea_sim.control.feedback_linearisation import (
     tilt_accelerations_of,
 )
 from borea_sim.control.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
-from borea_sim.frames import euler123_of
+from borea_sim.frames import euler123_of, quat_matrix_entries
 from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.pymath import hypot, py_max, py_min
@@ -64,8 +64,8 @@ Vec = NDArray[np.float64]
 
 # Layout of the law's constant vector (:attr:`PidController._law`).
 (K_G, K_A_MIN, K_A_MAX, K_TAN_TILT, K_X, K_XZ, K_V, K_VZ, K_IV, K_IVZ, K_ARW, K_VEL_LIM, K_YAW_WEIGHT, K_Q,
- K_W_MAX, _, _, K_D_GAIN, K_RATE_LIM, K_RATE_D, K_RATE, _, _, K_IRATE, _, _) = range(26)
-K_SIZE = 26
+ K_W_MAX, _, _, K_D_GAIN, K_RATE_LIM, K_RATE_D, K_RATE, _, _, K_IRATE, _, _, K_FF) = range(27)
+K_SIZE = 27
 # Layout of the loop state (:attr:`PidController._state`): integrators, filtered derivative, last rate.
 S_IVEL, S_IRATE, S_DRATE, S_WPREV, S_HAS_PREV, S_SATURATED = 0, 3, 6, 9, 12, 13
 S_SIZE = 14
@@ -177,13 +177,14 @@ def attitude_error_of(qw: float, qx: float, qy: float, qz: float, dw: float, dx:
 @njit
 def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target: Vec, normalized: Vec,
              demand: Vec, out: Vec, ref_x: float, ref_y: float, ref_z: float, ref_vx: float, ref_vy: float,
-             ref_vz: float, ref_ax: float, ref_ay: float, ref_az: float, ref_yaw: float,
-             est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
+             ref_vz: float, ref_ax: float, ref_ay: float, ref_az: float, ref_jx: float, ref_jy: float,
+             ref_sx: float, ref_sy: float, ref_yaw: float, est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
              qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> int:
     """One armed, flying PID step (steps 1–6 of the module docstring) on floats.
 
     ``law`` the constants (``K_*``), ``act`` the actuation's (``A_*``), ``state`` the loop state
-    (``S_*``, updated in place), ``omega`` the rotor-speed model; reference and estimate in L, the
+    (``S_*``, updated in place), ``omega`` the rotor-speed model; reference (horizontal jerk and snap
+    for the feed-forward of step 4) and estimate in L, the
     estimate's attitude quaternion ``q`` and body rate ``ω``. Outputs as
     :func:`~borea_sim.control.emc.emc_step`: ``omega_next``, ``target``, ``normalized``, ``demand``
     and ``out = (a, u_z, q̈_x, q̈_y, ψ̈)``.
@@ -223,11 +224,26 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
     for i in range(3):
         state[S_IVEL + i] = py_min(py_max(state[S_IVEL + i] + k_ivel[i] * e_v[i] * T, -lim), lim)
     a = math.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
-    dw, dx, dy, dz = attitude_from_thrust_of(f_x / a, f_y / a, f_z / a, ref_yaw)
-    # 4. attitude P on the tilt-prioritised quaternion error
+    n_x, n_y, n_z = f_x / a, f_y / a, f_z / a
+    dw, dx, dy, dz = attitude_from_thrust_of(n_x, n_y, n_z, ref_yaw)
+    # 4. attitude P on the tilt-prioritised quaternion error, with EMC's jerk/snap feed-forward (P1-P2):
+    # the thrust axis n = F/|F| turns at n x j/|F| and accelerates at n x s/|F| (L), read in B through
+    # the estimate's R_LB^T; dropped while the thrust vector is clipped, as EMC drops it (W10)
     e_q = attitude_error_of(qw, qx, qy, qz, dw, dx, dy, dz, law[K_YAW_WEIGHT])
     k_q = law[K_Q]
     w = (wx, wy, wz)
+    w_ff = np.zeros(3)
+    wd_ff = np.zeros(3)
+    if law[K_FF] != 0.0 and scale == 1.0 and f_z == f_z_raw:
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_matrix_entries(qw, qx, qy, qz)
+        ox, oy, oz = -n_z * ref_jy / a, n_z * ref_jx / a, (n_x * ref_jy - n_y * ref_jx) / a
+        w_ff[0] = r00 * ox + r10 * oy + r20 * oz
+        w_ff[1] = r01 * ox + r11 * oy + r21 * oz
+        w_ff[2] = r02 * ox + r12 * oy + r22 * oz
+        ox, oy, oz = -n_z * ref_sy / a, n_z * ref_sx / a, (n_x * ref_sy - n_y * ref_sx) / a
+        wd_ff[0] = r00 * ox + r10 * oy + r20 * oz
+        wd_ff[1] = r01 * ox + r11 * oy + r21 * oz
+        wd_ff[2] = r02 * ox + r12 * oy + r22 * oz
     # 5. body-rate PID, derivative on the measurement, integrator frozen while saturated
     if state[S_HAS_PREV] != 0.0:
         d_gain = law[K_D_GAIN]
@@ -243,9 +259,9 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
     torque = np.empty(3)
     for i in range(3):
         w_max = law[K_W_MAX + i]
-        w_sp = py_min(py_max(k_q * e_q[i], -w_max), w_max)
+        w_sp = py_min(py_max(k_q * e_q[i] + w_ff[i], -w_max), w_max)
         e_w = w_sp - w[i]
-        wdot_c = law[K_RATE + i] * e_w + state[S_IRATE + i] - rate_d * state[S_DRATE + i]
+        wdot_c = law[K_RATE + i] * e_w + state[S_IRATE + i] - rate_d * state[S_DRATE + i] + wd_ff[i]
         if not frozen:
             state[S_IRATE + i] = py_min(py_max(state[S_IRATE + i] + law[K_IRATE + i] * e_w * T, -lim), lim)
         torque[i] = act[A_J + i] * wdot_c
@@ -313,6 +329,7 @@ class PidController(RotorActuation):
         law[K_W_MAX:K_W_MAX + 3] = pid.max_rate_rad_s
         law[K_D_GAIN], law[K_RATE_LIM] = self._d_gain, pid.rate_integrator_limit_rad_s2
         law[K_RATE_D] = pid.rate_d
+        law[K_FF] = 1.0 if pid.jerk_snap_feedforward else 0.0
         law[K_RATE:K_RATE + 3] = self.k_rate
         law[K_IRATE:K_IRATE + 3] = self.ki_rate
         self._state = np.zeros(S_SIZE)
@@ -350,7 +367,8 @@ class PidController(RotorActuation):
         old = self.omega_model
         new, target, normalized = np.empty(4), np.empty(4), np.empty(4)
         status = pid_step(self._law, self._act, self._state, old, new, target, normalized, self._demand,
-                          self._out, *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, ref.yaw_rad,
+                          self._out, *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2,
+                          ref.jerk_m_s3[0], ref.jerk_m_s3[1], ref.snap_m_s4[0], ref.snap_m_s4[1], ref.yaw_rad,
                           *nav.position_m, *nav.velocity_m_s, *nav.orientation_wxyz,
                           *nav.angular_velocity_rad_s)
         cmd = self._commit(nav.stamp_ns, status, old, new, target, normalized)
