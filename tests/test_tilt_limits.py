@@ -21,7 +21,7 @@ from borea_sim.control.wind_envelope import hover_wind_limit
 from borea_sim.guidance.envelope import WindEnvelopeParams
 from borea_sim.mission.scenario import Scenario, Setpoint
 from borea_sim.signals import GuidanceState, NavEstimate
-from borea_sim.simulation import build_guidance, run_batch
+from borea_sim.simulation import build_guidance, build_stack, run_batch
 
 
 def test_the_demand_limit_is_strictly_below_the_safety_limit(cfg):
@@ -107,7 +107,11 @@ def test_a_clipped_manoeuvre_stays_under_the_safety_limit_with_slow_rotors(cfg, 
     steady = dataclasses.replace(w, turbulence=dataclasses.replace(w.turbulence, enabled=False), gusts=())
     env = dataclasses.replace(plant_cfg.environment, wind=steady)
     plant_cfg = dataclasses.replace(plant_cfg, environment=env)
-    r = run_batch(cfg, scen, plant_cfg=plant_cfg, controller=law, ideal_sensors=True)
+    # guidance now stretches a manoeuvre to fit the wind (B1-B2) so it is no longer clipped: plan as before
+    # (tilt budget without the wind's share) to force the clipped manoeuvre this test is about
+    stack = build_stack(cfg, law)
+    stack.guidance.total_accel_max_h = math.inf
+    r = run_batch(cfg, scen, plant_cfg=plant_cfg, stack=stack, ideal_sensors=True)
     L = r.log
     fly = (L.column("z") > 0.3) & (L.column("t") > 5.0)
     tilt = np.degrees(np.arccos(np.cos(L.column("roll")) * np.cos(L.column("pitch"))))[fly]

@@ -31,8 +31,10 @@ from borea_sim.simulation import build_plant, plant_environment, run_batch
 # ------------------------------------------------------------------------------------------ envelope
 def test_hover_envelope_of_the_tilt_limit(cfg):
     v, e = cfg.vehicle, cfg.environment
-    for tilt_deg, lo, hi in ((20.0, 8.5, 9.3), (cfg.gnc.control.max_tilt_deg, 7.1, 7.7)):
-        tilt = math.radians(tilt_deg)   # docs/gnc.md §8: 8.88 m/s at 20 deg, 7.61 at the 17 deg demand
+    # docs/gnc.md §8: 8.88 m/s at 20 deg, 14.79 at the 34 deg demand limit (derived from the thrust
+    # headroom, A1-A4; 7.61 at the 17 deg configured before issue 17)
+    for tilt_deg, lo, hi in ((20.0, 8.5, 9.3), (cfg.gnc.control.max_tilt_deg, 14.5, 15.1)):
+        tilt = math.radians(tilt_deg)
         exact = hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
         approx = first_order_hover_wind_limit(tilt, v, e.gravity_m_s2, e.air_density_kg_m3)
         assert lo < exact < hi, (tilt_deg, exact)
@@ -153,9 +155,10 @@ def test_the_six_metre_breeze_no_longer_flips_the_paper_mission(cfg):
 
 @pytest.mark.slow
 def test_beyond_the_envelope_holds_the_tilt_limit_drifts_and_lands(cfg):
-    r, cols, m = _short(cfg, (0.0, 13.0, 0.0), duration=40.0)
+    # 18 m/s: beyond the 14.8 m/s the 34 deg demand limit holds (13 m/s before issue 17, at 17 deg)
+    r, cols, m = _short(cfg, (0.0, 18.0, 0.0), duration=40.0)
     assert r.envelope_status == ENVELOPE_EXCEEDED and r.envelope_time_s < 12.0
-    assert m["max_tilt_deg"] < 35.0                       # never flips
+    assert m["max_tilt_deg"] < cfg.gnc.control.safety_tilt_deg   # holds the demand limit, never flips (33.6)
     assert cols["on_ground"][-1] == 1.0 and cols["phase_v"][-1] == 2   # landed, motors idle
     assert cols["y"][-1] > 5.0                             # it drifted downwind (north) on the way down
     assert any("wind beyond the envelope" in s for s in r.rejected_setpoints)  # and said so
@@ -170,7 +173,7 @@ def test_borea_sim_says_when_it_gave_up_the_mission(tmp_path):
 
     paper = (config_dir() / "scenarios" / "paper.yaml").read_text()
     scenario = tmp_path / "gale.yaml"
-    scenario.write_text(paper + "wind_mean_L_m_s: [0.0, 13.0, 0.0]\n")
+    scenario.write_text(paper + "wind_mean_L_m_s: [0.0, 18.0, 0.0]\n")   # beyond the 14.8 m/s envelope
     r = subprocess.run([sys.executable, "-m", "borea_ros.cli", "sim", "--scenario", str(scenario), "--out",
                         str(tmp_path / "out"), "--duration", "30", "--figures", "none", "-q"],
                        capture_output=True, text=True, timeout=300)
