@@ -456,10 +456,10 @@ class Pid(Actuation):
         # into B by R_LB^T of the estimate; off while the thrust vector is clipped
         w_ff, wd_ff = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
         if pid.jerk_snap_feedforward and scale == 1.0 and f_z == f_z_raw:
-            qw_, qx_, qy_, qz_ = q
-            R = ((1.0 - 2.0 * (qy_ * qy_ + qz_ * qz_), 2.0 * (qx_ * qy_ - qw_ * qz_), 2.0 * (qx_ * qz_ + qw_ * qy_)),
-                 (2.0 * (qx_ * qy_ + qw_ * qz_), 1.0 - 2.0 * (qx_ * qx_ + qz_ * qz_), 2.0 * (qy_ * qz_ - qw_ * qx_)),
-                 (2.0 * (qx_ * qz_ - qw_ * qy_), 2.0 * (qy_ * qz_ + qw_ * qx_), 1.0 - 2.0 * (qx_ * qx_ + qy_ * qy_)))
+            w_, x_, y_, z_ = q
+            R = ((1.0 - 2.0 * (y_ * y_ + z_ * z_), 2.0 * (x_ * y_ - w_ * z_), 2.0 * (x_ * z_ + w_ * y_)),
+                 (2.0 * (x_ * y_ + w_ * z_), 1.0 - 2.0 * (x_ * x_ + z_ * z_), 2.0 * (y_ * z_ - w_ * x_)),
+                 (2.0 * (x_ * z_ - w_ * y_), 2.0 * (y_ * z_ + w_ * x_), 1.0 - 2.0 * (x_ * x_ + y_ * y_)))
             for (vx_, vy_), out in ((ref.jerk_m_s3[:2], w_ff), (ref.snap_m_s4[:2], wd_ff)):
                 o = (-n[2] * vy_ / a, n[2] * vx_ / a, (n[0] * vy_ - n[1] * vx_) / a)
                 for i in range(3):

@@ -178,7 +178,8 @@ def attitude_error_of(qw: float, qx: float, qy: float, qz: float, dw: float, dx:
 def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target: Vec, normalized: Vec,
              demand: Vec, out: Vec, ref_x: float, ref_y: float, ref_z: float, ref_vx: float, ref_vy: float,
              ref_vz: float, ref_ax: float, ref_ay: float, ref_az: float, ref_jx: float, ref_jy: float,
-             ref_sx: float, ref_sy: float, ref_yaw: float, est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
+             ref_sx: float, ref_sy: float, ref_yaw: float,
+             est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
              qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> int:
     """One armed, flying PID step (steps 1–6 of the module docstring) on floats.
 
