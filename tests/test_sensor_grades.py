@@ -126,7 +126,10 @@ def test_the_gnss_grade_flies_the_whole_paper_mission(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stderr.strip() == ""  # no numerical warnings from the bandwidth rule
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["max_tilt_deg"] < 20.0
+    # calm air: the reference needs 14.9 deg, the gnss grade's tilt estimate is ~3.6 deg off and feedback
+    # adds to it; 20.2 deg measured (seed 2) since the demand limit is 34 deg (issue 17: the 17 deg limit
+    # clipped it before). Far under the 37 deg safety limit.
+    assert s["max_tilt_deg"] < 24.0
     assert len(s["targets"]) == 4
     assert all(tg["error_m"] < 3.0 * 4.25 for tg in s["targets"]), s["targets"]
 
