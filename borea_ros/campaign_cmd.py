@@ -10,22 +10,34 @@ from typing import Any
 
 from borea_ros.argtypes import non_negative_int, positive_float, positive_int
 
-__all__ = ["add_campaign_parser", "cmd_campaign", "replay_run"]
+__all__ = ["PRESETS", "add_campaign_parser", "cmd_campaign", "replay_run"]
 
 
+
+
+#: ``--preset NAME``: (scenario, dispersion file, sensor grades) under config/, issue 17 item 8 for ``wind``
+PRESETS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "wind": ("scenarios/paper.yaml", "dispersions/wind_grid.yaml", ("rtk", "gnss")),
+}
 
 
 def add_campaign_parser(sub: argparse._SubParsersAction) -> None:
     c = sub.add_parser("campaign", help="Monte Carlo campaign of dispersed plants on Dask (table + report)")
-    c.add_argument("--scenario", required=True, help="scenario YAML (e.g. config/scenarios/paper.yaml)")
-    c.add_argument("--runs", required=True, type=positive_int, help="number of drawn plants")
-    c.add_argument("--dispersions", required=True,
-                   help="dispersion YAML (e.g. config/dispersions/default.yaml)")
+    c.add_argument("--preset", choices=tuple(PRESETS),
+                   help="a shipped campaign: 'wind' = the paper mission over the wind grid of "
+                        "config/dispersions/wind_grid.yaml (mean wind 0-15 m/s x 8 headings x 3 seeds), "
+                        "rtk and gnss; prints the table per wind (docs/campaign.md)")
+    c.add_argument("--scenario", help="scenario YAML (e.g. config/scenarios/paper.yaml; required "
+                                      "without --preset)")
+    c.add_argument("--runs", type=positive_int,
+                   help="number of drawn plants (default with a grid file: every grid point)")
+    c.add_argument("--dispersions",
+                   help="dispersion YAML (default: config/dispersions/default.yaml, or the preset's)")
     c.add_argument("--out", required=True, help="campaign directory (table, run specs, report)")
     c.add_argument("--controller", choices=("emc", "pid", "both"), default="emc",
                    help="controller(s); 'both' flies EMC and PID on the same draws (paired)")
-    c.add_argument("--sensors", choices=("rtk", "gnss", "paper", "all"), default="rtk",
-                   help="sensor grade(s)")
+    c.add_argument("--sensors", choices=("rtk", "gnss", "paper", "all"),
+                   help="sensor grade(s) (default rtk, or the preset's)")
     c.add_argument("--seed", type=non_negative_int, default=0, help="campaign seed (default 0)")
     c.add_argument("--duration", type=positive_float, help="seconds per run (default: the scenario's)")
     c.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786 "
@@ -38,13 +50,31 @@ def add_campaign_parser(sub: argparse._SubParsersAction) -> None:
     c.set_defaults(func=cmd_campaign)
 
 
+def _inputs(args: argparse.Namespace) -> tuple[str, str, list[str]]:
+    """Scenario, dispersion file and sensor grades from the arguments and the preset."""
+    from borea_sim.campaign.adapters import SENSOR_GRADES
+    from borea_sim.config import ConfigError, config_dir
+
+    base = Path(args.config) if args.config else config_dir()
+    scenario, dispersions, grades = None, str(base / "dispersions" / "default.yaml"), ["rtk"]
+    if args.preset:
+        scen_rel, disp_rel, preset_grades = PRESETS[args.preset]
+        scenario, dispersions, grades = str(base / scen_rel), str(base / disp_rel), list(preset_grades)
+    scenario = args.scenario or scenario
+    if scenario is None:
+        raise ConfigError("borea campaign: --scenario is required (or a --preset)")
+    if args.sensors:
+        grades = list(SENSOR_GRADES) if args.sensors == "all" else [args.sensors]
+    return scenario, args.dispersions or dispersions, grades
+
+
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from borea_sim.campaign.adapters import CONTROLLERS, SENSOR_GRADES
+    from borea_sim.campaign.adapters import CONTROLLERS
     from borea_sim.campaign.engine import plan_campaign, run_campaign
 
     controllers = list(CONTROLLERS) if args.controller == "both" else [args.controller]
-    grades = list(SENSOR_GRADES) if args.sensors == "all" else [args.sensors]
-    plan = plan_campaign(scenario=args.scenario, dispersions=args.dispersions, runs=args.runs,
+    scenario, dispersions, grades = _inputs(args)
+    plan = plan_campaign(scenario=scenario, dispersions=dispersions, runs=args.runs,
                          out_dir=args.out, controllers=controllers, grades=grades, seed=args.seed,
                          duration_s=args.duration, config_dir=args.config)
     try:  # a CampaignError (a ValueError) is printed as one line by borea_ros.cli.main, exit 2
@@ -63,6 +93,11 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         from borea_sim.campaign.report import write_report
 
         report = write_report(args.out)
+    if args.preset == "wind":
+        from borea_sim.campaign.report import wind_table
+        from borea_sim.campaign.table import read_table
+
+        print("\n".join(wind_table(read_table(Path(args.out) / "results.csv")[1], controllers, grades)))
     print(f"campaign: {counts['total']} runs ({counts['already_done']} already done, "
           f"{counts['ran']} ran: {counts['failed']} unsuccessful, {counts['errors']} errors, "
           f"{counts['unavailable']} unavailable); "

@@ -6,7 +6,8 @@ value. Every component is drawn by inverse transform of one uniform variate from
 ``SeedSequence(campaign_seed, spawn_key=(run_index, crc32(name), component))``: a draw depends only on
 the campaign seed, the run index and the parameter, so adding a parameter to the file leaves the
 others' draws unchanged, and every controller and sensor grade of one run index flies the same drawn
-plant, noise and wind (paired comparison).
+plant, noise and wind (paired comparison). A ``grid:`` section (``config/dispersions/wind_grid.yaml``)
+sets some parameters to the points of a full-factorial grid instead: run ``i`` flies point ``i``.
 
 :func:`apply_draw` turns a draw into the *plant-side* configuration (vehicle, environment, sensors)
 and the dispersed start; the GNC keeps the nominal configuration (``run_batch(cfg, ..., plant_cfg=)``).
@@ -164,6 +165,18 @@ PARAMETERS: dict[str, ParamDef] = {
     "gyro_bias_rad_s": ParamDef(_XYZ, gt=-1.0, lt=1.0, unit="rad/s", what="gyro turn-on bias"),
     "initial_position_m": ParamDef(("x", "y"), gt=-100.0, lt=100.0, unit="m", what="start in L (landed)"),
     "initial_yaw_deg": ParamDef(("",), gt=-180.000001, lt=180.000001, unit="deg", what="start heading"),
+    # the drag model (rotor drag k and body C_d A, config/vehicle.yaml aerodynamics): the plant's only
+    "rotor_drag_rate_scale": ParamDef(("",), gt=0.0, lt=5.0, what="factor on the rotor drag c_w (k)"),
+    "parasitic_drag_area_scale": ParamDef(("",), gt=0.0, lt=5.0, what="factor on the body C_d A (3 axes)"),
+    "motor_gain_scale": ParamDef(("",), gt=0.0, lt=2.0, what="factor on the motor gain b of (6)"),
+    "battery_open_circuit_V": ParamDef(("",), gt=0.0, lt=100.0, unit="V",
+                                       what="pack open-circuit voltage (the ESC's full-duty voltage)"),
+    "battery_internal_resistance_ohm": ParamDef(("",), gt=-1e-12, lt=1.0, unit="ohm",
+                                                what="pack internal resistance (sag under load)"),
+    "gnss_accuracy_scale": ParamDef(("",), gt=0.0, lt=20.0,
+                                    what="factor on the receiver's CEP (its reported accuracy follows)"),
+    "gnss_correlation_time_scale": ParamDef(("",), gt=0.0, lt=20.0,
+                                            what="factor on the GNSS error correlation time"),
 }
 _INTEGER = {"weak_rotor", "noise_seed"}
 #: the columns of the dispersed start position (applied only where navigation starts from a fix)
@@ -172,21 +185,37 @@ START_POSITION_COLUMNS = ("initial_position_m_x", "initial_position_m_y")
 
 @dataclass(frozen=True)
 class Dispersions:
-    """The parsed dispersion file: parameter name -> (distribution, source), in file order."""
+    """The parsed dispersion file: parameter name -> (distribution, source), in file order, and the
+    optional full-factorial ``grid`` (name -> values; run ``i`` flies grid point ``i``, the last name
+    varying fastest, with the ``parameters`` drawn as usual)."""
 
     path: str
     items: tuple[tuple[str, Distribution, str], ...]
+    grid: tuple[tuple[str, tuple[float, ...]], ...] = ()
+
+    @property
+    def grid_size(self) -> int:
+        """Points of the grid (0 without one)."""
+        return math.prod(len(v) for _, v in self.grid) if self.grid else 0
 
     def columns(self) -> list[str]:
         """Table columns of the drawn values, in :data:`PARAMETERS` order."""
-        names = {n for n, _, _ in self.items}
+        names = {n for n, _, _ in self.items} | {n for n, _ in self.grid}
         return [c for n, d in PARAMETERS.items() if n in names for c in d.columns(n)]
 
     def sample(self, campaign_seed: int, run_index: int) -> dict[str, float]:
         """The draw of one run: ``{column: value}`` (a pure function of seed, index and the file)."""
         out: dict[str, float] = {}
         by_name = {n: dist for n, dist, _ in self.items}
+        point: dict[str, float] = {}
+        rest = run_index
+        for name, values in reversed(self.grid):
+            point[name] = values[rest % len(values)]
+            rest //= len(values)
         for name, pdef in PARAMETERS.items():
+            if name in point:
+                out[name] = int(point[name]) if name in _INTEGER else float(point[name])
+                continue
             if name not in by_name:
                 continue
             cols = pdef.columns(name)
@@ -256,12 +285,35 @@ def _parse_distribution(name: str, entry: Any, where: str) -> tuple[Distribution
     return dist, source
 
 
+def _parse_grid(grid: Any, params: Mapping[str, Any], path: str) -> tuple[tuple[str, tuple[float, ...]], ...]:
+    if not isinstance(grid, Mapping) or not grid:
+        raise ConfigError(f"{path}: grid: expected a mapping of parameter name -> list of values")
+    out = []
+    for name, values in grid.items():
+        where = f"{path}: grid.{name}"
+        if name not in PARAMETERS or PARAMETERS[name].labels != ("",):
+            scalar = [n for n, d in PARAMETERS.items() if d.labels == ("",)]
+            raise ConfigError(f"{where}: not a one-value parameter (known: {', '.join(scalar)})")
+        if name in params:
+            raise ConfigError(f"{where}: also under parameters: keep one")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}: expected a non-empty list of values")
+        vals = tuple(_number(v, where) for v in values)
+        pdef = PARAMETERS[name]
+        bad = [v for v in vals if not pdef.gt < v < pdef.lt or (name in _INTEGER and not v.is_integer())]
+        if bad:
+            raise ConfigError(f"{where}: {bad[0]:g} is outside the range ({pdef.gt:g}, {pdef.lt:g}) of "
+                              f"{pdef.what or name}" + (" or not an integer" if name in _INTEGER else ""))
+        out.append((name, vals))
+    return tuple(out)
+
+
 def parse_dispersions(data: Mapping[str, Any], path: str = "<dispersions>") -> Dispersions:
     """Validate a dispersion mapping (the YAML document); :class:`ConfigError` with one line on error."""
-    unknown = sorted(set(data) - {"parameters"})
+    unknown = sorted(set(data) - {"parameters", "grid"})
     if unknown:
-        raise ConfigError(f"{path}: unknown key '{unknown[0]}' (allowed: parameters)")
-    params = data.get("parameters")
+        raise ConfigError(f"{path}: unknown key '{unknown[0]}' (allowed: parameters, grid)")
+    params = data.get("parameters", {} if "grid" in data else None)
     if not isinstance(params, Mapping):
         raise ConfigError(f"{path}: expected a 'parameters:' mapping of name -> distribution")
     items = []
@@ -274,7 +326,8 @@ def parse_dispersions(data: Mapping[str, Any], path: str = "<dispersions>") -> D
     if "turbulence_w20_m_s" in params and "turbulence_w20_per_wind_speed" in params:
         raise ConfigError(f"{path}: parameters: turbulence_w20_m_s and turbulence_w20_per_wind_speed both "
                           "set the turbulence intensity: keep one")
-    return Dispersions(path, tuple(items))
+    grid = _parse_grid(data["grid"], params, path) if "grid" in data else ()
+    return Dispersions(path, tuple(items), grid)
 
 
 def load_dispersions(path: str | Path) -> Dispersions:
@@ -316,6 +369,20 @@ def apply_draw(draw: Mapping[str, float], cfg: Any, scenario: Scenario) -> tuple
         rkw.update(c_f=c_f, c_m=c_m, kappa_m=c_m / c_f)
     if "rotor_time_constant_scale" in d:
         rkw["q_per_s"] = rotor.q_per_s / d["rotor_time_constant_scale"]
+    if "rotor_drag_rate_scale" in d:
+        rkw["drag_coeff"] = rotor.drag_coeff * d["rotor_drag_rate_scale"]
+    b, v_max = rotor.b_rad_per_s_per_V, rotor.v_max_V
+    if "motor_gain_scale" in d:
+        b = rotor.b_rad_per_s_per_V * d["motor_gain_scale"]
+    if "battery_open_circuit_V" in d:  # the ESC's full duty connects the motor to the pack
+        v_max = d["battery_open_circuit_V"]
+    if b != rotor.b_rad_per_s_per_V or v_max != rotor.v_max_V:
+        rkw.update(b_rad_per_s_per_V=b, v_max_V=v_max, omega_max_rad_s=b * v_max)
+    if "battery_internal_resistance_ohm" in d:
+        vkw["battery_resistance_ohm"] = d["battery_internal_resistance_ohm"]
+    if "parasitic_drag_area_scale" in d:
+        vkw["parasitic_drag_area_m2"] = tuple(a * d["parasitic_drag_area_scale"]
+                                              for a in veh.parasitic_drag_area_m2)
     if rkw:
         vkw["rotor"] = rep(rotor, **rkw)
     if "weak_rotor" in d or "weak_rotor_thrust_scale" in d:
@@ -366,6 +433,16 @@ def apply_draw(draw: Mapping[str, float], cfg: Any, scenario: Scenario) -> tuple
         ikw["gyro"] = rep(imu.gyro, turn_on_bias=tuple(d[f"gyro_bias_rad_s_{a}"] for a in _XYZ))
     if ikw:
         sensors = rep(sensors, imu=rep(sensors.imu, **ikw))
+    gps = sensors.gps
+    gkw: dict[str, Any] = {}
+    if "gnss_accuracy_scale" in d:  # the whole error budget scales: CEP, its ppm term, the white part
+        k = d["gnss_accuracy_scale"]
+        gkw.update(horizontal_cep_m=gps.horizontal_cep_m * k, horizontal_cep_ppm=gps.horizontal_cep_ppm * k,
+                   white_std_m=gps.white_std_m * k)
+    if "gnss_correlation_time_scale" in d:
+        gkw["correlation_time_s"] = gps.correlation_time_s * d["gnss_correlation_time_scale"]
+    if gkw:
+        sensors = rep(sensors, gps=rep(gps, **gkw))
     plant_cfg = rep(cfg, vehicle=vehicle, environment=environment, sensors=sensors)
     # --- start (landed) and the scenario's own wind override, if the scenario has that key
     skw: dict[str, Any] = {}

@@ -57,10 +57,12 @@ def run_id(index: int, controller: str, grade: str, single: bool) -> str:
     return f"{index:05d}" if single else f"{index:05d}-{controller}-{grade}"
 
 
-def plan_campaign(*, scenario: str | Path, dispersions: str | Path, runs: int, out_dir: str | Path,
+def plan_campaign(*, scenario: str | Path, dispersions: str | Path, runs: int | None, out_dir: str | Path,
                   controllers: Sequence[str], grades: Sequence[str], seed: int,
                   duration_s: float | None = None, config_dir: str | None = None) -> CampaignPlan:
-    """Validate the inputs and build every run's spec (draws included); nothing is written."""
+    """Validate the inputs and build every run's spec (draws included); nothing is written.
+
+    ``runs``: drawn plants; with a dispersion grid at most (and by default) its number of points."""
     from borea_sim.campaign.dispersions import load_dispersions
     from borea_sim.mission.scenario import load_scenario
 
@@ -69,8 +71,14 @@ def plan_campaign(*, scenario: str | Path, dispersions: str | Path, runs: int, o
     scen = load_scenario(scen_path)  # validates
     scen_data = load_yaml(scen_path)
     disp = load_dispersions(disp_path)
+    if runs is None:
+        if not disp.grid:
+            raise ConfigError(f"--runs is required: {disp_path} has no grid to take the number of runs from")
+        runs = disp.grid_size
     if runs < 1:
         raise ConfigError(f"--runs must be >= 1, got {runs}")
+    if disp.grid and runs > disp.grid_size:
+        raise ConfigError(f"--runs {runs}: {disp_path} has a grid of {disp.grid_size} points")
     single = len(controllers) == 1 and len(grades) == 1
     specs = []
     for i in range(runs):

@@ -20,7 +20,7 @@ import numpy as np
 from borea_sim.campaign.run import ID_COLUMNS, TIMING_COLUMNS
 from borea_sim.campaign.table import read_table
 
-__all__ = ["envelope_lines", "group_summary", "sensitivity", "write_report"]
+__all__ = ["envelope_lines", "group_summary", "sensitivity", "wind_bins", "wind_table", "write_report"]
 
 PERCENTILES = (50, 90, 99)
 MIN_SENSITIVITY_RUNS = 10  # below this a rank correlation says nothing (n = 4: |rho| = 1 by chance 1/12)
@@ -56,8 +56,12 @@ def group_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
                            "success_ci95": _wilson(k, n),
                            "errors": sum(1 for r in flown if r["status"] == "error"),
                            "ground_strikes": int(np.nansum(_arr(flown, "ground_strike"))),
-                           "flips": int(np.nansum(_arr(flown, "flipped")))}
-    for col, _ in (*METRICS, ("track_rms_h", ""), ("max_tilt_deg", "")):
+                           "flips": int(np.nansum(_arr(flown, "flipped"))),
+                           "hard_touchdowns": int(np.nansum(_arr(flown, "hard_touchdowns"))),
+                           "free_falls": int(np.nansum(_arr(flown, "free_falls"))),
+                           "runs_with_hard_touchdown": int(np.sum(_arr(flown, "hard_touchdowns") > 0))}
+    for col, _ in (*METRICS, ("track_rms_h", ""), ("max_tilt_deg", ""), ("touchdown_vz_max_m_s", ""),
+                   ("touchdown_vh_max_m_s", ""), ("tilt_err_p99_deg", "")):
         out[col] = _pct(_arr(flown, col))
     ratio = _arr([r for r in flown if r.get("success") == 1.0], "ratio_h")
     ratio = ratio[np.isfinite(ratio)]
@@ -68,10 +72,16 @@ def group_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 def envelope_lines(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[str]:
     """Success inside and outside the wind envelope, and whether the GNC said so outside it."""
+    w_h = sorted({r["wind_envelope_m_s"] for g in groups.values() for r in g
+                  if math.isfinite(r.get("wind_envelope_m_s", math.nan))})
+    figure = (f"W_h = {w_h[0]:.2f} m/s" if len(w_h) == 1 else
+              "W_h = " + ", ".join(f"{w:.2f}" for w in w_h) + " m/s (the grades' configurations differ)"
+              if w_h else "W_h (not computed: no run flew)")
     L = ["", "### Inside / outside the wind envelope", "",
          "The dispersions draw wind beyond what the GNC claims to hold. *Inside*: the worst wind of the run "
          "(mean + 3 σ_u of the turbulence + gust peaks, `campaign/envelope.py`) is within the hover "
-         "station-keeping limit W_h at the tilt demand limit `control.max_tilt_deg` (docs/gnc.md §8). "
+         "station-keeping limit at the tilt demand limit `control.max_tilt_deg`, computed from the GNC's "
+         f"own drag model (`control/wind_envelope.py` `hover_wind_limit`, docs/gnc.md §8): **{figure}**. "
          "Outside, the claim is only "
          "graceful degradation: no flip, and the GNC reports the envelope (`envelope` on the "
          "guidance state: 1 tilt-limited, 2 exceeded → drift-landing).", "",
@@ -173,6 +183,124 @@ def _ratio_figure(groups: dict[tuple[str, str], list[dict[str, Any]]], path: Pat
     plt.close(fig)
 
 
+def wind_bins(speeds: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Bin index of each mean wind speed and the bin labels: the distinct values of a grid (at most 16),
+    else 2.5 m/s wide bins."""
+    ok = np.isfinite(speeds)
+    values = np.unique(speeds[ok])
+    if values.size <= 16:
+        idx = np.where(ok, np.searchsorted(values, np.where(ok, speeds, 0.0)), -1)
+        return idx, [f"{v:g}" for v in values]
+    width = 2.5
+    top = int(np.ceil(values.max() / width + 1e-9)) or 1
+    idx = np.where(ok, np.minimum((np.where(ok, speeds, 0.0) / width).astype(int), top - 1), -1)
+    return idx, [f"{k * width:g}–{(k + 1) * width:g}" for k in range(top)]
+
+
+def wind_table(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
+               grades: Sequence[str]) -> list[str]:
+    """The markdown table of the flown runs per controller × grade × mean-wind bin (issue 17 item 8)."""
+    flown = [r for r in rows if r["status"] in ("ok", "error")]
+    idx, labels = wind_bins(_arr(flown, "wind_speed_m_s"))
+    L = ["| controller | sensors | wind [m/s] | runs | checkpoints ≤ 1 m | ≤ 0.5 m | success "
+         "| RMS 3D p50 [m] "
+         "| max true tilt [°] | tilt-est. err p50 / p99 [°] | touchdown max v_z / v_h [m/s] | hard td "
+         "| free falls |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    def worst(v: np.ndarray) -> float:
+        v = v[np.isfinite(v)]
+        return float(v.max()) if v.size else math.nan
+
+    for c in controllers:
+        for g in grades:
+            for b, label in enumerate(labels):
+                cell = [r for r, i in zip(flown, idx)
+                        if i == b and r["controller"] == c and r["sensors"] == g]
+                if not cell:
+                    continue
+                n = len(cell)
+                k1 = sum(1 for r in cell if r.get("checkpoints_reached") == 1.0)
+                k05 = sum(1 for r in cell if r.get("checkpoints_reached") == 1.0
+                          and r.get("target_err_max", math.inf) <= 0.5)
+                ks = sum(1 for r in cell if r.get("success") == 1.0)
+                rms = _arr(cell, "track_rms_3d")
+                rms = rms[np.isfinite(rms)]
+                p50 = _arr(cell, "tilt_err_p50_deg")
+                p50 = p50[np.isfinite(p50)]
+                L.append(f"| {c} | {g} | {label} | {n} | {k1}/{n} | {k05}/{n} | {ks}/{n} "
+                         f"| {_fmt(float(np.median(rms)) if rms.size else math.nan)} "
+                         f"| {_fmt(worst(_arr(cell, 'max_tilt_deg')), 1)} "
+                         f"| {_fmt(float(np.median(p50)) if p50.size else math.nan, 2)} / "
+                         f"{_fmt(worst(_arr(cell, 'tilt_err_p99_deg')), 2)} "
+                         f"| {_fmt(worst(_arr(cell, 'touchdown_vz_max_m_s')), 2)} / "
+                         f"{_fmt(worst(_arr(cell, 'touchdown_vh_max_m_s')), 2)} "
+                         f"| {int(np.nansum(_arr(cell, 'hard_touchdowns')))} "
+                         f"| {int(np.nansum(_arr(cell, 'free_falls')))} |")
+    L.append("")
+    return L
+
+
+def _wind_figure(groups: dict[tuple[str, str], list[dict[str, Any]]], crit: Any, path: Path) -> None:
+    """The reviewer's picture: completion and touchdown speeds against the mean wind, per grade and law."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9.5), sharex=True)
+    all_rows = [r for g in groups.values() for r in g if r["status"] in ("ok", "error")]
+    idx_all, _ = wind_bins(_arr(all_rows, "wind_speed_m_s"))
+    centre = {}
+    for r, i in zip(all_rows, idx_all):
+        if i >= 0:
+            centre.setdefault(int(i), []).append(float(r["wind_speed_m_s"]))
+    xs_bin = {i: float(np.mean(v)) for i, v in centre.items()}
+    w_h = sorted({r["wind_envelope_m_s"] for r in all_rows
+                  if math.isfinite(r.get("wind_envelope_m_s", math.nan))})
+    markers = "os^vD<>p"
+    for n_grp, ((c, g), rows) in enumerate(groups.items()):
+        flown = [r for r in rows if r["status"] in ("ok", "error")]
+        if not flown:
+            continue
+        lab = f"{c} / {g}"
+        ls = "-" if c == "emc" else "--"
+        m = markers[n_grp % len(markers)]
+        w = _arr(flown, "wind_speed_m_s")
+        idx = [idx_all[all_rows.index(r)] for r in flown]
+        xs, comp, succ = [], [], []
+        for b in sorted(set(i for i in idx if i >= 0)):
+            cell = [r for r, i in zip(flown, idx) if i == b]
+            xs.append(xs_bin[b])
+            comp.append(100 * np.mean([r.get("checkpoints_reached") == 1.0 for r in cell]))
+            succ.append(100 * np.mean([r.get("success") == 1.0 for r in cell]))
+        line, = axes[0].plot(xs, succ, ls, marker=m, label=f"{lab}: success")
+        axes[0].plot(xs, comp, ":", marker=m, color=line.get_color(), alpha=0.6, label=f"{lab}: checkpoints")
+        for ax, col in ((axes[1], "touchdown_vz_max_m_s"), (axes[2], "touchdown_vh_max_m_s")):
+            v = _arr(flown, col)
+            ok = np.isfinite(v) & np.isfinite(w)
+            ax.scatter(w[ok], v[ok], s=14, marker=m, color=line.get_color(), alpha=0.6, label=lab)
+    axes[0].set_ylabel("runs [%]")
+    axes[0].set_ylim(-3, 103)
+    axes[0].set_title("Completion against mean wind (solid/dashed: success, dotted: every checkpoint)")
+    axes[1].axhline(crit.touchdown_vertical_speed_max_m_s, color="red", lw=1, ls="--", label="limit")
+    axes[1].set_ylabel("worst touchdown\nvertical speed [m/s]")
+    axes[2].axhline(crit.touchdown_ground_speed_max_m_s, color="red", lw=1, ls="--", label="limit")
+    axes[2].set_ylabel("worst touchdown\nground speed [m/s]")
+    axes[2].set_xlabel("mean wind [m/s] (runs without a touchdown have no point)")
+    for ax in axes:
+        for x in w_h:
+            ax.axvline(x, color="grey", lw=1, ls="-.")
+        ax.grid(True, alpha=0.3)
+    if w_h:
+        axes[0].text(w_h[0], 50, f" W_h = {w_h[0]:.2f} m/s\n (the GNC's hover limit\n in steady wind)",
+                     fontsize=7, color="grey")
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _paired(rows: list[dict[str, Any]], grade: str) -> dict[str, Any] | None:
     from scipy.stats import wilcoxon
 
@@ -205,6 +333,10 @@ def write_report(out_dir: str | Path) -> Path:
             groups[(c, g)] = [r for r in rows if r["controller"] == c and r["sensors"] == g]
     flying = {k: v for k, v in groups.items() if any(r["status"] != "unavailable" for r in v)}
     dur = meta.get("duration_s")
+    from borea_sim.config import config_file
+    from borea_sim.mission.metrics import load_criteria
+
+    crit = load_criteria(config_file("criteria.yaml", meta.get("config_dir")))
     L: list[str] = [
         "# Borea Monte Carlo campaign", "",
         f"Scenario `{meta['scenario']}`{f', {dur:g} s per run' if dur else ''}; dispersions "
@@ -212,7 +344,10 @@ def write_report(out_dir: str | Path) -> Path:
         f"controllers {', '.join(meta['controllers'])}; sensor grades {', '.join(meta['sensors'])}. "
         "The plant and sensors are dispersed, navigation/guidance/control keep the nominal configuration; "
         "every controller and grade of one run index flies the same draw (paired).", "",
-        "Success = every checkpoint within 1 m, no ground strike, true tilt within the safety limit "
+        f"Success = every checkpoint within {crit.checkpoint_radius_m:g} m, every touchdown (ground contact "
+        f"after being airborne, from the truth) at most {crit.touchdown_vertical_speed_max_m_s:g} m/s "
+        f"vertical and {crit.touchdown_ground_speed_max_m_s:g} m/s ground speed (`config/criteria.yaml`), "
+        "no ground strike, true tilt within the safety limit "
         "`control.safety_tilt_deg` (the demand limit `control.max_tilt_deg` is below it).", "",
         "## Results per controller × sensor grade", "",
         "| controller | sensors | runs | success [95 % CI] | RMS 3D p50/p90/p99 [m] | max 3D p50/p90/p99 [m] "
@@ -233,11 +368,22 @@ def write_report(out_dir: str | Path) -> Path:
                  f"| {'/'.join(_fmt(x, 2) for x in s['ratio_h'])} |")
     L.append("")
     for (c, g), s in summaries.items():
-        L.append(f"- {c}/{g}: {s['ground_strikes']} ground strikes, {s['flips']} flips (tilt > 90°), "
+        L.append(f"- {c}/{g}: {s['hard_touchdowns']} hard touchdowns in {s['runs_with_hard_touchdown']} runs "
+                 f"({s['free_falls']} free falls), touchdown vertical / ground speed p99 "
+                 f"{_fmt(s['touchdown_vz_max_m_s'][2], 2)} / {_fmt(s['touchdown_vh_max_m_s'][2], 2)} m/s; "
+                 f"{s['ground_strikes']} ground strikes, {s['flips']} flips (tilt > 90°), "
                  f"{s['errors']} simulation errors; max tilt p50/p90/p99 "
-                 f"{'/'.join(_fmt(x, 1) for x in s['max_tilt_deg'])}°.")
+                 f"{'/'.join(_fmt(x, 1) for x in s['max_tilt_deg'])}°; tilt-estimate error p99 of the "
+                 f"flight, p50/p90/p99 over flights {'/'.join(_fmt(x, 2) for x in s['tilt_err_p99_deg'])}°.")
     if "inside_envelope" in columns:
         L += envelope_lines(groups)
+    if "wind_speed_m_s" in columns:
+        L += ["", "### Against the mean wind", "",
+              "Per mean-wind bin: runs, every checkpoint within the radius / within 0.5 m, success (the "
+              "whole criterion), RMS 3D p50, worst true tilt, tilt-estimate error (median of the flights' "
+              "p50 / worst flight's p99), worst touchdown vertical / ground speed, hard touchdowns, free "
+              "falls.", ""]
+        L += wind_table(rows, meta["controllers"], meta["sensors"])
     unavailable = {(c, g): next(r["message"] for r in v) for (c, g), v in groups.items()
                    if v and all(r["status"] == "unavailable" for r in v)}
     for (c, g), why in unavailable.items():
@@ -254,6 +400,9 @@ def write_report(out_dir: str | Path) -> Path:
             figs.append(name)
         _ratio_figure(flying, d / "ratio_tracking_model.png")
         figs.append("ratio_tracking_model.png")
+        if "wind_speed_m_s" in columns:
+            _wind_figure(flying, crit, d / "wind_completion_touchdown.png")
+            figs.insert(0, "wind_completion_touchdown.png")
     L += ["## Figures", ""] + [f"![{f}]({f})" for f in figs] + [""]
     # tracking/model ratio
     L += ["## Tracking error / model error (the paper's claim)", "",

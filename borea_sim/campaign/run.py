@@ -76,7 +76,9 @@ def metric_columns(n_targets: int) -> list[str]:
     cols += [f"nav_rms_{a}" for a in "xyz"] + [f"model_rms_{a}" for a in "xyz"] + ["model_rms_h"]
     cols += ["ratio_h", "ratio_v"]
     cols += [f"target_err_{k + 1}" for k in range(n_targets)] + ["target_err_max", "targets_checked"]
-    cols += ["max_tilt_deg", "saturation_fraction", "ground_strike", "flipped", "success"]
+    cols += ["max_tilt_deg", "tilt_err_p50_deg", "tilt_err_p99_deg", "saturation_fraction"]
+    cols += ["touchdowns", "touchdown_vz_max_m_s", "touchdown_vh_max_m_s", "hard_touchdowns", "free_falls"]
+    cols += ["checkpoints_reached", "ground_strike", "flipped", "success"]
     cols += [f"final_{a}" for a in "xyz"]
     cols += ["wind_worst_m_s", "wind_envelope_m_s", "inside_envelope", "envelope_reported"]
     return cols
@@ -109,13 +111,15 @@ def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str, Any]:
     return result, scen, cfg, seed, "; ".join(notes), plant_environment(plant_cfg.environment, scen)
 
 
-def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any) -> dict[str, float]:
+def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any,
+             config_dir: str | None = None) -> dict[str, float]:
     from borea_sim.campaign.envelope import envelope_wind_limit, worst_wind
+    from borea_sim.config import config_file
     from borea_sim.mission.flight_log import COLUMNS
-    from borea_sim.mission.metrics import mission_metrics
+    from borea_sim.mission.metrics import load_criteria, mission_metrics
 
     cols = {n: result.log.column(n) for n in COLUMNS}
-    m = mission_metrics(cols, scenario)
+    m = mission_metrics(cols, scenario, load_criteria(config_file("criteria.yaml", config_dir)))
     row: dict[str, float] = {}
     tr, nav, me = m["tracking_error_m"], m["navigation_error_m"], m["model_error_m"]
     for k, a in enumerate("xyz"):
@@ -138,7 +142,15 @@ def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any) -> dict[str
     row["target_err_max"] = max(errs) if errs else math.nan
     row["targets_checked"] = len(errs)
     row["max_tilt_deg"] = m["max_tilt_deg"]
+    row["tilt_err_p50_deg"] = m["tilt_estimate_error_deg"]["p50"]
+    row["tilt_err_p99_deg"] = m["tilt_estimate_error_deg"]["p99"]
     row["saturation_fraction"] = m["rotor_saturation_fraction"]
+    td = m["touchdowns"]
+    row["touchdowns"] = td["count"]
+    row["touchdown_vz_max_m_s"] = td["max_vertical_speed_m_s"]
+    row["touchdown_vh_max_m_s"] = td["max_ground_speed_m_s"]
+    row["hard_touchdowns"] = td["hard"]
+    row["free_falls"] = td["free_falls"]
     # ground strike: back on the ground, after take-off, while guidance still wants altitude
     z, ground, z_ref = cols["z"], cols["on_ground"] > 0.5, cols["z_ref"]
     airborne = np.flatnonzero(z > 1.0)
@@ -147,8 +159,10 @@ def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any) -> dict[str
     row["flipped"] = int(not m["max_tilt_deg"] < 90.0)
     # the SAFETY limit (the true tilt the vehicle must never exceed), not the demand limit the laws clip to
     tilt_ok = m["max_tilt_deg"] <= cfg.gnc.control.safety_tilt_deg
-    reached = all(e < 1.0 for e in errs)  # every checkpoint flown (a short run may check none)
-    row["success"] = int(reached and not strike and tilt_ok)
+    # every checkpoint within config/criteria.yaml's radius and every touchdown within its speed limits
+    # (mission_metrics' verdict; a short run may check none), no ground strike, the tilt safety limit kept
+    row["checkpoints_reached"] = int(m["all_targets_reached"])
+    row["success"] = int(m["success"] and not strike and tilt_ok)
     for k, a in enumerate("xyz"):
         row[f"final_{a}"] = m["final_position_m"][k]
     # inside the wind envelope the GNC claims (campaign/envelope.py)? and what the GNC itself reported
@@ -189,7 +203,7 @@ def _evaluate(spec: RunSpec | Mapping[str, Any]) -> tuple[dict[str, Any], Any, A
     result = scen = seed = None
     try:
         result, scen, cfg, seed, notes, environment = _fly(spec)
-        row.update(_metrics(result, scen, cfg, environment))
+        row.update(_metrics(result, scen, cfg, environment, spec.config_dir))
         row["message"] = notes
         wall = result.wall_s
     except Unavailable as exc:

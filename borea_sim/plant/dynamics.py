@@ -22,6 +22,10 @@ positions ``a_k`` are taken from the centre of mass (``VehicleParams.com_offset_
 fixed-step RK4, voltages and wind held over the step (zero-order hold), quaternion renormalised after
 each step.
 
+Battery: the command voltage reaches the motors as is (an ideal supply, the paper's eq. 6), unless the
+vehicle has a pack resistance (``VehicleParams.battery_resistance_ohm``, a dispersed plant): then on the
+bus voltage that sags under the motors' load (:mod:`borea_sim.plant.battery`).
+
 Ground contact: after each step, if ``z <= 0`` the net vertical acceleration of the vehicle standing
 level on its legs (velocity and rate zero, yaw kept) is evaluated; if it is not lifting (``<= 0``) the
 vehicle is put in that landed state (``on_ground``), else only ``z = 0`` and ``v_z >= 0`` are enforced
@@ -42,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from borea_sim._jit import njit
 from borea_sim.frames import quat_matrix_entries, quat_to_euler123
 from borea_sim.plant.aerodynamics import parasitic_drag, rotor_drag
+from borea_sim.plant.battery import bus_voltage
 from borea_sim.plant.rotor import speed_rate
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.plant.wind import EnvironmentParams, WindField
@@ -65,7 +70,8 @@ P_S = 40            # 4 moment signs s_k
 P_REACT = 44
 P_DT = 45
 P_FSCALE = 46       # 4 per-rotor thrust scales (1.0 nominal; a weak rotor < 1)
-N_PARAMS = 50
+P_BATT_R, P_KE, P_RM, P_I0 = 50, 51, 52, 53  # pack resistance (0: ideal supply), motor k_e, R_m, I_0
+N_PARAMS = 54
 
 # --- aux (discrete) state -----------------------------------------------------------------------------
 A_ON_GROUND, A_YAW, A_X, A_Y = 0, 1, 2, 3     # contact flag, held yaw and horizontal position
@@ -74,7 +80,8 @@ N_AUX = 4
 # --- workspace: 4 RK stages, 1 stage state, 1 scratch derivative, 4 zero volts -----------------------
 _WS_K1, _WS_K2, _WS_K3, _WS_K4, _WS_X, _WS_D = (i * N_STATE for i in range(6))
 _WS_ZERO_V = 6 * N_STATE
-N_WS = 6 * N_STATE + 4
+_WS_VOLT = 6 * N_STATE + 4  # the voltages the motors see on a sagging battery bus
+N_WS = 6 * N_STATE + 8
 
 # --- truth vector layout ----------------------------------------------------------------------------
 T_R, T_V, T_Q, T_W, T_ROT, T_F, T_SF, T_WIND, T_GROUND = 0, 3, 6, 10, 13, 17, 21, 24, 27
@@ -196,9 +203,32 @@ def _ground_contact(x, aux, wind, p, ws):
 
 @njit
 def _step(x, aux, volt, wind_block, idx, p, ws):
-    """One RK4 step of ``p[P_DT]`` with ``volt`` and ``wind_block[idx]`` held, then ground contact."""
+    """One RK4 step of ``p[P_DT]`` with ``volt`` and ``wind_block[idx]`` held, then ground contact.
+
+    With a battery resistance (``p[P_BATT_R] > 0``, a dispersed plant) the motors see the command on
+    the sagging bus, :func:`~borea_sim.plant.battery.bus_voltage` at the step's start (held over it)."""
+    if p[P_BATT_R] > 0.0:
+        vmax = p[P_VMAX]
+        ratio = bus_voltage(vmax, p[P_BATT_R], x[13], x[14], x[15], x[16], p[P_CM], p[P_KE], p[P_RM],
+                            p[P_I0]) / vmax
+        va = ws[_WS_VOLT:_WS_VOLT + 4]
+        for k in range(4):
+            v = volt[k]
+            if not v > 0.0:
+                v = 0.0
+            elif v > vmax:
+                v = vmax
+            va[k] = v * ratio
+        _rk4(x, va, wind_block[idx], p, ws)
+    else:
+        _rk4(x, volt, wind_block[idx], p, ws)
+    _ground_contact(x, aux, wind_block[idx + 1], p, ws)
+
+
+@njit
+def _rk4(x, volt, wind, p, ws):
+    """The RK4 step of :func:`_step` (no contact), quaternion renormalised, rotor speeds >= 0."""
     h = p[P_DT]
-    wind = wind_block[idx]
     k1 = ws[_WS_K1:_WS_K1 + N_STATE]
     k2 = ws[_WS_K2:_WS_K2 + N_STATE]
     k3 = ws[_WS_K3:_WS_K3 + N_STATE]
@@ -222,7 +252,6 @@ def _step(x, aux, volt, wind_block, idx, p, ws):
     for i in range(13, 17):
         if x[i] < 0.0:
             x[i] = 0.0
-    _ground_contact(x, aux, wind_block[idx + 1], p, ws)
 
 
 @njit
@@ -288,6 +317,9 @@ def pack_params(vehicle: VehicleParams, environment: EnvironmentParams, dt_s: fl
     p[P_REACT] = 1.0 if vehicle.rotor_reaction_torque else 0.0
     p[P_DT] = dt_s
     p[P_FSCALE:P_FSCALE + 4] = vehicle.rotor_thrust_scale
+    p[P_BATT_R] = vehicle.battery_resistance_ohm
+    p[P_KE], p[P_RM] = vehicle.motor_k_e, vehicle.motor_resistance_ohm
+    p[P_I0] = vehicle.motor_no_load_current_A
     return p
 
 

@@ -128,10 +128,14 @@ class VehicleParams:
     parasitic_drag_area_m2 : C_d A per body axis.
     rotor_reaction_torque : include -J_r sigma_k omega_k' v_k in the Euler equation.
     gravity_m_s2 : the gravity the hover point was derived for (must match the environment).
+    motor_k_e, motor_resistance_ohm, motor_no_load_current_A : the motor's electrical constants (V s/rad,
+        ohm, A; config/vehicle.yaml motor), for the battery's load.
     rotor_thrust_scale : per-rotor factor on ``c_f`` in the plant (1 nominal; a weak rotor < 1).
     com_offset_B_m : centre of mass w.r.t. the geometric centre of the rotor hubs, in B (0 nominal).
+    battery_resistance_ohm : pack internal resistance (0 nominal: the ideal supply of eq. 6;
+        :mod:`borea_sim.plant.battery`); the pack's open-circuit voltage is ``rotor.v_max_V``.
 
-    The last two describe a *dispersed* plant (``borea campaign``): the GNC never reads them.
+    The last three describe a *dispersed* plant (``borea campaign``): the GNC never reads them.
     """
 
     mass_kg: float
@@ -143,8 +147,12 @@ class VehicleParams:
     parasitic_drag_area_m2: tuple[float, float, float]
     rotor_reaction_torque: bool
     gravity_m_s2: float
+    motor_k_e: float = 0.0
+    motor_resistance_ohm: float = 0.0
+    motor_no_load_current_A: float = 0.0
     rotor_thrust_scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
     com_offset_B_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    battery_resistance_ohm: float = 0.0
 
     @property
     def arm_length_m(self) -> float:
@@ -218,7 +226,10 @@ def derive_vehicle(spec_: VehicleSpec, environment: EnvironmentParams) -> Vehicl
         spin_sign=spec_.spin_sign, rotor=derive_rotor(spec_, environment),
         rotor_misalignment_rad=spec_.rotor_misalignment_rad,
         parasitic_drag_area_m2=spec_.aerodynamics.parasitic_drag_area_m2,
-        rotor_reaction_torque=spec_.rotor_reaction_torque, gravity_m_s2=environment.gravity_m_s2)
+        rotor_reaction_torque=spec_.rotor_reaction_torque, gravity_m_s2=environment.gravity_m_s2,
+        motor_k_e=_rotor.motor_constant(spec_.motor.kv_rpm_per_V),
+        motor_resistance_ohm=spec_.motor.winding_resistance_ohm,
+        motor_no_load_current_A=spec_.motor.no_load_current_A)
 
 
 def load_vehicle_spec(path: str | Path | None = None) -> VehicleSpec:

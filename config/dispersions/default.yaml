@@ -4,7 +4,8 @@
 # Distributions: uniform(low, high), normal(mean, std), truncnormal(mean, std, low, high),
 # rayleigh(scale[, high]), randint(low, high) (inclusive), choice(values), constant(value).
 # Nominal values for reference: m = 1.49 kg, J = (0.017, 0.018, 0.027) kg m^2 (paper Table 1);
-# rotor time constant 1/q = 0.1125 s, c_f = 1.333e-5 N/(rad/s)^2 (derived in borea_sim/plant/vehicle.py).
+# rotor time constant 1/q = 0.1125 s, c_f = 1.333e-5 N/(rad/s)^2 (derived in borea_sim/plant/vehicle.py);
+# drag k = 0.35 1/s, C_d A = (0.015, 0.015, 0.04) m^2 (config/vehicle.yaml); 3S pack 11.1 V, ideal supply.
 
 parameters:
   mass_kg:
@@ -61,8 +62,8 @@ parameters:
   wind_speed_m_s:
     dist: uniform
     low: 0.0
-    high: 13.8
-    source: "calm to Beaufort 6 'strong breeze' (10.8-13.8 m/s, WMO No. 8 Beaufort scale), uniform to cover the envelope and beyond it (not a site climatology): the wind envelope the GNC claims is ~6 m/s with the drawn turbulence (docs/gnc.md sec. 8), so the report splits runs inside / outside it (campaign/envelope.py)"
+    high: 15.0
+    source: "calm to 15 m/s (issue 17: Beaufort 7 'near gale' begins at 13.9 m/s, WMO No. 8), uniform to cover the envelope and beyond it (not a site climatology). The envelope is not written here: each row's wind_envelope_m_s is computed from the GNC's own drag model at its tilt demand limit (campaign/envelope.py, hover_wind_limit) and report.md states it and splits the runs inside / outside it"
   wind_from_deg:
     dist: uniform
     low: 0.0
@@ -118,3 +119,41 @@ parameters:
     low: -180.0
     high: 180.0
     source: "any heading at take-off"
+  # --- the drag model: what sets the wind envelope; the GNC keeps config/vehicle.yaml's k and C_d A
+  rotor_drag_rate_scale:
+    dist: uniform
+    low: 0.57
+    high: 1.43
+    source: "config/vehicle.yaml: identified linear drag rates of 0.5-2 kg quadrotors span 0.2-0.5 1/s around the assumed 0.35 1/s (factor 0.57-1.43)"
+  parasitic_drag_area_scale:
+    dist: uniform
+    low: 0.5
+    high: 1.5
+    source: "bluff-body C_d 0.5-1.5 for the hub, battery and arms (Hoerner, Fluid-Dynamic Drag, 1965) around the assumed 1.0, and the frontal areas are estimates from the frame"
+  # --- propulsion: motor gain and the battery (borea_sim/plant/battery.py; nominal = the ideal supply of eq. 6)
+  motor_gain_scale:
+    dist: uniform
+    low: 0.92
+    high: 1.08
+    source: "ASSUMPTION: hobby outrunners are sold with KV within about +-5 % (SunnySky X2212 KV980 lot spread) plus ESC output-stage losses of a few %; factor on b of (6)"
+  battery_open_circuit_V:
+    dist: uniform
+    low: 10.8
+    high: 12.6
+    source: "3S LiPo resting voltage 3.6-4.2 V/cell (4.2 V full charge is the LiPo charge limit; 3.6 V ~ 20 % charge left): where in its discharge the pack is at take-off"
+  battery_internal_resistance_ohm:
+    dist: uniform
+    low: 0.02
+    high: 0.10
+    source: "ASSUMPTION from charger IR readings of 3S 2200 mAh 25-35C packs (no data sheet quotes one): ~3-10 mOhm/cell new, 15-30 mOhm/cell aged, plus ~10 mOhm of connectors and wiring"
+  # --- GNSS error (the plant's receiver; the navigation keeps its nominal design, the fix reports its own accuracy)
+  gnss_accuracy_scale:
+    dist: uniform
+    low: 0.5
+    high: 2.0
+    source: "ASSUMPTION: data-sheet CEPs are open-sky 24 h statistics (ZED-F9P UBX-17051259, NEO-M8 UBX-15031086); a flight sees a better or a worse sky (multipath near trees and buildings) by about a factor 2"
+  gnss_correlation_time_scale:
+    dist: uniform
+    low: 0.5
+    high: 2.0
+    source: "ASSUMPTION: the Gauss-Markov correlation times of config/sensors.yaml (60 s RTK, 300 s standalone) are themselves assumptions; GM models in the literature span 100-1000 s"
