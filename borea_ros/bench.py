@@ -3,7 +3,9 @@
 Groups: ``batch`` (the 100 s paper mission in the batch simulator, ideal and datasheet sensors, plus
 the plant step cost), ``graph`` (the lockstep node graph real-time factor), ``realtime`` (IMU-to-rotor
 latency and CPU per node in a wall-clock graph), ``bridge`` (MAVLink bridge latencies and CPU),
-``campaign`` (Monte Carlo throughput on Dask, 1 -> 2 workers, as a multiple of a bare Python RK4 loop).
+``campaign`` (Monte Carlo throughput on Dask, 1 -> 2 workers, as a multiple of a bare Python RK4 loop),
+``wind`` (the paper mission over mean wind 0-15 m/s x 8 headings x 3 seeds, rtk and gnss: completion, RMS,
+true tilt, tilt-estimate error, touchdown speeds per wind; ``borea campaign --preset wind``).
 Groups whose code is not available print why instead of a figure. With any of batch/graph/ros/campaign the
 machine reference (a bare scalar-Python RK4 loop of the plant, issue 9 section 8) is measured first and
 every real-time factor is also given as a multiple of it (``*_x_rk4``): machine speed varies by day.
@@ -33,6 +35,8 @@ OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
     "load": ("borea_ros.load_check.bench_load", {}),
     # lockstep RTF on the embedded, rclpy and mixed graphs; realtime IMU -> rotor latency on rclpy
     "ros": ("borea_ros.bench.bench_ros", {}),
+    # the wind grid of `borea campaign --preset wind` (issue 17 item 8), EMC, rtk and gnss, 2 workers
+    "wind": ("borea_sim.campaign.bench.bench_wind", {"workers": 2}),
 }
 GROUPS = ("batch", *OPTIONAL)
 
@@ -143,6 +147,8 @@ def _table(results: dict[str, Any]) -> str:
             lines.append(f"{group:36s}unavailable ({g['unavailable']})")
             continue
         for k, v in g.items():
+            if isinstance(v, list | dict):  # per-cell figures (the wind group): in the JSON only
+                continue
             val = f"{v:10.3f}" if isinstance(v, float) else str(v)
             lines.append(f"{group + ' ' + k:36s}{val}")
     return "\n".join(lines)

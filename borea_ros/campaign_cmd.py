@@ -9,16 +9,13 @@ from pathlib import Path
 from typing import Any
 
 from borea_ros.argtypes import non_negative_int, positive_float, positive_int
+from borea_sim.campaign.engine import PRESETS
 
-__all__ = ["PRESETS", "add_campaign_parser", "cmd_campaign", "replay_run"]
+__all__ = ["add_campaign_parser", "cmd_campaign", "replay_run"]
 
 
 
 
-#: ``--preset NAME``: (scenario, dispersion file, sensor grades) under config/, issue 17 item 8 for ``wind``
-PRESETS: dict[str, tuple[str, str, tuple[str, ...]]] = {
-    "wind": ("scenarios/paper.yaml", "dispersions/wind_grid.yaml", ("rtk", "gnss")),
-}
 
 
 def add_campaign_parser(sub: argparse._SubParsersAction) -> None:

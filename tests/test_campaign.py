@@ -153,8 +153,10 @@ def test_small_campaign_on_a_local_cluster_is_deterministic_replayable_and_resum
     assert [x["run_id"] for x in rows] == ["00000", "00001", "00002"]
     assert all(x["status"] == "ok" for x in rows), [x["message"] for x in rows]
     assert all(math.isfinite(x["track_rms_3d"]) and math.isfinite(x["max_tilt_deg"]) for x in rows)
-    for x in rows:  # success means: checkpoints (none in 3 s), no ground strike, tilt within 20 deg
-        assert x["success"] == float(x["ground_strike"] == 0 and x["max_tilt_deg"] <= 20.0)
+    safety = load_sim_config().gnc.control.safety_tilt_deg
+    for x in rows:  # success: checkpoints (none in 3 s), no hard touchdown or ground strike, tilt limit
+        assert x["success"] == float(x["ground_strike"] == 0 and x["hard_touchdowns"] == 0
+                                     and x["max_tilt_deg"] <= safety)
     assert len(list((a / "runs").glob("*.json"))) == 3
     assert (a / "report.md").exists()
     # same seed, one worker: the same table (timing aside)
@@ -297,7 +299,17 @@ def test_envelope_classification_against_the_hover_limit():
     cfg = load_sim_config()
     sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")
     w_h = envelope_wind_limit(cfg)
-    assert 7.1 < w_h < 7.7  # docs/gnc.md §8: 7.61 m/s at the 17° demand limit (8.88 at 20°)
+    # the GNC's own figure: hover at W_h needs exactly the tilt demand limit, with the nominal drag model
+    # (first order, W4: g tan(tilt) = k_h W + rho C_dA W^2 / 2m, agrees within the rotor-tilt terms)
+    from borea_sim.control.wind_envelope import equilibrium_tilt, first_order_hover_wind_limit
+
+    tilt = math.radians(cfg.gnc.control.max_tilt_deg)
+    env = cfg.environment
+    assert equilibrium_tilt((-w_h, 0.0, 0.0), (0.0, 0.0, 0.0), cfg.vehicle, env.gravity_m_s2,
+                            env.air_density_kg_m3) == pytest.approx(tilt, abs=1e-4)
+    assert w_h == pytest.approx(first_order_hover_wind_limit(tilt, cfg.vehicle, env.gravity_m_s2,
+                                                             env.air_density_kg_m3), rel=0.1)
+    assert 3.0 < w_h < 25.0
     still = replace(cfg.environment, wind=replace(cfg.environment.wind, enabled=False))
     assert worst_wind(still) == 0.0
     plant_cfg, _, _ = apply_draw({"wind_speed_m_s": 4.0, "wind_from_deg": 90.0,

@@ -27,7 +27,7 @@ import sys
 import time
 from typing import Any
 
-__all__ = ["bare_rk4_rtf", "bench_campaign"]
+__all__ = ["bare_rk4_rtf", "bench_campaign", "bench_wind"]
 
 _RK4_CODE = """
 import json, time, numpy as np
@@ -104,3 +104,31 @@ def bench_campaign(runs: int = 8, duration_s: float = 100.0) -> dict[str, Any]:
         "projected_1000_missions_2_workers_min": 1000 * 100.0 / two / 60.0,
         "cpu_count": os.cpu_count(),
     }
+
+
+
+def bench_wind(workers: int = 2, controllers: tuple[str, ...] = ("emc",)) -> dict[str, Any]:
+    """``borea bench --only wind``: the ``borea campaign --preset wind`` grid (paper mission, mean wind
+    0-15 m/s x 8 headings x 3 seeds, rtk and gnss: ``config/dispersions/wind_grid.yaml``) on a local
+    cluster of ``workers``: the figures per controller x grade x wind
+    (:func:`borea_sim.campaign.report.wind_cells`) and their table."""
+    import tempfile
+    from pathlib import Path
+
+    from borea_sim.campaign.engine import PRESETS, plan_campaign, run_campaign
+    from borea_sim.campaign.report import wind_cells, wind_table
+    from borea_sim.campaign.table import read_table
+    from borea_sim.config import config_dir
+
+    scen, disp, grades = PRESETS["wind"]
+    with tempfile.TemporaryDirectory(prefix="borea-bench-wind-") as tmp:
+        plan = plan_campaign(scenario=config_dir() / scen, dispersions=config_dir() / disp, runs=None,
+                             out_dir=Path(tmp) / "wind", controllers=list(controllers), grades=list(grades),
+                             seed=0)
+        t0 = time.perf_counter()
+        run_campaign(plan, workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+        rows = read_table(Path(tmp) / "wind" / "results.csv")[1]
+    return {"runs": len(rows), "workers": workers, "wall_s": wall,
+            "table": "\n" + "\n".join(wind_table(rows, controllers, grades)),
+            "cells": wind_cells(rows, controllers, grades)}

@@ -31,9 +31,14 @@ from borea_sim.campaign.run import ID_COLUMNS, TIMING_COLUMNS, RunSpec, metric_c
 from borea_sim.campaign.table import TableWriter, read_table, write_table
 from borea_sim.config import ConfigError, load_yaml
 
-__all__ = ["CampaignError", "CampaignPlan", "plan_campaign", "run_campaign"]
+__all__ = ["PRESETS", "CampaignError", "CampaignPlan", "plan_campaign", "run_campaign"]
 
 RETRIES = 2
+#: ``borea campaign --preset NAME``: (scenario, dispersion file) under config/ and the sensor grades;
+#: ``wind`` is the wind grid of issue 17 item 8 (docs/campaign.md "Wind grid")
+PRESETS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "wind": ("scenarios/paper.yaml", "dispersions/wind_grid.yaml", ("rtk", "gnss")),
+}
 
 
 class CampaignError(ValueError):

@@ -20,7 +20,8 @@ import numpy as np
 from borea_sim.campaign.run import ID_COLUMNS, TIMING_COLUMNS
 from borea_sim.campaign.table import read_table
 
-__all__ = ["envelope_lines", "group_summary", "sensitivity", "wind_bins", "wind_table", "write_report"]
+__all__ = ["envelope_lines", "group_summary", "sensitivity", "wind_bins", "wind_cells", "wind_table",
+           "write_report"]
 
 PERCENTILES = (50, 90, 99)
 MIN_SENSITIVITY_RUNS = 10  # below this a rank correlation says nothing (n = 4: |rho| = 1 by chance 1/12)
@@ -197,19 +198,24 @@ def wind_bins(speeds: np.ndarray) -> tuple[np.ndarray, list[str]]:
     return idx, [f"{k * width:g}–{(k + 1) * width:g}" for k in range(top)]
 
 
-def wind_table(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
-               grades: Sequence[str]) -> list[str]:
-    """The markdown table of the flown runs per controller × grade × mean-wind bin (issue 17 item 8)."""
+def wind_cells(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
+               grades: Sequence[str]) -> list[dict[str, Any]]:
+    """The figures of the flown runs per controller × grade × mean-wind bin (issue 17 item 8):
+    counts of runs with every checkpoint within the radius (and within 0.5 m) and of successes, RMS 3D
+    p50, worst true tilt, the tilt-estimate error (median of the flights' p50, worst flight's p99),
+    worst touchdown speeds, hard touchdowns and free falls."""
     flown = [r for r in rows if r["status"] in ("ok", "error")]
     idx, labels = wind_bins(_arr(flown, "wind_speed_m_s"))
-    L = ["| controller | sensors | wind [m/s] | runs | checkpoints ≤ 1 m | ≤ 0.5 m | success "
-         "| RMS 3D p50 [m] "
-         "| max true tilt [°] | tilt-est. err p50 / p99 [°] | touchdown max v_z / v_h [m/s] | hard td "
-         "| free falls |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
     def worst(v: np.ndarray) -> float:
         v = v[np.isfinite(v)]
         return float(v.max()) if v.size else math.nan
 
+    def median(v: np.ndarray) -> float:
+        v = v[np.isfinite(v)]
+        return float(np.median(v)) if v.size else math.nan
+
+    out = []
     for c in controllers:
         for g in grades:
             for b, label in enumerate(labels):
@@ -217,24 +223,37 @@ def wind_table(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
                         if i == b and r["controller"] == c and r["sensors"] == g]
                 if not cell:
                     continue
-                n = len(cell)
-                k1 = sum(1 for r in cell if r.get("checkpoints_reached") == 1.0)
-                k05 = sum(1 for r in cell if r.get("checkpoints_reached") == 1.0
-                          and r.get("target_err_max", math.inf) <= 0.5)
-                ks = sum(1 for r in cell if r.get("success") == 1.0)
-                rms = _arr(cell, "track_rms_3d")
-                rms = rms[np.isfinite(rms)]
-                p50 = _arr(cell, "tilt_err_p50_deg")
-                p50 = p50[np.isfinite(p50)]
-                L.append(f"| {c} | {g} | {label} | {n} | {k1}/{n} | {k05}/{n} | {ks}/{n} "
-                         f"| {_fmt(float(np.median(rms)) if rms.size else math.nan)} "
-                         f"| {_fmt(worst(_arr(cell, 'max_tilt_deg')), 1)} "
-                         f"| {_fmt(float(np.median(p50)) if p50.size else math.nan, 2)} / "
-                         f"{_fmt(worst(_arr(cell, 'tilt_err_p99_deg')), 2)} "
-                         f"| {_fmt(worst(_arr(cell, 'touchdown_vz_max_m_s')), 2)} / "
-                         f"{_fmt(worst(_arr(cell, 'touchdown_vh_max_m_s')), 2)} "
-                         f"| {int(np.nansum(_arr(cell, 'hard_touchdowns')))} "
-                         f"| {int(np.nansum(_arr(cell, 'free_falls')))} |")
+                out.append({
+                    "controller": c, "sensors": g, "wind_m_s": label, "runs": len(cell),
+                    "checkpoints": sum(1 for r in cell if r.get("checkpoints_reached") == 1.0),
+                    "checkpoints_0_5m": sum(1 for r in cell if r.get("checkpoints_reached") == 1.0
+                                            and r.get("target_err_max", math.inf) <= 0.5),
+                    "success": sum(1 for r in cell if r.get("success") == 1.0),
+                    "rms_3d_p50_m": median(_arr(cell, "track_rms_3d")),
+                    "max_true_tilt_deg": worst(_arr(cell, "max_tilt_deg")),
+                    "tilt_err_p50_deg": median(_arr(cell, "tilt_err_p50_deg")),
+                    "tilt_err_p99_deg": worst(_arr(cell, "tilt_err_p99_deg")),
+                    "touchdown_vz_max_m_s": worst(_arr(cell, "touchdown_vz_max_m_s")),
+                    "touchdown_vh_max_m_s": worst(_arr(cell, "touchdown_vh_max_m_s")),
+                    "hard_touchdowns": int(np.nansum(_arr(cell, "hard_touchdowns"))),
+                    "free_falls": int(np.nansum(_arr(cell, "free_falls")))})
+    return out
+
+
+def wind_table(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
+               grades: Sequence[str]) -> list[str]:
+    """:func:`wind_cells` as a markdown table."""
+    L = ["| controller | sensors | wind [m/s] | runs | checkpoints ≤ 1 m | ≤ 0.5 m | success "
+         "| RMS 3D p50 [m] | max true tilt [°] | tilt-est. err p50 / p99 [°] "
+         "| touchdown max v_z / v_h [m/s] | hard td | free falls |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for e in wind_cells(rows, controllers, grades):
+        n = e["runs"]
+        L.append(f"| {e['controller']} | {e['sensors']} | {e['wind_m_s']} | {n} | {e['checkpoints']}/{n} "
+                 f"| {e['checkpoints_0_5m']}/{n} | {e['success']}/{n} | {_fmt(e['rms_3d_p50_m'])} "
+                 f"| {_fmt(e['max_true_tilt_deg'], 1)} | {_fmt(e['tilt_err_p50_deg'], 2)} / "
+                 f"{_fmt(e['tilt_err_p99_deg'], 2)} | {_fmt(e['touchdown_vz_max_m_s'], 2)} / "
+                 f"{_fmt(e['touchdown_vh_max_m_s'], 2)} | {e['hard_touchdowns']} | {e['free_falls']} |")
     L.append("")
     return L
 
