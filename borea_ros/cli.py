@@ -37,7 +37,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
         return replay_run(args.replay, args.out, args.quiet)
     if not args.scenario or not args.out:
         raise CliError("borea sim needs --scenario and --out (or --replay DIR/runs/<id>.json)")
+    from borea_sim.config import config_file
     from borea_sim.mission.log_stream import open_log_stream
+    from borea_sim.mission.metrics import load_criteria
     from borea_sim.mission.report import envelope_report, write_outputs
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.simulation import load_sim_config, run_batch
@@ -68,7 +70,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
                                        "rejected_setpoints": result.rejected_setpoints,
                                        "wind_envelope": envelope_report(result.envelope_status,
                                                                         result.envelope_time_s)},
-                                figures=False, log_written=True)
+                                figures=False, log_written=True,
+                                criteria=load_criteria(config_file("criteria.yaml", args.config)))
         from borea_ros.commands import print_flight_summary
 
         print_flight_summary(summary, args.out)  # the result first; the figures do not hold it up

@@ -42,6 +42,10 @@ def print_flight_summary(s: dict, out: str | Path, header: str | None = None) ->
     for tg in s["targets"]:
         mark = "ok " if tg["reached"] else "MISS"
         print(f"  [{mark}] t={tg['t_s']:5.1f} s target {tg['target_m']} error {tg['error_m']:.3f} m")
+    for td in (s.get("touchdowns") or {}).get("events", []):  # every ground contact after being airborne
+        mark = "ok  " if td["within_limits"] else ("FALL" if td["free_fall"] else "HARD")
+        print(f"  [{mark}] t={td['t_s']:5.1f} s touchdown at {td['vertical_speed_m_s']:.2f} m/s vertical, "
+              f"{td['ground_speed_m_s']:.2f} m/s ground speed")
     print(f"  outputs in {out}")
 
 

@@ -276,7 +276,11 @@ def _wind_figure(groups: dict[tuple[str, str], list[dict[str, Any]]], crit: Any,
     w_h = sorted({r["wind_envelope_m_s"] for r in all_rows
                   if math.isfinite(r.get("wind_envelope_m_s", math.nan))})
     markers = "os^vD<>p"
+    grid = len(centre) <= 16 and all(len(set(v)) == 1 for v in centre.values())
+    spread = 0.12 * (min(np.diff(sorted(xs_bin.values()))) if len(xs_bin) > 1 else 1.0)
     for n_grp, ((c, g), rows) in enumerate(groups.items()):
+        # grid winds: each group's points side by side around the grid value, not on top of each other
+        dx = (n_grp - 0.5 * (len(groups) - 1)) * spread if grid else 0.0
         flown = [r for r in rows if r["status"] in ("ok", "error")]
         if not flown:
             continue
@@ -296,7 +300,7 @@ def _wind_figure(groups: dict[tuple[str, str], list[dict[str, Any]]], crit: Any,
         for ax, col in ((axes[1], "touchdown_vz_max_m_s"), (axes[2], "touchdown_vh_max_m_s")):
             v = _arr(flown, col)
             ok = np.isfinite(v) & np.isfinite(w)
-            ax.scatter(w[ok], v[ok], s=14, marker=m, color=line.get_color(), alpha=0.6, label=lab)
+            ax.scatter(w[ok] + dx, v[ok], s=14, marker=m, color=line.get_color(), alpha=0.6, label=lab)
     axes[0].set_ylabel("runs [%]")
     axes[0].set_ylim(-3, 103)
     axes[0].set_title("Completion against mean wind (solid/dashed: success, dotted: every checkpoint)")

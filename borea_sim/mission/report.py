@@ -9,7 +9,7 @@ from typing import Any
 
 from borea_sim.gnc_params import TimingParams
 from borea_sim.mission.flight_log import COLUMNS, FlightLog
-from borea_sim.mission.metrics import mission_metrics
+from borea_sim.mission.metrics import MissionCriteria, mission_metrics
 from borea_sim.mission.scenario import Scenario
 from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_TILT_LIMITED
 
@@ -18,9 +18,11 @@ __all__ = ["write_outputs"]
 
 def write_outputs(out_dir: str | Path, log: FlightLog, scenario: Scenario, *, seed: int, duration_s: float,
                   timing: TimingParams, wall_s: float, extra: dict[str, Any] | None = None,
-                  figures: bool = True, log_written: bool = False) -> dict[str, Any]:
+                  figures: bool = True, log_written: bool = False,
+                  criteria: MissionCriteria | None = None) -> dict[str, Any]:
     """Write everything into ``out_dir`` (created) and return the summary dictionary (``log_written``:
-    ``log.csv`` is there already, e.g. streamed during the flight by :mod:`borea_sim.mission.log_stream`)."""
+    ``log.csv`` is there already, e.g. streamed during the flight by :mod:`borea_sim.mission.log_stream`;
+    ``criteria``: the success criterion, default ``config/criteria.yaml``)."""
     d = Path(out_dir)
     d.mkdir(parents=True, exist_ok=True)
     if not log_written:
@@ -35,7 +37,7 @@ def write_outputs(out_dir: str | Path, log: FlightLog, scenario: Scenario, *, se
         "wall_s": wall_s,
         "real_time_factor": duration_s / wall_s if wall_s > 0 else None,
     }
-    summary.update(mission_metrics(cols, scenario))
+    summary.update(mission_metrics(cols, scenario, criteria))
     if extra:
         summary.update(extra)
     (d / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n",
