@@ -272,3 +272,13 @@ def test_report_shows_touchdowns_against_the_wind_in_a_table_and_a_figure(tmp_pa
     assert (tmp_path / "wind_completion_touchdown.png").stat().st_size > 10_000
     assert "W_h = 7.60 m/s" in text  # the computed figure of the rows, not a literal of the report
     assert "| emc | rtk | 10 | 2 | 2/2 | 2/2 | 1/2 |" in text
+
+
+def test_a_bounce_the_rotors_lift_off_from_within_a_log_row_is_a_touchdown(cfg):
+    plant = Plant(cfg.vehicle, _calm(cfg), 0.005, seed=1)
+    w = cfg.vehicle.rotor.omega_max_rad_s
+    plant.set_state([0, 0, 0.15], [0, 0, -4.0], [1, 0, 0, 0], [0, 0, 0], [w] * 4)  # full thrust, too late
+    cols = _fly_plant(plant, np.full(4, cfg.vehicle.rotor.v_max_V), 0.6)
+    assert not np.any(cols["on_ground"] > 0.5) and cols["z"][-1] > 0.1  # never landed, climbed away
+    (td,) = touchdowns(cols, load_criteria())
+    assert 3.0 < td.vertical_speed_m_s < 4.0 and not td.within(load_criteria())

@@ -37,6 +37,7 @@ class MissionCriteria:
     touchdown_vertical_speed_max_m_s: float = spec(gt=0.0)
     touchdown_ground_speed_max_m_s: float = spec(gt=0.0)
     free_fall_min_drop_m: float = spec(gt=0.0)
+    contact_acceleration_min_m_s2: float = spec(gt=0.0)
 
 
 _CRITERIA: dict[str, MissionCriteria] = {}
@@ -69,13 +70,17 @@ def touchdowns(cols: Cols, criteria: MissionCriteria) -> list[Touchdown]:
     """Every transition from airborne to ground contact in the log.
 
     Contact: the plant holds the vehicle landed (``on_ground``) or has just stopped it at ``z = 0``
-    (a contact while the rotors still lift). The plant zeroes the velocity on contact, so the speeds are
+    (a contact while the rotors still lift), or the vertical velocity jumped upwards near the ground
+    faster than the rotors can accelerate it (a contact the vehicle lifted off from within the row). The plant zeroes the velocity on contact, so the speeds are
     those of the last airborne row, the descent extrapolated to ``z = 0`` with that row's vertical
     acceleration when it accelerates downwards (exact for a free fall; the rows are 20 ms apart).
     """
     t, z, vz = cols["t"], cols["z"], cols["vz"]
     vh = np.hypot(cols["vx"], cols["vy"])
     contact = (cols["on_ground"] > 0.5) | (z <= 0.0)
+    if len(t) > 1:  # a contact lifted off again between two rows: the ground stopped the descent
+        jump = np.diff(vz) / np.diff(t) > criteria.contact_acceleration_min_m_s2
+        contact[1:] |= jump & (z[1:] < 0.05) & (vz[:-1] < 0.0)
     events = []
     for j in np.flatnonzero(contact[1:] & ~contact[:-1]) + 1:
         k = j - 1  # last airborne row
