@@ -25,7 +25,7 @@ from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import load_criteria, mission_metrics, touchdowns
 from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.plant.dynamics import P_B, P_BATT_R, P_CDA, P_CW, P_VMAX, Plant
-from borea_sim.simulation import build_plant, build_stack, load_sim_config
+from borea_sim.simulation import build_plant, build_stack
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = config_dir() / "scenarios" / "paper.yaml"
@@ -46,11 +46,6 @@ def _fly_plant(plant: Plant, volts: np.ndarray, seconds: float) -> dict[str, np.
         cols[c] = a[:, k]
     cols["phase_v"] = np.ones(len(a))
     return cols
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_sim_config()
 
 
 def _calm(cfg):
