@@ -71,9 +71,10 @@ def touchdowns(cols: Cols, criteria: MissionCriteria) -> list[Touchdown]:
 
     Contact: the plant holds the vehicle landed (``on_ground``) or has just stopped it at ``z = 0``
     (a contact while the rotors still lift), or the vertical velocity jumped upwards near the ground
-    faster than the rotors can accelerate it (a contact the vehicle lifted off from within the row). The plant zeroes the velocity on contact, so the speeds are
-    those of the last airborne row, the descent extrapolated to ``z = 0`` with that row's vertical
-    acceleration when it accelerates downwards (exact for a free fall; the rows are 20 ms apart).
+    faster than the rotors can accelerate it (a contact the vehicle lifted off from within the row).
+    The plant zeroes the velocity on contact, so the speeds are those of the last airborne row, the
+    descent extrapolated to ``z = 0`` with that row's vertical acceleration when it accelerates
+    downwards (exact for a free fall; the rows are 20 ms apart).
     """
     t, z, vz = cols["t"], cols["z"], cols["vz"]
     vh = np.hypot(cols["vx"], cols["vy"])
