@@ -99,7 +99,8 @@ def plan_campaign(*, scenario: str | Path, dispersions: str | Path, runs: int | 
     meta = {"version": 1, "seed": seed, "runs": runs, "controllers": list(controllers),
             "sensors": list(grades),
             "scenario": str(scen_path), "scenario_sha": _sha(scen_path), "dispersions": str(disp_path),
-            "dispersions_sha": _sha(disp_path), "duration_s": duration_s, "config_dir": config_dir}
+            "dispersions_sha": _sha(disp_path), "duration_s": duration_s, "config_dir": config_dir,
+            "grid_points": disp.grid_size}
     return CampaignPlan(Path(out_dir), meta, tuple(specs), columns)
 
 

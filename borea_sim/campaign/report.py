@@ -363,7 +363,8 @@ def write_report(out_dir: str | Path) -> Path:
     L: list[str] = [
         "# Borea Monte Carlo campaign", "",
         f"Scenario `{meta['scenario']}`{f', {dur:g} s per run' if dur else ''}; dispersions "
-        f"`{meta['dispersions']}`; campaign seed {meta['seed']}; {meta['runs']} drawn plants; "
+        f"`{meta['dispersions']}`; campaign seed {meta['seed']}; {meta['runs']} "
+        f"{'points of its grid' if meta.get('grid_points') else 'drawn plants'}; "
         f"controllers {', '.join(meta['controllers'])}; sensor grades {', '.join(meta['sensors'])}. "
         "The plant and sensors are dispersed, navigation/guidance/control keep the nominal configuration; "
         "every controller and grade of one run index flies the same draw (paired).", "",
