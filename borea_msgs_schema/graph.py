@@ -61,6 +61,9 @@ class NodeSpec:
     pin_beside : str or None
         Off the chain: the node whose CPU it shares when no CPU is left over (it runs while that one
         waits).
+    optional : bool
+        Started only when asked for (``gcs_bridge``: ``borea run ... --gcs-link``; :func:`graph_nodes`
+        ``include``).
     description : str
     """
 
@@ -72,6 +75,7 @@ class NodeSpec:
     start: Literal["first", "any", "last"] = "any"
     lockstep_stage: int | None = None
     pin_beside: str | None = None
+    optional: bool = False
 
     def __post_init__(self) -> None:
         if not set(self.graphs) <= set(GRAPHS) or not self.graphs:
@@ -124,6 +128,10 @@ NODES: tuple[NodeSpec, ...] = (
              ("/borea/cmd/rotors", "/borea/recorder/progress", "/borea/status", "/borea/cmd/arm"),
              "The simulated vehicle and board: plant (1)-(14) at 5 ms, /clock.", start="last",
              lockstep_stage=0),
+    NodeSpec("gcs_bridge", "borea_ros.nodes.gcs_bridge", ("sim", "hw"),
+             ("/borea/status", "/borea/nav/odometry", "/borea/guidance/state", "/tf", "/rosout", "/diagnostics"),
+             "The authenticated ground-station link (Zenoh, mutual TLS): the allow-list of "
+             "borea_msgs_schema.gcs_link, link state and the link-loss failsafe.", optional=True),
 )
 
 NODE_NAMES: tuple[str, ...] = tuple(n.name for n in NODES)
@@ -139,11 +147,15 @@ def node_spec(name: str) -> NodeSpec:
         raise ValueError(f"unknown node {name!r} (known: {', '.join(NODE_NAMES)})") from None
 
 
-def graph_nodes(graph: str) -> tuple[NodeSpec, ...]:
-    """The nodes of ``graph`` in start order (table order within a start rank)."""
+def graph_nodes(graph: str, include: tuple[str, ...] = ()) -> tuple[NodeSpec, ...]:
+    """The nodes of ``graph`` in start order (table order within a start rank); optional nodes only when
+    named in ``include``."""
     if graph not in GRAPHS:
         raise ValueError(f"unknown graph {graph!r} (known: {', '.join(GRAPHS)})")
-    return tuple(sorted((n for n in NODES if graph in n.graphs), key=lambda n: _START_RANK[n.start]))
+    for name in include:
+        node_spec(name)
+    return tuple(sorted((n for n in NODES if graph in n.graphs and (not n.optional or n.name in include)),
+                        key=lambda n: _START_RANK[n.start]))
 
 
 #: The lockstep critical path, in order (the cycle closes: control wakes the plant).

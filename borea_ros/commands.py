@@ -52,7 +52,7 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
                       realtime=args.realtime, ideal_sensors=args.ideal_sensors, domain_id=args.domain_id,
                       sensor_grade=args.sensors, controller=args.controller,
                       config_dir=args.config, show=not args.quiet, middleware=args.middleware,
-                      namespace=args.namespace)
+                      namespace=args.namespace, gcs_link=args.gcs_link, gcs_certs=args.gcs_certs)
     code, run = run_graph(opts)
     s = getattr(run, "summary", None)
     if s is not None and not args.quiet:
@@ -68,7 +68,7 @@ def cmd_run_sim(args: argparse.Namespace) -> int:
 
 def send_setpoint(target: tuple[float, float, float], domain_id: int | None = None,
                   timeout_s: float | None = None, config_dir: str | None = None,
-                  namespace: str | None = None) -> tuple[int, str]:
+                  namespace: str | None = None, via: dict | None = None) -> tuple[int, str]:
     """Validate, publish one PointStamped on ``/borea/setpoint`` and wait for guidance's acknowledgement.
 
     Returns
@@ -116,7 +116,7 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
         return None if ack else f"no guidance node answered within {timeout_s:g} s"
 
     error = status_request("borea_setpoint", domain_id, namespace, "/borea/setpoint", on_status,
-                           timeout_s, exchange)
+                           timeout_s, exchange, via=via)
     if error:
         return 1, error
     result = ack.get("setpoint_result", "")
@@ -127,12 +127,24 @@ def send_setpoint(target: tuple[float, float, float], domain_id: int | None = No
 
 def cmd_setpoint(args: argparse.Namespace) -> int:
     code, message = send_setpoint((args.x, args.y, args.z), args.domain_id, config_dir=args.config,
-                                  namespace=args.namespace)
+                                  namespace=args.namespace, via=link_choice(args))
     print(message if code == 0 else f"borea: error: {message}", file=sys.stdout if code == 0 else sys.stderr)
     return code
 
 
+def link_choice(args: argparse.Namespace) -> dict | None:
+    """``--via`` / ``--certs`` / ``--identity`` → the ``open_ground_link`` arguments (None: the DDS graph)."""
+    via = getattr(args, "via", None)
+    if not via:
+        return None
+    return {"via": via, "certs": getattr(args, "certs", None), "identity": getattr(args, "identity", None)}
+
+
 def cmd_topics(args: argparse.Namespace) -> int:
+    if link_choice(args):
+        from borea_ros.gcs.ground_cli import list_link_topics
+
+        return list_link_topics(link_choice(args))
     from borea_ros.middleware.topic_tools import list_topics
 
     return list_topics(args.domain_id, include_hidden=args.all)
@@ -142,7 +154,7 @@ def cmd_echo(args: argparse.Namespace) -> int:
     from borea_ros.middleware.topic_tools import echo
 
     return echo(args.topic, count=args.count, domain_id=args.domain_id, timeout_s=args.timeout,
-                namespace=args.namespace)
+                namespace=args.namespace, via=link_choice(args))
 
 
 def cmd_urdf(args: argparse.Namespace) -> int:
@@ -164,7 +176,8 @@ def cmd_run_hw(args: argparse.Namespace) -> int:
 
     opts = HwOptions(mavlink_url=args.mavlink, signing_key=args.signing_key, out_dir=args.out,
                      domain_id=args.domain_id, config_dir=args.config, duration_s=args.duration,
-                     show=not args.quiet, insecure=args.insecure)
+                     show=not args.quiet, insecure=args.insecure, gcs_link=args.gcs_link,
+                     gcs_certs=args.gcs_certs)
     code, run = run_hw(opts)
     s = getattr(run, "summary", None)
     if s is not None and not args.quiet:
@@ -177,7 +190,7 @@ def cmd_arm(args: argparse.Namespace) -> int:
 
     code, message = send_arm(args.arm, args.domain_id, args.timeout, force=getattr(args, "force", False),
                              progress=lambda line: print(line, file=sys.stderr, flush=True),
-                             namespace=args.namespace)
+                             namespace=args.namespace, via=link_choice(args))
     print(message if code == 0 else f"borea: error: {message}", file=sys.stdout if code == 0 else sys.stderr)
     return code
 
@@ -197,6 +210,22 @@ def _emulator_main(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     """Register the graph and tool commands on ``borea``'s subparsers (types from ``borea_ros.cli``)."""
+
+    def gcs_link(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--gcs-link", metavar="tls/ADDR:PORT",
+                       help="also start the authenticated ground-station link (gcs_bridge) listening there")
+        p.add_argument("--gcs-certs", metavar="DIR",
+                       help="the vehicle's link certificates (ca.pem, vehicle.pem/.key; default "
+                            "config/ros/gcs_bridge.yaml certs_dir)")
+
+    def via(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--via", metavar="tls/HOST:PORT|FILE",
+                       help="over the authenticated ground link to the vehicle instead of the local DDS graph")
+        p.add_argument("--certs", metavar="DIR",
+                       help="this station's certificates (default: $BOREA_CERTS, else config/gcs.yaml "
+                            "ground.certs_dir)")
+        p.add_argument("--identity", metavar="NAME",
+                       help="certificate file stem in --certs (default config/gcs.yaml ground.identity: ground)")
 
     def domain(p: argparse.ArgumentParser, ns: bool = True) -> None:
         p.add_argument("--domain-id", type=domain_id, default=None,
@@ -226,6 +255,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    help="dds | rclpy | auto for every node, or per node: navigation=rclpy,control=rclpy "
                         "(others: $BOREA_MIDDLEWARE, else dds; the runner's recorder is 'recorder')")
     domain(s)
+    gcs_link(s)
     s.set_defaults(func=cmd_run_sim)
     # `borea run hw` (MAVLink bridge to the vehicle) is added here by the bridge part.
     hw = run_sub.add_parser("hw", help="run the graph against the vehicle over MAVLink")
@@ -239,6 +269,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     hw.add_argument("--config", help="config directory (default: the repository's config/)")
     hw.add_argument("-q", "--quiet", action="store_true", help="no live node status")
     domain(hw, ns=False)
+    gcs_link(hw)
     hw.set_defaults(func=cmd_run_hw)
 
     sp = sub.add_parser("setpoint", help="send one target position (ENU, m) to the guidance node")
@@ -247,11 +278,13 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     sp.add_argument("z", type=float)
     sp.add_argument("--config", help="config directory (default: the repository's config/)")
     domain(sp)
+    via(sp)
     sp.set_defaults(func=cmd_setpoint)
 
     t = sub.add_parser("topics", help="list the live topics and their types")
     t.add_argument("-a", "--all", action="store_true", help="include hidden/DDS-only topics")
     domain(t, ns=False)
+    via(t)
     t.set_defaults(func=cmd_topics)
 
     u = sub.add_parser("urdf", help="print (or --out FILE) the vehicle URDF built from config/vehicle.yaml")
@@ -264,7 +297,12 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--count", type=non_negative_int, help="stop after N messages")
     e.add_argument("--timeout", type=positive_float, help="give up after S seconds")
     domain(e)
+    via(e)
     e.set_defaults(func=cmd_echo)
+
+    from borea_ros.gcs.ground_cli import add_link_commands
+
+    add_link_commands(sub, via)
 
     # --- hardware / MAVLink commands (bridge part): replace these stubs -----------------------------
     for name in ("arm", "disarm"):
@@ -277,6 +315,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                            help="disarm even in flight (the motors stop: the vehicle falls); "
                                 "MAV_CMD_COMPONENT_ARM_DISARM param2 = 21196")
         domain(p)
+        via(p)
         p.set_defaults(func=cmd_arm, arm=name == "arm")
     if "vehicle-emulator" not in sub.choices:
         # found, not imported (pymavlink): `borea vehicle-emulator` is handed over by cli.main before parsing

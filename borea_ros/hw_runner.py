@@ -52,6 +52,8 @@ class HwOptions:
     show: bool = True
     record_bag: bool = True
     insecure: bool = False
+    gcs_link: str | None = None    # ``--gcs-link``: also run the ground-station link (borea_ros/gcs)
+    gcs_certs: str | None = None
 
 
 class HwRun(GraphRun):
@@ -74,7 +76,7 @@ class HwRun(GraphRun):
             raise ValueError(refusal)
         super().__init__(RunOptions(out_dir=hw.out_dir, realtime=True, domain_id=hw.domain_id,
                                     config_dir=hw.config_dir, show=hw.show, record_bag=hw.record_bag,
-                                    figures=False))
+                                    figures=False, gcs_link=hw.gcs_link, gcs_certs=hw.gcs_certs))
         self.hw = hw
         self.home = cfg.hw.home
         self.ticks = 0
@@ -129,13 +131,14 @@ def run_hw(hw: HwOptions) -> tuple[int, HwRun]:
 
 def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float | None = None,
              force: bool = False, progress: Callable[[str], None] | None = None,
-             namespace: str | None = None) -> tuple[int, str]:
+             namespace: str | None = None, via: dict | None = None) -> tuple[int, str]:
     """Ask the board to arm/disarm and wait for its answer on /borea/status.
 
     ``force`` (``borea disarm --force``): the board disarms even in flight (MAV_CMD 400 param2 = 21196);
     without it, a disarm in flight is denied by the board (``borea_sim.board.decide_arm``).
     ``progress`` gets one line when the bridge reports that the arm waits for the vehicle link.
-    ``timeout_s`` None: config/runner.yaml ``commands.arm_timeout_s``.
+    ``timeout_s`` None: config/runner.yaml ``commands.arm_timeout_s``. ``via``: over the authenticated
+    ground link (``borea_ros.status_request``).
 
     Returns
     -------
@@ -181,7 +184,7 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float | None = 
         return None
 
     error = status_request("borea_arm", domain_id, namespace, "/borea/cmd/arm", on_status, timeout_s,
-                           exchange)
+                           exchange, via=via)
     if error:
         return 1, error
     result = answer.get("arm_result", "")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import json
 import logging
 import os
 import signal
@@ -83,6 +84,10 @@ class RunOptions:
     #: to start it on another (network-namespace) host, ``["env", "CYCLONEDDS_URI=..."]`` for its own DDS
     #: configuration; the prefix must exec the node (signals and PR_SET_PDEATHSIG reach it).
     launch_prefix: dict[str, list[str]] = field(default_factory=dict)
+    #: ``--gcs-link tls/ADDR:PORT``: also start the ``gcs_bridge`` node (the authenticated ground-station
+    #: link, borea_ros/gcs) listening there, with the certificates of ``gcs_certs`` (None: its params-file's)
+    gcs_link: str | None = None
+    gcs_certs: str | None = None
 
 
 def _pdeathsig() -> None:  # runs in the child between fork and exec
@@ -219,7 +224,7 @@ class GraphRun:
 
     def __init__(self, opts: RunOptions) -> None:
         self.opts = opts
-        nodes = graph_nodes(self.graph)
+        nodes = graph_nodes(self.graph, include=("gcs_bridge",) if opts.gcs_link else ())
         self.node_names = tuple(n.name for n in nodes)  # start order
         #: The node that starts the clock (lockstep flow control talks to it); None in hardware mode.
         self.clock_node = next((n.name for n in nodes if n.start == "last"), None)
@@ -360,6 +365,10 @@ class GraphRun:
         out.append(f"sensor_grade:={self.cfg.sensor_grade}")
         if o.controller and "controller" in load_node_params(name, params_type=None):
             out.append(f"controller:={o.controller}")  # the nodes whose params-files declare the law
+        if name == "gcs_bridge":
+            out.append(f"listen:={json.dumps(o.gcs_link)}")
+            if o.gcs_certs:
+                out.append(f"certs_dir:={json.dumps(str(Path(o.gcs_certs).resolve()))}")
         if node_spec(name).start == "last":  # it starts the clock: once every other node is ready
             others = [n for n in self.node_names if n != name] + [RECORDER]
             out.append("wait_for:=[" + ",".join(others) + "]")

@@ -134,8 +134,10 @@ def _stop_on_signals(backend: Any) -> Iterator[None]:
 
 
 def echo(name: str, count: int | None = None, domain_id: int | None = None, *,
-         timeout_s: float | None = None, out: IO[str] | None = None, namespace: str | None = None) -> int:
-    """Print messages of topic ``name`` until ``count`` were printed, Ctrl-C, or ``timeout_s``.
+         timeout_s: float | None = None, out: IO[str] | None = None, namespace: str | None = None,
+         via: dict | None = None) -> int:
+    """Print messages of topic ``name`` until ``count`` were printed, Ctrl-C, or ``timeout_s``; ``via``
+    (``open_ground_link`` arguments): over the authenticated ground link (borea_ros/gcs/ground.py).
 
     Returns
     -------
@@ -149,7 +151,12 @@ def echo(name: str, count: int | None = None, domain_id: int | None = None, *,
         return 2
     try:
         spec = topic(name)
-        backend = make_backend(f"borea_echo_{os.getpid()}", domain_id, namespace=namespace)
+        if via is not None:
+            from borea_ros.gcs.ground import open_ground_link
+
+            backend = open_ground_link(**via)
+        else:
+            backend = make_backend(f"borea_echo_{os.getpid()}", domain_id, namespace=namespace)
     except ValueError as exc:
         print(f"borea echo: {exc}", file=sys.stderr)
         return 2
@@ -163,7 +170,11 @@ def echo(name: str, count: int | None = None, domain_id: int | None = None, *,
 
     deadline = None if timeout_s is None else time.monotonic() + timeout_s
     try:
-        backend.create_subscription(spec, on_message)
+        try:
+            backend.create_subscription(spec, on_message)
+        except ValueError as exc:  # over the ground link: a topic that is not downlinked
+            print(f"borea echo: {exc}", file=sys.stderr)
+            return 2
         with _stop_on_signals(backend):
             backend.spin(until=lambda: (count is not None and printed >= count)
                          or (deadline is not None and time.monotonic() >= deadline))
