@@ -129,7 +129,8 @@ NODES: tuple[NodeSpec, ...] = (
              "The simulated vehicle and board: plant (1)-(14) at 5 ms, /clock.", start="last",
              lockstep_stage=0),
     NodeSpec("gcs_bridge", "borea_ros.nodes.gcs_bridge", ("sim", "hw"),
-             ("/borea/status", "/borea/nav/odometry", "/borea/guidance/state", "/tf", "/rosout", "/diagnostics"),
+             ("/borea/status", "/borea/nav/odometry", "/borea/guidance/state", "/tf", "/rosout",
+              "/diagnostics"),
              "The authenticated ground-station link (Zenoh, mutual TLS): the allow-list of "
              "borea_msgs_schema.gcs_link, link state and the link-loss failsafe.", optional=True),
 )

@@ -220,12 +220,12 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
     def via(p: argparse.ArgumentParser) -> None:
         p.add_argument("--via", metavar="tls/HOST:PORT|FILE",
-                       help="over the authenticated ground link to the vehicle instead of the local DDS graph")
+                       help="over the authenticated ground link to the vehicle, not the local DDS graph")
         p.add_argument("--certs", metavar="DIR",
                        help="this station's certificates (default: $BOREA_CERTS, else config/gcs.yaml "
                             "ground.certs_dir)")
         p.add_argument("--identity", metavar="NAME",
-                       help="certificate file stem in --certs (default config/gcs.yaml ground.identity: ground)")
+                       help="certificate file stem in --certs (default: config/gcs.yaml ground.identity)")
 
     def domain(p: argparse.ArgumentParser, ns: bool = True) -> None:
         p.add_argument("--domain-id", type=domain_id, default=None,

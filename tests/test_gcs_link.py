@@ -182,9 +182,10 @@ def _wait_status(lan, done, timeout_s: float, proc=None) -> dict:
     deadline = time.monotonic() + timeout_s
     while True:
         w = _watch(lan, 2.0)
-        if done(w["latest"]) or time.monotonic() > deadline:
-            assert done(w["latest"]), f"status never reached the expected state: {w['latest']}"
-            return {**w["latest"], "_z": w["z"]}
+        seen = {**w["latest"], "_z": w["z"]}
+        if done(seen) or time.monotonic() > deadline:
+            assert done(seen), f"status never reached the expected state: {seen}"
+            return seen
         if proc is not None:
             assert proc.poll() is None, "the vehicle graph died"
 
@@ -230,7 +231,8 @@ a = json.loads(sys.argv[1])
 tls = {"root_ca_certificate": a["ca"]}
 if a["cert"]:
     tls.update(enable_mtls=True, connect_certificate=a["cert"], connect_private_key=a["key"])
-cfg = {"mode": "client", "connect": {"endpoints": [a["endpoint"]], "timeout_ms": 2500, "exit_on_failure": True},
+cfg = {"mode": "client",
+       "connect": {"endpoints": [a["endpoint"]], "timeout_ms": 2500, "exit_on_failure": True},
        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
        "transport": {"link": {"tls": tls}}}
 sent = sessions = 0

@@ -17,7 +17,8 @@ from borea_ros.runner import lockstep_cpu_layout, node_command
 from borea_sim.config import config_dir
 
 REPO = Path(__file__).resolve().parents[1]
-SIM_NODES = [n for n in NODES if "sim" in n.graphs]
+# optional nodes (gcs_bridge) need a live link to start: tests/test_gcs_link.py runs them
+SIM_NODES = [n for n in NODES if "sim" in n.graphs and not n.optional]
 
 
 def test_entry_points_are_the_registry():
@@ -91,6 +92,8 @@ def test_topic_table_publishers_are_registry_nodes():
 def test_graph_order_and_derived_roles():
     sim = [n.name for n in graph_nodes("sim")]
     assert sim == ["sensors", "navigation", "guidance", "control", "plant_sim"]
+    with_link = [n.name for n in graph_nodes("sim", include=("gcs_bridge",))]
+    assert with_link == ["sensors", "navigation", "guidance", "control", "gcs_bridge", "plant_sim"]
     assert next(n.name for n in graph_nodes("hw")) == "mavlink_bridge"
     assert LOCKSTEP_CHAIN == ("plant_sim", "sensors", "navigation", "control")
     assert set(BOARD_NODES) == {"mavlink_bridge", "plant_sim"}

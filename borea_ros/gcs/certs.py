@@ -133,7 +133,8 @@ def ensure_ca(folder: Path, valid_days: int, force: bool = False) -> tuple[Path,
     now = _now()
     cert = (x509.CertificateBuilder().subject_name(name).issuer_name(name).public_key(key.public_key())
             .serial_number(x509.random_serial_number())
-            .not_valid_before(now - dt.timedelta(minutes=5)).not_valid_after(now + dt.timedelta(days=valid_days))
+            .not_valid_before(now - dt.timedelta(minutes=5))
+            .not_valid_after(now + dt.timedelta(days=valid_days))
             .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
             .add_extension(x509.KeyUsage(digital_signature=True, key_cert_sign=True, crl_sign=True,
                                          content_commitment=False, key_encipherment=False,
@@ -214,8 +215,8 @@ def check_certificate(cert_path: Path, ca_path: Path | None = None, key_path: Pa
         raise CertError(f"{cert_path}: certificate expired on {cert.not_valid_after_utc:%Y-%m-%d %H:%M} UTC "
                         f"(renew it: borea certs --rotate ROLE)")
     if now < cert.not_valid_before_utc:
-        raise CertError(f"{cert_path}: certificate not valid before {cert.not_valid_before_utc:%Y-%m-%d %H:%M} "
-                        "UTC (check this machine's clock)")
+        raise CertError(f"{cert_path}: certificate not valid before "
+                        f"{cert.not_valid_before_utc:%Y-%m-%d %H:%M} UTC (check this machine's clock)")
     if ca_path is not None:
         ca = load_certificate(ca_path)
         try:

@@ -94,7 +94,8 @@ class _LinkPublisher:
 
     @property
     def matched_count(self) -> int:
-        """1 once the vehicle's subscriber is known here (the access control lets only a ground role see it)."""
+        """1 once the vehicle's subscriber is known here (the access control shows it to the ground role
+        only)."""
         return int(bool(self._z.matching_status))
 
 
@@ -208,7 +209,8 @@ def open_ground_link(via: str, certs: str | None = None, identity: str | None = 
 
     cfg = load_gcs_config(link_config)
     ep = resolve_via(via, certs, identity, cfg)
-    ca, cert, key = ep.certs_dir / "ca.pem", ep.certs_dir / f"{ep.identity}.pem", ep.certs_dir / f"{ep.identity}.key"
+    d = ep.certs_dir
+    ca, cert, key = d / "ca.pem", d / f"{ep.identity}.pem", d / f"{ep.identity}.key"
     check_certificate(cert, ca, key)
     timeout = cfg.link.connect_timeout_s
     try:

@@ -29,7 +29,7 @@ __all__ = ["add_link_commands", "list_link_topics", "run_gcs"]
 def cmd_certs(args: argparse.Namespace) -> int:
     from cryptography import x509
 
-    from borea_ros.gcs import certs as C
+    from borea_ros.gcs import certs as link_certs
     from borea_ros.gcs.config import load_gcs_config
 
     cfg = load_gcs_config(args.link_config)
@@ -40,30 +40,32 @@ def cmd_certs(args: argparse.Namespace) -> int:
     if args.rotate:
         stem = args.rotate
         old = folder / f"{stem}.pem"
-        cert = C.load_certificate(old)
+        cert = link_certs.load_certificate(old)
         cn = cert.subject.get_attributes_for_oid(x509.oid.NameOID.COMMON_NAME)[0].value
-        role = C.role_of_common_name(str(cn))
+        role = link_certs.role_of_common_name(str(cn))
         if role is None:
-            raise C.CertError(f"{old}: common name {cn!r} carries no Borea role")
+            raise link_certs.CertError(f"{old}: common name {cn!r} carries no Borea role")
         label = str(cn)[len(f"borea-{role}"):].lstrip("-")
         names = args.address or _sans(cert)
-        issued = C.issue(folder, role, names, days, label=label, rotate=True, file_stem=stem)
+        issued = link_certs.issue(folder, role, names, days, label=label, rotate=True, file_stem=stem)
         print(f"rotated {stem}: new key and certificate ({issued.common_name}, valid until "
               f"{issued.not_after:%Y-%m-%d}); the old pair is {stem}.pem.old / {stem}.key.old")
-        print(f"  install {issued.cert.name} and {issued.key.name} where the old ones were, then restart that end")
+        print(f"  install {issued.cert.name} and {issued.key.name} where the old ones were, then restart "
+              "that end")
         return 0
-    ca_cert, _, created = C.ensure_ca(folder, cfg.certs.ca_valid_days, force=args.force)
-    print(("created" if created else "using") + f" the link CA {ca_cert} (its key ca.key stays on this machine)")
+    ca_cert, _, created = link_certs.ensure_ca(folder, cfg.certs.ca_valid_days, force=args.force)
+    print(("created" if created else "using") + f" the link CA {ca_cert} (its key ca.key stays on this "
+          "machine)")
     if args.issue:
         todo = [(args.issue, args.label, args.address or [])]
     else:
         if not args.vehicle_address:
-            raise C.CertError("give the vehicle's address (--vehicle-address ADDR): its certificate must name "
-                              "the address or host name the ground station connects to")
+            raise link_certs.CertError("give the vehicle's address (--vehicle-address ADDR): its certificate "
+                                       "must name the address or host name the ground station connects to")
         todo = [("vehicle", "", args.vehicle_address), ("ground", "", args.address or []),
                 ("observer", "", args.address or [])]
     for role, label, names in todo:
-        issued = C.issue(folder, role, names, days, label=label, force=args.force)
+        issued = link_certs.issue(folder, role, names, days, label=label, force=args.force)
         print(f"  {issued.cert.name} + {issued.key.name} (0600): {issued.common_name}, valid until "
               f"{issued.not_after:%Y-%m-%d}")
     print("vehicle: ca.pem vehicle.pem vehicle.key -> borea run ... --gcs-link tls/ADDR:PORT --gcs-certs DIR")
@@ -85,14 +87,15 @@ def _sans(cert: Any) -> list[str]:
 def _show(folder: Path) -> int:
     from cryptography import x509
 
-    from borea_ros.gcs import certs as C
+    from borea_ros.gcs import certs as link_certs
 
     pems = sorted(folder.glob("*.pem"))
     if not pems:
-        raise C.CertError(f"{folder}: no certificates (borea certs {folder} --vehicle-address ADDR makes them)")
+        raise link_certs.CertError(f"{folder}: no certificates (borea certs {folder} --vehicle-address ADDR "
+                                   "makes them)")
     now = dt.datetime.now(dt.UTC)
     for p in pems:
-        cert = C.load_certificate(p)
+        cert = link_certs.load_certificate(p)
         cn = cert.subject.get_attributes_for_oid(x509.oid.NameOID.COMMON_NAME)[0].value
         left = (cert.not_valid_after_utc - now).days
         state = "EXPIRED" if left < 0 else f"{left} days left"
@@ -145,7 +148,8 @@ def run_gcs(via: dict, duration_s: float | None = None, out: Callable[[str], Non
         p = msg.pose.pose.position
         state["odom"] = (p.x, p.y, p.z)
 
-    previous = {s: signal.signal(s, lambda *_: stop.__setitem__(0, True)) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, lambda *_: stop.__setitem__(0, True))
+                for s in (signal.SIGINT, signal.SIGTERM)}
     hb = link.heartbeat_publisher()
     seq = 0
     try:
@@ -162,12 +166,14 @@ def run_gcs(via: dict, duration_s: float | None = None, out: Callable[[str], Non
             if now >= next_line:
                 next_line = now + 1.0
                 seen = state["seen"]
-                here = ("connecting" if seen is None else "up" if now - seen <= cfg.link_timeout_s else "lost")
+                here = ("connecting" if seen is None
+                        else "up" if now - seen <= cfg.link_timeout_s else "lost")
                 line = f"link {here}"
                 if state["bridge"] is not None:
-                    msg, v = state["bridge"]
-                    line += (f" | vehicle: link {v.get('link')} failsafe {v.get('failsafe')} strangers refused "
-                             f"{v.get('strangers_refused')} commands denied {v.get('commands_denied')}")
+                    _, v = state["bridge"]
+                    line += (f" | vehicle: link {v.get('link')} failsafe {v.get('failsafe')} strangers "
+                             f"refused {v.get('strangers_refused')} commands denied "
+                             f"{v.get('commands_denied')}")
                 g = state["guidance"]
                 if g:
                     line += f" | target {g.get('target_m')} phase {g.get('phase', '-')}"
@@ -191,7 +197,8 @@ def cmd_gcs(args: argparse.Namespace) -> int:
     return run_gcs(link_choice(args), args.duration)
 
 
-def add_link_commands(sub: argparse._SubParsersAction, via: Callable[[argparse.ArgumentParser], None]) -> None:
+def add_link_commands(sub: argparse._SubParsersAction,
+                      via: Callable[[argparse.ArgumentParser], None]) -> None:
     from borea_ros.argtypes import positive_float
 
     c = sub.add_parser("certs", help="make the ground link's CA and vehicle / ground / observer certificates")
@@ -201,8 +208,10 @@ def add_link_commands(sub: argparse._SubParsersAction, via: Callable[[argparse.A
     c.add_argument("--address", action="append", metavar="ADDR|NAME",
                    help="subjectAltName of the certificate(s) issued besides the vehicle's (repeatable)")
     c.add_argument("--issue", metavar="ROLE", help="issue one more certificate: vehicle | ground | observer")
-    c.add_argument("--label", default="", help="with --issue: common name borea-ROLE-LABEL, files ROLE-LABEL.*")
-    c.add_argument("--rotate", metavar="STEM", help="renew STEM.pem/.key (e.g. ground): old pair kept as *.old")
+    c.add_argument("--label", default="",
+                   help="with --issue: common name borea-ROLE-LABEL, files ROLE-LABEL.*")
+    c.add_argument("--rotate", metavar="STEM",
+                   help="renew STEM.pem/.key (e.g. ground): the old pair is kept as *.old")
     c.add_argument("--days", type=int, help="validity in days (default config/gcs.yaml certs.valid_days)")
     c.add_argument("--show", action="store_true", help="list the certificates and their expiry")
     c.add_argument("--force", action="store_true", help="overwrite existing keys and certificates")

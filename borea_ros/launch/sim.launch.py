@@ -14,11 +14,12 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
-from borea_msgs_schema.graph import graph_nodes
+from borea_msgs_schema.graph import NODES, graph_nodes
 from borea_ros.params import COMMON_PARAMS_FILE, load_node_params
 
 
@@ -30,7 +31,12 @@ def generate_launch_description() -> LaunchDescription:
                DeclareLaunchArgument("realtime", default_value="false", description="wall-clock plant"),
                DeclareLaunchArgument("sensor_grade", default_value="rtk", description="rtk | gnss | paper"),
                DeclareLaunchArgument("controller", default_value="", description="emc | pid ('' = gnc.yaml)"),
-               DeclareLaunchArgument("config", default_value=share, description="config folder")]
+               DeclareLaunchArgument("config", default_value=share, description="config folder"),
+               # the authenticated ground-station link (borea run sim --gcs-link): gcs_bridge listening on
+               # gcs_listen (tls/ADDR:PORT) with the certificates of gcs_certs
+               DeclareLaunchArgument("gcs_link", default_value="false", description="start gcs_bridge"),
+               DeclareLaunchArgument("gcs_listen", default_value="", description="tls/ADDR:PORT"),
+               DeclareLaunchArgument("gcs_certs", default_value="certs", description="link certificates")]
     run = {"scenario": LaunchConfiguration("scenario"),
            "seed": ParameterValue(LaunchConfiguration("seed"), value_type=int),
            "duration_s": ParameterValue(LaunchConfiguration("duration_s"), value_type=float),
@@ -45,4 +51,11 @@ def generate_launch_description() -> LaunchDescription:
                  [LaunchConfiguration("config"), f"/{n.params_file}"]]
         actions.append(Node(package="borea_ros", executable=n.name, name=n.name, output="screen",
                             parameters=[*files, {**run, **extra}]))
+    for n in (n for n in NODES if n.optional and "sim" in n.graphs):  # gcs_bridge, only when asked for
+        files = [[LaunchConfiguration("config"), f"/{COMMON_PARAMS_FILE}"],
+                 [LaunchConfiguration("config"), f"/{n.params_file}"]]
+        link = {"listen": LaunchConfiguration("gcs_listen"), "certs_dir": LaunchConfiguration("gcs_certs")}
+        actions.append(Node(package="borea_ros", executable=n.name, name=n.name, output="screen",
+                            parameters=[*files, {**run, **link}],
+                            condition=IfCondition(LaunchConfiguration("gcs_link"))))
     return LaunchDescription(actions)

@@ -134,8 +134,8 @@ class GcsBridgeNode(BoreaNode):
                              f"{str(exc).split(' at ')[0]}") from None
         self.z_pub = {r.topic: self.session.declare_publisher(self.link.key(r.topic), express=True)
                       for r in DOWNLINK}
-        self.z_sub = [self.session.declare_subscriber(self.link.key(r.topic), lambda s, r=r: self.uplink(r, s))
-                      for r in UPLINK]
+        self.z_sub = [self.session.declare_subscriber(self.link.key(r.topic),
+                                                      lambda s, r=r: self.uplink(r, s)) for r in UPLINK]
         self.z_links = self.session.info.declare_link_events_listener(self.on_link, history=True)
         backend.create_timer(self.link.vehicle.watchdog_period_s, self.watchdog)
         self.log.info("ground link listening on %s (certificate %s)", self.endpoint, cert)
@@ -264,7 +264,8 @@ class GcsBridgeNode(BoreaNode):
             self.refused[reason] = n = self.refused.get(reason, 0) + 1
             self.last_stranger = f"TLS handshake refused ({reason}): {text}"[:200]
         if _power_of_ten(n):
-            self.log.warning("stranger refused at the TLS handshake (%s: %s); %d such so far", reason, text, n)
+            self.log.warning("stranger refused at the TLS handshake (%s: %s); %d such so far", reason, text,
+                             n)
         self.publish_status()
 
     def on_denied(self, common_name: str, key: str, what: str) -> None:
@@ -318,8 +319,10 @@ class GcsBridgeNode(BoreaNode):
         refused = sum(self.refused.values())
         age = "none" if self.last_hb is None else f"{time.monotonic() - self.last_hb:.2f}"
         out = {"link": self.state, "endpoint": self.endpoint, "heartbeat_age_s": age,
-               "ground_sessions": str(roles.count("ground")), "observer_sessions": str(roles.count("observer")),
-               "strangers_refused": str(refused + self.rejected_peers), "rejected_peers": str(self.rejected_peers),
+               "ground_sessions": str(roles.count("ground")),
+               "observer_sessions": str(roles.count("observer")),
+               "strangers_refused": str(refused + self.rejected_peers),
+               "rejected_peers": str(self.rejected_peers),
                "commands_denied": str(self.denied), "commands_forwarded": str(self.forwarded),
                "commands_rejected": str(self.rejected_commands), "link_losses": str(self.link_losses),
                "reconnects": str(self.reconnects), "failsafe": self.failsafe_phase,
