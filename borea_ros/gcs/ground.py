@@ -25,6 +25,7 @@ from __future__ import annotations
 import logging
 import os
 import queue
+import re
 import socket
 import time
 from collections.abc import Callable
@@ -64,6 +65,8 @@ def resolve_via(via: str, certs: str | None = None, identity: str | None = None,
     text = str(via)
     if not text.startswith("tls/"):
         p = Path(text)
+        if not p.is_file() and re.match(r"^[a-z]+/[^/]", text) and not p.parent.is_dir():
+            parse_endpoint(text, cfg.link.port)  # e.g. udp/HOST:PORT: says tls/ is the only transport
         if not p.is_file():
             raise ValueError(f"--via {text!r}: neither tls/HOST:PORT nor a ground-link YAML file")
         data = load_yaml(p)

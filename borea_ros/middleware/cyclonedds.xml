@@ -1,6 +1,9 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
   Borea GNC - Cyclone DDS configuration for a single-host node graph (loopback, unicast discovery).
+  The vehicle's graph is loopback-only: DDS has no authentication here, so nothing of it may reach a LAN.
+  A ground station reaches the vehicle over the authenticated Zenoh link (borea_ros/gcs, gcs_bridge node);
+  multi-host DDS files (borea_ros/middleware/hosts.py) are for trusted wired benches only.
 
   Used by borea_ros.middleware.dds unless CYCLONEDDS_URI is already set. Source of each setting:
   /work/shared/notes/middleware.md (measured: this set discovers Cyclone C, Cyclone Python and

@@ -2,6 +2,8 @@
 <!--
   Borea GNC - Fast DDS (rmw_fastrtps_cpp, ROS 2 Jazzy rclpy) profile for a single-host node graph:
   loopback UDP only, unicast discovery. The rclpy counterpart of cyclonedds.xml (same peers, same ports).
+  Loopback-only because DDS has no authentication here: a ground station uses the authenticated Zenoh
+  link (borea_ros/gcs); multi-host DDS files (hosts.py) are for trusted wired benches only.
 
   Used by borea_ros.middleware.rclpy_backend unless FASTRTPS_DEFAULT_PROFILES_FILE or
   FASTDDS_DEFAULT_PROFILES_FILE is already set. Why each setting:

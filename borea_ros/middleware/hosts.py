@@ -1,8 +1,15 @@
-"""DDS configuration of a graph that spans hosts (companion computer + ground station).
+"""DDS configuration of a graph that spans hosts — **for trusted wired benches only**.
 
-The shipped files (``cyclonedds.xml``, ``fastdds.xml``) keep the graph on loopback. For a graph over a
-LAN each host gets the same settings bound to its own address, with unicast discovery to every host's
-address (multicast is often filtered on Wi-Fi and radio links):
+DDS here has no authentication (neither the Cyclone nor the Fast DDS wheel carries DDS Security): anyone
+on the LAN who guesses the domain id joins the graph and can send setpoints, arm and disarm — even from
+an address in no peer list (tests/test_gcs_link.py shows it). The vehicle's graph therefore ships
+loopback-only (``cyclonedds.xml``, ``fastdds.xml``), and a ground station reaches it over the
+authenticated Zenoh link (``borea_ros.gcs``: mutual TLS, an allow-list per certificate role). Use these
+files only on a bench where every machine on the wire is yours (e.g. splitting the graph across two PCs
+on a private cable, as tests/test_two_hosts.py does); never on Wi-Fi or a radio link.
+
+For a graph over such a bench each host gets the same settings bound to its own address, with unicast
+discovery to every host's address:
 
 - Cyclone DDS (embedded backend): ``CYCLONEDDS_URI=file:///path/borea-hosts.xml`` from
   :func:`cyclonedds_hosts_xml` (``python -m borea_ros.middleware.hosts cyclonedds ADDR PEER...``);
@@ -22,8 +29,12 @@ import sys
 from collections.abc import Sequence
 from xml.sax.saxutils import quoteattr
 
-__all__ = ["cyclonedds_hosts_xml", "fastdds_hosts_xml", "main"]
+__all__ = ["BENCH_ONLY", "cyclonedds_hosts_xml", "fastdds_hosts_xml", "main"]
 
+#: What ``main`` says on stderr with every file it writes.
+BENCH_ONLY = ("borea hosts: WARNING: a multi-host DDS graph has no authentication; anyone on this network "
+              "can command the vehicle. Trusted wired benches only; a ground station uses the TLS link "
+              "(borea ... --via tls/HOST:PORT, docs/middleware.md).")
 #: Participant indices probed on every peer (Cyclone MaxAutoParticipantIndex, Fast DDS
 #: maxInitialPeersRange): ~10 participants per graph plus tools, as in the loopback files.
 MAX_PARTICIPANTS = 32
@@ -54,7 +65,8 @@ def cyclonedds_hosts_xml(address: str, peers: Sequence[str]) -> str:
     own, all_peers = _own_and_peers(address, peers)
     lines = "\n".join(f"        <Peer address={quoteattr(p)}/>" for p in all_peers)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<!-- Borea GNC: Cyclone DDS for a graph across hosts (borea_ros/middleware/hosts.py). -->
+<!-- Borea GNC: Cyclone DDS for a graph across hosts (borea_ros/middleware/hosts.py).
+     TRUSTED WIRED BENCHES ONLY: DDS is unauthenticated; a ground station uses the Zenoh TLS link. -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain Id="any">
     <General>
@@ -87,7 +99,8 @@ def fastdds_hosts_xml(address: str, peers: Sequence[str]) -> str:
     locators = "\n".join(f"          <locator><udpv4><address>{p}</address></udpv4></locator>"
                          for p in all_peers)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<!-- Borea GNC: Fast DDS for a graph across hosts (borea_ros/middleware/hosts.py). -->
+<!-- Borea GNC: Fast DDS for a graph across hosts (borea_ros/middleware/hosts.py).
+     TRUSTED WIRED BENCHES ONLY: DDS is unauthenticated; a ground station uses the Zenoh TLS link. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
@@ -129,6 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"borea hosts: {exc}", file=sys.stderr)
         return 2
+    print(BENCH_ONLY, file=sys.stderr)
     return 0
 
 
