@@ -97,7 +97,8 @@ def test_certs_modes_overwrite_rotation_and_expiry(tmp_path):
     assert borea(["certs", str(d), "--rotate", "ground"]) == 0
     assert (d / "ground.pem.old").read_bytes() == before != (d / "ground.pem").read_bytes()
     link_certs.check_certificate(d / "ground.pem", d / "ca.pem", d / "ground.key")
-    link_certs.issue(d, "ground", [], 1, file_stem="old", not_before=dt.datetime.now(dt.UTC) - dt.timedelta(2))
+    past = dt.datetime.now(dt.UTC) - dt.timedelta(days=2)
+    link_certs.issue(d, "ground", [], 1, file_stem="old", not_before=past)
     with pytest.raises(link_certs.CertError, match="expired"):
         link_certs.check_certificate(d / "old.pem")
     other = tmp_path / "other"
@@ -164,16 +165,19 @@ def test_ground_link_file_via(certs_dir, tmp_path, capsys):
 
 # --- 5. Zenoh's verdicts (Zenoh 1.10 line formats) --------------------------------------------------------
 _CN = "Interface(lo)+CertCommonName(borea-observer)+Transport(Tls)+abc"
-_PRE = "2026-12-25T11:38:50.518838Z TRACE  rx-1 ThreadId(11) zenoh::net::routing::interceptor::access_control: "
+_PRE = ("2026-12-25T11:38:50.518838Z TRACE  rx-1 ThreadId(11) "
+        "zenoh::net::routing::interceptor::access_control: ")
 LINES = [
     *(f"{_PRE}abc on {_CN} is unauthorized to {k} on borea/vehicle/borea/status"
       for k in ("Query (ingress)", "Reply (ingress)", "Put (ingress)", "Delete (ingress)",
                 "Declare/Undeclare Queryable (ingress)", "Put (egress)")),  # a declaration's evaluation burst
     *(f"{_PRE}abc on {_CN} is unauthorized to Put (ingress) on borea/vehicle/borea/setpoint",) * 3,
     f"{_PRE}Using cached result: abc is authorized to Put (egress) on borea/vehicle/borea/status",
-    "\x1b[2m2026-12-25T11:23:18Z\x1b[0m \x1b[33m WARN\x1b[0m acc-0 ThreadId(05) \x1b[2mzenoh_link_tls::unicast"
-    "\x1b[0m\x1b[2m:\x1b[0m invalid peer certificate: certificate expired: verification time 1 (UNIX). Hint: x",
-    "2026-12-25T11:23:21Z  WARN acc-0 ThreadId(05) zenoh_link_tls::unicast: peer sent no certificates. Hint: x",
+    "\x1b[2m2026-12-25T11:23:18Z\x1b[0m \x1b[33m WARN\x1b[0m acc-0 ThreadId(05) "
+    "\x1b[2mzenoh_link_tls::unicast\x1b[0m\x1b[2m:\x1b[0m invalid peer certificate: certificate expired: "
+    "verification time 1 (UNIX). Hint: x",
+    "2026-12-25T11:23:21Z  WARN acc-0 ThreadId(05) zenoh_link_tls::unicast: peer sent no certificates. "
+    "Hint: x",
     "2026-12-25T11:23:21Z  WARN acc-0 ThreadId(05) zenoh_link_tls::unicast: invalid peer certificate: "
     "BadSignature. Hint: increase the system open file limit.",
 ]
