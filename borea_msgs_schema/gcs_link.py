@@ -30,8 +30,9 @@ ROLES = ("vehicle", "ground", "observer")
 _WATCHERS = ("ground", "observer")
 #: Link-only route: the ground station's heartbeat (JSON, ``borea_ros.gcs.heartbeat``).
 HEARTBEAT = "link/heartbeat"
-#: Downlink cap of the 50 Hz streams (Hz): a ground display redraws at 10-30 Hz, and 10 Hz keeps the two
-#: streams near 15 kB/s, a fifth of a 1 Mbit/s telemetry radio (measured figure: docs/middleware.md).
+#: Downlink cap of the 50 Hz streams (Hz): a ground display redraws at 10-30 Hz; at 10 Hz odometry and
+#: guidance state take ~8 kB/s of the whole set's ~47 kB/s on the wire (`borea bench --only gcs`,
+#: docs/middleware.md section 10). /tf is not capped: two nodes publish it, a rate gate would drop one.
 _STREAM_CAP_HZ = 10.0
 
 

@@ -3,7 +3,8 @@
 Groups: ``batch`` (the 100 s paper mission in the batch simulator, ideal and datasheet sensors, plus
 the plant step cost), ``graph`` (the lockstep node graph real-time factor), ``realtime`` (IMU-to-rotor
 latency and CPU per node in a wall-clock graph), ``bridge`` (MAVLink bridge latencies and CPU),
-``campaign`` (Monte Carlo throughput on Dask, 1 -> 2 workers, as a multiple of a bare Python RK4 loop).
+``campaign`` (Monte Carlo throughput on Dask, 1 -> 2 workers, as a multiple of a bare Python RK4 loop),
+``gcs`` (the authenticated ground link: setpoint acknowledgement latency, telemetry bandwidth, link loss).
 Groups whose code is not available print why instead of a figure. With any of batch/graph/ros/campaign the
 machine reference (a bare scalar-Python RK4 loop of the plant, issue 9 section 8) is measured first and
 every real-time factor is also given as a multiple of it (``*_x_rk4``): machine speed varies by day.
@@ -33,6 +34,8 @@ OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
     "load": ("borea_ros.load_check.bench_load", {}),
     # lockstep RTF on the embedded, rclpy and mixed graphs; realtime IMU -> rotor latency on rclpy
     "ros": ("borea_ros.bench.bench_ros", {}),
+    # the ground link: setpoint -> guidance acknowledgement over Zenoh/TLS, telemetry bandwidth, link loss
+    "gcs": ("borea_ros.gcs.bench.bench_gcs", {}),
 }
 GROUPS = ("batch", *OPTIONAL)
 
