@@ -241,6 +241,10 @@ class GraphRun:
         self.domain = resolve_domain_id(opts.domain_id)
         self.namespace = normalize_namespace(opts.namespace)
         self.middleware = middleware_map(opts.middleware, (*self.node_names, RECORDER))
+        if opts.gcs_link:  # a bad endpoint or certificate: one line before any node starts
+            from borea_ros.gcs.bridge_check import check_vehicle_link
+
+            check_vehicle_link(opts.gcs_link, opts.gcs_certs, opts.config_dir)
         self.dt_ns = self.cfg.gnc.timing.control_dt_ns
         dt_s = self.cfg.gnc.timing.control_dt_s
         self.n_steps = int(round(self.duration / dt_s)) if self.duration > 0 else None

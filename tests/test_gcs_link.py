@@ -331,11 +331,65 @@ def test_strangers_change_nothing(lan, pki, vehicle, who, tmp_path):
     if who == "observer":
         n = int(b1["commands_denied"]) - int(b0["commands_denied"])
         assert n >= stranger["sent"], f"{n} of {stranger['sent']} denied commands counted"
-        assert "denied to borea-observer" in b1["last_stranger"]
+        assert "denied to" in b1["last_stranger"]
+        assert "denied Put on borea/vehicle/borea/setpoint to borea-observer" in vehicle["log"].read_text()
     else:
         reason = {"no_certificate": "no_certificate", "other_ca": "unknown_ca", "expired": "expired"}[who]
         assert int(b1.get(f"refused_{reason}", "0")) > int(b0.get(f"refused_{reason}", "0"))
         assert int(b1["strangers_refused"]) > int(b0["strangers_refused"])
+
+
+_JUNK = r"""
+import json, math, sys, time
+import zenoh
+from borea_msgs_schema import cdr
+from borea_msgs_schema.cdr import header
+from borea_msgs_schema.idl.geometry_msgs import Point, PointStamped
+from borea_ros import convert
+from borea_ros.gcs.zenoh_link import ground_config
+from pathlib import Path
+a = json.loads(sys.argv[1])
+d = Path(a["certs"])
+s = zenoh.open(ground_config(a["endpoint"], d / "ca.pem", d / "ground.pem", d / "ground.key", 10.0))
+k = a["prefix"]
+junk = [(k + "/borea/setpoint", b"\x00\x01\x00\x00garbage"),
+        (k + "/borea/setpoint", cdr.serialize(convert.setpoint_msg(1, (math.nan, 0.0, 2.0)))),
+        (k + "/borea/setpoint", cdr.serialize(convert.setpoint_msg(2, (1000.0, 0.0, 5.0)))),
+        (k + "/borea/setpoint", cdr.serialize(PointStamped(header=header(3, "odom"),
+                                                            point=Point(1.0, 1.0, 3.0)))),
+        (k + "/borea/cmd/arm", b"\xff" * 7),
+        (k + "/link/heartbeat", b"{not json")]
+time.sleep(1.0)  # the vehicle's subscribers are known here
+for key, payload in junk:
+    s.put(key, payload)
+    time.sleep(0.1)
+time.sleep(1.0)
+s.close()
+print(len(junk))
+"""
+
+
+def test_ground_junk_is_refused_and_counted(lan, pki, vehicle):
+    """A valid ground certificate does not make junk a command: malformed bytes, a NaN setpoint, one
+    outside the geofence, one in another frame, a malformed arm request and a malformed heartbeat are each
+    refused on the vehicle (counted, WARN) and never reach the graph; the bridge keeps running."""
+    before = _wait_status(lan, lambda s: "target_m" in s.get("guidance", {}), 30.0)
+    args = {"endpoint": ENDPOINT, "certs": str(pki["good"]), "prefix": "borea/vehicle"}
+    r = subprocess.run(_in(lan["ground"], PY, "-c", _JUNK, json.dumps(args)), cwd=REPO, env=_env(),
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    n = int(r.stdout.strip().splitlines()[-1])
+    b0 = _bridge(before)
+    done = lambda s: int(_bridge(s)["commands_rejected"]) - int(b0["commands_rejected"]) >= n  # noqa: E731
+    after = _wait_status(lan, done, 60.0)
+    b1 = _bridge(after)
+    assert int(b1["commands_rejected"]) - int(b0["commands_rejected"]) == n
+    assert b1["commands_forwarded"] == b0["commands_forwarded"]
+    assert after["guidance"]["target_m"] == before["guidance"]["target_m"] == "0,0,2"
+    assert after["guidance"]["rejections"] == before["guidance"]["rejections"]  # none even reached guidance
+    assert vehicle["proc"].poll() is None
+    log = vehicle["log"].read_text()
+    assert "Traceback" not in log and "/borea/setpoint refused (setpoint (1000, 0, 5) is 1000.0 m" in log
 
 
 # --- 3. link loss: hold, then the failsafe; reconnect -----------------------------------------------------

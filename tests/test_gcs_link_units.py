@@ -172,6 +172,9 @@ LINES = [
       for k in ("Query (ingress)", "Reply (ingress)", "Put (ingress)", "Delete (ingress)",
                 "Declare/Undeclare Queryable (ingress)", "Put (egress)")),  # a declaration's evaluation burst
     *(f"{_PRE}abc on {_CN} is unauthorized to Put (ingress) on borea/vehicle/borea/setpoint",) * 3,
+    # a ground role's burst on a key it may put on: Put is allowed (not logged as denied), Delete is not
+    *(f"{_PRE}abc on {_CN} is unauthorized to {k} on borea/vehicle/borea/cmd/arm"
+      for k in ("Query (ingress)", "Reply (ingress)", "Delete (ingress)")),
     f"{_PRE}Using cached result: abc is authorized to Put (egress) on borea/vehicle/borea/status",
     "\x1b[2m2026-12-25T11:23:18Z\x1b[0m \x1b[33m WARN\x1b[0m acc-0 ThreadId(05) "
     "\x1b[2mzenoh_link_tls::unicast\x1b[0m\x1b[2m:\x1b[0m invalid peer certificate: certificate expired: "

@@ -18,6 +18,7 @@ tests/test_gcs_link.py fails if a Zenoh release changes them.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
 import re
@@ -36,11 +37,15 @@ REFUSAL_REASONS: tuple[tuple[str, str], ...] = (
     ("no_certificate", "peer sent no certificates"), ("expired", "certificate expired"),
     ("not_yet_valid", "not valid yet"), ("unknown_ca", "BadSignature"), ("unknown_ca", "UnknownIssuer"),
     ("no_tls", "tls handshake eof"))
+#: Pipe buffer of the log (bytes): ~4000 lines of backlog before a line is dropped.
+_PIPE_BYTES = 1 << 20
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 _VERDICT = re.compile(r"is unauthorized to (?P<what>.+? \((?:ingress|egress)\)) on (?P<key>\S+)")
 _CN = re.compile(r"CertCommonName\(([^)]*)\)")
-#: In the evaluation burst of a declared key, the kind evaluated just before each kind.
-_BURST_BEFORE = {"Put (ingress)": "Reply (ingress)", "Delete (ingress)": "Put (ingress)"}
+#: In the evaluation burst of a declared key, the denied kinds that come just before each kind (Reply is
+#: denied to everyone: the link serves no queries; Put is denied to an observer, allowed to a ground role).
+_BURST_BEFORE = {"Put (ingress)": ("Reply (ingress)",),
+                 "Delete (ingress)": ("Put (ingress)", "Reply (ingress)")}
 
 
 def _tls(ca: Path, cert: Path, key: Path, listen: bool) -> dict:
@@ -87,6 +92,10 @@ class ZenohVerdicts:
         self._prev: tuple[str | None, str] = (None, "")
         self._out = os.dup(1)  # the real stdout: everything that is not a verdict goes on there
         r, w = os.pipe()
+        with contextlib.suppress(OSError, AttributeError):  # room for bursts (Linux: up to 1 MiB)
+            fcntl.fcntl(w, fcntl.F_SETPIPE_SZ, _PIPE_BYTES)
+        # never block a Zenoh thread on its log: if this reader falls 1 MiB behind, lines are dropped
+        os.set_blocking(w, False)
         sys.stdout.flush()
         os.dup2(w, 1)
         os.close(w)
@@ -109,6 +118,8 @@ class ZenohVerdicts:
                     self._line(raw)
 
     def _line(self, raw: bytes) -> None:
+        if b"access_control" in raw and b"unauthorized" not in raw:
+            return  # an authorized verdict: one per message on the link, nothing to count or print
         text = _ANSI.sub("", raw.decode("utf-8", "replace"))
         if "access_control" in text:
             m = _VERDICT.search(text) if "unauthorized" in text else None
@@ -116,7 +127,7 @@ class ZenohVerdicts:
                 what, key = m.group("what"), m.group("key")
                 # when a peer declares a key, the access control evaluates every kind of message on it
                 # once, in a fixed order (... Reply, Put, Delete ...): those lines are not messages
-                burst = self._prev == (_BURST_BEFORE.get(what), key)
+                burst = self._prev[1] == key and self._prev[0] in _BURST_BEFORE.get(what, ())
                 self._prev = (what, key)
                 if what in ("Put (ingress)", "Delete (ingress)") and not burst:
                     cn = _CN.search(text)
