@@ -7,6 +7,8 @@ link:
   heartbeat_period_s: 0.2     # ground station -> vehicle, 5 Hz: a loss is seen after a few missed beats
   link_timeout_s: 1.5         # no heartbeat for this long = link lost; 7 beats, so a ~1 s Wi-Fi roam or radio
                               # retry burst passes without a failsafe
+  lease_s: 3.0                # Zenoh transport lease (its default 10 s): a dead session is dropped 3 s after the
+                              # last sign of life on both ends, so a reconnect after a link loss starts clean
   connect_timeout_s: 5.0      # ground side: give up reaching the vehicle after this long (TLS + Zenoh open on
                               # loopback take ~20 ms, measured; 5 s covers a slow radio link's first packets)
 vehicle:

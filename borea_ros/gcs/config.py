@@ -18,6 +18,7 @@ class LinkSettings:
     port: int = spec(ge=1, le=65535)
     heartbeat_period_s: float = spec(gt=0.0)
     link_timeout_s: float = spec(gt=0.0)
+    lease_s: float = spec(gt=0.0)
     connect_timeout_s: float = spec(gt=0.0)
 
 

@@ -217,7 +217,7 @@ def open_ground_link(via: str, certs: str | None = None, identity: str | None = 
     check_certificate(cert, ca, key)
     timeout = cfg.link.connect_timeout_s
     try:
-        session = zenoh.open(_ground_config(ep, ca, cert, key, timeout))
+        session = zenoh.open(_ground_config(ep, ca, cert, key, timeout, cfg.link.lease_s))
     except zenoh.ZError:
         try:  # which of the two: nobody listens there, or the vehicle refused us
             with socket.create_connection((ep.host, ep.port), timeout=min(timeout, 2.0)):
@@ -230,7 +230,7 @@ def open_ground_link(via: str, certs: str | None = None, identity: str | None = 
     return GroundLink(ep, cfg, session)
 
 
-def _ground_config(ep: GroundEndpoint, ca: Path, cert: Path, key: Path, timeout: float):
+def _ground_config(ep: GroundEndpoint, ca: Path, cert: Path, key: Path, timeout: float, lease_s: float):
     from borea_ros.gcs.zenoh_link import ground_config
 
-    return ground_config(ep.endpoint, ca, cert, key, timeout)
+    return ground_config(ep.endpoint, ca, cert, key, timeout, lease_s)

@@ -125,14 +125,16 @@ def list_link_topics(via: dict, wait_s: float = 2.5) -> int:
 
 # --- borea gcs -----------------------------------------------------------------------------------------
 def run_gcs(via: dict, duration_s: float | None = None, out: Callable[[str], None] | None = None) -> int:
-    """Supervise the link and print its state once a second (see the module docstring); exit code 0."""
+    """Supervise the link and print its state once a second (see the module docstring); exit code 0.
+
+    The Zenoh client reconnects by itself; when the vehicle's status has not arrived for two leases, the
+    session is opened again from scratch (a reconnect that found the vehicle still holding the dead
+    session). The first open must succeed: a bad certificate or an unreachable vehicle is one line."""
     from borea_msgs_schema.topics import topic
     from borea_ros.gcs.ground import open_ground_link
     from borea_ros.gcs.heartbeat import encode_heartbeat
 
     out = out or (lambda line: print(line, flush=True))
-    link = open_ground_link(**via)
-    cfg = link.cfg.link
     state: dict[str, Any] = {"bridge": None, "seen": None, "odom": None, "guidance": {}}
     stop = [False]
 
@@ -148,24 +150,39 @@ def run_gcs(via: dict, duration_s: float | None = None, out: Callable[[str], Non
         p = msg.pose.pose.position
         state["odom"] = (p.x, p.y, p.z)
 
-    previous = {s: signal.signal(s, lambda *_: stop.__setitem__(0, True))
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    hb = link.heartbeat_publisher()
-    seq = 0
-    try:
+    def connect() -> tuple[Any, Any]:
+        link = open_ground_link(**via)
         link.create_subscription(topic("/borea/status"), on_status)
         link.create_subscription(topic("/borea/nav/odometry"), on_odom)
+        return link, link.heartbeat_publisher()
+
+    link, hb = connect()
+    cfg = link.cfg.link
+    previous = {s: signal.signal(s, lambda *_: stop.__setitem__(0, True))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    seq = 0
+    try:
         start = time.monotonic()
-        next_beat = next_line = start
+        next_beat = next_line = last_open = start
         while not stop[0] and not (duration_s is not None and time.monotonic() - start >= duration_s):
             now = time.monotonic()
             if now >= next_beat:
-                hb.put(encode_heartbeat(seq, time.time_ns()))
+                if not isinstance(link, _Closed):
+                    hb.put(encode_heartbeat(seq, time.time_ns()))
                 seq += 1
                 next_beat = now + cfg.heartbeat_period_s
+            seen = state["seen"]
+            silent = now - (seen if seen is not None else last_open)
+            if silent > 2 * cfg.lease_s and now - last_open > 2 * cfg.lease_s:
+                last_open = now
+                link.shutdown()
+                try:
+                    link, hb = connect()
+                except ValueError as exc:
+                    out(f"link lost | reconnecting: {exc}")
+                    link = _Closed(link)
             if now >= next_line:
                 next_line = now + 1.0
-                seen = state["seen"]
                 here = ("connecting" if seen is None
                         else "up" if now - seen <= cfg.link_timeout_s else "lost")
                 line = f"link {here}"
@@ -181,14 +198,29 @@ def run_gcs(via: dict, duration_s: float | None = None, out: Callable[[str], Non
                     line += " | position " + " ".join(f"{c:.2f}" for c in state["odom"])
                 out(line)
             link.spin_once(max(0.0, min(next_beat, next_line) - time.monotonic()))
-        hb.put(encode_heartbeat(seq, time.time_ns(), release=True))
-        time.sleep(0.1)  # let the release leave before the session closes
+        if not isinstance(link, _Closed):
+            hb.put(encode_heartbeat(seq, time.time_ns(), release=True))
+            time.sleep(0.1)  # let the release leave before the session closes
         out("link released")
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
         link.shutdown()
     return 0
+
+
+class _Closed:
+    """Stands in for a link that could not be opened again yet (``run_gcs`` retries)."""
+
+    def __init__(self, old: Any) -> None:
+        self.cfg = old.cfg
+
+    def spin_once(self, timeout_s: float) -> bool:
+        time.sleep(timeout_s)
+        return False
+
+    def shutdown(self) -> None:
+        pass
 
 
 def cmd_gcs(args: argparse.Namespace) -> int:

@@ -54,18 +54,22 @@ def _tls(ca: Path, cert: Path, key: Path, listen: bool) -> dict:
             f"{side}_certificate": str(cert), "verify_name_on_connect": True}
 
 
-def vehicle_config(listen: str, ca: Path, cert: Path, key: Path, access_control: dict):
+def _lease(lease_s: float) -> dict:
+    return {"lease": int(lease_s * 1000), "keep_alive": 4}  # Zenoh's default: 4 keep-alives per lease
+
+
+def vehicle_config(listen: str, ca: Path, cert: Path, key: Path, access_control: dict, lease_s: float):
     """The vehicle's session: listens on ``listen`` (``tls/ADDR:PORT``), mTLS, the access control."""
     import zenoh
 
     c = {"mode": "peer", "listen": {"endpoints": [listen]}, "connect": {"endpoints": []},
          "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-         "transport": {"link": {"tls": _tls(ca, cert, key, listen=True)}},
+         "transport": {"link": {"tls": _tls(ca, cert, key, listen=True), "tx": _lease(lease_s)}},
          "access_control": access_control, "adminspace": {"enabled": False}}
     return zenoh.Config.from_json5(json.dumps(c))
 
 
-def ground_config(endpoint: str, ca: Path, cert: Path, key: Path, timeout_s: float):
+def ground_config(endpoint: str, ca: Path, cert: Path, key: Path, timeout_s: float, lease_s: float = 3.0):
     """A ground station's session: a client of the vehicle at ``endpoint``; it reconnects by itself."""
     import zenoh
 
@@ -73,7 +77,7 @@ def ground_config(endpoint: str, ca: Path, cert: Path, key: Path, timeout_s: flo
          "connect": {"endpoints": [endpoint], "timeout_ms": int(timeout_s * 1000), "exit_on_failure": True,
                      "retry": {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2.0}},
          "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-         "transport": {"link": {"tls": _tls(ca, cert, key, listen=False)}}}
+         "transport": {"link": {"tls": _tls(ca, cert, key, listen=False), "tx": _lease(lease_s)}}}
     return zenoh.Config.from_json5(json.dumps(c))
 
 

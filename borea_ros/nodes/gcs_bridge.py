@@ -128,7 +128,8 @@ class GcsBridgeNode(BoreaNode):
 
         acl = access_rules(self.link.link.key_prefix, self.link.roles())
         try:
-            self.session = zenoh.open(vehicle_config(self.endpoint, ca, cert, key, acl))
+            self.session = zenoh.open(vehicle_config(self.endpoint, ca, cert, key, acl,
+                                                     self.link.link.lease_s))
         except zenoh.ZError as exc:
             raise ValueError(f"cannot listen for the ground link on {self.endpoint}: "
                              f"{str(exc).split(' at ')[0]}") from None
