@@ -5,7 +5,8 @@ the plant step cost), ``graph`` (the lockstep node graph real-time factor), ``re
 latency and CPU per node in a wall-clock graph), ``bridge`` (MAVLink bridge latencies and CPU),
 ``campaign`` (Monte Carlo throughput on Dask, 1 -> 2 workers, as a multiple of a bare Python RK4 loop),
 ``wind`` (the paper mission over mean wind 0-15 m/s x 8 headings x 3 seeds, rtk and gnss: completion, RMS,
-true tilt, tilt-estimate error, touchdown speeds per wind; ``borea campaign --preset wind``).
+true tilt, tilt-estimate error, touchdown speeds per wind; ``borea campaign --preset wind``),
+``gcs`` (the authenticated ground link: setpoint acknowledgement latency, telemetry bandwidth, link loss).
 Groups whose code is not available print why instead of a figure. With any of batch/graph/ros/campaign the
 machine reference (a bare scalar-Python RK4 loop of the plant, issue 9 section 8) is measured first and
 every real-time factor is also given as a multiple of it (``*_x_rk4``): machine speed varies by day.
@@ -37,6 +38,8 @@ OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
     "ros": ("borea_ros.bench.bench_ros", {}),
     # the wind grid of `borea campaign --preset wind` (issue 17 item 8), EMC, rtk and gnss, 2 workers
     "wind": ("borea_sim.campaign.bench.bench_wind", {"workers": 2}),
+    # the ground link: setpoint -> guidance acknowledgement over Zenoh/TLS, telemetry bandwidth, link loss
+    "gcs": ("borea_ros.gcs.bench.bench_gcs", {}),
 }
 GROUPS = ("batch", *OPTIONAL)
 

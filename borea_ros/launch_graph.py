@@ -57,6 +57,9 @@ ARGUMENTS: tuple[LaunchArgument, ...] = (
     LaunchArgument("tlog", "", "raw MAVLink recording (.tlog) path ('' = none)", ("hw",)),
     LaunchArgument("home", "first_fix", "navigation's origin O: first_fix (first good GNSS fix) | site",
                    ("hw",)),
+    # the authenticated ground-station link (borea run --gcs-link): gcs_bridge, only when asked for
+    LaunchArgument("gcs_link", "", "tls/ADDR:PORT the vehicle's gcs_bridge listens on ('' = no ground link)"),
+    LaunchArgument("gcs_certs", "", "folder of ca.pem + vehicle.pem/.key ('' = gcs_bridge's params-file)"),
 )
 #: Launch argument → (parameter, nodes that take it; empty = every node whose params-files declare it).
 NODE_ARGUMENTS: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -67,6 +70,8 @@ NODE_ARGUMENTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "insecure": ("insecure", ("mavlink_bridge",)),
     "tlog": ("tlog", ("mavlink_bridge",)),
     "home": ("home", ("navigation",)),
+    "gcs_link": ("listen", ("gcs_bridge",)),
+    "gcs_certs": ("certs_dir", ("gcs_bridge",)),
 }
 _BOOLS = {"true": True, "false": False}
 
@@ -134,7 +139,7 @@ def launched_nodes(graph: str, values: dict[str, str]) -> list[LaunchedNode]:
         raise ConfigError(f"unknown launch argument(s) for the {graph} graph: {', '.join(sorted(unknown))}")
     config = Path(args["config"]).expanduser().resolve() if args["config"].strip() else config_dir()
     run: dict[str, Any] = {"config_dir": str(config) if args["config"].strip() else ""}
-    nodes = graph_nodes(graph)
+    nodes = graph_nodes(graph, include=("gcs_bridge",) if args["gcs_link"].strip() else ())
     if graph == "sim":
         realtime = _bool("realtime", args["realtime"])
         run.update(scenario=resolve_scenario(args["scenario"], config), realtime=realtime,
@@ -153,6 +158,8 @@ def launched_nodes(graph: str, values: dict[str, str]) -> list[LaunchedNode]:
         for arg, (param, only) in NODE_ARGUMENTS.items():
             if arg in args and (n.name in only if only else param in declared):
                 text = args[arg]
+                if param == "certs_dir" and not text.strip():
+                    continue  # '' = the params-file's certs_dir
                 params[param] = _bool(arg, text) if isinstance(declared.get(param), bool) else text
         if n.start == "last":  # it starts the clock once every other node is ready
             params["wait_for"] = [m.name for m in nodes if m is not n]
