@@ -9,6 +9,7 @@ from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.guidance.envelope import WindEnvelopeParams
 from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.navigation.ahrs import AhrsParams
+from borea_sim.supervisor.supervisor import SupervisorParams
 
 __all__ = [
     "ControlParams",
@@ -173,6 +174,7 @@ class GncParams:
     navigation: NavigationParams
     guidance: GuidanceParams
     control: ControlParams
+    supervisor: SupervisorParams | None = None   # None: config/gnc.yaml's defaults are required (load_gnc)
 
 
 def load_gnc(path: str | Path | None = None) -> GncParams:

@@ -4,8 +4,10 @@ One control step ``i`` (time ``t_i``) does, in this order — the node graph doe
 topics, which is why it reproduces this loop to the last digit:
 
 1. navigation ingests the sensor samples delivered during ``(t_{i-1}, t_i]`` and estimates at ``t_i``;
-2. guidance applies the setpoints due at ``t_i`` and computes the reference;
-3. control computes the rotor command and the embedded-model command;
+2. guidance applies the setpoints due at ``t_i``; the supervisor (:mod:`borea_sim.supervisor`: phases,
+   pre-arm checks, landing, land detector) runs guidance and gives the reference;
+3. control computes the rotor command and the embedded-model command (the supervisor's land detector
+   reads its thrust on the next tick);
 4. the plant integrates ``steps_per_control`` RK4 steps with the command held, the sensors sample the
    truth after every plant step.
 """
@@ -15,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
@@ -32,11 +34,12 @@ from borea_sim.plant.vehicle import VehicleParams, load_vehicle
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_site
-from borea_sim.signals import ENVELOPE_OK
+from borea_sim.signals import ENVELOPE_OK, RangeSample
+from borea_sim.supervisor import Event, Supervisor
 
 __all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
-           "build_navigation", "build_plant", "build_stack", "load_sim_config", "plant_environment",
-           "run_batch"]
+           "build_navigation", "build_plant", "build_stack", "build_supervisor", "load_sim_config",
+           "plant_environment", "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -86,11 +89,13 @@ def load_sim_config(config_dir: str | Path | None = None, *, sensor_grade: str =
 
 @dataclass
 class Stack:
-    """The GNC units of one vehicle (what the navigation, guidance and control nodes each hold)."""
+    """The GNC units of one vehicle (what the navigation, guidance and control nodes each hold; the
+    guidance node holds the supervisor around its guidance)."""
 
     navigation: Navigation
     guidance: Guidance
     control: Controller
+    supervisor: Supervisor
 
 
 def build_navigation(cfg: SimConfig) -> Navigation:
@@ -108,6 +113,15 @@ def build_guidance(cfg: SimConfig) -> Guidance:
                     cfg.gnc.control.max_tilt_deg)
 
 
+def build_supervisor(cfg: SimConfig, guidance: Guidance) -> Supervisor:
+    """The flight supervisor around ``guidance`` (config/gnc.yaml ``supervisor``)."""
+    params = cfg.gnc.supervisor
+    if params is None:
+        raise ConfigError("config/gnc.yaml: the supervisor section is missing")
+    return Supervisor(params, guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s,
+                      cfg.gnc.guidance.vertical.max_accel_m_s2)
+
+
 def build_control(cfg: SimConfig, law: str | None = None) -> Controller:
     """The control unit: law ``law`` (``"emc"`` | ``"pid"``), default ``config/gnc.yaml`` ``control.law``."""
     return build_controller(cfg.gnc.control.law if law is None else law, cfg)
@@ -115,7 +129,8 @@ def build_control(cfg: SimConfig, law: str | None = None) -> Controller:
 
 def build_stack(cfg: SimConfig, law: str | None = None) -> Stack:
     """All three GNC units of one vehicle (the batch simulator; each graph node builds only its own)."""
-    return Stack(build_navigation(cfg), build_guidance(cfg), build_control(cfg, law))
+    guidance = build_guidance(cfg)
+    return Stack(build_navigation(cfg), guidance, build_control(cfg, law), build_supervisor(cfg, guidance))
 
 
 def plant_environment(environment: EnvironmentParams, scenario: Scenario) -> EnvironmentParams:
@@ -156,6 +171,8 @@ class BatchResult:
     #: worst wind-envelope status of the flight (signals.ENVELOPE_*) and when it was first reached
     envelope_status: int = 0
     envelope_time_s: float | None = None
+    #: the supervisor's events (phase changes, arming, failsafes, landing, touchdown), in order
+    events: list[Event] = field(default_factory=list)
 
 
 def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, duration_s: float | None = None,
@@ -182,7 +199,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     plant = build_plant(truth_cfg, scenario, seed)
     sensors = SensorSuite(truth_cfg.sensors, truth_cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)
     stack = build_stack(cfg, controller) if stack is None else stack
-    nav, guidance, control = stack.navigation, stack.guidance, stack.control
+    nav, guidance, control, supervisor = stack.navigation, stack.guidance, stack.control, stack.supervisor
     log = FlightLog(n_steps + 1) if log is None else log
     v_max = truth_cfg.vehicle.rotor.v_max_V
     setpoints = [(round(sp.t_s * 1e9), sp.position_m) for sp in scenario.setpoints]  # (due stamp, target)
@@ -199,6 +216,8 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         nav.ingest_imu_block(imu_t, imu_y)
         for s in samples:
             nav.ingest(s)
+            if s.__class__ is RangeSample:
+                supervisor.observe_range(s)
         est = nav.update(stamp)
         envelope = guidance.observe(est)
         if envelope > envelope_worst:
@@ -208,8 +227,9 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
                 guidance.set_target(setpoints.pop(0)[1])
             except SetpointRejected as exc:
                 rejected.append(str(exc))
-        ref = guidance.update(stamp, est)
+        ref = supervisor.update(stamp, est)
         cmd, emc = control.update(est, ref)
+        supervisor.observe_command(emc)
         nav.set_command(emc)
         log.record_packed(plant.stamp_ns, row, ref, est, cmd)
         if i == n_steps:
@@ -223,4 +243,5 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         if progress is not None and i % 50 == 0:
             progress(i)
     wall = time.perf_counter() - t_wall
-    return BatchResult(log, wall, control.saturation_fraction, rejected, envelope_worst, envelope_t)
+    return BatchResult(log, wall, control.saturation_fraction, rejected, envelope_worst, envelope_t,
+                       supervisor.drain_events())

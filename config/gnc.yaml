@@ -175,3 +175,37 @@ control:
     # 20 rad/s^2 x J_x = 0.34 N m, ~20 % of the roll authority at hover (d/2 x 2 x m g/4 = 1.8 N m).
     velocity_integrator_limit_m_s2: 2.0
     rate_integrator_limit_rad_s2: 20.0
+
+# Flight supervisor (borea_sim/supervisor, docs/supervisor.md): phases, pre-arm checks, landing, land detector.
+supervisor:
+  # Landing descent (PX4 land mode): descend at descent_speed above slow_altitude (estimated), at land_speed
+  # below, until touchdown is DETECTED -- never stop on an estimated ground. 1.0 m/s = PX4 MPC_Z_V_AUTO_DN
+  # default; it is also the campaign's touchdown limit, so a height estimate too high by more than
+  # slow_altitude (the gnss grade near the ground in wind) still meets the ground at <= 1 m/s.
+  descent_speed_m_s: 1.0
+  # 0.5 m/s: below PX4's MPC_LAND_SPEED default 0.7 m/s, for the gnss grade's velocity-estimate error
+  # (~0.2-0.3 m/s in wind) on top of the 1 m/s touchdown limit; the link-loss descent's speed.
+  land_speed_m_s: 0.5
+  # 5 m = PX4 MPC_LAND_ALT2 default (land speed below it); > the gnss grade's 2-6 m error needs the margin
+  # of descent_speed above.
+  slow_altitude_m: 5.0
+  # External failsafe (ground link lost, Supervisor.request_failsafe HOLD_THEN_LAND): hold this long, then
+  # land. 5 s = ArduPilot's FS_GCS_TIMEOUT default: time for a flapping link to come back before landing.
+  failsafe_hold_s: 5.0
+  land_detector:
+    # PX4 LNDMC_Z_VEL_MAX default 0.5 m/s (v1.12; 0.25 in later releases): vertical speed estimate bound.
+    # 0.5 for the gnss grade's velocity-estimate noise.
+    max_vertical_speed_m_s: 0.5
+    max_horizontal_speed_m_s: 1.5   # PX4 LNDMC_XY_VEL_MAX default
+    # Thrust acceleration below this fraction of g: the ground carries the weight. PX4: thrust below
+    # MPC_THR_MIN + LNDMC_LOW_T_THR (0.3) x (hover - min) = 0.12 + 0.3 x 0.38 = 0.23 of full = ~0.46 of hover.
+    low_thrust_ratio: 0.5
+    # The descent reference has passed this far below the estimate: the vehicle no longer follows it
+    # (PX4's "hit ground"). 0.2 m: 4x the RTK-grade vertical tracking error in a descent (docs/gnc.md).
+    contact_error_m: 0.2
+    # ... or the ultrasound reads the ground: an echo at or below 0.25 m (the MB1242 reports nothing closer
+    # than its 0.20 m minimum, config/sensors.yaml: -inf), from the last 0.5 s (5 pings at 10 Hz; a +inf
+    # dropout is no information and skipped).
+    ground_range_m: 0.25
+    range_fresh_s: 0.5
+    dwell_s: 1.0                    # PX4 LNDMC_TRIG_TIME default: all conditions held 1 s

@@ -293,16 +293,33 @@ class Guidance:
         self._last_acc = (ax, ay)
         self._last_jerk = (jx, jy)
         self._last_pos = (px, py)
-        landing = self.target[2] <= self.params.landing_altitude_m
-        if landing and v_phase == PHASE_HOLD and h_phase == PHASE_HOLD:
-            assert nav is not None  # needs_estimate() is True here
-            if nav.position_m[2] < self.params.landing_altitude_m:  # estimated on the ground
-                self.idle = True  # touched down: motors to idle until the next setpoint
-                if self._drift:
-                    self._drift = False
-                    self.envelope_landed = True
+        # a landing target is flown down by the supervisor (borea_sim.supervisor): touchdown is detected
+        # there, never read off the estimated altitude, and reported back by landed()
         return GuidanceState(stamp_ns, (px, py, z), (vx, vy, vz), (ax, ay, az), (jx, jy, 0.0), (sx, sy, 0.0),
                              self.yaw_ref, self.target, h_phase, v_phase, t_m, self.envelope_status)
+
+    # ------------------------------------------------------------------ supervisor interface
+    @property
+    def takeoff_pending(self) -> bool:
+        """On the ground with a new target accepted: the next :meth:`update` would take off."""
+        return self.idle and self._new_target and self.target is not None
+
+    @property
+    def drifting(self) -> bool:
+        """Wind beyond the envelope: landing where the wind takes the vehicle (W7)."""
+        return self._drift
+
+    def landed(self) -> None:
+        """Touchdown detected (the supervisor's land detector): IDLE until the next target; after an
+        envelope landing the flight is over (no new targets)."""
+        self.idle = True
+        if self._drift:
+            self._drift = False
+            self.envelope_landed = True
+
+    def idle_reference(self, stamp_ns: int, nav: NavEstimate) -> GuidanceState:
+        """The IDLE reference (motors idle) at ``stamp_ns``, without advancing guidance."""
+        return self._idle_reference(stamp_ns, nav)
 
     def _idle_reference(self, stamp_ns: int, nav: NavEstimate) -> GuidanceState:
         """On the ground (IDLE): the reference follows the estimate; control keeps the rotors idle."""

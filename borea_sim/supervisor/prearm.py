@@ -1,0 +1,41 @@
+"""Pre-arm checks: the conditions under which the vehicle may leave the ground (PX4's health checks).
+
+The take-off is held, motors idle, until every check passes; each failing check is one line of text,
+the reason an arm request is refused (``borea arm``, /borea/status, /rosout). The checks read only the
+navigation estimate, so they run the same on the simulator's samples and, on the MAVLink path, on the
+board's real samples (the GNC's navigation ingests those).
+
+* the estimate is **valid** — the predictors (23)-(26) are initialised from measurements;
+* navigation is **aligned** — the at-rest alignment (gyro bias, accelerometer level, magnetometer heading)
+  is complete (``NavEstimate.aligned``; navigation's own rule, docs/gnc.md "Start and height reference");
+* every estimated quantity is **finite**.
+"""
+
+from __future__ import annotations
+
+import math
+
+from borea_sim.signals import NavEstimate
+
+__all__ = ["prearm_failures"]
+
+
+def _aligned(nav: NavEstimate) -> bool:
+    # NavEstimate.aligned comes with navigation's at-rest alignment; until then ``valid`` carries it
+    # (navigation declares the estimate valid only after its alignment time, fusion.Navigation).
+    return bool(getattr(nav, "aligned", True))
+
+
+def prearm_failures(nav: NavEstimate | None) -> tuple[str, ...]:
+    """The failing pre-arm checks on ``nav``, one line each; ``()`` = ready to arm."""
+    if nav is None:
+        return ("no navigation estimate received",)
+    out: list[str] = []
+    if not nav.valid:
+        out.append("navigation estimate not valid yet (initialising from the first measurements)")
+    if not _aligned(nav):
+        out.append("navigation not aligned (at-rest gyro-bias / level / heading alignment under way)")
+    values = (*nav.position_m, *nav.velocity_m_s, *nav.tilt, nav.yaw_rad, *nav.orientation_wxyz)
+    if not all(math.isfinite(v) for v in values):
+        out.append("navigation estimate not finite")
+    return tuple(out)
