@@ -114,8 +114,10 @@ NODES: tuple[NodeSpec, ...] = (
               "/borea/control/emc_command"),
              "Attitude filter and EMC state predictors (23)-(26).", lockstep_stage=2),
     NodeSpec("guidance", "borea_ros.nodes.guidance", ("sim", "hw"),
-             ("/borea/nav/state", "/clock", "/borea/setpoint"),
-             "Setpoints to the reference trajectory (18)-(22).", pin_beside="navigation"),
+             ("/borea/nav/state", "/clock", "/borea/setpoint", "/borea/control/emc_command", "/borea/range",
+              "/borea/sensors/sync", "/borea/failsafe"),
+             "Setpoints to the reference trajectory (18)-(22), under the flight supervisor (phases, "
+             "pre-arm checks, landing, land detector).", pin_beside="navigation"),
     NodeSpec("control", "borea_ros.nodes.control", ("sim", "hw"),
              ("/borea/nav/state", "/borea/guidance/state", "/borea/failsafe", "/borea/board/rotors"),
              "The control law (EMC (27) or the PID baseline: gnc.yaml control.law), dispatching, rotors.",

@@ -226,7 +226,8 @@ _TABLE: tuple[TopicSpec, ...] = (
     _spec("/borea/cmd/arm", "borea_msgs/msg/ArmCommand", QOS_COMMAND, None, "user",
           "Arm/disarm request to the board (mavlink_bridge or plant_sim); answered in /borea/status."),
     _spec("/borea/failsafe", "borea_msgs/msg/Failsafe", QOS_STREAM, None, "mavlink_bridge",
-          "Link failsafe (NONE, CUT, DESCEND) for the control node; on change and with each bridge status."),
+          "Link failsafe (NONE, CUT, DESCEND) for control (CUT) and the supervisor in guidance (land); on "
+          "change and with each bridge status."),
     _spec("/borea/sensors/sync", "borea_msgs/msg/LockstepSync", QOS_STREAM, _RATE_CONTROL_HZ,
           "sensors|mavlink_bridge",
           "End-of-tick barrier: all samples up to `step` have been published (cumulative counts)."),

@@ -127,6 +127,12 @@ def run_hw(hw: HwOptions) -> tuple[int, HwRun]:
     return run.run(), run
 
 
+#: the node that hosts the flight supervisor (its status carries ``prearm``: "ok" or the failing checks)
+_SUPERVISOR_NODE = "guidance"
+#: how long an arm request waits for the supervisor's status (its period is 1 s) before going to the board
+_PREARM_WAIT_S = 2.5
+
+
 def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float | None = None,
              force: bool = False, progress: Callable[[str], None] | None = None,
              namespace: str | None = None) -> tuple[int, str]:
@@ -136,6 +142,8 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float | None = 
     without it, a disarm in flight is denied by the board (``borea_sim.board.decide_arm``).
     ``progress`` gets one line when the bridge reports that the arm waits for the vehicle link.
     ``timeout_s`` None: config/runner.yaml ``commands.arm_timeout_s``.
+    An arm request is refused, before it reaches the board, while the GNC supervisor's pre-arm checks
+    fail (guidance node status ``prearm``, e.g. "navigation not aligned ..."): the message says why.
 
     Returns
     -------
@@ -155,9 +163,13 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float | None = 
     sent = [False]
     told = [False]
 
+    prearm: dict[str, str] = {}   # the GNC supervisor's pre-arm verdict (guidance node status)
+
     def on_status(msg: Any) -> None:
         for st in msg.status:
             values = {kv.key: kv.value for kv in st.values}
+            if st.name == _SUPERVISOR_NODE and "prearm" in values:
+                prearm["prearm"] = values["prearm"]
             if st.name in BOARD_NODES:
                 boards.add(st.name)
             if sent[0] and not told[0] and values.get("arm_waiting") == "true" and progress is not None:
@@ -173,6 +185,10 @@ def send_arm(arm: bool, domain_id: int | None = None, timeout_s: float | None = 
         backend.spin_until(lambda: False, min(time.monotonic() + _MATCH_SETTLE_S, deadline))
         if not boards or pub.matched_count < 1:
             return f"{what}: no board node answered within {timeout_s:g} s (is `borea run` running?)"
+        if arm:  # the GNC's pre-arm checks decide first (borea_sim.supervisor.prearm), as PX4's commander
+            backend.spin_until(lambda: bool(prearm), min(time.monotonic() + _PREARM_WAIT_S, deadline))
+            if prearm and prearm["prearm"] != "ok":
+                return f"{what} refused by the GNC pre-arm checks: {prearm['prearm']}"
         pub.publish(ArmCommand(header=header(time.time_ns(), ""), arm=arm, request_id=request_id,
                                force=force))
         sent[0] = True

@@ -219,7 +219,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
             if s.__class__ is RangeSample:
                 supervisor.observe_range(s)
         est = nav.update(stamp)
-        envelope = guidance.observe(est)
+        envelope = supervisor.observe(est)
         if envelope > envelope_worst:
             envelope_worst, envelope_t = envelope, stamp * 1e-9
         while setpoints and setpoints[0][0] <= stamp:

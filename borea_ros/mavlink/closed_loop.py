@@ -4,8 +4,10 @@ What ``borea run hw`` + ``borea vehicle-emulator`` do, without DDS, node process
 every control tick the emulator steps the real plant and sensor suite ``steps_per_control`` times
 (frames cross real loopback sockets, through the emulator's fault channels), the GNC end decodes
 and supervises (``GncLink``, time sync ``passthrough`` so that stamps are simulation time), and
-navigation, guidance and control (``borea_sim``, as the graph nodes run them, including the
-``descend`` failsafe of ``borea_sim.guidance.failsafe``) compute the command that goes back as #139. The GNC's
+navigation, the supervisor with guidance, and control (``borea_sim``, as the graph nodes run them; the
+link failsafe goes to ``Supervisor.request_failsafe``: ``descend`` lands under the land detector, ``cut``
+disarms) compute the command that goes back as #139. The supervisor's pre-arm checks run on the board's
+real samples (navigation ingests them): the take-off waits until they pass. The GNC's
 clocks are the emulator's, so every timeout is exact and a run is deterministic for a seed.
 While the board reports that it flies its own fallback (ACTUATOR_OUTPUT_STATUS / HEARTBEAT), the
 embedded models are driven by the outputs it applies (``RotorActuation.applied_command``), as the
@@ -18,18 +20,18 @@ Used by the link-loss tests (tests/test_board.py) and ``borea bench --only outag
 
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.navigation.reacquisition import ReacquisitionGate
 from borea_sim.sensors.ultrasound import tilt_angle
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample
 from borea_sim.simulation import build_stack, load_sim_config
+from borea_sim.supervisor import Event, FailsafeAction
 
 from .config import load_mavlink_config
 from .emulator import LinkFaults, VehicleEmulator
@@ -76,8 +78,8 @@ class ClosedLoop:
                            stamp_clock_ns=lambda: self.emu.t_ns)
         stack = build_stack(sim)
         self.nav, self.guidance, self.control = stack.navigation, stack.guidance, stack.control
-        c = sim.gnc.control
-        self.descent = FailsafeDescent(c.failsafe_descent_m_s, sim.gnc.guidance.landing_altitude_m)
+        self.supervisor = stack.supervisor
+        self.events: list[Event] = []   # the supervisor's, in order
         self.g = sim.environment.gravity_m_s2
         self.k_sub = sim.gnc.timing.steps_per_control
         self.dt_ns = sim.gnc.timing.control_dt_ns
@@ -110,23 +112,26 @@ class ClosedLoop:
                     if self.gate.measured(s.stamp_ns):  # a long gap ends: the estimate is stale
                         self.nav.restart()
                     self.nav.ingest(s)
+                    if isinstance(s, RangeSample):
+                        self.supervisor.observe_range(s)
         stamp = self.emu.t_ns // self.dt_ns * self.dt_ns
         est = self.nav.update(stamp)
         gate = self.gate.step(stamp, est.valid)
         self.gate_message = gate.message
-        if gate.resumed:  # take control back from where the vehicle is, not from a pre-gap plan
-            self.descent.reset()
-            # hold where the vehicle is (a latched failsafe's descent overrides it below); only the
-            # wind-envelope drift refuses it (no new targets that flight)
-            with contextlib.suppress(SetpointRejected):
-                self.guidance.hold_here(est.position_m)
-        ref = self.guidance.update(stamp, est)
+        sup = self.supervisor
         out = self.gnc.output
-        if out.failsafe == FailsafeMode.DESCEND:
-            ref = self.descent.reference(est)
-        elif out.failsafe == FailsafeMode.NONE and self.descent.active:
-            self.descent.reset()
+        if out.failsafe == FailsafeMode.NONE:
+            sup.clear_failsafe("mavlink link")
+        else:
+            action = FailsafeAction.CUT if out.failsafe == FailsafeMode.CUT else FailsafeAction.LAND
+            sup.request_failsafe("mavlink link", action, "link lost")
+        # re-acquisition (the estimate invalid, then valid again): the supervisor holds where the vehicle
+        # is, or restarts a landing descent from it; commands resume after the gate's settle time
+        sup.observe(est)
+        ref = sup.update(stamp, est)
+        self.events += sup.drain_events()
         cmd, emc = self.control.update(est, ref, armed=out.failsafe != FailsafeMode.CUT)
+        sup.observe_command(emc)
         applied = self.gnc.board_outputs
         if self.gnc.board_fallback and applied is not None:  # the board flies: model what it applies
             emc = self.control.applied_command(est, applied.normalized, self.g)

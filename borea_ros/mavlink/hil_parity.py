@@ -44,7 +44,7 @@ _PORT = 25188          # loopback MAVLink port of the hardware graph
 #: machine; until then requests are refused or unanswered, and are retried.
 READY_TIMEOUT_S = 30.0
 _RETRY_PERIOD_S = 0.5
-_NOT_YET = ("no board", "no guidance", "waiting for", "heartbeat lost", "stale")
+_NOT_YET = ("no board", "no guidance", "waiting for", "heartbeat lost", "stale", "pre-arm checks")
 
 
 def _when_ready(request: Any, timeout_s: float) -> tuple[int, str]:

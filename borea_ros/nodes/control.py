@@ -6,17 +6,16 @@ The law is chosen by configuration, never here: the ``controller`` parameter (``
 On ``/borea/nav/state`` and ``/borea/guidance/state`` of the same tick: ``control.update`` →
 ``/borea/control/emc_command`` (to navigation) then ``/borea/cmd/rotors`` (to the plant / ESCs).
 The simulated board arms itself (``armed = True``). ``/borea/failsafe`` (hardware mode, from the
-mavlink_bridge) overrides: CUT → zero rotor command; DESCEND → the reference of
-``borea_sim.guidance.failsafe.FailsafeDescent``
-(hold the estimated horizontal position, descend, idle on touchdown).
+mavlink_bridge): CUT → zero rotor command at once (the actuator side of the cut; the supervisor in the
+guidance node disarms too); DESCEND is the supervisor's (``borea_sim.supervisor``: it lands where the
+vehicle is and disarms on detected touchdown) — this node flies the reference it sends.
 ``/borea/board/rotors`` (hardware mode, the outputs the board applies): while the board reports that it
 flies its own fallback, the EmcCommand sent to navigation is the applied outputs' one
 (``RotorActuation.applied_command``), so the predictors integrate what the vehicle did and the hand-back
 starts from a consistent state (docs/mavlink.md section 1b).
 Re-acquisition (realtime graphs): an estimate that is not valid after valid ones is navigation
 re-acquiring after link loss (``borea_ros.nodes.navigation``): no rotor command is published (the board
-keeps flying its fallback), only the EmcCommand; when the estimate is valid again the failsafe descent,
-if latched, starts again from it.
+keeps flying its fallback), only the EmcCommand.
 """
 
 from __future__ import annotations
@@ -29,7 +28,7 @@ from borea_msgs_schema.idl.borea_msgs import BoardOutputs
 from borea_ros import convert
 from borea_ros.node import ERROR, OK, SimNode, run_node
 from borea_ros.params import NodeParams
-from borea_sim.guidance.failsafe import FailsafeDescent, FailsafeMode
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.simulation import build_control
 
 
@@ -50,9 +49,7 @@ class ControlNode(SimNode):
         cfg = self.cfg
         self.law = params.controller or cfg.gnc.control.law
         self.control = build_control(cfg, self.law)
-        c = cfg.gnc.control
         self.failsafe = FailsafeMode.NONE
-        self.descent = FailsafeDescent(c.failsafe_descent_m_s, cfg.gnc.guidance.landing_altitude_m)
         self.nav: dict = {}
         self.ref: dict = {}
         self.last = None
@@ -84,7 +81,6 @@ class ControlNode(SimNode):
             return
         self.failsafe = mode
         if mode == FailsafeMode.NONE:
-            self.descent.reset()
             self.level, self.message = OK, "running"
         else:
             self.level, self.message = ERROR, f"failsafe {mode.label}: {msg.reason}"
@@ -102,11 +98,7 @@ class ControlNode(SimNode):
                 self.log.warning("navigation re-acquiring after link loss: rotor commands withheld, the "
                                  "board flies its fallback" if withhold else
                                  "navigation re-acquired: rotor commands resume from the estimate")
-                if not withhold:
-                    self.descent.reset()  # a latched descent starts again from where the vehicle is
             self.flown |= nav.valid
-            if self.failsafe == FailsafeMode.DESCEND:
-                ref = self.descent.reference(nav)
             cmd, emc = self.control.update(nav, ref, armed=self.failsafe != FailsafeMode.CUT)
             if self.board_fallback and self.board_outputs is not None:
                 emc = self.control.applied_command(nav, self.board_outputs, self.g)

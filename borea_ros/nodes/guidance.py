@@ -1,9 +1,16 @@
-"""guidance node: reference generator (``borea_sim.guidance.planner.Guidance``).
+"""guidance node: the flight supervisor around the reference generator (``borea_sim.supervisor``,
+``borea_sim.guidance.planner.Guidance``) — a thin shell: every rule is the supervisor's.
 
-Tick ``i``: apply the scenario setpoints due at its stamp, then ``guidance.update`` →
-``/borea/guidance/state`` and ``/borea/guidance/reference``. A tick is served on its ``/borea/nav/state``,
+Tick ``i``: apply the scenario setpoints due at its stamp, then ``supervisor.update`` (phases, pre-arm
+checks, take-off, landing, land detector; guidance inside) → ``/borea/guidance/state`` and
+``/borea/guidance/reference``. The supervisor's events are logged at their level (INFO/WARN/ERROR →
+/rosout) and the last one is the status message. While landing, the land detector reads the previous
+tick's ``/borea/control/emc_command`` thrust and the ``/borea/range`` echoes up to the tick (lockstep:
+the tick waits for them, counted by ``/borea/sensors/sync``). ``/borea/failsafe`` (hardware mode) is
+handed to the supervisor (``request_failsafe``: DESCEND → land where the vehicle is, CUT → disarm).
+A tick is served on its ``/borea/nav/state``,
 or, lockstep, already on its ``/clock`` when the reference does not read the estimate
-(``Guidance.needs_estimate``: in flight, outside manoeuvre starts and touchdown tests). Guidance then runs
+(``Supervisor.needs_estimate``: in flight, outside manoeuvre starts and landings). Guidance then runs
 while sensors and navigation do, and leaves the lockstep critical path
 (plant → sensors → navigation → control); the outputs are the same either way, ticks are served in order.
 Live targets on
@@ -25,11 +32,14 @@ from borea_msgs_schema.idl.geometry_msgs import Point, Pose, PoseStamped, Quater
 from borea_msgs_schema.idl.nav_msgs import Path
 from borea_msgs_schema.topics import FRAME_LOCAL
 from borea_ros import convert
-from borea_ros.node import OK, WARN, SimNode, run_node
+from borea_ros.node import ERROR, OK, WARN, SimNode, run_node
+from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, s_to_ns
-from borea_sim.simulation import build_guidance
+from borea_sim.simulation import build_guidance, build_supervisor
+from borea_sim.supervisor import FailsafeAction, Phase
+from borea_sim.supervisor import events as ev
 
 #: /borea/guidance/path: one reference pose every 25 control ticks (0.5 s at T = 20 ms, Table 2), the path
 #: published every 50 ticks (1 s of sim time); 240 poses = the last 2 minutes of flight.
@@ -46,6 +56,9 @@ class GuidanceNode(SimNode):
         super().__init__(name, backend, params)
         cfg = self.cfg
         self.guidance = build_guidance(cfg)
+        self.supervisor = build_supervisor(cfg, self.guidance)
+        self.ranges_in = 0                    # /borea/range samples received (lockstep: vs the sync counts)
+        self.sync_ranges: dict[int, int] = {}  # lockstep: tick stamp -> range samples counted up to it
         scenario = load_scenario(params.scenario) if params.scenario else None
         points = () if scenario is None else scenario.setpoints
         self.setpoints = [(s_to_ns(s.t_s), s.position_m) for s in points]
@@ -61,9 +74,12 @@ class GuidanceNode(SimNode):
         if not params.realtime:
             self.sub_cdr("/clock", self.on_clock)
         self.sub("/borea/setpoint", self.on_setpoint, need=0)
+        self.sub_cdr("/borea/control/emc_command", self.on_emc)
+        self.sub_cdr("/borea/range", self.on_range)
+        self.sub_cdr("/borea/sensors/sync", self.on_sync)
+        self.sub("/borea/failsafe", self.on_failsafe, need=0)
         self.p_path = self.pub("/borea/guidance/path")
         self.path: deque = deque(maxlen=_PATH_POSES)
-        self.nav_flown = self.nav_lost = False  # re-acquisition after link loss (realtime)
         self.last_key: tuple | None = None  # (stamp, frame, x, y, z) of the last setpoint received
 
     def set_target(self, target, hold: bool = False) -> str:
@@ -98,10 +114,65 @@ class GuidanceNode(SimNode):
             self.ack = {"setpoint_stamp_ns": str(stamp), "setpoint_result": result}
         self.publish_status()
 
+    # ------------------------------------------------------------------ supervisor inputs
+    def on_emc(self, data: bytes) -> None:
+        self.supervisor.observe_command(convert.emc_from_cdr(data))
+        if not self.params.realtime:
+            self.serve_lockstep()
+
+    def on_range(self, data: bytes) -> None:
+        self.supervisor.observe_range(convert.range_from_cdr(data))
+        self.ranges_in += 1
+        if not self.params.realtime:
+            self.serve_lockstep()
+
+    def on_sync(self, data: bytes) -> None:
+        if self.params.realtime:
+            return
+        stamp, counts = convert.sync_from_cdr(data)
+        self.sync_ranges[stamp] = counts[2]
+        self.serve_lockstep()
+
+    def on_failsafe(self, msg) -> None:
+        """The bridge's link failsafe, handed to the supervisor (its one entry for outside failsafes)."""
+        mode = FailsafeMode.from_wire(msg.mode)
+        if mode == FailsafeMode.NONE:
+            self.supervisor.clear_failsafe("mavlink link")
+        else:
+            action = FailsafeAction.CUT if mode == FailsafeMode.CUT else FailsafeAction.LAND
+            self.supervisor.request_failsafe("mavlink link", action, str(msg.reason))
+
+    def landing_inputs_ready(self, stamp: int) -> bool:
+        """Lockstep: the land detector's inputs of tick ``stamp`` are in (command of the tick before, every
+        ultrasound sample up to the tick) — or the tick does not read them."""
+        sup = self.supervisor
+        if self.params.realtime or not sup.needs_landing_inputs(stamp):
+            return True
+        counted = self.sync_ranges.get(stamp)
+        return sup.command_ready(stamp) and counted is not None and self.ranges_in >= counted
+
+    def log_events(self) -> None:
+        """The supervisor's events to the node's logger (→ /rosout) at their level; the last is the
+        status message."""
+        events = self.supervisor.drain_events()
+        for e in events:
+            if e.level == ev.ERROR:
+                self.log.error(e.text)
+            elif e.level == ev.WARN:
+                self.log.warning(e.text)
+            else:
+                self.log.info(e.text)
+        if events:
+            last = events[-1]
+            self.level = {ev.ERROR: ERROR, ev.WARN: WARN}.get(last.level, OK)
+            self.message = last.text
+            self.publish_status()
+
     def on_nav(self, data: bytes) -> None:
         est = convert.nav_from_cdr(data)
         # every estimate, in order, to the wind-envelope monitor (as run_batch does before each update)
-        self.guidance.observe(est)
+        self.supervisor.observe(est)
+        self.log_events()
         if est.stamp_ns <= self.served:
             return  # served on its /clock already
         if self.params.realtime:
@@ -118,13 +189,18 @@ class GuidanceNode(SimNode):
         """Serve the ticks in order, each on its estimate or, if it needs none, on its clock."""
         while True:
             stamp = self.served + self.dt_ns if self.served >= 0 else 0
-            est = self.navs.pop(stamp, None)
+            est = self.navs.get(stamp)
             if est is None:
                 if self.clock_ns < stamp:
                     return
                 self.apply_due_setpoints(stamp)
-                if self.guidance.needs_estimate(stamp):
+                if self.supervisor.needs_estimate(stamp):
                     return
+            if not self.landing_inputs_ready(stamp):
+                return
+            self.navs.pop(stamp, None)
+            for k in [k for k in self.sync_ranges if k < stamp]:
+                del self.sync_ranges[k]
             self.serve(stamp, est)
 
     def apply_due_setpoints(self, stamp: int) -> None:
@@ -133,9 +209,8 @@ class GuidanceNode(SimNode):
 
     def serve(self, stamp: int, est: NavEstimate | None) -> None:
         self.apply_due_setpoints(stamp)
-        if est is not None and self.params.realtime:
-            self.reacquisition(est)
-        ref = self.guidance.update(stamp, est)
+        ref = self.supervisor.update(stamp, est)
+        self.log_events()
         self.served = stamp
         self.last = ref
         self.p_state.publish_cdr(convert.guidance_to_cdr(ref))
@@ -147,17 +222,6 @@ class GuidanceNode(SimNode):
             self.path.append(ref)
             if tick % (2 * _PATH_EVERY_TICKS) == 0:
                 self.p_path.publish(self.path_msg(stamp))
-
-    def reacquisition(self, est: NavEstimate) -> None:
-        """Realtime: an estimate valid again after invalid ones that followed valid ones is navigation
-        re-acquired after link loss: hold where the vehicle is (docs/mavlink.md section 1b)."""
-        if est.valid and self.nav_lost and self.guidance.target is not None:
-            res = self.set_target(est.position_m, hold=True)
-            self.log.warning("navigation re-acquired after link loss: holding at the estimate (%s)", res)
-        if est.valid:
-            self.nav_flown, self.nav_lost = True, False
-        elif self.nav_flown:
-            self.nav_lost = True
 
     def path_msg(self, stamp: int) -> Path:
         """``nav_msgs/Path`` in ``map``: the reference poses kept (yaw-only orientation), then the target."""
@@ -172,8 +236,14 @@ class GuidanceNode(SimNode):
 
     def status_values(self) -> dict[str, str]:
         g = self.guidance
+        sup = self.supervisor
         out = {"target_m": "none" if g.target is None else ",".join(f"{v:g}" for v in g.target),
-               "rejections": str(g.rejections), **self.ack}
+               "rejections": str(g.rejections), **self.ack,
+               "flight_phase": sup.phase.label, "armed": str(sup.armed).lower(),
+               "prearm": "ok" if not sup.prearm else "; ".join(sup.prearm),
+               "failsafe": sup.failsafe or "none", "touchdowns": str(sup.touchdowns)}
+        if sup.phase == Phase.STANDBY and sup.prearm:
+            out["arming"] = "refused: " + "; ".join(sup.prearm)
         if self.last is not None:
             out["phase"] = f"{self.last.phase_horizontal}/{self.last.phase_vertical}"
         return out

@@ -178,13 +178,16 @@ class Supervisor:
             return True
         return self._landing_wanted() or self.guidance.needs_estimate(stamp_ns)
 
-    def needs_command(self, stamp_ns: int) -> bool:
-        """Whether :meth:`update` at ``stamp_ns`` reads the previous tick's command (land detector)."""
-        return self.phase == Phase.LAND or (self._landing_wanted() and self.phase != Phase.STANDBY)
+    def needs_landing_inputs(self, stamp_ns: int) -> bool:
+        """Whether :meth:`update` at ``stamp_ns`` reads the land detector's inputs: the previous tick's
+        command (:meth:`observe_command`) and the ultrasound samples up to ``stamp_ns``
+        (:meth:`observe_range`)."""
+        return (self.phase in (Phase.LAND, Phase.FAILSAFE_HOLD) or self._failsafe_new
+                or (self._landing_wanted() and self.phase != Phase.STANDBY))
 
     def command_ready(self, stamp_ns: int) -> bool:
         """The command of the tick before ``stamp_ns`` was observed (or none is needed)."""
-        if not self.needs_command(stamp_ns) or stamp_ns == 0:
+        if not self.needs_landing_inputs(stamp_ns) or stamp_ns == 0:
             return True
         return self._thrust is not None and self._thrust[0] >= stamp_ns - self._dt_ns
 
@@ -213,12 +216,18 @@ class Supervisor:
         return out
 
     # ------------------------------------------------------------------ the tick
+    def observe(self, nav: NavEstimate) -> int:
+        """Every estimate, in order, before the :meth:`update` of its tick: guidance's wind-envelope
+        monitor (``Guidance.observe``), whose status changes become events. Returns the status."""
+        status = self.guidance.observe(nav)
+        self._watch_envelope(nav.stamp_ns, self.guidance.envelope_status)
+        return status
+
     def update(self, stamp_ns: int, nav: NavEstimate | None) -> GuidanceState:
         """The reference control flies at ``stamp_ns`` (``nav`` may be None only when
         :meth:`needs_estimate` is False)."""
         self._stamp = stamp_ns
         g = self.guidance
-        self._watch_envelope(stamp_ns, g.envelope_status)
         if nav is not None:
             self.prearm = prearm_failures(nav)
             self._watch_gap(stamp_ns, nav)
@@ -378,7 +387,12 @@ class Supervisor:
             if self._gap:
                 self._gap = False
                 g = self.guidance
-                if g.target is not None and self.phase in (Phase.TAKEOFF, Phase.MISSION):
+                if self.phase == Phase.LAND and self._descent is not None:
+                    d = self._descent   # the descent goes on from where the vehicle is, not from the ramp
+                    d.z_m, d.vz_m_s = nav.position_m[2], min(nav.velocity_m_s[2], 0.0)
+                    self.detector.reset()
+                    self._emit(stamp_ns, WARN, "navigation re-acquired: landing descent from the estimate")
+                elif g.target is not None and self.phase in (Phase.TAKEOFF, Phase.MISSION):
                     from borea_sim.guidance.planner import SetpointRejected
                     try:
                         g.hold_here(nav.position_m)
