@@ -67,7 +67,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
                                        "controller": args.controller or cfg.gnc.control.law,
                                        "rejected_setpoints": result.rejected_setpoints,
                                        "wind_envelope": envelope_report(result.envelope_status,
-                                                                        result.envelope_time_s)},
+                                                                        result.envelope_time_s),
+                                       "supervisor_events": [e.as_dict() for e in result.events]},
                                 figures=False, log_written=True)
         from borea_ros.commands import print_flight_summary
 

@@ -39,6 +39,9 @@ def print_flight_summary(s: dict, out: str | Path, header: str | None = None) ->
               "landed drifting (docs/gnc.md §8)")
     elif env.get("status") == "tilt_limited":
         print(f"  wind envelope: tilt demand limited from t={env['first_t_s']:.1f} s")
+    for e in s.get("supervisor_events") or ():
+        if e["level"] != "INFO" or "touchdown" in e["text"] or "refused" in e["text"]:
+            print(f"  supervisor t={e['t_s']:6.2f} s {e['level']:5s} {e['text']}")
     for tg in s["targets"]:
         mark = "ok " if tg["reached"] else "MISS"
         print(f"  [{mark}] t={tg['t_s']:5.1f} s target {tg['target_m']} error {tg['error_m']:.3f} m")

@@ -112,13 +112,18 @@ def test_needs_estimate_exactly_when_update_reads_it():
     """Where ``needs_estimate`` is False, the reference without the estimate equals the one with it.
 
     A simulated flight (take-off, a horizontal move, a retarget during the manoeuvre, a landing, touchdown
-    to IDLE, a second take-off) with a drifting estimate: the graph's guidance serves those ticks on
-    /clock before the estimate of the tick exists (borea_ros/nodes/guidance.py).
+    to IDLE, a second take-off) with a drifting estimate, through the supervisor that wraps guidance (it
+    decides the landing and the touchdown): the graph's guidance node serves those ticks on /clock before
+    the estimate of the tick exists (borea_ros/nodes/guidance.py).
     """
     import copy
 
+    from borea_sim.signals import EmcCommand, RangeSample
+    from borea_sim.simulation import build_supervisor, load_sim_config
+
     dt = 0.02
     g = Guidance(GNC.guidance, 9.80665, dt, 30.0, GNC.control.max_tilt_deg)
+    sup = build_supervisor(load_sim_config(), g)
     targets = {0: (0.0, 0.0, 3.0), 150: (4.0, -2.0, 3.0), 260: (1.0, 1.0, 2.5), 700: (1.0, 1.0, 0.0),
                1400: (0.0, 0.0, 1.0)}
     pos = [0.0, 0.0, 0.0]
@@ -129,19 +134,27 @@ def test_needs_estimate_exactly_when_update_reads_it():
         if i in targets:
             g.set_target(targets[i])
         nav = _nav(tuple(pos), stamp)
-        if g.needs_estimate(stamp):
+        if i % 5 == 0:   # the ultrasound at 10 Hz: -inf below its 0.2 m minimum (REP-117)
+            echo = pos[2] if pos[2] >= 0.2 else -math.inf
+            sup.observe_range(RangeSample(stamp, echo, 0.2, 7.65, 0.3, 1e-4))
+        sup.observe(nav)
+        if sup.needs_estimate(stamp):
             needed += 1
             with pytest.raises(ValueError, match="needs the navigation estimate"):
-                copy.deepcopy(g).update(stamp, None)
-            ref = g.update(stamp, nav)
+                copy.deepcopy(sup).update(stamp, None)
+            ref = sup.update(stamp, nav)
         else:
             free += 1
-            alone = copy.deepcopy(g).update(stamp, None)
-            ref = g.update(stamp, nav)
+            alone = copy.deepcopy(sup).update(stamp, None)
+            ref = sup.update(stamp, nav)
             assert alone == ref, i
+        # thrust: hover in flight, low once the reference is under the ground (the ground carries it)
+        sup.observe_command(EmcCommand(stamp, 9.8 if ref.position_m[2] > -0.1 else 2.0, 0.0, (0.0, 0.0), 0.0))
         phases.add((ref.phase_horizontal, ref.phase_vertical))
-        # the vehicle follows the reference with a lag (the estimate is not the reference)
+        # the vehicle follows the reference with a lag (the estimate is not the reference), down to the ground
         pos = [p + 0.2 * (r - p) for p, r in zip(pos, ref.position_m, strict=True)]
+        pos[2] = max(pos[2], 0.0)
+    assert sup.touchdowns == 1 and [e for e in sup.history if "touchdown detected" in e.text]
     assert g.idle is False and PHASE_IDLE in {v for _, v in phases}   # landed once, then took off again
     assert (PHASE_MANOEUVRE, PHASE_MANOEUVRE) in phases and (PHASE_HOLD, PHASE_HOLD) in phases
     assert free > 0.6 * 1800 and needed > 0   # in flight, ticks are served early (IDLE on the ground is not)

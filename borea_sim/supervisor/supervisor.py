@@ -226,6 +226,8 @@ class Supervisor:
     def update(self, stamp_ns: int, nav: NavEstimate | None) -> GuidanceState:
         """The reference control flies at ``stamp_ns`` (``nav`` may be None only when
         :meth:`needs_estimate` is False)."""
+        if nav is None and self.needs_estimate(stamp_ns):
+            raise ValueError(f"the supervisor's reference at {stamp_ns} ns needs the navigation estimate")
         self._stamp = stamp_ns
         g = self.guidance
         if nav is not None:
@@ -301,7 +303,7 @@ class Supervisor:
         self._start_landing(stamp_ns, ref, f"{what}: landing where the vehicle is", level=ERROR)
         return self._land_reference(stamp_ns, nav, ref)
 
-    def _start_landing(self, stamp_ns: int, ref: GuidanceState, why: str, level: str = WARN) -> None:
+    def _start_landing(self, stamp_ns: int, ref: GuidanceState, why: str, level: str = INFO) -> None:
         p = self.params
         hold = self._hold
         self._hold = None

@@ -1,0 +1,190 @@
+"""The flight supervisor (borea_sim/supervisor): pre-arm refusal with its reason, the take-off held on the
+ground, the land detector (touchdown detected, never read off an estimate; no false touchdown in free
+fall), external failsafes (hold, then land), and flights that judge the touchdown by the plant's truth."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from borea_sim.mission.flight_log import COLUMNS
+from borea_sim.mission.scenario import Scenario, Setpoint
+from borea_sim.signals import PHASE_IDLE, PHASE_MANOEUVRE, NavEstimate, RangeSample
+from borea_sim.simulation import build_guidance, build_supervisor, load_sim_config, run_batch
+from borea_sim.supervisor import FailsafeAction, LandDetector, Phase, prearm_failures
+
+CFG = load_sim_config()
+DT = CFG.gnc.timing.control_dt_ns
+LD = CFG.gnc.supervisor.land_detector
+G = CFG.environment.gravity_m_s2
+Z3 = (0.0, 0.0, 0.0)
+
+
+def _nav(stamp: int = 0, pos=Z3, vel=Z3, valid: bool = True) -> NavEstimate:
+    return NavEstimate(stamp, pos, vel, Z3, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0,
+                       (1.0, 0.0, 0.0, 0.0), Z3, Z3, valid)
+
+
+def _supervisor():
+    g = build_guidance(CFG)
+    return g, build_supervisor(CFG, g)
+
+
+# ---------------------------------------------------------------------------------------------- pre-arm
+def test_prearm_reasons_name_each_failing_check():
+    assert prearm_failures(_nav()) == ()
+    assert "not valid" in prearm_failures(_nav(valid=False))[0]
+    not_aligned = SimpleNamespace(**{f: getattr(_nav(), f) for f in NavEstimate.__slots__}, aligned=False)
+    assert any("not aligned" in r for r in prearm_failures(not_aligned))
+    assert any("not finite" in r for r in prearm_failures(_nav(pos=(math.nan, 0.0, 0.0))))
+    assert prearm_failures(None) == ("no navigation estimate received",)
+
+
+def test_takeoff_is_held_on_the_ground_until_the_checks_pass_and_the_refusal_says_why():
+    g, sup = _supervisor()
+    g.set_target((0.0, 0.0, 5.0))
+    for i in range(10):   # navigation not valid yet: motors idle, the reason once
+        ref = sup.update(i * DT, _nav(i * DT, valid=False))
+        assert ref.phase_vertical == PHASE_IDLE and not sup.armed
+    refusals = [e for e in sup.drain_events() if "arming refused" in e.text]
+    assert len(refusals) == 1 and refusals[0].level == "WARN" and "not valid" in refusals[0].text
+    ref = sup.update(10 * DT, _nav(10 * DT))
+    assert sup.phase == Phase.TAKEOFF and ref.phase_vertical == PHASE_MANOEUVRE
+    texts = [e.text for e in sup.drain_events()]
+    assert "pre-arm checks passed: armed" in texts and any("take-off" in t for t in texts)
+
+
+def test_an_active_failsafe_blocks_the_takeoff():
+    g, sup = _supervisor()
+    sup.request_failsafe("ground link", FailsafeAction.HOLD_THEN_LAND, "no heartbeat")
+    g.set_target((0.0, 0.0, 5.0))
+    for i in range(3):
+        assert sup.update(i * DT, _nav(i * DT)).phase_vertical == PHASE_IDLE
+    assert any("failsafe active" in e.text for e in sup.history)
+    sup.clear_failsafe("ground link")
+    sup.update(3 * DT, _nav(3 * DT))
+    assert sup.phase == Phase.TAKEOFF
+
+
+# ---------------------------------------------------------------------------------------------- land detector
+def _detect(ticks: int, **kw) -> bool:
+    d = LandDetector(LD, G, DT * 1e-9)
+    args = {"vz": 0.0, "v_h": 0.0, "height_above_ref_m": 1.0, "thrust_m_s2": 0.2 * G, "range_m": None} | kw
+    return any(d.step(**args) for _ in range(ticks))
+
+
+def test_land_detector_needs_the_dwell():
+    n = round(LD.dwell_s / (DT * 1e-9))
+    assert not _detect(n - 1) and _detect(n)                # no motion, low thrust: after the dwell
+    assert not _detect(n - 1, range_m=-math.inf) and _detect(n, range_m=-math.inf, thrust_m_s2=G,
+                                                           height_above_ref_m=0.0)   # ultrasound alone
+
+
+@pytest.mark.parametrize("kw", [{"vz": -3.0}, {"thrust_m_s2": G}, {"height_above_ref_m": 0.0},
+                                {"v_h": 3.0}, {"range_m": 1.5, "thrust_m_s2": G}])
+def test_land_detector_refuses_free_fall_hover_following_and_sliding(kw):
+    """Free fall has low thrust but a growing descent speed; a vehicle that follows the descent or needs
+    hover thrust is not on the ground; an echo above the ground is no contact."""
+    assert not _detect(500, **kw)
+
+
+def test_a_dropout_echo_is_no_information():
+    _, sup = _supervisor()
+    sup.observe_range(RangeSample(DT, -math.inf, 0.2, 7.65, 0.3, 1e-4))
+    sup.observe_range(RangeSample(2 * DT, math.inf, 0.2, 7.65, 0.3, 1e-4))   # no echo (dropout)
+    assert sup._echo(2 * DT) == -math.inf
+    assert sup._echo(DT + round(LD.range_fresh_s * 1e9)) is None             # stale
+
+
+# ---------------------------------------------------------------------------------------------- failsafes
+def _airborne(sup, g, z: float = 10.0) -> int:
+    g.set_target((0.0, 0.0, z))
+    stamp = 0
+    for _ in range(3):
+        sup.update(stamp, _nav(stamp, (0.0, 0.0, 0.0)))
+        stamp += DT
+    assert sup.armed
+    return stamp
+
+
+def test_external_failsafe_holds_then_lands_and_clearing_in_time_resumes():
+    g, sup = _supervisor()
+    stamp = _airborne(sup, g)
+    sup.request_failsafe("ground link", FailsafeAction.HOLD_THEN_LAND, "heartbeat lost")
+    here = (1.0, 2.0, 8.0)
+    ref = sup.update(stamp, _nav(stamp, here))
+    assert sup.phase == Phase.FAILSAFE_HOLD and ref.position_m == here and ref.velocity_m_s == Z3
+    assert sup.history[-1].level == "ERROR" and "ground link" in sup.history[-1].text
+    hold_ticks = round(CFG.gnc.supervisor.failsafe_hold_s * 1e9 / DT)
+    for _ in range(hold_ticks):
+        stamp += DT
+        ref = sup.update(stamp, _nav(stamp, (3.0, 3.0, 8.0)))
+    assert sup.phase == Phase.LAND and ref.velocity_m_s[2] < 0.0 and ref.position_m[:2] == here[:2]
+    sup.clear_failsafe("ground link")                    # a landing, once begun, is completed
+    assert sup.phase == Phase.LAND
+
+    g, sup = _supervisor()
+    stamp = _airborne(sup, g)
+    sup.request_failsafe("ground link", FailsafeAction.HOLD_THEN_LAND, "heartbeat lost")
+    sup.update(stamp, _nav(stamp, here))
+    sup.clear_failsafe("ground link")
+    assert sup.phase == Phase.MISSION and g.target == (0.0, 0.0, 10.0)
+
+
+def test_cut_disarms_at_once():
+    g, sup = _supervisor()
+    stamp = _airborne(sup, g)
+    sup.request_failsafe("mavlink link", FailsafeAction.CUT, "link lost")
+    assert sup.update(stamp, _nav(stamp, (0.0, 0.0, 5.0))).phase_vertical == PHASE_IDLE
+    assert not sup.armed and sup.history[-1].level == "ERROR"
+
+
+# ---------------------------------------------------------------------------------------------- flights
+def _touchdowns(data: np.ndarray) -> list[tuple[float, float]]:
+    """(time, vertical speed) of each ground contact after flight, from the plant's truth."""
+    t, z, vz = (data[:, COLUMNS.index(c)] for c in ("t", "z", "vz"))
+    out, airborne = [], False
+    for k in range(1, len(z)):
+        airborne |= z[k] > 0.2
+        if airborne and z[k] <= 1e-3:
+            out.append((float(t[k]), float(-min(vz[k - 1], vz[k]))))
+            airborne = False
+    return out
+
+
+@pytest.mark.slow
+def test_gnss_landing_in_wind_touches_down_softly_and_cuts_only_on_the_ground():
+    """gnss grade, 7 m/s mean wind, light turbulence and gust: the height estimate is metres off near the
+    ground, yet the vehicle meets it at the landing speed and the motors stop only once it is down."""
+    cfg = load_sim_config(sensor_grade="gnss")
+    sc = Scenario("land", "climb and land in wind", 30.0, 1,
+                  (Setpoint(0.0, (0.0, 0.0, 6.0)), Setpoint(10.0, (0.0, 0.0, 0.0))),
+                  wind_mean_L_m_s=(7.0, 0.0, 0.0))
+    r = run_batch(cfg, sc)
+    d = r.log.data
+    downs = _touchdowns(d)
+    assert len(downs) == 1, downs                            # one touchdown: no bounce, no free fall
+    t_down, speed = downs[0]
+    assert speed <= 1.0, f"touchdown at {speed:.2f} m/s"
+    detected = [e for e in r.events if "touchdown detected" in e.text]
+    assert len(detected) == 1 and detected[0].stamp_ns * 1e-9 >= t_down   # cut after the contact
+    after = d[:, COLUMNS.index("t")] > detected[0].stamp_ns * 1e-9 + 0.05
+    cmds = d[after][:, [COLUMNS.index(f"cmd{k}") for k in range(1, 5)]]
+    assert len(cmds) and np.all(cmds == 0.0)                 # motors idle after the detection
+    assert any("landed: disarmed" in e.text for e in r.events)
+
+
+def test_calm_rtk_landing_is_soft_and_reported():
+    from borea_sim.config import config_dir
+    from borea_sim.mission.scenario import load_scenario
+
+    sc = load_scenario(config_dir() / "scenarios" / "hop.yaml")
+    r = run_batch(CFG, replace(sc, duration_s=10.0))
+    downs = _touchdowns(r.log.data)
+    assert len(downs) == 1 and downs[0][1] <= CFG.gnc.supervisor.land_speed_m_s + 0.05
+    texts = [e.text for e in r.events]
+    assert any("touchdown detected" in t for t in texts) and texts[-1].endswith("landed: disarmed")
