@@ -151,7 +151,6 @@ class ControlParams:
     min_thrust_ratio: float = spec(ge=0.0, lt=1.0)
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
     failsafe: FailsafeMode = FailsafeMode.DESCEND  # the one key of the link failsafe (failsafe.py)
-    failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
     law: str = "emc"
     pid: PidParams | None = None
     #: bound the position loop's tilt demand (not only the reference tilt) to ``max_tilt_deg``

@@ -89,7 +89,7 @@ guidance:
   geofence_radius_m: 100.0   # horizontal distance from home
   min_altitude_m: 0.0
   max_altitude_m: 50.0
-  landing_altitude_m: 0.05   # a target at or below this altitude is a landing: motors idle on touchdown
+  landing_altitude_m: 0.05   # a target at or below this is a landing: the supervisor's descent to detected touchdown
   # Wind-envelope monitor (borea_sim/guidance/envelope.py, docs/gnc.md section 7, eqs. W5-W7): the wind's
   # share of the horizontal disturbance estimate, a_w = d + k v, against the tilt authority g tan(tilt_max),
   # tilt_max = control.max_tilt_deg (the demand limit: the tilt control can use; passed in, not repeated here).
@@ -139,8 +139,7 @@ control:
   max_tilt_error_deg: 8.0
   min_thrust_ratio: 0.05     # of the 4-rotor maximum thrust: keep the rotors spinning in flight
   max_thrust_ratio: 0.9      # leave 10 % for attitude control
-  failsafe: descend          # cut | descend (on link loss in hardware mode)
-  failsafe_descent_m_s: 0.5
+  failsafe: descend          # cut | descend (on link loss in hardware mode; descend: the supervisor lands)
   # The control law: emc (paper section 6) | pid (the cascaded-PID baseline structured as PX4's
   # multicopter stack). `borea sim --controller` and the control node's `controller` parameter override it.
   law: emc

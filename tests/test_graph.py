@@ -160,6 +160,28 @@ def test_graph_with_pid_and_gnss_sensors_equals_batch(tmp_path):
     assert np.max(np.abs(read_log(tmp_path / "d" / "log.csv")["x_est"] - g["x_est"])) > 0
 
 
+def test_graph_landing_equals_batch_and_touchdown_is_detected(tmp_path):
+    """A hop (take-off to 2 m, landing): the supervisor's landing descent and land detector read the
+    previous tick's thrust and the ultrasound up to the tick; the guidance node waits for both in
+    lockstep, so the graph flies bit for bit what `borea sim` flies, touchdown and motor cut included."""
+    import json
+
+    hop = REPO / "config" / "scenarios" / "hop.yaml"
+    common = ["--scenario", str(hop), "--duration", "10", "-q"]
+    env = {**os.environ, "ROS_DOMAIN_ID": str(_domain(4))}
+    for args in (["run", "sim", *common, "--out", str(tmp_path / "g")],
+                 ["sim", *common, "--out", str(tmp_path / "b")]):
+        r = subprocess.run([sys.executable, "-m", "borea_ros.cli", *args], cwd=REPO, env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+    g, b = read_log(tmp_path / "g" / "log.csv"), read_log(tmp_path / "b" / "log.csv")
+    assert len(g["t"]) == len(b["t"]) == 501
+    assert max(float(np.max(np.abs(np.nan_to_num(g[k]) - np.nan_to_num(b[k])))) for k in b) == 0.0
+    assert b["phase_v"][-1] == 2 and b["z"][-1] < 0.01 and b["cmd1"][-1] == 0.0   # landed, motors idle
+    events = json.loads((tmp_path / "b" / "summary.json").read_text())["supervisor_events"]
+    assert any("touchdown detected" in e["text"] for e in events)
+
+
 @pytest.mark.parametrize("flag", [["--controller", "lqr"], ["--sensors", "lidar"]])
 def test_bad_controller_or_sensor_grade_is_one_line(tmp_path, flag):
     r = subprocess.run([sys.executable, "-m", "borea_ros.cli", "run", "sim", *flag, "--duration", "1",
