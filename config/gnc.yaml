@@ -177,16 +177,16 @@ control:
 
 # Flight supervisor (borea_sim/supervisor, docs/supervisor.md): phases, pre-arm checks, landing, land detector.
 supervisor:
-  # Landing descent (PX4 land mode): descend at descent_speed above slow_altitude (estimated), at land_speed
-  # below, until touchdown is DETECTED -- never stop on an estimated ground. 1.0 m/s = PX4 MPC_Z_V_AUTO_DN
-  # default; it is also the campaign's touchdown limit, so a height estimate too high by more than
-  # slow_altitude (the gnss grade near the ground in wind) still meets the ground at <= 1 m/s.
+  # Landing descent (PX4 land mode / ArduPilot LAND): descend at descent_speed above slow_altitude (the
+  # estimate, or the ultrasound where it sees the ground nearer), at land_speed below, until touchdown is
+  # DETECTED -- never stop on an estimated ground. 1.0 m/s: the campaign's touchdown limit, so a height
+  # estimate too high by more than slow_altitude still meets the ground within it (ArduPilot's upper stage,
+  # WP_SPD_DN, defaults to 1.5 m/s; PX4's MPC_Z_V_AUTO_DN to 1.0 m/s).
   descent_speed_m_s: 1.0
-  # 0.5 m/s: below PX4's MPC_LAND_SPEED default 0.7 m/s, for the gnss grade's velocity-estimate error
-  # (~0.2-0.3 m/s in wind) on top of the 1 m/s touchdown limit; the link-loss descent's speed.
+  # ArduPilot LAND_SPEED default 50 cm/s (PX4 MPC_LAND_SPEED 0.7 m/s); the link-loss descent's old speed.
   land_speed_m_s: 0.5
-  # 5 m = PX4 MPC_LAND_ALT2 default (land speed below it); > the gnss grade's 2-6 m error needs the margin
-  # of descent_speed above.
+  # PX4 MPC_LAND_ALT2 default 5 m (ArduPilot LAND_ALT_LOW 10 m); measured touchdowns 0.31-0.78 m/s with it
+  # (gnss grade, 7-9 m/s, docs/supervisor.md).
   slow_altitude_m: 5.0
   # External failsafe (ground link lost, Supervisor.request_failsafe HOLD_THEN_LAND): hold this long, then
   # land. 5 s = ArduPilot's FS_GCS_TIMEOUT default: time for a flapping link to come back before landing.

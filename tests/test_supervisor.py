@@ -188,3 +188,48 @@ def test_calm_rtk_landing_is_soft_and_reported():
     assert len(downs) == 1 and downs[0][1] <= CFG.gnc.supervisor.land_speed_m_s + 0.05
     texts = [e.text for e in r.events]
     assert any("touchdown detected" in t for t in texts) and texts[-1].endswith("landed: disarmed")
+
+
+# ---------------------------------------------------------------------------------------------- borea arm
+def _fake_status_request(statuses, sent):
+    """A stand-in for ``status_request``: the given /borea/status arrays are delivered while spinning."""
+    def run(_name, _domain, _ns, _topic, on_status, _timeout, exchange):
+        class Backend:
+            def spin_until(self, pred, deadline):
+                for st in statuses:
+                    on_status(SimpleNamespace(status=[st]))
+                return pred()
+
+        class Pub:
+            matched_count = 1
+
+            def publish(self, msg):
+                sent.append(msg)
+                for st in statuses:   # the board answers the request it got
+                    if st.name == "plant_sim":
+                        st.values.append(SimpleNamespace(key="arm_request_id", value=str(msg.request_id)))
+                        st.values.append(SimpleNamespace(key="arm_result", value="acked"))
+                        on_status(SimpleNamespace(status=[st]))
+
+        return exchange(Backend(), Pub(), float("inf"))
+    return run
+
+
+@pytest.mark.parametrize("prearm", ["navigation not aligned (at-rest gyro-bias / level / heading "
+                                    "alignment under way)", "ok"])
+def test_borea_arm_prints_the_prearm_refusal_and_never_sends_it(monkeypatch, prearm):
+    import borea_ros.hw_runner as hw
+    import borea_ros.status_request as sr
+
+    kv = lambda k, v: SimpleNamespace(key=k, value=v)  # noqa: E731
+    statuses = [SimpleNamespace(name="plant_sim", values=[kv("armed", "false")], message="running"),
+                SimpleNamespace(name="guidance", values=[kv("prearm", prearm)], message="")]
+    sent: list = []
+    monkeypatch.setattr(sr, "status_request", _fake_status_request(statuses, sent))
+    monkeypatch.setattr(hw, "_MATCH_SETTLE_S", 0.0)
+    code, msg = hw.send_arm(True, 0, timeout_s=1.0)
+    if prearm == "ok":
+        assert code == 0 and len(sent) == 1, msg
+    else:
+        assert code == 1 and not sent
+        assert msg == f"arm refused by the GNC pre-arm checks: {prearm}"
