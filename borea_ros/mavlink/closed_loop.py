@@ -44,6 +44,8 @@ __all__ = ["ClosedLoop", "FlapOutcome", "FlightOutcome", "bench_outage", "fly_fl
            "outage_survival"]
 
 _NAV_INPUTS = (ImuSample, MagSample, GpsSample, RangeSample)
+#: truth altitude at or below which the vehicle touches the ground plane (z = 0 in L), m
+_CONTACT_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -176,7 +178,9 @@ def fly_outage(outage_start_s: float, outage_s: float, *, altitude_m: float = 15
                 return
             z = float(truth.position_L[2])
             track["min_z"] = min(track["min_z"], z)
-            if truth.on_ground and not track["down"]:
+            # contact = the ground plane reached (the plant's on_ground means *resting*: a vehicle meeting
+            # the ground under near-hover thrust is clamped at z = 0 first, on_ground only once it rests)
+            if (truth.on_ground or z <= _CONTACT_M) and not track["down"]:
                 track["down"] = True
                 track["speed"] = abs(float(prev["vz"]))
             prev["vz"] = float(truth.velocity_L[2])
@@ -220,7 +224,8 @@ def fly_flapping(burst: GilbertElliott, *, downlink: bool = False, altitude_m: f
 
         def watch(truth) -> None:
             track["tilt"] = max(track["tilt"], math.degrees(tilt_angle(truth.quat_LB)))
-            if not truth.on_ground:
+            z = float(truth.position_L[2])
+            if not truth.on_ground and z > _CONTACT_M:
                 track["air"] = True
             elif track["air"] and not track["down"]:
                 track["down"], track["speed"] = True, abs(track["vz"])
