@@ -319,7 +319,7 @@ class BoreaNode:
 
     def log_events(self, events: Any) -> None:
         """:meth:`log_event` for each event: objects with ``level`` and ``text`` (the flight supervisor's,
-        ``borea_ros.flight_events.FlightEvent``) or ``(level, text)`` pairs, in order."""
+        ``borea_sim.supervisor.events.Event``) or ``(level, text)`` pairs, in order."""
         for e in events:
             level, text = (e.level, e.text) if hasattr(e, "text") else e
             self.log_event(level, text, _depth=1)

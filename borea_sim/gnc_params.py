@@ -9,6 +9,7 @@ from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.guidance.envelope import WindEnvelopeParams
 from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.navigation.ahrs import AhrsParams
+from borea_sim.supervisor.supervisor import SupervisorParams
 
 __all__ = [
     "ControlParams",
@@ -166,7 +167,6 @@ class ControlParams:
     min_thrust_ratio: float = spec(ge=0.0, lt=1.0)
     max_thrust_ratio: float = spec(gt=0.0, le=1.0)
     failsafe: FailsafeMode = FailsafeMode.DESCEND  # the one key of the link failsafe (failsafe.py)
-    failsafe_descent_m_s: float = spec(gt=0.0, default=0.5)
     law: str = "emc"
     pid: PidParams | None = None
     #: bound the position loop's tilt demand (not only the reference tilt) to ``max_tilt_deg``
@@ -189,6 +189,7 @@ class GncParams:
     navigation: NavigationParams
     guidance: GuidanceParams
     control: ControlParams
+    supervisor: SupervisorParams | None = None   # None: config/gnc.yaml's defaults are required (load_gnc)
 
 
 def load_gnc(path: str | Path | None = None) -> GncParams:

@@ -107,7 +107,7 @@ guidance:
   geofence_radius_m: 100.0   # horizontal distance from home
   min_altitude_m: 0.0
   max_altitude_m: 50.0
-  landing_altitude_m: 0.05   # a target at or below this altitude is a landing: motors idle on touchdown
+  landing_altitude_m: 0.05   # a target at or below this is a landing: the supervisor's descent to detected touchdown
   # Wind-envelope monitor (borea_sim/guidance/envelope.py, docs/gnc.md section 7, eqs. W5-W7): the wind's
   # share of the horizontal disturbance estimate, a_w = d + k v, against the tilt authority g tan(tilt_max),
   # tilt_max = control.max_tilt_deg (the demand limit: the tilt control can use; passed in, not repeated here).
@@ -153,8 +153,7 @@ control:
   max_tilt_error_deg: 8.0
   min_thrust_ratio: 0.05     # of the 4-rotor maximum thrust: keep the rotors spinning in flight
   max_thrust_ratio: 0.9      # leave 10 % for attitude control
-  failsafe: descend          # cut | descend (on link loss in hardware mode)
-  failsafe_descent_m_s: 0.5
+  failsafe: descend          # cut | descend (on link loss in hardware mode; descend: the supervisor lands)
   # The control law: emc (paper section 6) | pid (the cascaded-PID baseline structured as PX4's
   # multicopter stack). `borea sim --controller` and the control node's `controller` parameter override it.
   law: emc
@@ -194,3 +193,37 @@ control:
     # EMC's jerk/snap feed-forward (the reference's tilt rate and tilt acceleration, P1-P2 of docs/gnc.md
     # sec. 7) on the rate loop: the same feed-forward as EMC, so the comparison is of the feedback laws.
     jerk_snap_feedforward: true
+
+# Flight supervisor (borea_sim/supervisor, docs/supervisor.md): phases, pre-arm checks, landing, land detector.
+supervisor:
+  # Landing descent (PX4 land mode / ArduPilot LAND): descend at descent_speed above slow_altitude (the
+  # estimate, or the ultrasound where it sees the ground nearer), at land_speed below, until touchdown is
+  # DETECTED -- never stop on an estimated ground. 1.0 m/s: the campaign's touchdown limit, so a height
+  # estimate too high by more than slow_altitude still meets the ground within it (ArduPilot's upper stage,
+  # WP_SPD_DN, defaults to 1.5 m/s; PX4's MPC_Z_V_AUTO_DN to 1.0 m/s).
+  descent_speed_m_s: 1.0
+  # ArduPilot LAND_SPEED default 50 cm/s (PX4 MPC_LAND_SPEED 0.7 m/s); the link-loss descent's old speed.
+  land_speed_m_s: 0.5
+  # PX4 MPC_LAND_ALT2 default 5 m (ArduPilot LAND_ALT_LOW 10 m); measured touchdowns 0.31-0.78 m/s with it
+  # (gnss grade, 7-9 m/s, docs/supervisor.md).
+  slow_altitude_m: 5.0
+  # External failsafe (ground link lost, Supervisor.request_failsafe HOLD_THEN_LAND): hold this long, then
+  # land. 5 s = ArduPilot's FS_GCS_TIMEOUT default: time for a flapping link to come back before landing.
+  failsafe_hold_s: 5.0
+  land_detector:
+    # PX4 LNDMC_Z_VEL_MAX default 0.5 m/s (v1.12; 0.25 in later releases): vertical speed estimate bound.
+    # 0.5 for the gnss grade's velocity-estimate noise.
+    max_vertical_speed_m_s: 0.5
+    max_horizontal_speed_m_s: 1.5   # PX4 LNDMC_XY_VEL_MAX default
+    # Thrust acceleration below this fraction of g: the ground carries the weight. PX4: thrust below
+    # MPC_THR_MIN + LNDMC_LOW_T_THR (0.3) x (hover - min) = 0.12 + 0.3 x 0.38 = 0.23 of full = ~0.46 of hover.
+    low_thrust_ratio: 0.5
+    # The descent reference has passed this far below the estimate: the vehicle no longer follows it
+    # (PX4's "hit ground"). 0.2 m: 4x the RTK-grade vertical tracking error in a descent (docs/gnc.md).
+    contact_error_m: 0.2
+    # ... or the ultrasound reads the ground: an echo at or below 0.25 m (the MB1242 reports nothing closer
+    # than its 0.20 m minimum, config/sensors.yaml: -inf), from the last 0.5 s (5 pings at 10 Hz; a +inf
+    # dropout is no information and skipped).
+    ground_range_m: 0.25
+    range_fresh_s: 0.5
+    dwell_s: 1.0                    # PX4 LNDMC_TRIG_TIME default: all conditions held 1 s

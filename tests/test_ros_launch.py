@@ -8,7 +8,6 @@ The real ros2cli/launch/launch_ros (not on PyPI) were run once by hand: docs/mid
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import signal
 import subprocess
@@ -327,7 +326,7 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
             pub_once(t)
             spin_until(lambda t=t: taken(t), f"setpoint {k} taken")
         spin_until(lambda: logged("guidance", Log.INFO, "take-off"), "take-off")
-        spin_until(lambda: logged("guidance", Log.INFO, "phase: vertical hold"), "phase change")
+        spin_until(lambda: logged("guidance", Log.INFO, "phase takeoff -> mission"), "phase change")
         pub_once((0.0, 0.0, 2.0), frame="odom")
         spin_until(lambda: logged("guidance", Log.WARN, "setpoint rejected: frame_id 'odom'"), "refusal")
         assert not taken((0.0, 0.0, 2.0))  # the refused one is not republished
@@ -380,28 +379,3 @@ def test_node_event_levels():
     assert [event_level(x) for x in ("info", "warn", "error", 0, 1, 2, i)] == [i, w, e, i, w, e, i]
     with pytest.raises(ValueError, match="unknown event level"):
         event_level("loud")
-
-
-def test_flight_events_from_the_reference():
-    from borea_ros.flight_events import PhaseWatch
-    from borea_sim.signals import (
-        ENVELOPE_EXCEEDED,
-        PHASE_HOLD,
-        PHASE_IDLE,
-        PHASE_MANOEUVRE,
-        GuidanceState,
-    )
-
-    def ref(v, h, env=0, t=0.0):
-        z = (0.0, 0.0, 0.0)
-        return GuidanceState(int(t * 1e9), z, z, z, z, z, 0.0, (1.0, 2.0, 3.0), h, v, 0.0, env)
-
-    w = PhaseWatch()
-    seq = [ref(PHASE_IDLE, PHASE_IDLE), ref(PHASE_MANOEUVRE, PHASE_MANOEUVRE, t=1),
-           ref(PHASE_HOLD, PHASE_MANOEUVRE, t=2), ref(PHASE_HOLD, PHASE_HOLD, ENVELOPE_EXCEEDED, t=3),
-           ref(PHASE_IDLE, PHASE_IDLE, ENVELOPE_EXCEEDED, t=4)]
-    events = [e for r in seq for e in w.update(r)]
-    texts = [e.text.split(":")[0] for e in events]
-    assert texts == ["take-off", "phase", "phase", "wind envelope exceeded", "landed"]
-    assert [e.level for e in events] == ["info", "info", "info", "error", "info"]
-    assert dataclasses.is_dataclass(seq[0])
