@@ -1,8 +1,10 @@
 """ROS 2 params-files (``node_name: ros__parameters: {...}``) → one frozen dataclass per graph node.
 
-The same files (``config/ros/<node>.yaml``) are read by our Cyclone DDS nodes and would be passed to
-``ros2 run borea_ros <node> --ros-args --params-file ...`` on a ROS install. Overrides use the ROS
-syntax ``-p key:=value`` (value parsed as YAML). Unknown keys are rejected (:class:`ConfigError`).
+The same files (``config/ros/<node>.yaml``) are read by every node, whatever its middleware, and are
+what ``ros2 launch borea_ros sim.launch.py`` passes (``--params-file``, with launch_ros's own ``yaml.dump``
+file of the launch parameters after them). They are read as rcl's parser and rclpy read them
+(:func:`load_params_file`). Overrides use the ROS syntax ``-p key:=value`` (value parsed as YAML).
+Unknown keys and bad values are rejected (:class:`ConfigError`, one line).
 """
 
 from __future__ import annotations
