@@ -40,12 +40,19 @@ def _xyz(v: tuple[float, ...]) -> str:
     return "(" + ", ".join(f"{float(c):.2f}" for c in v) + ") m"
 
 
+#: Served ticks a lower wind-envelope status must hold before it is reported (50 = 1 s at T = 20 ms,
+#: Table 2): the monitor's status flickers near its thresholds, a worse one is reported at once.
+ENVELOPE_CALM_TICKS = 50
+
+
 class PhaseWatch:
     """Events between the previous reference and ``ref`` (:meth:`update`, once per served tick)."""
 
-    def __init__(self) -> None:
+    def __init__(self, calm_ticks: int = ENVELOPE_CALM_TICKS) -> None:
         self.phase: tuple[int, int] | None = None  # (vertical, horizontal)
         self.envelope = ENVELOPE_OK
+        self.calm_ticks = calm_ticks
+        self._calm = 0  # consecutive ticks below the reported envelope status
 
     def update(self, ref: GuidanceState) -> list[FlightEvent]:
         out: list[FlightEvent] = []
@@ -63,7 +70,8 @@ class PhaseWatch:
                 out.append(FlightEvent("info", f"phase: vertical {v}, horizontal {h} "
                                                f"(target {_xyz(ref.target_m)}, {t})"))
         envelope = int(ref.envelope)
-        if envelope != self.envelope:
-            self.envelope = envelope
+        self._calm = self._calm + 1 if envelope < self.envelope else 0
+        if envelope > self.envelope or self._calm >= self.calm_ticks:
+            self.envelope, self._calm = envelope, 0
             out.append(FlightEvent(*_ENVELOPE.get(envelope, ("warn", f"wind envelope status {envelope}"))))
         return out

@@ -404,4 +404,9 @@ def test_flight_events_from_the_reference():
     texts = [e.text.split(":")[0] for e in events]
     assert texts == ["take-off", "phase", "phase", "wind envelope exceeded", "landed"]
     assert [e.level for e in events] == ["info", "info", "info", "error", "info"]
+    # back inside: reported once it held calm_ticks (the monitor flickers near its thresholds)
+    calm = [e for k in range(w.calm_ticks) for e in w.update(ref(PHASE_IDLE, PHASE_IDLE, 0, t=5 + k))]
+    assert [e.text for e in calm] == ["wind envelope: back inside, tracking normally"]
+    flicker = [e for env in (1, 0, 1, 0, 1) for e in w.update(ref(PHASE_IDLE, PHASE_IDLE, env, t=9))]
+    assert [e.level for e in flicker] == ["warn"]  # one line, not five
     assert dataclasses.is_dataclass(seq[0])
