@@ -206,7 +206,7 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
         us = load_sim_config().sensors.ultrasound            # the Borea ultrasound's range (sensors.yaml)
         phys = ArdupilotPhysics(plant, cfg.servo_outputs, (host, int(port)), board.v_max_V,
                                 (us.min_range_m, us.max_range_m))
-    except (ConfigError, ValueError, OSError) as exc:
+    except (ConfigError, ValueError, OSError, OverflowError) as exc:   # OverflowError: a port > 65535
         print(f"borea ardupilot-physics: {exc}", file=sys.stderr)
         return 2
     log.info("Borea plant serving SITL JSON on %s:%d (seed %d); start SITL with --model JSON",
