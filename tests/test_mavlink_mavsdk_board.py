@@ -197,3 +197,13 @@ def test_gnc_link_against_the_mavsdk_board_in_process(ack):
     assert values["stream_acks"] == (str(len(streams)) if ack else "0")
     assert st.level == 0 and values["bridge.timesync_resyncs"] == "0"
     assert max(levels) < 2 and max(levels[-100:]) == 0            # never an ERROR "stream missing"
+
+
+def test_vehicle_emulator_stack_mavsdk_refuses_what_mavsdk_cannot_do_in_one_line(tmp_path):
+    from borea_ros.mavlink import emulator_cli
+
+    key = tmp_path / "k.key"
+    key.write_bytes(bytes(32))
+    for extra in (["--signing-key", str(key)], ["--garbage", "0.1"], ["--drop", "0.1"]):
+        assert emulator_cli.main(["--mavlink", "udpout:127.0.0.1:9", "--stack", "mavsdk", "--scenario-free",
+                                  *extra]) == 2
