@@ -108,7 +108,7 @@ class ArdupilotPhysics:
     """Serve the Borea plant to one SITL instance on UDP (see the module docstring)."""
 
     def __init__(self, plant: Any, servo: ServoOutputParams, bind: tuple[str, int], v_max_V: float,
-                 range_limits_m: tuple[float, float]) -> None:
+                 range_limits_m: tuple[float, float], max_lag_s: float = 0.5) -> None:
         self.plant = plant
         self.servo = servo
         self.v_max_V = v_max_V
@@ -121,6 +121,7 @@ class ArdupilotPhysics:
         self.counters = dict.fromkeys(("frames", "junk", "repeated", "resets", "steps", "socket_errors"), 0)
         self._last_count: int | None = None
         self.u = np.zeros(4)
+        self.max_lag_s = max_lag_s  # further behind the wall clock: re-anchor (emulator.realtime_max_lag_s)
 
     def serve(self, realtime: bool = True, duration_s: float | None = None,
               stop: threading.Event | None = None) -> None:
@@ -154,7 +155,7 @@ class ArdupilotPhysics:
                 truth = self.plant.truth()
                 if realtime:
                     now = time.perf_counter()
-                    anchor = now if anchor is None or now - anchor > 0.5 else anchor + dt_s
+                    anchor = now if anchor is None or now - anchor > self.max_lag_s else anchor + dt_s
                     if anchor > now:
                         time.sleep(anchor - now)
             self._last_count = frame.frame_count
@@ -205,7 +206,7 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
         plant, _sensors, board, seed = build_world(cfg, args.seed, scenario)
         us = load_sim_config().sensors.ultrasound            # the Borea ultrasound's range (sensors.yaml)
         phys = ArdupilotPhysics(plant, cfg.servo_outputs, (host, int(port)), board.v_max_V,
-                                (us.min_range_m, us.max_range_m))
+                                (us.min_range_m, us.max_range_m), cfg.emulator.realtime_max_lag_s)
     except (ConfigError, ValueError, OSError, OverflowError) as exc:   # OverflowError: a port > 65535
         print(f"borea ardupilot-physics: {exc}", file=sys.stderr)
         return 2
