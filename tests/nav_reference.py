@@ -473,7 +473,7 @@ class Navigation:
         self._attitude_step()
         self._position_step(tick)
         self._velocity_step(tick)
-        if not self.aligned and not self._in_flight_start:
+        if not self.aligned:
             self._align_step(imu, mag)
         self._started = True
 

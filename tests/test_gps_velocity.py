@@ -120,14 +120,16 @@ def _rest_samples(stamp_ns: int, gyro_bias, spin: float = 0.0):
     return ImuSample(stamp_ns, np.array([0.0, 0.0, G]), np.array(gyro_bias) + np.array([0.0, 0.0, spin]))
 
 
-def _fly_rest(nav, cfg, seconds: float, *, spin_at: float | None = None, thrust: float = 0.0):
-    """Feed ``seconds`` of rest; returns the estimates per control step."""
+def _fly_rest(nav, cfg, seconds: float, *, spin_at: float | None = None, thrust: float = 0.0,
+              start_s: float = 0.0):
+    """Feed ``seconds`` of rest from ``start_s``; returns the estimates per control step."""
     t = cfg.gnc.timing
     site = cfg.site
     field = site.magnetic_field_L()  # level, body = L at yaw 0 (x east)
     out = []
     nav.set_command(EmcCommand(0, thrust, 0.0, (0.0, 0.0), 0.0))
-    for i in range(round(seconds / t.control_dt_s) + 1):
+    i0 = round(start_s / t.control_dt_s)
+    for i in range(i0, i0 + round(seconds / t.control_dt_s) + 1):
         stamp = i * t.control_dt_ns
         for k in range(t.steps_per_control):
             s = stamp - (t.steps_per_control - 1 - k) * t.plant_dt_ns
@@ -167,6 +169,9 @@ def test_motion_restarts_the_alignment_and_a_start_in_flight_needs_none():
     flying = build_navigation(cfg)
     est = _fly_rest(flying, cfg, 1.0, thrust=G)  # navigation (re)started with the rotors running
     assert est[-1].valid and not est[-1].aligned
+    # ... aligns at its next rest (landed, rotors idle), staying valid meanwhile
+    est = _fly_rest(flying, cfg, cfg.gnc.navigation.alignment_s + 0.5, start_s=1.1)
+    assert all(e.valid for e in est) and est[-1].aligned and not est[0].aligned
 
 
 # ------------------------------------------------------------------------------------------ the attitude

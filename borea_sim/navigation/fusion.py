@@ -546,7 +546,7 @@ class Navigation:
             self._position_step(tick)
         if self._vels:
             self._velocity_step(tick)
-        if not self.aligned and not self._in_flight_start:
+        if not self.aligned:
             self._align_step(imu, n, mag)
         if status != NAV_DONE or self._fixes_used:
             nav_output(X, I, out)
@@ -583,7 +583,8 @@ class Navigation:
         """One step of the pre-flight alignment at rest (docs/gnc.md "Pre-flight alignment").
 
         From the first step with attitude and position initialised: if the rotors run (navigation started
-        in flight) there is no alignment and the estimate is valid at once; otherwise every still step
+        in flight) the estimate is valid at once and the alignment waits for the next rest (after a landing);
+        otherwise every still step
         (rotors idle, each gyro sample below ``rest_gyro_max_rad_s`` — the filter learns the gyro bias
         meanwhile —, mean specific force within ``alignment_accel_tolerance_m_s2`` of g) adds its mean
         specific force and magnetometer field, any other step restarts the window. After
