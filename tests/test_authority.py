@@ -35,7 +35,7 @@ def test_the_demand_limit_is_the_thrust_headroom_rounded_down(cfg):
     # the most loaded rotor at that collective keeps the reserve under the cap
     f_rotor = v.mass_kg * 2.0 * e.gravity_m_s2 / math.cos(tilt) / 4.0
     assert f_rotor + a.attitude_reserve_N <= c.max_thrust_ratio * a.rotor_max_thrust_N
-    # the same rotors on a heavier vehicle (T/W 2.4) leave less (here none: a_c < 2 g): physics, not a constant
+    # the same rotors on a heavier vehicle (T/W 2.4) leave less (none: a_c < 2 g): physics, not a constant
     heavy = dataclasses.replace(v, mass_kg=v.mass_kg * 3.4 / 2.4)
     assert tilt_authority(c, heavy, e.gravity_m_s2, 0.02).max_tilt_deg < a.max_tilt_deg - 15.0
 

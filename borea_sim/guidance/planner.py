@@ -6,7 +6,11 @@ phases — MANOEUVRE, then HOLD at the target — plus IDLE on the ground before
 after a landing. A manoeuvre starts from the *navigation estimate* of position and velocity (the
 guidance "adapts to the measurements"), so it never starts with a position or speed tracking error,
 and from the current reference acceleration and jerk, so the commanded tilt never jumps; the target
-may be replaced at any time, which starts a new manoeuvre the same way.
+may be replaced at any time, which starts a new manoeuvre the same way. The manoeuvre time is chosen
+for the whole horizontal thrust acceleration the path needs — its own acceleration, the wind's share
+(W5) read from the disturbance estimate at the start, and the drag of its own motion — within control's
+tilt demand limit less a feedback margin (docs/gnc.md §8, B1–B2): in wind a manoeuvre is stretched, not
+clipped (the paper's Fig. 3 rule applied to the wind).
 
 Per control step the reference of the planned manoeuvres (both channels and their phases) is one numba
 kernel call, :func:`reference_at`; planning, the state machine and the envelope logic stay in Python.
