@@ -293,3 +293,46 @@ def test_pid_flies_the_paper_mission_with_ideal_sensors(cfg):
     assert all(t["error_m"] < 0.5 for t in m["targets"]), m["targets"]
     assert max(m["tracking_error_m"]["max"]) < 0.5
     assert m["max_tilt_deg"] < cfg.gnc.control.safety_tilt_deg
+
+
+# ------------------------------------------------------------------------------------ feed-forward (issue 17)
+@pytest.mark.parametrize("heading", [0.0, 1.0])
+def test_jerk_and_snap_feed_forward_turn_the_thrust_axis_as_the_reference_does(cfg, heading):
+    """(P1–P2, docs/gnc.md §7) On the reference at hover, a reference jerk j adds the rate setpoint
+    |j|/g (commanded angular acceleration K_ω |j|/g) about the axis that tilts the thrust towards j, and
+    a reference snap s adds |s|/g of angular acceleration; switched off, neither acts (PX4's structure)."""
+    g = cfg.environment.gravity_m_s2
+    z = (0.0, 0.0, 0.0)
+    q = (math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2))
+
+    def tilt_accel(jerk, snap, ff=True):
+        pid_p = replace(cfg.gnc.control.pid, jerk_snap_feedforward=ff)
+        c = PidController(replace(cfg.gnc.control, pid=pid_p), cfg.vehicle, g, cfg.gnc.timing.control_dt_s)
+        c.omega_model = np.full(4, c.w_hover)
+        ref = GuidanceState(0, (0.0, 0.0, 10.0), z, z, (*jerk, 0.0), (*snap, 0.0), heading, (0.0, 0.0, 10.0),
+                            PHASE_HOLD, PHASE_HOLD, 0.0)
+        _, emc = c.update(_nav(q=q), ref)
+        return np.array(emc.u_tilt_1_s2), c
+
+    base, c = tilt_accel((0.0, 0.0), (0.0, 0.0))
+    assert np.allclose(base, 0.0, atol=1e-9)
+    for e in ((1.0, 0.0), (0.0, -1.0)):
+        dj, _ = tilt_accel(e, (0.0, 0.0))
+        ds, _ = tilt_accel((0.0, 0.0), e)
+        assert np.linalg.norm(dj) == pytest.approx(c.k_rate[0] / g, rel=1e-3)
+        assert np.linalg.norm(ds) == pytest.approx(1.0 / g, rel=1e-3)
+        assert np.allclose(dj / np.linalg.norm(dj), ds / np.linalg.norm(ds), atol=1e-6)   # the same axis
+        off, _ = tilt_accel(e, e, ff=False)
+        assert np.allclose(off, 0.0, atol=1e-9)
+    # the feed-forward turns the way the feedback does for a reference acceleration the same way
+    pid_p = replace(cfg.gnc.control.pid, jerk_snap_feedforward=False)
+    c0 = PidController(replace(cfg.gnc.control, pid=pid_p), cfg.vehicle, g, cfg.gnc.timing.control_dt_s)
+    c0.omega_model = np.full(4, c0.w_hover)
+    ref = GuidanceState(0, (0.0, 0.0, 10.0), z, (0.3, 0.0, 0.0), z, z, heading, (0.0, 0.0, 10.0),
+                        PHASE_HOLD, PHASE_HOLD, 0.0)
+    fb = np.array(c0.update(_nav(q=q), ref)[1].u_tilt_1_s2)
+    # towards +x and towards -y are perpendicular tilt directions
+    dx, _ = tilt_accel((1.0, 0.0), (0.0, 0.0))
+    assert float(fb @ dx) > 0.99 * np.linalg.norm(fb) * np.linalg.norm(dx)
+    dy, _ = tilt_accel((0.0, -1.0), (0.0, 0.0))
+    assert abs(float(dx @ dy)) < 1e-6 * float(dx @ dx)
