@@ -7,8 +7,8 @@ holds the link's ground certificate; the stranger 192.0.2.3 is on the same LAN. 
 every case (module fixture), in file order:
 
 1. the ground station flies a setpoint over the link (``borea setpoint --via``) and sees the vehicle climb;
-2. strangers with no certificate, another CA's, an expired one and a valid *observer* certificate publish
-   setpoints and arm/disarm commands: 0 of them reach guidance or the board, the vehicle stays where the
+2. strangers with no certificate, another CA's, an expired one, a valid *observer* certificate and a
+   certificate of the CA that carries no role here publish setpoints and arm/disarm commands: 0 of them reach guidance or the board, the vehicle stays where the
    ground station put it, and each refusal is counted on /borea/status; a DDS stranger with the LAN file
    cannot see the loopback graph at all;
 3. the ground station's supervision is cut (its cable unplugged): the vehicle holds, then lands (the test's
@@ -270,7 +270,9 @@ be.shutdown()
 """
 
 STRANGERS = {"no_certificate": ("good", None), "other_ca": ("other", "ground"),
-             "expired": ("expired", "ground"), "observer": ("good", "observer")}
+             "expired": ("expired", "ground"), "observer": ("good", "observer"),
+             # a certificate of the vehicle's CA whose name carries no role here (the vehicle's own, stolen)
+             "no_role": ("good", "vehicle")}
 
 
 @pytest.mark.parametrize("who", list(STRANGERS))
@@ -291,7 +293,9 @@ def test_strangers_change_nothing(lan, pki, vehicle, who, tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr[-2000:]
         stranger = json.loads(r.stdout.strip().splitlines()[-1])
-        if who == "observer":
+        if who == "no_role":
+            assert stranger["sessions"] >= 1  # TLS passes: the access control gives it nothing
+        elif who == "observer":
             # a valid observer certificate opens a session (it may watch) and its commands go out ...
             assert stranger["sessions"] >= 1 and stranger["sent"] >= 2 * len(stamps)
             # ... and the operator's own CLI with that certificate is refused too: no vehicle subscriber
@@ -328,7 +332,10 @@ def test_strangers_change_nothing(lan, pki, vehicle, who, tmp_path):
     assert abs(w["z"] - 2.0) < 0.5, f"the vehicle moved: z = {w['z']:.2f} m"
     b0, b1 = _bridge(before), _bridge(after)
     assert b1["commands_forwarded"] == b0["commands_forwarded"]  # nothing of the stranger's went on
-    if who == "observer":
+    if who == "no_role":
+        assert int(b1["rejected_peers"]) > int(b0["rejected_peers"])
+        assert "no role here" in b1["last_stranger"] or "denied" in b1["last_stranger"]
+    elif who == "observer":
         n = int(b1["commands_denied"]) - int(b0["commands_denied"])
         assert n >= stranger["sent"], f"{n} of {stranger['sent']} denied commands counted"
         assert "denied to" in b1["last_stranger"]
