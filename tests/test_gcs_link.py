@@ -8,9 +8,9 @@ every case (module fixture), in file order:
 
 1. the ground station flies a setpoint over the link (``borea setpoint --via``) and sees the vehicle climb;
 2. strangers with no certificate, another CA's, an expired one, a valid *observer* certificate and a
-   certificate of the CA that carries no role here publish setpoints and arm/disarm commands: 0 of them reach guidance or the board, the vehicle stays where the
-   ground station put it, and each refusal is counted on /borea/status; a DDS stranger with the LAN file
-   cannot see the loopback graph at all;
+   certificate of the CA that carries no role here publish setpoints and arm/disarm commands: 0 of them
+   reach guidance or the board, the vehicle stays where the ground station put it, and each refusal is
+   counted on /borea/status; a DDS stranger with the LAN file cannot see the loopback graph at all;
 3. the ground station's supervision is cut (its cable unplugged): the vehicle holds, then lands (the test's
    failsafe), the link state says so on both sides; plugged back in, the link is up again, no restart;
 4. the old multi-host DDS path, for contrast: a stranger in no peer list reaches a guidance node bound to
@@ -298,11 +298,10 @@ def test_strangers_change_nothing(lan, pki, vehicle, who, tmp_path):
         elif who == "observer":
             # a valid observer certificate opens a session (it may watch) and its commands go out ...
             assert stranger["sessions"] >= 1 and stranger["sent"] >= 2 * len(stamps)
-            # ... and the operator's own CLI with that certificate is refused too: no vehicle subscriber
-            # is visible to it, so nothing is sent and nothing answers
+            # ... (the CLI itself says an observer certificate may watch, not command)
             o = _borea(lan, "stranger", "setpoint", "1", "1", "6", "--via", ENDPOINT, "--certs",
                        str(pki["good"]), "--identity", "observer")
-            assert o.returncode == 1 and "no guidance node answered" in o.stderr, o.stderr
+            assert o.returncode == 2 and "may watch, not command" in o.stderr, o.stderr
         else:
             assert stranger["sessions"] == 0  # the TLS handshake was refused every time
             e = _borea(lan, "stranger", "setpoint", "1", "1", "6", "--via", ENDPOINT, "--certs",

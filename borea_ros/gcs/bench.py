@@ -9,8 +9,9 @@ tests do); without root (no namespaces) both ends run on this host's loopback. T
   from its publication to the guidance node's acknowledgement in /borea/status arriving over the link;
 - listens to every downlink route for ``window_s``: payload bytes and messages per second per topic, and
   (namespaces) the bytes that crossed the ground's interface, TLS/TCP/Zenoh framing included;
-- supervises the link for 3 s and then stops its heartbeats: the time until the vehicle reports the failsafe
-  acknowledged by guidance (its ``failsafe_delay_s``, counted from the configured timeout's expiry).
+- supervises the link for 3 s and then stops its heartbeats: the time until the vehicle reports the hold,
+  and then the configured action, acknowledged by guidance (its ``failsafe_delay_s``, counted from the
+  configured timeout's expiry).
 """
 
 from __future__ import annotations
@@ -118,11 +119,17 @@ def measure(endpoint: str, certs: str, n: int = 200, window_s: float = 10.0, ifa
         last_beat = time.monotonic()
         link.spin_until(lambda: "failsafe_delay_s" in bridge, time.monotonic() + 30.0)
         seen = time.monotonic()
-        out["link_loss"] = {"link_timeout_s": link.cfg.link.link_timeout_s,
-                            "failsafe": bridge.get("failsafe"),
-                            "timeout_to_failsafe_ack_s": float(bridge["failsafe_delay_s"])
-                            if "failsafe_delay_s" in bridge else None,
-                            "last_heartbeat_to_ground_sees_it_s": seen - last_beat}
+        hold = float(bridge["failsafe_delay_s"]) if "failsafe_delay_s" in bridge else None
+        policy = link.cfg.vehicle.failsafe
+        acted = lambda: bridge.get("failsafe") not in ("none", "hold") and "failsafe_delay_s" in bridge  # noqa: E731
+        link.spin_until(acted, time.monotonic() + policy.hold_s + 30.0)
+        action = float(bridge["failsafe_delay_s"]) if bridge.get("failsafe") not in ("none", "hold") else None
+        out["link_loss"] = {"link_timeout_s": link.cfg.link.link_timeout_s, "hold_s": policy.hold_s,
+                            "action": policy.action,
+                            "timeout_to_hold_ack_s": hold,
+                            "timeout_to_action_ack_s": action,
+                            "action_late_after_hold_s": None if action is None else action - policy.hold_s,
+                            "last_heartbeat_to_ground_sees_hold_s": seen - last_beat}
     finally:
         link.shutdown()
     return out

@@ -105,8 +105,13 @@ class _LinkPublisher:
 class GroundLink:
     """A ground station's Zenoh session to the vehicle (see the module docstring)."""
 
-    def __init__(self, ep: GroundEndpoint, cfg: GcsConfig, session: Any) -> None:
+    def __init__(self, ep: GroundEndpoint, cfg: GcsConfig, session: Any, common_name: str = "") -> None:
+        from borea_ros.gcs.certs import role_of_common_name
+
         self.ep, self.cfg, self.session = ep, cfg, session
+        #: This station's certificate name and the role it carries (the vehicle decides; this only spares
+        #: an observer a command that would never be answered)
+        self.common_name, self.role = common_name, role_of_common_name(common_name)
         self.logger = _log
         self.namespace = "/"
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
@@ -142,7 +147,10 @@ class GroundLink:
         return self.create_raw_subscription(spec, lambda data, _t: callback(cdr.deserialize(data, idl)))
 
     def create_publisher(self, spec: Any) -> _LinkPublisher:
-        self._route(spec, UPLINK, "uplinked")
+        r = self._route(spec, UPLINK, "uplinked")
+        if self.role not in r.roles:
+            raise ValueError(f"this station's certificate ({self.common_name}) may watch, not command: "
+                             f"{spec.name} is for {' / '.join(r.roles)} certificates")
         pub = self.session.declare_publisher(self.cfg.key(spec.name), express=True)
         self._entities.append(pub)
         return _LinkPublisher(self, spec, pub)
@@ -214,7 +222,7 @@ def open_ground_link(via: str, certs: str | None = None, identity: str | None = 
     ep = resolve_via(via, certs, identity, cfg)
     d = ep.certs_dir
     ca, cert, key = d / "ca.pem", d / f"{ep.identity}.pem", d / f"{ep.identity}.key"
-    check_certificate(cert, ca, key)
+    own = check_certificate(cert, ca, key)
     timeout = cfg.link.connect_timeout_s
     try:
         session = zenoh.open(_ground_config(ep, ca, cert, key, timeout, cfg.link.lease_s))
@@ -227,7 +235,10 @@ def open_ground_link(via: str, certs: str | None = None, identity: str | None = 
         raise ValueError(f"the vehicle at {ep.endpoint} refused this station's TLS handshake or did not "
                          f"answer within {timeout:g} s (is {cert} signed by the vehicle's CA, and does the "
                          f"vehicle's certificate name {ep.host}?)") from None
-    return GroundLink(ep, cfg, session)
+    from cryptography.x509.oid import NameOID
+
+    cn = own.subject.get_attributes_for_oid(NameOID.COMMON_NAME)
+    return GroundLink(ep, cfg, session, str(cn[0].value) if cn else "")
 
 
 def _ground_config(ep: GroundEndpoint, ca: Path, cert: Path, key: Path, timeout: float, lease_s: float):
