@@ -34,6 +34,8 @@ def cmd_certs(args: argparse.Namespace) -> int:
 
     cfg = load_gcs_config(args.link_config)
     folder = Path(args.dir)
+    if args.days is not None and args.days < 1:
+        raise link_certs.CertError(f"--days {args.days}: a certificate must be valid for at least one day")
     days = args.days or cfg.certs.valid_days
     if args.show:
         return _show(folder)
