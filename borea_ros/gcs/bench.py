@@ -144,6 +144,29 @@ def _rx_bytes(iface: str) -> int | None:
         return None
 
 
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process (/proc)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def _child(ppid: int, needle: str) -> int | None:
+    """The child process of ``ppid`` whose command line contains ``needle``."""
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == ppid and needle in (
+                    d / "cmdline").read_bytes().decode(errors="replace"):
+                return int(d.name)
+        except (OSError, IndexError, ValueError):
+            continue
+    return None
+
+
 def _ip(*args: str) -> None:
     subprocess.run(["ip", *args], capture_output=True, check=True, timeout=30)
 
@@ -158,6 +181,7 @@ def bench_gcs(n: int = 200, window_s: float = 10.0) -> dict:
     veth = {h: f"bgb{os.getpid() % 10000}{h[0]}x" for h in _HOSTS}
     made: list[str] = []
     proc = None
+    out: dict[str, Any] = {}
     try:
         addr = _HOSTS["vehicle"] if netns else "127.0.0.1"
         link_certs.ensure_ca(tmp / "certs", 2)
@@ -183,13 +207,23 @@ def bench_gcs(n: int = 200, window_s: float = 10.0) -> dict:
         iface = veth["ground"] if netns else ""
         code = (f"import json; from borea_ros.gcs.bench import measure; print(json.dumps(measure("
                 f"{endpoint!r}, {str(tmp / 'certs')!r}, {n}, {window_s}, {iface!r})))")
-        r = subprocess.run([*prefix("ground"), sys.executable, "-c", code], env=env, capture_output=True,
-                           text=True, timeout=900)
+        meas = subprocess.Popen([*prefix("ground"), sys.executable, "-c", code], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        bridge_pid, cpu0 = None, (0.0, 0.0)
+        while meas.poll() is None and bridge_pid is None:  # the bridge's CPU over the measurement
+            bridge_pid = _child(proc.pid, "borea_ros.nodes.gcs_bridge")
+            if bridge_pid is not None:
+                cpu0 = (_cpu_s(bridge_pid), time.monotonic())
+            time.sleep(0.5)
+        stdout, stderr = meas.communicate(timeout=900)
+        if bridge_pid is not None:
+            used = _cpu_s(bridge_pid) - cpu0[0]
+            out["gcs_bridge_cpu_pct"] = 100.0 * used / max(1e-9, time.monotonic() - cpu0[1])
+        r = subprocess.CompletedProcess(meas.args, meas.returncode, stdout, stderr)
         if r.returncode != 0:
             return {"error": (r.stderr.strip().splitlines() or ["measurement failed"])[-1]}
-        out = json.loads(r.stdout.strip().splitlines()[-1])
+        out.update(json.loads(r.stdout.strip().splitlines()[-1]))
         out["where"] = "two network namespaces, veth (192.0.2.1 <-> .2)" if netns else "loopback (127.0.0.1)"
-        return out
     finally:
         if proc is not None:
             with contextlib.suppress(ProcessLookupError):
@@ -202,3 +236,4 @@ def bench_gcs(n: int = 200, window_s: float = 10.0) -> dict:
         for name in made:
             subprocess.run(["ip", "netns", "del", name], capture_output=True, timeout=30)
         shutil.rmtree(tmp, ignore_errors=True)
+    return out
