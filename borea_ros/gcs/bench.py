@@ -9,8 +9,9 @@ tests do); without root (no namespaces) both ends run on this host's loopback. T
   from its publication to the guidance node's acknowledgement in /borea/status arriving over the link;
 - listens to every downlink route for ``window_s``: payload bytes and messages per second per topic, and
   (namespaces) the bytes that crossed the ground's interface, TLS/TCP/Zenoh framing included;
-- supervises the link for 3 s and then stops its heartbeats: the time until the vehicle reports the failsafe
-  acknowledged by guidance (its ``failsafe_delay_s``, counted from the configured timeout's expiry).
+- supervises the link for 3 s and then stops its heartbeats: the time until the vehicle reports the hold,
+  and then the configured action, acknowledged by guidance (its ``failsafe_delay_s``, counted from the
+  configured timeout's expiry).
 """
 
 from __future__ import annotations
@@ -118,11 +119,17 @@ def measure(endpoint: str, certs: str, n: int = 200, window_s: float = 10.0, ifa
         last_beat = time.monotonic()
         link.spin_until(lambda: "failsafe_delay_s" in bridge, time.monotonic() + 30.0)
         seen = time.monotonic()
-        out["link_loss"] = {"link_timeout_s": link.cfg.link.link_timeout_s,
-                            "failsafe": bridge.get("failsafe"),
-                            "timeout_to_failsafe_ack_s": float(bridge["failsafe_delay_s"])
-                            if "failsafe_delay_s" in bridge else None,
-                            "last_heartbeat_to_ground_sees_it_s": seen - last_beat}
+        hold = float(bridge["failsafe_delay_s"]) if "failsafe_delay_s" in bridge else None
+        policy = link.cfg.vehicle.failsafe
+        acted = lambda: bridge.get("failsafe") not in ("none", "hold") and "failsafe_delay_s" in bridge  # noqa: E731
+        link.spin_until(acted, time.monotonic() + policy.hold_s + 30.0)
+        action = float(bridge["failsafe_delay_s"]) if bridge.get("failsafe") not in ("none", "hold") else None
+        out["link_loss"] = {"link_timeout_s": link.cfg.link.link_timeout_s, "hold_s": policy.hold_s,
+                            "action": policy.action,
+                            "timeout_to_hold_ack_s": hold,
+                            "timeout_to_action_ack_s": action,
+                            "action_late_after_hold_s": None if action is None else action - policy.hold_s,
+                            "last_heartbeat_to_ground_sees_hold_s": seen - last_beat}
     finally:
         link.shutdown()
     return out
@@ -135,6 +142,29 @@ def _rx_bytes(iface: str) -> int | None:
         return int(Path(f"/sys/class/net/{iface}/statistics/rx_bytes").read_text())
     except OSError:
         return None
+
+
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process (/proc)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def _child(ppid: int, needle: str) -> int | None:
+    """The child process of ``ppid`` whose command line contains ``needle``."""
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == ppid and needle in (
+                    d / "cmdline").read_bytes().decode(errors="replace"):
+                return int(d.name)
+        except (OSError, IndexError, ValueError):
+            continue
+    return None
 
 
 def _ip(*args: str) -> None:
@@ -151,6 +181,7 @@ def bench_gcs(n: int = 200, window_s: float = 10.0) -> dict:
     veth = {h: f"bgb{os.getpid() % 10000}{h[0]}x" for h in _HOSTS}
     made: list[str] = []
     proc = None
+    out: dict[str, Any] = {}
     try:
         addr = _HOSTS["vehicle"] if netns else "127.0.0.1"
         link_certs.ensure_ca(tmp / "certs", 2)
@@ -176,13 +207,23 @@ def bench_gcs(n: int = 200, window_s: float = 10.0) -> dict:
         iface = veth["ground"] if netns else ""
         code = (f"import json; from borea_ros.gcs.bench import measure; print(json.dumps(measure("
                 f"{endpoint!r}, {str(tmp / 'certs')!r}, {n}, {window_s}, {iface!r})))")
-        r = subprocess.run([*prefix("ground"), sys.executable, "-c", code], env=env, capture_output=True,
-                           text=True, timeout=900)
+        meas = subprocess.Popen([*prefix("ground"), sys.executable, "-c", code], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        bridge_pid, cpu0 = None, (0.0, 0.0)
+        while meas.poll() is None and bridge_pid is None:  # the bridge's CPU over the measurement
+            bridge_pid = _child(proc.pid, "borea_ros.nodes.gcs_bridge")
+            if bridge_pid is not None:
+                cpu0 = (_cpu_s(bridge_pid), time.monotonic())
+            time.sleep(0.5)
+        stdout, stderr = meas.communicate(timeout=900)
+        if bridge_pid is not None:
+            used = _cpu_s(bridge_pid) - cpu0[0]
+            out["gcs_bridge_cpu_pct"] = 100.0 * used / max(1e-9, time.monotonic() - cpu0[1])
+        r = subprocess.CompletedProcess(meas.args, meas.returncode, stdout, stderr)
         if r.returncode != 0:
             return {"error": (r.stderr.strip().splitlines() or ["measurement failed"])[-1]}
-        out = json.loads(r.stdout.strip().splitlines()[-1])
+        out.update(json.loads(r.stdout.strip().splitlines()[-1]))
         out["where"] = "two network namespaces, veth (192.0.2.1 <-> .2)" if netns else "loopback (127.0.0.1)"
-        return out
     finally:
         if proc is not None:
             with contextlib.suppress(ProcessLookupError):
@@ -195,3 +236,4 @@ def bench_gcs(n: int = 200, window_s: float = 10.0) -> dict:
         for name in made:
             subprocess.run(["ip", "netns", "del", name], capture_output=True, timeout=30)
         shutil.rmtree(tmp, ignore_errors=True)
+    return out
