@@ -21,6 +21,10 @@ __all__ = ["add_subcommands", "cmd_arm", "cmd_run_hw", "cmd_run_sim", "cmd_setpo
 
 
 
+#: a take-off held by the pre-arm checks for less than this is not printed (power-up initialisation)
+_PREARM_QUIET_S = 10.0
+
+
 def print_flight_summary(s: dict, out: str | Path, header: str | None = None) -> None:
     """The accuracy lines of a flight's ``summary.json`` (``borea sim`` and ``borea run sim`` alike);
     ``header`` replaces the first line (the graph names its mode)."""
@@ -39,8 +43,13 @@ def print_flight_summary(s: dict, out: str | Path, header: str | None = None) ->
               "landed drifting (docs/gnc.md §8)")
     elif env.get("status") == "tilt_limited":
         print(f"  wind envelope: tilt demand limited from t={env['first_t_s']:.1f} s")
-    for e in s.get("supervisor_events") or ():
-        if e["level"] != "INFO" or "touchdown" in e["text"] or "refused" in e["text"]:
+    events = s.get("supervisor_events") or []
+    armed_at = [e["t_s"] for e in events if e["text"].startswith("pre-arm checks passed")]
+    for e in events:
+        # a refusal resolved within _PREARM_QUIET_S (navigation initialising at power-up) is not news
+        resolved = e["text"].startswith("arming refused") and any(
+            e["t_s"] <= t <= e["t_s"] + _PREARM_QUIET_S for t in armed_at)
+        if (e["level"] != "INFO" or "touchdown" in e["text"]) and not resolved:
             print(f"  supervisor t={e['t_s']:6.2f} s {e['level']:5s} {e['text']}")
     for tg in s["targets"]:
         mark = "ok " if tg["reached"] else "MISS"
