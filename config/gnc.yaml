@@ -188,6 +188,9 @@ supervisor:
   # PX4 MPC_LAND_ALT2 default 5 m (ArduPilot LAND_ALT_LOW 10 m); measured touchdowns 0.31-0.78 m/s with it
   # (gnss grade, 7-9 m/s, docs/supervisor.md).
   slow_altitude_m: 5.0
+  # Backstop: the descent reference stops 12.6 m below home (3 sigma of the gnss grade's 4.2 m vertical fix
+  # sigma, config/sensor_grades.yaml: an estimate that far off is not credible) with an ERROR event.
+  overrun_m: 12.6
   # External failsafe (ground link lost, Supervisor.request_failsafe HOLD_THEN_LAND): hold this long, then
   # land. 5 s = ArduPilot's FS_GCS_TIMEOUT default: time for a flapping link to come back before landing.
   failsafe_hold_s: 5.0

@@ -233,3 +233,25 @@ def test_borea_arm_prints_the_prearm_refusal_and_never_sends_it(monkeypatch, pre
     else:
         assert code == 1 and not sent
         assert msg == f"arm refused by the GNC pre-arm checks: {prearm}"
+
+
+@pytest.mark.slow
+def test_without_the_ultrasound_the_backstop_still_lands_the_gnss_grade():
+    """Ultrasound lost and a gnss-grade estimate that follows the descent reference after the contact:
+    the descent stops at the overrun floor (ERROR event), the estimate's recovery then shows as "not
+    following", and the no-motion/low-thrust test detects the touchdown — no fall, motors idle after."""
+    from borea_sim.config import config_dir
+    from borea_sim.mission.scenario import load_scenario
+    from borea_sim.simulation import build_stack
+
+    cfg = load_sim_config(sensor_grade="gnss")
+    sc = replace(load_scenario(config_dir() / "scenarios" / "hop.yaml"), duration_s=60.0)
+    stack = build_stack(cfg)
+    stack.supervisor.observe_range = lambda sample: None        # the supervisor never hears the ultrasound
+    r = run_batch(cfg, sc, stack=stack)
+    downs = _touchdowns(r.log.data)
+    assert len(downs) == 1 and downs[0][1] <= 1.0, downs
+    texts = [e.text for e in r.events]
+    assert any("no touchdown detected" in t for t in texts)
+    assert any("touchdown detected (no motion, low thrust" in t for t in texts)
+    assert r.log.data[-1, COLUMNS.index("phase_v")] == PHASE_IDLE

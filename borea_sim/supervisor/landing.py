@@ -9,10 +9,16 @@ below). The commanded speed is reached at the vertical guidance's acceleration b
 of the vertical law (eq. 27) stays continuous in position and velocity: ``z̈_r = ±a_max`` while the speed
 slews, 0 after, ``ż_r = −v``, ``z_r = ∫ ż_r`` — the constant-velocity reference of the paper's descent
 phase (eq. 18 with the speed bound active).
+
+Backstop: the reference stops at ``floor_m`` below the home plane (``supervisor.overrun_m``). If the
+detector has not seen the touchdown by then (ultrasound lost and an estimate that follows the embedded
+model instead of the measurements), the held reference lets the estimate's recovery towards the
+measurements show as "not following", which the detector's no-motion test then sees.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 __all__ = ["LandingDescent"]
@@ -29,14 +35,24 @@ class LandingDescent:
     slow_altitude_m: float
     max_accel_m_s2: float
     dt_s: float
+    floor_m: float = -math.inf
     az_m_s2: float = 0.0
 
     def speed_for(self, altitude_estimate_m: float) -> float:
         """The commanded descent speed (> 0) at the estimated altitude."""
         return self.descent_speed_m_s if altitude_estimate_m > self.slow_altitude_m else self.land_speed_m_s
 
+    @property
+    def at_floor(self) -> bool:
+        """The reference reached ``floor_m`` and stays there."""
+        return self.z_m <= self.floor_m
+
     def step(self, altitude_estimate_m: float) -> tuple[float, float, float]:
-        """Advance one tick; ``(z_r, ż_r, z̈_r)`` of this tick."""
+        """Advance one tick; ``(z_r, ż_r, z̈_r)`` of this tick. At ``floor_m`` the reference stops (a hold):
+        a touchdown the detector missed then shows as an estimate that no longer follows it."""
+        if self.at_floor:
+            self.z_m, self.vz_m_s, self.az_m_s2 = self.floor_m, 0.0, 0.0
+            return self.z_m, 0.0, 0.0
         target = -self.speed_for(altitude_estimate_m)
         dv = target - self.vz_m_s
         a = self.max_accel_m_s2 * self.dt_s

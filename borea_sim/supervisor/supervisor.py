@@ -89,6 +89,7 @@ class SupervisorParams:
     descent_speed_m_s: float = spec(gt=0.0)
     land_speed_m_s: float = spec(gt=0.0)
     slow_altitude_m: float = spec(ge=0.0)
+    overrun_m: float = spec(gt=0.0)
     failsafe_hold_s: float = spec(ge=0.0)
     land_detector: LandDetectorParams | None = None
 
@@ -134,6 +135,7 @@ class Supervisor:
         self._echoes: deque[tuple[int, float]] = deque(maxlen=64)   # (stamp, range) of recent echoes
         self._fresh_ns = round(params.land_detector.range_fresh_s * NS_PER_S)
         self._landing_horizontal: tuple[float, float, float] | None = None
+        self._overrun_told = False
         self.touchdowns = 0
         self.last_touchdown_s: float | None = None
 
@@ -311,7 +313,9 @@ class Supervisor:
         if self._failsafe is not None and self._landing_horizontal is None:
             self._landing_horizontal = (ref.position_m[0], ref.position_m[1], ref.yaw_rad)
         self._descent = LandingDescent(ref.position_m[2], min(ref.velocity_m_s[2], 0.0), p.descent_speed_m_s,
-                                       p.land_speed_m_s, p.slow_altitude_m, self.a_max, self.dt)
+                                       p.land_speed_m_s, p.slow_altitude_m, self.a_max, self.dt,
+                                       min(-p.overrun_m, ref.position_m[2]))
+        self._overrun_told = False
         self.detector.reset()
         self._set_phase(stamp_ns, Phase.LAND, level if not self.guidance.drifting else ERROR, why)
 
@@ -338,6 +342,11 @@ class Supervisor:
             tilt = math.hypot(*nav.tilt)
             height = min(height, max(echo, 0.0) * math.cos(min(tilt, 1.5)))
         z, vz_r, az = d.step(height)
+        if d.at_floor and not self._overrun_told:
+            self._overrun_told = True
+            self._emit(stamp_ns, ERROR, f"landing: no touchdown detected with the descent "
+                       f"{self.params.overrun_m:g} m below home; holding there (ultrasound silent? "
+                       "estimate off?)")
         if self._landing_horizontal is not None:
             x, y, yaw = self._landing_horizontal
             return GuidanceState(stamp_ns, (x, y, z), (0.0, 0.0, vz_r), (0.0, 0.0, az), _ZERO3, _ZERO3, yaw,
