@@ -36,6 +36,7 @@ import enum
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from borea_sim.config import spec
 from borea_sim.signals import (
@@ -54,6 +55,9 @@ from borea_sim.supervisor.events import ERROR, INFO, WARN, Event
 from borea_sim.supervisor.land_detector import LandDetector, LandDetectorParams
 from borea_sim.supervisor.landing import LandingDescent
 from borea_sim.supervisor.prearm import prearm_failures
+
+if TYPE_CHECKING:
+    from borea_sim.guidance.planner import Guidance
 
 __all__ = ["FailsafeAction", "Phase", "Supervisor", "SupervisorParams"]
 
@@ -91,12 +95,7 @@ class SupervisorParams:
     slow_altitude_m: float = spec(ge=0.0)
     overrun_m: float = spec(gt=0.0)
     failsafe_hold_s: float = spec(ge=0.0)
-    land_detector: LandDetectorParams | None = None
-
-    def __post_init__(self) -> None:
-        if self.land_detector is None:
-            from borea_sim.config import ConfigError
-            raise ConfigError("supervisor.land_detector is required")
+    land_detector: LandDetectorParams
 
 
 class Supervisor:
@@ -108,7 +107,7 @@ class Supervisor:
     graph what a tick waits for.
     """
 
-    def __init__(self, params: SupervisorParams, guidance, gravity_m_s2: float, control_dt_s: float,
+    def __init__(self, params: SupervisorParams, guidance: Guidance, gravity_m_s2: float, control_dt_s: float,
                  vertical_accel_m_s2: float) -> None:
         self.params = params
         self.guidance = guidance
@@ -116,7 +115,6 @@ class Supervisor:
         self.dt = control_dt_s
         self._dt_ns = round(control_dt_s * NS_PER_S)
         self.a_max = vertical_accel_m_s2
-        assert params.land_detector is not None
         self.detector = LandDetector(params.land_detector, gravity_m_s2, control_dt_s)
         self.phase = Phase.STANDBY
         self.events: list[Event] = []
