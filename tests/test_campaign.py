@@ -273,7 +273,11 @@ def test_compiled_first_order_filter_equals_scipy_lfilter_bit_for_bit():
     for b0, a1 in ((1.0, -0.9999), (0.37, -0.5), (2e-3, -0.999975)):
         ref, _ = lfilter([b0], [1.0, a1], x, axis=0, zi=z[None, :])
         assert np.array_equal(first_order_filter(x, b0, a1, z), ref)
-    assert _gm_peak() == (GM_ADEV_PEAK_RATIO, GM_ADEV_PEAK_TAU_RATIO)  # the written-out constants
+    # the written-out constants: the peak to the last bits, its abscissa to the optimiser's tolerance (the
+    # ADEV curve is flat there: scipy 1.17's bounded search ends 6e-8 from the older release's)
+    peak, tau = _gm_peak()
+    assert peak == pytest.approx(GM_ADEV_PEAK_RATIO, rel=1e-12)
+    assert tau == pytest.approx(GM_ADEV_PEAK_TAU_RATIO, rel=1e-6)
 
 
 def test_turbulence_follows_the_drawn_wind_and_one_intensity_only():
