@@ -106,10 +106,11 @@ SENSOR_READER_QOS = QosSpec("best_effort", "volatile", _DEPTH_STREAM)
 #: Latched: tf2's ``/tf_static`` and ``/robot_description`` (reliable, transient local, depth 1, as
 #: tf2_ros.StaticTransformBroadcaster and robot_state_publisher).
 QOS_LATCHED = QosSpec("reliable", "transient_local", 1)
-#: What a node accepted of an operator's commands (``/borea/guidance/setpoint``): transient local, so a late
-#: joiner gets the last ones (the newest is the target flown); the command depth, so that a recorder slower
-#: to acknowledge than the operator is to send loses none (a keep-last-1 writer drops an unacked sample).
-QOS_ACCEPTED = QosSpec("reliable", "transient_local", _DEPTH_COMMAND)
+#: What a node accepted of an operator's commands (``/borea/guidance/setpoint``): reliable, volatile, the
+#: command depth, as every recorded stream (a transient-local depth-1 writer dropped targets its reader had
+#: not acked, and a transient-local depth-10 Fast DDS writer lost samples to the embedded recorder under
+#: load, 2026-12-25); the latched view of the target flown is ``/borea/guidance/path``.
+QOS_ACCEPTED = QosSpec("reliable", "volatile", _DEPTH_COMMAND)
 #: ``/rosout`` as rcl creates it (reliable, transient local, depth 1000; rcl's 10 s lifespan is not set).
 QOS_ROSOUT = QosSpec("reliable", "transient_local", 1000)
 
@@ -225,9 +226,9 @@ _TABLE: tuple[TopicSpec, ...] = (
           "subscriber (`ros2 topic pub --once` waits for exactly that one); not recorded: see "
           "/borea/guidance/setpoint.", recorded=False),
     _spec("/borea/guidance/setpoint", "geometry_msgs/msg/PointStamped", QOS_ACCEPTED, None, "guidance",
-          "Each target guidance accepted (operator and scenario setpoints), in 'map'; transient local: a "
-          "late joiner gets the last ones, the newest is the target flown. Recorded in place of "
-          "/borea/setpoint; refusals are WARN on /rosout and /borea/status."),
+          "Each target guidance accepted (operator and scenario setpoints, a re-acquisition hold), in 'map'. "
+          "Recorded in place of /borea/setpoint; refusals are WARN on /rosout and /borea/status; the "
+          "target flown is also in the latched /borea/guidance/path."),
     _spec("/borea/cmd/rotors", "borea_msgs/msg/RotorCommand", QOS_STREAM, _RATE_CONTROL_HZ, "control",
           "Rotor speeds (rad/s) and ESC commands in [0, 1] (eq. 6), rotor order of eq. (9)."),
     _spec("/borea/control/emc_command", "borea_msgs/msg/EmcCommand", QOS_STREAM, _RATE_CONTROL_HZ, "control",

@@ -388,8 +388,7 @@ def test_topic_spec_consistency(name, store):
     assert spec.idl_type.__idl_typename__ == spec.dds_type_name == dds_type_name(spec.ros_type)
     assert spec.ros_type in store.fielddefs  # a Jazzy type or a registered borea_msgs type
     assert spec.idl_type is IDL_TYPES[spec.ros_type]
-    latched = name in ("/rosout", "/tf_static", "/robot_description", "/borea/guidance/path",
-                       "/borea/guidance/setpoint")
+    latched = name in ("/rosout", "/tf_static", "/robot_description", "/borea/guidance/path")
     assert spec.qos.reliability == "reliable"
     assert spec.qos.durability == ("transient_local" if latched else "volatile")
     if spec.rate_hz is not None:  # keep-last depth holds at least 0.05 s of the topic's stream

@@ -288,8 +288,7 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
         accepted: list = []
         node.create_subscription(Log, "/rosout", logs.append, latched)
         node.create_subscription(PointStamped, "/borea/guidance/setpoint", accepted.append,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
 
         def spin_until(pred, what, timeout=120.0):
             deadline = time.monotonic() + timeout

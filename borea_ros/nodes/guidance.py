@@ -13,7 +13,7 @@ values ``setpoint_stamp_ns`` / ``setpoint_result``. A setpoint whose ``frame_id`
 empty is rejected (WARN); ``ros2 topic pub`` setpoints (stamp 0) are applied each time the point changes.
 ``/borea/guidance/path`` (nav_msgs/Path, latched) holds the reference flown so far and the target.
 Guidance is the only subscriber of ``/borea/setpoint`` (``ros2 topic pub --once`` waits for one
-subscriber); each accepted target is republished, latched, on ``/borea/guidance/setpoint`` (what the bag
+subscriber); each accepted target is republished on ``/borea/guidance/setpoint`` (what the bag
 records). Operator events (setpoint accepted/refused, take-off, phases, landing, wind-envelope failsafe)
 are log lines (``BoreaNode.log_event``: stderr and ``/rosout``).
 """
