@@ -141,6 +141,11 @@ def test_cut_disarms_at_once():
     sup.request_failsafe("mavlink link", FailsafeAction.CUT, "link lost")
     assert sup.update(stamp, _nav(stamp, (0.0, 0.0, 5.0))).phase_vertical == PHASE_IDLE
     assert not sup.armed and sup.history[-1].level == "ERROR"
+    g.set_target((0.0, 0.0, 3.0))                             # on the ground, failsafe still active: held
+    assert sup.update(stamp + DT, _nav(stamp + DT)).phase_vertical == PHASE_IDLE
+    sup.clear_failsafe("mavlink link")
+    sup.update(stamp + 2 * DT, _nav(stamp + 2 * DT))
+    assert sup.phase == Phase.TAKEOFF                         # cleared: it flies again
 
 
 # ---------------------------------------------------------------------------------------------- flights

@@ -289,6 +289,7 @@ class Supervisor:
             self._emit(stamp_ns, WARN, f"{what} on the ground: take-off held")
             return None
         if action == FailsafeAction.CUT:
+            self.guidance.landed()   # guidance IDLE: once the failsafe clears, a new target takes off again
             self._disarm(stamp_ns, ERROR, f"{what}: motors cut in flight")
             return self.guidance.idle_reference(stamp_ns, nav)
         if self.phase == Phase.LAND:
