@@ -65,9 +65,10 @@ def test_gnc_yaml_selects_the_law(cfg):
     assert cfg.gnc.control.law == "emc"
     c = replace(cfg, gnc=replace(cfg.gnc, control=replace(cfg.gnc.control, law="pid")))
     sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")
-    by_yaml = run_batch(c, sc, duration_s=1.0, ideal_sensors=True).log
-    by_arg = run_batch(cfg, sc, duration_s=1.0, ideal_sensors=True, controller="pid").log
-    emc = run_batch(cfg, sc, duration_s=1.0, ideal_sensors=True).log
+    d = cfg.gnc.navigation.alignment_s + 1.0  # take-off after the pre-flight alignment
+    by_yaml = run_batch(c, sc, duration_s=d, ideal_sensors=True).log
+    by_arg = run_batch(cfg, sc, duration_s=d, ideal_sensors=True, controller="pid").log
+    emc = run_batch(cfg, sc, duration_s=d, ideal_sensors=True).log
     assert np.array_equal(by_yaml.column("cmd1"), by_arg.column("cmd1"))
     assert not np.array_equal(by_yaml.column("cmd1"), emc.column("cmd1"))
 
