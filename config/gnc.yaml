@@ -213,6 +213,9 @@ supervisor:
   # External failsafe (ground link lost, Supervisor.request_failsafe HOLD_THEN_LAND): hold this long, then
   # land. 5 s = ArduPilot's FS_GCS_TIMEOUT default: time for a flapping link to come back before landing.
   failsafe_hold_s: 5.0
+  # A better wind-envelope status is reported once it held this long (a worse one at once): near its
+  # thresholds the monitor flickers several times a second (measured in a realtime take-off at load 30).
+  envelope_calm_s: 1.0
   land_detector:
     # PX4 LNDMC_Z_VEL_MAX default 0.5 m/s (v1.12; 0.25 in later releases): vertical speed estimate bound.
     # 0.5 for the gnss grade's velocity-estimate noise.

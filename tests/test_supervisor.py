@@ -24,9 +24,9 @@ G = CFG.environment.gravity_m_s2
 Z3 = (0.0, 0.0, 0.0)
 
 
-def _nav(stamp: int = 0, pos=Z3, vel=Z3, valid: bool = True) -> NavEstimate:
+def _nav(stamp: int = 0, pos=Z3, vel=Z3, valid: bool = True, aligned: bool = True) -> NavEstimate:
     return NavEstimate(stamp, pos, vel, Z3, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0,
-                       (1.0, 0.0, 0.0, 0.0), Z3, Z3, valid)
+                       (1.0, 0.0, 0.0, 0.0), Z3, Z3, valid, aligned)
 
 
 def _supervisor():
@@ -38,8 +38,7 @@ def _supervisor():
 def test_prearm_reasons_name_each_failing_check():
     assert prearm_failures(_nav()) == ()
     assert "not valid" in prearm_failures(_nav(valid=False))[0]
-    not_aligned = SimpleNamespace(**{f: getattr(_nav(), f) for f in NavEstimate.__slots__}, aligned=False)
-    assert any("not aligned" in r for r in prearm_failures(not_aligned))
+    assert [r for r in prearm_failures(_nav(aligned=False)) if "not aligned" in r]
     assert any("not finite" in r for r in prearm_failures(_nav(pos=(math.nan, 0.0, 0.0))))
     assert prearm_failures(None) == ("no navigation estimate received",)
 
@@ -198,7 +197,7 @@ def test_calm_rtk_landing_is_soft_and_reported():
 # ---------------------------------------------------------------------------------------------- borea arm
 def _fake_status_request(statuses, sent):
     """A stand-in for ``status_request``: the given /borea/status arrays are delivered while spinning."""
-    def run(_name, _domain, _ns, _topic, on_status, _timeout, exchange):
+    def run(_name, _domain, _ns, _topic, on_status, _timeout, exchange, via=None):
         class Backend:
             def spin_until(self, pred, deadline):
                 for st in statuses:
@@ -260,3 +259,19 @@ def test_without_the_ultrasound_the_backstop_still_lands_the_gnss_grade():
     assert any("no touchdown detected" in t for t in texts)
     assert any("touchdown detected (no motion, low thrust" in t for t in texts)
     assert r.log.data[-1, COLUMNS.index("phase_v")] == PHASE_IDLE
+
+
+# ---------------------------------------------------------------------------------------- wind envelope
+def test_envelope_events_worse_at_once_better_once_it_held():
+    """The monitor flickers near its thresholds: a worse status is one line at once, a better one a line
+    only once it held ``supervisor.envelope_calm_s`` — an operator's log is not a flicker counter."""
+    from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK, ENVELOPE_TILT_LIMITED
+
+    _, sup = _supervisor()
+    calm = round(CFG.gnc.supervisor.envelope_calm_s * 1e9 / DT)
+    seq = [ENVELOPE_TILT_LIMITED, ENVELOPE_OK] * 10 + [ENVELOPE_OK] * (calm + 1) + [ENVELOPE_EXCEEDED]
+    for i, status in enumerate(seq):
+        sup._watch_envelope(i * DT, status)
+    texts = [(e.level, e.text.split(":")[0]) for e in sup.drain_events()]
+    assert texts == [("WARN", "wind envelope"), ("INFO", "wind envelope"),
+                     ("ERROR", "wind envelope exceeded")]

@@ -20,12 +20,6 @@ from borea_sim.signals import NavEstimate
 __all__ = ["prearm_failures"]
 
 
-def _aligned(nav: NavEstimate) -> bool:
-    # NavEstimate.aligned comes with navigation's at-rest alignment; until then ``valid`` carries it
-    # (navigation declares the estimate valid only after its alignment time, fusion.Navigation).
-    return bool(getattr(nav, "aligned", True))
-
-
 def prearm_failures(nav: NavEstimate | None) -> tuple[str, ...]:
     """The failing pre-arm checks on ``nav``, one line each; ``()`` = ready to arm."""
     if nav is None:
@@ -33,7 +27,7 @@ def prearm_failures(nav: NavEstimate | None) -> tuple[str, ...]:
     out: list[str] = []
     if not nav.valid:
         out.append("navigation estimate not valid yet (initialising from the first measurements)")
-    if not _aligned(nav):
+    if not nav.aligned:
         out.append("navigation not aligned (at-rest gyro-bias / level / heading alignment under way)")
     values = (*nav.position_m, *nav.velocity_m_s, *nav.tilt, nav.yaw_rad, *nav.orientation_wxyz)
     if not all(math.isfinite(v) for v in values):

@@ -95,6 +95,7 @@ class SupervisorParams:
     slow_altitude_m: float = spec(ge=0.0)
     overrun_m: float = spec(gt=0.0)
     failsafe_hold_s: float = spec(ge=0.0)
+    envelope_calm_s: float = spec(ge=0.0)
     land_detector: LandDetectorParams
 
 
@@ -126,7 +127,8 @@ class Supervisor:
         self._failsafe: tuple[str, FailsafeAction, str] | None = None   # (source, action, reason)
         self._failsafe_new = False
         self._hold: tuple[int, tuple[float, float, float], float] | None = None   # (onset, position, yaw)
-        self._envelope = ENVELOPE_OK
+        self._envelope = ENVELOPE_OK   # the status last reported
+        self._calm_since: int | None = None   # stamp since which the monitor reads below it
         self._flown = False          # a valid estimate was seen in flight: an invalid one is a gap
         self._gap = False
         self._stamp = 0
@@ -376,15 +378,25 @@ class Supervisor:
         self.history.append(e)
 
     def _watch_envelope(self, stamp_ns: int, status: int) -> None:
-        if status == self._envelope:
-            return
+        """Report the envelope monitor's status: a worse one at once, a better one once it held
+        ``envelope_calm_s`` (near a threshold the monitor flickers several times a second)."""
+        if status >= self._envelope:
+            self._calm_since = None
+            if status == self._envelope:
+                return
+        else:
+            if self._calm_since is None:
+                self._calm_since = stamp_ns
+            if (stamp_ns - self._calm_since) * 1e-9 < self.params.envelope_calm_s:
+                return
+            self._calm_since = None
         old, self._envelope = self._envelope, status
         if status == ENVELOPE_TILT_LIMITED and old == ENVELOPE_OK:
             self._emit(stamp_ns, WARN, "wind envelope: tilt-limited (the wind uses most of the tilt "
                                        "authority)")
         elif status == ENVELOPE_EXCEEDED:
             self._emit(stamp_ns, ERROR, "wind envelope exceeded: the vehicle cannot hold station")
-        elif status == ENVELOPE_OK and old == ENVELOPE_TILT_LIMITED:
+        elif status == ENVELOPE_OK:
             self._emit(stamp_ns, INFO, "wind envelope: back within the tilt authority")
 
     def _watch_gap(self, stamp_ns: int, nav: NavEstimate) -> None:
