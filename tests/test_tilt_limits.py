@@ -124,7 +124,8 @@ def test_campaign_success_tests_the_safety_limit_not_the_demand_limit(cfg):
     from borea_sim.simulation import plant_environment
 
     a = cfg.gnc.navigation.alignment_s  # take-off waits for the pre-flight alignment
-    sc = Scenario("short", "", 12.0 + a, 1, (Setpoint(0.0, (0.0, 0.0, 5.0)), Setpoint(5.0 + a, (5.0, 0.0, 5.0))))
+    sc = Scenario("short", "", 12.0 + a, 1,
+                  (Setpoint(0.0, (0.0, 0.0, 5.0)), Setpoint(5.0 + a, (5.0, 0.0, 5.0))))
     r = run_batch(cfg, sc)
     env = plant_environment(cfg.environment, sc)
     row = _metrics(r, sc, cfg, env)
