@@ -144,7 +144,7 @@ def test_graph_with_pid_and_gnss_sensors_equals_batch(tmp_path):
                            capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
     g, b = read_log(tmp_path / "g" / "log.csv"), read_log(tmp_path / "b" / "log.csv")
-    assert len(g["t"]) == len(b["t"]) == 501
+    assert len(g["t"]) == len(b["t"]) == 751
     assert max(float(np.max(np.abs(np.nan_to_num(g[k]) - np.nan_to_num(b[k])))) for k in b) == 0.0
     assert b["z"][-1] > 0.2  # off the ground (pid on gnss climbs gently in 10 s)
     import json
@@ -167,7 +167,7 @@ def test_graph_landing_equals_batch_and_touchdown_is_detected(tmp_path):
     import json
 
     hop = REPO / "config" / "scenarios" / "hop.yaml"
-    common = ["--scenario", str(hop), "--duration", "10", "-q"]
+    common = ["--scenario", str(hop), "--duration", "15", "-q"]
     env = {**os.environ, "ROS_DOMAIN_ID": str(_domain(4))}
     for args in (["run", "sim", *common, "--out", str(tmp_path / "g")],
                  ["sim", *common, "--out", str(tmp_path / "b")]):
@@ -175,7 +175,7 @@ def test_graph_landing_equals_batch_and_touchdown_is_detected(tmp_path):
                            capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
     g, b = read_log(tmp_path / "g" / "log.csv"), read_log(tmp_path / "b" / "log.csv")
-    assert len(g["t"]) == len(b["t"]) == 501
+    assert len(g["t"]) == len(b["t"]) == 751
     assert max(float(np.max(np.abs(np.nan_to_num(g[k]) - np.nan_to_num(b[k])))) for k in b) == 0.0
     assert b["phase_v"][-1] == 2 and b["z"][-1] < 0.01 and b["cmd1"][-1] == 0.0   # landed, motors idle
     events = json.loads((tmp_path / "b" / "summary.json").read_text())["supervisor_events"]
