@@ -82,7 +82,7 @@ def test_minimum_time_rest_to_rest_duration_formula():
 
 def _nav(pos=(0.0, 0.0, 0.0), stamp=0):
     return NavEstimate(stamp, pos, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0),
-                       0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True)
+                       0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True, True)
 
 
 def test_state_machine_idle_manoeuvre_hold():

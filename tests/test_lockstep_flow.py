@@ -100,7 +100,7 @@ def test_tail_loss_is_counted_in_a_completed_run():
 def _nav(stamp: int, z: float) -> NavEstimate:
     z3 = (0.0, 0.0, 0.0)
     return NavEstimate(stamp, (0.0, 0.0, z), z3, z3, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0,
-                       (1.0, 0.0, 0.0, 0.0), z3, z3, True)
+                       (1.0, 0.0, 0.0, 0.0), z3, z3, True, True)
 
 
 def test_guidance_node_serves_ticks_on_the_clock_in_order():
