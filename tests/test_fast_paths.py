@@ -116,7 +116,8 @@ def test_manoeuvre_evaluate_equals_chain_state():
             if float(t) - 3.0 >= t_m:
                 ref[:, :4] = 0.0
                 ref[:, 4] = target
-            assert out.shape == (2, 5) and np.allclose(out, ref, rtol=1e-12, atol=1e-9)  # numpy 2.4 power: round-off (cancellation at 1e-11)
+            # to round-off: numpy 2.4's power differs from the kernel's in the last bit (cancels to 1e-11)
+            assert out.shape == (2, 5) and np.allclose(out, ref, rtol=1e-12, atol=1e-9)
         end = m.evaluate(3.0 + t_m)   # at rest on the target at the end (polynomial: to round-off)
         assert np.allclose(end[:, 4], target, rtol=0.0, atol=1e-9)
         assert np.allclose(end[:, 1:4], 0.0, rtol=0.0, atol=1e-9)   # jerk, acceleration, velocity

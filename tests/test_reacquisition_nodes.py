@@ -50,7 +50,8 @@ def _imu(t: int) -> bytes:
 
 def _nav(stamp: int, valid: bool, pos=(1.0, 2.0, 10.0)) -> NavEstimate:
     z3, z2 = (0.0, 0.0, 0.0), (0.0, 0.0)
-    return NavEstimate(stamp, pos, z3, z3, z2, z2, z2, 0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), z3, z3, valid, True)
+    return NavEstimate(stamp, pos, z3, z3, z2, z2, z2, 0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), z3, z3, valid,
+                       True)
 
 
 def _ref(stamp: int) -> GuidanceState:
