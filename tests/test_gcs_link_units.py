@@ -18,9 +18,9 @@ from borea_msgs_schema.topics import TOPICS
 from borea_ros.cli import main as borea
 from borea_ros.gcs import certs as link_certs
 from borea_ros.gcs.config import LinkLossPolicy, load_gcs_config, parse_endpoint
-from borea_ros.gcs.failsafe import link_loss_target
 from borea_ros.gcs.heartbeat import decode_heartbeat, encode_heartbeat
 from borea_ros.gcs.zenoh_link import ZenohVerdicts
+from borea_sim.supervisor.link_loss import link_loss_target
 
 MW = Path(__file__).resolve().parent.parent / "borea_ros" / "middleware"
 

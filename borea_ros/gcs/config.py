@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 from borea_msgs_schema.gcs_link import ROLES, link_key
 from borea_sim.config import load_config, spec
+from borea_sim.supervisor.link_loss import LinkLossPolicy
 
 __all__ = ["GcsConfig", "LinkLossPolicy", "load_gcs_config", "parse_endpoint"]
 
@@ -20,16 +20,6 @@ class LinkSettings:
     link_timeout_s: float = spec(gt=0.0)
     lease_s: float = spec(gt=0.0)
     connect_timeout_s: float = spec(gt=0.0)
-
-
-@dataclass(frozen=True)
-class LinkLossPolicy:
-    """What the vehicle does on a ground-link loss (``borea_ros.gcs.failsafe.link_loss_target``)."""
-
-    action: Literal["hold", "land", "return"]
-    hold_s: float = spec(ge=0.0)
-    return_radius_m: float = spec(gt=0.0)
-    return_min_altitude_m: float = spec(ge=0.0)
 
 
 @dataclass(frozen=True)

@@ -17,12 +17,12 @@ refused (no certificate, another CA, expired) and messages its access control dr
 Zenoh's own verdicts (``borea_ros.gcs.zenoh_link.ZenohVerdicts``), and sessions whose certificate (of
 this CA) carries no role here.
 
-**Link state** (``link`` value): ``waiting`` (no ground station supervises), ``up``, ``lost``. A
-supervising ground station (``borea gcs``) heartbeats; after ``link_timeout_s`` without one the link is
-lost and :meth:`GcsBridgeNode.engage_link_failsafe` flies what ``borea_ros.gcs.failsafe.link_loss_target``
-decides (hold, then land / return / keep holding: config/gcs.yaml ``vehicle.failsafe``). When heartbeats
-return the link is up again (no restart); the vehicle keeps its failsafe target until the operator sends
-a new command.
+**Link state** (``link`` value): ``waiting`` (no ground station supervises), ``up``, ``lost``. A supervising
+ground station (``borea gcs``) heartbeats; after ``link_timeout_s`` without one the link is lost and
+:meth:`GcsBridgeNode.engage_link_failsafe` flies what the supervisor's rule
+``borea_sim.supervisor.link_loss.link_loss_target`` decides (hold, then land / return / keep holding:
+config/gcs.yaml ``vehicle.failsafe``). When heartbeats return the link is up again (no restart); the vehicle
+keeps its failsafe target until the operator sends a new command.
 """
 
 from __future__ import annotations
@@ -43,12 +43,12 @@ from borea_msgs_schema.topics import FRAME_LOCAL, topic
 from borea_ros import convert
 from borea_ros.gcs.certs import check_certificate
 from borea_ros.gcs.config import load_gcs_config, parse_endpoint
-from borea_ros.gcs.failsafe import link_loss_target
 from borea_ros.gcs.heartbeat import decode_heartbeat
 from borea_ros.node import OK, WARN, BoreaNode, run_node
 from borea_ros.params import NodeParams
 from borea_sim.gnc_params import load_gnc
 from borea_sim.guidance.planner import SetpointRejected, clamp_to_envelope, validate_setpoint
+from borea_sim.supervisor.link_loss import link_loss_target
 
 __all__ = ["GcsBridgeNode", "GcsBridgeParams", "main"]
 

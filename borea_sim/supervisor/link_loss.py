@@ -1,20 +1,33 @@
-"""What the vehicle flies on a ground-link loss: one pure function of the policy and the estimate.
+"""What the vehicle flies on a ground-link loss: one pure rule of the policy and the estimate.
 
-The link's watchdog (``borea_ros.gcs.bridge``) calls :func:`link_loss_target` on every estimate while the
-link is lost and puts the target it returns on the graph's setpoint topic (the guidance node validates
-and flies it as any setpoint: minimum-time vertical and polynomial horizontal guidance, eq. 18-22; a
-target at z = 0 is a landing with touchdown test). This is the one place that decides it: a
-flight-phase supervisor can take the decision over by replacing this function's caller.
+The ground link's watchdog (the ``gcs_bridge`` node, ``borea_ros.nodes.gcs_bridge``) calls
+:func:`link_loss_target` while the link is lost and puts the target it returns on the graph's setpoint
+topic: the supervisor (:mod:`borea_sim.supervisor.supervisor`) and guidance fly it as any setpoint —
+minimum-time vertical and polynomial horizontal guidance (eqs. 18–22); a target at z = 0 is a landing, with
+the supervisor's landing descent and land detector. Policy numbers: ``config/gcs.yaml`` ``vehicle.failsafe``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
 
-from borea_ros.gcs.config import LinkLossPolicy
+from borea_sim.config import spec
 
-__all__ = ["LAND_Z_M", "link_loss_target"]
+__all__ = ["LAND_Z_M", "LinkLossPolicy", "link_loss_target"]
+
+
+@dataclass(frozen=True)
+class LinkLossPolicy:
+    """What the vehicle does on a ground-link loss (:func:`link_loss_target`)."""
+
+    action: Literal["hold", "land", "return"]
+    hold_s: float = spec(ge=0.0)
+    return_radius_m: float = spec(gt=0.0)
+    return_min_altitude_m: float = spec(ge=0.0)
+
 
 #: The landing target's altitude: the landing plane of L (paper section 2); guidance lands on a target at
 #: or below its landing altitude (config/gnc.yaml guidance.landing_altitude_m).
