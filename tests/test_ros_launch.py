@@ -380,3 +380,18 @@ def test_node_event_levels():
     assert [event_level(x) for x in ("info", "warn", "error", 0, 1, 2, i)] == [i, w, e, i, w, e, i]
     with pytest.raises(ValueError, match="unknown event level"):
         event_level("loud")
+
+
+def test_ground_link_is_launched_only_when_asked_for():
+    """``gcs_link:=tls/ADDR:PORT`` adds the registry's optional gcs_bridge, listening there (and
+    ``gcs_certs:=`` its certificate folder); without it no link node starts, in either graph."""
+    for graph in ("sim", "hw"):
+        assert "gcs_bridge" not in [n.name for n in launched_nodes(graph, {})]
+        nodes = {n.name: n for n in launched_nodes(graph, {"gcs_link": "tls/192.0.2.1:7447",
+                                                           "gcs_certs": "/tmp/certs"})}
+        link = nodes["gcs_bridge"]
+        assert link.parameters["listen"] == "tls/192.0.2.1:7447"
+        assert link.parameters["certs_dir"] == "/tmp/certs"
+        assert all("listen" not in n.parameters for name, n in nodes.items() if name != "gcs_bridge")
+    plain = {n.name: n for n in launched_nodes("sim", {"gcs_link": "tls/192.0.2.1:7447"})}["gcs_bridge"]
+    assert "certs_dir" not in plain.parameters   # '' = its params-file's folder
