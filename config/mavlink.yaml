@@ -76,6 +76,7 @@ plausibility:             # a frame reporting more than a sensor can measure is 
                                 # is within -106..+85 m (EGM96), so -500 m is below any place on land
   altitude_max_m: 10000.0       # far above the Borea's ceiling (a quadrotor of eq. 1; no oxygen for its pilot)
   battery_voltage_max_V: 60.0   # a 14S LiPo full is 58.8 V (4.2 V/cell); above that no pack we fly exists
+  gnss_speed_max_m_s: 515.0     # GNSS Doppler speed: receivers stop reporting above the CoCom 1,000 kn limit
   dead_stream_warn_s: 0.5       # a sensor whose every sample was rejected this long: WARN on /borea/status
                                 # and the node log (issue 19 target: within 1 s; 100 IMU or 5 GNSS samples)
   dead_stream_error_s: 2.0      # ... and this long: ERROR (target: within 3 s; 2 s leaves the 0.1 s status

@@ -155,3 +155,30 @@ def test_battery_low_lands_after_the_debounce_and_stays_latched():
         assert out.failsafe == FailsafeMode.DESCEND and "battery" in p.gnc.status().message
     finally:
         p.close()
+
+
+def test_gps_raw_int_doppler_velocity_reaches_navigation_and_junk_does_not():
+    """GPS_RAW_INT's ``vel``/``cog`` become a GpsVelocitySample beside the fix (ENU, its ``vel_acc``), as
+    pymavlink encodes them; a fix without velocity gives none, an impossible speed is rejected and
+    counted, never published."""
+    from borea_sim.signals import GpsSample, GpsVelocitySample
+
+    def fix(vel_cm_s: int, cog_cdeg: int, vel_acc_mm_s: int = 80):
+        return m.MAVLink_gps_raw_int_message(1_000_000, 3, 453_000_000, 75_000_000, 120_000, 90, 130,
+                                             vel_cm_s, cog_cdeg, 12, 0, 400, 600, vel_acc_mm_s, 0, 0)
+
+    p = Pair()
+    try:
+        res = p.step([fix(500, 9000)])                       # 5 m/s course 090: due east
+        vel = [s for s in res.samples if isinstance(s, GpsVelocitySample)]
+        assert len(vel) == 1 and len([s for s in res.samples if isinstance(s, GpsSample)]) == 1
+        assert vel[0].velocity_L_m_s == pytest.approx((5.0, 0.0, 0.0), abs=1e-9)
+        assert vel[0].h_std_m_s == pytest.approx(0.08) and vel[0].v_std_m_s == float("inf")
+        res = p.step([fix(65535, 65535)])                    # speed and course unknown: fix only
+        assert not [s for s in res.samples if isinstance(s, GpsVelocitySample)]
+        before = p.gnc.counters["implausible"]
+        res = p.step([fix(60_000, 0)])                       # 600 m/s: beyond what a receiver reports
+        assert not [s for s in res.samples if isinstance(s, GpsVelocitySample)]
+        assert p.gnc.counters["implausible"] == before + 1
+    finally:
+        p.close()

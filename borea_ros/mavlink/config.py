@@ -102,6 +102,7 @@ class PlausibilityLimits:
     altitude_min_m: float = spec(ge=-10_000.0, le=0.0)
     altitude_max_m: float = spec(gt=0.0, le=100_000.0)
     battery_voltage_max_V: float = spec(gt=0.0, le=1_000.0)
+    gnss_speed_max_m_s: float = spec(gt=0.0, le=10_000.0)
     dead_stream_warn_s: float = spec(gt=0.0, le=60.0)
     dead_stream_error_s: float = spec(gt=0.0, le=60.0)
 

@@ -279,6 +279,12 @@ class GncLink:
         while self.supervisor.notes:
             self.log.info("%s", self.supervisor.notes.pop(0))
 
+    @staticmethod
+    def _gps_velocity(msg: Any, s: Sample | None, samples: list[tuple[Any, Sample]]) -> None:
+        """The receiver's Doppler velocity beside its fix, when the frame carries one (issue 17 item 4)."""
+        if s is not None:
+            samples.append((msg, s))
+
     def _decode(self, msg: Any, local_ns: int, events: list[Event], samples: list[tuple[Any, Sample]]
                 ) -> None:
         """Events and (message, sample) pairs of one message; samples are stamped after the checks."""
@@ -309,8 +315,10 @@ class GncLink:
         elif kind == "GPS_RAW_INT":
             uere = self._cfg.inputs.gps_uere_m
             samples.append((msg, convert.gps_from_gps_raw_int(msg, 0, uere, self.altitude.altitude_m(msg))))
+            self._gps_velocity(msg, convert.gps_velocity_from_gps_raw_int(msg, 0), samples)
         elif kind == "HIL_GPS":
             samples.append((msg, convert.gps_from_hil_gps(msg, 0, self._cfg.inputs.gps_uere_m)))
+            self._gps_velocity(msg, convert.gps_velocity_from_hil_gps(msg, 0), samples)
         elif kind == "DISTANCE_SENSOR" and not self._instance_ok(msg, self._cfg.inputs.distance_sensor_id):
             return
         elif kind == "DISTANCE_SENSOR":

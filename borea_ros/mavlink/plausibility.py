@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
+from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample
 
 from .config import PlausibilityLimits
 from .samples import BatteryStateSample, EscSample
@@ -47,6 +47,12 @@ def implausible(sample: object, lim: PlausibilityLimits) -> str | None:
         for name, v in (("h", sample.h_std_m), ("v", sample.v_std_m)):
             if not (math.isnan(v) or v >= 0.0):
                 return f"GNSS {name} accuracy {v:g} m negative"
+    elif isinstance(sample, GpsVelocitySample):
+        speed = math.hypot(*sample.velocity_L_m_s)
+        if not speed <= lim.gnss_speed_max_m_s:
+            return f"GNSS velocity {speed:.4g} m/s beyond {lim.gnss_speed_max_m_s:g} m/s"
+        if not (sample.h_std_m_s >= 0.0 and sample.v_std_m_s >= 0.0):
+            return "GNSS velocity accuracy negative or NaN"
     elif isinstance(sample, BatteryStateSample):
         if not (math.isnan(sample.voltage_V) or 0.0 <= sample.voltage_V <= lim.battery_voltage_max_V):
             return f"battery voltage {sample.voltage_V:.4g} V outside [0, {lim.battery_voltage_max_V:g}] V"

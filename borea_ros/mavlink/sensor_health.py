@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
+from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample
 
 from .samples import BatteryStateSample, BoardOutputSample, EscSample
 
@@ -23,7 +23,8 @@ __all__ = ["DeadStream", "SensorHealth", "sensor_name"]
 OK, WARN, ERROR = 0, 1, 2
 
 _NAMES = {ImuSample: "IMU (HIGHRES_IMU accel/gyro)", MagSample: "magnetometer (HIGHRES_IMU mag)",
-          GpsSample: "GNSS", RangeSample: "ultrasound range (DISTANCE_SENSOR)",
+          GpsSample: "GNSS", GpsVelocitySample: "GNSS velocity (Doppler)",
+          RangeSample: "ultrasound range (DISTANCE_SENSOR)",
           BatteryStateSample: "battery (BATTERY_STATUS)", EscSample: "ESC telemetry",
           BoardOutputSample: "board outputs"}
 

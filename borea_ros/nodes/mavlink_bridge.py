@@ -50,9 +50,10 @@ from borea_ros.mavlink.url import is_loopback, parse_url
 from borea_ros.node import BoreaNode, run_node
 from borea_sim.gnc_params import load_gnc
 from borea_sim.guidance.failsafe import FailsafeMode
-from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample
+from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample
 
 _CONVERT = {ImuSample: convert.imu_to_msg, MagSample: convert.mag_to_msg, GpsSample: convert.gps_to_msg,
+            GpsVelocitySample: convert.gps_velocity_to_msg,
             RangeSample: convert.range_to_msg, BatteryStateSample: battery_to_msg, EscSample: esc_to_msg,
             BoardOutputSample: board_outputs_to_msg}
 #: GIL switch interval of the bridge process (CPython default 5 ms): bounds how long the rotor-command
@@ -98,6 +99,7 @@ class MavlinkBridgeNode(BoreaNode):
         self.dt_ns, self.poll_s = gnc.timing.control_dt_ns, bridge.poll_period_s
         self.lock = threading.Lock()     # status snapshot, arm bookkeeping, sync counts: never held long
         topics = {ImuSample: "/borea/imu", MagSample: "/borea/mag", GpsSample: "/borea/gps/fix",
+                  GpsVelocitySample: "/borea/gps/velocity",
                   RangeSample: "/borea/range", BatteryStateSample: "/borea/battery", EscSample: "/borea/esc",
                   BoardOutputSample: "/borea/board/rotors"}
         self.pubs = {k: self.pub(t, int(k is ImuSample)) for k, t in topics.items()}
@@ -238,7 +240,8 @@ class MavlinkBridgeNode(BoreaNode):
             self.last_sync = stamp
             c = self.counts
             sync = LockstepSync(header=header(stamp, ""), step=stamp // self.dt_ns, imu_count=c[ImuSample],
-                                gps_count=c[GpsSample], range_count=c[RangeSample], mag_count=c[MagSample])
+                                gps_count=c[GpsSample] + c[GpsVelocitySample], range_count=c[RangeSample],
+                                mag_count=c[MagSample])
         self.p_sync.publish(sync)
 
     def publish_status(self, *args, **kwargs) -> None:
