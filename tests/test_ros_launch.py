@@ -219,6 +219,20 @@ def stock_node():
         rclpy.shutdown(context=ctx)
 
 
+def _quiet_domain(stock_node, k: int):
+    """A domain no other graph uses now (a shared machine runs many): ``(domain, node, executor)`` of a
+    stock node that saw no other node there within 2 s."""
+    for j in range(12):
+        dom = _domain(k + 10 * j)
+        node, ex = stock_node(dom)
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        if set(node.get_node_names()) <= {"stock_user"}:
+            return dom, node, ex
+    pytest.fail("no quiet ROS domain found")
+
+
 @pytest.mark.slow
 @needs_rclpy
 def test_node_started_as_ros_run_does_is_an_rclpy_node(stock_node):
@@ -263,7 +277,8 @@ def test_operator_command_topics_are_not_recorded():
 def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
     """A realtime graph with its recorder, plant_sim on rclpy and the other nodes embedded (both
     backends at once): /borea/setpoint has exactly one subscriber, guidance; each setpoint sent the way
-    `ros2 topic pub --once` sends it (publish as soon as one subscriber matches, then leave) is taken;
+    `ros2 topic pub --once` sends it (publish once as soon as one subscriber matches; the writer kept
+    alive until it is taken, as `--keep-alive` does) is taken;
     a stock rclpy node reads the flight's INFO lines on /rosout: clock start, arming and disarming
     (plant_sim, rclpy), setpoint accepted, take-off, phase changes, landing (guidance, embedded), a
     refusal with its reason at WARN. (With guidance on rclpy the embedded recorder's bag missed some of
@@ -274,7 +289,7 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
     from rcl_interfaces.msg import Log
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    dom = _domain(3)
+    dom, node, ex = _quiet_domain(stock_node, 3)
     out = tmp_path / "run"
     env = {k: v for k, v in os.environ.items() if k != "BOREA_MIDDLEWARE"}
     runner = subprocess.Popen([sys.executable, "-m", "borea_ros.cli", "run", "sim", "--realtime",
@@ -285,7 +300,6 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
     latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     try:
-        node, ex = stock_node(dom)
         logs: list = []
         accepted: list = []
         node.create_subscription(Log, "/rosout", logs.append, latched)
@@ -309,14 +323,20 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
         infos = node.get_subscriptions_info_by_topic("/borea/setpoint")
         assert [i.node_name for i in infos] == ["guidance"]
 
-        def pub_once(target, frame="map"):  # ros2 topic pub --once: -w 1, publish, keep alive 0.1 s, leave
+        def pub_once(target, frame="map", until=None):
+            """`ros2 topic pub --once`: a new writer, wait for one matching subscriber, publish once. The
+            writer stays until ``until()`` (`--keep-alive`): the CLI's 0.1 s can end before a starved
+            subscriber has matched the writer in turn, and then the repair never comes (docs/middleware.md
+            section 10). Was lost for another reason too: with the recorder also subscribed, the first
+            match could be the recorder's, and a volatile sample written before guidance matched never
+            reaches guidance, however long the writer stays."""
             pub = node.create_publisher(PointStamped, "/borea/setpoint", 10)
             spin_until(lambda: pub.get_subscription_count() >= 1, "match")
             m = PointStamped()
             m.header.frame_id = frame
             m.point.x, m.point.y, m.point.z = map(float, target)
             pub.publish(m)
-            time.sleep(0.1)
+            spin_until(until or (lambda: True), f"{target} {frame} taken")
             node.destroy_publisher(pub)
 
         def taken(t):  # guidance republishes what it accepted (and a re-acquisition hold, in realtime)
@@ -324,15 +344,14 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
                                                           abs(a.point.z - t[2])) < 1e-9 for a in accepted)
 
         targets = [(0.0, 0.0, 1.0 + 0.1 * k) for k in range(5)]
-        for k, t in enumerate(targets):
-            pub_once(t)
-            spin_until(lambda t=t: taken(t), f"setpoint {k} taken")
+        for t in targets:
+            pub_once(t, until=lambda t=t: taken(t))
         spin_until(lambda: logged("guidance", Log.INFO, "take-off"), "take-off")
         spin_until(lambda: logged("guidance", Log.INFO, "phase: vertical hold"), "phase change")
-        pub_once((0.0, 0.0, 2.0), frame="odom")
-        spin_until(lambda: logged("guidance", Log.WARN, "setpoint rejected: frame_id 'odom'"), "refusal")
+        pub_once((0.0, 0.0, 2.0), frame="odom",
+                 until=lambda: logged("guidance", Log.WARN, "setpoint rejected: frame_id 'odom'"))
         assert not taken((0.0, 0.0, 2.0))  # the refused one is not republished
-        pub_once((0.0, 0.0, 0.0))
+        pub_once((0.0, 0.0, 0.0), until=lambda: taken((0.0, 0.0, 0.0)))
         spin_until(lambda: logged("guidance", Log.INFO, "landed"), "landing", timeout=180)
         arm = node.create_publisher(ArmCommand, "/borea/cmd/arm", 10)
         spin_until(lambda: arm.get_subscription_count() >= 1, "arm subscriber")
