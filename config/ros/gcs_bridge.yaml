@@ -2,7 +2,7 @@
 # ground-station link; only what differs from config/ros/common.yaml, which is read first (fields:
 # borea_ros/nodes/gcs_bridge.py GcsBridgeParams). `borea run sim|hw --gcs-link tls/ADDR:PORT --gcs-certs DIR`
 # sets listen and certs_dir. The link's numbers (timeouts, failsafe, roles) are config/gcs.yaml.
-gcs_bridge:
+/**/gcs_bridge:  # in any namespace (rcl wildcard; a bare 'gcs_bridge:' is the root namespace's only)
   ros__parameters:
     realtime: true          # a radio link runs on the wall clock
     listen: ""              # tls/ADDR:PORT: the address of the vehicle's radio / Wi-Fi interface; "" = refuse to start
