@@ -108,3 +108,11 @@ def test_cli_bad_input_is_one_line_and_exit_2():
                        cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert p.stderr.strip().count("\n") == 0 and "HOST:PORT" in p.stderr
+
+
+def test_sitl_frame_rate_sets_its_clock_and_the_plant_keeps_its_5ms_step(physics):
+    """SITL asks for 400 Hz (its main loop; slower fails its pre-arm "Main loop slow"): 2.5 ms a frame,
+    one plant step every second frame."""
+    phys, sitl = physics
+    stamps = [exchange(phys, sitl, servo(k, [1000] * 4, rate=400))["timestamp"] for k in range(1, 41)]
+    assert np.allclose(np.diff(stamps), 0.0025) and phys.counters["steps"] == 20

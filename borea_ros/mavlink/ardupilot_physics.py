@@ -48,6 +48,7 @@ MAGIC_16 = 18458          # SIM_JSON: 16 servo channels
 MAGIC_32 = 29569          # SIM_JSON: 32 channels (SERVO_32_ENABLE = 1)
 _HEADER = struct.Struct("<HHI")
 DEFAULT_PORT = 9002       # SITL's JSON backend sends here
+MIN_RATE_HZ, MAX_RATE_HZ = 50, 2000   # a frame rate outside is not SITL's (SIM_RATE_HZ): the plant's step
 
 
 @dataclass(frozen=True)
@@ -77,11 +78,12 @@ def rotor_commands(frame: ServoFrame, p: ServoOutputParams) -> np.ndarray:
     return np.where(pwm > 0, np.clip(u, 0.0, 1.0), 0.0)
 
 
-def state_json(truth: Truth, t0_ns: int, range_m: float | None = None) -> str:
-    """The JSON line SITL takes (NED/FRD, SI units; ``timestamp`` in s since ``t0_ns``)."""
+def state_json(truth: Truth, t0_ns: int, range_m: float | None = None,
+               timestamp_s: float | None = None) -> str:
+    """The JSON line SITL takes (NED/FRD, SI units; ``timestamp`` in s since ``t0_ns`` unless given)."""
     q = quat_enu_flu_to_ned_frd(truth.quat_LB)
     state: dict[str, Any] = {
-        "timestamp": (truth.stamp_ns - t0_ns) / NS_PER_S,
+        "timestamp": (truth.stamp_ns - t0_ns) / NS_PER_S if timestamp_s is None else timestamp_s,
         "imu": {"gyro": flu_to_frd(truth.omega_B).tolist(),
                 "accel_body": flu_to_frd(truth.specific_force_B).tolist()},
         "position": enu_to_ned(truth.position_L).tolist(),
@@ -128,8 +130,9 @@ class ArdupilotPhysics:
         dt_s = self.plant.dt_ns / NS_PER_S
         anchor: float | None = None
         truth = self.plant.truth()
+        sim_s = plant_s = 0.0
         while not (stop is not None and stop.is_set()):
-            if duration_s is not None and self.counters["steps"] * dt_s >= duration_s:
+            if duration_s is not None and sim_s >= duration_s:
                 return
             try:
                 data, peer = self.sock.recvfrom(1024)
@@ -150,18 +153,26 @@ class ArdupilotPhysics:
                 if self._last_count is not None and frame.frame_count < self._last_count:
                     self.counters["resets"] += 1      # SITL restarted: it starts from our current state
                 self.u = rotor_commands(frame, self.servo)
-                self.plant.step(self.u * self.v_max_V)
-                self.counters["steps"] += 1
+                # SITL runs its main loop at the frame rate it asks for (its prearm checks want >= its
+                # 400 Hz loop): each frame advances SITL's time by 1/frame_rate; the plant keeps its
+                # 5 ms step (Table 2) and steps whenever SITL's time has passed its next step
+                rate = frame.frame_rate_hz
+                period = 1.0 / rate if MIN_RATE_HZ <= rate <= MAX_RATE_HZ else dt_s
+                sim_s += period
+                while plant_s + dt_s <= sim_s + 1e-9:
+                    self.plant.step(self.u * self.v_max_V)
+                    plant_s += dt_s
+                    self.counters["steps"] += 1
                 truth = self.plant.truth()
                 if realtime:
                     now = time.perf_counter()
-                    anchor = now if anchor is None or now - anchor > self.max_lag_s else anchor + dt_s
+                    anchor = now if anchor is None or now - anchor > self.max_lag_s else anchor + period
                     if anchor > now:
                         time.sleep(anchor - now)
             self._last_count = frame.frame_count
             rng = ultrasound_range_m(truth, *self.range_limits_m)
             try:
-                self.sock.sendto(state_json(truth, self.t0_ns, rng).encode(), peer)
+                self.sock.sendto(state_json(truth, self.t0_ns, rng, sim_s).encode(), peer)
             except OSError as exc:                    # SITL went away: it re-sends when it is back
                 self.counters["socket_errors"] += 1
                 log.debug("send to %s: %s", peer, exc)
