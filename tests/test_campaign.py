@@ -138,7 +138,8 @@ def test_drawn_values_reach_the_plant_and_never_the_gnc():
 
 
 # ------------------------------------------------------------------------------------------- engine
-def _campaign(out: Path, *extra: str, runs: int = 3, duration: str = "3") -> subprocess.CompletedProcess:
+def _campaign(out: Path, *extra: str, runs: int = 3, duration: str = "6") -> subprocess.CompletedProcess:
+    # 6 s: the take-off waits for the 3 s pre-flight alignment, then a few seconds of flight
     return borea("campaign", "--scenario", PAPER, "--runs", str(runs), "--dispersions", DEFAULT,
                  "--out", str(out), "--duration", duration, "--seed", "11", "-q", *extra)
 
@@ -154,7 +155,7 @@ def test_small_campaign_on_a_local_cluster_is_deterministic_replayable_and_resum
     assert all(x["status"] == "ok" for x in rows), [x["message"] for x in rows]
     assert all(math.isfinite(x["track_rms_3d"]) and math.isfinite(x["max_tilt_deg"]) for x in rows)
     safety = load_sim_config().gnc.control.safety_tilt_deg
-    for x in rows:  # success: checkpoints (none in 3 s), no hard touchdown or ground strike, tilt limit
+    for x in rows:  # success: checkpoints (none in 6 s), no hard touchdown or ground strike, tilt limit
         assert x["success"] == float(x["ground_strike"] == 0 and x["hard_touchdowns"] == 0
                                      and x["max_tilt_deg"] <= safety)
     assert len(list((a / "runs").glob("*.json"))) == 3

@@ -144,7 +144,7 @@ def test_graph_with_pid_and_gnss_sensors_equals_batch(tmp_path):
                            capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
     g, b = read_log(tmp_path / "g" / "log.csv"), read_log(tmp_path / "b" / "log.csv")
-    assert len(g["t"]) == len(b["t"]) == 751
+    assert len(g["t"]) == len(b["t"]) == 501
     assert max(float(np.max(np.abs(np.nan_to_num(g[k]) - np.nan_to_num(b[k])))) for k in b) == 0.0
     assert b["z"][-1] > 0.2  # off the ground (pid on gnss climbs gently in 10 s)
     import json

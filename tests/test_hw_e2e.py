@@ -153,8 +153,6 @@ def test_short_mission_with_5_percent_frame_loss(tmp_path, client):
 
 
 def test_arm_and_disarm_against_plant_sim(tmp_path):
-    from borea_ros.hw_runner import send_arm
-
     domain = 163
     cmd = [sys.executable, "-m", "borea_ros.cli", "run", "sim", "--realtime", "--domain-id", str(domain),
            "--out", str(tmp_path / "sim"), "-q", "--duration", "30"]
@@ -167,8 +165,8 @@ def test_arm_and_disarm_against_plant_sim(tmp_path):
         got = collect(domain, ["/borea/status"], 1.0)
         st = [s for a in got["/borea/status"] for s in a.status if s.name == "plant_sim"][-1]
         assert {kv.key: kv.value for kv in st.values}["armed"] == "false"
-        code, msg = send_arm(True, domain)
-        assert code == 0, msg                                    # on the ground: arming accepted
+        code, msg = arm_when_ready(True, domain)   # retried while the GNC's pre-arm checks say not yet
+        assert code == 0, msg                      # on the ground, aligned: arming accepted
     finally:
         err = stop(sim)
     assert "Traceback" not in err
