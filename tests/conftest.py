@@ -106,3 +106,32 @@ class FakeBackend:
 @pytest.fixture
 def fake_backend() -> FakeBackend:
     return FakeBackend()
+
+
+@pytest.fixture
+def stock_node():
+    """A plain rclpy node (own context) in the test process: a ROS user's own node or tool; ``make(domain)``
+    gives ``(node, executor)``, torn down after the test (tests/test_ros_user.py, test_ros_launch.py)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from borea_ros.middleware.rclpy_backend import ensure_fastdds_profile
+
+    ensure_fastdds_profile()
+    made = []
+
+    def make(domain: int):
+        ctx = Context()
+        rclpy.init(args=[], context=ctx, domain_id=domain)
+        node = rclpy.create_node("stock_user", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        made.append((ctx, node, ex))
+        return node, ex
+
+    yield make
+    for ctx, node, ex in made:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)

@@ -132,20 +132,26 @@ def test_killed_node_is_reported_and_no_orphans(tmp_path):
     assert all(not Path(f"/proc/{k}").exists() or "borea_ros.nodes" not in _cmdline(k) for k in kids)
 
 
-def test_graph_with_pid_and_gnss_sensors_equals_batch(tmp_path):
-    """`borea run sim --controller pid --sensors gnss` hands the law and the grade to the nodes through
-    their parameters and flies bit for bit what `borea sim --controller pid --sensors gnss` flies."""
-    common = ["--scenario", str(PAPER), "--duration", "10", "--seed", "2", "--controller", "pid",
-              "--sensors", "gnss", "-q"]
-    env = {**os.environ, "ROS_DOMAIN_ID": str(_domain(3))}
+def _graph_equals_batch(tmp_path, common: list[str], domain: int, rows: int) -> tuple[dict, dict]:
+    """`borea run sim` and `borea sim` with the same options: both logs, checked equal bit for bit."""
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
     for args in (["run", "sim", *common, "--out", str(tmp_path / "g")],
                  ["sim", *common, "--out", str(tmp_path / "b")]):
         r = subprocess.run([sys.executable, "-m", "borea_ros.cli", *args], cwd=REPO, env=env,
                            capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
     g, b = read_log(tmp_path / "g" / "log.csv"), read_log(tmp_path / "b" / "log.csv")
-    assert len(g["t"]) == len(b["t"]) == 501
+    assert len(g["t"]) == len(b["t"]) == rows
     assert max(float(np.max(np.abs(np.nan_to_num(g[k]) - np.nan_to_num(b[k])))) for k in b) == 0.0
+    return g, b
+
+
+def test_graph_with_pid_and_gnss_sensors_equals_batch(tmp_path):
+    """`borea run sim --controller pid --sensors gnss` hands the law and the grade to the nodes through
+    their parameters and flies bit for bit what `borea sim --controller pid --sensors gnss` flies."""
+    common = ["--scenario", str(PAPER), "--duration", "10", "--seed", "2", "--controller", "pid",
+              "--sensors", "gnss", "-q"]
+    g, b = _graph_equals_batch(tmp_path, common, _domain(3), 501)
     assert b["z"][-1] > 0.2  # off the ground (pid on gnss climbs gently in 10 s)
     import json
 
@@ -168,15 +174,7 @@ def test_graph_landing_equals_batch_and_touchdown_is_detected(tmp_path):
 
     hop = REPO / "config" / "scenarios" / "hop.yaml"
     common = ["--scenario", str(hop), "--duration", "15", "-q"]
-    env = {**os.environ, "ROS_DOMAIN_ID": str(_domain(4))}
-    for args in (["run", "sim", *common, "--out", str(tmp_path / "g")],
-                 ["sim", *common, "--out", str(tmp_path / "b")]):
-        r = subprocess.run([sys.executable, "-m", "borea_ros.cli", *args], cwd=REPO, env=env,
-                           capture_output=True, text=True, timeout=600)
-        assert r.returncode == 0, r.stderr[-2000:]
-    g, b = read_log(tmp_path / "g" / "log.csv"), read_log(tmp_path / "b" / "log.csv")
-    assert len(g["t"]) == len(b["t"]) == 751
-    assert max(float(np.max(np.abs(np.nan_to_num(g[k]) - np.nan_to_num(b[k])))) for k in b) == 0.0
+    _, b = _graph_equals_batch(tmp_path, common, _domain(4), 751)
     assert b["phase_v"][-1] == 2 and b["z"][-1] < 0.01 and b["cmd1"][-1] == 0.0   # landed, motors idle
     events = json.loads((tmp_path / "b" / "summary.json").read_text())["supervisor_events"]
     assert any("touchdown detected" in e["text"] for e in events)

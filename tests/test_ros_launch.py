@@ -190,34 +190,6 @@ def _stop(*procs: subprocess.Popen) -> None:
             p.wait()
 
 
-@pytest.fixture
-def stock_node():
-    """A plain rclpy node (own context) in the test process: a ROS user's own node or tool."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
-    from borea_ros.middleware.rclpy_backend import ensure_fastdds_profile
-
-    ensure_fastdds_profile()
-    made = []
-
-    def make(domain: int):
-        ctx = Context()
-        rclpy.init(args=[], context=ctx, domain_id=domain)
-        node = rclpy.create_node("stock_user", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        made.append((ctx, node, ex))
-        return node, ex
-
-    yield make
-    for ctx, node, ex in made:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-
-
 def _quiet_domain(stock_node, k: int):
     """A domain no other graph uses now (a shared machine runs many): ``(domain, node, executor)`` of a
     stock node that saw no other node there within 2 s."""

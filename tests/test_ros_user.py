@@ -218,34 +218,6 @@ def _stop(*procs: subprocess.Popen) -> None:
             p.wait()
 
 
-@pytest.fixture
-def stock_node():
-    """A plain rclpy node (own context) in the test process: what a ROS user's own node is."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
-    from borea_ros.middleware.rclpy_backend import ensure_fastdds_profile
-
-    ensure_fastdds_profile()
-    made = []
-
-    def make(domain: int):
-        ctx = Context()
-        rclpy.init(args=[], context=ctx, domain_id=domain)
-        node = rclpy.create_node("stock_user", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        made.append((ctx, node, ex))
-        return node, ex
-
-    yield make
-    for ctx, node, ex in made:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-
-
 def _call(node, ex, srv_type, name, request, timeout=60.0):
     cli = node.create_client(srv_type, name)
     deadline = time.monotonic() + timeout
