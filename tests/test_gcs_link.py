@@ -409,8 +409,9 @@ def test_link_loss_holds_then_lands_and_reconnects(lan, pki, vehicle):
         assert _bridge(up)["failsafe"] == "none"
         r = _ip("-n", lan["ground"], "link", "set", veth, "down")  # the ground station's cable
         assert r.returncode == 0, r.stderr
-        lost = _wait_status(lan, lambda s: _bridge(s)["link"] == "lost" and _bridge(s)["failsafe"] == "land",
-                            120.0)
+        # the land phase, once guidance has acknowledged its setpoint (the bridge's status can come first)
+        lost = _wait_status(lan, lambda s: _bridge(s)["link"] == "lost" and _bridge(s)["failsafe"] == "land"
+                            and "failsafe_delay_s" in _bridge(s), 120.0)
         assert int(_bridge(lost)["link_losses"]) >= 1
         assert float(_bridge(lost)["failsafe_delay_s"]) > 0.0  # guidance acknowledged the failsafe
         landed = _wait_status(lan, lambda s: s["_z"] is not None and s["_z"] < 0.3, 180.0)
