@@ -13,6 +13,9 @@ touchdown_ground_speed_max_m_s: 2.0
 # below -g/2 just before contact (rotors cut or stalled; a controlled descent decelerates): ASSUMPTION,
 # 0.3 m is above the legs' clearance and any hop at lift-off, so only a real drop counts.
 free_fall_min_drop_m: 0.3
+# ... "falling" = a mean vertical acceleration below minus this: half of standard gravity 9.80665 m/s^2
+# (CGPM 1901): the rotors carry less than half the weight.
+free_fall_acceleration_m_s2: 4.903325
 # A contact the rotors lift off from again within one 20 ms log row leaves z > 0 in the log: it is seen
 # as a jump of the vertical velocity near the ground (z < 0.05 m) above this acceleration. ASSUMPTION: the
 # rotors give at most (T/W - 1) g = 2.4 g upwards (T/W 3.4), 2.9 g with the dispersed +15 % thrust.

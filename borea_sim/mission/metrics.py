@@ -25,10 +25,6 @@ __all__ = ["MissionCriteria", "Touchdown", "error_stats", "load_criteria", "miss
            "tilt_estimate_error_deg", "touchdowns"]
 
 Cols = Mapping[str, NDArray[np.float64]]
-#: standard gravity (CGPM 1901, a definition), for the free-fall test only
-G0 = 9.80665
-
-
 @dataclass(frozen=True)
 class MissionCriteria:
     """The success criterion of a flight (``config/criteria.yaml``, sources there)."""
@@ -37,6 +33,7 @@ class MissionCriteria:
     touchdown_vertical_speed_max_m_s: float = spec(gt=0.0)
     touchdown_ground_speed_max_m_s: float = spec(gt=0.0)
     free_fall_min_drop_m: float = spec(gt=0.0)
+    free_fall_acceleration_m_s2: float = spec(gt=0.0)
     contact_acceleration_min_m_s2: float = spec(gt=0.0)
 
 
@@ -90,7 +87,8 @@ def touchdowns(cols: Cols, criteria: MissionCriteria) -> list[Touchdown]:
         if a < 0.0:
             v_down = math.sqrt(v_down * v_down - 2.0 * a * z[k])
         i = k  # the free-fall phase: rows falling at a mean vertical acceleration below -g/2
-        while i > 0 and not contact[i - 1] and (vz[i] - vz[i - 1]) / (t[i] - t[i - 1]) < -0.5 * G0:
+        fall = -criteria.free_fall_acceleration_m_s2
+        while i > 0 and not contact[i - 1] and (vz[i] - vz[i - 1]) / (t[i] - t[i - 1]) < fall:
             i -= 1
         drop = float(z[i]) if i < k else 0.0
         events.append(Touchdown(float(t[j]), float(v_down), float(vh[k]), drop,
