@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from procs import stop
 
 from borea_msgs_schema.graph import graph_nodes
 from borea_msgs_schema.topics import RECORDED_TOPICS, TOPICS
@@ -178,18 +179,6 @@ def test_middleware_of_a_node_started_by_ros(monkeypatch):
     assert resolve_middleware(None, ros_env=why) == "dds"
 
 
-def _stop(*procs: subprocess.Popen) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.terminate()
-    for p in procs:
-        try:
-            p.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-
-
 def _quiet_domain(stock_node, k: int):
     """A domain no other graph uses now (a shared machine runs many): ``(domain, node, executor)`` of a
     stock node that saw no other node there within 2 s."""
@@ -230,7 +219,7 @@ def test_node_started_as_ros_run_does_is_an_rclpy_node(stock_node):
             assert time.monotonic() < deadline
         assert fut.result().values[0].integer_value == 7
     finally:
-        _stop(proc)
+        stop(proc)
     err = proc.stderr.read()
     assert "middleware rclpy" in err and "--ros-args" in err and "Traceback" not in err
 
@@ -344,7 +333,7 @@ def test_setpoints_once_and_operator_events_on_rosout(stock_node, tmp_path):
     finally:
         if runner.poll() is None:
             runner.send_signal(signal.SIGINT)  # Ctrl-C: the runner closes the bag
-        _stop(runner)
+        stop(runner)
     assert "Traceback" not in runner.stderr.read()
     # the bag holds what guidance accepted, not the raw operator topic
     from rosbags.highlevel import AnyReader

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from procs import stop
 
 from borea_msgs_schema.cdr import header, serialize
 from borea_msgs_schema.idl.geometry_msgs import Point, PointStamped
@@ -206,18 +207,6 @@ def _start(module: str, ns: str, domain: int, *params: str) -> subprocess.Popen:
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
-def _stop(*procs: subprocess.Popen) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.terminate()
-    for p in procs:
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-
-
 def _call(node, ex, srv_type, name, request, timeout=60.0):
     cli = node.create_client(srv_type, name)
     deadline = time.monotonic() + timeout
@@ -311,7 +300,7 @@ def test_rclpy_node_parameters_sim_time_diagnostics_rosout_and_setpoints(stock_n
         spin_until(lambda: any(lg.level == Log.WARN and "frame_id 'odom'" in lg.msg
                                and "guidance" in lg.name for lg in logs))
     finally:
-        _stop(proc)
+        stop(proc)
     assert "Traceback" not in proc.stderr.read()
 
 
@@ -339,7 +328,7 @@ def test_sensor_readers_match_a_sensordataqos_publisher_in_realtime_only(stock_n
             ex.spin_once(timeout_sec=0.2)
         assert p_ls.get_subscription_count() == 0  # ... but a reliable reader never matches best effort
     finally:
-        _stop(rt, ls)
+        stop(rt, ls)
 
 
 # --- two vehicles in one domain (embedded backend) ---------------------------------------------------
@@ -404,7 +393,7 @@ def test_two_vehicles_in_one_domain_fly_independent_setpoints(tmp_path):
     finally:
         for be in probes.values():
             be.shutdown()
-        _stop(*runs.values())
+        stop(*runs.values())
     for ns, z in targets.items():
         log = read_log(tmp_path / ns / "log.csv")
         assert abs(log["z"][-1] - z) < 0.3 and np.nanmax(log["z"]) < z + 1.0, (ns, log["z"][-1])
@@ -450,5 +439,5 @@ def test_embedded_node_logs_reach_a_stock_rclpy_node_on_rosout(stock_node):
             assert time.monotonic() < deadline, "no transient-local history on /rosout"
             ex.spin_once(timeout_sec=0.2)
     finally:
-        _stop(proc)
+        stop(proc)
     assert "Traceback" not in proc.stderr.read()
