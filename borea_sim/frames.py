@@ -19,8 +19,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
-from borea_sim.pymath import py_max, py_min
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import py_max, py_min
 
 __all__ = [
     "euler123_of",

@@ -180,9 +180,9 @@ def lifted_predictor_gains(eigenvalues: Sequence[complex], n_steps: int) -> Pred
 def _lifted_gains(lam_t: tuple[complex, ...], n_steps: int) -> PredictorGains:
     """:func:`lifted_predictor_gains` after the checks; cached in memory (a pure function of its
     arguments, and a least-squares solve that every user of the same design — navigation, its covariance
-    — repeats) and on disk (:mod:`borea_sim.disk_cache`: the solve and scipy.optimize's import are most of
-    a ``borea sim`` process's set-up). A stored value is used only if it places the eigenvalues."""
-    from borea_sim.disk_cache import memo
+    — repeats) and on disk (:mod:`borea_sim._compiled.disk_cache`: the solve and scipy.optimize's import are
+    most of a ``borea sim`` process's set-up). A stored value is used only if it places the eigenvalues."""
+    from borea_sim._compiled.disk_cache import memo
 
     lam = np.asarray(lam_t)
 

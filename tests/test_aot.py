@@ -20,11 +20,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from borea_sim import _jit
+from borea_sim._compiled import jit as _jit
 from borea_sim.config import config_dir
 
 PAPER = str(config_dir() / "scenarios" / "paper.yaml")
-PACKAGE = Path(_jit.__file__).resolve().parent
+PACKAGE = Path(_jit.__file__).resolve().parent.parent  # borea_sim
 
 
 def _fake_extension(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, body: str) -> None:
@@ -51,7 +51,7 @@ def test_a_fresh_extension_serves_its_exports(tmp_path, monkeypatch):
 
 
 def test_a_stale_or_broken_extension_is_not_used_and_says_why(tmp_path, monkeypatch, caplog):
-    caplog.set_level(logging.INFO, logger="borea_sim._jit")
+    caplog.set_level(logging.INFO, logger="borea_sim._compiled.jit")
     _fake_extension(tmp_path, monkeypatch, """
         import json
         def manifest():
@@ -72,8 +72,8 @@ def test_the_real_extension_is_stale_when_the_digest_differs(monkeypatch, caplog
     try:
         __import__(_jit.AOT_MODULE)
     except ImportError:
-        pytest.skip("the AOT extension is not built (python -m borea_sim.aot)")
-    caplog.set_level(logging.INFO, logger="borea_sim._jit")
+        pytest.skip("the AOT extension is not built (python -m borea_sim._compiled.aot)")
+    caplog.set_level(logging.INFO, logger="borea_sim._compiled.jit")
     monkeypatch.setattr(_jit, "source_digest", lambda root=None: "f" * 64)
     assert _jit._load_aot() is None and "stale" in caplog.text
 
@@ -94,12 +94,12 @@ def test_source_digest_follows_every_source_file(tmp_path):
     signals.write_text(signals.read_text() + "\nX = 1\n")
     d2 = _jit.source_digest(root)
     assert d2 not in (d0, d1)
-    (root / "navigation" / "new_kernels.py").write_text("from borea_sim._jit import njit\n")
+    (root / "navigation" / "new_kernels.py").write_text("from borea_sim._compiled.jit import njit\n")
     assert _jit.source_digest(root) not in (d0, d1, d2)
 
 
 def test_selector_calls_the_matching_export_else_python(monkeypatch, caplog):
-    caplog.set_level(logging.INFO, logger="borea_sim._jit")
+    caplog.set_level(logging.INFO, logger="borea_sim._compiled.jit")
 
     def py(a, x):
         return ("python", a, x)
@@ -127,7 +127,7 @@ def test_exports_drop_literal_types_and_take_any_layout():
     """A callee typed for a constant argument (``Literal[int](3)``) is exported for every int, an array
     for any layout; an omitted optional argument has no export."""
     types = pytest.importorskip("numba").types
-    from borea_sim.aot import _export_type, _kind
+    from borea_sim._compiled.aot import _export_type, _kind
 
     assert _export_type(types.IntegerLiteral(3)) == types.int64
     assert _export_type(types.BooleanLiteral(True)) == types.boolean
@@ -150,7 +150,8 @@ def _kernel_modules() -> list[str]:
 def test_the_extension_exports_every_kernel():
     """The build's simulations ran every kernel (a new kernel they miss would run as plain Python)."""
     if not _jit.AOT_ENABLED:
-        pytest.skip(f"kernels run as {_jit.MODE} (AOT extension not built or stale: python -m borea_sim.aot)")
+        pytest.skip(f"kernels run as {_jit.MODE} (AOT extension not built or stale: "
+                    "python -m borea_sim._compiled.aot)")
     import importlib
 
     for name in _kernel_modules():
@@ -221,7 +222,7 @@ def _replay(calls: dict[str, list[tuple]]) -> dict[str, list[tuple]]:
 
 _JIT_REPLAY = """
 import importlib, pickle, sys
-from borea_sim import _jit
+from borea_sim._compiled import jit as _jit
 assert _jit.MODE == "jit", _jit.MODE
 calls = pickle.load(open(sys.argv[1], "rb"))
 for key in calls:
@@ -235,7 +236,8 @@ pickle.dump(_replay(calls), open(sys.argv[2], "wb"))
 @pytest.mark.slow
 def test_aot_and_jit_kernels_agree_bit_for_bit(tmp_path):
     if not _jit.AOT_ENABLED:
-        pytest.skip(f"kernels run as {_jit.MODE} (AOT extension not built or stale: python -m borea_sim.aot)")
+        pytest.skip(f"kernels run as {_jit.MODE} (AOT extension not built or stale: "
+                    "python -m borea_sim._compiled.aot)")
     calls = _record()
     assert {"borea_sim.plant.dynamics._advance", "borea_sim.sensors.imu._imu_measure_rows"} <= set(calls)
     aot = _replay(calls)
@@ -257,14 +259,14 @@ def test_aot_and_jit_kernels_agree_bit_for_bit(tmp_path):
 
 @pytest.mark.slow
 def test_a_borea_sim_process_with_a_fresh_extension_never_imports_numba(tmp_path):
-    from borea_sim.aot import fresh
+    from borea_sim._compiled.aot import fresh
 
     if not fresh():
-        pytest.skip("the AOT extension is not built or stale (python -m borea_sim.aot)")
+        pytest.skip("the AOT extension is not built or stale (python -m borea_sim._compiled.aot)")
     code = ("import sys, json; from borea_ros.cli import main; "
             f"rc = main(['sim', '--scenario', {PAPER!r}, '--out', {str(tmp_path / 'o')!r}, "
             "'--duration', '2', '-q', '--figures', 'none']); "
-            "import borea_sim._jit as j; "
+            "import borea_sim._compiled.jit as j; "
             "print(json.dumps([rc, j.MODE, sorted(m for m in sys.modules if m.split('.')[0] in "
             "('numba', 'llvmlite', 'scipy'))]))")
     env = {k: v for k, v in os.environ.items() if k not in ("BOREA_NO_AOT", "BOREA_NO_JIT")}
@@ -280,12 +282,12 @@ def test_a_borea_sim_process_with_a_fresh_extension_never_imports_numba(tmp_path
 def test_every_call_of_the_build_simulations_matches_an_export():
     """``BOREA_AOT_CHECK=1``: a call whose argument dtypes or dimensions no export has raises (an AOT
     function itself would take the bytes as they come)."""
-    from borea_sim.aot import fresh
+    from borea_sim._compiled.aot import fresh
 
     if not fresh():
-        pytest.skip("the AOT extension is not built or stale (python -m borea_sim.aot)")
-    code = ("import borea_sim._jit as j; assert j.MODE == 'aot' and j._CHECK; "
-            "from borea_sim.aot import exercise; exercise(); print('ok')")
+        pytest.skip("the AOT extension is not built or stale (python -m borea_sim._compiled.aot)")
+    code = ("import borea_sim._compiled.jit as j; assert j.MODE == 'aot' and j._CHECK; "
+            "from borea_sim._compiled.aot import exercise; exercise(); print('ok')")
     env = {k: v for k, v in os.environ.items() if k not in ("BOREA_NO_AOT", "BOREA_NO_JIT")}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
                        env=env | {"BOREA_AOT_CHECK": "1"})

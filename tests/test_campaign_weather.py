@@ -179,7 +179,8 @@ def test_battery_sag_is_the_same_in_jit_and_plain_python(tmp_path):
     ns: dict = {}
     exec(_SAG, ns)
     out = tmp_path / "nojit.npy"
-    code = _SAG + f"\nimport borea_sim._jit as j\nassert not j.JIT_ENABLED\nnp.save({str(out)!r}, states)\n"
+    code = _SAG + (f"\nimport borea_sim._compiled.jit as j\nassert not j.JIT_ENABLED\n"
+                   f"np.save({str(out)!r}, states)\n")
     subprocess.run([sys.executable, "-c", code], check=True, env=dict(os.environ, BOREA_NO_JIT="1"),
                    cwd=REPO, timeout=300)
     assert ns["states"][-1, 2] > 0.1  # it flew

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 import reference_gnc as ref_gnc
 
-from borea_sim._jit import JIT_ENABLED
+from borea_sim._compiled.jit import JIT_ENABLED
+from borea_sim._compiled.pymath import hypot, hypot_port, py_max, py_min, remainder, remainder_port
 from borea_sim.control.dispatch import Dispatcher
 from borea_sim.control.emc import EmcController
 from borea_sim.control.horizontal import HorizontalLaw
@@ -22,7 +23,6 @@ from borea_sim.control.pid import PidController, attitude_error, attitude_from_t
 from borea_sim.frames import euler123_of, quat_to_euler123
 from borea_sim.guidance.horizontal import PolynomialManoeuvre
 from borea_sim.guidance.vertical import plan_minimum_time
-from borea_sim.pymath import hypot, hypot_port, py_max, py_min, remainder, remainder_port
 from borea_sim.signals import (
     ENVELOPE_EXCEEDED,
     ENVELOPE_OK,
@@ -312,16 +312,16 @@ def test_cache_stamp_covers_the_kernels_callees(tmp_path):
     package's source digest, which any edit changes."""
     from pathlib import Path
 
-    from borea_sim._jit import MODE, source_digest
+    from borea_sim._compiled.jit import MODE, source_digest
 
     (tmp_path / "sub").mkdir()
-    (tmp_path / "a.py").write_text("from borea_sim._jit import njit\n")
+    (tmp_path / "a.py").write_text("from borea_sim._compiled.jit import njit\n")
     (tmp_path / "sub" / "b.py").write_text("X = 1\n")
     d0 = source_digest(Path(tmp_path))
     (tmp_path / "sub" / "b.py").write_text("X = 2\n")
     assert source_digest(Path(tmp_path)) != d0
     if MODE == "jit":
-        from borea_sim._jit_cache import package_stamp
+        from borea_sim._compiled.jit_cache import package_stamp
         from borea_sim.control.emc import emc_step
 
         assert package_stamp() == source_digest()

@@ -1,5 +1,5 @@
-"""The on-disk memo of the design computations (borea_sim/disk_cache.py): exact values, and a missing,
-corrupt, tampered or unwritable cache only means the value is computed again."""
+"""The on-disk memo of the design computations (borea_sim/_compiled/disk_cache.py): exact values, and a
+missing, corrupt, tampered or unwritable cache only means the value is computed again."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from borea_sim import disk_cache
-from borea_sim.disk_cache import cache_dir, memo
+from borea_sim._compiled import disk_cache
+from borea_sim._compiled.disk_cache import cache_dir, memo
 from borea_sim.pole_placement import _lifted_gains, lifted_predictor_gains
 
 EIGS = (0.9, 0.91, 0.92, 0.93)

@@ -150,7 +150,7 @@ def _fma_rational(a: float, b: float, c: float) -> float:
 
 
 def test_fma_rounds_once():
-    from borea_sim._jit import fma
+    from borea_sim._compiled.jit import fma
 
     rng = np.random.default_rng(21)
     for a, b, c in (rng.standard_normal((3000, 3)) * 10.0 ** rng.uniform(-6, 6, (3000, 3))).tolist():

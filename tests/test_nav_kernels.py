@@ -20,6 +20,7 @@ import nav_reference as ref
 import numpy as np
 import pytest
 
+from borea_sim._compiled.pymath import hypot, remainder_port
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.navigation import fusion
 from borea_sim.navigation.ahrs import Ahrs, _wrap
@@ -27,7 +28,6 @@ from borea_sim.navigation.attitude_predictor import AttitudePredictor
 from borea_sim.navigation.position_predictor import PositionPredictor
 from borea_sim.plant.dynamics import T_SF, T_W, Plant
 from borea_sim.pole_placement import AttitudePredictorGains, PredictorGains
-from borea_sim.pymath import hypot, remainder_port
 from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample
 from borea_sim.simulation import build_plant, build_stack, load_sim_config

@@ -332,7 +332,8 @@ def test_jit_and_pure_python_agree(tmp_path):
     exec(_RUN, ns)
     here = ns["run"]()
     out = tmp_path / "nojit.npy"
-    code = _RUN + f"\nimport borea_sim._jit as j\nassert not j.JIT_ENABLED\nnp.save({str(out)!r}, run())\n"
+    code = _RUN + (f"\nimport borea_sim._compiled.jit as j\nassert not j.JIT_ENABLED\n"
+                   f"np.save({str(out)!r}, run())\n")
     envvars = dict(os.environ, BOREA_NO_JIT="1")
     subprocess.run([sys.executable, "-c", code], check=True, env=envvars, cwd=REPO, timeout=120)
     other = np.load(out)

@@ -33,7 +33,7 @@ _RK4_CODE = """
 import json, time, numpy as np
 from borea_sim.simulation import load_sim_config
 from borea_sim.plant.dynamics import Plant
-from borea_sim._jit import JIT_ENABLED
+from borea_sim._compiled.jit import JIT_ENABLED
 assert not JIT_ENABLED
 cfg = load_sim_config()
 plant = Plant(cfg.vehicle, cfg.environment, 0.005, seed=0)

@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import py_max
 from borea_sim.control.dispatch import Dispatcher, dispatch, non_finite_demand
 from borea_sim.control.feedback_linearisation import (
     acceleration_from_torque,
@@ -26,7 +27,6 @@ from borea_sim.control.feedback_linearisation import (
 )
 from borea_sim.frames import quat_to_euler123
 from borea_sim.plant.vehicle import VehicleParams
-from borea_sim.pymath import py_max
 from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 if TYPE_CHECKING:

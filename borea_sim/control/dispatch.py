@@ -25,9 +25,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import py_max, py_min
 from borea_sim.plant.vehicle import VehicleParams
-from borea_sim.pymath import py_max, py_min
 
 __all__ = ["Dispatcher", "dispatch", "non_finite_demand"]
 

@@ -20,7 +20,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import py_max, py_min, remainder
 from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.feedback_linearisation import (
     body_angular_acceleration_of,
@@ -33,7 +34,6 @@ from borea_sim.frames import euler123_of
 from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.pole_placement import chain2_feedback
-from borea_sim.pymath import py_max, py_min, remainder
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 __all__ = ["EmcController", "emc_step", "paper_axes", "thrust_envelope", "vertical_law", "vertical_law_of"]

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
 
 __all__ = [
     "acceleration_from_torque",

@@ -22,9 +22,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import hypot, py_max, py_min
 from borea_sim.pole_placement import _check_eigenvalues, s_polynomial
-from borea_sim.pymath import hypot, py_max, py_min
 from borea_sim.signals import GuidanceState, NavEstimate
 
 __all__ = ["HorizontalLaw", "horizontal_command"]

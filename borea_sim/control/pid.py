@@ -38,7 +38,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import hypot, py_max, py_min
 from borea_sim.config import ConfigError
 from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.emc import thrust_envelope
@@ -52,7 +53,6 @@ from borea_sim.control.pid_design import PlacementError, place_horizontal, place
 from borea_sim.frames import euler123_of, quat_matrix_entries
 from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
-from borea_sim.pymath import hypot, py_max, py_min
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 __all__ = ["PidController", "attitude_error", "attitude_error_of", "attitude_from_thrust",

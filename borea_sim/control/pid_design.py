@@ -200,9 +200,9 @@ def _cascade_guess(eigenvalues: Sequence[complex], T: float) -> list[float]:
 
 
 def _memo(name: str, args: tuple[object, ...], compute: Callable[[], list[float]]) -> tuple[float, ...]:
-    """``compute()`` through the disk cache (:mod:`borea_sim.disk_cache`; a PID controller's three
+    """``compute()`` through the disk cache (:mod:`borea_sim._compiled.disk_cache`; a PID controller's three
     least-squares placements cost ~0.2 s, per campaign run before): exact floats, recomputed if absent."""
-    from borea_sim.disk_cache import memo
+    from borea_sim._compiled.disk_cache import memo
 
     return tuple(memo(name, args, compute, sources=(__file__,),
                       check=lambda v: all(type(c) is float for c in v)))

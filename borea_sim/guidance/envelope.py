@@ -30,9 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import hypot
 from borea_sim.config import spec
-from borea_sim.pymath import hypot
 from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK, ENVELOPE_TILT_LIMITED, NavEstimate
 
 __all__ = ["WindEnvelopeMonitor", "WindEnvelopeParams", "envelope_step"]

@@ -24,8 +24,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
-from borea_sim.pymath import py_max, py_min
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import py_max, py_min
 
 __all__ = ["A_MATRIX", "PolynomialManoeuvre", "chain_state", "choose_manoeuvre_time", "manoeuvre_at",
            "solve_coefficients"]

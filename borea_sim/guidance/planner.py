@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
 from borea_sim.gnc_params import GuidanceParams
 from borea_sim.guidance.envelope import WindEnvelopeMonitor, wind_acceleration_of
 from borea_sim.guidance.horizontal import M_END, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at

@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
 
 __all__ = ["MinimumTimeProfile", "Segment", "plan_minimum_time", "profile_at"]
 

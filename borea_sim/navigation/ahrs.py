@@ -37,10 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import hypot
 from borea_sim.config import spec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
-from borea_sim.pymath import hypot
 
 __all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "ahrs_set_aided"]
 
@@ -102,8 +102,8 @@ def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: fl
     ``(bx, by, bz)`` mean specific force (B), ``(lx, ly, lz)`` estimated translational acceleration (L),
     ``(mx, my, mz)`` the magnetometer sample (used if ``has_mag``). While a velocity-aided tilt error is
     fresh (:func:`ahrs_set_aided`) it is the accelerometer correction, turned into B; otherwise the
-    correction is gated to near-hover: ``hypot(lx, ly)`` below the gate (:func:`borea_sim.pymath.hypot`,
-    CPython's ``math.hypot`` bit for bit).
+    correction is gated to near-hover: ``hypot(lx, ly)`` below the gate
+    (:func:`borea_sim._compiled.pymath.hypot`, CPython's ``math.hypot`` bit for bit).
     """
     hover = hypot(lx, ly) < x[H_GATE]
     R = _rot((x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]))

@@ -78,9 +78,9 @@ def _lyapunov(A: Mat, Q: Mat) -> Mat:
 
 
 def _memo_matrix(name: str, args: tuple[object, ...], compute: Callable[[], Mat]) -> Mat:
-    """``compute()`` (a matrix) through the disk cache (:mod:`borea_sim.disk_cache`), exactly."""
+    """``compute()`` (a matrix) through the disk cache (:mod:`borea_sim._compiled.disk_cache`), exactly."""
     from borea_sim import embedded_model, pole_placement
-    from borea_sim.disk_cache import memo
+    from borea_sim._compiled.disk_cache import memo
 
     sources = (__file__, pole_placement.__file__, embedded_model.__file__)
     return np.array(memo(name, args, lambda: compute().tolist(), sources=sources,

@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
+from borea_sim._compiled.pymath import remainder_port
 from borea_sim.control import feedback_linearisation as _fl
 from borea_sim.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
 from borea_sim.gnc_params import NavigationParams, TimingParams
@@ -76,7 +77,6 @@ from borea_sim.navigation.position_predictor import (
     position_sizes,
 )
 from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
-from borea_sim.pymath import remainder_port
 from borea_sim.signals import (
     EmcCommand,
     GpsSample,

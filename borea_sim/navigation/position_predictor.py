@@ -24,7 +24,7 @@ pending flag, the tick held by each history slot and whether it carries a model 
 navigation kernel (:mod:`borea_sim.navigation.fusion`) runs :func:`position_propagate` on them
 directly; :class:`PositionPredictor` is the Python view of one such pair. (No kernel passes another
 a constant int or bool: numba would type it as a literal, and an ahead-of-time export made from that
-signature, ``borea_sim.aot``, would keep the constant.)
+signature, ``borea_sim._compiled.aot``, would keep the constant.)
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
 from borea_sim.pole_placement import PredictorGains
 
 __all__ = ["PositionPredictor", "PredictorState", "position_measure", "position_propagate", "position_reset",

@@ -10,14 +10,14 @@
 ``c_w`` is derived from the whole-vehicle *linear drag rate* ``k`` (1/s) at hover, the quantity that
 identification papers report: four rotors at ``omega_h`` give ``m k = 4 c_w omega_h``.
 
-The scalar kernels are numba-compiled (see :mod:`borea_sim._jit`) and called by the plant derivative.
+The scalar kernels are numba-compiled (see :mod:`borea_sim._compiled.jit`) and called by the plant derivative.
 """
 
 from __future__ import annotations
 
 import math
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
 
 __all__ = ["parasitic_drag", "rotor_drag", "rotor_drag_coefficient"]
 

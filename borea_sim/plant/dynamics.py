@@ -31,7 +31,7 @@ level on its legs (velocity and rate zero, yaw kept) is evaluated; if it is not 
 vehicle is put in that landed state (``on_ground``), else only ``z = 0`` and ``v_z >= 0`` are enforced
 and it lifts off. While landed, heading and horizontal position are held (leg friction).
 
-The step kernel is numba-compiled (:mod:`borea_sim._jit`); ``Plant.step`` does no allocation.
+The step kernel is numba-compiled (:mod:`borea_sim._compiled.jit`); ``Plant.step`` does no allocation.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
 from borea_sim.frames import quat_matrix_entries, quat_to_euler123
 from borea_sim.plant.aerodynamics import parasitic_drag, rotor_drag
 from borea_sim.plant.battery import bus_voltage

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from borea_sim._jit import njit
+from borea_sim._compiled.jit import njit
 
 if TYPE_CHECKING:
     from borea_sim.plant.vehicle import RotorModel

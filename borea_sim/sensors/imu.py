@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim._jit import fma, njit
+from borea_sim._compiled.jit import fma, njit
 from borea_sim.config import spec
 from borea_sim.sensors.noise import (
     gauss_markov_phi,

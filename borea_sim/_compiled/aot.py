@@ -1,13 +1,13 @@
-"""Build the ahead-of-time kernel extension: ``python -m borea_sim.aot`` (``make aot``).
+"""Build the ahead-of-time kernel extension: ``python -m borea_sim._compiled.aot`` (``make aot``).
 
 Generic, no kernel list: with numba JIT on (``BOREA_NO_AOT=1``), fly a short set of simulations that
 runs every kernel (each control law on each sensor grade, ideal sensors, every scenario of
 ``config/scenarios``, the per-sample sensor path of the node graph), then export every kernel (each
-``@njit`` of :mod:`borea_sim._jit`, registered in :data:`borea_sim._jit.KERNELS`) with each signature
-numba compiled for it (arrays as ``'A'``: any layout) through ``numba.pycc.CC`` (deprecated in numba but
+``@njit`` of :mod:`borea_sim._compiled.jit`, registered in its ``KERNELS``) with each signature numba
+compiled for it (arrays as ``'A'``: any layout) through ``numba.pycc.CC`` (deprecated in numba but
 present, and the one AOT compiler of numba 0.68; its modules need neither numba nor LLVM at run time).
-The extension stores :func:`borea_sim._jit.source_digest` of the sources it was built from and the
-export table; :mod:`borea_sim._jit` uses it only while that digest matches.
+The extension stores :func:`borea_sim._compiled.digest.source_digest` of the sources it was built from
+and the export table; :mod:`borea_sim._compiled.jit` uses it only while that digest matches.
 
 Failure (no C compiler, no ``numba.pycc``, a kernel pycc cannot export) prints one line and exits 1; the
 kernels then run on numba's JIT as before.
@@ -105,7 +105,7 @@ def _export_type(t: Any) -> Any:
 
 
 def _kind(t: Any) -> str:
-    """:func:`borea_sim._jit.arg_kind` of a value of numba type ``t``."""
+    """:func:`borea_sim._compiled.jit.arg_kind` of a value of numba type ``t``."""
     from numba import types
     from numba.np.numpy_support import as_dtype
 
@@ -119,13 +119,14 @@ def _kind(t: Any) -> str:
 
 
 def build(out_dir: Path | None = None, verbose: bool = False) -> Path:
-    """Exercise, then compile every kernel numba compiled into ``borea_sim/_kernels_aot*.so``; its path.
+    """Exercise, then compile every kernel numba compiled into ``borea_sim/_compiled/_kernels_aot*.so``;
+    its path.
 
-    Run it in a process of its own (as ``python -m borea_sim.aot`` does): it switches numba's cache to a
-    temporary directory and must be the first to import :mod:`borea_sim._jit`."""
-    if "borea_sim._jit" in sys.modules or "numba" in sys.modules:  # too late for the settings below
-        raise RuntimeError("the build needs a process of its own (python -m borea_sim.aot): numba or "
-                           "borea_sim._jit was imported already")
+    Run it in a process of its own (as ``python -m borea_sim._compiled.aot`` does): it switches numba's
+    cache to a temporary directory and must be the first to import :mod:`borea_sim._compiled.jit`."""
+    if "borea_sim._compiled.jit" in sys.modules or "numba" in sys.modules:  # too late for the settings below
+        raise RuntimeError("the build needs a process of its own (python -m borea_sim._compiled.aot): "
+                           "numba or borea_sim._compiled.jit was imported already")
     os.environ["BOREA_NO_AOT"] = "1"
     os.environ.pop("BOREA_NO_JIT", None)
     with tempfile.TemporaryDirectory(prefix="borea-aot-") as tmp:
@@ -136,7 +137,7 @@ def build(out_dir: Path | None = None, verbose: bool = False) -> Path:
 
 
 def _build(out_dir: Path | None, verbose: bool) -> Path:
-    from borea_sim import _jit
+    from borea_sim._compiled import jit as _jit
 
     if _jit.MODE != "jit":
         raise RuntimeError("the build needs numba's JIT (numba is not installed)")
@@ -196,21 +197,21 @@ def _build(out_dir: Path | None, verbose: bool) -> Path:
 
 def fresh() -> bool:
     """Whether the built extension matches the sources (checked in a fresh interpreter: this one may
-    have imported :mod:`borea_sim._jit` already)."""
+    have imported :mod:`borea_sim._compiled.jit` already)."""
     import subprocess
 
-    code = "import borea_sim._jit as j; print(j.MODE)"
+    code = "import borea_sim._compiled.jit as j; print(j.MODE)"
     env = {k: v for k, v in os.environ.items() if k not in ("BOREA_NO_AOT", "BOREA_NO_JIT")}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
     return r.stdout.strip() == "aot"
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m borea_sim.aot [--if-stale] [-v]``: build (``--if-stale``: unless the extension is
+    """``python -m borea_sim._compiled.aot [--if-stale] [-v]``: build (``--if-stale``: unless the extension is
     fresh); one line on success or failure (exit 0 / 1)."""
     argv = sys.argv[1:] if argv is None else argv
     if any(a not in ("-v", "--verbose", "--if-stale") for a in argv):
-        print("usage: python -m borea_sim.aot [--if-stale] [-v]", file=sys.stderr)
+        print("usage: python -m borea_sim._compiled.aot [--if-stale] [-v]", file=sys.stderr)
         return 2
     if "--if-stale" in argv and fresh():
         print("borea aot: up to date")

@@ -3,15 +3,15 @@
 Every kernel is written once, in plain scalar Python on flat ``float64`` arrays, and decorated with
 :func:`njit`, which registers it in :data:`KERNELS` and returns, in this order of preference:
 
-1. **AOT**: the function of the extension module ``borea_sim._kernels_aot``, built by
-   ``python -m borea_sim.aot`` (``make aot``; ``make .venv/.installed`` runs it), when that extension is
-   *fresh*: its stored digest equals :func:`source_digest` of the package's sources now on disk (any
-   edit of ``borea_sim`` makes it stale). A process then never imports numba (its import and CPU-target
-   start-up were half of ``borea sim``'s start-up).
+1. **AOT**: the function of the extension module ``borea_sim._compiled._kernels_aot``, built by
+   ``python -m borea_sim._compiled.aot`` (``make aot``; ``make .venv/.installed`` runs it), when that
+   extension is *fresh*: its stored digest equals :func:`source_digest` of the package's sources now
+   on disk (any edit of ``borea_sim`` makes it stale). A process then never imports numba (its import
+   and CPU-target start-up were half of ``borea sim``'s start-up).
 2. **JIT**: ``numba.njit`` with ``cache=True`` (compiled code kept in ``__pycache__``) and
    ``fastmath=False`` (IEEE semantics, no reassociation or FMA contraction), when the extension is
    missing, stale or unusable (said once, at INFO level) or ``BOREA_NO_AOT=1``.
-   A cached kernel is recompiled when any package source changes (:mod:`borea_sim._jit_cache`; numba
+   A cached kernel is recompiled when any package source changes (:mod:`borea_sim._compiled.jit_cache`; numba
    alone keys it on its own file, and kernels call kernels of other modules).
 3. **Python**: the undecorated function when ``BOREA_NO_JIT=1`` or numba is not installed: slower, the
    very same algorithm (the test suite checks the modes agree).
@@ -27,17 +27,17 @@ once). ``BOREA_AOT_CHECK=1`` puts every kernel behind the selector and makes a m
 from __future__ import annotations
 
 import functools
-import hashlib
 import importlib
 import json
 import logging
 import math
 import os
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
+
+from borea_sim._compiled.digest import source_digest
 
 __all__ = ["AOT_ENABLED", "AOT_MODULE", "JIT_ENABLED", "KERNELS", "MODE", "arg_kind", "fma", "njit",
            "source_digest"]
@@ -47,7 +47,7 @@ _log = logging.getLogger(__name__)
 F = TypeVar("F", bound=Callable[..., Any])
 
 #: The extension module the AOT build writes (next to this file; gitignored).
-AOT_MODULE = "borea_sim._kernels_aot"
+AOT_MODULE = "borea_sim._compiled._kernels_aot"
 
 #: Every kernel decorated with :func:`njit`, by ``module.qualname``: what :func:`njit` returned (the AOT
 #: function or selector, the numba dispatcher, or the Python function).
@@ -56,26 +56,6 @@ KERNELS: dict[str, Callable[..., Any]] = {}
 
 def _flag(name: str) -> bool:
     return os.environ.get(name, "").strip().lower() in ("1", "true", "yes", "on")
-
-
-def source_digest(root: Path | None = None) -> str:
-    """SHA-256 of every source file under ``root`` (default: the ``borea_sim`` package; path and bytes)
-    and of numpy's version; ~2 ms.
-
-    The AOT extension stores the digest of the sources it was built from; a different digest now means
-    some source changed since, and the extension is not used. Every file, not only those with kernels:
-    a kernel compiles in the constants and the functions it reaches in other modules (a layout index, a
-    plain function another module wraps with :func:`njit`), and numba would not say which.
-    """
-    root = Path(__file__).resolve().parent if root is None else root
-    h = hashlib.sha256(np.__version__.encode())
-    for dirpath, dirnames, filenames in os.walk(root):
-        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
-        for name in sorted(filenames):
-            if name.endswith(".py"):
-                path = Path(dirpath, name)
-                h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()
 
 
 _SCALAR_KINDS: dict[type, str] = {float: "f8", int: "i8", bool: "b1", np.float64: "f8", np.int64: "i8",
@@ -101,7 +81,7 @@ def _load_aot() -> dict[str, Entries] | None:
     try:
         ext = importlib.import_module(AOT_MODULE)
     except ImportError:
-        _log.debug("no AOT kernels (%s not built: python -m borea_sim.aot): numba JIT", AOT_MODULE)
+        _log.debug("no AOT kernels (%s not built: python -m borea_sim._compiled.aot): numba JIT", AOT_MODULE)
         return None
     except Exception as exc:  # a broken file: never used
         _log.info("AOT kernels unusable (%s): numba JIT", exc)
@@ -134,7 +114,7 @@ else:
             _log.debug("numba JIT off: %s", _exc)
         if _numba is not None:
             try:  # cached kernels recompile when any package source changes, not only their own file
-                from borea_sim import _jit_cache
+                from borea_sim._compiled import jit_cache as _jit_cache
 
                 _jit_cache.install()
             except (ImportError, AttributeError) as _exc:  # numba's caching internals moved
@@ -230,7 +210,7 @@ if MODE == "jit":
         """Fused multiply-add ``a·b + c`` with a single rounding (IEEE 754 fusedMultiplyAdd)."""
         return _fma_intrinsic(a, b, c)  # type: ignore[no-any-return]
 elif MODE == "aot":
-    fma = _aot_kernel("borea_sim._jit.fma", _fma_exact)
-    KERNELS["borea_sim._jit.fma"] = fma
+    fma = _aot_kernel(f"{__name__}.fma", _fma_exact)
+    KERNELS[f"{__name__}.fma"] = fma
 else:
     fma = _fma_exact

@@ -1,12 +1,13 @@
 """numba's on-disk cache for the package's kernels, invalidated when *any* package source changes.
 
 numba keys a cached kernel on its own source file only. A kernel that calls kernels of other modules
-(the EMC step calls the dispatcher, the feedback linearisation, :mod:`borea_sim.pymath`, the frames …;
+(the EMC step calls the dispatcher, the feedback linearisation, :mod:`borea_sim._compiled.pymath`, the
+frames …;
 the plant calls the rotor model) or compiles in another module's constants would otherwise keep the
 compiled code of an edited callee and run it silently. The locators here add the digest the AOT
-extension is checked against (:func:`borea_sim._jit.source_digest`: every source of the package) to the
-source stamp, so an edit of any of them recompiles the kernels (once). Functions outside the package are
-cached as numba does by default.
+extension is checked against (:func:`borea_sim._compiled.digest.source_digest`: every source of the
+package) to the source stamp, so an edit of any of them recompiles the kernels (once). Functions outside the
+package are cached as numba does by default.
 """
 
 from __future__ import annotations
@@ -18,15 +19,15 @@ from numba.core import caching
 
 __all__ = ["install", "package_stamp"]
 
-_ROOT = os.path.dirname(os.path.abspath(__file__))
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # borea_sim
 _stamp: str | None = None
 
 
 def package_stamp() -> str:
-    """:func:`borea_sim._jit.source_digest` of the package (computed once per process)."""
+    """:func:`borea_sim._compiled.digest.source_digest` of the package (computed once per process)."""
     global _stamp
     if _stamp is None:
-        from borea_sim._jit import source_digest
+        from borea_sim._compiled.digest import source_digest
 
         _stamp = source_digest()
     return _stamp

@@ -10,7 +10,7 @@ byte-identical). Plain IEEE arithmetic and the libm functions (``math.sin``, ``a
 * :func:`hypot`: CPython's ``math.hypot`` is not libm's ``hypot`` (numba's): since 3.10 it is the
   correctly rounded ``vector_norm`` of ``Modules/mathmodule.c`` (scaling by a power of two, exact
   squares, compensated sum, one Newton correction of the square root), reproduced operation for
-  operation with :func:`borea_sim._jit.fma` for the exact squares.
+  operation with :func:`borea_sim._compiled.jit.fma` for the exact squares.
 * :func:`remainder`: ``math.remainder`` (IEEE 754 remainder, always exact), by CPython's algorithm from
   ``fmod``. Non-finite input gives NaN where Python raises ``ValueError`` (a kernel cannot raise it; the
   caller's finiteness check then reports it).
@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 
-from borea_sim._jit import JIT_ENABLED, fma, njit
+from borea_sim._compiled.jit import JIT_ENABLED, fma, njit
 
 __all__ = ["hypot", "hypot_port", "py_max", "py_min", "remainder", "remainder_port"]
 
