@@ -42,7 +42,7 @@ from borea_msgs_schema.idl.sensor_msgs import Imu, MagneticField, NavSatFix, Nav
 from borea_msgs_schema.recordcdr import RecordCodec
 from borea_msgs_schema.topics import FRAME_BODY, FRAME_LOCAL, FRAME_RANGE
 from borea_sim import signals as sig
-from borea_sim.frames import quat_to_matrix
+from borea_sim.maths.frames import quat_to_matrix
 from borea_sim.signals import (
     GpsSample,
     GpsVelocitySample,

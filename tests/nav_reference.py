@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim.control.feedback_linearisation import euler_rates, tilt_from_euler, tilt_rate_from_body_rate
-from borea_sim.geodesy import geodetic_to_enu
+from borea_sim.maths.kinematics import euler_rates, tilt_from_euler, tilt_rate_from_body_rate
+from borea_sim.maths.geodesy import geodetic_to_enu
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import AhrsParams
 from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
 from borea_sim.navigation.initialisation import (below_minimum_height, fuse_heights, initial_attitude,
                                                   mag_reference_heading)
-from borea_sim.pole_placement import (AttitudePredictorGains, PredictorGains, attitude_predictor_gains,
+from borea_sim.maths.pole_placement import (AttitudePredictorGains, PredictorGains, attitude_predictor_gains,
                                       lifted_predictor_gains)
 from borea_sim.signals import (EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample, NavEstimate,
                                RangeSample, SensorSample)

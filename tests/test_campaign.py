@@ -261,7 +261,7 @@ def test_bad_campaign_input_is_one_line_and_exit_2(tmp_path, case):
 def test_compiled_first_order_filter_equals_scipy_lfilter_bit_for_bit():
     from scipy.signal import lfilter
 
-    from borea_sim.sensors.noise import (
+    from borea_sim.maths.stochastic import (
         GM_ADEV_PEAK_RATIO,
         GM_ADEV_PEAK_TAU_RATIO,
         _gm_peak,

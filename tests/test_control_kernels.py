@@ -20,9 +20,9 @@ from borea_sim.control.dispatch import Dispatcher
 from borea_sim.control.emc import EmcController
 from borea_sim.control.horizontal import HorizontalLaw
 from borea_sim.control.pid import PidController, attitude_error, attitude_from_thrust
-from borea_sim.frames import euler123_of, quat_to_euler123
 from borea_sim.guidance.horizontal import PolynomialManoeuvre
 from borea_sim.guidance.vertical import plan_minimum_time
+from borea_sim.maths.frames import euler123_of, quat_to_euler123
 from borea_sim.signals import (
     ENVELOPE_EXCEEDED,
     ENVELOPE_OK,

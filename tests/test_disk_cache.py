@@ -10,7 +10,7 @@ import pytest
 
 from borea_sim._compiled import disk_cache
 from borea_sim._compiled.disk_cache import cache_dir, memo
-from borea_sim.pole_placement import _lifted_gains, lifted_predictor_gains
+from borea_sim.maths.pole_placement import _lifted_gains, lifted_predictor_gains
 
 EIGS = (0.9, 0.91, 0.92, 0.93)
 

@@ -14,8 +14,8 @@ import pytest
 
 from borea_sim.control.dispatch import Dispatcher
 from borea_sim.control.emc import EmcController
-from borea_sim.frames import matrix_to_euler123, quat_to_euler123, quat_to_matrix
 from borea_sim.guidance.horizontal import PolynomialManoeuvre, chain_state
+from borea_sim.maths.frames import matrix_to_euler123, quat_to_euler123, quat_to_matrix
 from borea_sim.navigation.ahrs import Ahrs, _rot
 from borea_sim.plant.rotor import propagate_speed, speed_for_thrust, voltage_for_speed
 from borea_sim.sensors.imu import _adc
@@ -242,7 +242,7 @@ def test_yaml_fast_parser_gives_the_same_config():
 
 def test_magnetometer_kernel_equals_matrix_products(cfg):
     """The magnetometer reading, summed as numpy's two 3×3 products summed it (OpenBLAS dgemv)."""
-    from borea_sim.frames import quat_to_matrix
+    from borea_sim.maths.frames import quat_to_matrix
     from borea_sim.sensors.magnetometer import _field_B, _reading
 
     rng = np.random.default_rng(24)

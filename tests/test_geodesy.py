@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from borea_sim.geodesy import (
+from borea_sim.maths.geodesy import (
     WGS84_A_M,
     WGS84_F,
     ecef_to_geodetic,

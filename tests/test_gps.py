@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from borea_sim.geodesy import geodetic_to_enu
+from borea_sim.maths.geodesy import geodetic_to_enu
 from borea_sim.sensors.gps import BLOCK_FIXES, CEP_PER_SIGMA, Gps, GpsErrorProcess, GpsParams
 from borea_sim.sensors.suite import SensorSuite, load_sensors, load_site
 from borea_sim.signals import GpsSample, Truth

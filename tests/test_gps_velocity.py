@@ -14,7 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 from borea_ros import convert
 from borea_ros.mavlink import convert as mconvert
 from borea_ros.mavlink.dialect import mavlink2 as m
-from borea_sim.frames import euler123_to_quat
+from borea_sim.maths.frames import euler123_to_quat
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.sensors.gps import CEP_PER_SIGMA, Gps

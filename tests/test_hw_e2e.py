@@ -127,7 +127,7 @@ def fly_short_mission(domain: int, tmp_path, client, drop: float = 0.0,
 
 
 def test_short_mission_reaches_the_targets_home_at_first_fix(tmp_path, client):
-    from borea_sim.geodesy import geodetic_to_enu
+    from borea_sim.maths.geodesy import geodetic_to_enu
     from borea_sim.sensors.suite import load_site
 
     start = (2.0, -1.0, 0.0)                                      # landed 2 m east, 1 m south of the site

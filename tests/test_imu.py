@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 from allan import allan_deviation
 
-from borea_sim.sensors.imu import Imu, ImuErrorProcess, ImuParams
-from borea_sim.sensors.noise import (
+from borea_sim.maths.stochastic import (
     GM_ADEV_PEAK_RATIO,
     GM_ADEV_PEAK_TAU_RATIO,
     allan_variance_gauss_markov,
@@ -17,6 +16,7 @@ from borea_sim.sensors.noise import (
     allan_variance_white,
     gauss_markov_sigma_for_floor,
 )
+from borea_sim.sensors.imu import Imu, ImuErrorProcess, ImuParams
 from borea_sim.sensors.suite import load_sensors
 from borea_sim.signals import ImuSample, Truth
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from borea_sim.config import ConfigError, load_dataclass
-from borea_sim.frames import euler123_to_quat, quat_to_matrix, rot_x, rot_y
+from borea_sim.maths.frames import euler123_to_quat, quat_to_matrix, rot_x, rot_y
 from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
 from borea_sim.sensors.suite import SiteParams, load_sensors, load_site
 from borea_sim.signals import MagSample, Truth

@@ -16,7 +16,7 @@ from borea_ros.mavlink.signing import load_signing_key
 from borea_ros.mavlink.timesync import TimeSync
 from borea_ros.mavlink.url import parse_url
 from borea_sim.config import ConfigError
-from borea_sim.frames import euler123_to_quat, quat_to_matrix
+from borea_sim.maths.frames import euler123_to_quat, quat_to_matrix
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, RotorCommand
 
 G = 9.80665

@@ -21,13 +21,13 @@ import numpy as np
 import pytest
 
 from borea_sim._compiled.pymath import hypot, remainder_port
+from borea_sim.maths.pole_placement import AttitudePredictorGains, PredictorGains
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.navigation import fusion
 from borea_sim.navigation.ahrs import Ahrs, _wrap
 from borea_sim.navigation.attitude_predictor import AttitudePredictor
 from borea_sim.navigation.position_predictor import PositionPredictor
 from borea_sim.plant.dynamics import T_SF, T_W, Plant
-from borea_sim.pole_placement import AttitudePredictorGains, PredictorGains
 from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample
 from borea_sim.simulation import build_plant, build_stack, load_sim_config
@@ -310,7 +310,7 @@ def test_navigation_late_and_irregular_imu_equal_reference(cfg):
     rng = np.random.default_rng(29)
     g = cfg.environment.gravity_m_s2
     dt = cfg.gnc.timing.control_dt_ns
-    from borea_sim.geodesy import enu_to_geodetic
+    from borea_sim.maths.geodesy import enu_to_geodetic
 
     home = new.home
     t_imu = 0

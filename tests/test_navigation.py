@@ -7,18 +7,18 @@ import math
 import numpy as np
 import pytest
 
-from borea_sim.control.feedback_linearisation import (
+from borea_sim.gnc_params import load_gnc
+from borea_sim.maths.frames import euler123_to_quat, quat_to_euler123, quat_to_matrix
+from borea_sim.maths.kinematics import (
     body_angular_acceleration,
     euler_accelerations,
     euler_rates,
     tilt_from_euler,
 )
-from borea_sim.frames import euler123_to_quat, quat_to_euler123, quat_to_matrix
-from borea_sim.gnc_params import load_gnc
+from borea_sim.maths.pole_placement import attitude_predictor_gains, lifted_predictor_gains, predictor_gains
 from borea_sim.navigation.ahrs import Ahrs
 from borea_sim.navigation.attitude_predictor import AttitudePredictor
 from borea_sim.navigation.position_predictor import PositionPredictor
-from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains, predictor_gains
 
 GNC = load_gnc()
 

@@ -36,9 +36,9 @@ def test_lyapunov_matches_a_monte_carlo_of_the_predictor_class():
     truth with exactly the noise model (C1–C4): the error std matches position_error_covariance."""
     import math
 
+    from borea_sim.maths.pole_placement import lifted_predictor_gains
     from borea_sim.navigation.covariance import position_error_covariance
     from borea_sim.navigation.position_predictor import PositionPredictor
-    from borea_sim.pole_placement import lifted_predictor_gains
 
     n, T, late = 5, 0.02, 3
     g = lifted_predictor_gains([0.8187, 0.7408, 0.6703, 0.6065], n)

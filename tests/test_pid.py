@@ -23,9 +23,9 @@ from borea_sim.control.pid_design import (
     vertical_closed_loop,
     yaw_closed_loop,
 )
-from borea_sim.frames import euler123_to_quat, quat_multiply, quat_to_matrix
+from borea_sim.maths.frames import euler123_to_quat, quat_multiply, quat_to_matrix
+from borea_sim.maths.pole_placement import chain2_closed_loop, chain2_feedback, chain4_closed_loop
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.pole_placement import chain2_closed_loop, chain2_feedback, chain4_closed_loop
 from borea_sim.signals import PHASE_HOLD, GuidanceState, NavEstimate
 from borea_sim.simulation import run_batch
 

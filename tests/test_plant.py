@@ -16,7 +16,7 @@ import yaml
 
 from borea_sim.config import ConfigError
 from borea_sim.control.dispatch import Dispatcher
-from borea_sim.frames import euler123_to_quat, quat_to_euler123, quat_to_matrix
+from borea_sim.maths.frames import euler123_to_quat, quat_to_euler123, quat_to_matrix
 from borea_sim.plant.dynamics import Plant
 from borea_sim.plant.vehicle import load_vehicle
 from borea_sim.plant.wind import load_environment

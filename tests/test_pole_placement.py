@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from borea_sim.embedded_model import horizontal_model, spin_model, vertical_model
 from borea_sim.gnc_params import load_gnc
-from borea_sim.pole_placement import (
+from borea_sim.maths.embedded_model import horizontal_model, spin_model, vertical_model
+from borea_sim.maths.pole_placement import (
     PolePlacementError,
     attitude_predictor_error_matrix,
     attitude_predictor_gains,
@@ -95,11 +95,11 @@ def test_bad_eigenvalues_rejected(bad):
 
 def test_predictors_run_the_embedded_models():
     """The scalar predictors (24)-(26) are the embedded models (15)-(16) closed by their noise estimators:
-    one step of each equals ``A x + B u + L e (+ M p)`` built from borea_sim.embedded_model."""
-    from borea_sim.embedded_model import attitude_model, position_model
+    one step of each equals ``A x + B u + L e (+ M p)`` built from borea_sim.maths.embedded_model."""
+    from borea_sim.maths.embedded_model import attitude_model, position_model
+    from borea_sim.maths.pole_placement import AttitudePredictorGains, PredictorGains
     from borea_sim.navigation.attitude_predictor import AttitudePredictor
     from borea_sim.navigation.position_predictor import PositionPredictor
-    from borea_sim.pole_placement import AttitudePredictorGains, PredictorGains
 
     rng = np.random.default_rng(3)
     pg = PredictorGains(beta=0.3, l0=0.4, m0=0.05, m1=0.01)

@@ -162,9 +162,9 @@ def test_predictor_bandwidth_follows_the_reported_fix_accuracy(h_std, v_std, slo
     the steady-state velocity-error sigma (B1) meets the bound, and a Monte Carlo run of the predictor
     class on white fix noise of that sigma shows the same velocity error."""
     from borea_sim.gnc_params import load_gnc
+    from borea_sim.maths.pole_placement import lifted_predictor_gains
     from borea_sim.navigation.bandwidth import design_for_fix
     from borea_sim.navigation.position_predictor import PositionPredictor
-    from borea_sim.pole_placement import lifted_predictor_gains
 
     gnc = load_gnc(config_dir() / "gnc.yaml")
     nav, T = gnc.navigation, gnc.timing.control_dt_s

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from borea_sim.config import ConfigError, config_dir
-from borea_sim.frames import euler123_to_quat, quat_to_matrix
-from borea_sim.geodesy import geodetic_to_enu
+from borea_sim.maths.frames import euler123_to_quat, quat_to_matrix
+from borea_sim.maths.geodesy import geodetic_to_enu
 from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_sensors, load_site
 from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample, Truth
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from borea_sim.frames import euler123_to_quat
+from borea_sim.maths.frames import euler123_to_quat
 from borea_sim.sensors.suite import load_sensors
 from borea_sim.sensors.ultrasound import Ultrasound, UltrasoundParams, slant_range, tilt_angle
 from borea_sim.signals import RangeSample, Truth

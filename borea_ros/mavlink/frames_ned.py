@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from borea_sim.frames import quat_multiply, quat_normalize
+from borea_sim.maths.frames import quat_multiply, quat_normalize
 
 __all__ = [
     "F_FLU_FRD",

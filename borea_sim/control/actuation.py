@@ -19,13 +19,13 @@ from numpy.typing import ArrayLike, NDArray
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max
 from borea_sim.control.dispatch import Dispatcher, dispatch, non_finite_demand
-from borea_sim.control.feedback_linearisation import (
+from borea_sim.maths.frames import quat_to_euler123
+from borea_sim.maths.kinematics import (
     acceleration_from_torque,
     euler_accelerations_from_body,
     euler_rates,
     tilt_accelerations,
 )
-from borea_sim.frames import quat_to_euler123
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
 

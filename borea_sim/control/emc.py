@@ -8,7 +8,7 @@ reference to the rotor command and to the :class:`EmcCommand` that drives the em
 2. horizontal law per axis (:mod:`horizontal_control`) with gains recomputed from ``α(i) = a T²`` and
    the accelerating disturbance allocated to a tilt offset;
 3. spin law (same form as (27));
-4. exact feedback linearisation to body torques (:mod:`feedback_linearisation`);
+4. exact feedback linearisation to body torques (:mod:`borea_sim.maths.kinematics`);
 5. dispatching (8)–(9) with saturation priorities, rotor speeds ``ω = √(f/c_f)`` and the inverse of the
    rotor dynamics (6) over one control step, against an internal rotor-speed model.
 """
@@ -23,17 +23,17 @@ from numpy.typing import NDArray
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min, remainder
 from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
-from borea_sim.control.feedback_linearisation import (
+from borea_sim.control.horizontal import HorizontalLaw, horizontal_command
+from borea_sim.gnc_params import ControlParams
+from borea_sim.maths.frames import euler123_of
+from borea_sim.maths.kinematics import (
     body_angular_acceleration_of,
     euler_accelerations_of,
     euler_rates_of,
     torque_from_acceleration_of,
 )
-from borea_sim.control.horizontal import HorizontalLaw, horizontal_command
-from borea_sim.frames import euler123_of
-from borea_sim.gnc_params import ControlParams
+from borea_sim.maths.pole_placement import chain2_feedback
 from borea_sim.plant.vehicle import VehicleParams
-from borea_sim.pole_placement import chain2_feedback
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 __all__ = ["EmcController", "emc_step", "paper_axes", "thrust_envelope", "vertical_law", "vertical_law_of"]

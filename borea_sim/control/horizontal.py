@@ -13,7 +13,7 @@ command row, so it cannot be cancelled by ``u`` directly. It is assigned to the 
 the tilt reference is shifted by ``−x̂_d/a`` so that ``a q + x_d = a q_r`` in steady state — while the
 angular disturbance ``x_q`` (matched) is subtracted from the command. The gains follow from the fixed
 closed-loop eigenvalues at each step (``k_x = c_4/α``, ``k_v = c_3/α``, ``k_q = c_2``, ``k_Ω = c_1``,
-:func:`borea_sim.pole_placement.chain4_feedback`), so the tracking-error eigenvalues do not move with
+:func:`borea_sim.maths.pole_placement.chain4_feedback`), so the tracking-error eigenvalues do not move with
 the thrust. The tilt target is bounded by the configured tilt limit.
 """
 
@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot, py_max, py_min
-from borea_sim.pole_placement import _check_eigenvalues, s_polynomial
+from borea_sim.maths.pole_placement import _check_eigenvalues, s_polynomial
 from borea_sim.signals import GuidanceState, NavEstimate
 
 __all__ = ["HorizontalLaw", "horizontal_command"]

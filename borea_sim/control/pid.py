@@ -43,15 +43,15 @@ from borea_sim._compiled.pymath import hypot, py_max, py_min
 from borea_sim.config import ConfigError
 from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.emc import thrust_envelope
-from borea_sim.control.feedback_linearisation import (
+from borea_sim.control.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
+from borea_sim.gnc_params import ControlParams
+from borea_sim.maths.frames import euler123_of, quat_matrix_entries
+from borea_sim.maths.kinematics import (
     acceleration_from_torque_of,
     euler_accelerations_from_body_of,
     euler_rates_of,
     tilt_accelerations_of,
 )
-from borea_sim.control.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
-from borea_sim.frames import euler123_of, quat_matrix_entries
-from borea_sim.gnc_params import ControlParams
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
@@ -73,7 +73,7 @@ S_SIZE = 14
 
 @njit
 def _qmul(a: Q, b: Q) -> Q:
-    """Hamilton product ``a ⊗ b`` (same as :func:`borea_sim.frames.quat_multiply`, on floats)."""
+    """Hamilton product ``a ⊗ b`` (same as :func:`borea_sim.maths.frames.quat_multiply`, on floats)."""
     aw, ax, ay, az = a
     bw, bx, by, bz = b
     return (aw * bw - ax * bx - ay * by - az * bz,

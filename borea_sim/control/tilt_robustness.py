@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg as sl
 from numpy.typing import NDArray
 
-from borea_sim.pole_placement import attitude_predictor_gains, s_polynomial
+from borea_sim.maths.pole_placement import attitude_predictor_gains, s_polynomial
 
 __all__ = ["pid_tilt_loop_matrix", "spectral_radius", "tilt_loop_matrix", "tilt_loop_spectral_radius"]
 

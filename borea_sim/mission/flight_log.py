@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
-from borea_sim.control.feedback_linearisation import tilt_from_euler
-from borea_sim.frames import euler123_of, quat_to_euler123
+from borea_sim.maths.frames import euler123_of, quat_to_euler123
+from borea_sim.maths.kinematics import tilt_from_euler
 from borea_sim.plant.dynamics import T_F, T_GROUND, T_Q, T_R, T_ROT, T_V, T_W, T_WIND
 from borea_sim.signals import GuidanceState, NavEstimate, RotorCommand, Truth
 

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
-from borea_sim.pole_placement import AttitudePredictorGains
+from borea_sim.maths.pole_placement import AttitudePredictorGains
 
 __all__ = ["A_SIZE", "AttitudePredictor", "attitude_measure", "attitude_propagate", "attitude_reset"]
 

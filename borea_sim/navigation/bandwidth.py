@@ -23,8 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from borea_sim.maths.pole_placement import PredictorGains, lifted_predictor_gains
 from borea_sim.navigation.covariance import position_error_covariance
-from borea_sim.pole_placement import PredictorGains, lifted_predictor_gains
 
 __all__ = ["PredictorDesign", "design_for_fix", "velocity_error_std"]
 

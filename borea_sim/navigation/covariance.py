@@ -29,7 +29,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim.pole_placement import (
+from borea_sim.maths.pole_placement import (
     AttitudePredictorGains,
     PredictorGains,
     attitude_predictor_error_matrix,
@@ -79,8 +79,8 @@ def _lyapunov(A: Mat, Q: Mat) -> Mat:
 
 def _memo_matrix(name: str, args: tuple[object, ...], compute: Callable[[], Mat]) -> Mat:
     """``compute()`` (a matrix) through the disk cache (:mod:`borea_sim._compiled.disk_cache`), exactly."""
-    from borea_sim import embedded_model, pole_placement
     from borea_sim._compiled.disk_cache import memo
+    from borea_sim.maths import embedded_model, pole_placement
 
     sources = (__file__, pole_placement.__file__, embedded_model.__file__)
     return np.array(memo(name, args, lambda: compute().tolist(), sources=sources,

@@ -40,9 +40,10 @@ from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import remainder_port
-from borea_sim.control import feedback_linearisation as _fl
-from borea_sim.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
 from borea_sim.gnc_params import NavigationParams, TimingParams
+from borea_sim.maths import kinematics as _fl
+from borea_sim.maths.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
+from borea_sim.maths.pole_placement import attitude_predictor_gains, lifted_predictor_gains
 from borea_sim.navigation.ahrs import (
     H_INIT,
     H_Q,
@@ -76,7 +77,6 @@ from borea_sim.navigation.position_predictor import (
     position_reset,
     position_sizes,
 )
-from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
 from borea_sim.signals import (
     EmcCommand,
     GpsSample,
@@ -484,7 +484,7 @@ class Navigation:
         self._imu_t += stamps_ns
 
     def _enu(self, lat_deg: float, lon_deg: float, alt_m: float) -> tuple[float, float, float]:
-        """ENU position about ``self.home`` (:func:`borea_sim.geodesy.geodetic_to_enu`, as floats; the
+        """ENU position about ``self.home`` (:func:`borea_sim.maths.geodesy.geodetic_to_enu`, as floats; the
         frame is looked up again when ``home`` is replaced)."""
         if self._ltp is None or self._ltp[0] != self.home:
             self._ltp = (tuple(self.home), _home(self.home))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from borea_sim.frames import matrix_to_quat
+from borea_sim.maths.frames import matrix_to_quat
 
 __all__ = ["InitialState", "below_minimum_height", "fuse_heights", "initial_attitude",
            "initial_state_from_measurements", "mag_reference_heading"]

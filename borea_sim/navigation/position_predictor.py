@@ -16,7 +16,7 @@ The predictor keeps a short history of its states and inputs; a measurement vali
 rewinds to that step, applies the noise estimator there and replays the stored inputs (exact for this
 linear predictor, so latency does not change the closed-loop eigenvalues). Between measurements the
 noise estimator is silent and ``p`` is frozen; the gains come from the lifted eigenvalue design
-(:func:`borea_sim.pole_placement.lifted_predictor_gains`).
+(:func:`borea_sim.maths.pole_placement.lifted_predictor_gains`).
 
 The state lives in two flat arrays, ``float64`` (layout ``P_*``: state, pending error, gains, then one
 history row ``(z, v, d, p, u, e)`` per slot of a ring of ``history_steps``) and ``int64`` (``I_*``: tick,
@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
-from borea_sim.pole_placement import PredictorGains
+from borea_sim.maths.pole_placement import PredictorGains
 
 __all__ = ["PositionPredictor", "PredictorState", "position_measure", "position_propagate", "position_reset",
            "position_sizes"]

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from borea_sim._compiled.jit import njit
-from borea_sim.frames import quat_matrix_entries, quat_to_euler123
+from borea_sim.maths.frames import quat_matrix_entries, quat_to_euler123
 from borea_sim.plant.aerodynamics import parasitic_drag, rotor_drag
 from borea_sim.plant.battery import bus_voltage
 from borea_sim.plant.rotor import speed_rate

@@ -11,7 +11,7 @@ i.e. ``u[k+1] = phi u[k] + sigma sqrt(1 - phi^2) n[k]``, ``phi = exp(-dt/tau)``,
 the first-order approximation of the Dryden spectrum (same variance and integral time scale
 ``tau = L/V``) with the MIL-F-8785C low-altitude intensities and scale lengths
 (:func:`dryden_low_altitude`). Samples are generated in blocks with a compiled recursion
-(:func:`borea_sim.sensors.noise.first_order_filter`, scipy's ``lfilter`` bit for bit) from
+(:func:`borea_sim.maths.stochastic.first_order_filter`, scipy's ``lfilter`` bit for bit) from
 ``numpy.random.default_rng(seed)``, so a run is reproducible and the per-step cost is one array read.
 
 References
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim.config import load_config, spec
-from borea_sim.sensors.noise import first_order_filter
+from borea_sim.maths.stochastic import first_order_filter
 
 __all__ = [
     "EnvironmentParams",

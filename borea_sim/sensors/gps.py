@@ -32,8 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim.config import spec
-from borea_sim.geodesy import Home, ecef_to_geodetic, local_tangent_plane
-from borea_sim.sensors.noise import gauss_markov_phi, gauss_markov_series
+from borea_sim.maths.geodesy import Home, ecef_to_geodetic, local_tangent_plane
+from borea_sim.maths.stochastic import gauss_markov_phi, gauss_markov_series
 from borea_sim.signals import GpsSample, GpsVelocitySample, Truth
 
 __all__ = ["CEP_PER_SIGMA", "Gps", "GpsErrorProcess", "GpsParams"]

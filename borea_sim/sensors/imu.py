@@ -9,7 +9,7 @@ axis in body frame B (FLU; the IMU is assumed aligned with B at the centre of ma
   drawn once per seed;
 * ``b_0``: turn-on bias, drawn once per seed (or given: ``InertialSensorParams.turn_on_bias``);
 * ``b_GM``: bias instability, a first-order Gauss–Markov process whose Allan-deviation peak equals
-  the configured floor (:func:`borea_sim.sensors.noise.gauss_markov_sigma_for_floor`);
+  the configured floor (:func:`borea_sim.maths.stochastic.gauss_markov_sigma_for_floor`);
 * ``b_RW``: in-run bias random walk (rate random walk; ADEV slope +1/2);
 * ``n``: white noise of the datasheet density, per-sample σ = density·√rate;
 * ``sat``/``Q``: the ADC — codes ``round(y/LSB)`` clamped to ``[−2^(bits−1), 2^(bits−1) − 1]``,
@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import fma, njit
 from borea_sim.config import spec
-from borea_sim.sensors.noise import (
+from borea_sim.maths.stochastic import (
     gauss_markov_phi,
     gauss_markov_series,
     gauss_markov_sigma_for_floor,

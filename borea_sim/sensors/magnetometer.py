@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import fma, njit
 from borea_sim.config import spec
-from borea_sim.frames import quat_matrix_entries
+from borea_sim.maths.frames import quat_matrix_entries
 from borea_sim.signals import MagSample, Truth
 
 __all__ = ["Magnetometer", "MagnetometerParams"]
@@ -73,7 +73,7 @@ class MagnetometerParams:
 
 @njit
 def _field_B(q: Arr, f: Arr, out: Arr) -> None:
-    """``out ← R_LBᵀ f`` with ``R_LB`` of the quaternion ``q`` as :func:`borea_sim.frames.quat_to_matrix`
+    """``out ← R_LBᵀ f``, ``R_LB`` of the quaternion ``q`` as :func:`~borea_sim.maths.frames.quat_to_matrix`
     forms it, each row summed as numpy's ``quat_to_matrix(q).T @ f`` did (OpenBLAS dgemv, transposed
     3×3: ``(a0 x0 + a1 x1) + a2 x2``)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_matrix_entries(q[0], q[1], q[2], q[3])

@@ -18,8 +18,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from borea_sim import embedded_model
-from borea_sim.embedded_model import attitude_model, horizontal_model, position_model, vertical_model
+from borea_sim.maths import embedded_model
+from borea_sim.maths.embedded_model import attitude_model, horizontal_model, position_model, vertical_model
 
 __all__ = [
     "AttitudePredictorGains",
@@ -126,7 +126,7 @@ def predictor_error_matrix(g: PredictorGains) -> NDArray[np.float64]:
     """Error dynamics of (24)/(26), state ``[ε_z, ε_v, ε_d, p]``, corrected every step.
 
     ``p(i+1) = (1-β)p + e``, ``v̂ += l0 e + m0 p``, ``d̂ += m1 p`` with ``e = ε_z`` (eq. 23): the embedded
-    model :func:`~borea_sim.embedded_model.position_model` ``(A, C)`` closed by the noise estimator,
+    model :func:`~borea_sim.maths.embedded_model.position_model` ``(A, C)`` closed by the noise estimator,
     ``[[A − L C, −M], [C, 1 − β]]`` with ``L = (0, l0, 0)``, ``M = (0, m0, m1)``.
     """
     m = position_model()
@@ -226,7 +226,7 @@ def _solve_lifted_gains(lam: NDArray[np.complex128], n_steps: int) -> list[float
 
 def attitude_predictor_error_matrix(g: AttitudePredictorGains) -> NDArray[np.float64]:
     """Error dynamics of (25), state ``[ε_q, ε_Ω, ε_d]``, angle and rate measured every step: the
-    embedded model :func:`~borea_sim.embedded_model.attitude_model` closed by ``A − L C`` with
+    embedded model :func:`~borea_sim.maths.embedded_model.attitude_model` closed by ``A − L C`` with
     ``L = [[0, 0], [m0, l0], [m1, 0]]`` (angle error, rate error)."""
     m = attitude_model()
     L = np.array([[0.0, 0.0], [g.m0, g.l0], [g.m1, 0.0]])
