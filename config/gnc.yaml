@@ -20,7 +20,7 @@ navigation:
   # (thrust coefficient or inertia), which flipped 4 of 24 dispersed gnss-grade runs; at 4, 5, 6 rad/s the
   # nominal loop has |lambda| = 0.958 (the 3 rad/s position pole) and stays stable for gain ratios
   # 0.75-1.25 at rotor time constants x0.7-1.6 (0.75-1.5 at x1.0-1.6), the dispersions' range
-  # (borea_sim/control/tilt_robustness.py). Faster predictor poles (15-22 rad/s) are worse still.
+  # (borea_sim/design/tilt_robustness.py). Faster predictor poles (15-22 rad/s) are worse still.
   # rtk paper mission: RMS within 1 mm of before (seeds 1-3, docs/gnc.md).
   attitude_eigenvalues: [0.9231, 0.9048, 0.8869]
   # Spin predictor, same structure: w = 8, 10, 12 rad/s.
@@ -141,7 +141,7 @@ control:
   # rotor) on the most loaded one, still give 1 g of vertical acceleration above hover (the vertical
   # thrust-to-weight 2 asked of a controllable multirotor): acos(2 g / 23.69 m/s^2) = 34.1 -> 34 deg.
   # Bounds the horizontal laws' tilt demand (W8, EMC and PID); the envelope's usable tilt: the GNC's own
-  # drag model holds a mean wind of W_h = 14.8 m/s at 34 deg (W1-W4, control/wind_envelope.py).
+  # drag model holds a mean wind of W_h = 14.8 m/s at 34 deg (W1-W4, design/wind_envelope.py).
   max_tilt_deg: 34.0
   # Bound the whole tilt demand of the horizontal law (reference + position/velocity feedback), as a
   # vector, to max_tilt_deg: beyond the wind envelope the vehicle holds the limit and drifts instead of
@@ -177,7 +177,7 @@ control:
     # the rotor inverse) leaves out the actuator's delay (ZOH + rotor ramp behind the deadbeat inverse of
     # (6), ~1.5 control steps); with it the rate loop at 38.4 1/s is unstable for an attitude-gain error of
     # +13 % (thrust coefficient x1.13 or inertia x0.89) and for rotors 30 % faster than the model (linear
-    # analysis, docs/gnc.md section 5.1, eq. R6; borea_sim/control/tilt_robustness.py). 0.6 is the largest of
+    # analysis, docs/gnc.md section 5.1, eq. R6; borea_sim/design/tilt_robustness.py). 0.6 is the largest of
     # 1.0, 0.9, ..., 0.5 that keeps the loop stable over the dispersed range (gain ratio 0.75-1.4, rotor
     # time constant x0.7-1.6); gnss-grade campaigns: rotor saturation 88-93 % -> < 1 % in the worst runs.
     rate_gain_scale: 0.6

@@ -15,7 +15,7 @@ from borea_sim.control.base import Controller, build_controller, control_law_nam
 from borea_sim.control.emc import EmcController
 from borea_sim.control.horizontal import HorizontalLaw
 from borea_sim.control.pid import PidController, attitude_error, attitude_from_thrust
-from borea_sim.control.pid_design import (
+from borea_sim.design.pid_design import (
     AxisGains,
     HorizontalGains,
     _cascade_guess,

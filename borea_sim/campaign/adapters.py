@@ -26,7 +26,7 @@ class Unavailable(Exception):
 
 def build_stack_for(controller: str, cfg: Any) -> Any:
     """The GNC units of ``cfg`` with the ``controller`` law; :class:`Unavailable` for an unknown name."""
-    from borea_sim.simulation import build_stack
+    from borea_sim.stack import build_stack
 
     if controller not in CONTROL_LAWS:
         raise Unavailable(f"controller '{controller}' is not available (known: {', '.join(CONTROL_LAWS)})")
@@ -54,13 +54,13 @@ def _signature(config_dir: str | Path | None) -> tuple[tuple[str, int, int], ...
 
 
 def load_grade_config(grade: str, config_dir: str | Path | None = None) -> Any:
-    """The nominal :class:`~borea_sim.simulation.SimConfig` of a sensor grade.
+    """The nominal :class:`~borea_sim.sim_config.SimConfig` of a sensor grade.
 
     Loaded once per worker process and grade (a campaign run used to spend ~5 % of its time parsing
     the same YAML files again); reloaded when a file's mtime or size changes. The config is frozen and
     every run derives its dispersed copy with ``dataclasses.replace``, so sharing it is safe.
     """
-    from borea_sim.simulation import load_sim_config
+    from borea_sim.sim_config import load_sim_config
 
     if grade not in SENSOR_GRADES:
         raise Unavailable(f"sensor grade '{grade}' is not available (known: {', '.join(SENSOR_GRADES)})")

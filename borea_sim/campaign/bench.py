@@ -31,7 +31,7 @@ __all__ = ["bare_rk4_rtf", "bench_campaign", "bench_wind"]
 
 _RK4_CODE = """
 import json, time, numpy as np
-from borea_sim.simulation import load_sim_config
+from borea_sim.sim_config import load_sim_config
 from borea_sim.plant.dynamics import Plant
 from borea_sim._compiled.jit import JIT_ENABLED
 assert not JIT_ENABLED

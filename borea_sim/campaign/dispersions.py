@@ -345,7 +345,7 @@ def _wind_vector(speed: float, from_deg: float) -> tuple[float, float, float]:
 def apply_draw(draw: Mapping[str, float], cfg: Any, scenario: Scenario) -> tuple[Any, Scenario, int | None]:
     """The plant-side configuration, the scenario with the dispersed start, and the noise seed.
 
-    ``cfg`` is the nominal :class:`~borea_sim.simulation.SimConfig`; the returned copy differs only
+    ``cfg`` is the nominal :class:`~borea_sim.sim_config.SimConfig`; the returned copy differs only
     in ``vehicle``, ``environment`` and ``sensors`` (what the plant and the sensors are). Returns
     ``noise_seed = None`` when the draw does not set one (the scenario's seed is then used).
     """

@@ -3,7 +3,7 @@
 The dispersions draw winds up to a strong breeze and turbulence up to 'moderate', on purpose beyond what
 the GNC holds, so the report gives success inside and outside the envelope separately. The checkpoint
 envelope of docs/gnc.md §8 is station keeping at the tilt demand limit (the usable tilt), ``W_h``
-(W1–W2 solved exactly for the nominal vehicle, :func:`borea_sim.control.wind_envelope.hover_wind_limit`),
+(W1–W2 solved exactly for the nominal vehicle, :func:`borea_sim.design.wind_envelope.hover_wind_limit`),
 against the worst wind the run meets:
 
     W_worst = |w̄_h| + 3 σ_u + Σ |A_gust,h|
@@ -19,7 +19,7 @@ import math
 import pickle
 from typing import Any
 
-from borea_sim.control.wind_envelope import hover_wind_limit
+from borea_sim.design.wind_envelope import hover_wind_limit
 from borea_sim.plant.wind import EnvironmentParams, turbulence_sigma_tau
 
 __all__ = ["ENVELOPE_SIGMAS", "envelope_wind_limit", "worst_wind"]

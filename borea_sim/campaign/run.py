@@ -98,7 +98,8 @@ def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str, Any]:
     """
     from borea_sim.campaign.adapters import build_stack_for, load_grade_config
     from borea_sim.campaign.dispersions import apply_draw
-    from borea_sim.simulation import plant_environment, run_batch
+    from borea_sim.sim_config import plant_environment
+    from borea_sim.simulation import run_batch
 
     cfg = load_grade_config(spec.sensors, spec.config_dir)
     scenario = _scenario(spec)

@@ -30,7 +30,7 @@ from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 if TYPE_CHECKING:
-    from borea_sim.simulation import SimConfig
+    from borea_sim.sim_config import SimConfig
 
 __all__ = ["A_SIZE", "RotorActuation", "actuate", "actuation_params", "reaction_yaw", "rotor_command",
            "rotor_momentum_of"]

@@ -20,7 +20,7 @@ from borea_sim.config import ConfigError
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 if TYPE_CHECKING:
-    from borea_sim.simulation import SimConfig
+    from borea_sim.sim_config import SimConfig
 
 __all__ = ["CONTROL_LAWS", "Controller", "build_controller", "control_law_names"]
 

@@ -25,7 +25,7 @@ and none of the EMC disturbance estimates: the integrators reject disturbances. 
 what it commands in the embedded models' terms (:class:`~borea_sim.signals.EmcCommand`): ``a``,
 ``u_z = a cos φ cos θ − g``, and the tilt/spin accelerations its torque produces through (5), (7), (10).
 
-Gains: :mod:`borea_sim.control.pid_design` — EMC's control eigenvalues plus the integrators'.
+Gains: :mod:`borea_sim.design.pid_design` — EMC's control eigenvalues plus the integrators'.
 
 The whole step is one numba kernel, :func:`pid_step`, on floats and flat arrays (constants in ``K_*``
 layout, loop state in ``S_*`` layout); :class:`PidController` is its Python shell.
@@ -43,7 +43,7 @@ from borea_sim._compiled.pymath import hypot, py_max, py_min
 from borea_sim.config import ConfigError
 from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.emc import thrust_envelope
-from borea_sim.control.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
+from borea_sim.design.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
 from borea_sim.gnc_params import ControlParams
 from borea_sim.maths.frames import euler123_of, quat_matrix_entries
 from borea_sim.maths.kinematics import (

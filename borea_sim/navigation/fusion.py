@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import remainder_port
+from borea_sim.design.bandwidth import PredictorDesign, design_for_fix
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.maths import kinematics as _fl
 from borea_sim.maths.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
@@ -65,7 +66,6 @@ from borea_sim.navigation.attitude_predictor import (
     attitude_propagate,
     attitude_reset,
 )
-from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights, initial_attitude
 from borea_sim.navigation.position_predictor import (
     P_D,

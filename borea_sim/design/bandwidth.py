@@ -2,7 +2,7 @@
 
 The predictors (24)/(26) are placed by eigenvalues (``config/gnc.yaml``), designed for an RTK fix. A
 position fix of per-axis σ_y turns into a velocity-estimate error: the lifted error dynamics at the fix
-epochs driven by white fix noise (eqs. C2–C7 of :mod:`borea_sim.navigation.covariance`, here with the
+epochs driven by white fix noise (eqs. C2–C7 of :mod:`borea_sim.design.covariance`, here with the
 fix noise alone)
 
     ε(k+1) = Φ ε(k) + Γ n(k),      P = Φ P Φᵀ + Γ Γᵀ σ_y²                                   (B1)
@@ -23,8 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from borea_sim.design.covariance import position_error_covariance
 from borea_sim.maths.pole_placement import PredictorGains, lifted_predictor_gains
-from borea_sim.navigation.covariance import position_error_covariance
 
 __all__ = ["PredictorDesign", "design_for_fix", "velocity_error_std"]
 

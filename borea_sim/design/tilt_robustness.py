@@ -78,7 +78,7 @@ def pid_tilt_loop_matrix(gains: object, T: float, rotor_pole_per_s: float, gravi
                          rotor_time_constant_scale: float = 1.0) -> NDArray[np.float64]:
     """Closed-loop transition matrix of one tilt axis under the PID baseline (eq. R6).
 
-    ``gains``: :class:`borea_sim.control.pid_design.HorizontalGains` (``k_x, k_v, k_iv, k_q, k_w, k_iw``);
+    ``gains``: :class:`borea_sim.design.pid_design.HorizontalGains` (``k_x, k_v, k_iv, k_q, k_w, k_iw``);
     the rate gain flown is ``rate_gain_scale · k_w`` (``control.pid.rate_gain_scale``).
     """
     g_ = gains

@@ -175,7 +175,7 @@ def _attitude_error_covariance(g: AttitudePredictorGains, dt_s: float, angle_std
 
 
 def predictor_covariance(cfg) -> OdometryCovariance:
-    """The odometry covariance of the navigation of ``cfg`` (a :class:`borea_sim.simulation.SimConfig`)."""
+    """The odometry covariance of the navigation of ``cfg`` (a :class:`borea_sim.sim_config.SimConfig`)."""
     from borea_sim.plant.wind import turbulence_sigma_tau
 
     nav, T = cfg.gnc.navigation, cfg.gnc.timing.control_dt_s
@@ -197,7 +197,7 @@ def predictor_covariance(cfg) -> OdometryCovariance:
     accel_std = np.array([k_drag * sigma_w[0], k_drag * sigma_w[1],
                           env.air_density_kg_m3 * veh.parasitic_drag_area_m2[2] * math.sqrt(3.0)
                           * sigma_w[2] ** 2 / (2.0 * veh.mass_kg)])
-    from borea_sim.navigation.bandwidth import design_for_fix  # (B2) imports this module
+    from borea_sim.design.bandwidth import design_for_fix  # (B2) imports this module
 
     # the gains navigation flies: rule (B2) at the accuracy the receiver reports (docs/gnc.md §3.5)
     bound = nav.max_velocity_error_std_m_s
