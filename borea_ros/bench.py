@@ -52,7 +52,8 @@ def bench_batch() -> dict[str, Any]:
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.plant.dynamics import benchmark_step
     from borea_sim.sensors.suite import benchmark_sample
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
 
     cfg = load_sim_config()
     sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")

@@ -108,7 +108,7 @@ def replay_run(spec_path: str, out: str | None, quiet: bool = False) -> int:
     from borea_sim.campaign.table import read_table
     from borea_sim.config import ConfigError
     from borea_sim.mission.report import write_outputs
-    from borea_sim.simulation import load_sim_config
+    from borea_sim.sim_config import load_sim_config
 
     p = Path(spec_path)
     spec = RunSpec.load(p)

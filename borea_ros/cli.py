@@ -42,7 +42,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from borea_sim.mission.metrics import load_criteria
     from borea_sim.mission.report import envelope_report, write_outputs
     from borea_sim.mission.scenario import load_scenario
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
 
     scenario = load_scenario(args.scenario)
     cfg = load_sim_config(args.config, sensor_grade=args.sensors)

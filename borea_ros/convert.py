@@ -299,7 +299,7 @@ def sample_to_msg(s: SensorSample):
 # --- GNC -------------------------------------------------------------------------------------------
 def nav_odometry(e: sig.NavEstimate, cov=None) -> Odometry:
     """Estimate in the truth odometry convention: pose in ``map``, twist in ``base_link``; covariances
-    from ``cov`` (:class:`borea_sim.navigation.covariance.OdometryCovariance`), zeros when None."""
+    from ``cov`` (:class:`borea_sim.design.covariance.OdometryCovariance`), zeros when None."""
     r = quat_to_matrix(np.asarray(e.orientation_wxyz))
     m = _odometry(e.stamp_ns, FRAME_BODY, e.position_m, e.orientation_wxyz, r.T @ np.asarray(e.velocity_m_s),
                   e.angular_velocity_rad_s)

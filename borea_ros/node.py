@@ -330,7 +330,7 @@ class BoreaNode:
 
 class SimNode(BoreaNode):
     """A graph node built on the simulator's configuration: ``self.cfg`` is
-    ``borea_sim.simulation.load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)``
+    ``borea_sim.sim_config.load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)``
     (vehicle, sensors, site, GNC, timing). Every simulation node works once per control tick, so each
     counts its control-deadline misses when it runs on the wall clock (:meth:`BoreaNode.watch_deadline`
     with the control period)."""
@@ -339,7 +339,7 @@ class SimNode(BoreaNode):
     hardware_id = "borea_sim"
 
     def __init__(self, name: str, backend: Backend, params: NodeParams) -> None:
-        from borea_sim.simulation import load_sim_config
+        from borea_sim.sim_config import load_sim_config
 
         super().__init__(name, backend, params)
         self.cfg = load_sim_config(params.config_path(), sensor_grade=params.sensor_grade)

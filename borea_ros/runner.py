@@ -43,7 +43,7 @@ from borea_sim.control.base import control_law_names
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.sensors.grades import DEFAULT_GRADE
-from borea_sim.simulation import load_sim_config
+from borea_sim.sim_config import load_sim_config
 
 __all__ = ["GraphRun", "RunOptions", "lockstep_cpu_layout", "node_command", "run_graph"]
 

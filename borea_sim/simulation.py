@@ -14,152 +14,35 @@ topics, which is why it reproduces this loop to the last digit:
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, field
 
-from borea_sim.board import BoardParams, FlightBoard, load_board, rotor_voltages
-from borea_sim.config import ConfigError, config_file
-from borea_sim.control.base import Controller, build_controller
-from borea_sim.control.emc import thrust_envelope
-from borea_sim.gnc_params import GncParams, load_gnc
-from borea_sim.guidance.planner import Guidance, SetpointRejected
+from borea_sim.board import rotor_voltages
+from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario
-from borea_sim.navigation.fusion import Navigation
 from borea_sim.plant.dynamics import T_SF, T_W, Plant
-from borea_sim.plant.vehicle import VehicleParams, load_vehicle
-from borea_sim.plant.wind import EnvironmentParams, load_environment
-from borea_sim.sensors.grades import DEFAULT_GRADE, load_graded_sensors
-from borea_sim.sensors.suite import SensorParams, SensorSuite, SiteParams, load_site
+from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import ENVELOPE_OK, RangeSample
-from borea_sim.supervisor import Event, Supervisor
+from borea_sim.sim_config import SimConfig, load_sim_config, plant_environment
+from borea_sim.stack import (
+    Stack,
+    build_board,
+    build_control,
+    build_guidance,
+    build_navigation,
+    build_plant,
+    build_stack,
+    build_supervisor,
+)
+from borea_sim.supervisor import Event
 
+# SimConfig and the factories live in borea_sim.sim_config and borea_sim.stack (issue 18); they are
+# re-exported here only until the branches written against the old layout are merged
 __all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
            "build_navigation", "build_plant", "build_stack", "build_supervisor", "load_sim_config",
            "plant_environment", "run_batch"]
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Every parameter set a flight needs (each loaded from its own config file)."""
-
-    vehicle: VehicleParams
-    environment: EnvironmentParams
-    sensors: SensorParams
-    site: SiteParams
-    gnc: GncParams
-    #: the sensor grade ``sensors`` was loaded with (``config/sensor_grades.yaml``)
-    sensor_grade: str = DEFAULT_GRADE
-
-
-def load_sim_config(config_dir: str | Path | None = None, *, sensor_grade: str = DEFAULT_GRADE) -> SimConfig:
-    """Load vehicle, environment, sensors, site and GNC parameters from ``config_dir`` (default config/).
-
-    ``sensor_grade`` (``rtk`` | ``gnss`` | ``paper``, ``config/sensor_grades.yaml``) overrides keys of
-    ``sensors.yaml``; the plant's sensors and the navigation's knowledge of them (the reported fix σ,
-    the fix period) both follow it. ``rtk`` is ``sensors.yaml`` as is.
-
-    Raises
-    ------
-    ConfigError
-        Unknown grade, any file error, or a grade whose GNSS period is not the navigation's
-        ``position_measurement_period_s`` (the predictor gains are designed for that period).
-    """
-    d = config_dir
-    env = load_environment(config_file("environment.yaml", d))
-    sensors = load_graded_sensors(sensor_grade, config_file("sensors.yaml", d),
-                                  config_file("sensor_grades.yaml", d))
-    gnc = load_gnc(config_file("gnc.yaml", d))
-    period = gnc.navigation.position_measurement_period_s
-    if abs(period * sensors.gps.rate_hz - 1.0) > 1e-9:
-        raise ConfigError(f"sensor grade '{sensor_grade}': gps.rate_hz {sensors.gps.rate_hz:g} Hz does not "
-                          f"match gnc navigation.position_measurement_period_s {period:g} s")
-    return SimConfig(
-        vehicle=load_vehicle(config_file("vehicle.yaml", d), env),
-        environment=env,
-        sensors=sensors,
-        site=load_site(config_file("site.yaml", d)),
-        gnc=gnc,
-        sensor_grade=sensor_grade,
-    )
-
-
-@dataclass
-class Stack:
-    """The GNC units of one vehicle (what the navigation, guidance and control nodes each hold; the
-    guidance node holds the supervisor around its guidance)."""
-
-    navigation: Navigation
-    guidance: Guidance
-    control: Controller
-    supervisor: Supervisor
-
-
-def build_navigation(cfg: SimConfig) -> Navigation:
-    """The navigation unit, with the home and magnetic declination of ``config/site.yaml``."""
-    site = cfg.site
-    return Navigation(cfg.gnc.navigation, cfg.gnc.timing, cfg.environment.gravity_m_s2,
-                      (site.home_latitude_deg, site.home_longitude_deg, site.home_altitude_m),
-                      math.radians(site.magnetic_declination_deg))
-
-
-def build_guidance(cfg: SimConfig) -> Guidance:
-    """The guidance unit, planning within control's thrust envelope."""
-    _, a_max = thrust_envelope(cfg.gnc.control, cfg.vehicle)
-    return Guidance(cfg.gnc.guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s, a_max,
-                    cfg.gnc.control.max_tilt_deg)
-
-
-def build_supervisor(cfg: SimConfig, guidance: Guidance) -> Supervisor:
-    """The flight supervisor around ``guidance`` (config/gnc.yaml ``supervisor``)."""
-    params = cfg.gnc.supervisor
-    if params is None:
-        raise ConfigError("config/gnc.yaml: the supervisor section is missing")
-    return Supervisor(params, guidance, cfg.environment.gravity_m_s2, cfg.gnc.timing.control_dt_s,
-                      cfg.gnc.guidance.vertical.max_accel_m_s2)
-
-
-def build_control(cfg: SimConfig, law: str | None = None) -> Controller:
-    """The control unit: law ``law`` (``"emc"`` | ``"pid"``), default ``config/gnc.yaml`` ``control.law``."""
-    return build_controller(cfg.gnc.control.law if law is None else law, cfg)
-
-
-def build_stack(cfg: SimConfig, law: str | None = None) -> Stack:
-    """All three GNC units of one vehicle (the batch simulator; each graph node builds only its own)."""
-    guidance = build_guidance(cfg)
-    return Stack(build_navigation(cfg), guidance, build_control(cfg, law), build_supervisor(cfg, guidance))
-
-
-def plant_environment(environment: EnvironmentParams, scenario: Scenario) -> EnvironmentParams:
-    """The plant's environment: ``environment`` with the scenario's mean-wind override, if any.
-
-    Only the plant is built from this; navigation, guidance and control keep ``cfg.environment``
-    (they never know the wind). With the wind switched off in the environment file, the override
-    still blows, without turbulence and gusts.
-    """
-    mean = scenario.wind_mean_L_m_s
-    if mean is None:
-        return environment
-    wind = environment.wind
-    if not wind.enabled:
-        wind = replace(wind, enabled=True, turbulence=replace(wind.turbulence, enabled=False), gusts=())
-    return replace(environment, wind=replace(wind, mean_L_m_s=tuple(float(v) for v in mean)))
-
-
-def build_board(cfg: SimConfig, params: BoardParams | None = None, armed: bool = False) -> FlightBoard:
-    """The flight board's rules (config/board.yaml unless ``params``), with the vehicle and the GNC's
-    attitude-filter gains for its fallback."""
-    return FlightBoard(params or load_board(), cfg.vehicle, cfg.gnc.navigation.ahrs,
-                       cfg.environment.gravity_m_s2, armed)
-
-
-def build_plant(cfg: SimConfig, scenario: Scenario, seed: int) -> Plant:
-    plant = Plant(cfg.vehicle, plant_environment(cfg.environment, scenario), cfg.gnc.timing.plant_dt_s, seed)
-    plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
-    return plant
 
 
 @dataclass

@@ -12,8 +12,8 @@ import pytest
 
 @pytest.fixture(scope="session")
 def cfg():
-    """The shipped :class:`~borea_sim.simulation.SimConfig` (config/*.yaml; frozen, shared by all tests)."""
-    from borea_sim.simulation import load_sim_config
+    """The shipped :class:`~borea_sim.sim_config.SimConfig` (config/*.yaml; frozen, shared by all tests)."""
+    from borea_sim.sim_config import load_sim_config
 
     return load_sim_config()
 

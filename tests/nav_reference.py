@@ -18,7 +18,7 @@ from borea_sim.maths.kinematics import euler_rates, tilt_from_euler, tilt_rate_f
 from borea_sim.maths.geodesy import geodetic_to_enu
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import AhrsParams
-from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
+from borea_sim.design.bandwidth import PredictorDesign, design_for_fix
 from borea_sim.navigation.initialisation import (below_minimum_height, fuse_heights, initial_attitude,
                                                   mag_reference_heading)
 from borea_sim.maths.pole_placement import (AttitudePredictorGains, PredictorGains, attitude_predictor_gains,

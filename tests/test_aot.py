@@ -179,7 +179,8 @@ def _same(a: Any, b: Any) -> bool:
 def _record(calls_per_kernel: int = 4) -> dict[str, list[tuple]]:
     """The arguments of the first kernel calls a short simulation of each law makes from Python."""
     from borea_sim.mission.scenario import load_scenario
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
 
     calls: dict[str, list[tuple]] = {}
     patched = []

@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 
 from borea_sim.control.authority import tilt_authority
-from borea_sim.control.wind_envelope import equilibrium_tilt, hover_wind_limit
+from borea_sim.design.wind_envelope import equilibrium_tilt, hover_wind_limit
 from borea_sim.guidance.horizontal import _peaks
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import Scenario, Setpoint
 from borea_sim.signals import NavEstimate
-from borea_sim.simulation import build_guidance, run_batch
+from borea_sim.simulation import run_batch
+from borea_sim.stack import build_guidance
 
 
 def test_the_demand_limit_is_the_thrust_headroom_rounded_down(cfg):

@@ -29,7 +29,8 @@ from borea_ros.mavlink.link import MavLink
 from borea_sim.board import ArmResult, decide_arm, load_board, rotor_voltages
 from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.signals import Truth
-from borea_sim.simulation import build_board, load_sim_config
+from borea_sim.sim_config import load_sim_config
+from borea_sim.stack import build_board
 
 CFG = load_mavlink_config()
 SIM = load_sim_config()
@@ -410,7 +411,7 @@ def test_applied_outputs_equal_to_the_command_give_back_the_embedded_model_comma
     """``applied_command`` of the EMC's own rotor command reproduces its EmcCommand (thrust and tilt
     channels of eqs. 12-13) and leaves the rotor-speed model where the command put it."""
     from borea_sim.signals import PHASE_HOLD, GuidanceState, NavEstimate
-    from borea_sim.simulation import build_control
+    from borea_sim.stack import build_control
 
     c = build_control(SIM, "emc")
     z3 = (0.0, 0.0, 0.0)

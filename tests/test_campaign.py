@@ -22,7 +22,8 @@ from borea_sim.campaign.dispersions import apply_draw, load_dispersions, parse_d
 from borea_sim.campaign.table import read_table
 from borea_sim.config import ConfigError, config_dir
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
 
 PAPER = str(config_dir() / "scenarios" / "paper.yaml")
 DEFAULT = str(config_dir() / "dispersions" / "default.yaml")
@@ -127,7 +128,7 @@ def test_drawn_values_reach_the_plant_and_never_the_gnc():
     assert plant_cfg.sensors.imu.accel.turn_on_bias == (0.1, 0.0, 0.0)
     assert plant_cfg.gnc is cfg.gnc
     # fly 2 s: the plant is heavier (its hover needs more thrust than the GNC's model predicts) ...
-    from borea_sim.simulation import build_stack
+    from borea_sim.stack import build_stack
 
     stack = build_stack(cfg)
     res = run_batch(cfg, sc, duration_s=2.0, plant_cfg=plant_cfg, stack=stack)
@@ -306,7 +307,7 @@ def test_envelope_classification_against_the_hover_limit():
     w_h = envelope_wind_limit(cfg)
     # the GNC's own figure: hover at W_h needs exactly the tilt demand limit, with the nominal drag model
     # (first order, W4: g tan(tilt) = k_h W + rho C_dA W^2 / 2m, agrees within the rotor-tilt terms)
-    from borea_sim.control.wind_envelope import equilibrium_tilt, first_order_hover_wind_limit
+    from borea_sim.design.wind_envelope import equilibrium_tilt, first_order_hover_wind_limit
 
     tilt = math.radians(cfg.gnc.control.max_tilt_deg)
     env = cfg.environment

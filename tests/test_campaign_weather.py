@@ -25,7 +25,7 @@ from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import load_criteria, mission_metrics, touchdowns
 from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.plant.dynamics import P_B, P_BATT_R, P_CDA, P_CW, P_VMAX, Plant
-from borea_sim.simulation import build_plant, build_stack
+from borea_sim.stack import build_plant, build_stack
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = config_dir() / "scenarios" / "paper.yaml"
@@ -161,7 +161,7 @@ def test_battery_sag_obeys_the_circuit_and_the_ideal_supply_is_unchanged(cfg):
 
 _SAG = textwrap.dedent("""
     import dataclasses, numpy as np
-    from borea_sim.simulation import load_sim_config
+    from borea_sim.sim_config import load_sim_config
     from borea_sim.plant.dynamics import Plant
     cfg = load_sim_config()
     veh = dataclasses.replace(cfg.vehicle, battery_resistance_ohm=0.08)

@@ -138,7 +138,8 @@ def test_sim_log_csv_is_the_same_bytes_streamed_or_written_at_the_end(tmp_path: 
     """log.csv is formatted by a writer process during the flight (borea_sim/mission/log_stream.py);
     the bytes are those of FlightLog.write_csv of the same flight, as when it is written at the end."""
     from borea_sim.mission.scenario import load_scenario
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
 
     args = ("sim", "--scenario", PAPER, "--duration", "12", "--seed", "5", "-q", "--figures", "none")
     r = borea(*args, "--out", str(tmp_path / "streamed"))

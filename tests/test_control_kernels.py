@@ -283,7 +283,7 @@ def test_manoeuvre_powers_are_numpys():
 
 def test_guidance_reference_phases(cfg):
     """The reference kernel's phases follow the plans' end times exactly (``t < t0 + duration``)."""
-    from borea_sim.simulation import build_guidance
+    from borea_sim.stack import build_guidance
 
     g = build_guidance(cfg)
     nav = NavEstimate(0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0), (0.0, 0.0),

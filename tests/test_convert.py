@@ -8,7 +8,7 @@ import pytest
 from borea_msgs_schema.cdr import deserialize, serialize
 from borea_msgs_schema.idl.nav_msgs import Odometry
 from borea_ros import convert
-from borea_sim.navigation.covariance import predictor_covariance
+from borea_sim.design.covariance import predictor_covariance
 from borea_sim.sensors.ultrasound import Ultrasound
 from borea_sim.signals import (
     EmcCommand,
@@ -21,7 +21,7 @@ from borea_sim.signals import (
     RotorCommand,
     Truth,
 )
-from borea_sim.simulation import load_sim_config
+from borea_sim.sim_config import load_sim_config
 
 _COV = predictor_covariance(load_sim_config())
 

@@ -88,8 +88,8 @@ def test_lifted_gains_from_the_cache_are_the_computed_ones_and_tampering_is_caug
 
 
 def test_pid_gains_are_the_same_from_the_cache(tmp_path, monkeypatch, cfg):
-    from borea_sim.control import pid_design
     from borea_sim.control.base import build_controller
+    from borea_sim.design import pid_design
 
     def gains():
         disk_cache._MEMORY.clear()

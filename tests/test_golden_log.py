@@ -14,7 +14,8 @@ import pytest
 
 from borea_sim.config import config_dir
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_logs.json").read_text())
 

@@ -20,7 +20,9 @@ from borea_sim.mission.scenario import load_scenario
 from borea_sim.sensors.gps import CEP_PER_SIGMA, Gps
 from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample, Truth
-from borea_sim.simulation import build_navigation, load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
+from borea_sim.stack import build_navigation
 
 G = 9.80665
 

@@ -26,7 +26,8 @@ def graph_and_batch(tmp_path_factory):
     from borea_ros.runner import RunOptions, run_graph
     from borea_sim.mission.report import write_outputs
     from borea_sim.mission.scenario import load_scenario
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
 
     out = tmp_path_factory.mktemp("graph")
     code, run = run_graph(RunOptions(out, scenario=str(PAPER), duration_s=10.0, seed=1, domain_id=_domain(0),

@@ -119,7 +119,8 @@ def test_needs_estimate_exactly_when_update_reads_it():
     import copy
 
     from borea_sim.signals import EmcCommand, RangeSample
-    from borea_sim.simulation import build_supervisor, load_sim_config
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.stack import build_supervisor
 
     dt = 0.02
     g = Guidance(GNC.guidance, 9.80665, dt, 30.0, GNC.control.max_tilt_deg)

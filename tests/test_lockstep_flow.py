@@ -19,7 +19,8 @@ from borea_sim.config import config_dir
 from borea_sim.gnc_params import load_gnc
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, RotorCommand
-from borea_sim.simulation import build_guidance, load_sim_config
+from borea_sim.sim_config import load_sim_config
+from borea_sim.stack import build_guidance
 
 TIMING = load_gnc().timing
 DT = TIMING.control_dt_ns

@@ -20,7 +20,8 @@ import borea_sim.mission.log_stream as ls
 from borea_sim.config import config_dir
 from borea_sim.mission.flight_log import COLUMNS, FlightLog
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
 
 pytestmark = pytest.mark.slow  # the writer is a forked process
 

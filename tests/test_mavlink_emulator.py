@@ -32,7 +32,8 @@ from borea_ros.mavlink.link import MavLink
 from borea_ros.mavlink.samples import BatteryStateSample, EscSample
 from borea_sim.board import FlightBoard
 from borea_sim.signals import GpsSample, ImuSample, MagSample, RangeSample, RotorCommand, Truth
-from borea_sim.simulation import build_board, load_sim_config
+from borea_sim.sim_config import load_sim_config
+from borea_sim.stack import build_board
 
 CFG = load_mavlink_config()
 SIM = load_sim_config()

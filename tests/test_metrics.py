@@ -9,7 +9,8 @@ from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.report import write_outputs
 from borea_sim.mission.scenario import Scenario
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
 
 
 def test_a_run_that_never_flies_has_no_tracking_error_and_strict_json(tmp_path):

@@ -30,7 +30,8 @@ from borea_sim.navigation.position_predictor import PositionPredictor
 from borea_sim.plant.dynamics import T_SF, T_W, Plant
 from borea_sim.sensors.suite import SensorSuite
 from borea_sim.signals import EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample
-from borea_sim.simulation import build_plant, build_stack, load_sim_config
+from borea_sim.sim_config import load_sim_config
+from borea_sim.stack import build_plant, build_stack
 
 
 def _bits(v: float) -> bytes:

@@ -17,7 +17,9 @@ from borea_sim.navigation.initialisation import (
     initial_state_from_measurements,
     mag_reference_heading,
 )
-from borea_sim.simulation import build_navigation, load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
+from borea_sim.stack import build_navigation
 
 G = 9.80665
 
@@ -98,7 +100,7 @@ def test_restart_reinitialises_from_the_next_measurements():
     nav = build_navigation(cfg)
     sc = load_scenario(config_dir() / "scenarios" / "paper.yaml")
     from borea_sim.sensors.suite import SensorSuite
-    from borea_sim.simulation import build_plant
+    from borea_sim.stack import build_plant
 
     plant = build_plant(cfg, replace(sc, initial_position_m=(7.0, 2.0, 0.0)), 1)
     sensors = SensorSuite(cfg.sensors, cfg.site, cfg.gnc.timing.plant_dt_ns, 1)

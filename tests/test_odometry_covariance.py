@@ -1,5 +1,5 @@
 """Odometry covariances from the EMC predictors (issue 8 section 3): the steady-state Lyapunov solution
-of borea_sim.navigation.covariance (docs/gnc.md §9, eqs. C1–C13) against the errors of flown missions, and
+of borea_sim.design.covariance (docs/gnc.md §9, eqs. C1–C13) against the errors of flown missions, and
 on the navigation node's /borea/nav/odometry."""
 
 from __future__ import annotations
@@ -16,10 +16,11 @@ from borea_ros import convert
 from borea_ros.nodes.navigation import NavigationNode
 from borea_ros.params import load_node_params
 from borea_sim.config import config_dir
+from borea_sim.design.covariance import predictor_covariance
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.navigation.covariance import predictor_covariance
 from borea_sim.signals import PHASE_HOLD
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
 
 
 @pytest.mark.parametrize("grade", ["rtk", "gnss", "paper"])
@@ -36,8 +37,8 @@ def test_lyapunov_matches_a_monte_carlo_of_the_predictor_class():
     truth with exactly the noise model (C1–C4): the error std matches position_error_covariance."""
     import math
 
+    from borea_sim.design.covariance import position_error_covariance
     from borea_sim.maths.pole_placement import lifted_predictor_gains
-    from borea_sim.navigation.covariance import position_error_covariance
     from borea_sim.navigation.position_predictor import PositionPredictor
 
     n, T, late = 5, 0.02, 3

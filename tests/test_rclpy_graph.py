@@ -22,9 +22,9 @@ import pytest
 import yaml
 
 from borea_ros.middleware.base import rclpy_status
+from borea_sim.design.covariance import predictor_covariance
 from borea_sim.mission.flight_log import read_log
-from borea_sim.navigation.covariance import predictor_covariance
-from borea_sim.simulation import load_sim_config
+from borea_sim.sim_config import load_sim_config
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "config" / "scenarios" / "paper.yaml"
@@ -43,7 +43,8 @@ def _domain(k: int) -> int:
 def batch_log(tmp_path_factory):
     from borea_sim.mission.report import write_outputs
     from borea_sim.mission.scenario import load_scenario
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
 
     cfg, sc = load_sim_config(), load_scenario(PAPER)
     res = run_batch(cfg, sc, seed=sc.seed, duration_s=sc.duration_s)

@@ -162,7 +162,7 @@ def test_guidance_node_holds_inside_the_envelope_when_the_estimate_is_below_grou
 
 def test_clamp_to_envelope_projects_onto_the_geofence_and_altitude_band():
     from borea_sim.guidance.planner import clamp_to_envelope, validate_setpoint
-    from borea_sim.simulation import load_sim_config
+    from borea_sim.sim_config import load_sim_config
 
     gp = load_sim_config().gnc.guidance
     r = gp.geofence_radius_m

@@ -19,7 +19,7 @@ from borea_sim.config import ConfigError, config_dir
 from borea_sim.sensors.gps import CEP_PER_SIGMA, GpsErrorProcess
 from borea_sim.sensors.grades import SENSOR_GRADES, load_graded_sensors
 from borea_sim.sensors.suite import load_sensors
-from borea_sim.simulation import load_sim_config
+from borea_sim.sim_config import load_sim_config
 
 PAPER = str(config_dir() / "scenarios" / "paper.yaml")
 DEFAULT = str(config_dir() / "dispersions" / "default.yaml")
@@ -161,9 +161,9 @@ def test_predictor_bandwidth_follows_the_reported_fix_accuracy(h_std, v_std, slo
     """Rule B2 (docs/gnc.md 3.5): RTK keeps the configured gains exactly; a standalone fix is slowed until
     the steady-state velocity-error sigma (B1) meets the bound, and a Monte Carlo run of the predictor
     class on white fix noise of that sigma shows the same velocity error."""
+    from borea_sim.design.bandwidth import design_for_fix
     from borea_sim.gnc_params import load_gnc
     from borea_sim.maths.pole_placement import lifted_predictor_gains
-    from borea_sim.navigation.bandwidth import design_for_fix
     from borea_sim.navigation.position_predictor import PositionPredictor
 
     gnc = load_gnc(config_dir() / "gnc.yaml")

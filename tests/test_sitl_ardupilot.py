@@ -71,7 +71,7 @@ class Chain:
         from borea_ros.mavlink.config import load_mavlink_config
         from borea_ros.mavlink.emulator_cli import build_world
         from borea_sim.sensors.suite import load_site
-        from borea_sim.simulation import load_sim_config
+        from borea_sim.sim_config import load_sim_config
 
         cfg = load_mavlink_config()
         self.plant, _, board, _ = build_world(cfg, scenario.seed, None)

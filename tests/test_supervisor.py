@@ -14,7 +14,9 @@ import pytest
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.scenario import Scenario, Setpoint
 from borea_sim.signals import PHASE_IDLE, PHASE_MANOEUVRE, NavEstimate, RangeSample
-from borea_sim.simulation import build_guidance, build_supervisor, load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
+from borea_sim.stack import build_guidance, build_supervisor
 from borea_sim.supervisor import FailsafeAction, LandDetector, Phase, prearm_failures
 
 CFG = load_sim_config()
@@ -250,7 +252,7 @@ def test_without_the_ultrasound_the_backstop_still_lands_the_gnss_grade():
     following", and the no-motion/low-thrust test detects the touchdown — no fall, motors idle after."""
     from borea_sim.config import config_dir
     from borea_sim.mission.scenario import load_scenario
-    from borea_sim.simulation import build_stack
+    from borea_sim.stack import build_stack
 
     cfg = load_sim_config(sensor_grade="gnss")
     sc = replace(load_scenario(config_dir() / "scenarios" / "hop.yaml"), duration_s=60.0)

@@ -17,11 +17,12 @@ from borea_sim.campaign.dispersions import apply_draw
 from borea_sim.campaign.envelope import envelope_wind_limit
 from borea_sim.config import ConfigError, load_dataclass
 from borea_sim.control.horizontal import HorizontalLaw
-from borea_sim.control.wind_envelope import hover_wind_limit
+from borea_sim.design.wind_envelope import hover_wind_limit
 from borea_sim.guidance.envelope import WindEnvelopeParams
 from borea_sim.mission.scenario import Scenario, Setpoint
 from borea_sim.signals import GuidanceState, NavEstimate
-from borea_sim.simulation import build_guidance, build_stack, run_batch
+from borea_sim.simulation import run_batch
+from borea_sim.stack import build_guidance, build_stack
 
 
 def test_the_demand_limit_is_strictly_below_the_safety_limit(cfg):
@@ -125,7 +126,7 @@ def test_a_clipped_manoeuvre_stays_under_the_safety_limit_with_slow_rotors(cfg, 
 def test_campaign_success_tests_the_safety_limit_not_the_demand_limit(cfg):
     """A run whose true tilt lies between the two limits succeeds; above the safety limit it fails."""
     from borea_sim.campaign.run import _metrics
-    from borea_sim.simulation import plant_environment
+    from borea_sim.sim_config import plant_environment
 
     a = cfg.gnc.navigation.alignment_s  # take-off waits for the pre-flight alignment
     sc = Scenario("short", "", 12.0 + a, 1,

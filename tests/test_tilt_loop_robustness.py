@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from borea_sim.config import config_dir
-from borea_sim.control.tilt_robustness import tilt_loop_spectral_radius
+from borea_sim.design.tilt_robustness import tilt_loop_spectral_radius
 from borea_sim.gnc_params import load_gnc
 
 T = 0.02
@@ -80,8 +80,8 @@ def test_worst_gnss_draw_of_the_campaign_flies_without_flipping():
 
 
 def _pid_radius(scale, rho, tau):
-    from borea_sim.control.pid_design import place_horizontal
-    from borea_sim.control.tilt_robustness import pid_tilt_loop_matrix, spectral_radius
+    from borea_sim.design.pid_design import place_horizontal
+    from borea_sim.design.tilt_robustness import pid_tilt_loop_matrix, spectral_radius
 
     c = load_gnc().control
     integrators = (c.pid.velocity_integrator_eigenvalue, c.pid.rate_integrator_eigenvalue)

@@ -75,7 +75,8 @@ def two_hosts():
 def _batch_log(tmp: Path) -> dict:
     from borea_sim.mission.report import write_outputs
     from borea_sim.mission.scenario import load_scenario
-    from borea_sim.simulation import load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
 
     cfg, sc = load_sim_config(), load_scenario(PAPER)
     res = run_batch(cfg, sc, seed=sc.seed, duration_s=DURATION_S)

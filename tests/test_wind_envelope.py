@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from borea_sim.config import ConfigError, config_dir, load_dataclass
-from borea_sim.control.wind_envelope import (
+from borea_sim.design.wind_envelope import (
     equilibrium_tilt,
     first_order_hover_wind_limit,
     hover_wind_limit,
@@ -25,7 +25,9 @@ from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import Scenario, Setpoint, load_scenario
 from borea_sim.plant.wind import GustParams
 from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK, ENVELOPE_TILT_LIMITED, NavEstimate
-from borea_sim.simulation import build_plant, plant_environment, run_batch
+from borea_sim.sim_config import plant_environment
+from borea_sim.simulation import run_batch
+from borea_sim.stack import build_plant
 
 
 # ------------------------------------------------------------------------------------------ envelope

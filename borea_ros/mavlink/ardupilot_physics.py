@@ -186,7 +186,7 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
     import argparse
 
     from borea_sim.config import ConfigError, config_dir
-    from borea_sim.simulation import load_sim_config
+    from borea_sim.sim_config import load_sim_config
 
     from .config import load_mavlink_config
     from .emulator_cli import build_world

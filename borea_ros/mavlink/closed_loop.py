@@ -30,7 +30,8 @@ from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.navigation.reacquisition import ReacquisitionGate
 from borea_sim.sensors.ultrasound import tilt_angle
 from borea_sim.signals import NS_PER_S, GpsSample, ImuSample, MagSample, RangeSample
-from borea_sim.simulation import build_stack, load_sim_config
+from borea_sim.sim_config import load_sim_config
+from borea_sim.stack import build_stack
 from borea_sim.supervisor import Event, FailsafeAction
 
 from .config import load_mavlink_config

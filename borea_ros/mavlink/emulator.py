@@ -123,7 +123,7 @@ class VehicleEmulator:
     cfg : MavlinkConfig
         ``cfg.emulator`` timings, ``cfg.gnc`` (whom ACKs are addressed to).
     board : FlightBoard
-        The board's rules and state (``borea_sim.simulation.build_board``); ``board.v_max_V`` scales.
+        The board's rules and state (``borea_sim.stack.build_board``); ``board.v_max_V`` scales.
     faults : LinkFaults
         Fault injection, both directions.
     seed : int

@@ -9,7 +9,7 @@
                                          [--uplink-outage START:DUR ...]
 
 The plant and the sensor suite are the real ``borea_sim`` ones, built lazily from the default config
-files (``borea_sim.simulation.load_sim_config``: vehicle, environment, sensors, site, GNC timing for the
+files (``borea_sim.sim_config.load_sim_config``: vehicle, environment, sensors, site, GNC timing for the
 plant step). The vehicle never flies a mission itself (the GNC does); from the scenario
 (default ``config/scenarios/paper.yaml``) it takes only where it starts landed (``initial_position_m``,
 ``initial_yaw_deg``) and the default seed. ``--scenario-free`` uses no scenario at all: landed at O,
@@ -147,7 +147,8 @@ def build_world(cfg: MavlinkConfig, seed: int | None, scenario_path: str | Path 
         from borea_sim.mission.scenario import load_scenario
         from borea_sim.plant.dynamics import Plant
         from borea_sim.sensors.suite import SensorSuite
-        from borea_sim.simulation import build_board, load_sim_config
+        from borea_sim.sim_config import load_sim_config
+        from borea_sim.stack import build_board
     except ImportError as exc:
         raise ValueError(f"plant/sensor models not available: {exc}") from None
     sim = load_sim_config()

@@ -29,7 +29,7 @@ from borea_ros import convert
 from borea_ros.node import ERROR, OK, SimNode, run_node
 from borea_ros.params import NodeParams
 from borea_sim.guidance.failsafe import FailsafeMode
-from borea_sim.simulation import build_control
+from borea_sim.stack import build_control
 
 
 @dataclass(frozen=True, kw_only=True)

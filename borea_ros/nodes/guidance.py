@@ -41,7 +41,7 @@ from borea_sim.guidance.failsafe import FailsafeMode
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, s_to_ns
-from borea_sim.simulation import build_guidance, build_supervisor
+from borea_sim.stack import build_guidance, build_supervisor
 from borea_sim.supervisor import FailsafeAction, Phase
 from borea_sim.supervisor import events as ev
 

@@ -41,7 +41,7 @@ from borea_ros.params import PlantSimParams
 from borea_ros.tf import FRAME_TRUTH, tf_cdr
 from borea_sim.board import load_board
 from borea_sim.mission.scenario import Scenario, load_scenario
-from borea_sim.simulation import build_board, build_plant
+from borea_sim.stack import build_board, build_plant
 
 
 class PlantSimNode(SimNode):

@@ -37,7 +37,9 @@ def exercise() -> None:
     from borea_sim.plant.dynamics import Plant
     from borea_sim.sensors.suite import SensorSuite
     from borea_sim.signals import ImuSample
-    from borea_sim.simulation import build_board, load_sim_config, run_batch
+    from borea_sim.sim_config import load_sim_config
+    from borea_sim.simulation import run_batch
+    from borea_sim.stack import build_board
 
     scenarios = config_dir() / "scenarios"
     paper = load_scenario(scenarios / "paper.yaml")

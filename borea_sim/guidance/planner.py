@@ -26,9 +26,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
-from borea_sim.gnc_params import GuidanceParams
 from borea_sim.guidance.envelope import WindEnvelopeMonitor, wind_acceleration_of
 from borea_sim.guidance.horizontal import M_END, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at
+from borea_sim.guidance.params import GuidanceParams
 from borea_sim.guidance.vertical import V_END, MinimumTimeProfile, plan_minimum_time, profile_at
 from borea_sim.signals import (
     ENVELOPE_EXCEEDED,

@@ -20,17 +20,15 @@ Solutions of (6) ``omega' = -q omega + q b V`` with the voltage held over ``h``:
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from borea_sim._compiled.jit import njit
 
-if TYPE_CHECKING:
-    from borea_sim.plant.vehicle import RotorModel
-
 __all__ = [
+    "RotorModel",
     "dc_motor_steady_speed",
     "hover_speed",
     "hover_voltage",
@@ -47,6 +45,31 @@ __all__ = [
 ]
 
 Vec = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RotorModel:
+    """Derived rotor coefficients, SI (identical for the four rotors)."""
+
+    c_f: float                  #: thrust coefficient, N/(rad/s)^2
+    c_m: float                  #: drag-moment coefficient, N m/(rad/s)^2
+    kappa_m: float              #: c_m / c_f, m
+    J_r: float                  #: rotor (prop + bell) spin inertia, kg m^2
+    q_per_s: float              #: pole q of (6), 1/s
+    b_rad_per_s_per_V: float    #: gain b of (6), rad/s per V
+    v_max_V: float              #: command saturation
+    omega_max_rad_s: float      #: b * v_max
+    drag_coeff: float           #: rotor drag c_w, N/((rad/s)(m/s))
+
+    @property
+    def time_constant_s(self) -> float:
+        """``1/q``: 63 % rise time of (6)."""
+        return 1.0 / self.q_per_s
+
+    @property
+    def thrust_max_N(self) -> float:
+        """Thrust at ``omega_max``."""
+        return self.c_f * self.omega_max_rad_s**2
 
 
 def thrust_coefficient(c_t: float, rho_kg_m3: float, diameter_m: float) -> float:

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.plant import rotor as _rotor
 from borea_sim.plant.aerodynamics import rotor_drag_coefficient
+from borea_sim.plant.rotor import RotorModel
 from borea_sim.plant.wind import EnvironmentParams, load_environment
 
 __all__ = [
@@ -88,31 +89,6 @@ class VehicleSpec:
     def __post_init__(self) -> None:
         if any(s not in (-1, 1) for s in self.spin_sign) or sum(self.spin_sign) != 0:
             raise ValueError(f"spin_sign must hold two +1 and two -1, got {list(self.spin_sign)}")
-
-
-@dataclass(frozen=True)
-class RotorModel:
-    """Derived rotor coefficients, SI (identical for the four rotors)."""
-
-    c_f: float                  #: thrust coefficient, N/(rad/s)^2
-    c_m: float                  #: drag-moment coefficient, N m/(rad/s)^2
-    kappa_m: float              #: c_m / c_f, m
-    J_r: float                  #: rotor (prop + bell) spin inertia, kg m^2
-    q_per_s: float              #: pole q of (6), 1/s
-    b_rad_per_s_per_V: float    #: gain b of (6), rad/s per V
-    v_max_V: float              #: command saturation
-    omega_max_rad_s: float      #: b * v_max
-    drag_coeff: float           #: rotor drag c_w, N/((rad/s)(m/s))
-
-    @property
-    def time_constant_s(self) -> float:
-        """``1/q``: 63 % rise time of (6)."""
-        return 1.0 / self.q_per_s
-
-    @property
-    def thrust_max_N(self) -> float:
-        """Thrust at ``omega_max``."""
-        return self.c_f * self.omega_max_rad_s**2
 
 
 @dataclass(frozen=True)
