@@ -126,7 +126,7 @@ def start_figures(out: str | Path) -> int:
 
 # ---------------------------------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
-    from borea_ros.bench import run_bench
+    from borea_tools.bench.run import run_bench
 
     return run_bench(args)
 
@@ -160,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print the figures as JSON")
     b.add_argument("--out", help="also write the JSON figures to this file")
     b.add_argument("--only", action="append", default=None,
-                   help="run only these groups (repeatable; default all: borea_ros.bench.GROUPS)")
+                   help="run only these groups (repeatable; default all: borea_tools.bench.run.GROUPS)")
     b.set_defaults(func=cmd_bench)
 
     from borea_ros.campaign_cmd import add_campaign_parser

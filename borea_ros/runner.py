@@ -263,7 +263,7 @@ class GraphRun:
         self.t_start = self.t_first = self.t_end = None
         self.cpu_s: dict[str, float] = {}
         self.last_progress = self.last_data = time.monotonic()
-        self.received: dict[str, int] = {}  # samples per topic (loss accounting, graph_bench)
+        self.received: dict[str, int] = {}  # samples per topic (loss accounting, borea_tools.bench.graph)
         self.last_sync: tuple[int, tuple[int, int, int, int]] | None = None
         # lockstep flow control (plant_sim holds the graph while the recorder lags): the tick last
         # reported on /borea/recorder/progress, and the report period (4 reports per allowed lag)

@@ -1,6 +1,6 @@
 """`borea bench`: every real-time factor is also a multiple of the machine reference (issue 9 section 8)."""
 
-from borea_ros.bench import _table, add_rk4_multiples
+from borea_tools.bench.run import _table, add_rk4_multiples
 
 
 def test_rtf_figures_get_multiples_of_the_rk4_reference():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from borea_ros.mavlink.hil_parity import tracking_errors
+from borea_tools.harness.hil_parity import tracking_errors
 
 
 def test_tracking_error_of_a_known_offset_from_the_first_moving_tick():

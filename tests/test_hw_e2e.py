@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from borea_ros.mavlink.hil_parity import arm_when_ready, setpoint_when_ready
+from borea_tools.harness.hil_parity import arm_when_ready, setpoint_when_ready
 from tests.test_bridge import ROOT, Vehicle, collect, stop
 
 pytestmark = pytest.mark.slow
@@ -90,9 +90,9 @@ def test_killing_the_vehicle_triggers_the_failsafe_within_the_timeout(tmp_path, 
 def fly_short_mission(domain: int, tmp_path, client, drop: float = 0.0,
                       start_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, dict]:
     """Arm and fly config/scenarios/hil_short.yaml (L about the home); (truth - start at the end, summary)."""
-    from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
     from borea_sim.config import config_dir
     from borea_sim.mission.scenario import load_scenario
+    from borea_tools.harness.hil_parity import MISSION, EmulatorThread
 
     sc = replace(load_scenario(config_dir() / MISSION), initial_position_m=start_m)
     port = 25000 + domain
@@ -173,7 +173,7 @@ def test_arm_and_disarm_against_plant_sim(tmp_path):
 
 
 def test_bridge_latency_and_cpu_are_measured_per_sample():
-    from borea_ros.mavlink.bench import bridge_latency
+    from borea_tools.bench.mavlink import bridge_latency
 
     r = bridge_latency(domain_id=165, port=25165, window_s=4.0)
     assert r["imu_delivered_pct"] == 100.0 and r["cmd_delivered_pct"] == 100.0   # every frame matched
@@ -192,9 +192,9 @@ def test_both_way_outage_in_hover_lands_softly_after_reacquisition(tmp_path, cli
     the link returns and withholds commands until the estimate has settled, then keeps the latched
     `descend` failsafe: the vehicle lands softly and stays upright (docs/mavlink.md section 1b)."""
     from borea_ros.mavlink.config import load_mavlink_config
-    from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
     from borea_sim.config import config_dir
     from borea_sim.mission.scenario import load_scenario
+    from borea_tools.harness.hil_parity import MISSION, EmulatorThread
 
     link = load_mavlink_config().link
     outage_s = 3.0

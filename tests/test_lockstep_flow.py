@@ -10,7 +10,6 @@ from test_nav_node_realtime import FakeBackend
 from borea_msgs_schema.graph import LOCKSTEP_CHAIN
 from borea_msgs_schema.topics import TOPICS
 from borea_ros import convert
-from borea_ros.graph_bench import lost_messages
 from borea_ros.nodes.guidance import GuidanceNode
 from borea_ros.nodes.plant_sim import PlantSimNode
 from borea_ros.params import PlantSimParams, load_node_params
@@ -21,6 +20,7 @@ from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import NavEstimate, RotorCommand
 from borea_sim.sim_config import load_sim_config
 from borea_sim.stack import build_guidance
+from borea_tools.bench.graph import lost_messages
 
 TIMING = load_gnc().timing
 DT = TIMING.control_dt_ns

@@ -1,5 +1,5 @@
 """The live bridge on a hostile link (issue 10): a 1 MB/s junk flood, a spoofer on unsigned udpin, a
-spoofer on a signed link. The bridge runs as its own process, the board (borea_ros.mavlink.fakeboard)
+spoofer on a signed link. The bridge runs as its own process, the board (borea_tools.harness.fakeboard)
 as another; every rejected byte and frame must be counted exactly, and the rotor link must keep its
 rate."""
 
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from borea_ros.mavlink.bench import bridge_latency
+from borea_tools.bench.mavlink import bridge_latency
 
 pytestmark = pytest.mark.slow
 

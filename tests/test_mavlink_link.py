@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from borea_ros.mavlink import commands, convert
-from borea_ros.mavlink.bench import run_bench
 from borea_ros.mavlink.config import NodeId, load_mavlink_config
 from borea_ros.mavlink.dialect import mavlink2 as m
 from borea_ros.mavlink.framer import Framer
 from borea_ros.mavlink.link import COUNTER_KEYS, MavLink
 from borea_ros.mavlink.transport import LinkOpenError
 from borea_sim.signals import ImuSample
+from borea_tools.bench.mavlink import run_bench
 
 CFG = load_mavlink_config()
 KEY = bytes(range(32))

@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from borea_ros.mavlink.hil_parity import arm_when_ready, setpoint_when_ready
+from borea_tools.harness.hil_parity import arm_when_ready, setpoint_when_ready
 from tests.test_bridge import collect, stop
 from tests.test_hw_e2e import start_hw
 
@@ -56,9 +56,9 @@ def _probe(domain: int, seconds: float) -> tuple[list[tuple[int, str]], list[tup
 
 def fly_against_mavsdk(domain: int, tmp_path, client, ack_message_interval: bool) -> dict:
     """Arm and fly config/scenarios/hil_short.yaml through `borea run hw` + the MAVSDK board."""
-    from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
     from borea_sim.config import config_dir
     from borea_sim.mission.scenario import load_scenario
+    from borea_tools.harness.hil_parity import MISSION, EmulatorThread
 
     sc = replace(load_scenario(config_dir() / MISSION), initial_position_m=(0.0, 0.0, 0.0))
     port = 25000 + domain
@@ -155,11 +155,11 @@ def test_gnc_link_against_the_mavsdk_board_in_process(ack):
 
     from borea_ros.mavlink.config import load_mavlink_config
     from borea_ros.mavlink.gnc_link import GncLink
-    from borea_ros.mavlink.hil_parity import MISSION, EmulatorThread
     from borea_ros.mavlink.link import MavLink
     from borea_sim.config import config_dir
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.signals import RotorCommand
+    from borea_tools.harness.hil_parity import MISSION, EmulatorThread
 
     _mavsdk_or_skip()
     cfg = load_mavlink_config()

@@ -44,7 +44,7 @@ def test_elevate_in_a_child_reports_its_policy():
                    "busy loops SCHED_OTHER, yet this VM stalls a lone RR thread ~100 ms about once per 2 s "
                    "(measured); flew 2 of 3 on 2026-12-17, see docs/node_graph.md 'Real time under load'")
 def test_realtime_graph_beside_three_busy_loops_holds_the_vehicle(tmp_path):
-    from borea_ros.load_check import run_under_load
+    from borea_tools.bench.load import run_under_load
 
     r = run_under_load(tmp_path, busy=3, elevated=True, domain_id=171, duration_s=25.0)
     assert r["exit_code"] == 0, r["stderr"]

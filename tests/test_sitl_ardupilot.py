@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from borea_ros.mavlink.hil_parity import arm_when_ready, setpoint_when_ready
+from borea_tools.harness.hil_parity import arm_when_ready, setpoint_when_ready
 from tests.test_bridge import ROOT, stop
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]

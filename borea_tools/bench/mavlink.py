@@ -17,7 +17,7 @@ frame carries its sequence number in ``xacc`` and each rotor command in ``normal
 sample is matched to its send time
 (one host clock): ``imu_latency_*`` = HIGHRES_IMU sent → /borea/imu received, ``cmd_latency_*`` =
 /borea/cmd/rotors published → #139 received. ``bridge_cpu_pct`` is the bridge process' user + system
-time over the window, in % of one core. Then :func:`borea_ros.mavlink.hil_parity.hil_parity` flies
+time over the window, in % of one core. Then :func:`borea_tools.harness.hil_parity.hil_parity` flies
 the short mission on both graphs.
 """
 
@@ -33,13 +33,12 @@ from typing import Any
 
 import numpy as np
 
+from borea_ros.mavlink import commands, convert
+from borea_ros.mavlink.config import MavlinkConfig, load_mavlink_config
+from borea_ros.mavlink.link import MavLink
 from borea_ros.procs import stop_processes
 from borea_sim.signals import ImuSample, RotorCommand
-
-from . import commands, convert
-from .config import MavlinkConfig, load_mavlink_config
-from .fakeboard import CMD_SEQ_SCALE, IMU_SEQ_SCALE
-from .link import MavLink
+from borea_tools.harness.fakeboard import CMD_SEQ_SCALE, IMU_SEQ_SCALE
 
 __all__ = ["bench_bridge", "bridge_latency", "run_bench"]
 
@@ -185,7 +184,7 @@ def bridge_latency(domain_id: int = _BENCH_DOMAIN, port: int = _BENCH_PORT, wind
     bridge = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)
     out_json = Path(tempfile.mkstemp(suffix=".json", prefix="borea_fakeboard_")[1])
-    board_cmd = [sys.executable, "-m", "borea_ros.mavlink.fakeboard", "--url", f"udpout:127.0.0.1:{port}",
+    board_cmd = [sys.executable, "-m", "borea_tools.harness.fakeboard", "--url", f"udpout:127.0.0.1:{port}",
                  "--seconds", str(_WARMUP_S + window_s + 0.5), "--out", str(out_json),
                  "--flood-bps", str(flood_bps)]
     if spoof_from:
@@ -291,7 +290,7 @@ def bench_bridge(hil: bool = True) -> dict[str, Any]:
         out[f"{name}poll_cpu_max_ms"] = float(st.get("poll_cpu_max_ms", "nan"))
         out[f"{name}link_healthy_in_window"] = r["status_window"].get("link_healthy") == "true"
     if hil:
-        from .hil_parity import hil_parity
+        from borea_tools.harness.hil_parity import hil_parity
 
         out.update(hil_parity())
     return out

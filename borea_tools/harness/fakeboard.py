@@ -1,6 +1,6 @@
 """A scripted flight board for benchmarks and tests, optionally flooding its own link with junk.
 
-``python -m borea_ros.mavlink.fakeboard --url URL --seconds S --out FILE.json [--flood-bps B]
+``python -m borea_tools.harness.fakeboard --url URL --seconds S --out FILE.json [--flood-bps B]
 [--spoof-from HOST]`` runs in its own process (so its pacing does not share the measuring process'
 interpreter). It sends an armed HEARTBEAT at 1 Hz and HIGHRES_IMU at the stream rate (200 Hz) with
 the sequence number in ``xacc`` (``IMU_SEQ_SCALE``), answers every COMMAND_LONG with ACCEPTED, and
@@ -32,13 +32,12 @@ from typing import Any
 
 import numpy as np
 
+from borea_ros.mavlink import commands, convert
+from borea_ros.mavlink.config import load_mavlink_config
+from borea_ros.mavlink.dialect import mavlink2 as m
+from borea_ros.mavlink.link import MavLink
+from borea_ros.mavlink.transport import wait_readable
 from borea_sim.signals import ImuSample
-
-from . import commands, convert
-from .config import load_mavlink_config
-from .dialect import mavlink2 as m
-from .link import MavLink
-from .transport import wait_readable
 
 __all__ = ["CMD_SEQ_SCALE", "HOSTILE_AFTER_S", "IMU_SEQ_SCALE", "main", "run"]
 
@@ -166,7 +165,7 @@ def run(url: str, seconds: float, flood_bps: float = 0.0, spoof_from: str | None
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m borea_ros.mavlink.fakeboard")
+    p = argparse.ArgumentParser(prog="python -m borea_tools.harness.fakeboard")
     p.add_argument("--url", required=True)
     p.add_argument("--seconds", type=float, required=True)
     p.add_argument("--out", required=True)
@@ -176,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     key = None
     if a.signing_key:
-        from .signing import load_signing_key
+        from borea_ros.mavlink.signing import load_signing_key
 
         key = load_signing_key(a.signing_key)
     rec = run(a.url, a.seconds, a.flood_bps, a.spoof_from, key)

@@ -205,7 +205,7 @@ def bench_gcs(n: int = 200, window_s: float = 10.0) -> dict:
                                  "--gcs-certs", str(tmp / "certs")], env=env, stdout=subprocess.DEVNULL,
                                 stderr=open(tmp / "vehicle.log", "w"), start_new_session=True)  # noqa: SIM115
         iface = veth["ground"] if netns else ""
-        code = (f"import json; from borea_ros.gcs.bench import measure; print(json.dumps(measure("
+        code = (f"import json; from borea_tools.bench.gcs import measure; print(json.dumps(measure("
                 f"{endpoint!r}, {str(tmp / 'certs')!r}, {n}, {window_s}, {iface!r})))")
         meas = subprocess.Popen([*prefix("ground"), sys.executable, "-c", code], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

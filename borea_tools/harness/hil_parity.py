@@ -82,16 +82,16 @@ class EmulatorThread:
                  ack_message_interval: bool = True) -> None:
         import math
 
-        from .config import load_mavlink_config
-        from .emulator import LinkFaults, VehicleEmulator
-        from .emulator_cli import build_world
-        from .link import MavLink
+        from borea_ros.mavlink.config import load_mavlink_config
+        from borea_ros.mavlink.emulator import LinkFaults, VehicleEmulator
+        from borea_ros.mavlink.emulator_cli import build_world
+        from borea_ros.mavlink.link import MavLink
 
         cfg = load_mavlink_config()
         self.plant, sensors, board, seed = build_world(cfg, scenario.seed, None)
         self.plant.reset(scenario.initial_position_m, math.radians(scenario.initial_yaw_deg))
         if stack == "mavsdk":   # MAVSDK's MAVLink stack in the autopilot role (mavsdk_board.py)
-            from .mavsdk_board import MavsdkLink
+            from borea_ros.mavlink.mavsdk_board import MavsdkLink
 
             self.link: Any = MavsdkLink(url, cfg, ack_message_interval)
         else:

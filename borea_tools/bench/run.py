@@ -24,22 +24,22 @@ __all__ = ["bench_batch", "run_bench"]
 
 #: Every group but ``batch``: the function that measures it (imported only when asked for) and its arguments.
 OPTIONAL: dict[str, tuple[str, dict[str, Any]]] = {
-    "graph": ("borea_ros.graph_bench.bench_graph", {"duration_s": 100.0, "realtime": False}),
-    "realtime": ("borea_ros.graph_bench.bench_graph", {"duration_s": 20.0, "realtime": True}),
-    "bridge": ("borea_ros.mavlink.bench.bench_bridge", {}),
-    "campaign": ("borea_sim.campaign.bench.bench_campaign", {}),
+    "graph": ("borea_tools.bench.graph.bench_graph", {"duration_s": 100.0, "realtime": False}),
+    "realtime": ("borea_tools.bench.graph.bench_graph", {"duration_s": 20.0, "realtime": True}),
+    "bridge": ("borea_tools.bench.mavlink.bench_bridge", {}),
+    "campaign": ("borea_tools.bench.campaign.bench_campaign", {}),
     # a whole `borea sim` process (100 s paper mission, rtk, figures in the background) vs its simulation
-    "startup": ("borea_ros.bench.bench_startup", {}),
+    "startup": ("borea_tools.bench.run.bench_startup", {}),
     # 20 flights at 15 m with a random uplink outage, 20 with both directions (closed_loop.bench_outage)
     "outage": ("borea_ros.mavlink.closed_loop.bench_outage", {}),
     # climb_move through `run sim --realtime` beside 3 busy loops, with and without real-time priority
-    "load": ("borea_ros.load_check.bench_load", {}),
+    "load": ("borea_tools.bench.load.bench_load", {}),
     # lockstep RTF on the embedded, rclpy and mixed graphs; realtime IMU -> rotor latency on rclpy
-    "ros": ("borea_ros.bench.bench_ros", {}),
+    "ros": ("borea_tools.bench.run.bench_ros", {}),
     # the wind grid of `borea campaign --preset wind` (issue 17 item 8), EMC, rtk and gnss, 2 workers
-    "wind": ("borea_sim.campaign.bench.bench_wind", {"workers": 2}),
+    "wind": ("borea_tools.bench.campaign.bench_wind", {"workers": 2}),
     # the ground link: setpoint -> guidance acknowledgement over Zenoh/TLS, telemetry bandwidth, link loss
-    "gcs": ("borea_ros.gcs.bench.bench_gcs", {}),
+    "gcs": ("borea_tools.bench.gcs.bench_gcs", {}),
 }
 GROUPS = ("batch", *OPTIONAL)
 
@@ -85,10 +85,10 @@ _RTF_GROUPS = ("batch", "graph", "ros", "campaign")
 
 def machine_reference() -> float | None:
     """The machine-speed yardstick of issue 9 section 8: simulated s per CPU s of a bare scalar-Python RK4
-    loop of the 17-state plant at 5 ms on one core (``borea_sim.campaign.bench.bare_rk4_rtf``: the plant
+    loop of the 17-state plant at 5 ms on one core (``borea_tools.bench.campaign.bare_rk4_rtf``: the plant
     kernel with numba off), measured in the same ``borea bench`` run. None if it cannot run."""
     try:
-        from borea_sim.campaign.bench import bare_rk4_rtf
+        from borea_tools.bench.campaign import bare_rk4_rtf
 
         return bare_rk4_rtf()
     except Exception as exc:  # a yardstick, never a reason to lose the other figures
@@ -213,8 +213,8 @@ def bench_ros(duration_s: float = 100.0, realtime_s: float = 20.0) -> dict[str, 
     """Lockstep real-time factor of the paper mission on the embedded, the all-rclpy and the mixed graph,
     and the realtime IMU-sample → rotor-command latency on rclpy (targets: rclpy >= 10x, embedded >= 27x,
     p99 < 5 ms; issue 8). Unavailable without a usable rclpy backend (``make ros``)."""
-    from borea_ros.graph_bench import bench_graph
     from borea_ros.middleware.base import rclpy_status
+    from borea_tools.bench.graph import bench_graph
 
     ok, why = rclpy_status()
     if not ok:

@@ -1,0 +1,141 @@
+"""Structure figures of ``borea_sim`` for docs/architecture.md: ``python -m borea_tools.architecture``.
+
+* speed-machinery lines: the code lines (not blank, not comment-only) of ``borea_sim/_compiled`` (or, before
+  it existed, the same modules at the root) and of the flight log's forked writer,
+* literal state offsets: subscripts by an integer literal (``x[6]``, ``out[3:6]``, ``s[-1]`` not counted:
+  a negative index is the end, not a layout) and hand-numbered offset constants (a module-level
+  ``UPPER_CASE = <int>`` or ``= OTHER + <int>``),
+* functions with more than 12 parameters,
+* file-level import cycles among ``borea_sim`` modules (grimp's import graph, lazy imports included;
+  a cycle is a strongly connected component of more than one module).
+"""
+
+from __future__ import annotations
+
+import ast
+import sys
+from pathlib import Path
+
+import grimp
+
+ROOT = Path(__file__).resolve().parent.parent
+PKG = ROOT / "borea_sim"
+SPEED = ["_compiled/_jit.py", "_compiled/_jit_cache.py", "_compiled/aot.py", "_compiled/disk_cache.py",
+         "_compiled/pymath.py", "_jit.py", "_jit_cache.py", "aot.py", "disk_cache.py", "pymath.py",
+         "mission/log_stream.py"]
+
+
+def code_lines(path: Path) -> int:
+    lines = (line.strip() for line in path.read_text().splitlines())
+    return sum(1 for line in lines if line and not line.startswith("#"))
+
+
+def _int_literal(node: ast.AST) -> bool:
+    return isinstance(node, ast.Constant) and type(node.value) is int and node.value >= 0
+
+
+def literal_offsets(tree: ast.Module) -> tuple[int, int]:
+    subscripts = 0
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript):
+            s = node.slice
+            parts = s.elts if isinstance(s, ast.Tuple) else [s]
+            for p in parts:
+                if isinstance(p, ast.Slice):
+                    subscripts += any(_int_literal(b) and b.value != 0 for b in (p.lower, p.upper) if b)
+                elif _int_literal(p):
+                    subscripts += 1
+    constants = 0
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            name, v = node.targets[0].id, node.value
+            if not (name.isupper() and "_" in name.strip("_")):
+                continue
+            if _int_literal(v) or (isinstance(v, ast.BinOp) and isinstance(v.op, ast.Add)
+                                   and isinstance(v.left, ast.Name) and _int_literal(v.right)):
+                constants += 1
+    return subscripts, constants
+
+
+def long_signatures(tree: ast.Module, limit: int = 12) -> list[tuple[str, int]]:
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            a = node.args
+            n = len(a.posonlyargs) + len(a.args) + len(a.kwonlyargs)
+            n -= bool(a.args and a.args[0].arg in ("self", "cls"))
+            if n > limit:
+                out.append((node.name, n))
+    return out
+
+
+def import_cycles(package: str = "borea_sim") -> list[set[str]]:
+    graph = grimp.build_graph(package, cache_dir=None)
+    mods = sorted(graph.modules)
+    edges = {m: graph.find_modules_directly_imported_by(m) for m in mods}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    sccs: list[set[str]] = []
+    counter = [0]
+    sys.setrecursionlimit(10000)
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in edges[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = set()
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.add(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                sccs.append(comp)
+
+    for m in mods:
+        if m not in index:
+            visit(m)
+    return sccs
+
+
+def main() -> int:
+    speed = {p: code_lines(PKG / p) for p in SPEED if (PKG / p).exists()}
+    subs = consts = 0
+    long: list[str] = []
+    per_file: list[tuple[int, str]] = []
+    for path in sorted(PKG.rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        s, c = literal_offsets(tree)
+        subs += s
+        consts += c
+        if s + c:
+            per_file.append((s + c, str(path.relative_to(ROOT))))
+        long += [f"{path.relative_to(ROOT)}:{name} ({n})" for name, n in long_signatures(tree)]
+    cycles = import_cycles()
+    parts = ", ".join(f"{k} {v}" for k, v in speed.items())
+    print(f"speed-machinery code lines: {sum(speed.values())}  {parts}")
+    print(f"literal offsets: {subs} integer subscripts + {consts} hand-numbered constants = {subs + consts}")
+    for n, f in sorted(per_file, reverse=True)[:25]:
+        print(f"  {n:4d} {f}")
+    print(f"functions > 12 parameters: {len(long)}")
+    for item in long:
+        print(f"  {item}")
+    print(f"import cycles (SCCs > 1 module): {len(cycles)}, modules in them: {sum(map(len, cycles))}")
+    for comp in cycles:
+        print("  " + ", ".join(sorted(comp)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
