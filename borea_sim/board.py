@@ -40,10 +40,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from borea_sim.config import ConfigError, load_config, spec
 from borea_sim.control.dispatch import Dispatcher
+from borea_sim.maths.arrays import Vec
 from borea_sim.navigation.ahrs import Ahrs, AhrsParams
 from borea_sim.plant.rotor import speed_for_thrust
 from borea_sim.plant.vehicle import VehicleParams
@@ -52,7 +53,6 @@ from borea_sim.signals import NS_PER_S
 __all__ = ["ArmResult", "ArmVerdict", "BoardParams", "FallbackParams", "FallbackPilot", "FlightBoard",
            "decide_arm", "load_board", "rotor_voltages"]
 
-Vec = NDArray[np.float64]
 _ZERO4 = np.zeros(4)
 
 

@@ -13,8 +13,7 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, TypeVar
 
-import numpy as np
-from numpy.typing import NDArray
+from borea_sim.maths.arrays import Vec
 
 __all__ = [
     "ENVELOPE_EXCEEDED",
@@ -39,7 +38,6 @@ __all__ = [
     "s_to_ns",
 ]
 
-Vec = NDArray[np.float64]
 NS_PER_S = 1_000_000_000
 _C = TypeVar("_C", bound=type)
 

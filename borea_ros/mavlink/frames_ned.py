@@ -24,8 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import quat_multiply, quat_normalize
 
 __all__ = [
@@ -39,7 +40,6 @@ __all__ = [
     "quat_ned_frd_to_enu_flu",
 ]
 
-Vec = NDArray[np.float64]
 
 P_ENU_NED: Vec = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 F_FLU_FRD: Vec = np.diag([1.0, -1.0, -1.0])

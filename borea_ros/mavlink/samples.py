@@ -8,12 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
+from borea_sim.maths.arrays import Vec
 
 __all__ = ["BatteryStateSample", "BoardOutputSample", "EscSample"]
-
-Vec = NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)

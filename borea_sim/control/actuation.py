@@ -14,11 +14,12 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max
 from borea_sim.control.dispatch import Dispatcher, dispatch, non_finite_demand
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import quat_to_euler123
 from borea_sim.maths.kinematics import (
     acceleration_from_torque,
@@ -35,7 +36,6 @@ if TYPE_CHECKING:
 __all__ = ["A_SIZE", "RotorActuation", "actuate", "actuation_params", "reaction_yaw", "rotor_command",
            "rotor_momentum_of"]
 
-Vec = NDArray[np.float64]
 
 # Layout of the actuation parameter vector (:func:`actuation_params`) the kernels read.
 A_T, A_W_MIN, A_K2, A_CF, A_JR, A_KAPPA, A_B, A_VMAX, A_DECAY, A_MASS, A_FMIN, A_FMAX = range(12)

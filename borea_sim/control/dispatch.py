@@ -23,15 +23,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min
+from borea_sim.maths.arrays import Vec
 from borea_sim.plant.vehicle import VehicleParams
 
 __all__ = ["Dispatcher", "dispatch", "non_finite_demand"]
 
-Vec = NDArray[np.float64]
 _EPS = 1e-12
 
 

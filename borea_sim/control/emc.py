@@ -18,13 +18,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min, remainder
 from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.horizontal import HorizontalLaw, horizontal_command
 from borea_sim.gnc_params import ControlParams
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import euler123_of
 from borea_sim.maths.kinematics import (
     body_angular_acceleration_of,
@@ -38,7 +38,6 @@ from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorComma
 
 __all__ = ["EmcController", "emc_step", "paper_axes", "thrust_envelope", "vertical_law", "vertical_law_of"]
 
-Vec = NDArray[np.float64]
 
 # Layout of the EMC law's constant vector (:meth:`EmcController._law`).
 E_G, E_A_MIN, E_A_MAX, E_KZ, E_KV, E_KPSI, E_KR, E_C1, E_C2, E_C3, E_C4, E_QMAX, E_LIMIT, E_DQMAX = range(14)

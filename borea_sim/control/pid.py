@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot, py_max, py_min
@@ -45,6 +44,7 @@ from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuat
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.design.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
 from borea_sim.gnc_params import ControlParams
+from borea_sim.maths.arrays import V3, Vec
 from borea_sim.maths.frames import euler123_of, quat_matrix_entries
 from borea_sim.maths.kinematics import (
     acceleration_from_torque_of,
@@ -59,8 +59,6 @@ __all__ = ["PidController", "attitude_error", "attitude_error_of", "attitude_fro
            "attitude_from_thrust_of", "pid_step"]
 
 Q = tuple[float, float, float, float]
-V3 = tuple[float, float, float]
-Vec = NDArray[np.float64]
 
 # Layout of the law's constant vector (:attr:`PidController._law`).
 (K_G, K_A_MIN, K_A_MAX, K_TAN_TILT, K_X, K_XZ, K_V, K_VZ, K_IV, K_IVZ, K_ARW, K_VEL_LIM, K_YAW_WEIGHT, K_Q,

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numpy.typing import NDArray
 
+from borea_sim.maths.arrays import Mat
 from borea_sim.maths.pole_placement import (
     AttitudePredictorGains,
     PredictorGains,
@@ -38,8 +38,6 @@ from borea_sim.maths.pole_placement import (
 
 __all__ = ["OdometryCovariance", "attitude_error_covariance", "position_error_covariance",
            "predictor_covariance"]
-
-Mat = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from borea_sim.maths.arrays import Mat
+
 __all__ = [
     "AxisGains",
     "HorizontalGains",
@@ -53,8 +55,6 @@ __all__ = [
     "vertical_closed_loop",
     "yaw_closed_loop",
 ]
-
-Mat = NDArray[np.float64]
 
 
 class PlacementError(ValueError):

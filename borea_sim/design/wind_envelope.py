@@ -25,13 +25,11 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
+from borea_sim.maths.arrays import Vec
 from borea_sim.plant.vehicle import VehicleParams
 
 __all__ = ["equilibrium_tilt", "first_order_hover_wind_limit", "hover_wind_limit", "mission_wind_limit"]
-
-Vec = NDArray[np.float64]
 
 
 def _drag_rate(vehicle: VehicleParams) -> float:

@@ -28,16 +28,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot
 from borea_sim.config import spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK, ENVELOPE_TILT_LIMITED, NavEstimate
 
 __all__ = ["WindEnvelopeMonitor", "WindEnvelopeParams", "envelope_step"]
 
-Vec = NDArray[np.float64]
 # the monitor's constants (W_*) and state (S_*) as envelope_step reads them
 W_K, W_AUTHORITY, W_K_LP, W_DT, W_LIMITED, W_EXCEEDED, W_HOLD, W_DRIFT = range(8)
 S_RATIO, S_STATUS, S_ABOVE = range(3)

@@ -26,11 +26,11 @@ from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min
+from borea_sim.maths.arrays import Vec
 
 __all__ = ["A_MATRIX", "PolynomialManoeuvre", "chain_state", "choose_manoeuvre_time", "manoeuvre_at",
            "solve_coefficients"]
 
-Vec = NDArray[np.float64]
 
 #: :attr:`PolynomialManoeuvre.packed`: start, duration, end (``t0 + t_m``), target (x, y), then per axis
 #: the initial chain state ``[jerk, acceleration, velocity, position]`` and the coefficients ``a0..a3``.

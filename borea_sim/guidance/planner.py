@@ -23,13 +23,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim.guidance.envelope import WindEnvelopeMonitor, wind_acceleration_of
 from borea_sim.guidance.horizontal import M_END, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at
 from borea_sim.guidance.params import GuidanceParams
 from borea_sim.guidance.vertical import V_END, MinimumTimeProfile, plan_minimum_time, profile_at
+from borea_sim.maths.arrays import Vec
 from borea_sim.signals import (
     ENVELOPE_EXCEEDED,
     ENVELOPE_OK,
@@ -42,7 +42,6 @@ from borea_sim.signals import (
 
 __all__ = ["Guidance", "SetpointRejected", "clamp_to_envelope", "reference_at", "validate_setpoint"]
 
-Vec = NDArray[np.float64]
 _NO_MANOEUVRE = np.zeros(0)  # the packed manoeuvre of "none planned"
 
 #: Ticks of guidance context kept for estimates not yet observed (normally 1–2 are pending; 1 s at 50 Hz

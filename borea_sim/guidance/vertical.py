@@ -16,13 +16,12 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
+from borea_sim.maths.arrays import Vec
 
 __all__ = ["MinimumTimeProfile", "Segment", "plan_minimum_time", "profile_at"]
 
-Vec = NDArray[np.float64]
 
 #: :attr:`MinimumTimeProfile.packed`: start time, end time (``t0 + duration``), start state, target, then
 #: per segment ``(duration, accel, z at its start, ż at its start)``.

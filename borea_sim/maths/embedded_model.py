@@ -13,12 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+
+from borea_sim.maths.arrays import Mat
 
 __all__ = ["StateSpace", "alpha_from_thrust", "attitude_model", "horizontal_model", "position_model",
            "spin_model", "vertical_model"]
-
-Mat = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

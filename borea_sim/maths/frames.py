@@ -17,10 +17,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min
+from borea_sim.maths.arrays import Vec
 
 __all__ = [
     "euler123_of",
@@ -40,8 +40,6 @@ __all__ = [
     "rot_y",
     "rot_z",
 ]
-
-Vec = NDArray[np.float64]
 
 
 def rot_x(a: float) -> Vec:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 from borea_sim._compiled.jit import njit
+from borea_sim.maths.arrays import V3
 
 __all__ = [
     "acceleration_from_torque",
@@ -41,8 +42,6 @@ __all__ = [
     "torque_from_acceleration",
     "torque_from_acceleration_of",
 ]
-
-V3 = tuple[float, float, float]
 
 
 @njit

@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
+from borea_sim.maths.arrays import Vec
 
 __all__ = [
     "GM_ADEV_PEAK_RATIO",
@@ -40,8 +40,6 @@ __all__ = [
     "random_walk_series",
     "white_noise_std",
 ]
-
-Arr = NDArray[np.float64]
 
 
 def white_noise_std(density: float, rate_hz: float) -> float:
@@ -63,7 +61,7 @@ def gauss_markov_phi(tau_s: float, dt_s: float) -> float:
     return math.exp(-dt_s / tau_s)
 
 
-def gauss_markov_series(w: Arr, x0: Arr, phi: float, sigma: Arr | float) -> tuple[Arr, Arr]:
+def gauss_markov_series(w: Vec, x0: Vec, phi: float, sigma: Vec | float) -> tuple[Vec, Vec]:
     """Run ``x[k] = φ x[k-1] + σ√(1-φ²) w[k]`` over the rows of ``w`` from the state ``x0``.
 
     Parameters
@@ -83,7 +81,7 @@ def gauss_markov_series(w: Arr, x0: Arr, phi: float, sigma: Arr | float) -> tupl
     return x, x[-1].copy()
 
 
-def random_walk_series(w: Arr, b0: Arr, step_std: Arr | float) -> tuple[Arr, Arr]:
+def random_walk_series(w: Vec, b0: Vec, step_std: Vec | float) -> tuple[Vec, Vec]:
     """Run ``b[k] = b[k-1] + step_std·w[k]`` over the rows of ``w`` from ``b0``.
 
     ``step_std = K √dt`` for a random walk of density ``K`` (unit/√s).
@@ -93,17 +91,17 @@ def random_walk_series(w: Arr, b0: Arr, step_std: Arr | float) -> tuple[Arr, Arr
     return b, b[-1].copy()
 
 
-def allan_variance_white(tau_s: Arr | float, density: float) -> Arr:
+def allan_variance_white(tau_s: Vec | float, density: float) -> Vec:
     """AVAR of white noise of density ``N``: ``N²/τ`` (slope −1/2 in ADEV)."""
     return density**2 / np.asarray(tau_s, dtype=float)
 
 
-def allan_variance_random_walk(tau_s: Arr | float, density: float) -> Arr:
+def allan_variance_random_walk(tau_s: Vec | float, density: float) -> Vec:
     """AVAR of a random walk of density ``K``: ``K² τ / 3`` (slope +1/2 in ADEV)."""
     return density**2 * np.asarray(tau_s, dtype=float) / 3.0
 
 
-def allan_variance_gauss_markov(tau_s: Arr | float, sigma: float, tc_s: float) -> Arr:
+def allan_variance_gauss_markov(tau_s: Vec | float, sigma: float, tc_s: float) -> Vec:
     """AVAR of a first-order GM process (stationary σ, correlation time ``T_c``).
 
     ``σ²(τ) = (2σ²T_c/τ)·[1 − (T_c/2τ)(3 − 4e^{−τ/T_c} + e^{−2τ/T_c})]``
@@ -131,7 +129,7 @@ GM_ADEV_PEAK_RATIO, GM_ADEV_PEAK_TAU_RATIO = 0.6173642831444414, 1.8926178602060
 
 
 @njit
-def first_order_filter(x: Arr, b0: float, a1: float, z0: Arr) -> Arr:
+def first_order_filter(x: Vec, b0: float, a1: float, z0: Vec) -> Vec:
     """``scipy.signal.lfilter([b0], [1, a1], x, axis=0, zi=z0[None])[0]`` for 2-D ``x``, bit for bit.
 
     The same direct-form-II-transposed recursion scipy runs (``y = z + b0 x``, ``z = x·0 − a1 y``),

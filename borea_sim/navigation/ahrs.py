@@ -40,11 +40,10 @@ from numpy.typing import NDArray
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot
 from borea_sim.config import spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
 
 __all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "ahrs_set_aided"]
-
-Vec = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from borea_sim._compiled.jit import njit
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import quat_matrix_entries, quat_to_euler123
 from borea_sim.plant.aerodynamics import parasitic_drag, rotor_drag
 from borea_sim.plant.battery import bus_voltage
@@ -54,7 +55,6 @@ from borea_sim.signals import NS_PER_S, Truth, s_to_ns
 
 __all__ = ["N_STATE", "Plant", "benchmark_step", "pack_params"]
 
-Vec = NDArray[np.float64]
 
 # --- state layout -----------------------------------------------------------------------------------
 N_STATE = 17

@@ -23,9 +23,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from borea_sim._compiled.jit import njit
+from borea_sim.maths.arrays import Vec
 
 __all__ = [
     "RotorModel",
@@ -43,8 +44,6 @@ __all__ = [
     "thrust_for_speed",
     "voltage_for_speed",
 ]
-
-Vec = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim.config import ConfigError, load_config, spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.plant import rotor as _rotor
 from borea_sim.plant.aerodynamics import rotor_drag_coefficient
 from borea_sim.plant.rotor import RotorModel
@@ -35,7 +35,6 @@ __all__ = [
     "load_vehicle_spec",
 ]
 
-Vec = NDArray[np.float64]
 Misalignment = tuple[tuple[float, float], tuple[float, float], tuple[float, float], tuple[float, float]]
 
 

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim.config import load_config, spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.stochastic import first_order_filter
 
 __all__ = [
@@ -45,7 +45,6 @@ __all__ = [
     "turbulence_sigma_tau",
 ]
 
-Vec = NDArray[np.float64]
 _FT = 0.3048
 
 

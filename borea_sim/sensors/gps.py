@@ -29,16 +29,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim.config import spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.geodesy import Home, ecef_to_geodetic, local_tangent_plane
 from borea_sim.maths.stochastic import gauss_markov_phi, gauss_markov_series
 from borea_sim.signals import GpsSample, GpsVelocitySample, Truth
 
 __all__ = ["CEP_PER_SIGMA", "Gps", "GpsErrorProcess", "GpsParams"]
 
-Arr = NDArray[np.float64]
 
 #: CEP (50 % radius) of a circular bivariate normal over its per-axis σ: √(2 ln 2).
 CEP_PER_SIGMA = math.sqrt(2.0 * math.log(2.0))
@@ -86,13 +85,13 @@ class GpsParams:
         return self.vertical_to_horizontal * self.horizontal_std_m
 
     @property
-    def correlated_std_enu_m(self) -> Arr:
+    def correlated_std_enu_m(self) -> Vec:
         """Stationary σ of the Gauss–Markov part per ENU axis."""
         h = math.sqrt(self.horizontal_std_m**2 - self.white_std_m**2)
         return np.array([h, h, self.vertical_to_horizontal * h])
 
     @property
-    def white_std_enu_m(self) -> Arr:
+    def white_std_enu_m(self) -> Vec:
         """σ of the white part per ENU axis."""
         w = self.white_std_m
         return np.array([w, w, self.vertical_to_horizontal * w])
@@ -103,7 +102,7 @@ class GpsParams:
         h = self.velocity_accuracy_m_s / CEP_PER_SIGMA
         return h, self.vertical_to_horizontal * h
 
-    def covariance_enu(self) -> Arr:
+    def covariance_enu(self) -> Vec:
         """3×3 ENU position covariance of one fix (m²), diag(σ_h², σ_h², σ_v²)."""
         return np.diag([self.horizontal_std_m**2, self.horizontal_std_m**2, self.vertical_std_m**2])
 
@@ -122,7 +121,7 @@ class GpsErrorProcess:
         self._phi = gauss_markov_phi(params.correlation_time_s, 1.0 / params.rate_hz)
         self._gm = rng.standard_normal(3) * self._gm_std
 
-    def draw(self, n: int) -> Arr:
+    def draw(self, n: int) -> Vec:
         """The next ``n`` ENU errors, shape (n, 3), m."""
         w_gm = self._rng.standard_normal((n, 3))
         white = self._rng.standard_normal((n, 3))

@@ -26,10 +26,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import fma, njit
 from borea_sim.config import spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.stochastic import (
     gauss_markov_phi,
     gauss_markov_series,
@@ -41,7 +41,6 @@ from borea_sim.signals import ImuSample, Truth
 
 __all__ = ["Imu", "ImuErrorProcess", "ImuParams", "InertialSensorParams"]
 
-Arr = NDArray[np.float64]
 
 #: Samples pre-generated per block (a block costs ~1 ms; 4096 steps are 20 s at 200 Hz).
 BLOCK_SAMPLES = 4096
@@ -78,7 +77,7 @@ class InertialSensorParams:
         """1-σ per-sample noise at ``rate_hz``: white ``density·√rate`` ⊕ quantisation ``LSB/√12``, u."""
         return math.hypot(white_noise_std(self.noise_density, rate_hz), self.lsb / math.sqrt(12.0))
 
-    def covariance(self, rate_hz: float) -> Arr:
+    def covariance(self, rate_hz: float) -> Vec:
         """3×3 per-sample noise covariance at ``rate_hz`` (u²), for navigation."""
         return np.eye(3) * self.noise_std(rate_hz) ** 2
 
@@ -99,7 +98,7 @@ class ImuParams:
 
 
 @njit
-def _adc(y: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr) -> None:
+def _adc(y: Vec, block: Vec, k: int, code_hi: Vec, code_lo: Vec, lsb: Vec) -> None:
     """In place: ``y ← clamp(rint(y + block[k]), code_lo, code_hi) · lsb`` (the ADC, element by element).
 
     Same operations, in the same order, as ``+=``, ``np.rint``, ``np.minimum``, ``np.maximum``, ``*=``.
@@ -114,8 +113,8 @@ def _adc(y: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr) -> No
 
 
 @njit
-def _imu_codes(Ms: Arr, sx: float, sy: float, sz: float, wx: float, wy: float, wz: float, block: Arr, k: int,
-               code_hi: Arr, code_lo: Arr, lsb: Arr, y: Arr) -> None:
+def _imu_codes(Ms: Vec, sx: float, sy: float, sz: float, wx: float, wy: float, wz: float, block: Vec, k: int,
+               code_hi: Vec, code_lo: Vec, lsb: Vec, y: Vec) -> None:
     """``y ← ADC(Ms·(f_B, ω_B) + block[k])`` (the model of the module docstring, in ADC codes → units).
 
     The 6×6 product is summed as numpy's ``Ms @ v`` (OpenBLAS's double-precision ``gemv`` kernel for six
@@ -127,7 +126,7 @@ def _imu_codes(Ms: Arr, sx: float, sy: float, sz: float, wx: float, wy: float, w
 
 
 @njit
-def _product6(M: Arr, x0: float, x1: float, x2: float, x3: float, x4: float, x5: float, y: Arr) -> None:
+def _product6(M: Vec, x0: float, x1: float, x2: float, x3: float, x4: float, x5: float, y: Vec) -> None:
     """``y ← M x`` for a 6×6 ``M``, each row summed as OpenBLAS's dgemv kernel sums it (see above)."""
     for i in range(6):
         y[i] = (((M[i, 0] * x0 + M[i, 2] * x2) + (M[i, 1] * x1 + M[i, 3] * x3))
@@ -135,15 +134,15 @@ def _product6(M: Arr, x0: float, x1: float, x2: float, x3: float, x4: float, x5:
 
 
 @njit
-def _imu_measure(Ms: Arr, sf: Arr, om: Arr, block: Arr, k: int, code_hi: Arr, code_lo: Arr, lsb: Arr,
-                 y: Arr) -> None:
+def _imu_measure(Ms: Vec, sf: Vec, om: Vec, block: Vec, k: int, code_hi: Vec, code_lo: Vec, lsb: Vec,
+                 y: Vec) -> None:
     """:func:`_imu_codes` of a specific force ``sf`` (3,) and a body rate ``om`` (3,)."""
     _imu_codes(Ms, sf[0], sf[1], sf[2], om[0], om[1], om[2], block, k, code_hi, code_lo, lsb, y)
 
 
 @njit
-def _imu_measure_rows(adc: Arr, rows: Arr, j0: int, n: int, step: int, i_sf: int, i_om: int, block: Arr,
-                      k: int, y: Arr) -> None:
+def _imu_measure_rows(adc: Vec, rows: Vec, j0: int, n: int, step: int, i_sf: int, i_om: int, block: Vec,
+                      k: int, y: Vec) -> None:
     """:func:`_imu_codes` of rows ``j0, j0 + step, …`` (``n`` of them) of packed truths (specific force
     at ``i_sf``, rate at ``i_om``) with error rows ``k, k + 1, …`` into ``y[0..n)``; ``adc`` packs
     ``[Ms | code_hi | code_lo | lsb]`` (6×9)."""
@@ -157,7 +156,7 @@ def _imu_measure_rows(adc: Arr, rows: Arr, j0: int, n: int, step: int, i_sf: int
                    rows[j, i_om + 2], block, k + m, hi, lo, lsb, y[m])
 
 
-def _per_axis(accel: float, gyro: float) -> Arr:
+def _per_axis(accel: float, gyro: float) -> Vec:
     """``[accel]×3 + [gyro]×3``: one value per column of the (accel x y z, gyro x y z) layout."""
     return np.array([accel] * 3 + [gyro] * 3)
 
@@ -197,7 +196,7 @@ class ImuErrorProcess:
         self._gm = rng.standard_normal(6) * self._gm_std   # stationary start
         self._rw = np.zeros(6)
 
-    def draw(self, n: int) -> Arr:
+    def draw(self, n: int) -> Vec:
         """The next ``n`` rows of additive error, shape (n, 6)."""
         rng = self._rng
         white = rng.standard_normal((n, 6))
@@ -255,11 +254,11 @@ class Imu:
         self._adc = np.column_stack((self._Ms, self._code_hi, self._code_lo, self._lsb))
 
     @property
-    def accel_turn_on_bias_m_s2(self) -> Arr:
+    def accel_turn_on_bias_m_s2(self) -> Vec:
         return self.errors.turn_on_bias[:3].copy()
 
     @property
-    def gyro_turn_on_bias_rad_s(self) -> Arr:
+    def gyro_turn_on_bias_rad_s(self) -> Vec:
         return self.errors.turn_on_bias[3:].copy()
 
     def measure(self, truth: Truth) -> ImuSample:
@@ -273,7 +272,7 @@ class Imu:
                      self._code_lo, self._lsb, y)
         return ImuSample(truth.stamp_ns, y[:3], y[3:])
 
-    def measure_rows(self, n: int, rows: Arr, j0: int, step: int, i_sf: int, i_om: int) -> Arr:
+    def measure_rows(self, n: int, rows: Vec, j0: int, step: int, i_sf: int, i_om: int) -> Vec:
         """:meth:`measure` of the ``n`` truths packed in ``rows[j0::step]`` (specific force at
         ``rows[j, i_sf:i_sf+3]``, body rate at ``rows[j, i_om:i_om+3]``) as one ``(n, 6)`` array: row ``m``
         is the specific force and the body rate of ``rows[j0 + m step]`` as measured. The same values,

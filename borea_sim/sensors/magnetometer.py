@@ -15,16 +15,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import fma, njit
 from borea_sim.config import spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import quat_matrix_entries
 from borea_sim.signals import MagSample, Truth
 
 __all__ = ["Magnetometer", "MagnetometerParams"]
 
-Arr = NDArray[np.float64]
 
 #: Readings pre-generated per block.
 BLOCK_READINGS = 1024
@@ -66,13 +65,13 @@ class MagnetometerParams:
         """1-σ per-axis reading noise: white plus quantisation ``q/√12``."""
         return float(np.hypot(self.noise_std_T, self.resolution_T / np.sqrt(12.0)))
 
-    def covariance_B(self) -> Arr:
+    def covariance_B(self) -> Vec:
         """3×3 reading noise covariance in B (T²), for navigation."""
         return np.eye(3) * self.noise_std_total_T**2
 
 
 @njit
-def _field_B(q: Arr, f: Arr, out: Arr) -> None:
+def _field_B(q: Vec, f: Vec, out: Vec) -> None:
     """``out ← R_LBᵀ f``, ``R_LB`` of the quaternion ``q`` as :func:`~borea_sim.maths.frames.quat_to_matrix`
     forms it, each row summed as numpy's ``quat_to_matrix(q).T @ f`` did (OpenBLAS dgemv, transposed
     3×3: ``(a0 x0 + a1 x1) + a2 x2``)."""
@@ -83,7 +82,7 @@ def _field_B(q: Arr, f: Arr, out: Arr) -> None:
 
 
 @njit
-def _reading(S: Arr, b: Arr, hard: Arr, noise: Arr, k: int, rng_hi: Arr, resolution: float, out: Arr) -> None:
+def _reading(S: Vec, b: Vec, hard: Vec, noise: Vec, k: int, rng_hi: Vec, resolution: float, out: Vec) -> None:
     """``out ← Q(clamp(S b + h + n_k))``: soft iron (each row summed as numpy's ``S @ b``, OpenBLAS dgemv
     of a C-order 3×3: ``fma(a2, x2, fma(a0, x0, a1 x1))``), hard iron, noise, range, then the resolution."""
     for i in range(3):
@@ -113,7 +112,7 @@ class Magnetometer:
         Exact ``R_LBᵀ m_L`` (no distortion, noise, saturation or quantisation).
     """
 
-    def __init__(self, params: MagnetometerParams, rng: np.random.Generator, field_L: Arr,
+    def __init__(self, params: MagnetometerParams, rng: np.random.Generator, field_L: Vec,
                  ideal: bool = False) -> None:
         p = params
         self.params = params

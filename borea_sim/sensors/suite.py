@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from borea_sim.config import ConfigError, load_config, spec
+from borea_sim.maths.arrays import Vec
 from borea_sim.sensors.gps import Gps, GpsParams
 from borea_sim.sensors.imu import Imu, ImuParams
 from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
@@ -42,8 +42,6 @@ __all__ = [
     "load_site",
 ]
 
-Arr = NDArray[np.float64]
-
 
 @dataclass(frozen=True)
 class SensorCovariances:
@@ -54,14 +52,14 @@ class SensorCovariances:
     white); ``range_m2`` the valid-reading variance; ``mag_B`` white + quantisation.
     """
 
-    accel_B: Arr
-    gyro_B: Arr
+    accel_B: Vec
+    gyro_B: Vec
     accel_bias_std_m_s2: float
     gyro_bias_std_rad_s: float
-    gps_enu: Arr
+    gps_enu: Vec
     gps_correlation_time_s: float
     range_m2: float
-    mag_B: Arr
+    mag_B: Vec
 
 
 @dataclass(frozen=True)
@@ -109,7 +107,7 @@ class SiteParams:
         """``(lat_deg, lon_deg, alt_m)`` of the home point."""
         return (self.home_latitude_deg, self.home_longitude_deg, self.home_altitude_m)
 
-    def magnetic_field_L(self) -> Arr:
+    def magnetic_field_L(self) -> Vec:
         """Earth field in ENU (tesla): ``F·[cos I sin D, cos I cos D, −sin I]``."""
         f = self.magnetic_intensity_T
         inc = math.radians(self.magnetic_inclination_deg)
@@ -241,8 +239,8 @@ class SensorSuite:
             out.append(self.magnetometer.measure(truth))
         return out
 
-    def sample_packed(self, stamp_ns: int, rows: Arr, i_sf: int, i_om: int,
-                      truth_of: Callable[[int, Arr], Truth]) -> list[SensorSample]:
+    def sample_packed(self, stamp_ns: int, rows: Vec, i_sf: int, i_om: int,
+                      truth_of: Callable[[int, Vec], Truth]) -> list[SensorSample]:
         """:meth:`sample` for ``len(rows)`` consecutive plant steps from ``stamp_ns``, all samples in order.
 
         ``rows[j]`` packs the truth at ``stamp_ns + j·plant_dt_ns`` (specific force at ``i_sf``, body
@@ -263,8 +261,8 @@ class SensorSuite:
                 e += 1
         return out
 
-    def sample_block(self, stamp_ns: int, rows: Arr, i_sf: int, i_om: int,
-                     truth_of: Callable[[int, Arr], Truth]) -> tuple[list[int], Arr, list[SensorSample]]:
+    def sample_block(self, stamp_ns: int, rows: Vec, i_sf: int, i_om: int,
+                     truth_of: Callable[[int, Vec], Truth]) -> tuple[list[int], Vec, list[SensorSample]]:
         """:meth:`sample_packed` with the IMU samples as their stamps and one ``(n, 6)`` array (row: specific
         force, body rate; :meth:`~borea_sim.sensors.imu.Imu.measure_rows`), for a consumer that takes them
         packed (:meth:`borea_sim.navigation.fusion.Navigation.ingest_imu_block`); the other samples in
@@ -272,8 +270,8 @@ class SensorSuite:
         _, stamps, y, extra = self._packed(stamp_ns, rows, i_sf, i_om, truth_of)
         return stamps, y, [s for _, s in extra]
 
-    def _packed(self, stamp_ns: int, rows: Arr, i_sf: int, i_om: int, truth_of: Callable[[int, Arr], Truth]
-                ) -> tuple[range, list[int], Arr, list[tuple[int, SensorSample]]]:
+    def _packed(self, stamp_ns: int, rows: Vec, i_sf: int, i_om: int, truth_of: Callable[[int, Vec], Truth]
+                ) -> tuple[range, list[int], Vec, list[tuple[int, SensorSample]]]:
         """The IMU steps of the block, their stamps and samples ``(n, 6)``, and the other samples with
         their step (in order): the IMU's noise first, then the other sensors' step by step."""
         dt = self.plant_dt_ns
