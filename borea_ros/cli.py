@@ -49,7 +49,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     cfg = load_sim_config(args.config, sensor_grade=args.sensors)
     duration = args.duration if args.duration is not None else scenario.duration_s
     seed = args.seed if args.seed is not None else scenario.seed
-    n_steps = int(round(duration / cfg.gnc.timing.control_dt_s))
+    n_steps = cfg.gnc.timing.control_steps(duration)
     # log.csv is formatted by a second process during the flight (issue 9 section 8; or at the end here);
     # the block's end reaps that process (after the summary: it is exiting meanwhile)
     with open_log_stream(Path(args.out) / "log.csv", n_steps + 1) as stream:

@@ -246,8 +246,7 @@ class GraphRun:
 
             check_vehicle_link(opts.gcs_link, opts.gcs_certs, opts.config_dir)
         self.dt_ns = self.cfg.gnc.timing.control_dt_ns
-        dt_s = self.cfg.gnc.timing.control_dt_s
-        self.n_steps = int(round(self.duration / dt_s)) if self.duration > 0 else None
+        self.n_steps = self.cfg.gnc.timing.control_steps(self.duration) if self.duration > 0 else None
         self.log = FlightLog((self.n_steps or 3000) + 1)
         self.rows: dict[str, dict[int, object]] = {k: {} for k in ("truth", "ref", "nav", "cmd")}
         self.next_tick = 0

@@ -53,6 +53,10 @@ class TimingParams:
     def steps_per_control(self) -> int:
         return round(self.control_dt_s / self.plant_dt_s)
 
+    def control_steps(self, duration_s: float) -> int:
+        """The control steps of a flight of ``duration_s`` (its log holds one row more: ``t = 0``)."""
+        return int(round(duration_s / self.control_dt_s))
+
 
 @dataclass(frozen=True)
 class NavigationParams:

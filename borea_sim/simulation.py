@@ -77,7 +77,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     duration = scenario.duration_s if duration_s is None else duration_s
     truth_cfg = cfg if plant_cfg is None else plant_cfg
     timing = cfg.gnc.timing
-    n_steps = int(round(duration / timing.control_dt_s))
+    n_steps = timing.control_steps(duration)
     k_sub = timing.steps_per_control
     plant = build_plant(truth_cfg, scenario, seed)
     sensors = SensorSuite(truth_cfg.sensors, truth_cfg.site, timing.plant_dt_ns, seed, ideal=ideal_sensors)

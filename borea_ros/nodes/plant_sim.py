@@ -57,7 +57,7 @@ class PlantSimNode(SimNode):
         self.board = build_board(cfg, load_board(params.config_path() / "board.yaml"), armed=True)
         self.plant = build_plant(cfg, scenario, params.seed)
         d = params.duration_s
-        self.n_steps = int(round(d / self.timing.control_dt_s)) if d > 0 else None
+        self.n_steps = self.timing.control_steps(d) if d > 0 else None
         self.tick = 0
         self.volts = np.zeros(4)
         self.started = self.finished = False
