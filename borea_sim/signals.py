@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, fields
 from typing import Any, TypeVar
 
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "PHASE_HOLD",
     "PHASE_IDLE",
     "PHASE_MANOEUVRE",
+    "TRUTH_ROW",
     "EmcCommand",
     "GpsSample",
     "GpsVelocitySample",
@@ -108,6 +110,11 @@ class Truth:
     specific_force_B: Vec
     wind_L: Vec
     on_ground: bool
+
+#: :class:`Truth` packed in one float64 row, its fields in the same order (the plant's kernels write it; the
+#: batch loop, the sensors and the flight log read it; ``on_ground`` as 1.0 / 0.0)
+TRUTH_ROW = Layout("TruthRow", position_L=3, velocity_L=3, quat_LB=4, omega_B=3, rotor_speed=4,
+                   rotor_thrust=4, specific_force_B=3, wind_L=3, on_ground=1)
 
 
 @_direct_init

@@ -22,8 +22,8 @@ from borea_sim.board import rotor_voltages
 from borea_sim.guidance.planner import SetpointRejected
 from borea_sim.mission.flight_log import FlightLog
 from borea_sim.mission.scenario import Scenario
-from borea_sim.plant.dynamics import T_SF, T_W, Plant
-from borea_sim.sensors.suite import SensorSuite
+from borea_sim.plant.dynamics import Plant
+from borea_sim.sensors.suite import IMU_TRUTH, SensorSuite
 from borea_sim.signals import ENVELOPE_OK, RangeSample
 from borea_sim.sim_config import SimConfig, load_sim_config, plant_environment
 from borea_sim.stack import (
@@ -91,7 +91,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
     truth_of_row = Plant.truth_of_row
     row = plant.truth_row()  # the truth, packed (T_* layout): the log reads it without a Truth object
     # the IMU samples packed (stamps, (n, 6) array) straight to navigation, the others as sample objects
-    imu_t, imu_y, samples = sensors.sample_block(plant.stamp_ns, row.reshape(1, -1), T_SF, T_W, truth_of_row)
+    imu_t, imu_y, samples = sensors.sample_block(plant.stamp_ns, row.reshape(1, -1), *IMU_TRUTH, truth_of_row)
     dt_ns = timing.control_dt_ns
     envelope_worst, envelope_t = ENVELOPE_OK, None
     for i in range(n_steps + 1):
@@ -121,7 +121,7 @@ def run_batch(cfg: SimConfig, scenario: Scenario, *, seed: int | None = None, du
         # k_sub plant steps in one kernel call, the sensors on each (a Truth only where one is read)
         first = plant.stamp_ns + plant.dt_ns
         rows = plant.advance(volts, k_sub)
-        imu_t, imu_y, samples = sensors.sample_block(first, rows, T_SF, T_W, truth_of_row)
+        imu_t, imu_y, samples = sensors.sample_block(first, rows, *IMU_TRUTH, truth_of_row)
         row = rows[k_sub - 1]
         if progress is not None and i % 50 == 0:
             progress(i)

@@ -24,7 +24,7 @@ from borea_sim.config import ConfigError, config_dir
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import load_criteria, mission_metrics, touchdowns
 from borea_sim.mission.scenario import Scenario, load_scenario
-from borea_sim.plant.dynamics import P_B, P_BATT_R, P_CDA, P_CW, P_VMAX, Plant
+from borea_sim.plant.dynamics import P, Plant
 from borea_sim.stack import build_plant, build_stack
 
 REPO = Path(__file__).resolve().parent.parent
@@ -108,8 +108,8 @@ def test_drag_motor_battery_and_gnss_dispersions_reach_the_plant_but_not_the_gnc
     assert gps.correlation_time_s == pytest.approx(0.5 * gps0.correlation_time_s)
     # the plant integrates the dispersed model ...
     p = build_plant(plant_cfg, sc, 1)._p
-    assert p[P_CW] == v.rotor.drag_coeff and p[P_CDA] == v.parasitic_drag_area_m2[0]
-    assert p[P_B] == v.rotor.b_rad_per_s_per_V and p[P_VMAX] == 12.3 and p[P_BATT_R] == 0.08
+    assert p[P.c_w] == v.rotor.drag_coeff and p[P.CdA] == v.parasitic_drag_area_m2[0]
+    assert p[P.b] == v.rotor.b_rad_per_s_per_V and p[P.v_max] == 12.3 and p[P.battery_R] == 0.08
     # ... and the GNC keeps the nominal one: control, guidance's envelope and navigation's fix model
     assert plant_cfg.gnc is cfg.gnc and cfg.vehicle.battery_resistance_ohm == 0.0
     stack = build_stack(cfg)

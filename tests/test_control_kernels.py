@@ -329,27 +329,58 @@ def test_cache_stamp_covers_the_kernels_callees(tmp_path):
 
 
 # ------------------------------------------------------------------------------------ flight log
-def test_flight_log_row_kernel_equals_record_parts():
-    from borea_sim.mission.flight_log import FlightLog
-    from borea_sim.plant.dynamics import N_TRUTH, T_F, T_GROUND, T_Q, T_R, T_ROT, T_V, T_W, T_WIND
-    from borea_sim.signals import RotorCommand
+def test_flight_log_rows_hold_each_quantity_under_its_column_name():
+    """The row kernel against the log's meaning column by column (an oracle keyed by name, not by the
+    layout), from a :class:`Truth` (the node graph's path) and from the packed row (the batch's)."""
+    from borea_sim.maths.frames import quat_to_euler123
+    from borea_sim.maths.kinematics import tilt_from_euler
+    from borea_sim.mission.flight_log import COLUMNS, FlightLog
+    from borea_sim.plant.dynamics import Plant
+    from borea_sim.signals import TRUTH_ROW, RotorCommand
 
     rng = np.random.default_rng(49)
     a, b = FlightLog(4), FlightLog(4)   # grows past 4 rows
+    want: list[dict[str, float]] = []
     for k in range(N // 100 + 10):
         nav = _nav(rng, 2.0)
         ref = _ref(rng, nav, 2.0)
-        truth = rng.standard_normal(N_TRUTH) * 5.0
-        truth[T_Q:T_Q + 4] = _nav(rng).orientation_wxyz
-        truth[T_GROUND] = float(k % 2)
-        truth.flags.writeable = False   # as Plant.advance returns it
+        row = rng.standard_normal(TRUTH_ROW.size) * 5.0
+        row[TRUTH_ROW.slice("quat_LB")] = _nav(rng).orientation_wxyz
+        row[TRUTH_ROW.on_ground] = float(k % 2)
+        row.flags.writeable = False   # as Plant.advance returns it
+        truth = Plant.truth_of_row(nav.stamp_ns, row)
         cmd = RotorCommand(nav.stamp_ns, rng.uniform(0, 900, 4), rng.uniform(0, 1, 4), True)
-        r = truth.tolist()
-        a.record_parts(nav.stamp_ns, r[T_R:T_R + 3], r[T_V:T_V + 3], r[T_Q:T_Q + 4], r[T_W:T_W + 3],
-                       r[T_F:T_F + 4], r[T_ROT:T_ROT + 4], r[T_WIND:T_WIND + 3], r[T_GROUND] > 0.5,
-                       ref, nav, cmd)
-        b.record_packed(nav.stamp_ns, truth, ref, nav, cmd)
-    assert a.n == b.n and a.rows().tolist() == b.rows().tolist()
+        a.record(truth, ref, nav, cmd)
+        b.record_packed(nav.stamp_ns, row, ref, nav, cmd)
+        phi, theta, psi = quat_to_euler123(truth.quat_LB)
+        w: dict[str, float] = {"t": nav.stamp_ns * 1e-9, "roll": phi, "pitch": theta, "yaw": psi,
+                               "on_ground": float(truth.on_ground), "phase_h": ref.phase_horizontal,
+                               "phase_v": ref.phase_vertical}
+        w.update(zip(("tilt_x", "tilt_y"), tilt_from_euler(phi, theta), strict=True))
+        est_euler = quat_to_euler123(nav.orientation_wxyz)
+        w.update(zip(("roll_est", "pitch_est", "yaw_est"), est_euler, strict=True))
+        for names, values in ((("x", "y", "z"), truth.position_L), (("vx", "vy", "vz"), truth.velocity_L),
+                              (("qw", "qx", "qy", "qz"), truth.quat_LB), (("p", "q", "r"), truth.omega_B),
+                              (("f1", "f2", "f3", "f4"), truth.rotor_thrust),
+                              (("w1", "w2", "w3", "w4"), truth.rotor_speed),
+                              (("cmd1", "cmd2", "cmd3", "cmd4"), cmd.normalized),
+                              (("wind_x", "wind_y", "wind_z"), truth.wind_L),
+                              (("x_ref", "y_ref", "z_ref"), ref.position_m),
+                              (("vx_ref", "vy_ref", "vz_ref"), ref.velocity_m_s),
+                              (("ax_ref", "ay_ref", "az_ref"), ref.acceleration_m_s2),
+                              (("jx_ref", "jy_ref"), ref.jerk_m_s3[:2]),
+                              (("snap_x_ref", "snap_y_ref"), ref.snap_m_s4[:2]),
+                              (("x_est", "y_est", "z_est"), nav.position_m),
+                              (("vx_est", "vy_est", "vz_est"), nav.velocity_m_s),
+                              (("dx_est", "dy_est", "dz_est"), nav.accel_disturbance_m_s2),
+                              (("tilt_x_est", "tilt_y_est"), nav.tilt),
+                              (("ex_model", "ey_model", "ez_model"), nav.model_error_m)):
+            w.update(zip(names, (float(v) for v in values), strict=True))
+        want.append(w)
+    assert a.n == b.n == len(want) and a.rows().tolist() == b.rows().tolist()
+    for name in want[0]:
+        assert a.column(name).tolist() == [w[name] for w in want], name
+    assert sorted(want[0]) == sorted(COLUMNS)  # every column is checked
 
 
 def test_wind_envelope_kernel_equals_former_monitor(cfg):

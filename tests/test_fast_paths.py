@@ -205,8 +205,8 @@ def test_plant_advance_equals_step_then_truth(cfg):
 def test_sensor_suite_packed_equals_step_by_step(cfg):
     from dataclasses import replace
 
-    from borea_sim.plant.dynamics import T_SF, T_W, Plant
-    from borea_sim.sensors.suite import SensorSuite
+    from borea_sim.plant.dynamics import Plant
+    from borea_sim.sensors.suite import IMU_TRUTH, SensorSuite
 
     imu_100 = replace(cfg.sensors, imu=replace(cfg.sensors.imu, rate_hz=100.0))  # every 2nd plant step
     for ideal, sensors in ((False, cfg.sensors), (True, cfg.sensors), (False, imu_100)):
@@ -218,7 +218,7 @@ def test_sensor_suite_packed_equals_step_by_step(cfg):
         for i in range(1100):   # past the IMU's first error block (4096 samples)
             n = 4 if i % 7 else 3   # blocks that do not start on an IMU step, too
             first = plant.stamp_ns + plant.dt_ns
-            got = s1.sample_packed(first, plant.advance(volts, n), T_SF, T_W, Plant.truth_of_row)
+            got = s1.sample_packed(first, plant.advance(volts, n), *IMU_TRUTH, Plant.truth_of_row)
             want = []
             for _ in range(n):
                 twin.step(volts)

@@ -27,8 +27,8 @@ from borea_sim.navigation import fusion
 from borea_sim.navigation.ahrs import Ahrs, _wrap
 from borea_sim.navigation.attitude_predictor import AttitudePredictor
 from borea_sim.navigation.position_predictor import PositionPredictor
-from borea_sim.plant.dynamics import T_SF, T_W, Plant
-from borea_sim.sensors.suite import SensorSuite
+from borea_sim.plant.dynamics import Plant
+from borea_sim.sensors.suite import IMU_TRUTH, SensorSuite
 from borea_sim.signals import EmcCommand, GpsSample, GpsVelocitySample, ImuSample, MagSample
 from borea_sim.sim_config import load_sim_config
 from borea_sim.stack import build_plant, build_stack
@@ -264,7 +264,7 @@ def test_navigation_equals_reference_in_flight(grade, law, ideal):
 
     setpoints = list(scenario.setpoints)
     row = plant.truth_row()
-    samples = sensors.sample_packed(plant.stamp_ns, row.reshape(1, -1), T_SF, T_W, Plant.truth_of_row)
+    samples = sensors.sample_packed(plant.stamp_ns, row.reshape(1, -1), *IMU_TRUTH, Plant.truth_of_row)
     n_steps = int(round(12.0 / timing.control_dt_s))
     gate_hits = 0
     for i in range(n_steps):
@@ -298,7 +298,7 @@ def test_navigation_equals_reference_in_flight(grade, law, ideal):
         volts = rotor_voltages(cmd.normalized, v_max, cmd.armed)
         first = plant.stamp_ns + plant.dt_ns
         rows = plant.advance(volts, timing.steps_per_control)
-        samples = sensors.sample_packed(first, rows, T_SF, T_W, Plant.truth_of_row)
+        samples = sensors.sample_packed(first, rows, *IMU_TRUTH, Plant.truth_of_row)
     # (a later step may sit on the gate too)
     assert est.valid and gate_hits >= 3
     assert new.designs == old.designs
@@ -406,8 +406,8 @@ def test_packed_imu_path_equals_sample_objects(ideal):
     first = plant.stamp_ns
     n_imu = 0
     for i in range(int(round(8.0 / timing.control_dt_s))):
-        samples = suite_a.sample_packed(first, rows, T_SF, T_W, Plant.truth_of_row)
-        imu_t, imu_y, others = suite_b.sample_block(first, rows, T_SF, T_W, Plant.truth_of_row)
+        samples = suite_a.sample_packed(first, rows, *IMU_TRUTH, Plant.truth_of_row)
+        imu_t, imu_y, others = suite_b.sample_block(first, rows, *IMU_TRUTH, Plant.truth_of_row)
         imu = [s for s in samples if isinstance(s, ImuSample)]
         assert [s.stamp_ns for s in imu] == imu_t and len(imu_y) == len(imu_t)
         assert all(np.array_equal(np.concatenate([s.accel_B, s.gyro_B]), r) for s, r in zip(imu, imu_y))

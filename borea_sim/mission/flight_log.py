@@ -1,8 +1,8 @@
 """The per-control-step flight log (``log.csv``) shared by the batch simulator and the node graph.
 
-The batch simulator writes a row with one numba kernel (:meth:`FlightLog.record_packed`, from the
-plant's packed truth); the node graph with :meth:`FlightLog.record` (from a :class:`Truth`). Both give
-the same row.
+One numba kernel writes every row (:func:`_write_row`): the batch simulator gives it the plant's packed
+truth (:meth:`FlightLog.record_packed`), the node graph a :class:`Truth` packed into the same layout
+(:meth:`FlightLog.record`). The columns are declared once, by name (:data:`ROW`).
 """
 
 from __future__ import annotations
@@ -13,32 +13,47 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
-from borea_sim.maths.frames import euler123_of, quat_to_euler123
+from borea_sim.layout import Layout, table_layout
+from borea_sim.maths.arrays import Vec
+from borea_sim.maths.frames import euler123_of
 from borea_sim.maths.kinematics import tilt_from_euler
-from borea_sim.plant.dynamics import T_F, T_GROUND, T_Q, T_R, T_ROT, T_V, T_W, T_WIND
-from borea_sim.signals import GuidanceState, NavEstimate, RotorCommand, Truth
+from borea_sim.signals import TRUTH_ROW, GuidanceState, NavEstimate, RotorCommand, Truth
 
-__all__ = ["COLUMNS", "CSV_HEADER", "FlightLog", "format_rows", "read_log"]
+__all__ = ["COLUMNS", "CSV_HEADER", "EST", "REF", "ROW", "FlightLog", "format_rows", "read_log"]
 
-#: Column names of log.csv (SI units, frame L; q rotates body to L; angles are the 123 Euler angles).
-COLUMNS: tuple[str, ...] = (
-    "t", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw",
-    "p", "q", "r",
-    "x_ref", "y_ref", "z_ref", "vx_ref", "vy_ref", "vz_ref", "ax_ref", "ay_ref", "az_ref",
-    "jx_ref", "jy_ref", "snap_x_ref", "snap_y_ref",
-    "x_est", "y_est", "z_est", "vx_est", "vy_est", "vz_est", "roll_est", "pitch_est", "yaw_est",
-    "dx_est", "dy_est", "dz_est", "tilt_x_est", "tilt_y_est", "tilt_x", "tilt_y",
-    "ex_model", "ey_model", "ez_model",
-    "f1", "f2", "f3", "f4", "w1", "w2", "w3", "w4", "cmd1", "cmd2", "cmd3", "cmd4",
-    "wind_x", "wind_y", "wind_z", "phase_h", "phase_v", "on_ground",
+#: the fields of :class:`Truth` that are arrays (all but ``stamp_ns`` and ``on_ground``), as in its row
+_TRUTH_FIELDS = TRUTH_ROW._fields[:-2]
+
+#: log.csv, its column groups in file order (SI units, frame L; q rotates body to L; angles are the 123 Euler
+#: angles; ``ref_*`` guidance, ``est_*`` navigation; ``tilt`` eq. (10) of the true attitude). The one
+#: statement of the columns: :data:`COLUMNS` and the row kernel's offsets follow from it.
+ROW = table_layout(
+    "FlightLogRow",
+    t=("t",), position_L=("x", "y", "z"), velocity_L=("vx", "vy", "vz"), quat_LB=("qw", "qx", "qy", "qz"),
+    euler=("roll", "pitch", "yaw"), omega_B=("p", "q", "r"),
+    ref_position=("x_ref", "y_ref", "z_ref"), ref_velocity=("vx_ref", "vy_ref", "vz_ref"),
+    ref_acceleration=("ax_ref", "ay_ref", "az_ref"), ref_jerk_xy=("jx_ref", "jy_ref"),
+    ref_snap_xy=("snap_x_ref", "snap_y_ref"),
+    est_position=("x_est", "y_est", "z_est"), est_velocity=("vx_est", "vy_est", "vz_est"),
+    est_euler=("roll_est", "pitch_est", "yaw_est"), est_disturbance=("dx_est", "dy_est", "dz_est"),
+    est_tilt=("tilt_x_est", "tilt_y_est"), tilt=("tilt_x", "tilt_y"),
+    model_error=("ex_model", "ey_model", "ez_model"),
+    rotor_thrust=("f1", "f2", "f3", "f4"), rotor_speed=("w1", "w2", "w3", "w4"),
+    command=("cmd1", "cmd2", "cmd3", "cmd4"), wind_L=("wind_x", "wind_y", "wind_z"),
+    phase_h=("phase_h",), phase_v=("phase_v",), on_ground=("on_ground",),
 )
+#: Column names of log.csv.
+COLUMNS: tuple[str, ...] = ROW.columns()
 _IDX = {c: k for k, c in enumerate(COLUMNS)}
 #: The first line of log.csv.
 CSV_HEADER: str = ",".join(COLUMNS) + "\n"
 _CSV_LINE = ",".join(["%.17g"] * len(COLUMNS)) + "\n"
 
-Seq = list[float] | tuple[float, ...]
-
+#: what the row kernel takes of the reference (:class:`GuidanceState`) and of the estimate
+#: (:class:`NavEstimate`), packed by :func:`_pack_reference` and :func:`_pack_estimate`
+REF = Layout("LogReference", position=3, velocity=3, acceleration=3, jerk_xy=2, snap_xy=2, phase_h=1,
+             phase_v=1)
+EST = Layout("LogEstimate", position=3, velocity=3, quat=4, disturbance=3, tilt=2, model_error=3)
 
 class FlightLog:
     """Preallocated log; :meth:`record` one row per control step."""
@@ -54,45 +69,26 @@ class FlightLog:
             storage.fill(np.nan)
             self.data = storage
         self.n = 0
+        self._truth = np.zeros(TRUTH_ROW.size)
+        self._ref = np.zeros(REF.size)
+        self._est = np.zeros(EST.size)
 
     def record(self, truth: Truth, ref: GuidanceState, est: NavEstimate, cmd: RotorCommand) -> None:
-        """Append the row of one control step (truth at the step, before the command acts)."""
-        self.record_parts(truth.stamp_ns, _seq(truth.position_L), _seq(truth.velocity_L), _seq(truth.quat_LB),
-                          _seq(truth.omega_B), _seq(truth.rotor_thrust), _seq(truth.rotor_speed),
-                          _seq(truth.wind_L), truth.on_ground, ref, est, cmd)
-
-    def record_parts(self, stamp_ns: int, position: Seq, velocity: Seq, quat: Seq, omega: Seq, thrust: Seq,
-                     speed: Seq, wind: Seq, on_ground: bool, ref: GuidanceState, est: NavEstimate,
-                     cmd: RotorCommand) -> None:
-        """:meth:`record` from the truth's parts as float sequences (the batch simulator has them packed,
-        without a :class:`~borea_sim.signals.Truth`)."""
-        phi, theta, psi = quat_to_euler123(quat)
-        ephi, etheta, epsi = quat_to_euler123(est.orientation_wxyz)
-        row = [
-            stamp_ns * 1e-9, *position, *velocity, *quat, phi, theta, psi, *omega,
-            *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, ref.jerk_m_s3[0], ref.jerk_m_s3[1],
-            ref.snap_m_s4[0], ref.snap_m_s4[1],
-            *est.position_m, *est.velocity_m_s, ephi, etheta, epsi, *est.accel_disturbance_m_s2,
-            *est.tilt, *tilt_from_euler(phi, theta),
-            *est.model_error_m,
-            *thrust, *speed, *_seq(cmd.normalized), *wind,
-            ref.phase_horizontal, ref.phase_vertical, float(on_ground),
-        ]
-        self._grow()
-        self.data[self.n] = row
-        self.n += 1
+        """Append the row of one control step (truth at the step, before the command acts): the
+        :class:`Truth` packed (:data:`~borea_sim.signals.TRUTH_ROW`), then :meth:`record_packed`."""
+        row = self._truth
+        for name in _TRUTH_FIELDS:
+            row[TRUTH_ROW.slice(name)] = getattr(truth, name)
+        row[TRUTH_ROW.on_ground] = 1.0 if truth.on_ground else 0.0
+        self.record_packed(truth.stamp_ns, row, ref, est, cmd)
 
     def record_packed(self, stamp_ns: int, truth: NDArray[np.float64], ref: GuidanceState, est: NavEstimate,
                       cmd: RotorCommand) -> None:
-        """:meth:`record` from the plant's packed truth row (``borea_sim.plant.dynamics`` ``T_*``
-        layout), in one kernel call (:func:`_write_row`): the same row as :meth:`record_parts`."""
+        """:meth:`record` from the packed truth row (:data:`~borea_sim.signals.TRUTH_ROW`: what the
+        plant's kernels give the batch simulator), in one kernel call (:func:`_write_row`)."""
         self._grow()
-        rj, rs = ref.jerk_m_s3, ref.snap_m_s4
-        _write_row(self.data, self.n, stamp_ns * 1e-9, truth, cmd.normalized,
-                   *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, rj[0], rj[1], rs[0], rs[1],
-                   ref.phase_horizontal, ref.phase_vertical,
-                   *est.position_m, *est.velocity_m_s, *est.orientation_wxyz, *est.accel_disturbance_m_s2,
-                   *est.tilt, *est.model_error_m)
+        _write_row(self.data[self.n], stamp_ns * 1e-9, truth, cmd.normalized, _pack_reference(ref, self._ref),
+                   _pack_estimate(est, self._est))
         self.n += 1
 
     def _grow(self) -> None:
@@ -121,49 +117,65 @@ def format_rows(rows: NDArray[np.float64]) -> str:
     return (_CSV_LINE * rows.shape[0]) % tuple(rows.ravel().tolist())
 
 
+def _pack_reference(ref: GuidanceState, out: Vec) -> Vec:
+    """``ref`` into ``out`` (layout :data:`REF`)."""
+    out[REF.position:REF.position + 3] = ref.position_m
+    out[REF.velocity:REF.velocity + 3] = ref.velocity_m_s
+    out[REF.acceleration:REF.acceleration + 3] = ref.acceleration_m_s2
+    out[REF.jerk_xy:REF.jerk_xy + 2] = ref.jerk_m_s3[:2]
+    out[REF.snap_xy:REF.snap_xy + 2] = ref.snap_m_s4[:2]
+    out[REF.phase_h] = ref.phase_horizontal
+    out[REF.phase_v] = ref.phase_vertical
+    return out
+
+
+def _pack_estimate(est: NavEstimate, out: Vec) -> Vec:
+    """``est`` into ``out`` (layout :data:`EST`)."""
+    out[EST.position:EST.position + 3] = est.position_m
+    out[EST.velocity:EST.velocity + 3] = est.velocity_m_s
+    out[EST.quat:EST.quat + 4] = est.orientation_wxyz
+    out[EST.disturbance:EST.disturbance + 3] = est.accel_disturbance_m_s2
+    out[EST.tilt:EST.tilt + 2] = est.tilt
+    out[EST.model_error:EST.model_error + 3] = est.model_error_m
+    return out
+
+
 @njit
-def _write_row(data: NDArray[np.float64], n: int, t_s: float, truth: NDArray[np.float64],
-               normalized: NDArray[np.float64], ref_x: float, ref_y: float, ref_z: float, ref_vx: float,
-               ref_vy: float, ref_vz: float, ref_ax: float, ref_ay: float, ref_az: float, ref_jx: float,
-               ref_jy: float, ref_sx: float, ref_sy: float, phase_h: int, phase_v: int,
-               est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
-               qw: float, qx: float, qy: float, qz: float, est_dx: float, est_dy: float, est_dz: float,
-               tilt_x: float, tilt_y: float, ex: float, ey: float, ez: float) -> None:
-    """Row ``n`` of ``data`` in :data:`COLUMNS` order: the truth (packed, ``T_*``) with its Euler angles
-    and tilt (eq. 10), the reference, the estimate (its Euler angles from ``q``), the command."""
-    row = data[n]
-    row[0] = t_s
+def _write_row(row: Vec, t_s: float, truth: Vec, command: Vec, ref: Vec, est: Vec) -> None:
+    """One row of log.csv (layout :data:`ROW`): the truth (layout :data:`~borea_sim.signals.TRUTH_ROW`)
+    with its Euler angles and tilt (eq. 10), the reference (:data:`REF`), the estimate (:data:`EST`, its
+    Euler angles from ``q``), the command."""
+    row[ROW.t] = t_s
     for k in range(3):
-        row[1 + k] = truth[T_R + k]
-        row[4 + k] = truth[T_V + k]
-        row[14 + k] = truth[T_W + k]
-        row[61 + k] = truth[T_WIND + k]
+        row[ROW.position_L + k] = truth[TRUTH_ROW.position_L + k]
+        row[ROW.velocity_L + k] = truth[TRUTH_ROW.velocity_L + k]
+        row[ROW.omega_B + k] = truth[TRUTH_ROW.omega_B + k]
+        row[ROW.wind_L + k] = truth[TRUTH_ROW.wind_L + k]
+        row[ROW.ref_position + k] = ref[REF.position + k]
+        row[ROW.ref_velocity + k] = ref[REF.velocity + k]
+        row[ROW.ref_acceleration + k] = ref[REF.acceleration + k]
+        row[ROW.est_position + k] = est[EST.position + k]
+        row[ROW.est_velocity + k] = est[EST.velocity + k]
+        row[ROW.est_disturbance + k] = est[EST.disturbance + k]
+        row[ROW.model_error + k] = est[EST.model_error + k]
     for k in range(4):
-        row[7 + k] = truth[T_Q + k]
-        row[49 + k] = truth[T_F + k]
-        row[53 + k] = truth[T_ROT + k]
-        row[57 + k] = normalized[k]
-    phi, theta, psi = euler123_of(truth[T_Q], truth[T_Q + 1], truth[T_Q + 2], truth[T_Q + 3])
-    row[11], row[12], row[13] = phi, theta, psi
-    row[17], row[18], row[19] = ref_x, ref_y, ref_z
-    row[20], row[21], row[22] = ref_vx, ref_vy, ref_vz
-    row[23], row[24], row[25] = ref_ax, ref_ay, ref_az
-    row[26], row[27], row[28], row[29] = ref_jx, ref_jy, ref_sx, ref_sy
-    row[30], row[31], row[32] = est_x, est_y, est_z
-    row[33], row[34], row[35] = est_vx, est_vy, est_vz
-    ephi, etheta, epsi = euler123_of(qw, qx, qy, qz)
-    row[36], row[37], row[38] = ephi, etheta, epsi
-    row[39], row[40], row[41] = est_dx, est_dy, est_dz
-    row[42], row[43] = tilt_x, tilt_y
-    row[44], row[45] = tilt_from_euler(phi, theta)
-    row[46], row[47], row[48] = ex, ey, ez
-    row[64], row[65] = phase_h, phase_v
-    row[66] = 1.0 if truth[T_GROUND] > 0.5 else 0.0
-
-
-def _seq(v: NDArray[np.float64] | tuple[float, ...]) -> list[float] | tuple[float, ...]:
-    """Python floats of a small vector (``tolist`` is far cheaper than iterating an array)."""
-    return v.tolist() if type(v) is np.ndarray else v  # type: ignore[no-any-return]
+        row[ROW.quat_LB + k] = truth[TRUTH_ROW.quat_LB + k]
+        row[ROW.rotor_thrust + k] = truth[TRUTH_ROW.rotor_thrust + k]
+        row[ROW.rotor_speed + k] = truth[TRUTH_ROW.rotor_speed + k]
+        row[ROW.command + k] = command[k]
+    for k in range(2):
+        row[ROW.ref_jerk_xy + k] = ref[REF.jerk_xy + k]
+        row[ROW.ref_snap_xy + k] = ref[REF.snap_xy + k]
+        row[ROW.est_tilt + k] = est[EST.tilt + k]
+    q = TRUTH_ROW.quat_LB
+    phi, theta, psi = euler123_of(truth[q], truth[q + 1], truth[q + 2], truth[q + 3])
+    row[ROW.euler], row[ROW.euler + 1], row[ROW.euler + 2] = phi, theta, psi
+    e = EST.quat
+    ephi, etheta, epsi = euler123_of(est[e], est[e + 1], est[e + 2], est[e + 3])
+    row[ROW.est_euler], row[ROW.est_euler + 1], row[ROW.est_euler + 2] = ephi, etheta, epsi
+    row[ROW.tilt], row[ROW.tilt + 1] = tilt_from_euler(phi, theta)
+    row[ROW.phase_h], row[ROW.phase_v] = ref[REF.phase_h], ref[REF.phase_v]
+    row[ROW.on_ground] = 1.0 if truth[TRUTH_ROW.on_ground] > 0.5 else 0.0
 
 
 def read_log(path: str | Path) -> dict[str, NDArray[np.float64]]:

@@ -1,10 +1,7 @@
 """The nonlinear quadrotor plant: CoM (3), attitude (quaternion + Euler eq. 7), rotors (6), wind, ground.
 
-State (flat ``float64``, length 17)::
-
-    x[0:3]   r    position in L (ENU), m          x[3:6]   v        velocity in L, m/s
-    x[6:10]  q    body-to-L quaternion (w,x,y,z)  x[10:13] omega_B  body rate, rad/s
-    x[13:17] omega_k rotor speeds (>= 0), rad/s
+State (flat ``float64``, layout :data:`X`): position ``r`` in L (ENU), m; velocity ``v`` in L, m/s; the
+body-to-L quaternion ``q`` (w, x, y, z); body rate ``omega_B``, rad/s; rotor speeds ``omega_k`` (>= 0), rad/s.
 
 Dynamics (paper eqs. 2–7, body axes B = FLU)::
 
@@ -44,6 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from borea_sim._compiled.jit import njit
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import quat_matrix_entries, quat_to_euler123
 from borea_sim.plant.aerodynamics import parasitic_drag, rotor_drag
@@ -51,69 +49,59 @@ from borea_sim.plant.battery import bus_voltage
 from borea_sim.plant.rotor import speed_rate
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.plant.wind import EnvironmentParams, WindField
-from borea_sim.signals import NS_PER_S, Truth, s_to_ns
+from borea_sim.signals import NS_PER_S, TRUTH_ROW, Truth, s_to_ns
 
-__all__ = ["N_STATE", "Plant", "benchmark_step", "pack_params"]
+__all__ = ["AUX", "N_STATE", "P", "Plant", "X", "benchmark_step", "pack_params"]
 
 
-# --- state layout -----------------------------------------------------------------------------------
-N_STATE = 17
-IX_R, IX_V, IX_Q, IX_W, IX_ROT = 0, 3, 6, 10, 13
+#: the continuous state (module docstring), named as in :class:`~borea_sim.signals.Truth`
+X = Layout("PlantState", position_L=3, velocity_L=3, quat_LB=4, omega_B=3, rotor_speed=4)
+N_STATE = X.size
 
-# --- parameter vector layout ------------------------------------------------------------------------
-P_MASS, P_G, P_JX, P_JY, P_JZ = 0, 1, 2, 3, 4
-P_CF, P_CM, P_JR, P_Q, P_B, P_VMAX, P_CW, P_RHO = 5, 6, 7, 8, 9, 10, 11, 12
-P_CDA = 13          # 3 values
-P_POS = 16          # 4 x 3 rotor hub positions
-P_DIR = 28          # 4 x 3 thrust directions
-P_S = 40            # 4 moment signs s_k
-P_REACT = 44
-P_DT = 45
-P_FSCALE = 46       # 4 per-rotor thrust scales (1.0 nominal; a weak rotor < 1)
-P_BATT_R, P_KE, P_RM, P_I0 = 50, 51, 52, 53  # pack resistance (0: ideal supply), motor k_e, R_m, I_0
-N_PARAMS = 54
+#: the kernels' parameter vector (:func:`pack_params`): SI, as in :class:`VehicleParams`
+P = Layout("PlantParams", mass=1, g=1, J=3, c_f=1, c_m=1, J_r=1, q=1, b=1, v_max=1, c_w=1, rho=1, CdA=3,
+           hub_B=12, thrust_dir_B=12, spin_sign=4, reaction=1, dt=1, thrust_scale=4, battery_R=1, k_e=1,
+           R_m=1, I_0=1)
 
-# --- aux (discrete) state -----------------------------------------------------------------------------
-A_ON_GROUND, A_YAW, A_X, A_Y = 0, 1, 2, 3     # contact flag, held yaw and horizontal position
-N_AUX = 4
+#: the discrete state: contact flag, held yaw and horizontal position
+AUX = Layout("PlantAux", on_ground=1, yaw=1, x=1, y=1)
 
-# --- workspace: 4 RK stages, 1 stage state, 1 scratch derivative, 4 zero volts -----------------------
-_WS_K1, _WS_K2, _WS_K3, _WS_K4, _WS_X, _WS_D = (i * N_STATE for i in range(6))
-_WS_ZERO_V = 6 * N_STATE
-_WS_VOLT = 6 * N_STATE + 4  # the voltages the motors see on a sagging battery bus
-N_WS = 6 * N_STATE + 8
+#: the kernels' scratch: 4 RK stages, 1 stage state, 1 derivative, 4 zero volts, the bus voltages
+WS = Layout("PlantWorkspace", k1=N_STATE, k2=N_STATE, k3=N_STATE, k4=N_STATE, stage=N_STATE, deriv=N_STATE,
+            zero_volts=4, bus_volts=4)
 
-# --- truth vector layout ----------------------------------------------------------------------------
-T_R, T_V, T_Q, T_W, T_ROT, T_F, T_SF, T_WIND, T_GROUND = 0, 3, 6, 10, 13, 17, 21, 24, 27
-N_TRUTH = 28
+#: the packed truth (:data:`borea_sim.signals.TRUTH_ROW`) starts with the state: one copy fills it
+assert TRUTH_ROW.omega_B == X.omega_B and TRUTH_ROW.quat_LB == X.quat_LB
+#: the truth row's fields as slices (the :class:`Truth` of a row, :meth:`Plant.truth_of_row`)
+_T_R, _T_V, _T_Q, _T_W, _T_ROT, _T_F, _T_SF, _T_WIND = (TRUTH_ROW.slice(f) for f in TRUTH_ROW._fields[:8])
 
 
 @njit
 def _derivative(x, volt, wind, p, dx):
     """Right-hand side of the plant ODE at ``x`` with held ``volt`` (4,) and ``wind`` (3,) -> ``dx``."""
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    qw, qx, qy, qz = x[X.quat_LB], x[X.quat_LB + 1], x[X.quat_LB + 2], x[X.quat_LB + 3]
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_matrix_entries(qw, qx, qy, qz)
     # body velocity w.r.t. the air, B axes: R^T (v - wind)
-    ax_, ay_, az_ = x[3] - wind[0], x[4] - wind[1], x[5] - wind[2]
+    ax_, ay_, az_ = x[X.velocity_L] - wind[0], x[X.velocity_L + 1] - wind[1], x[X.velocity_L + 2] - wind[2]
     ux = r00 * ax_ + r10 * ay_ + r20 * az_
     uy = r01 * ax_ + r11 * ay_ + r21 * az_
     uz = r02 * ax_ + r12 * ay_ + r22 * az_
-    wx, wy, wz = x[10], x[11], x[12]
+    wx, wy, wz = x[X.omega_B], x[X.omega_B + 1], x[X.omega_B + 2]
 
-    cf, cm, jr, cw = p[P_CF], p[P_CM], p[P_JR], p[P_CW]
-    q, b, vmax = p[P_Q], p[P_B], p[P_VMAX]
-    react = p[P_REACT]
+    cf, cm, jr, cw = p[P.c_f], p[P.c_m], p[P.J_r], p[P.c_w]
+    q, b, vmax = p[P.q], p[P.b], p[P.v_max]
+    react = p[P.reaction]
     fx = fy = fz = 0.0
     mx = my = mz = 0.0
     hx = hy = hz = 0.0
     for k in range(4):
-        om = x[13 + k]
+        om = x[X.rotor_speed + k]
         if om < 0.0:
             om = 0.0
-        px, py, pz = p[P_POS + 3 * k], p[P_POS + 3 * k + 1], p[P_POS + 3 * k + 2]
-        nx, ny, nz = p[P_DIR + 3 * k], p[P_DIR + 3 * k + 1], p[P_DIR + 3 * k + 2]
-        s = p[P_S + k]
-        f = cf * om * om * p[P_FSCALE + k]
+        px, py, pz = p[P.hub_B + 3 * k], p[P.hub_B + 3 * k + 1], p[P.hub_B + 3 * k + 2]
+        nx, ny, nz = p[P.thrust_dir_B + 3 * k], p[P.thrust_dir_B + 3 * k + 1], p[P.thrust_dir_B + 3 * k + 2]
+        s = p[P.spin_sign + k]
+        f = cf * om * om * p[P.thrust_scale + k]
         # hub air velocity u + omega x a_k, rotor drag on its in-plane part (eq. 2)
         dxk, dyk, dzk = rotor_drag(cw, om, ux + (wy * pz - wz * py), uy + (wz * px - wx * pz),
                                    uz + (wx * py - wy * px), nx, ny, nz)
@@ -133,85 +121,86 @@ def _derivative(x, volt, wind, p, dx):
         hz += hr * nz
         # rotor dynamics (6) and the reaction torque of its acceleration
         omd = speed_rate(om, volt[k], q, b, vmax)
-        dx[13 + k] = omd
+        dx[X.rotor_speed + k] = omd
         if react != 0.0:
             rr = s * jr * omd           # -sigma_k J_r w_k'
             mx += rr * nx
             my += rr * ny
             mz += rr * nz
-    dpx, dpy, dpz = parasitic_drag(p[P_RHO], p[P_CDA], p[P_CDA + 1], p[P_CDA + 2], ux, uy, uz)
+    dpx, dpy, dpz = parasitic_drag(p[P.rho], p[P.CdA], p[P.CdA + 1], p[P.CdA + 2], ux, uy, uz)
     fx += dpx
     fy += dpy
     fz += dpz
 
-    m = p[P_MASS]
-    dx[0] = x[3]
-    dx[1] = x[4]
-    dx[2] = x[5]
-    dx[3] = (r00 * fx + r01 * fy + r02 * fz) / m
-    dx[4] = (r10 * fx + r11 * fy + r12 * fz) / m
-    dx[5] = (r20 * fx + r21 * fy + r22 * fz) / m - p[P_G]
-    dx[6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
-    dx[7] = 0.5 * (qw * wx + qy * wz - qz * wy)
-    dx[8] = 0.5 * (qw * wy - qx * wz + qz * wx)
-    dx[9] = 0.5 * (qw * wz + qx * wy - qy * wx)
-    jx, jy, jz = p[P_JX], p[P_JY], p[P_JZ]
+    m = p[P.mass]
+    dx[X.position_L] = x[X.velocity_L]
+    dx[X.position_L + 1] = x[X.velocity_L + 1]
+    dx[X.position_L + 2] = x[X.velocity_L + 2]
+    dx[X.velocity_L] = (r00 * fx + r01 * fy + r02 * fz) / m
+    dx[X.velocity_L + 1] = (r10 * fx + r11 * fy + r12 * fz) / m
+    dx[X.velocity_L + 2] = (r20 * fx + r21 * fy + r22 * fz) / m - p[P.g]
+    dx[X.quat_LB] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    dx[X.quat_LB + 1] = 0.5 * (qw * wx + qy * wz - qz * wy)
+    dx[X.quat_LB + 2] = 0.5 * (qw * wy - qx * wz + qz * wx)
+    dx[X.quat_LB + 3] = 0.5 * (qw * wz + qx * wy - qy * wx)
+    jx, jy, jz = p[P.J], p[P.J + 1], p[P.J + 2]
     lx, ly, lz = jx * wx + hx, jy * wy + hy, jz * wz + hz
-    dx[10] = (mx - (wy * lz - wz * ly)) / jx
-    dx[11] = (my - (wz * lx - wx * lz)) / jy
-    dx[12] = (mz - (wx * ly - wy * lx)) / jz
+    dx[X.omega_B] = (mx - (wy * lz - wz * ly)) / jx
+    dx[X.omega_B + 1] = (my - (wz * lx - wx * lz)) / jy
+    dx[X.omega_B + 2] = (mz - (wx * ly - wy * lx)) / jz
 
 
 @njit
 def _ground_contact(x, aux, wind, p, ws):
     """Apply the landing rule after a step (see module docstring); updates ``x`` and ``aux``."""
-    if x[2] > 0.0:
-        aux[A_ON_GROUND] = 0.0
+    if x[X.position_L + 2] > 0.0:
+        aux[AUX.on_ground] = 0.0
         return
-    if aux[A_ON_GROUND] > 0.5:  # still standing: legs hold heading and place
-        yaw, gx, gy = aux[A_YAW], aux[A_X], aux[A_Y]
+    if aux[AUX.on_ground] > 0.5:  # still standing: legs hold heading and place
+        yaw, gx, gy = aux[AUX.yaw], aux[AUX.x], aux[AUX.y]
     else:  # touchdown: keep the current heading (123 psi) and place
-        qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+        qw, qx, qy, qz = x[X.quat_LB], x[X.quat_LB + 1], x[X.quat_LB + 2], x[X.quat_LB + 3]
         yaw = math.atan2(-2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qy * qy + qz * qz))
-        gx, gy = x[0], x[1]
-    xl = ws[_WS_X:_WS_X + N_STATE]
+        gx, gy = x[X.position_L], x[X.position_L + 1]
+    xl = ws[WS.stage:WS.stage + N_STATE]
     for i in range(N_STATE):
         xl[i] = x[i]
-    for i in range(6):
+    for i in range(X.quat_LB):  # at rest: position (set below) and velocity
         xl[i] = 0.0
-    xl[0], xl[1] = gx, gy
-    xl[6] = math.cos(0.5 * yaw)
-    xl[7] = 0.0
-    xl[8] = 0.0
-    xl[9] = math.sin(0.5 * yaw)
-    xl[10] = xl[11] = xl[12] = 0.0
-    d = ws[_WS_D:_WS_D + N_STATE]
-    _derivative(xl, ws[_WS_ZERO_V:_WS_ZERO_V + 4], wind, p, d)
-    if d[5] <= 0.0:
-        for i in range(13):
+    xl[X.position_L], xl[X.position_L + 1] = gx, gy
+    xl[X.quat_LB] = math.cos(0.5 * yaw)
+    xl[X.quat_LB + 1] = 0.0
+    xl[X.quat_LB + 2] = 0.0
+    xl[X.quat_LB + 3] = math.sin(0.5 * yaw)
+    xl[X.omega_B] = xl[X.omega_B + 1] = xl[X.omega_B + 2] = 0.0
+    d = ws[WS.deriv:WS.deriv + N_STATE]
+    _derivative(xl, ws[WS.zero_volts:WS.zero_volts + 4], wind, p, d)
+    if d[X.velocity_L + 2] <= 0.0:
+        for i in range(X.rotor_speed):  # all but the rotors
             x[i] = xl[i]
-        aux[A_ON_GROUND] = 1.0
-        aux[A_YAW] = yaw
-        aux[A_X] = gx
-        aux[A_Y] = gy
+        aux[AUX.on_ground] = 1.0
+        aux[AUX.yaw] = yaw
+        aux[AUX.x] = gx
+        aux[AUX.y] = gy
     else:
-        x[2] = 0.0
-        if x[5] < 0.0:
-            x[5] = 0.0
-        aux[A_ON_GROUND] = 0.0
+        x[X.position_L + 2] = 0.0
+        if x[X.velocity_L + 2] < 0.0:
+            x[X.velocity_L + 2] = 0.0
+        aux[AUX.on_ground] = 0.0
 
 
 @njit
 def _step(x, aux, volt, wind_block, idx, p, ws):
-    """One RK4 step of ``p[P_DT]`` with ``volt`` and ``wind_block[idx]`` held, then ground contact.
+    """One RK4 step of ``p[P.dt]`` with ``volt`` and ``wind_block[idx]`` held, then ground contact.
 
-    With a battery resistance (``p[P_BATT_R] > 0``, a dispersed plant) the motors see the command on
+    With a battery resistance (``p[P.battery_R] > 0``, a dispersed plant) the motors see the command on
     the sagging bus, :func:`~borea_sim.plant.battery.bus_voltage` at the step's start (held over it)."""
-    if p[P_BATT_R] > 0.0:
-        vmax = p[P_VMAX]
-        ratio = bus_voltage(vmax, p[P_BATT_R], x[13], x[14], x[15], x[16], p[P_CM], p[P_KE], p[P_RM],
-                            p[P_I0]) / vmax
-        va = ws[_WS_VOLT:_WS_VOLT + 4]
+    if p[P.battery_R] > 0.0:
+        vmax = p[P.v_max]
+        w = X.rotor_speed
+        ratio = bus_voltage(vmax, p[P.battery_R], x[w], x[w + 1], x[w + 2], x[w + 3], p[P.c_m], p[P.k_e],
+                            p[P.R_m], p[P.I_0]) / vmax
+        va = ws[WS.bus_volts:WS.bus_volts + 4]
         for k in range(4):
             v = volt[k]
             if not v > 0.0:
@@ -228,12 +217,12 @@ def _step(x, aux, volt, wind_block, idx, p, ws):
 @njit
 def _rk4(x, volt, wind, p, ws):
     """The RK4 step of :func:`_step` (no contact), quaternion renormalised, rotor speeds >= 0."""
-    h = p[P_DT]
-    k1 = ws[_WS_K1:_WS_K1 + N_STATE]
-    k2 = ws[_WS_K2:_WS_K2 + N_STATE]
-    k3 = ws[_WS_K3:_WS_K3 + N_STATE]
-    k4 = ws[_WS_K4:_WS_K4 + N_STATE]
-    xs = ws[_WS_X:_WS_X + N_STATE]
+    h = p[P.dt]
+    k1 = ws[WS.k1:WS.k1 + N_STATE]
+    k2 = ws[WS.k2:WS.k2 + N_STATE]
+    k3 = ws[WS.k3:WS.k3 + N_STATE]
+    k4 = ws[WS.k4:WS.k4 + N_STATE]
+    xs = ws[WS.stage:WS.stage + N_STATE]
     _derivative(x, volt, wind, p, k1)
     for i in range(N_STATE):
         xs[i] = x[i] + 0.5 * h * k1[i]
@@ -246,50 +235,52 @@ def _rk4(x, volt, wind, p, ws):
     _derivative(xs, volt, wind, p, k4)
     for i in range(N_STATE):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    n = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-    for i in range(6, 10):
+    q = X.quat_LB
+    n = math.sqrt(x[q] * x[q] + x[q + 1] * x[q + 1] + x[q + 2] * x[q + 2] + x[q + 3] * x[q + 3])
+    for i in range(X.quat_LB, X.quat_LB + 4):
         x[i] /= n
-    for i in range(13, 17):
+    for i in range(X.rotor_speed, X.rotor_speed + 4):
         if x[i] < 0.0:
             x[i] = 0.0
 
 
 @njit
 def _truth_vector(x, aux, wind, p, ws, out):
-    """Fill the truth vector (layout ``T_*``): state, thrusts, specific force in B, wind."""
-    for i in range(13):
+    """Fill the truth vector (layout :data:`~borea_sim.signals.TRUTH_ROW`): state, thrusts, specific force
+    in B, wind."""
+    for i in range(X.rotor_speed):  # the state without the rotors: the truth row's head
         out[i] = x[i]
-    if x[6] < 0.0:  # canonical quaternion, w >= 0
-        for i in range(6, 10):
+    if x[X.quat_LB] < 0.0:  # canonical quaternion, w >= 0
+        for i in range(X.quat_LB, X.quat_LB + 4):
             out[i] = -x[i]
     for k in range(4):
-        om = x[13 + k]
-        out[T_ROT + k] = om
-        out[T_F + k] = p[P_CF] * om * om * p[P_FSCALE + k]
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+        om = x[X.rotor_speed + k]
+        out[TRUTH_ROW.rotor_speed + k] = om
+        out[TRUTH_ROW.rotor_thrust + k] = p[P.c_f] * om * om * p[P.thrust_scale + k]
+    qw, qx, qy, qz = x[X.quat_LB], x[X.quat_LB + 1], x[X.quat_LB + 2], x[X.quat_LB + 3]
     r02 = 2.0 * (qx * qz + qw * qy)
     r12 = 2.0 * (qy * qz - qw * qx)
     r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    g = p[P_G]
-    if aux[A_ON_GROUND] > 0.5:  # at rest on the legs: the ground supplies exactly -(weight + forces)
+    g = p[P.g]
+    if aux[AUX.on_ground] > 0.5:  # at rest on the legs: the ground supplies exactly -(weight + forces)
         ax_, ay_, az_ = 0.0, 0.0, g
     else:
-        d = ws[_WS_D:_WS_D + N_STATE]
-        _derivative(x, ws[_WS_ZERO_V:_WS_ZERO_V + 4], wind, p, d)
-        ax_, ay_, az_ = d[3], d[4], d[5] + g
+        d = ws[WS.deriv:WS.deriv + N_STATE]
+        _derivative(x, ws[WS.zero_volts:WS.zero_volts + 4], wind, p, d)
+        ax_, ay_, az_ = d[X.velocity_L], d[X.velocity_L + 1], d[X.velocity_L + 2] + g
     r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
     r10 = 2.0 * (qx * qy + qw * qz)
     r20 = 2.0 * (qx * qz - qw * qy)
     r01 = 2.0 * (qx * qy - qw * qz)
     r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
     r21 = 2.0 * (qy * qz + qw * qx)
-    out[T_SF] = r00 * ax_ + r10 * ay_ + r20 * az_
-    out[T_SF + 1] = r01 * ax_ + r11 * ay_ + r21 * az_
-    out[T_SF + 2] = r02 * ax_ + r12 * ay_ + r22 * az_
-    out[T_WIND] = wind[0]
-    out[T_WIND + 1] = wind[1]
-    out[T_WIND + 2] = wind[2]
-    out[T_GROUND] = aux[A_ON_GROUND]
+    out[TRUTH_ROW.specific_force_B] = r00 * ax_ + r10 * ay_ + r20 * az_
+    out[TRUTH_ROW.specific_force_B + 1] = r01 * ax_ + r11 * ay_ + r21 * az_
+    out[TRUTH_ROW.specific_force_B + 2] = r02 * ax_ + r12 * ay_ + r22 * az_
+    out[TRUTH_ROW.wind_L] = wind[0]
+    out[TRUTH_ROW.wind_L + 1] = wind[1]
+    out[TRUTH_ROW.wind_L + 2] = wind[2]
+    out[TRUTH_ROW.on_ground] = aux[AUX.on_ground]
 
 
 @njit
@@ -302,24 +293,24 @@ def _advance(x, aux, volt, wind_block, idx, n, p, ws, out):
 
 
 def pack_params(vehicle: VehicleParams, environment: EnvironmentParams, dt_s: float) -> Vec:
-    """Flatten the vehicle/environment into the kernel's parameter vector (layout ``P_*``)."""
+    """Flatten the vehicle/environment into the kernel's parameter vector (layout :data:`P`)."""
     r = vehicle.rotor
-    p = np.zeros(N_PARAMS)
-    p[P_MASS] = vehicle.mass_kg
-    p[P_G] = environment.gravity_m_s2
-    p[P_JX:P_JZ + 1] = vehicle.inertia_kg_m2
-    p[P_CF], p[P_CM], p[P_JR], p[P_Q], p[P_B] = r.c_f, r.c_m, r.J_r, r.q_per_s, r.b_rad_per_s_per_V
-    p[P_VMAX], p[P_CW], p[P_RHO] = r.v_max_V, r.drag_coeff, environment.air_density_kg_m3
-    p[P_CDA:P_CDA + 3] = vehicle.parasitic_drag_area_m2
-    p[P_POS:P_POS + 12] = vehicle.rotor_positions_B().ravel()
-    p[P_DIR:P_DIR + 12] = vehicle.thrust_directions_B().ravel()
-    p[P_S:P_S + 4] = vehicle.spin_sign
-    p[P_REACT] = 1.0 if vehicle.rotor_reaction_torque else 0.0
-    p[P_DT] = dt_s
-    p[P_FSCALE:P_FSCALE + 4] = vehicle.rotor_thrust_scale
-    p[P_BATT_R] = vehicle.battery_resistance_ohm
-    p[P_KE], p[P_RM] = vehicle.motor_k_e, vehicle.motor_resistance_ohm
-    p[P_I0] = vehicle.motor_no_load_current_A
+    p = np.zeros(P.size)
+    p[P.mass] = vehicle.mass_kg
+    p[P.g] = environment.gravity_m_s2
+    p[P.slice("J")] = vehicle.inertia_kg_m2
+    p[P.c_f], p[P.c_m], p[P.J_r], p[P.q], p[P.b] = r.c_f, r.c_m, r.J_r, r.q_per_s, r.b_rad_per_s_per_V
+    p[P.v_max], p[P.c_w], p[P.rho] = r.v_max_V, r.drag_coeff, environment.air_density_kg_m3
+    p[P.CdA:P.CdA + 3] = vehicle.parasitic_drag_area_m2
+    p[P.hub_B:P.hub_B + 12] = vehicle.rotor_positions_B().ravel()
+    p[P.thrust_dir_B:P.thrust_dir_B + 12] = vehicle.thrust_directions_B().ravel()
+    p[P.spin_sign:P.spin_sign + 4] = vehicle.spin_sign
+    p[P.reaction] = 1.0 if vehicle.rotor_reaction_torque else 0.0
+    p[P.dt] = dt_s
+    p[P.thrust_scale:P.thrust_scale + 4] = vehicle.rotor_thrust_scale
+    p[P.battery_R] = vehicle.battery_resistance_ohm
+    p[P.k_e], p[P.R_m] = vehicle.motor_k_e, vehicle.motor_resistance_ohm
+    p[P.I_0] = vehicle.motor_no_load_current_A
     return p
 
 
@@ -379,8 +370,8 @@ class Plant:
         self.seed = int(seed)
         self._p = pack_params(vehicle, environment, self.dt_s)
         self._x = np.zeros(N_STATE)
-        self._aux = np.zeros(N_AUX)
-        self._ws = np.zeros(N_WS)
+        self._aux = np.zeros(AUX.size)
+        self._ws = np.zeros(WS.size)
         self.stamp_ns: int = 0
         self._truth: Truth | None = None
         self._row: Vec | None = None  # truth vector of the current step, when :meth:`advance` made it
@@ -404,12 +395,12 @@ class Plant:
             raise ValueError(f"yaw_rad must be finite, got {yaw_rad!r}")
         x = self._x
         x[:] = 0.0
-        x[0:2] = pos[0:2]
-        x[6] = math.cos(0.5 * yaw_rad)
-        x[9] = math.sin(0.5 * yaw_rad)
-        self._aux[A_ON_GROUND] = 1.0
-        self._aux[A_YAW] = math.atan2(math.sin(yaw_rad), math.cos(yaw_rad))
-        self._aux[A_X], self._aux[A_Y] = pos[0], pos[1]
+        x[X.position_L:X.position_L + 2] = pos[0:2]
+        x[X.quat_LB] = math.cos(0.5 * yaw_rad)
+        x[X.quat_LB + 3] = math.sin(0.5 * yaw_rad)
+        self._aux[AUX.on_ground] = 1.0
+        self._aux[AUX.yaw] = math.atan2(math.sin(yaw_rad), math.cos(yaw_rad))
+        self._aux[AUX.x], self._aux[AUX.y] = pos[0], pos[1]
         self.stamp_ns = 0
         self._truth = None
         self._row = None
@@ -445,8 +436,9 @@ class Plant:
         if np.any(rot < 0.0):
             raise ValueError(f"rotor_speed must be >= 0, got {rot.tolist()}")
         x = self._x
-        x[0:3], x[3:6], x[6:10], x[10:13], x[13:17] = r, v, q / nq, w, rot
-        self._aux[A_ON_GROUND] = 0.0
+        x[X.slice("position_L")], x[X.slice("velocity_L")], x[X.slice("quat_LB")] = r, v, q / nq
+        x[X.slice("omega_B")], x[X.slice("rotor_speed")] = w, rot
+        self._aux[AUX.on_ground] = 0.0
         self._truth = None
         self._row = None
 
@@ -474,9 +466,10 @@ class Plant:
     def advance(self, voltage_V: NDArray[np.float64], n: int) -> Vec:
         """``n`` × :meth:`step` with ``voltage_V`` held; returns the truth after each step, packed.
 
-        Row ``j`` (read-only, layout ``T_*``) is what :meth:`truth` would give after step ``j + 1``;
-        :meth:`truth_of_row` makes the :class:`~borea_sim.signals.Truth` of a row. The batch simulator
-        uses this for the plant steps of one control step (one kernel call instead of ``2 n``).
+        Row ``j`` (read-only, layout :data:`~borea_sim.signals.TRUTH_ROW`) is what :meth:`truth` would give
+        after step ``j + 1``; :meth:`truth_of_row` makes the :class:`~borea_sim.signals.Truth` of a row. The
+        batch simulator uses this for the plant steps of one control step (one kernel call instead of
+        ``2 n``).
 
         Raises
         ------
@@ -484,7 +477,7 @@ class Plant:
             ``voltage_V`` not of 4 elements.
         """
         v = _voltages(voltage_V)
-        out = np.empty((n, N_TRUTH))
+        out = np.empty((n, TRUTH_ROW.size))
         done, k = 0, self._k
         while done < n:
             m = min(n - done, self.WIND_BLOCK - k)
@@ -507,9 +500,8 @@ class Plant:
         # positional, in field order: stamp, position, velocity, quat, omega, rotor speed and thrust,
         # specific force, wind, on_ground (keywords cost ~0.4 µs per call on this hot path)
         return Truth(
-            stamp_ns, row[T_R:T_R + 3], row[T_V:T_V + 3], row[T_Q:T_Q + 4], row[T_W:T_W + 3],
-            row[T_ROT:T_ROT + 4], row[T_F:T_F + 4], row[T_SF:T_SF + 3], row[T_WIND:T_WIND + 3],
-            row.item(T_GROUND) > 0.5)
+            stamp_ns, row[_T_R], row[_T_V], row[_T_Q], row[_T_W], row[_T_ROT], row[_T_F], row[_T_SF],
+            row[_T_WIND], row.item(TRUTH_ROW.on_ground) > 0.5)
 
     def _refill_wind(self) -> None:
         blk = self._wind_block
@@ -525,9 +517,10 @@ class Plant:
         return self._truth
 
     def truth_row(self) -> Vec:
-        """The packed truth vector at ``stamp_ns`` (read-only, layout ``T_*``; :meth:`truth` unpacks it)."""
+        """The packed truth vector at ``stamp_ns`` (read-only, layout :data:`~borea_sim.signals.TRUTH_ROW`;
+        :meth:`truth` unpacks it)."""
         if self._row is None:
-            buf = np.empty(N_TRUTH)
+            buf = np.empty(TRUTH_ROW.size)
             _truth_vector(self._x, self._aux, self._wind_block[self._k], self._p, self._ws, buf)
             buf.flags.writeable = False
             self._row = buf
@@ -541,7 +534,7 @@ class Plant:
     @property
     def on_ground(self) -> bool:
         """The ground contact holds the vehicle."""
-        return bool(self._aux[A_ON_GROUND] > 0.5)
+        return bool(self._aux[AUX.on_ground] > 0.5)
 
     @property
     def time_s(self) -> float:
@@ -555,7 +548,7 @@ class Plant:
 
     def euler123(self) -> tuple[float, float, float]:
         """Current ``(phi, theta, psi)`` (123 sequence, eq. 1)."""
-        return quat_to_euler123(self._x[6:10])
+        return quat_to_euler123(self._x[X.slice("quat_LB")])
 
     def state_derivative(self, voltage_V: ArrayLike) -> Vec:
         """ODE right-hand side at the current state, current wind and ``voltage_V`` (no contact forces)."""

@@ -30,9 +30,18 @@ from borea_sim.sensors.gps import Gps, GpsParams
 from borea_sim.sensors.imu import Imu, ImuParams
 from borea_sim.sensors.magnetometer import Magnetometer, MagnetometerParams
 from borea_sim.sensors.ultrasound import Ultrasound, UltrasoundParams
-from borea_sim.signals import NS_PER_S, GpsSample, GpsVelocitySample, ImuSample, SensorSample, Truth
+from borea_sim.signals import (
+    NS_PER_S,
+    TRUTH_ROW,
+    GpsSample,
+    GpsVelocitySample,
+    ImuSample,
+    SensorSample,
+    Truth,
+)
 
 __all__ = [
+    "IMU_TRUTH",
     "SensorCovariances",
     "SensorParams",
     "SensorSuite",
@@ -41,6 +50,10 @@ __all__ = [
     "load_sensors",
     "load_site",
 ]
+
+
+#: where the IMU reads the packed truth (:meth:`SensorSuite.sample_block`): specific force and body rate
+IMU_TRUTH = (TRUTH_ROW.specific_force_B, TRUTH_ROW.omega_B)
 
 
 @dataclass(frozen=True)
