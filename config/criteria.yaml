@@ -20,3 +20,7 @@ free_fall_acceleration_m_s2: 4.903325
 # as a jump of the vertical velocity near the ground (z < 0.05 m) above this acceleration. ASSUMPTION: the
 # rotors give at most (T/W - 1) g = 2.4 g upwards (T/W 3.4), 2.9 g with the dispersed +15 % thrust.
 contact_acceleration_min_m_s2: 39.2
+# The gnss-grade checkpoint criterion (issue 17): every checkpoint's horizontal miss within this many of the
+# receiver's reported per-axis sigma (sigma_h) and its vertical miss within as many sigma_v. 3: a circular
+# normal stays inside 3 sigma_h with 98.9 % (1 - exp(-9/2)), a normal inside 3 sigma_v with 99.7 %.
+fix_accuracy_sigmas: 3.0

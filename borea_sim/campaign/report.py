@@ -228,6 +228,8 @@ def wind_cells(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
                     "checkpoints": sum(1 for r in cell if r.get("checkpoints_reached") == 1.0),
                     "checkpoints_0_5m": sum(1 for r in cell if r.get("checkpoints_reached") == 1.0
                                             and r.get("target_err_max", math.inf) <= 0.5),
+                    "within_fix_accuracy": sum(1 for r in cell
+                                               if r.get("checkpoints_within_fix_accuracy") == 1.0),
                     "success": sum(1 for r in cell if r.get("success") == 1.0),
                     "rms_3d_p50_m": median(_arr(cell, "track_rms_3d")),
                     "max_true_tilt_deg": worst(_arr(cell, "max_tilt_deg")),
@@ -243,14 +245,15 @@ def wind_cells(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
 def wind_table(rows: Sequence[dict[str, Any]], controllers: Sequence[str],
                grades: Sequence[str]) -> list[str]:
     """:func:`wind_cells` as a markdown table."""
-    L = ["| controller | sensors | wind [m/s] | runs | checkpoints ≤ 1 m | ≤ 0.5 m | success "
+    L = ["| controller | sensors | wind [m/s] | runs | checkpoints ≤ 1 m | ≤ 0.5 m | ≤ 3 σ fix | success "
          "| RMS 3D p50 [m] | max true tilt [°] | tilt-est. err p50 / p99 [°] "
          "| touchdown max v_z / v_h [m/s] | hard td | free falls |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in wind_cells(rows, controllers, grades):
         n = e["runs"]
         L.append(f"| {e['controller']} | {e['sensors']} | {e['wind_m_s']} | {n} | {e['checkpoints']}/{n} "
-                 f"| {e['checkpoints_0_5m']}/{n} | {e['success']}/{n} | {_fmt(e['rms_3d_p50_m'])} "
+                 f"| {e['checkpoints_0_5m']}/{n} | {e['within_fix_accuracy']}/{n} | {e['success']}/{n} "
+                 f"| {_fmt(e['rms_3d_p50_m'])} "
                  f"| {_fmt(e['max_true_tilt_deg'], 1)} | {_fmt(e['tilt_err_p50_deg'], 2)} / "
                  f"{_fmt(e['tilt_err_p99_deg'], 2)} | {_fmt(e['touchdown_vz_max_m_s'], 2)} / "
                  f"{_fmt(e['touchdown_vh_max_m_s'], 2)} | {e['hard_touchdowns']} | {e['free_falls']} |")

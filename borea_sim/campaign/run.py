@@ -78,7 +78,7 @@ def metric_columns(n_targets: int) -> list[str]:
     cols += [f"target_err_{k + 1}" for k in range(n_targets)] + ["target_err_max", "targets_checked"]
     cols += ["max_tilt_deg", "tilt_err_p50_deg", "tilt_err_p99_deg", "saturation_fraction"]
     cols += ["touchdowns", "touchdown_vz_max_m_s", "touchdown_vh_max_m_s", "hard_touchdowns", "free_falls"]
-    cols += ["checkpoints_reached", "ground_strike", "flipped", "success"]
+    cols += ["checkpoints_reached", "checkpoints_within_fix_accuracy", "ground_strike", "flipped", "success"]
     cols += [f"final_{a}" for a in "xyz"]
     cols += ["wind_worst_m_s", "wind_envelope_m_s", "inside_envelope", "envelope_reported"]
     return cols
@@ -90,11 +90,11 @@ def _scenario(spec: RunSpec) -> Any:
     return load_dataclass(Scenario, spec.scenario, spec.scenario_path)
 
 
-def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str, Any]:
+def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str, Any, tuple[float, float]]:
     """Build the nominal and the dispersed configurations and fly.
 
     Returns (result, scenario flown, nominal cfg, noise seed, notes for the row's message, the plant's
-    environment).
+    environment, the flown receiver's reported 1-σ accuracies (σ_h, σ_v)).
     """
     from borea_sim.campaign.adapters import build_stack_for, load_grade_config
     from borea_sim.campaign.dispersions import apply_draw
@@ -108,18 +108,22 @@ def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str, Any]:
     stack = build_stack_for(spec.controller, cfg)
     seed = scen.seed if seed is None else seed
     result = run_batch(cfg, scen, seed=seed, duration_s=spec.duration_s, plant_cfg=plant_cfg, stack=stack)
-    return result, scen, cfg, seed, "; ".join(notes), plant_environment(plant_cfg.environment, scen)
+    gps = plant_cfg.sensors.gps
+    return (result, scen, cfg, seed, "; ".join(notes), plant_environment(plant_cfg.environment, scen),
+            (gps.horizontal_std_m, gps.vertical_std_m))
 
 
 def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any,
-             config_dir: str | None = None) -> dict[str, float]:
+             config_dir: str | None = None, fix_std_m: tuple[float, float] | None = None) -> dict[str, float]:
     from borea_sim.campaign.envelope import envelope_wind_limit, worst_wind
     from borea_sim.config import config_file
     from borea_sim.mission.flight_log import COLUMNS
     from borea_sim.mission.metrics import load_criteria, mission_metrics
 
     cols = {n: result.log.column(n) for n in COLUMNS}
-    m = mission_metrics(cols, scenario, load_criteria(config_file("criteria.yaml", config_dir)))
+    gps = cfg.sensors.gps  # the accuracy the receiver reports (the flown, dispersed one: fix_std_m)
+    m = mission_metrics(cols, scenario, load_criteria(config_file("criteria.yaml", config_dir)),
+                        fix_std_m if fix_std_m is not None else (gps.horizontal_std_m, gps.vertical_std_m))
     row: dict[str, float] = {}
     tr, nav, me = m["tracking_error_m"], m["navigation_error_m"], m["model_error_m"]
     for k, a in enumerate("xyz"):
@@ -162,6 +166,7 @@ def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any,
     # every checkpoint within config/criteria.yaml's radius and every touchdown within its speed limits
     # (mission_metrics' verdict; a short run may check none), no ground strike, the tilt safety limit kept
     row["checkpoints_reached"] = int(m["all_targets_reached"])
+    row["checkpoints_within_fix_accuracy"] = int(bool(m["targets_within_fix_accuracy"]))
     row["success"] = int(m["success"] and not strike and tilt_ok)
     for k, a in enumerate("xyz"):
         row[f"final_{a}"] = m["final_position_m"][k]
@@ -202,8 +207,8 @@ def _evaluate(spec: RunSpec | Mapping[str, Any]) -> tuple[dict[str, Any], Any, A
     c0 = time.process_time()
     result = scen = seed = None
     try:
-        result, scen, cfg, seed, notes, environment = _fly(spec)
-        row.update(_metrics(result, scen, cfg, environment, spec.config_dir))
+        result, scen, cfg, seed, notes, environment, fix_std = _fly(spec)
+        row.update(_metrics(result, scen, cfg, environment, spec.config_dir, fix_std))
         row["message"] = notes
         wall = result.wall_s
     except Unavailable as exc:

@@ -22,7 +22,8 @@ from borea_sim.config import load_config, spec
 from borea_sim.mission.scenario import Scenario
 
 __all__ = ["MissionCriteria", "Touchdown", "error_stats", "load_criteria", "mission_metrics",
-           "tilt_estimate_error_deg", "touchdowns"]
+           "tilt_estimate_error_deg", "touchdowns",
+           "within_fix_accuracy"]
 
 Cols = Mapping[str, NDArray[np.float64]]
 @dataclass(frozen=True)
@@ -35,6 +36,7 @@ class MissionCriteria:
     free_fall_min_drop_m: float = spec(gt=0.0)
     free_fall_acceleration_m_s2: float = spec(gt=0.0)
     contact_acceleration_min_m_s2: float = spec(gt=0.0)
+    fix_accuracy_sigmas: float = spec(gt=0.0)
 
 
 _CRITERIA: dict[str, MissionCriteria] = {}
@@ -120,10 +122,22 @@ def _stack(cols: Cols, names: tuple[str, str, str]) -> NDArray[np.float64]:
     return np.column_stack([cols[n] for n in names])
 
 
+def within_fix_accuracy(error_m: tuple[float, float, float], fix_std_m: tuple[float, float],
+                        sigmas: float) -> bool:
+    """A checkpoint error (L axes) inside ``sigmas`` times the receiver's reported accuracy: the horizontal
+    miss within ``sigmas σ_h`` (per-axis σ; a circular normal stays inside 3 σ with 98.9 %) and the vertical
+    within ``sigmas σ_v`` (99.7 % at 3 σ). The criterion a GNSS-only vehicle can be held to (issue 17)."""
+    sh, sv = fix_std_m
+    return bool(math.hypot(error_m[0], error_m[1]) <= sigmas * sh and abs(error_m[2]) <= sigmas * sv)
+
+
 def mission_metrics(cols: Cols, scenario: Scenario,
-                    criteria: MissionCriteria | None = None) -> dict[str, Any]:
+                    criteria: MissionCriteria | None = None,
+                    fix_std_m: tuple[float, float] | None = None) -> dict[str, Any]:
     """Tracking, navigation and model errors, tilt and its estimate error, saturation, target checks,
-    touchdowns and the success verdict (``criteria``: default ``config/criteria.yaml``)."""
+    touchdowns and the success verdict (``criteria``: default ``config/criteria.yaml``). With the GNSS
+    receiver's reported 1-σ accuracies ``fix_std_m = (σ_h, σ_v)`` every checkpoint is also checked against
+    ``criteria.fix_accuracy_sigmas`` of them (:func:`within_fix_accuracy`)."""
     crit = load_criteria() if criteria is None else criteria
     t = cols["t"]
     flying = cols["phase_v"] != 2
@@ -143,10 +157,14 @@ def mission_metrics(cols: Cols, scenario: Scenario,
         if k >= len(t):
             continue
         pos = truth[k]
-        err = float(np.linalg.norm(pos - np.asarray(sp.position_m)))
-        targets.append({"t_s": float(t[k]), "target_m": list(sp.position_m),
-                        "position_m": [float(v) for v in pos], "error_m": err,
-                        "reached": err < crit.checkpoint_radius_m})
+        d = pos - np.asarray(sp.position_m)
+        err = float(np.linalg.norm(d))
+        tg = {"t_s": float(t[k]), "target_m": list(sp.position_m), "position_m": [float(v) for v in pos],
+              "error_m": err, "reached": err < crit.checkpoint_radius_m}
+        if fix_std_m is not None:
+            tg["within_fix_accuracy"] = within_fix_accuracy(
+                (float(d[0]), float(d[1]), float(d[2])), fix_std_m, crit.fix_accuracy_sigmas)
+        targets.append(tg)
     h_track = math.sqrt(tracking["rms"][0] ** 2 + tracking["rms"][1] ** 2)
     h_model = math.sqrt(model_err["rms"][0] ** 2 + model_err["rms"][1] ** 2)
     tde = touchdowns(cols, crit)
@@ -182,6 +200,9 @@ def mission_metrics(cols: Cols, scenario: Scenario,
         "rotor_saturation_fraction": float(np.mean(sat)) if len(sat) else 0.0,
         "targets": targets,
         "all_targets_reached": all_reached,
+        # every checkpoint within fix_accuracy_sigmas of the reported fix accuracy (None: not given)
+        "targets_within_fix_accuracy": None if fix_std_m is None else all(
+            tg["within_fix_accuracy"] for tg in targets),
         "touchdowns": touch,
         # the criterion of config/criteria.yaml; the campaign adds the tilt safety limit and ground strikes
         "success": bool(all_reached and touch["hard"] == 0),
