@@ -88,6 +88,13 @@ class NavigationParams:
     #: the tilt error of one comparison serves the attitude filter this long; without a newer one the
     #: filter falls back to the hover-gated accelerometer correction
     velocity_aiding_timeout_s: float = spec(gt=0.0)
+    #: GNSS-aided heading (docs/gnc.md): the magnetometer's heading bias is the least-squares fit of its
+    #: heading error to the GNSS one, from horizontal velocity changes over this interval ...
+    heading_aiding_interval_s: float = spec(gt=0.0)
+    #: ... remembered with this time constant (exponential forgetting) ...
+    heading_aiding_memory_s: float = spec(gt=0.0)
+    #: ... against a prior of zero bias worth this much information (Σ |Δv_h|², m²/s²)
+    heading_aiding_prior_m2_s2: float = spec(gt=0.0)
 
 
 @dataclass(frozen=True)

@@ -68,6 +68,17 @@ navigation:
   # a board that sends none, an outage) the hover-gated correction below takes over.
   velocity_aiding_max_interval_s: 0.5
   velocity_aiding_timeout_s: 0.5
+  # GNSS-aided heading (docs/gnc.md "GNSS-aided heading"): tilted into a wind, a magnetometer heading error
+  # leans the tilt estimate by tilt x heading error (the accelerometer cannot see it). The magnetometer's
+  # heading bias (its 1 uT hard-iron residual, config/sensors.yaml, seen at the flown attitude) is fitted by
+  # least squares to the heading error that GNSS shows wherever the vehicle accelerates horizontally: the
+  # horizontal velocity change over 0.5 s (the aiding interval above: 0.06 m/s Doppler noise per axis on a
+  # 0.5-1 m/s change in a manoeuvre or gust) against the integrated specific force. Memory 30 s (the
+  # bias changes with the tilt, i.e. with the wind; the paper mission's manoeuvres are 20-25 s apart); prior
+  # 0.9 m^2/s^2 = 10 windows of 0.3 m/s change: a hover without manoeuvres keeps the bias near 0.
+  heading_aiding_interval_s: 0.5
+  heading_aiding_memory_s: 30.0
+  heading_aiding_prior_m2_s2: 0.9
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of
     # the magnetometer 0.3 rad/s; the bias integral k_I = 0.03 rad/s^2 gives a bias time constant

@@ -16,7 +16,10 @@ Pflimlin, IEEE TAC 2008) with two specifics:
   threshold: "when hovering the attitude is obtained using lateral accelerometers", section 5.1),
   the gyros alone in manoeuvres;
 * the magnetometer (lower rate, multi-rate) corrects heading only: its error is projected on the
-  local vertical so that magnetic disturbances never tilt the estimate.
+  local vertical so that magnetic disturbances never tilt the estimate; its heading bias (hard-iron
+  residual seen at the flown attitude) is learned from GNSS in manoeuvres by the navigation
+  (:func:`ahrs_set_mag_bias`) and taken off every heading error, so a tilted hover in wind does not
+  lean the estimate by tilt × heading error.
 
 A gyro-bias integral state removes slow gyro bias. Gains are rad/s (inverse time constants) from
 ``config/gnc.yaml``.
@@ -42,7 +45,8 @@ from borea_sim.config import spec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
 from borea_sim.pymath import hypot
 
-__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "ahrs_set_aided"]
+__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "ahrs_set_aided",
+           "ahrs_set_mag_bias"]
 
 Vec = NDArray[np.float64]
 
@@ -62,11 +66,13 @@ class AhrsParams:
 
 # layout of the state array: quaternion (w, x, y, z) body → L, gyro bias, correction rate, rotation error,
 # then the gains and constants (written from ``params``, ``g`` and the heading reference) and the
-# initialised flag, then the velocity-aided tilt error (L) and how many more corrections it serves
+# initialised flag, then the velocity-aided tilt error (L) and how many more corrections it serves, then
+# the magnetometer's heading bias estimate and its last raw heading error (GNSS-aided heading)
 H_Q, H_B, H_C, H_E = 0, 4, 7, 10
 H_KA, H_KM, H_KB, H_REJ, H_GATE, H_KREST, H_REST, H_G, H_MAGREF, H_INIT = range(13, 23)
 H_AID, H_AIDN = 23, 26
-H_SIZE = 27
+H_MAGB, H_MAGERR = 27, 28
+H_SIZE = 29
 
 
 def _floats3(v: Vec | tuple[float, float, float]) -> tuple[float, float, float] | list[float]:
@@ -138,7 +144,10 @@ def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: fl
     if has_mag and x[H_KM] > 0.0:
         east = R[0][0] * mx + R[0][1] * my + R[0][2] * mz
         north = R[1][0] * mx + R[1][1] * my + R[1][2] * mz
-        err = _wrap(x[H_MAGREF] - math.atan2(north, east))
+        raw = _wrap(x[H_MAGREF] - math.atan2(north, east))
+        x[H_MAGERR] = raw
+        # minus the magnetometer's own heading bias, learned from GNSS (ahrs_set_mag_bias)
+        err = _wrap(raw - x[H_MAGB])
         # heading correction about the local vertical (R^T e3 in B): never tilts the estimate
         k = x[H_KM] * err
         cx += k * R[2][0]
@@ -163,6 +172,13 @@ def ahrs_set_aided(x: NDArray[np.float64], ex: float, ey: float, ez: float, corr
     x[H_AID + 1] = ey
     x[H_AID + 2] = ez
     x[H_AIDN] = corrections
+
+
+@njit
+def ahrs_set_mag_bias(x: NDArray[np.float64], bias_rad: float) -> None:
+    """The magnetometer's heading bias (rad: how far its heading leads the truth), subtracted from every
+    magnetometer heading error of :func:`ahrs_correct` (docs/gnc.md "GNSS-aided heading")."""
+    x[H_MAGB] = bias_rad
 
 
 @njit

@@ -44,6 +44,7 @@ from borea_sim.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import (
     H_INIT,
+    H_MAGERR,
     H_Q,
     H_SIZE,
     Ahrs,
@@ -52,6 +53,7 @@ from borea_sim.navigation.ahrs import (
     ahrs_euler,
     ahrs_propagate,
     ahrs_set_aided,
+    ahrs_set_mag_bias,
 )
 from borea_sim.navigation.attitude_predictor import (
     A_D,
@@ -421,6 +423,11 @@ class Navigation:
         self._vel_base: tuple[int, tuple[float, float, float], bool, list[float]] | None = None
         self._vel_max_ticks = round(params.velocity_aiding_max_interval_s / self.T)
         self._vel_hold = float(round(params.velocity_aiding_timeout_s / self.T))
+        # GNSS-aided heading: velocities of the last interval (tick, ENU v, specific-force integral), the
+        # least-squares sums (Σ β |Δv_h|², Σ |Δv_h|²) and the tick of their last update
+        self._hd_ticks = round(params.heading_aiding_interval_s / self.T)
+        self._hd_hist: list[tuple[int, tuple[float, float, float], list[float]]] = []
+        self._hd_sums = [0.0, 0.0, -1]
         X[X_VRING:X_VRING + 4 * VR_N:4] = -1.0  # no tick in the ring yet
         self._imu_v: list[Any] = []   # accel_B, gyro_B, accel_B, ... of the IMU samples of the step
         self._imu_t: list[int] = []   # their stamps
@@ -577,6 +584,9 @@ class Navigation:
         self._vels.clear()
         self._vel_base = None
         ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
+        self._hd_hist.clear()
+        self._hd_sums = [0.0, 0.0, -1]
+        ahrs_set_mag_bias(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0)
 
     # ------------------------------------------------------------------ pre-flight alignment
     def _align_step(self, imu: NDArray[np.float64], n: int, mag: MagSample | None) -> None:
@@ -672,6 +682,7 @@ class Navigation:
                 self.counters["velocity_dropped"] += 1  # before the attitude, too late, or out of order
                 continue
             self._vel_base = (j, v, has_up, s)
+            self._heading_step(j, v, s)
             if base is None or j - base[0] > self._vel_max_ticks:
                 continue  # the first of a new comparison
             j0, v0, has_up0, s0 = base
@@ -692,6 +703,35 @@ class Navigation:
             ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], (by * az - bz * ay) / d, (bz * ax - bx * az) / d,
                            0.0, self._vel_hold)
             self.counters["velocity_applied"] += 1
+
+    def _heading_step(self, j: int, v: tuple[float, float, float], s: list[float]) -> None:
+        """GNSS-aided heading (docs/gnc.md): the magnetometer's heading bias from the GNSS velocity ``v``
+        valid at tick ``j`` and the specific-force integral ``s`` there.
+
+        Over the last ``heading_aiding_interval_s`` the IMU says the horizontal velocity changed by
+        ``b_h`` (rotated into L with the estimated heading), GNSS by ``a_h``; a heading error ε of the
+        estimate makes ``(b_h × a_h)_z ≈ −ε |b_h|²``, and the magnetometer's heading error is ``β − ε``
+        (``β`` its bias). So ``β |b_h|² ≈ e_m |b_h|² − (b_h × a_h)_z``: accumulated with exponential
+        forgetting (``heading_aiding_memory_s``) against a zero-bias prior, the least-squares ``β`` is
+        handed to the attitude filter (:func:`~borea_sim.navigation.ahrs.ahrs_set_mag_bias`)."""
+        hist = self._hd_hist
+        hist.append((j, v, s))
+        while j - hist[0][0] > self._hd_ticks:
+            hist.pop(0)
+        j0, v0, s0 = hist[0]
+        if 2 * (j - j0) < self._hd_ticks:
+            return
+        bx, by = s[0] - s0[0], s[1] - s0[1]
+        ax, ay = v[0] - v0[0], v[1] - v0[1]
+        bb = bx * bx + by * by
+        sums = self._hd_sums
+        p = self.params
+        lam = 1.0 if sums[2] < 0 else math.exp(-(j - sums[2]) * self.T / p.heading_aiding_memory_s)
+        e_m = self._x.item(X_AHRS + H_MAGERR)
+        sums[0] = lam * sums[0] + e_m * bb - (bx * ay - by * ax)
+        sums[1] = lam * sums[1] + bb
+        sums[2] = j
+        ahrs_set_mag_bias(self._x[X_AHRS:X_AHRS + H_SIZE], sums[0] / (sums[1] + p.heading_aiding_prior_m2_s2))
 
     def _position_step(self, tick: int) -> None:
         max_late = self._max_late
