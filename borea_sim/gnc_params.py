@@ -88,6 +88,11 @@ class NavigationParams:
     #: the tilt error of one comparison serves the attitude filter this long; without a newer one the
     #: filter falls back to the hover-gated accelerometer correction
     velocity_aiding_timeout_s: float = spec(gt=0.0)
+    #: velocity-aided position predictors (docs/gnc.md §3.6): lifted eigenvalues of the [v, d] chain
+    #: corrected by the GNSS Doppler velocity ...
+    velocity_aided_eigenvalues: tuple[float, float] = spec(gt=-1.0, lt=1.0)
+    #: ... and the slowest the position may follow the fix (rule V6, rad/s)
+    velocity_aided_min_position_rad_s: float = spec(gt=0.0)
     #: GNSS-aided heading (docs/gnc.md): the magnetometer's heading bias is the least-squares fit of its
     #: heading error to the GNSS one, from horizontal velocity changes over this interval ...
     heading_aiding_interval_s: float = spec(gt=0.0)

@@ -36,6 +36,8 @@ __all__ = [
     "predictor_error_matrix",
     "predictor_gains",
     "s_polynomial",
+    "velocity_aided_error_matrix",
+    "velocity_aided_gains",
 ]
 
 
@@ -105,12 +107,16 @@ def chain4_closed_loop(gains: Sequence[float], alpha: float) -> NDArray[np.float
 # --------------------------------------------------------------------------- state predictors
 @dataclass(frozen=True, slots=True)
 class PredictorGains:
-    """Noise-estimator gains of the position predictors (24) and (26)."""
+    """Noise-estimator gains of the position predictors (24) and (26); ``lz, kv, kd``: the velocity-aided
+    correction of a step with a GNSS velocity (:func:`velocity_aided_gains`, docs/gnc.md §3.6; 0: none)."""
 
     beta: float
     l0: float
     m0: float
     m1: float
+    lz: float = 0.0
+    kv: float = 0.0
+    kd: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,6 +228,38 @@ def _solve_lifted_gains(lam: NDArray[np.complex128], n_steps: int) -> list[float
             best = sol
     assert best is not None
     return [float(v) for v in best.x]
+
+
+def velocity_aided_error_matrix(lz: float, kv: float, kd: float, n_steps: int) -> NDArray[np.float64]:
+    """Error transition ``[ε_z, ε_v, ε_d]`` over one measurement period of the velocity-aided predictor
+    (docs/gnc.md §3.6, V1): at the measurement step ``ẑ += lz e``, ``v̂ += kv e_v``, ``d̂ += kd e_v``
+    (``e = ε_z`` (23), ``e_v = ε_v`` the velocity model error), then ``n_steps − 1`` open-loop steps."""
+    if n_steps < 1:
+        raise PolePlacementError(f"n_steps must be >= 1, got {n_steps}")
+    A = position_model().A
+    S = A - np.array([[lz, 0.0, 0.0], [0.0, kv, 0.0], [0.0, kd, 0.0]])
+    return np.linalg.matrix_power(A, n_steps - 1) @ S
+
+
+def velocity_aided_gains(velocity_eigenvalues: Sequence[complex], position_eigenvalue: float,
+                         n_steps: int) -> tuple[float, float, float]:
+    """Gains ``(lz, kv, kd)`` of the velocity-aided predictor whose lifted error eigenvalues are
+    ``velocity_eigenvalues`` (the ``[v, d]`` chain, observed through the velocity) and
+    ``position_eigenvalue`` (the position, corrected by its own error only).
+
+    The lifted matrix (:func:`velocity_aided_error_matrix`) is block-triangular: ``ε_z`` does not feed
+    ``[ε_v, ε_d]``, whose lifted matrix ``[[1 − kv − (N−1) kd, N], [−kd, 1]]`` has trace
+    ``2 − kv − (N−1) kd`` and determinant ``1 − kv + kd`` (V2); with ``λ_1 + λ_2`` and ``λ_1 λ_2``:
+    ``kd = (1 − λ_1)(1 − λ_2)/N``, ``kv = 1 − λ_1 λ_2 + kd``, and ``lz = 1 − λ_z`` (V3).
+    """
+    lam = _check_eigenvalues(velocity_eigenvalues, 2, "velocity_aided_gains")
+    _check_eigenvalues([position_eigenvalue], 1, "velocity_aided_gains (position)")
+    if n_steps < 1:
+        raise PolePlacementError(f"n_steps must be >= 1, got {n_steps}")
+    l1, l2 = lam
+    kd = float(np.real((1.0 - l1) * (1.0 - l2))) / n_steps
+    kv = 1.0 - float(np.real(l1 * l2)) + kd
+    return 1.0 - float(position_eigenvalue), kv, kd
 
 
 def attitude_predictor_error_matrix(g: AttitudePredictorGains) -> NDArray[np.float64]:

@@ -68,6 +68,16 @@ navigation:
   # a board that sends none, an outage) the hover-gated correction below takes over.
   velocity_aiding_max_interval_s: 0.5
   velocity_aiding_timeout_s: 0.5
+  # Velocity-aided position predictors (docs/gnc.md sec. 3.6, V1-V6): a step with a GNSS Doppler velocity
+  # corrects v and the disturbance d from the velocity model error and the position from its own error
+  # only (the fix's error is correlated over minutes, the Doppler's is white). [v, d] chain: exp(-w*0.1),
+  # w = 2, 3 rad/s (the slow half of the position design above: the disturbance estimate the control
+  # rejects keeps its bandwidth). The position eigenvalue follows from the reported fix and Doppler sigmas
+  # (steady-state Kalman gain of a random walk in white noise, V5), no slower than 0.5 rad/s (V6: a 2 s
+  # time constant; the standalone fix's 0.3 m white part then enters the estimate at 0.05 m). Used where it
+  # estimates the velocity better than the position-only design (B1): every grade with Doppler.
+  velocity_aided_eigenvalues: [0.8187, 0.7408]
+  velocity_aided_min_position_rad_s: 0.5
   # GNSS-aided heading (docs/gnc.md "GNSS-aided heading"): tilted into a wind, a magnetometer heading error
   # leans the tilt estimate by tilt x heading error (the accelerometer cannot see it). The magnetometer's
   # heading bias (its 1 uT hard-iron residual, config/sensors.yaml, seen at the flown attitude) is fitted by

@@ -23,10 +23,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from borea_sim.navigation.covariance import position_error_covariance
-from borea_sim.pole_placement import PredictorGains, lifted_predictor_gains
+import numpy as np
 
-__all__ = ["PredictorDesign", "design_for_fix", "velocity_error_std"]
+from borea_sim.navigation.covariance import position_error_covariance
+from borea_sim.pole_placement import PredictorGains, lifted_predictor_gains, velocity_aided_gains
+
+__all__ = ["PredictorDesign", "VelocityAidedDesign", "design_for_fix", "velocity_aided_design",
+           "velocity_error_std"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,3 +62,44 @@ def design_for_fix(eigenvalues: tuple[float, ...], n_steps: int, dt_s: float, fi
     eig_s = tuple(x ** s for x in eig)
     gs = lifted_predictor_gains(eig_s, n_steps)
     return PredictorDesign(eig_s, gs, s, velocity_error_std(gs, n_steps, fix_std_m, dt_s))
+
+
+@dataclass(frozen=True, slots=True)
+class VelocityAidedDesign:
+    """The velocity-aided gains chosen for one fix and Doppler accuracy (docs/gnc.md §3.6, V4–V6)."""
+
+    lz: float
+    kv: float
+    kd: float
+    position_eigenvalue: float
+    velocity_error_std_m_s: float  #: σ_v of (V4) from the reported Doppler σ (white)
+
+
+def velocity_aided_design(velocity_eigenvalues: tuple[float, float], n_steps: int, dt_s: float,
+                          fix_std_m: float, velocity_std_m_s: float,
+                          min_position_rad_s: float) -> VelocityAidedDesign:
+    """Gains of the velocity-aided correction for a fix of reported per-axis σ ``fix_std_m`` and a Doppler
+    velocity of σ ``velocity_std_m_s`` (docs/gnc.md §3.6):
+
+    * the ``[v, d]`` chain at ``velocity_eigenvalues`` (lifted, closed form V3); its velocity-error σ_v
+      from the white Doppler noise, ``P = Φ P Φᵀ + G Gᵀ (σ_dop T)²`` (V4);
+    * the position, corrected by its own error only, is a random walk driven by that velocity error
+      (``q = σ_v T_fix`` per fix) seen in white fix noise σ_y: the steady-state Kalman gain
+      ``l = (ρ √(ρ² + 4) − ρ²)/2``, ``ρ = q/σ_y`` (V5), no slower than ``min_position_rad_s`` (V6).
+    """
+    from scipy.linalg import solve_discrete_lyapunov
+
+    T_fix = n_steps * dt_s
+    _, kv, kd = velocity_aided_gains(velocity_eigenvalues, 0.5, n_steps)
+    N = n_steps
+    phi = np.array([[1.0 - kv - (N - 1) * kd, float(N)], [-kd, 1.0]])
+    G = np.array([[kv + (N - 1) * kd], [kd]])
+    sig = velocity_std_m_s * dt_s  # m/step
+    P = solve_discrete_lyapunov(phi, G @ G.T * sig * sig)
+    sv = math.sqrt(max(float(P[0, 0]), 0.0)) / dt_s
+    rho = sv * T_fix / max(fix_std_m, 1e-9)
+    gain = 0.5 * (rho * math.sqrt(rho * rho + 4.0) - rho * rho)
+    gain = min(1.0, max(gain, 1.0 - math.exp(-min_position_rad_s * T_fix)))
+    lam_z = 1.0 - gain
+    lz, kv, kd = velocity_aided_gains(velocity_eigenvalues, lam_z, n_steps)
+    return VelocityAidedDesign(lz, kv, kd, lam_z, sv)

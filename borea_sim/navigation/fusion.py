@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -65,7 +65,7 @@ from borea_sim.navigation.attitude_predictor import (
     attitude_propagate,
     attitude_reset,
 )
-from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
+from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix, velocity_aided_design
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights, initial_attitude
 from borea_sim.navigation.position_predictor import (
     P_D,
@@ -76,6 +76,7 @@ from borea_sim.navigation.position_predictor import (
     position_propagate,
     position_reset,
     position_sizes,
+    velocity_measure,
 )
 from borea_sim.pole_placement import attitude_predictor_gains, lifted_predictor_gains
 from borea_sim.pymath import remainder_port
@@ -420,6 +421,9 @@ class Navigation:
         self._align_steps = round(params.alignment_s / self.T)
         self._align: list[float] | None = None  # still steps, Σ f̄ (3), magnetometer samples, Σ field (3)
         self._vels: dict[int, tuple[tuple[float, float, float], bool]] = {}  # tick -> ENU velocity, has up
+        # ... and for the velocity-aided predictors: tick -> (east, north, up, has up, σ_h, σ_v)
+        self._pvels: dict[int, tuple[float, float, float, bool, float, float]] = {}
+        self._aided = (False, False)  # velocity-aided gains set (horizontal, vertical): _choose_aided
         self._vel_base: tuple[int, tuple[float, float, float], bool, list[float]] | None = None
         self._vel_max_ticks = round(params.velocity_aiding_max_interval_s / self.T)
         self._vel_hold = float(round(params.velocity_aiding_timeout_s / self.T))
@@ -446,7 +450,8 @@ class Navigation:
         #: position measurements applied / ignored by the predictors (older than their history, or a
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
         self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
-                         "velocity_applied": 0, "velocity_dropped": 0}
+                         "velocity_applied": 0, "velocity_dropped": 0, "predictor_velocity_applied": 0,
+                         "predictor_velocity_dropped": 0}
 
     @property
     def tick(self) -> int:
@@ -476,7 +481,9 @@ class Navigation:
                 self.counters["velocity_dropped"] += 1  # junk: no horizontal velocity in it
                 return
             has_up = math.isfinite(vu) and math.isfinite(sample.v_std_m_s)
-            self._vels[sample.stamp_ns // self.dt_ns] = ((ve, vn, vu if has_up else 0.0), has_up)
+            j = sample.stamp_ns // self.dt_ns
+            self._vels[j] = ((ve, vn, vu if has_up else 0.0), has_up)
+            self._pvels[j] = (ve, vn, vu, has_up, float(sample.h_std_m_s), float(sample.v_std_m_s))
         elif isinstance(sample, RangeSample):
             self._ingest_range(sample)
 
@@ -551,6 +558,8 @@ class Navigation:
             nav_attitude(X, I, imu, stamps, n, _NO_MAG, False, True, self._started)
         if self._fixes:
             self._position_step(tick)
+        if self._pvels:
+            self._predictor_velocity_step(tick)
         if self._vels:
             self._velocity_step(tick)
         if not self.aligned:
@@ -582,6 +591,8 @@ class Navigation:
         self.aligned = self._in_flight_start = False
         self._align = None
         self._vels.clear()
+        self._pvels.clear()
+        self._aided = (False, False)
         self._vel_base = None
         ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
         self._hd_hist.clear()
@@ -765,6 +776,53 @@ class Navigation:
                     self._model_error[2] = ez
                 self.counters["altitude_dropped" if ez is None else "altitude_applied"] += 1
 
+    def _predictor_velocity_step(self, tick: int) -> None:
+        """The GNSS velocities valid up to ``tick`` as measurements of the position predictors (docs/gnc.md
+        §3.6): each step with one takes the velocity-aided correction (a late one rewinds and replays)."""
+        if not self.position_initialised:
+            self._pvels = {j: v for j, v in self._pvels.items() if j > tick}
+            return
+        T = self.T
+        for j in sorted(self._pvels):
+            if j > tick:
+                continue
+            ve, vn, vu, has_up, sh, sv = self._pvels.pop(j)
+            if not self._aided[0] and not self._aided[1]:
+                self._choose_aided(sh, sv if has_up else math.inf)
+            used = True
+            if self._aided[0]:
+                used &= velocity_measure(*self._pos_state[1], j, -vn * T)[0]
+                used &= velocity_measure(*self._pos_state[2], j, ve * T)[0]
+            if self._aided[1] and has_up:
+                used &= velocity_measure(*self._pos_state[0], j, vu * T)[0]
+            self._fixes_used = True
+            self.counters["predictor_velocity_applied" if used else "predictor_velocity_dropped"] += 1
+
+    def _choose_aided(self, h_std_m_s: float, v_std_m_s: float) -> None:
+        """Velocity-aided gains from the reported Doppler σ (rule V4–V6), per channel where they estimate
+        the velocity better than the position-only design (its σ_v of B1, ``self.designs``)."""
+        p = self.params
+        out = []
+        for k, (sd, name, pred) in enumerate(((h_std_m_s, "horizontal", self.horiz[0]),
+                                              (v_std_m_s, "vertical", self.vertical))):
+            d = self.designs.get(name)
+            if d is None or not (math.isfinite(sd) and sd > 0.0):
+                out.append(False)
+                continue
+            fix_std = self._fix_std[k]
+            va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T, fix_std, sd,
+                                       p.velocity_aided_min_position_rad_s)
+            use = va.velocity_error_std_m_s < d.velocity_error_std_m_s
+            if use:
+                g = replace(pred.gains, lz=va.lz, kv=va.kv, kd=va.kd)
+                if k == 0:
+                    self.horiz[0].gains = self.horiz[1].gains = g
+                else:
+                    self.vertical.gains = g
+                self.designs[name + "_velocity_aided"] = va  # type: ignore[assignment]
+            out.append(use)
+        self._aided = (out[0], out[1])
+
     def _measure(self, k: int, tick: int, y: float) -> float | None:
         """:meth:`PositionPredictor.measure` of predictor ``k`` (0 vertical, 1 paper x, 2 paper y) for a
         fix of a past or the current step."""
@@ -792,6 +850,7 @@ class Navigation:
 
     def _choose_gains(self, tick: int, h_std: float, v_std: float) -> None:
         p = self.params
+        self._fix_std = (h_std, v_std)
         bound = p.max_velocity_error_std_m_s
         hd = design_for_fix(tuple(p.horizontal_eigenvalues), self._n_fix, self.T, h_std, bound)
         vd = design_for_fix(tuple(p.vertical_eigenvalues), self._n_fix, self.T, v_std, bound)

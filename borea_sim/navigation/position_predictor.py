@@ -18,6 +18,17 @@ linear predictor, so latency does not change the closed-loop eigenvalues). Betwe
 noise estimator is silent and ``p`` is frozen; the gains come from the lifted eigenvalue design
 (:func:`borea_sim.pole_placement.lifted_predictor_gains`).
 
+With a GNSS (Doppler) velocity ``y_v`` of the same step the correction is the velocity-aided one
+(docs/gnc.md §3.6, V1; gains :func:`borea_sim.pole_placement.velocity_aided_gains`):
+
+    e_v(i)   = y_v(i) − v̂(i)
+    ẑ(i+1)  = ẑ(i) + v̂(i) + lz e(i)
+    v̂(i+1)  = v̂(i) + ẑ_d(i) + u(i) + kv e_v(i)
+    ẑ_d(i+1) = ẑ_d(i) + kd e_v(i)
+
+(the position corrects only the position: the receiver's position error is correlated over minutes, its
+Doppler velocity is not biased by it).
+
 The state lives in two flat arrays, ``float64`` (layout ``P_*``: state, pending error, gains, then one
 history row ``(z, v, d, p, u, e)`` per slot of a ring of ``history_steps``) and ``int64`` (``I_*``: tick,
 pending flag, the tick held by each history slot and whether it carries a model error), so the
@@ -38,21 +49,24 @@ from borea_sim._jit import njit
 from borea_sim.pole_placement import PredictorGains
 
 __all__ = ["PositionPredictor", "PredictorState", "position_measure", "position_propagate", "position_reset",
-           "position_sizes"]
+           "position_sizes", "velocity_measure"]
 
-# float64 layout: state, pending model error, last model error, gains, then the history ring
+# float64 layout: state, pending model error, last model error, gains, pending velocity model error, the
+# velocity-aided gains, then the history ring
 P_Z, P_V, P_D, P_P, P_PEND, P_LAST, P_BETA, P_L0, P_M0, P_M1 = range(10)
-P_HIST = 10
-P_ROW = 6  # z, v, d, p, u, e of one history slot
-# int64 layout: current tick, pending flag, then the ring's ticks and has-error flags
-I_TICK, I_HAS_PEND = 0, 1
-I_SLOT = 2
+P_PENDV, P_LZ, P_KV, P_KD = 10, 11, 12, 13
+P_HIST = 14
+P_ROW = 7  # z, v, d, p, u, e, e_v of one history slot
+# int64 layout: current tick, pending flags (position, velocity), then the ring's ticks, has-error and
+# has-velocity-error flags
+I_TICK, I_HAS_PEND, I_HAS_PENDV = 0, 1, 2
+I_SLOT = 3
 _NO_TICK = np.iinfo(np.int64).min  # an empty history slot
 
 
 def position_sizes(history_steps: int) -> tuple[int, int]:
     """Lengths of the float64 and int64 state arrays of a predictor with ``history_steps``."""
-    return P_HIST + P_ROW * history_steps, I_SLOT + 2 * history_steps
+    return P_HIST + P_ROW * history_steps, I_SLOT + 3 * history_steps
 
 
 @dataclass(slots=True)
@@ -75,18 +89,27 @@ def position_reset(x: NDArray[np.float64], xi: NDArray[np.int64], z: float, v: f
     x[P_P] = 0.0
     x[P_PEND] = 0.0
     x[P_LAST] = 0.0
+    x[P_PENDV] = 0.0
     xi[I_TICK] = tick
     xi[I_HAS_PEND] = 0
+    xi[I_HAS_PENDV] = 0
     for k in range(I_SLOT, xi.size):
         xi[k] = _NO_TICK
 
 
 @njit
 def _advance(x: NDArray[np.float64], z: float, v: float, d: float, p: float, u: float, has_e: bool,
-             e: float) -> None:
+             e: float, has_ev: bool, ev: float) -> None:
     """The state ``x[P_Z:P_P+1]`` becomes one step of (24)/(26) from the state ``(z, v, d, p)`` with
-    input ``u`` and, if ``has_e``, the model error ``e`` (23) of that step."""
-    if has_e:
+    input ``u`` and, if ``has_e``, the model error ``e`` (23) of that step; with a velocity model error
+    ``ev`` (``has_ev``: a GNSS velocity of that step) the velocity-aided correction instead (docs/gnc.md
+    §3.6, V1: ``v̂``, ``d̂`` from ``ev``, ``ẑ`` from ``e``; the filter ``p`` restarts at 0)."""
+    if has_ev:
+        x[P_Z] = z + v + x[P_LZ] * e if has_e else z + v
+        x[P_V] = v + d + u + x[P_KV] * ev
+        x[P_D] = d + x[P_KD] * ev
+        x[P_P] = 0.0
+    elif has_e:
         x[P_Z] = z + v
         x[P_V] = v + d + u + x[P_L0] * e + x[P_M0] * p
         x[P_D] = d + x[P_M1] * p
@@ -110,22 +133,45 @@ def _store(x: NDArray[np.float64], row: int) -> None:
 @njit
 def position_propagate(x: NDArray[np.float64], xi: NDArray[np.int64], u: float) -> None:
     """Advance from the current step to the next with the input ``u`` of the current step (and the
-    model error measured at it, if any), keeping the step in the history."""
-    h = (xi.size - I_SLOT) // 2
+    model errors measured at it, if any), keeping the step in the history."""
+    h = (xi.size - I_SLOT) // 3
     tick = xi[I_TICK]
     slot = tick % h
     row = P_HIST + P_ROW * slot
     has_e = xi[I_HAS_PEND] != 0
+    has_ev = xi[I_HAS_PENDV] != 0
     e = x[P_PEND]
+    ev = x[P_PENDV]
     _store(x, row)
     x[row + 4] = u
     x[row + 5] = e if has_e else 0.0
+    x[row + 6] = ev if has_ev else 0.0
     xi[I_SLOT + slot] = tick
     xi[I_SLOT + h + slot] = 1 if has_e else 0
-    _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], u, has_e, e)
+    xi[I_SLOT + 2 * h + slot] = 1 if has_ev else 0
+    _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], u, has_e, e, has_ev, ev)
     xi[I_HAS_PEND] = 0
+    xi[I_HAS_PENDV] = 0
     x[P_PEND] = 0.0
+    x[P_PENDV] = 0.0
     xi[I_TICK] = tick + 1
+
+
+@njit
+def _replay(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, cur: int) -> None:
+    """Redo the step at ``tick`` from its stored state with its (new) model errors, then every later
+    stored step up to ``cur`` (exact for this linear predictor)."""
+    h = (xi.size - I_SLOT) // 3
+    slot = tick % h
+    row = P_HIST + P_ROW * slot
+    _advance(x, x[row], x[row + 1], x[row + 2], x[row + 3], x[row + 4], xi[I_SLOT + h + slot] != 0,
+             x[row + 5], xi[I_SLOT + 2 * h + slot] != 0, x[row + 6])
+    for k in range(tick + 1, cur):  # replay from the corrected step to now
+        sk = k % h
+        rk = P_HIST + P_ROW * sk
+        _store(x, rk)
+        _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], x[rk + 4], xi[I_SLOT + h + sk] != 0, x[rk + 5],
+                 xi[I_SLOT + 2 * h + sk] != 0, x[rk + 6])
 
 
 @njit
@@ -143,7 +189,7 @@ def position_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y
         xi[I_HAS_PEND] = 1
         x[P_LAST] = e
         return True, e
-    h = (xi.size - I_SLOT) // 2
+    h = (xi.size - I_SLOT) // 3
     slot = tick % h
     if tick > cur or xi[I_SLOT + slot] != tick or xi[I_SLOT + h + slot] != 0:
         return False, 0.0
@@ -151,14 +197,35 @@ def position_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y
     e = y - x[row]
     x[row + 5] = e
     xi[I_SLOT + h + slot] = 1
-    _advance(x, x[row], x[row + 1], x[row + 2], x[row + 3], x[row + 4], xi[I_SLOT + h + slot] != 0, e)
-    for k in range(tick + 1, cur):  # replay from the corrected step to now
-        sk = k % h
-        rk = P_HIST + P_ROW * sk
-        _store(x, rk)
-        _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], x[rk + 4], xi[I_SLOT + h + sk] != 0, x[rk + 5])
+    _replay(x, xi, tick, cur)
     x[P_LAST] = e
     return True, e
+
+
+@njit
+def velocity_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, yv: float
+                     ) -> tuple[bool, float]:
+    """A velocity measurement ``yv`` (m/step) valid at ``tick`` (≤ the current one): ``(True, e_v)`` with
+    its model error ``e_v = yv − v̂``, used by the velocity-aided correction of that step; ``(False, 0.0)``
+    when ignored (as :func:`position_measure`). A late one rewinds and replays."""
+    cur = xi[I_TICK]
+    if tick == cur:
+        if xi[I_HAS_PENDV] != 0:
+            return False, 0.0
+        ev = yv - x[P_V]
+        x[P_PENDV] = ev
+        xi[I_HAS_PENDV] = 1
+        return True, ev
+    h = (xi.size - I_SLOT) // 3
+    slot = tick % h
+    if tick > cur or xi[I_SLOT + slot] != tick or xi[I_SLOT + 2 * h + slot] != 0:
+        return False, 0.0
+    row = P_HIST + P_ROW * slot
+    ev = yv - x[row + 1]
+    x[row + 6] = ev
+    xi[I_SLOT + 2 * h + slot] = 1
+    _replay(x, xi, tick, cur)
+    return True, ev
 
 
 class PositionPredictor:
@@ -202,6 +269,7 @@ class PositionPredictor:
         self._gains = g
         x = self._x
         x[P_BETA], x[P_L0], x[P_M0], x[P_M1] = g.beta, g.l0, g.m0, g.m1
+        x[P_LZ], x[P_KV], x[P_KD] = g.lz, g.kv, g.kd
 
     @property
     def tick(self) -> int:
@@ -241,3 +309,11 @@ class PositionPredictor:
             raise ValueError(f"measurement from the future: tick {tick} > current {self.tick}")
         used, e = position_measure(self._x, self._i, int(tick), float(y))
         return e if used else None
+
+    def measure_velocity(self, tick: int, yv: float) -> float | None:
+        """Use a velocity measurement valid at ``tick`` (≤ current; m/step); returns its model error, or
+        None when ignored (see :meth:`measure`). Corrects only with velocity-aided gains (``kv``)."""
+        if tick > self.tick:
+            raise ValueError(f"measurement from the future: tick {tick} > current {self.tick}")
+        used, ev = velocity_measure(self._x, self._i, int(tick), float(yv))
+        return ev if used else None
