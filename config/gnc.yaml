@@ -76,7 +76,7 @@ navigation:
   # (steady-state Kalman gain of a random walk in white noise, V5), no slower than 0.5 rad/s (V6: a 2 s
   # time constant; the standalone fix's 0.3 m white part then enters the estimate at 0.05 m). Used where it
   # estimates the velocity better than the position-only design (B1): every grade with Doppler.
-  velocity_aided_eigenvalues: [0.8187, 0.7408]
+  velocity_aided_eigenvalues: [0.7408, 0.6065]
   velocity_aided_min_position_rad_s: 0.5
   # GNSS-aided heading (docs/gnc.md "GNSS-aided heading"): tilted into a wind, a magnetometer heading error
   # leans the tilt estimate by tilt x heading error (the accelerometer cannot see it). The magnetometer's

@@ -240,14 +240,13 @@ def test_borea_arm_prints_the_prearm_refusal_and_never_sends_it(monkeypatch, pre
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known limit (README): gnss grade with the ultrasound silent, the "
-                   "vertical estimate diverges on the ground (the embedded model integrates the low-thrust "
-                   "command; no ground-contact constraint in navigation), the detector never fires and the "
-                   "vehicle lifts off again")
 def test_without_the_ultrasound_the_backstop_still_lands_the_gnss_grade():
-    """Ultrasound lost and a gnss-grade estimate that follows the descent reference after the contact:
-    the descent stops at the overrun floor (ERROR event), the estimate's recovery then shows as "not
-    following", and the no-motion/low-thrust test detects the touchdown — no fall, motors idle after."""
+    """Ultrasound lost to the supervisor, gnss grade (metres of fix error): the vertical estimate must not
+    run on below the ground after the contact. The GNSS Doppler velocity in the vertical predictor
+    (docs/gnc.md §3.6) stops it at the contact, the no-motion/low-thrust test detects the touchdown before
+    the overrun backstop is needed, and the vehicle stays down: one touchdown, soft, motors idle after.
+    (Before the velocity-aided predictor the estimate followed the descent reference 12 m under the
+    ground, the backstop held it there and the vehicle lifted off again.)"""
     from borea_sim.config import config_dir
     from borea_sim.mission.scenario import load_scenario
     from borea_sim.simulation import build_stack
@@ -260,9 +259,12 @@ def test_without_the_ultrasound_the_backstop_still_lands_the_gnss_grade():
     downs = _touchdowns(r.log.data)
     assert len(downs) == 1 and downs[0][1] <= 1.0, downs
     texts = [e.text for e in r.events]
-    assert any("no touchdown detected" in t for t in texts)
     assert any("touchdown detected (no motion, low thrust" in t for t in texts)
     assert r.log.data[-1, COLUMNS.index("phase_v")] == PHASE_IDLE
+    z, z_est = r.log.data[:, COLUMNS.index("z")], r.log.data[:, COLUMNS.index("z_est")]
+    landed = r.log.data[:, COLUMNS.index("t")] > downs[0][0]
+    assert np.all(z[landed] < 0.05)                             # stayed on the ground
+    assert np.max(np.abs(z_est[landed])) < 1.0                  # the estimate did not run off either
 
 
 # ---------------------------------------------------------------------------------------- wind envelope
