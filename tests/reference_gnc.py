@@ -163,15 +163,13 @@ def thrust_list(d, thrust_N, torque_x, torque_y, torque_z):
     f_thrust = [r[0] * thrust_N for r in rows]
     f_rp = [r[1] * torque_x + r[2] * torque_y for r in rows]
     f_yaw = [r[3] * torque_z for r in rows]
-    t4 = thrust_N / 4.0
-    if not lo <= t4 <= hi:
-        return [min(max(t4, lo), hi)] * 4, True
-    base = [a + b for a, b in zip(f_thrust, f_rp, strict=True)]
-    if all(lo - _EPS <= v <= hi + _EPS for v in base):
-        alpha = _max_fraction(base, f_yaw, lo, hi)
-        return [_clip(b + alpha * d_, lo, hi) for b, d_ in zip(base, f_yaw, strict=True)], True
-    beta = _max_fraction(f_thrust, f_rp, lo, hi)
-    return [_clip(b + beta * d_, lo, hi) for b, d_ in zip(f_thrust, f_rp, strict=True)], True
+    # since issue 17: roll/pitch first (scaled only if their spread exceeds the range), the collective
+    # shifted to make room, yaw last (PX4's mixer desaturation)
+    rp_lo, rp_hi = min(f_rp), max(f_rp)
+    beta = (hi - lo) / (rp_hi - rp_lo) if rp_hi - rp_lo > hi - lo else 1.0
+    base = [_clip(t, lo - beta * rp_lo, hi - beta * rp_hi) + beta * r for t, r in zip(f_thrust, f_rp, strict=True)]
+    alpha = _max_fraction(base, f_yaw, lo, hi)
+    return [_clip(b + alpha * d_, lo, hi) for b, d_ in zip(base, f_yaw, strict=True)], True
 
 
 # ----------------------------------------------------------------------------------- actuation
@@ -225,11 +223,13 @@ class Actuation:
         return target, normalized
 
     def actuate(self, thrust_N, torque, omega):
+        """``(target, normalized, collective)``: the collective is the dispatched ``Σ f`` when saturated."""
         tx, ty, tz = self.with_reaction(torque, omega)
         f, saturated = thrust_list(self.c.dispatcher, thrust_N, tx, ty, tz)
         if saturated:
             self.saturated_steps += 1
-        return self.rotor_command(f)
+            thrust_N = f[0] + f[1] + f[2] + f[3]
+        return (*self.rotor_command(f), thrust_N)
 
 
 # ----------------------------------------------------------------------------------- EMC
@@ -318,7 +318,10 @@ class Emc(Actuation):
         wdot = body_angular_acceleration(theta, psi, rates, accels)
         omega = list(self.omega_model)
         torque = torque_from_acceleration(c.inertia, w, wdot, self.rotor_momentum(omega))
-        target, normalized = self.actuate(c.vehicle.mass_kg * a, torque, omega)
+        n_sat = self.saturated_steps
+        target, normalized, thrust = self.actuate(c.vehicle.mass_kg * a, torque, omega)
+        if self.saturated_steps > n_sat:
+            a = thrust / c.vehicle.mass_kg
         return target, normalized, (a, a * cc - g, tilt_acc, u_psi), limited
 
 
@@ -485,8 +488,10 @@ class Pid(Actuation):
         omega = list(self.omega_model)
         h_r = self.rotor_momentum(omega)
         n_sat = self.saturated_steps
-        target, normalized = self.actuate(c.vehicle.mass_kg * a, torque, omega)
+        target, normalized, thrust = self.actuate(c.vehicle.mass_kg * a, torque, omega)
         self._saturated = self.saturated_steps > n_sat
+        if self._saturated:
+            a = thrust / c.vehicle.mass_kg
         phi, theta, psi = quat_to_euler123(q)
         rates = euler_rates(theta, psi, w)
         wdot = acceleration_from_torque(J, w, torque, h_r)

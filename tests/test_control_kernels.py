@@ -235,7 +235,7 @@ def test_dispatcher_kernel_equals_former_float_path(cfg):
         f, sat = d.thrust_list(thrust, *tau)
         f_old, sat_old = ref_gnc.thrust_list(d, thrust, *tau)
         assert (f, sat) == (f_old, sat_old)
-        branches.add((sat, len(set(f)) == 1))
+        branches.add((sat, bool(np.isclose(max(f) - min(f), d.f_max_N - d.f_min_N))))  # roll/pitch scaled
     assert branches == {(False, False), (True, False), (True, True)}
 
 

@@ -1,4 +1,4 @@
-"""Nominal dispatching (eqs. 8-9) and its saturation priority."""
+"""Nominal dispatching (eqs. 8-9) and its saturation priority (roll/pitch, collective, yaw)."""
 
 from __future__ import annotations
 
@@ -60,23 +60,47 @@ def test_yaw_is_given_up_first(disp, vehicle):
     assert np.isclose(f, disp.f_min_N).any() or np.isclose(f, disp.f_max_N).any()
 
 
-def test_roll_pitch_scaled_keeping_direction_when_needed(disp, vehicle):
+def test_roll_pitch_scaled_keeping_direction_only_beyond_the_full_range(disp, vehicle):
     hover = vehicle.hover_thrust_per_rotor_N * 4
-    torque = np.array([4.0, 3.0, 0.5])  # roll/pitch beyond authority at hover thrust
+    torque = np.array([4.0, 3.0, 0.5])  # roll/pitch differential wider than [f_min, f_max] itself
     f, sat = disp.thrusts(hover, torque)
     assert sat
     thrust, got = disp.wrench(f)
-    assert thrust == pytest.approx(hover, rel=1e-12)
     assert got[2] == pytest.approx(0.0, abs=1e-12)  # yaw dropped entirely
     ratio = got[:2] / torque[:2]
     assert 0 < ratio[0] < 1 and ratio[0] == pytest.approx(ratio[1], rel=1e-12)
-    assert np.isclose(f, disp.f_min_N).any() or np.isclose(f, disp.f_max_N).any()
+    # the scaled differential spans exactly the range: one rotor at each bound
+    assert np.isclose(f, disp.f_min_N).any() and np.isclose(f, disp.f_max_N).any()
 
 
-def test_thrust_clipped_last(disp):
-    f, sat = disp.thrusts(5 * disp.f_max_N, np.array([0.1, 0.0, 0.0]))
+def test_saturated_collective_gives_way_to_roll_pitch(disp, vehicle):
+    """PX4's desaturation (issue 17): near full thrust the roll/pitch torque is kept whole and the
+    collective shifted down to make room; the yaw torque goes first. A weak-propulsion plant asks for
+    the 90 % thrust cap while it corrects its attitude: before, that starved the torque and it flipped."""
+    f_max = disp.f_max_N
+    thrust = 4 * 0.9 * f_max                      # the law's thrust cap (control.max_thrust_ratio)
+    torque = np.array([1.0, -0.8, 0.2])           # needs more than the 10 % headroom per rotor
+    f, sat = disp.thrusts(thrust, torque)
+    assert sat
+    assert np.all(f >= disp.f_min_N - 1e-12) and np.all(f <= f_max + 1e-12)
+    got_thrust, got = disp.wrench(f)
+    np.testing.assert_allclose(got[:2], torque[:2], rtol=1e-12)   # attitude torque kept
+    assert got_thrust < thrust                                     # the collective gave way
+    assert np.isclose(f.max(), f_max)                              # ... by no more than needed
+    assert abs(got[2]) <= abs(torque[2])                           # yaw: what was left
+    # the same at the lower bound: little thrust (a descent), a big roll: the collective rises
+    f, sat = disp.thrusts(0.4, np.array([0.5, 0.0, 0.0]))
+    got_thrust, got = disp.wrench(f)
+    assert sat and got[0] == pytest.approx(0.5, rel=1e-12) and got_thrust > 0.4
+    assert np.isclose(f.min(), disp.f_min_N)
+
+
+def test_thrust_beyond_the_rotors_is_clipped_keeping_the_torque(disp):
+    f, sat = disp.thrusts(5 * disp.f_max_N, np.zeros(3))
     assert sat
     np.testing.assert_allclose(f, disp.f_max_N)
+    f, sat = disp.thrusts(5 * disp.f_max_N, np.array([0.1, 0.0, 0.0]))
+    assert sat and disp.wrench(f)[1][0] == pytest.approx(0.1, rel=1e-9)
     f, sat = disp.thrusts(-3.0, np.zeros(3))
     assert sat
     np.testing.assert_allclose(f, 0.0)

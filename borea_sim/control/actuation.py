@@ -136,8 +136,9 @@ def actuate(p: Vec, thrust_N: float, torque_x: float, torque_y: float, torque_z:
     dispatching with saturation priorities (:func:`~borea_sim.control.dispatch.dispatch`), inverse of
     (6) (:func:`rotor_command`).
 
-    ``demand`` (4,) receives what is dispatched, ``(F, M_x, M_y, M_z)``. Returns 1 if the dispatch
-    saturated, 0 if not, −1 (nothing else written) if the demand is not finite.
+    ``demand`` (4,) receives the demand ``(F, M_x, M_y, M_z)`` and, when the dispatch saturated, in
+    ``demand[0]`` the collective ``Σ f_k`` the desaturation left. Returns 1 if the dispatch saturated, 0 if
+    not, −1 (nothing else written) if the demand is not finite.
     """
     m_z = reaction_yaw(p, omega, torque_z)
     demand[0] = thrust_N
@@ -150,6 +151,8 @@ def actuate(p: Vec, thrust_N: float, torque_x: float, torque_y: float, torque_z:
     f = np.empty(4)
     saturated = dispatch(p[A_ROWS:A_ROWS + 16], p[A_FMIN], p[A_FMAX], thrust_N, torque_x, torque_y, m_z, f)
     rotor_command(p, f, omega, omega_next, target, normalized)
+    if saturated:
+        demand[0] = f[0] + f[1] + f[2] + f[3]
     return 1 if saturated else 0
 
 

@@ -13,9 +13,20 @@ With nominal thrust axes ``v_k = b3``, arms ``a_k`` of the "+" layout and ``m_k 
 ``f_k = F/4 + (Mx, My) terms ± Mz / (4 kappa)``.
 
 Saturation (:meth:`Dispatcher.thrusts`): each ``f_k`` must lie in ``[f_min, f_max]``. Priority, from
-most to least important: collective thrust, roll/pitch torque, yaw torque. So when ``B^-1 w`` is
-infeasible the yaw torque is scaled down first (to the largest feasible fraction), then the roll/pitch
-torque (keeping its direction), and only when ``F/4`` itself is outside the bounds is the thrust clipped.
+most to least important: roll/pitch torque, collective thrust, yaw torque — PX4's mixer desaturation
+(``MultirotorMixer``: roll/pitch are kept, thrust is shifted to make room, yaw goes first). When
+``B^-1 w`` is infeasible:
+
+1. roll/pitch are scaled down (keeping their direction) only if their differential alone spans more than
+   ``f_max − f_min``;
+2. the collective ``F/4`` is shifted by the least amount that puts every ``F/4 + (roll/pitch)_k`` inside
+   the bounds (down when the most loaded rotor would pass ``f_max``, up when the least loaded would
+   pass ``f_min``);
+3. the yaw torque is scaled to the largest feasible fraction on top.
+
+The attitude is what keeps the vehicle upright: a saturated collective that starved roll/pitch (the
+order before issue 17) let a vehicle short of thrust — a sagging battery, weak motors — lose its attitude
+and flip, where giving up some thrust for a moment costs only altitude.
 """
 
 from __future__ import annotations
@@ -86,26 +97,19 @@ def dispatch(rows: Vec, lo: float, hi: float, thrust_N: float, torque_x: float, 
         for k in range(4):
             f[k] = _clip(f[k], lo, hi)
         return False
-    t4 = thrust_N / 4.0
-    if not lo <= t4 <= hi:  # collective itself infeasible: clip it, no torque authority left
-        v = py_min(py_max(t4, lo), hi)
-        for k in range(4):
-            f[k] = v
-        return True
+    rp_lo, rp_hi = f_rp[0], f_rp[0]
+    for k in range(1, 4):
+        rp_lo = py_min(rp_lo, f_rp[k])
+        rp_hi = py_max(rp_hi, f_rp[k])
+    beta = 1.0
+    if rp_hi - rp_lo > hi - lo:  # 1. the roll/pitch differential alone does not fit: scale it
+        beta = (hi - lo) / (rp_hi - rp_lo)
     base = np.empty(4)
-    feasible = True
+    for k in range(4):  # 2. shift the collective (per rotor, f_thrust[k] = F/4) to make room
+        base[k] = _clip(f_thrust[k], lo - beta * rp_lo, hi - beta * rp_hi) + beta * f_rp[k]
+    alpha = _max_fraction(base, f_yaw, lo, hi)  # 3. give up (part of) yaw
     for k in range(4):
-        base[k] = f_thrust[k] + f_rp[k]
-        if not lo - _EPS <= base[k] <= hi + _EPS:
-            feasible = False
-    if feasible:  # give up (part of) yaw
-        alpha = _max_fraction(base, f_yaw, lo, hi)
-        for k in range(4):
-            f[k] = _clip(base[k] + alpha * f_yaw[k], lo, hi)
-        return True
-    beta = _max_fraction(f_thrust, f_rp, lo, hi)  # scale roll/pitch, no yaw
-    for k in range(4):
-        f[k] = _clip(f_thrust[k] + beta * f_rp[k], lo, hi)
+        f[k] = _clip(base[k] + alpha * f_yaw[k], lo, hi)
     return True
 
 

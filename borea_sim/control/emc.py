@@ -116,14 +116,16 @@ def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, norma
     mx, my, mz = torque_from_acceleration_of(act[A_J], act[A_J + 1], act[A_J + 2], wx, wy, wz, wdx, wdy, wdz,
                                              rotor_momentum_of(act, omega))
     # 5. dispatching, rotor speeds and the inverse of (6)
+    status = actuate(act, act[A_MASS] * a, mx, my, mz, omega, omega_next, target, normalized, demand)
+    if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
+        a = demand[0] / act[A_MASS]
     out[0] = a
     out[1] = a * cc - g
     out[2] = q_ddx
     out[3] = q_ddy
     out[4] = u_psi
     out[5] = 1.0 if limited else 0.0
-    return actuate(act, act[A_MASS] * a, mx, my, mz, omega, omega_next, target, normalized,  # type: ignore[no-any-return]
-                   demand)
+    return status  # type: ignore[no-any-return]
 
 
 class EmcController(RotorActuation):

@@ -273,6 +273,8 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
     if status < 0:
         return status
     state[S_SATURATED] = 1.0 if status > 0 else 0.0
+    if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
+        a = demand[0] / act[A_MASS]
     # what this command does in the embedded models' terms (navigation's propagation input)
     phi, theta, psi = euler123_of(qw, qx, qy, qz)
     dphi, dtheta, dpsi = euler_rates_of(theta, psi, wx, wy, wz)

@@ -62,6 +62,9 @@ if TYPE_CHECKING:
 __all__ = ["FailsafeAction", "Phase", "Supervisor", "SupervisorParams"]
 
 _ZERO3 = (0.0, 0.0, 0.0)
+#: events kept in :attr:`Supervisor.history` (PX4's commander keeps no history at all; the nodes log every
+#: event as it comes, the batch keeps its own list): enough for a whole mission's phases and failsafes
+HISTORY_LEN = 256
 
 
 class Phase(enum.IntEnum):
@@ -119,7 +122,8 @@ class Supervisor:
         self.detector = LandDetector(params.land_detector, gravity_m_s2, control_dt_s)
         self.phase = Phase.STANDBY
         self.events: list[Event] = []
-        self.history: list[Event] = []
+        #: the last ``HISTORY_LEN`` events (bounded: a flapping link or a long flight emits without end)
+        self.history: deque[Event] = deque(maxlen=HISTORY_LEN)
         self.prearm: tuple[str, ...] = ("no navigation estimate received",)
         self._refused: tuple[str, ...] | None = None
         self._descent: LandingDescent | None = None
@@ -213,7 +217,7 @@ class Supervisor:
         return None if best is None else best[1]
 
     def drain_events(self) -> list[Event]:
-        """The events since the last call (also kept in :attr:`history`)."""
+        """The events since the last call (also kept, the last ``HISTORY_LEN``, in :attr:`history`)."""
         out, self.events = self.events, []
         return out
 
