@@ -167,7 +167,8 @@ def thrust_list(d, thrust_N, torque_x, torque_y, torque_z):
     # shifted to make room, yaw last (PX4's mixer desaturation)
     rp_lo, rp_hi = min(f_rp), max(f_rp)
     beta = (hi - lo) / (rp_hi - rp_lo) if rp_hi - rp_lo > hi - lo else 1.0
-    base = [_clip(t, lo - beta * rp_lo, hi - beta * rp_hi) + beta * r for t, r in zip(f_thrust, f_rp, strict=True)]
+    base = [_clip(t, lo - beta * rp_lo, hi - beta * rp_hi) + beta * r
+            for t, r in zip(f_thrust, f_rp, strict=True)]
     alpha = _max_fraction(base, f_yaw, lo, hi)
     return [_clip(b + alpha * d_, lo, hi) for b, d_ in zip(base, f_yaw, strict=True)], True
 

@@ -65,7 +65,7 @@ def test_roll_pitch_scaled_keeping_direction_only_beyond_the_full_range(disp, ve
     torque = np.array([4.0, 3.0, 0.5])  # roll/pitch differential wider than [f_min, f_max] itself
     f, sat = disp.thrusts(hover, torque)
     assert sat
-    thrust, got = disp.wrench(f)
+    _, got = disp.wrench(f)
     assert got[2] == pytest.approx(0.0, abs=1e-12)  # yaw dropped entirely
     ratio = got[:2] / torque[:2]
     assert 0 < ratio[0] < 1 and ratio[0] == pytest.approx(ratio[1], rel=1e-12)
