@@ -62,7 +62,10 @@ link:
   stream_retries: 5             # resends per stream before it is reported missing (ERROR on /borea/status)
 
 streams:                  # MAV_CMD_SET_MESSAGE_INTERVAL (511) requests sent on first contact
-  highres_imu_s: 0.005          # 200 Hz: IMU at the plant rate (Table 2 time unit 5 ms); mag rides along
+  imu_s: 0.005                  # 200 Hz: IMU at the plant rate (Table 2 time unit 5 ms); mag rides along
+  imu_messages: [HIGHRES_IMU, SCALED_IMU]  # asked in this order, the next when one is denied: SI floats
+                                # first; a stock ArduPilot of 2024 has no HIGHRES_IMU stream ("No ap_message
+                                # for mavlink id (105)") and streams SCALED_IMU (1 mG, 1 mrad/s steps)
   gps_raw_int_s: 0.1            # 10 Hz: u-blox ZED-F9P RTK navigation rate used by the sensor model
   distance_sensor_s: 0.1        # 10 Hz: MaxBotix MB1242 ranging rate (~10 Hz, datasheet)
   battery_status_s: 1.0         # 1 Hz: slow-changing, as PX4/ArduPilot stream it by default

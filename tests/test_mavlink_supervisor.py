@@ -54,7 +54,7 @@ def test_health_from_heartbeat_timeout_and_stale_imu():
     assert out.link_healthy
     assert [a.message_name for a in of(out, SendMessageInterval)] == ["HIGHRES_IMU"]  # one in flight
     assert of(out, SendHeartbeat)                               # we answer a new vehicle at once
-    assert of(out, SendMessageInterval)[0].interval_s == CFG.streams.highres_imu_s
+    assert of(out, SendMessageInterval)[0].interval_s == CFG.streams.imu_s
     # IMU alone going stale (heartbeat fine) makes the link unhealthy after 100 ms
     sup.update(0.09, [ImuSeen()])
     assert sup.update(0.19).link_healthy
@@ -281,9 +281,34 @@ def test_lost_ack_is_retried_and_missing_stream_is_an_error_naming_it():
 
 def test_denied_stream_is_an_error_naming_it():
     sup = make()
-    _answer_streams(sup, 0.0, result=m.MAV_RESULT_DENIED)
+    asked, _ = _answer_streams(sup, 0.0, result=m.MAV_RESULT_DENIED)
     st = sup.status()
-    assert st.level == ERROR and "stream HIGHRES_IMU denied" in st.message
+    assert asked[:2] == list(CFG.streams.imu_messages)          # the IMU's alternative asked in its place
+    assert st.level == ERROR and "stream SCALED_IMU denied" in st.message and "HIGHRES_IMU" not in st.message
+    assert "stream GPS_RAW_INT denied" in st.message
+
+
+def test_denied_highres_imu_falls_back_to_scaled_imu_once():
+    """A stock ArduPilot of 2024 denies HIGHRES_IMU ("No ap_message for mavlink id (105)"): the IMU
+    stream becomes SCALED_IMU (config imu_messages), OK once it flows, with one note; no ERROR."""
+    from borea_ros.mavlink.supervisor import MessagesSeen
+
+    sup = make()
+    t, requests, acks = 0.0, [], []
+    for _ in range(300):
+        t += 0.01
+        seen = frozenset(n for n in (*CFG.streams.by_message_name(), "SCALED_IMU") if n != "HIGHRES_IMU")
+        out = sup.update(t, [HeartbeatSeen(False), ImuSeen(), MessagesSeen(seen), *acks])
+        asked = [a.message_name for a in of(out, SendMessageInterval)]
+        requests += asked
+        acks = [AckSeen(m.MAV_CMD_SET_MESSAGE_INTERVAL, m.MAV_RESULT_DENIED if a == "HIGHRES_IMU"
+                        else m.MAV_RESULT_ACCEPTED) for a in asked]
+    assert requests[:2] == ["HIGHRES_IMU", "SCALED_IMU"] and requests.count("HIGHRES_IMU") == 1
+    values = dict(sup.status().values)
+    assert values["stream.SCALED_IMU"] == "ok" and "stream.HIGHRES_IMU" not in values
+    assert sup.status().level == OK
+    assert [n for n in sup.notes if "HIGHRES_IMU" in n] == [
+        "stream HIGHRES_IMU denied by the vehicle (MAV_RESULT 2): asking for SCALED_IMU instead"]
 
 
 def test_no_failsafe_when_disarmed_and_status_values():

@@ -15,6 +15,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import threading
 import time
 from dataclasses import replace
@@ -35,8 +36,6 @@ SITL_GCS_PORT = 5760          # SITL's SERIAL0 (TCP server)
 
 def start_hw(domain: int, port: int, out: Path, duration_s: float = 600.0) -> subprocess.Popen:
     """`borea run hw` on udpin (ArduPilot's SERIAL2 is the UDP client), long enough for SITL's start."""
-    import sys
-
     cmd = [sys.executable, "-m", "borea_ros.cli", "run", "hw", "--mavlink", f"udpin:127.0.0.1:{port}",
            "--domain-id", str(domain), "--out", str(out), "-q", "--duration", str(duration_s)]
     return subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
@@ -89,7 +88,19 @@ class Chain:
 
         self.plant.step = logged
         self.stop_evt = threading.Event()
-        self.thread = threading.Thread(target=self.physics.serve, kwargs={"stop": self.stop_evt}, daemon=True)
+        # SITL and its physics stand for the vehicle: the vehicle's scheduling (config/realtime.yaml
+        # vehicle_rt_priority, as the emulator gets), so a busy machine delays the GNC, not the vehicle's
+        # clock (measured at load 10 with normal scheduling: SITL's clock at 0.7-0.8x the wall clock)
+        from borea_ros.realtime import elevate, load_realtime
+
+        vehicle = load_realtime().scheduling.for_vehicle()
+        sys.setswitchinterval(0.0005)            # the physics thread waits < 0.5 ms for the GIL
+
+        def serve() -> None:
+            elevate(vehicle)                     # this thread only (Linux: per-thread scheduling)
+            self.physics.serve(stop=self.stop_evt)
+
+        self.thread = threading.Thread(target=serve, daemon=True)
         self.thread.start()
         (tmp / "scripts").mkdir(parents=True, exist_ok=True)
         shutil.copy(HW / "scripts" / "borea_board.lua", tmp / "scripts")
@@ -100,7 +111,7 @@ class Chain:
                "--serial2", f"udpclient:127.0.0.1:{gnc_port}"]
         self.sitl_log = open(tmp / "sitl.log", "w")  # noqa: SIM115 - lives as long as the process
         self.sitl = subprocess.Popen(cmd, cwd=tmp, stdin=subprocess.DEVNULL, stdout=self.sitl_log,
-                                     stderr=subprocess.STDOUT)
+                                     stderr=subprocess.STDOUT, preexec_fn=lambda: elevate(vehicle))
         os.environ["MAVLINK20"] = "1"
         from pymavlink import mavutil
 

@@ -13,8 +13,14 @@ Here each servo frame is one plant step (5 ms, Table 2) with rotor voltages ``u_
 the PWM of servo ``first_channel + k − 1`` scaled by ``config/mavlink.yaml`` ``servo_outputs`` (the same
 numbers the Lua board writes, hardware/ardupilot/): the wind, drag, rotor dynamics and ground contact are
 the Borea plant's (eqs. 1–14). ``rng_1`` is the Borea ultrasound's geometric range (height over the flat
-ground along the body's down axis, within its min/max). Frames are paced by the wall clock (``realtime``)
-because the GNC on the other end of the MAVLink link runs on it.
+ground along the body's down axis, within its min/max).
+
+Pacing: the JSON backend is lockstep — SITL sends a frame, waits for the state, advances its clock by
+the frame and sleeps to keep ``SIM_SPEEDUP`` (``Aircraft::sync_frame_time``: it also catches up up to
+0.1 s it fell behind). So by default the server answers at once and SITL's frames set the pace
+(``realtime=False``); a second wall-clock pacer here only added its own lag (measured: SITL's clock 2.5 %
+slow at load 10–20). ``realtime=True`` (``--wall-clock``) paces each frame by the wall clock itself,
+for a SITL run with ``SIM_SPEEDUP`` 0 or a peer that does not pace.
 
 Pure parts (:func:`parse_servo_frame`, :func:`state_json`) are tested on their own; junk on the port is
 counted (``junk``), never raised.
@@ -125,7 +131,7 @@ class ArdupilotPhysics:
         self.u = np.zeros(4)
         self.max_lag_s = max_lag_s  # further behind the wall clock: re-anchor (emulator.realtime_max_lag_s)
 
-    def serve(self, realtime: bool = True, duration_s: float | None = None,
+    def serve(self, realtime: bool = False, duration_s: float | None = None,
               stop: threading.Event | None = None) -> None:
         dt_s = self.plant.dt_ns / NS_PER_S
         anchor: float | None = None
@@ -201,6 +207,8 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
     where.add_argument("--scenario-free", action="store_true", help="landed at O, heading 0")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S simulated seconds")
+    p.add_argument("--wall-clock", action="store_true",
+                   help="pace the frames by the wall clock here (default: SITL paces the lockstep itself)")
     p.add_argument("--config", metavar="FILE",
                    help="MAVLink config (servo_outputs; default config/mavlink.yaml)")
     try:
@@ -224,7 +232,7 @@ def main(argv: Sequence[str] | None = None, stop: threading.Event | None = None)
     log.info("Borea plant serving SITL JSON on %s:%d (seed %d); start SITL with --model JSON",
              *phys.address, seed)
     try:
-        phys.serve(realtime=True, duration_s=args.duration, stop=stop)
+        phys.serve(realtime=args.wall_clock, duration_s=args.duration, stop=stop)
     except KeyboardInterrupt:
         pass
     finally:

@@ -10,7 +10,7 @@
 
 :func:`bench_bridge` — the live node (``borea bench --only bridge``): the bridge runs as its own
 process; a scripted board (:mod:`.fakeboard`, its own process) streams HIGHRES_IMU at the configured IMU
-rate (200 Hz, ``streams.highres_imu_s``) with an armed heartbeat — without, then with a 1.2 MB/s junk
+rate (200 Hz, ``streams.imu_s``) with an armed heartbeat — without, then with a 1.2 MB/s junk
 flood on the same socket — and a DDS probe in this process publishes /borea/cmd/rotors at the control
 rate (50 Hz, ``link.control_rate_hz``); ``cmd_rate_hz`` is the #139 rate seen by the board. Each IMU
 frame carries its sequence number in ``xacc`` and each rotor command in ``normalized[0]``, so every

@@ -71,25 +71,47 @@ class LinkParams:
                 f"({self.heartbeat_period_s})")
 
 
+#: The IMU messages the GNC flies on (docs/mavlink.md section 1, conversions in convert.py): HIGHRES_IMU
+#: (SI floats, the Borea board's) and the int16 SCALED_IMU/2/3 (mG, mrad/s, mgauss) a stock ArduPilot streams.
+ImuMessage = Literal["HIGHRES_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3"]
+
+
 @dataclass(frozen=True)
 class StreamIntervals:
-    """Intervals requested from the vehicle with MAV_CMD_SET_MESSAGE_INTERVAL (511), seconds."""
+    """Intervals requested from the vehicle with MAV_CMD_SET_MESSAGE_INTERVAL (511), seconds.
 
-    highres_imu_s: float = spec(gt=0.0, le=10.0)
+    ``imu_messages`` is the IMU stream in order of preference: the first is requested; one the vehicle
+    denies (DENIED/UNSUPPORTED/FAILED) is replaced by the next (a stock ArduPilot of 2024 cannot stream
+    HIGHRES_IMU and streams SCALED_IMU)."""
+
+    imu_s: float = spec(gt=0.0, le=10.0)
+    imu_messages: tuple[ImuMessage, ...] = spec()
     gps_raw_int_s: float = spec(gt=0.0, le=10.0)
     distance_sensor_s: float = spec(gt=0.0, le=10.0)
     battery_status_s: float = spec(gt=0.0, le=60.0)
     esc_telemetry_s: float = spec(gt=0.0, le=60.0)
 
+    def __post_init__(self) -> None:
+        if not self.imu_messages or len(set(self.imu_messages)) != len(self.imu_messages):
+            raise ValueError("imu_messages: need one or more distinct IMU messages, got "
+                             f"{list(self.imu_messages)}")
+
     def by_message_name(self) -> dict[str, float]:
-        """``{MAVLink message name: interval_s}`` in the order the requests are sent."""
+        """``{MAVLink message name: interval_s}`` in the order the requests are sent (the first IMU)."""
         return {
-            "HIGHRES_IMU": self.highres_imu_s,
+            self.imu_messages[0]: self.imu_s,
             "GPS_RAW_INT": self.gps_raw_int_s,
             "DISTANCE_SENSOR": self.distance_sensor_s,
             "BATTERY_STATUS": self.battery_status_s,
             "ESC_TELEMETRY_1_TO_4": self.esc_telemetry_s,
         }
+
+    def alternative(self, name: str) -> str | None:
+        """The stream to ask for when the vehicle denies ``name`` (the next IMU message), or None."""
+        if name in self.imu_messages:
+            k = self.imu_messages.index(name)
+            return self.imu_messages[k + 1] if k + 1 < len(self.imu_messages) else None
+        return None
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy import constants
 
 from borea_sim.signals import GpsSample, GpsVelocitySample, ImuSample, MagSample, RangeSample, RotorCommand
 
@@ -49,12 +50,18 @@ __all__ = [
     "gps_velocity_from_hil_gps",
     "highres_imu_from_samples",
     "imu_mag_from_highres",
+    "imu_mag_from_scaled_imu",
     "range_from_distance_sensor",
     "rotor_normalized_from_actuator_target",
+    "scaled_imu_from_samples",
     "vehicle_time_ns",
 ]
 
 GAUSS_TO_TESLA = 1e-4
+MILLI = 1e-3
+STANDARD_GRAVITY_M_S2 = constants.g   # g_n = 9.80665 m/s^2 exactly: the G of mG (ArduPilot's GRAVITY_MSS)
+#: SCALED_IMU, SCALED_IMU2, SCALED_IMU3: instances 0, 1, 2 of the same int16 layout (common.xml)
+SCALED_IMU_INSTANCE = {"SCALED_IMU": 0, "SCALED_IMU2": 1, "SCALED_IMU3": 2}
 UINT8_MAX = 0xFF
 UINT16_MAX = 0xFFFF
 INT16_MAX = 0x7FFF
@@ -134,6 +141,32 @@ def imu_mag_from_highres(msg: Any, stamp_ns: int) -> tuple[ImuSample | None, Mag
         _finite("HIGHRES_IMU mag", *mg)
         mag = MagSample(stamp_ns=stamp_ns, field_B=frd_to_flu(mg) * GAUSS_TO_TESLA)
     return imu, mag
+
+
+def imu_mag_from_scaled_imu(msg: Any, stamp_ns: int) -> tuple[ImuSample, MagSample | None]:
+    """SCALED_IMU/2/3 → (ImuSample, MagSample or None).
+
+    common.xml: accel in mG, gyro in mrad/s, mag in mgauss, int16, body FRD. ArduPilot's
+    ``GCS_MAVLINK::send_scaled_imu`` writes ``accel·1000/GRAVITY_MSS``, ``gyro·1000`` and the compass
+    field (mgauss), and zeros for a sensor it does not have: an all-zero mag is "no compass" (Earth's
+    field is never 0), not a sample. Body FRD → FLU, mG → m/s², mrad/s → rad/s, mgauss → tesla."""
+    acc = np.array((msg.xacc, msg.yacc, msg.zacc), dtype=float) * (MILLI * STANDARD_GRAVITY_M_S2)
+    gyr = np.array((msg.xgyro, msg.ygyro, msg.zgyro), dtype=float) * MILLI
+    imu = ImuSample(stamp_ns=stamp_ns, accel_B=frd_to_flu(acc), gyro_B=frd_to_flu(gyr))
+    mg = np.array((msg.xmag, msg.ymag, msg.zmag), dtype=float)
+    mag = None if not mg.any() else MagSample(stamp_ns=stamp_ns,
+                                              field_B=frd_to_flu(mg * MILLI) * GAUSS_TO_TESLA)
+    return imu, mag
+
+
+def scaled_imu_from_samples(imu: ImuSample, mag: MagSample | None, time_boot_ms: int) -> Any:
+    """ImuSample (+ MagSample) → SCALED_IMU as ArduPilot sends it (the inverse of
+    :func:`imu_mag_from_scaled_imu`, rounded to the int16 steps; for stand-in boards and tests)."""
+    acc = flu_to_frd(imu.accel_B) / (MILLI * STANDARD_GRAVITY_M_S2)
+    gyr = flu_to_frd(imu.gyro_B) / MILLI
+    mg = np.zeros(3) if mag is None else flu_to_frd(mag.field_B) / GAUSS_TO_TESLA / MILLI
+    i16 = [_clip_int(float(x), -INT16_MAX - 1, INT16_MAX) for x in (*acc, *gyr, *mg)]
+    return m.MAVLink_scaled_imu_message(int(time_boot_ms), *i16)
 
 
 def highres_imu_from_samples(imu: ImuSample | None, mag: MagSample | None) -> Any:

@@ -53,7 +53,8 @@ MAX_FRAME_LEN = HEADER_LEN_V2 + 255 + CRC_LEN + SIGNATURE_LEN  # 280
 #: Message ids of the contract (all exist in pymavlink 2.4.50's v20 ardupilotmega).
 MSG_ID: dict[str, int] = {
     name: getattr(mavlink2, f"MAVLINK_MSG_ID_{name}")
-    for name in ("HEARTBEAT", "GPS_RAW_INT", "COMMAND_LONG", "COMMAND_ACK",              # 0, 24, 76, 77
+    for name in ("HEARTBEAT", "GPS_RAW_INT", "SCALED_IMU", "COMMAND_LONG", "COMMAND_ACK",  # 0, 24, 26, 76, 77
+                 "SCALED_IMU2", "SCALED_IMU3",                                         # 116, 129
                  "HIGHRES_IMU", "HIL_SENSOR", "HIL_GPS", "DISTANCE_SENSOR",           # 105, 107, 113, 132
                  "SET_ACTUATOR_CONTROL_TARGET", "BATTERY_STATUS",                      # 139, 147
                  "ACTUATOR_OUTPUT_STATUS", "ESC_TELEMETRY_1_TO_4")                     # 375, 11030

@@ -104,7 +104,7 @@ def run(url: str, seconds: float, flood_bps: float = 0.0, spoof_from: str | None
         spoof_sock.bind((spoof_from, 0))
         spoof_frames = _spoof_pool(cfg)
     dest = (link.endpoint.host, link.endpoint.port)
-    period = cfg.streams.highres_imu_s
+    period = cfg.streams.imu_s
     hb_every = round(cfg.emulator.heartbeat_period_s / period)
     imu_sent: dict[int, int] = {}
     cmd_rx: dict[int, int] = {}

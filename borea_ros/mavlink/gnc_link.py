@@ -312,6 +312,12 @@ class GncLink:
         elif kind in ("HIGHRES_IMU", "HIL_SENSOR"):
             imu, mag = convert.imu_mag_from_highres(msg, 0)
             samples += [(msg, s) for s in (imu, mag) if s is not None]
+        elif kind in convert.SCALED_IMU_INSTANCE:       # the instance is in the message's name
+            if convert.SCALED_IMU_INSTANCE[kind] != self._cfg.inputs.imu_id:
+                self.counters["other_instance"] += 1
+                return
+            imu, mag = convert.imu_mag_from_scaled_imu(msg, 0)
+            samples += [(msg, s) for s in (imu, mag) if s is not None]
         elif kind == "GPS_RAW_INT":
             uere = self._cfg.inputs.gps_uere_m
             samples.append((msg, convert.gps_from_gps_raw_int(msg, 0, uere, self.altitude.altitude_m(msg))))

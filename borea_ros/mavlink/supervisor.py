@@ -238,6 +238,7 @@ class Supervisor:
         self._p = link
         self._mode = FailsafeMode(failsafe)
         self._stream_intervals = streams.by_message_name()
+        self._stream_alternative = streams.alternative
         self.streams: dict[str, _Stream] = {}
         self._last_hb: float | None = None
         self._last_imu: float | None = None
@@ -405,10 +406,20 @@ class Supervisor:
             seen_recently = st.last_seen_s is not None and now_s - st.last_seen_s <= self._seen_window(st)
             st.state = "ok" if seen_recently else "acked"
             st.due_s = now_s + self._seen_window(st)
+        elif result in _STREAM_FINAL_DENY and (alt := self._stream_alternative(st.name)) is not None:
+            self._replace_stream(st, alt, now_s, result)
         elif result in _STREAM_FINAL_DENY:
             st.state = "denied"
         else:                                  # TEMPORARILY_REJECTED, IN_PROGRESS...: ask again later
             self._stream_retry(st, now_s)
+
+    def _replace_stream(self, st: _Stream, alt: str, now_s: float, result: int) -> None:
+        """The vehicle denied ``st``: ask for its alternative (config ``imu_messages``) in its place."""
+        self.streams = {(alt if k == st.name else k): (_Stream(alt, st.interval_s, due_s=now_s)
+                                                       if k == st.name else v)
+                        for k, v in self.streams.items()}
+        self.notes.append(f"stream {st.name} denied by the vehicle (MAV_RESULT {result}): asking for {alt} "
+                          "instead")
 
     def _seen_window(self, st: _Stream) -> float:
         return self._p.stream_retry_s + _SEEN_INTERVALS * st.interval_s
