@@ -4,7 +4,8 @@ Run ``python -m borea_msgs_schema.mirrorgen`` (or ``make msgs``) after editing a
 ``borea_msgs`` or :data:`STANDARD_TYPES`; ``--check`` only reports whether the committed files are
 current (``tests/test_mirrorgen.py`` does the same, so CI fails on a stale definition).
 
-Sources: the custom types are the ``borea_msgs_schema/borea_msgs/msg/*.msg`` files (parsed by rosbags);
+Sources: the custom types are the ``borea_msgs_schema/borea_msgs/msg/*.msg`` files and the PX4 types of
+``borea_msgs_schema/px4_msgs/msg/*.msg`` (parsed by rosbags);
 the standard ones come from rosbags' ROS 2 Jazzy type store (the real Jazzy definitions, and every type
 they contain). Output: ``borea_msgs_schema/idl/definitions.json`` (fields, constants, defaults and the
 ``.msg`` description of every mirrored type), from which :mod:`borea_msgs_schema.idl` builds the
@@ -27,7 +28,13 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.msg import MSGParser
 
-from borea_msgs_schema.typestore import borea_type_definitions, msg_files, package_dir
+from borea_msgs_schema.typestore import (
+    borea_type_definitions,
+    msg_files,
+    package_dir,
+    px4_msg_files,
+    px4_type_definitions,
+)
 
 __all__ = ["STANDARD_TYPES", "Definition", "definition_json", "definitions", "main", "msg_definition",
            "render", "stale_files"]
@@ -118,7 +125,9 @@ def definitions() -> dict[str, Definition]:
     """
     store = get_typestore(Stores.ROS2_JAZZY)
     borea_type_definitions()  # one-line ValueError naming the file if a .msg does not parse
-    out = {name: msg_definition(name, path.read_text(encoding="utf-8")) for name, path in msg_files().items()}
+    px4_type_definitions()
+    own = {**msg_files(), **px4_msg_files()}
+    out = {name: msg_definition(name, path.read_text(encoding="utf-8")) for name, path in own.items()}
     todo = list(STANDARD_TYPES) + [d for defn in list(out.values()) for d in defn.dependencies()]
     while todo:
         name = todo.pop(0)

@@ -12,9 +12,13 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-__all__ = ["PACKAGE_NAME", "borea_type_definitions", "jazzy_typestore", "msg_files", "package_dir", "rihs01"]
+__all__ = ["PACKAGE_NAME", "PX4_PACKAGE_NAME", "borea_type_definitions", "jazzy_typestore", "msg_files",
+           "package_dir", "px4_msg_files", "px4_type_definitions", "rihs01"]
 
 PACKAGE_NAME = "borea_msgs"
+#: PX4's uXRCE-DDS message package: the few types the px4_bridge needs, written here from PX4's
+#: documented fields (``px4_msgs/msg/*.msg``, names and field order as PX4's: the wire layout)
+PX4_PACKAGE_NAME = "px4_msgs"
 
 
 def package_dir() -> Path:
@@ -28,16 +32,15 @@ def msg_files() -> dict[str, Path]:
     return {f"{PACKAGE_NAME}/msg/{p.stem}": p for p in sorted(folder.glob("*.msg"))}
 
 
-def borea_type_definitions() -> dict:
-    """The parsed ``.msg`` files, in rosbags' ``{name: (constants, fields)}`` form.
+def px4_msg_files() -> dict[str, Path]:
+    """``{"px4_msgs/msg/ActuatorMotors": path, ...}``: the PX4 types of ``borea_msgs_schema/px4_msgs``."""
+    folder = Path(__file__).resolve().parent / PX4_PACKAGE_NAME / "msg"
+    return {f"{PX4_PACKAGE_NAME}/msg/{p.stem}": p for p in sorted(folder.glob("*.msg"))}
 
-    Raises
-    ------
-    ValueError
-        If a ``.msg`` file does not parse (rosbags' message is included).
-    """
+
+def _parse(files: dict[str, Path]) -> dict:
     types: dict = {}
-    for name, path in msg_files().items():
+    for name, path in files.items():
         try:
             types.update(get_types_from_msg(path.read_text(encoding="utf-8"), name))
         except Exception as exc:  # rosbags raises its own TypesysError with a parser trace
@@ -46,10 +49,27 @@ def borea_type_definitions() -> dict:
     return types
 
 
+def px4_type_definitions() -> dict:
+    """The parsed PX4 ``.msg`` files (rosbags' form), as :func:`borea_type_definitions`."""
+    return _parse(px4_msg_files())
+
+
+def borea_type_definitions() -> dict:
+    """The parsed ``.msg`` files, in rosbags' ``{name: (constants, fields)}`` form.
+
+    Raises
+    ------
+    ValueError
+        If a ``.msg`` file does not parse (rosbags' message is included).
+    """
+    return _parse(msg_files())
+
+
 def jazzy_typestore() -> Typestore:
-    """A fresh rosbags typestore: the ROS 2 Jazzy definitions plus ``borea_msgs``."""
+    """A fresh rosbags typestore: the ROS 2 Jazzy definitions plus ``borea_msgs`` and the PX4 types."""
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register(borea_type_definitions())
+    store.register(px4_type_definitions())
     return store
 
 

@@ -88,9 +88,11 @@ class Chain:
 
         self.plant.step = logged
         self.stop_evt = threading.Event()
-        # SITL and its physics stand for the vehicle: the vehicle's scheduling (config/realtime.yaml
-        # vehicle_rt_priority, as the emulator gets), so a busy machine delays the GNC, not the vehicle's
-        # clock (measured at load 10 with normal scheduling: SITL's clock at 0.7-0.8x the wall clock)
+        # SITL and its physics stand for the vehicle, which the GNC's load never delays: the physics
+        # thread gets the vehicle's scheduling (config/realtime.yaml vehicle_rt_priority, as the emulator),
+        # SITL the non-RT fallback (nice -10): under SCHED_RR its Lua scripting thread ran ~0.75 s late
+        # (overrides not applied, loss declared 0.79 s after the last command); at normal scheduling and
+        # load 10 SITL's clock ran at 0.7-0.8x the wall clock (measured 2026-12-25)
         from borea_ros.realtime import elevate, load_realtime
 
         vehicle = load_realtime().scheduling.for_vehicle()
@@ -102,6 +104,7 @@ class Chain:
 
         self.thread = threading.Thread(target=serve, daemon=True)
         self.thread.start()
+        self.dir = tmp
         (tmp / "scripts").mkdir(parents=True, exist_ok=True)
         shutil.copy(HW / "scripts" / "borea_board.lua", tmp / "scripts")
         site = load_site()
@@ -111,7 +114,8 @@ class Chain:
                "--serial2", f"udpclient:127.0.0.1:{gnc_port}"]
         self.sitl_log = open(tmp / "sitl.log", "w")  # noqa: SIM115 - lives as long as the process
         self.sitl = subprocess.Popen(cmd, cwd=tmp, stdin=subprocess.DEVNULL, stdout=self.sitl_log,
-                                     stderr=subprocess.STDOUT, preexec_fn=lambda: elevate(vehicle))
+                                     stderr=subprocess.STDOUT,
+                                     preexec_fn=lambda: os.setpriority(os.PRIO_PROCESS, 0, vehicle.nice))
         os.environ["MAVLINK20"] = "1"
         from pymavlink import mavutil
 
@@ -153,6 +157,9 @@ class Chain:
         self.stop_evt.set()
         self.thread.join(5)
         self.physics.close()
+        if self.truth:                           # for the figures in docs/mavlink.md: wall s, ENU x y z, v
+            np.savetxt(self.dir / "truth.csv", [(t, *p, *v) for t, p, v in self.truth], delimiter=",",
+                       header="wall_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s", fmt="%.4f")
 
 
 def _arm_and_fly(chain: Chain, client, domain: int, sc) -> list[float]:
