@@ -131,6 +131,11 @@ NODES: tuple[NodeSpec, ...] = (
              ("/borea/cmd/rotors", "/borea/recorder/progress", "/borea/status", "/borea/cmd/arm"),
              "The simulated vehicle and board: plant (1)-(14) at 5 ms, /clock.", start="last",
              lockstep_stage=0),
+    NodeSpec("px4_bridge", "borea_ros.nodes.px4_bridge", ("hw",),
+             ("/borea/cmd/rotors", "/borea/cmd/arm", "/fmu/out/sensor_combined", "/fmu/out/vehicle_status"),
+             "PX4 as the board over uXRCE-DDS offboard (direct_actuator): ActuatorMotors + "
+             "OffboardControlMode only with fresh rotor commands, SensorCombined in (borea_ros/px4).",
+             optional=True),
     NodeSpec("gcs_bridge", "borea_ros.nodes.gcs_bridge", ("sim", "hw"),
              ("/borea/status", "/borea/nav/odometry", "/borea/guidance/state", "/tf", "/rosout",
               "/diagnostics"),

@@ -200,7 +200,8 @@ _TABLE: tuple[TopicSpec, ...] = (
           "Simulation time, one tick per control tick (use_sim_time); reliable for lockstep."),
     _spec("/borea/truth/odometry", "nav_msgs/msg/Odometry", QOS_STREAM, _RATE_CONTROL_HZ, "plant_sim",
           "True state: pose in 'map' (L, ENU), twist in 'base_link' (B, FLU: body velocity, body rate)."),
-    _spec("/borea/imu", "sensor_msgs/msg/Imu", QOS_STREAM, _RATE_PLANT_HZ, "sensors|mavlink_bridge",
+    _spec("/borea/imu", "sensor_msgs/msg/Imu", QOS_STREAM, _RATE_PLANT_HZ,
+          "sensors|mavlink_bridge|px4_bridge",
           "Specific force (m/s², +g up at rest) and rate (rad/s) in 'base_link'; no orientation "
           "(orientation_covariance[0] = -1)."),
     _spec("/borea/gps/fix", "sensor_msgs/msg/NavSatFix", QOS_STREAM, None, "sensors|mavlink_bridge",

@@ -162,6 +162,32 @@ class Chain:
                        header="wall_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s", fmt="%.4f")
 
 
+def board_figures(tlog: Path, pwm_min: int = 1000, pwm_max: int = 2000) -> dict:
+    """The Lua board's figures from the GNC's tlog: SERVO_OUTPUT_RAW while armed and not in LAND that
+    equal (exactly) the PWM of one of the last three #139 sent (the board's loop lags the link by up to
+    a loop), and the time from the last #139 before each "commands lost" to that report."""
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink import mavutil
+
+    f = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega")
+    cmds: list[list[int]] = []
+    last_cmd_s, mode, armed, out = None, 0, False, {"outputs": 0, "exact": 0, "loss_after_s": []}
+    while (m := f.recv_match()) is not None:
+        kind = m.get_type()
+        if kind == "SET_ACTUATOR_CONTROL_TARGET":
+            span = pwm_max - pwm_min
+            cmds.append([round(pwm_min + span * min(1.0, max(0.0, u))) for u in m.controls[:4]])
+            last_cmd_s = m._timestamp
+        elif kind == "HEARTBEAT" and m.get_srcComponent() == 1:
+            mode, armed = int(m.custom_mode), bool(m.base_mode & 128)
+        elif kind == "STATUSTEXT" and "commands lost" in m.text and last_cmd_s is not None:
+            out["loss_after_s"].append(round(m._timestamp - last_cmd_s, 3))
+        elif kind == "SERVO_OUTPUT_RAW" and cmds and armed and mode != MODE_LAND:
+            out["outputs"] += 1
+            out["exact"] += [m.servo1_raw, m.servo2_raw, m.servo3_raw, m.servo4_raw] in cmds[-3:]
+    return out
+
+
 def _arm_and_fly(chain: Chain, client, domain: int, sc) -> list[float]:
     """GUIDED, arm (retried while ArduPilot's pre-arm checks refuse), fly ``sc``'s setpoints at their
     times; the error to each target at the end of its leg (the checkpoints)."""
@@ -216,8 +242,12 @@ def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, c
         if hw.poll() is None:
             err = stop(hw)
         chain.close()
+    figures = {"errors_m": errors, **board_figures(tmp_path / "hw" / "mavlink.tlog")}
+    (tmp_path / "figures.json").write_text(json.dumps(figures))
+    print(f"ArduPilot SITL chain: {figures}")
     assert "Traceback" not in err
-    assert errors[-1] < 0.1, errors                             # the short mission through firmware
+    assert errors[-1] < 0.1, figures                            # the short mission through firmware
+    assert figures["exact"] == figures["outputs"] > 0, figures  # #139 -> outputs exact in every frame
     hb = [m for t, m in chain.reports if t > t_cut and m.get_type() == "HEARTBEAT"]
     assert MODE_LAND in [m.custom_mode for m in hb]             # ArduPilot's own LAND after the loss
     assert hb and not hb[-1].base_mode & 128                    # disarmed at touchdown

@@ -36,7 +36,7 @@ from borea_sim.signals import ImuSample, RotorCommand
 from .config import Px4Params
 
 __all__ = ["NUM_CONTROLS", "OffboardGate", "arm_command", "imu_from_sensor_combined", "motors_from_rotors",
-           "offboard_mode", "px4_armed", "px4_in_offboard", "set_offboard_command", "topic"]
+           "offboard_mode", "px4_armed", "px4_in_offboard", "set_offboard_command"]
 
 NUM_CONTROLS = 12                  # ActuatorMotors.control length (PX4's NUM_CONTROLS)
 NS_PER_US = 1_000
@@ -46,11 +46,6 @@ MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 PX4_CUSTOM_MAIN_MODE_OFFBOARD = 6  # PX4's px4_custom_mode.h main mode numbers
 FORCE_MAGIC = 21196                # MAV_CMD 400 param2: disarm in flight (common.xml)
 AUTOPILOT_COMPONENT = 1            # MAV_COMP_ID_AUTOPILOT1
-
-
-def topic(params: Px4Params, name: str) -> str:
-    """PX4's ROS name of a uORB topic: ``/fmu/in/actuator_motors``, with ``UXRCE_DDS_NS`` in front if set."""
-    return f"/{params.namespace}{name}" if params.namespace else name
 
 
 def offboard_mode(timestamp_us: int) -> OffboardControlMode:
