@@ -15,6 +15,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import threading
 import time
 from dataclasses import replace
@@ -35,8 +36,6 @@ SITL_GCS_PORT = 5760          # SITL's SERIAL0 (TCP server)
 
 def start_hw(domain: int, port: int, out: Path, duration_s: float = 600.0) -> subprocess.Popen:
     """`borea run hw` on udpin (ArduPilot's SERIAL2 is the UDP client), long enough for SITL's start."""
-    import sys
-
     cmd = [sys.executable, "-m", "borea_ros.cli", "run", "hw", "--mavlink", f"udpin:127.0.0.1:{port}",
            "--domain-id", str(domain), "--out", str(out), "-q", "--duration", str(duration_s)]
     return subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
@@ -89,8 +88,23 @@ class Chain:
 
         self.plant.step = logged
         self.stop_evt = threading.Event()
-        self.thread = threading.Thread(target=self.physics.serve, kwargs={"stop": self.stop_evt}, daemon=True)
+        # SITL and its physics stand for the vehicle, which the GNC's load never delays: the physics
+        # thread gets the vehicle's scheduling (config/realtime.yaml vehicle_rt_priority, as the emulator),
+        # SITL the non-RT fallback (nice -10): under SCHED_RR its Lua scripting thread ran ~0.75 s late
+        # (overrides not applied, loss declared 0.79 s after the last command); at normal scheduling and
+        # load 10 SITL's clock ran at 0.7-0.8x the wall clock (measured 2026-12-25)
+        from borea_ros.realtime import elevate, load_realtime
+
+        vehicle = load_realtime().scheduling.for_vehicle()
+        sys.setswitchinterval(0.0005)            # the physics thread waits < 0.5 ms for the GIL
+
+        def serve() -> None:
+            elevate(vehicle)                     # this thread only (Linux: per-thread scheduling)
+            self.physics.serve(stop=self.stop_evt)
+
+        self.thread = threading.Thread(target=serve, daemon=True)
         self.thread.start()
+        self.dir = tmp
         (tmp / "scripts").mkdir(parents=True, exist_ok=True)
         shutil.copy(HW / "scripts" / "borea_board.lua", tmp / "scripts")
         site = load_site()
@@ -100,7 +114,8 @@ class Chain:
                "--serial2", f"udpclient:127.0.0.1:{gnc_port}"]
         self.sitl_log = open(tmp / "sitl.log", "w")  # noqa: SIM115 - lives as long as the process
         self.sitl = subprocess.Popen(cmd, cwd=tmp, stdin=subprocess.DEVNULL, stdout=self.sitl_log,
-                                     stderr=subprocess.STDOUT)
+                                     stderr=subprocess.STDOUT,
+                                     preexec_fn=lambda: os.setpriority(os.PRIO_PROCESS, 0, vehicle.nice))
         os.environ["MAVLINK20"] = "1"
         from pymavlink import mavutil
 
@@ -142,6 +157,35 @@ class Chain:
         self.stop_evt.set()
         self.thread.join(5)
         self.physics.close()
+        if self.truth:                           # for the figures in docs/mavlink.md: wall s, ENU x y z, v
+            np.savetxt(self.dir / "truth.csv", [(t, *p, *v) for t, p, v in self.truth], delimiter=",",
+                       header="wall_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s", fmt="%.4f")
+
+
+def board_figures(tlog: Path, pwm_min: int = 1000, pwm_max: int = 2000) -> dict:
+    """The Lua board's figures from the GNC's tlog: SERVO_OUTPUT_RAW while armed and not in LAND that
+    equal (exactly) the PWM of one of the last three #139 sent (the board's loop lags the link by up to
+    a loop), and the time from the last #139 before each "commands lost" to that report."""
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink import mavutil
+
+    f = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega")
+    cmds: list[list[int]] = []
+    last_cmd_s, mode, armed, out = None, 0, False, {"outputs": 0, "exact": 0, "loss_after_s": []}
+    while (m := f.recv_match()) is not None:
+        kind = m.get_type()
+        if kind == "SET_ACTUATOR_CONTROL_TARGET":
+            span = pwm_max - pwm_min
+            cmds.append([round(pwm_min + span * min(1.0, max(0.0, u))) for u in m.controls[:4]])
+            last_cmd_s = m._timestamp
+        elif kind == "HEARTBEAT" and m.get_srcComponent() == 1:
+            mode, armed = int(m.custom_mode), bool(m.base_mode & 128)
+        elif kind == "STATUSTEXT" and "commands lost" in m.text and last_cmd_s is not None:
+            out["loss_after_s"].append(round(m._timestamp - last_cmd_s, 3))
+        elif kind == "SERVO_OUTPUT_RAW" and cmds and armed and mode != MODE_LAND:
+            out["outputs"] += 1
+            out["exact"] += [m.servo1_raw, m.servo2_raw, m.servo3_raw, m.servo4_raw] in cmds[-3:]
+    return out
 
 
 def _arm_and_fly(chain: Chain, client, domain: int, sc) -> list[float]:
@@ -198,8 +242,12 @@ def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, c
         if hw.poll() is None:
             err = stop(hw)
         chain.close()
+    figures = {"errors_m": errors, **board_figures(tmp_path / "hw" / "mavlink.tlog")}
+    (tmp_path / "figures.json").write_text(json.dumps(figures))
+    print(f"ArduPilot SITL chain: {figures}")
     assert "Traceback" not in err
-    assert errors[-1] < 0.1, errors                             # the short mission through firmware
+    assert errors[-1] < 0.1, figures                            # the short mission through firmware
+    assert figures["exact"] == figures["outputs"] > 0, figures  # #139 -> outputs exact in every frame
     hb = [m for t, m in chain.reports if t > t_cut and m.get_type() == "HEARTBEAT"]
     assert MODE_LAND in [m.custom_mode for m in hb]             # ArduPilot's own LAND after the loss
     assert hb and not hb[-1].base_mode & 128                    # disarmed at touchdown
