@@ -334,7 +334,7 @@ def test_idl_type_for():
 EXPECTED_TOPICS = {  # the fixed interface: name → (ROS type, publisher)
     "/clock": ("rosgraph_msgs/msg/Clock", "plant_sim"),
     "/borea/truth/odometry": ("nav_msgs/msg/Odometry", "plant_sim"),
-    "/borea/imu": ("sensor_msgs/msg/Imu", "sensors|mavlink_bridge"),
+    "/borea/imu": ("sensor_msgs/msg/Imu", "sensors|mavlink_bridge|px4_bridge"),
     "/borea/gps/fix": ("sensor_msgs/msg/NavSatFix", "sensors|mavlink_bridge"),
     "/borea/gps/velocity": ("geometry_msgs/msg/TwistWithCovarianceStamped", "sensors|mavlink_bridge"),
     "/borea/range": ("sensor_msgs/msg/Range", "sensors|mavlink_bridge"),

@@ -265,4 +265,6 @@ def test_px4_bridge_node_against_a_stand_in_px4():
     assert [c.command for c in cmds][:1] == [400] and cmds[0].param1 == 1.0
     assert 176 in [c.command for c in cmds]                         # armed, not offboard: asked for offboard
     assert len(imu) >= 45 and abs(imu[-1].linear_acceleration.z - 9.81) < 1e-3     # FRD -> FLU
-    assert node.gate.stale >= 1 and node.status_values()["px4.armed"] == "true"
+    values = node.status_values()
+    assert node.gate.stale >= 1 and values["px4.armed"] == "true"
+    assert (values["arm_request_id"], values["arm_result"]) == ("1", "acked")   # `borea arm` reads these

@@ -96,7 +96,8 @@ def test_graph_order_and_derived_roles():
     assert with_link == ["sensors", "navigation", "guidance", "control", "gcs_bridge", "plant_sim"]
     assert next(n.name for n in graph_nodes("hw")) == "mavlink_bridge"
     assert LOCKSTEP_CHAIN == ("plant_sim", "sensors", "navigation", "control")
-    assert set(BOARD_NODES) == {"mavlink_bridge", "plant_sim"}
+    assert set(BOARD_NODES) == {"mavlink_bridge", "plant_sim", "px4_bridge"}
+    assert "px4_bridge" not in [n.name for n in graph_nodes("hw")]        # optional: only when asked for
     layout = lockstep_cpu_layout([0, 1])
     assert set(layout) == set(LOCKSTEP_CHAIN) | {"guidance"}
     assert layout["guidance"] == layout["navigation"]

@@ -6,8 +6,10 @@ A thin shell around :mod:`borea_ros.px4.offboard` (the rules) and config/px4.yam
   and one ``ActuatorMotors`` on PX4's ``/fmu/in/offboard_control_mode`` and ``/fmu/in/actuator_motors``;
   nothing is sent on a timer, so when the GNC stops both streams stop together and PX4's
   ``COM_OF_LOSS_T`` (0.15 s, hardware/px4/borea.params) starts PX4's failsafe;
-* /borea/cmd/arm → ``VehicleCommand`` ARM_DISARM on ``/fmu/in/vehicle_command``; while armed and the
-  commands flow, one DO_SET_MODE offboard (PX4 accepts it only once the offboard stream flows);
+* /borea/cmd/arm → ``VehicleCommand`` ARM_DISARM on ``/fmu/in/vehicle_command``, answered on
+  /borea/status (``arm_request_id``, ``arm_result`` acked) once ``vehicle_status`` shows the state asked
+  for (no timeout here: ``borea arm`` gives up after its own); while armed and the commands flow, one
+  DO_SET_MODE offboard (PX4 accepts it only once the offboard stream flows);
 * ``/fmu/out/sensor_combined`` → /borea/imu (FRD → FLU, PX4's boot-time stamps mapped onto our clock);
   ``/fmu/out/vehicle_status`` → armed / offboard / failsafe on /borea/status.
 
@@ -61,6 +63,8 @@ class Px4BridgeNode(BoreaNode):
         self.sub("/borea/cmd/arm", self.on_arm, need=0)
         self.px4 = {"armed": "unknown", "offboard": "unknown", "failsafe": "unknown"}
         self.offboard_requested = False
+        self.arm_pending: tuple[int, str] | None = None
+        self.arm_ack: dict[str, str] = {}
         self.imu_count = 0
         self.message = "waiting for PX4 (/fmu/out/vehicle_status)"
         self.publish_status()
@@ -83,8 +87,13 @@ class Px4BridgeNode(BoreaNode):
 
     def on_arm(self, msg) -> None:
         self.offboard_requested = False
+        with self.lock:   # answered in /borea/status once PX4's vehicle_status shows the state asked for
+            self.arm_pending = (int(msg.request_id), "true" if msg.arm else "false")
+            done = self._resolve_arm()
         self.p_command.publish(arm_command(self.cfg, bool(msg.arm), self._now_us(),
                                            bool(getattr(msg, "force", False))))
+        if done:
+            self.publish_status()
 
     def on_sensor_combined(self, msg) -> None:
         stamp = self.sync.stamp(int(msg.timestamp) * NS_PER_US, time.time_ns())
@@ -98,16 +107,26 @@ class Px4BridgeNode(BoreaNode):
                "failsafe": str(bool(msg.failsafe)).lower()}
         with self.lock:
             changed, self.px4 = new != self.px4, new
+            changed = self._resolve_arm() or changed
         if changed:
             self.level = 1 if new["failsafe"] == "true" else 0
             self.message = (f"PX4 armed {new['armed']}, offboard {new['offboard']}, "
                             f"failsafe {new['failsafe']}")
             self.publish_status()
 
+    def _resolve_arm(self) -> bool:
+        """(under the lock) An arm request PX4's state now shows is answered ``acked``; True if so."""
+        if self.arm_pending is None or self.arm_pending[1] != self.px4["armed"]:
+            return False
+        self.arm_ack = {"arm_request_id": str(self.arm_pending[0]), "arm_result": "acked"}
+        self.arm_pending = None
+        return True
+
     def status_values(self) -> dict[str, str]:
         with self.lock:
-            px4 = dict(self.px4)
-        return {**{f"px4.{k}": v for k, v in px4.items()}, "forwarded": str(self.gate.forwarded),
+            px4, ack = dict(self.px4), dict(self.arm_ack)
+        return {**{f"px4.{k}": v for k, v in px4.items()}, **ack, "armed": px4["armed"],
+                "forwarded": str(self.gate.forwarded),
                 "stale": str(self.gate.stale), "refused": str(self.gate.refused), "imu": str(self.imu_count),
                 "timesync_resyncs": str(self.sync.resyncs)}
 
