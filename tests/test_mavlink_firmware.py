@@ -301,3 +301,51 @@ def test_the_bridge_node_reports_a_dead_magnetometer_on_status_and_rosout():
     assert "magnetometer" in worst and "gauss" in worst
     assert any(lv == 30 and "magnetometer" in msg for lv, msg in logs)      # rcl WARN on /rosout
     assert any(lv == 40 and "magnetometer" in msg for lv, msg in logs)      # rcl ERROR on /rosout
+
+
+def test_scaled_imu_units_and_frames_as_pymavlink_defines_them():
+    """SCALED_IMU (what a 2024 ArduPilot streams instead of HIGHRES_IMU): pymavlink's field units are mG,
+    mrad/s and mgauss, body FRD; ArduPilot writes accel·1000/GRAVITY_MSS, gyro·1000 and the compass field
+    (GCS_MAVLINK::send_scaled_imu). Packed and parsed by pymavlink, then converted: FLU SI units."""
+    from pymavlink.dialects.v20 import ardupilotmega as ref
+
+    assert ref.MAVLink_scaled_imu_message.fieldunits_by_name["xacc"] == "mG"
+    assert ref.MAVLink_scaled_imu_message.fieldunits_by_name["xgyro"] == "mrad/s"
+    assert ref.MAVLink_scaled_imu_message.fieldunits_by_name["xmag"] == "mgauss"
+    mav = ref.MAVLink(None, srcSystem=1, srcComponent=1)
+    wire = ref.MAVLink_scaled_imu_message(1234, 100, -200, -1000, 50, -60, 70, 210, -20, 430).pack(mav)
+    msg = ref.MAVLink(None).parse_char(wire)                         # pymavlink's own decoder
+    imu, mag = convert.imu_mag_from_scaled_imu(msg, 7)
+    g0 = 9.80665
+    np.testing.assert_allclose(imu.accel_B, [0.1 * g0, 0.2 * g0, 1.0 * g0], rtol=1e-12)    # at rest: +g up
+    np.testing.assert_allclose(imu.gyro_B, [0.05, 0.06, -0.07], rtol=1e-12)               # FRD -> FLU
+    np.testing.assert_allclose(mag.field_B, [210e-7, 20e-7, -430e-7], rtol=1e-12)        # mgauss -> T
+    assert imu.stamp_ns == mag.stamp_ns == 7
+    no_compass = ref.MAVLink_scaled_imu_message(1, 0, 0, -1000, 0, 0, 0, 0, 0, 0)
+    assert convert.imu_mag_from_scaled_imu(no_compass, 0)[1] is None   # zeros = no compass, not a field
+    back = convert.scaled_imu_from_samples(imu, mag, 1234)
+    assert (back.xacc, back.yacc, back.zacc, back.xgyro, back.zgyro, back.xmag, back.zmag) == \
+        (100, -200, -1000, 50, 70, 210, 430)
+
+
+def test_scaled_imu_flies_the_gnc_only_for_the_configured_instance():
+    """SCALED_IMU = instance 0 (imu_id 0): an ImuSample and a stream the supervisor sees;
+    SCALED_IMU2/3 (instances 1, 2) are counted, not used."""
+    p = Pair()
+    try:
+        ap = m.MAVLink_scaled_imu_message(1, 0, 0, -1000, 0, 0, 0, 200, 0, 400)
+        imu = convert.imu_mag_from_scaled_imu(ap, 0)
+        got = []
+        for k in range(20):
+            t_ms = 100 + 5 * k
+            msgs = [convert.scaled_imu_from_samples(*imu, t_ms),
+                    m.MAVLink_scaled_imu2_message(t_ms, 0, 0, -500, 0, 0, 0, 0, 0, 0)]
+            got += list(p.step(msgs).samples)
+        scaled = [s for s in got
+                  if getattr(s, "accel_B", None) is not None and abs(s.accel_B[2] - 9.80665) < 1e-9]
+        assert len(scaled) >= 15                                       # SCALED_IMU delivered (HIGHRES too)
+        assert not any(getattr(s, "accel_B", None) is not None and abs(s.accel_B[2] - 4.9) < 0.1 for s in got)
+        assert p.gnc.counters["other_instance"] >= 15                   # SCALED_IMU2: another IMU
+        assert any(isinstance(s, MagSample) and abs(s.field_B[2] + 4e-5) < 1e-12 for s in got)
+    finally:
+        p.close()
