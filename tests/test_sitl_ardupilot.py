@@ -188,6 +188,19 @@ def board_figures(tlog: Path, pwm_min: int = 1000, pwm_max: int = 2000) -> dict:
     return out
 
 
+def _sent_while_armed(tlog: Path):
+    """The #139 the GNC sent while the vehicle's heartbeat said armed (to compare with the script's
+    "applied" count at disarm: one per script loop that had a fresh command)."""
+    from pymavlink import mavutil
+
+    f, armed = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega"), False
+    while (m := f.recv_match()) is not None:
+        if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1:
+            armed = bool(m.base_mode & 128)
+        elif m.get_type() == "SET_ACTUATOR_CONTROL_TARGET" and armed:
+            yield m
+
+
 def _arm_and_fly(chain: Chain, client, domain: int, sc) -> list[float]:
     """GUIDED, arm (retried while ArduPilot's pre-arm checks refuse), fly ``sc``'s setpoints at their
     times; the error to each target at the end of its leg (the checkpoints)."""
@@ -242,7 +255,9 @@ def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, c
         if hw.poll() is None:
             err = stop(hw)
         chain.close()
-    figures = {"errors_m": errors, **board_figures(tmp_path / "hw" / "mavlink.tlog")}
+    texts = [m.text for _, m in chain.reports if m.get_type() == "STATUSTEXT" and m.text.startswith("Borea")]
+    figures = {"errors_m": errors, **board_figures(tmp_path / "hw" / "mavlink.tlog"), "board_texts": texts,
+               "sent_armed": sum(1 for _ in _sent_while_armed(tmp_path / "hw" / "mavlink.tlog"))}
     (tmp_path / "figures.json").write_text(json.dumps(figures))
     print(f"ArduPilot SITL chain: {figures}")
     assert "Traceback" not in err
