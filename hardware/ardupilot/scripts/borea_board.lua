@@ -72,6 +72,8 @@ mavlink:init(2, 20)
 mavlink:register_rx_msgid(MAV_HEARTBEAT)
 mavlink:register_rx_msgid(MAV_SET_ACTUATOR_CONTROL_TARGET)
 
+-- looked up once: param:get by name searches ArduPilot's whole parameter table, too slow for every #139
+local MY_SYSID = param:get("SYSID_THISMAV") or param:get("MAV_SYSID") or 1   -- renamed in newer releases
 local pwm_min = param:get("MOT_PWM_MIN")
 local pwm_max = param:get("MOT_PWM_MAX")
 assert(pwm_min and pwm_max and pwm_max > pwm_min, "Borea: MOT_PWM_MIN/MOT_PWM_MAX not set (borea.parm)")
@@ -153,8 +155,7 @@ local function on_message(msg)
     return
   end
   local stamp, u, group, tsys, tcomp = decode_139(string.sub(msg, 13, 12 + len))
-  local me = param:get("SYSID_THISMAV") or param:get("MAV_SYSID") or 1   -- renamed in newer releases
-  if group ~= 0 or (tsys ~= 0 and tsys ~= me) or (tcomp ~= 0 and tcomp ~= 1) then
+  if group ~= 0 or (tsys ~= 0 and tsys ~= MY_SYSID) or (tcomp ~= 0 and tcomp ~= 1) then
     counts.rejected = counts.rejected + 1
     return
   end
