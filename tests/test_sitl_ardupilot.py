@@ -204,9 +204,9 @@ def _sent_while_armed(tlog: Path):
 def _arm_and_fly(chain: Chain, client, domain: int, sc) -> list[float]:
     """GUIDED, arm (retried while ArduPilot's pre-arm checks refuse), fly ``sc``'s setpoints at their
     times; the error to each target at the end of its leg (the checkpoints)."""
-    chain.set_mode(MODE_GUIDED)
     deadline = time.monotonic() + 180.0                     # ArduPilot's EKF and GNSS fix take a while:
     while True:                                             # its pre-arm checks refuse until then
+        chain.set_mode(MODE_GUIDED)                         # refused, too, until it has a position
         code, msg = client.apply(arm_when_ready, (True, domain))
         if code == 0 or time.monotonic() > deadline:
             break
