@@ -60,6 +60,24 @@ def client():
         yield pool
 
 
+def _boost_thread(pid: int, name: str, priority: int, wait_s: float = 30.0) -> str:
+    """SCHED_RR ``priority`` for the thread ``name`` of process ``pid`` once it exists (what a board's
+    scheduler gives its scripting thread): at SITL's own RT priority its main thread held the CPU for
+    whole time slices and the Lua board's 5 ms loop ran at ~1 Hz (docs/mavlink.md section 14).
+    Returns the policy set, or why not."""
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            try:
+                if (task / "comm").read_text().strip() == name:
+                    os.sched_setscheduler(int(task.name), os.SCHED_RR, os.sched_param(priority))
+                    return f"SCHED_RR {priority}"
+            except OSError as exc:
+                return f"not set: {exc}"
+        time.sleep(0.2)
+    return "not found"
+
+
 class Chain:
     """Physics thread + SITL process + a ground-station link; `borea run hw` is started by the test."""
 
@@ -115,7 +133,7 @@ class Chain:
         self.sitl_log = open(tmp / "sitl.log", "w")  # noqa: SIM115 - lives as long as the process
         self.sitl = subprocess.Popen(cmd, cwd=tmp, stdin=subprocess.DEVNULL, stdout=self.sitl_log,
                                      stderr=subprocess.STDOUT,
-                                     preexec_fn=lambda: os.setpriority(os.PRIO_PROCESS, 0, vehicle.nice))
+                                     preexec_fn=lambda: elevate(vehicle))
         os.environ["MAVLINK20"] = "1"
         from pymavlink import mavutil
 
@@ -129,12 +147,18 @@ class Chain:
                     raise
                 time.sleep(1.0)
         self.gcs.wait_heartbeat(timeout=60)
+        self.script_thread = _boost_thread(self.sitl.pid, "Scripting", vehicle.rt_priority + 1)
         self.reports: list = []
         self._rx_stop = threading.Event()
         self._rx = threading.Thread(target=self._recv, daemon=True)
         self._rx.start()
 
     def _recv(self) -> None:
+        # the physics thread's priority too: it shares this process' GIL, and a normal-priority thread
+        # holding it on a busy machine stalled the physics (and with it SITL's lockstep) for 126 ms
+        from borea_ros.realtime import elevate, load_realtime
+
+        elevate(load_realtime().scheduling.for_vehicle())
         while not self._rx_stop.is_set():
             msg = self.gcs.recv_match(type=["HEARTBEAT", "SERVO_OUTPUT_RAW", "STATUSTEXT"], blocking=True,
                                       timeout=0.5)
@@ -257,6 +281,7 @@ def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, c
         chain.close()
     texts = [m.text for _, m in chain.reports if m.get_type() == "STATUSTEXT" and m.text.startswith("Borea")]
     figures = {"errors_m": errors, **board_figures(tmp_path / "hw" / "mavlink.tlog"), "board_texts": texts,
+               "script_thread": chain.script_thread,
                "sent_armed": sum(1 for _ in _sent_while_armed(tmp_path / "hw" / "mavlink.tlog"))}
     (tmp_path / "figures.json").write_text(json.dumps(figures))
     print(f"ArduPilot SITL chain: {figures}")
