@@ -106,11 +106,11 @@ class Chain:
 
         self.plant.step = logged
         self.stop_evt = threading.Event()
-        # SITL and its physics stand for the vehicle, which the GNC's load never delays: the physics
-        # thread gets the vehicle's scheduling (config/realtime.yaml vehicle_rt_priority, as the emulator),
-        # SITL the non-RT fallback (nice -10): under SCHED_RR its Lua scripting thread ran ~0.75 s late
-        # (overrides not applied, loss declared 0.79 s after the last command); at normal scheduling and
-        # load 10 SITL's clock ran at 0.7-0.8x the wall clock (measured 2026-12-25)
+        # SITL and its physics stand for the vehicle, which the GNC's load never delays: SITL and the
+        # physics thread get the vehicle's scheduling (config/realtime.yaml vehicle_rt_priority, as the
+        # emulator) and SITL's Lua scripting thread one above (_boost_thread). Measured 2026-12-25: at
+        # normal scheduling and load 10 SITL's clock ran at 0.7x the wall clock; at nice -10 its IMU
+        # had 126-252 ms gaps (the GNC graph's RR beats any nice level)
         from borea_ros.realtime import elevate, load_realtime
 
         vehicle = load_realtime().scheduling.for_vehicle()
