@@ -60,6 +60,24 @@ def client():
         yield pool
 
 
+def _boost_thread(pid: int, name: str, priority: int, wait_s: float = 30.0) -> str:
+    """SCHED_RR ``priority`` for the thread ``name`` of process ``pid`` once it exists (what a board's
+    scheduler gives its scripting thread): at SITL's own RT priority its main thread held the CPU for
+    whole time slices and the Lua board's 5 ms loop ran at ~1 Hz (docs/mavlink.md section 14).
+    Returns the policy set, or why not."""
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            try:
+                if (task / "comm").read_text().strip() == name:
+                    os.sched_setscheduler(int(task.name), os.SCHED_RR, os.sched_param(priority))
+                    return f"SCHED_RR {priority}"
+            except OSError as exc:
+                return f"not set: {exc}"
+        time.sleep(0.2)
+    return "not found"
+
+
 class Chain:
     """Physics thread + SITL process + a ground-station link; `borea run hw` is started by the test."""
 
@@ -88,11 +106,11 @@ class Chain:
 
         self.plant.step = logged
         self.stop_evt = threading.Event()
-        # SITL and its physics stand for the vehicle, which the GNC's load never delays: the physics
-        # thread gets the vehicle's scheduling (config/realtime.yaml vehicle_rt_priority, as the emulator),
-        # SITL the non-RT fallback (nice -10): under SCHED_RR its Lua scripting thread ran ~0.75 s late
-        # (overrides not applied, loss declared 0.79 s after the last command); at normal scheduling and
-        # load 10 SITL's clock ran at 0.7-0.8x the wall clock (measured 2026-12-25)
+        # SITL and its physics stand for the vehicle, which the GNC's load never delays: SITL and the
+        # physics thread get the vehicle's scheduling (config/realtime.yaml vehicle_rt_priority, as the
+        # emulator) and SITL's Lua scripting thread one above (_boost_thread). Measured 2026-12-25: at
+        # normal scheduling and load 10 SITL's clock ran at 0.7x the wall clock; at nice -10 its IMU
+        # had 126-252 ms gaps (the GNC graph's RR beats any nice level)
         from borea_ros.realtime import elevate, load_realtime
 
         vehicle = load_realtime().scheduling.for_vehicle()
@@ -115,7 +133,7 @@ class Chain:
         self.sitl_log = open(tmp / "sitl.log", "w")  # noqa: SIM115 - lives as long as the process
         self.sitl = subprocess.Popen(cmd, cwd=tmp, stdin=subprocess.DEVNULL, stdout=self.sitl_log,
                                      stderr=subprocess.STDOUT,
-                                     preexec_fn=lambda: os.setpriority(os.PRIO_PROCESS, 0, vehicle.nice))
+                                     preexec_fn=lambda: elevate(vehicle))
         os.environ["MAVLINK20"] = "1"
         from pymavlink import mavutil
 
@@ -129,12 +147,18 @@ class Chain:
                     raise
                 time.sleep(1.0)
         self.gcs.wait_heartbeat(timeout=60)
+        self.script_thread = _boost_thread(self.sitl.pid, "Scripting", vehicle.rt_priority + 1)
         self.reports: list = []
         self._rx_stop = threading.Event()
         self._rx = threading.Thread(target=self._recv, daemon=True)
         self._rx.start()
 
     def _recv(self) -> None:
+        # the physics thread's priority too: it shares this process' GIL, and a normal-priority thread
+        # holding it on a busy machine stalled the physics (and with it SITL's lockstep) for 126 ms
+        from borea_ros.realtime import elevate, load_realtime
+
+        elevate(load_realtime().scheduling.for_vehicle())
         while not self._rx_stop.is_set():
             msg = self.gcs.recv_match(type=["HEARTBEAT", "SERVO_OUTPUT_RAW", "STATUSTEXT"], blocking=True,
                                       timeout=0.5)
@@ -188,12 +212,25 @@ def board_figures(tlog: Path, pwm_min: int = 1000, pwm_max: int = 2000) -> dict:
     return out
 
 
+def _sent_while_armed(tlog: Path):
+    """The #139 the GNC sent while the vehicle's heartbeat said armed (to compare with the script's
+    "applied" count at disarm: one per script loop that had a fresh command)."""
+    from pymavlink import mavutil
+
+    f, armed = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega"), False
+    while (m := f.recv_match()) is not None:
+        if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1:
+            armed = bool(m.base_mode & 128)
+        elif m.get_type() == "SET_ACTUATOR_CONTROL_TARGET" and armed:
+            yield m
+
+
 def _arm_and_fly(chain: Chain, client, domain: int, sc) -> list[float]:
     """GUIDED, arm (retried while ArduPilot's pre-arm checks refuse), fly ``sc``'s setpoints at their
     times; the error to each target at the end of its leg (the checkpoints)."""
-    chain.set_mode(MODE_GUIDED)
     deadline = time.monotonic() + 180.0                     # ArduPilot's EKF and GNSS fix take a while:
     while True:                                             # its pre-arm checks refuse until then
+        chain.set_mode(MODE_GUIDED)                         # refused, too, until it has a position
         code, msg = client.apply(arm_when_ready, (True, domain))
         if code == 0 or time.monotonic() > deadline:
             break
@@ -242,7 +279,10 @@ def test_short_mission_through_ardupilot_sitl_then_uplink_loss_lands(tmp_path, c
         if hw.poll() is None:
             err = stop(hw)
         chain.close()
-    figures = {"errors_m": errors, **board_figures(tmp_path / "hw" / "mavlink.tlog")}
+    texts = [m.text for _, m in chain.reports if m.get_type() == "STATUSTEXT" and m.text.startswith("Borea")]
+    figures = {"errors_m": errors, **board_figures(tmp_path / "hw" / "mavlink.tlog"), "board_texts": texts,
+               "script_thread": chain.script_thread,
+               "sent_armed": sum(1 for _ in _sent_while_armed(tmp_path / "hw" / "mavlink.tlog"))}
     (tmp_path / "figures.json").write_text(json.dumps(figures))
     print(f"ArduPilot SITL chain: {figures}")
     assert "Traceback" not in err
