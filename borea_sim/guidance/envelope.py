@@ -32,14 +32,17 @@ import numpy as np
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot
 from borea_sim.config import spec
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.signals import ENVELOPE_EXCEEDED, ENVELOPE_OK, ENVELOPE_TILT_LIMITED, NavEstimate
 
 __all__ = ["WindEnvelopeMonitor", "WindEnvelopeParams", "envelope_step"]
 
-# the monitor's constants (W_*) and state (S_*) as envelope_step reads them
-W_K, W_AUTHORITY, W_K_LP, W_DT, W_LIMITED, W_EXCEEDED, W_HOLD, W_DRIFT = range(8)
-S_RATIO, S_STATUS, S_ABOVE = range(3)
+#: the monitor's constants (:class:`WindEnvelopeMonitor`): drag rate k, tilt authority g tan(max tilt),
+#: low-pass gain, control period, the two ratio thresholds, hold time, drift threshold
+W = Layout("WindEnvelopeConstants", k=1, authority=1, k_lp=1, T=1, limited=1, exceeded=1, hold=1, drift=1)
+#: the monitor's state: low-passed ratio, status, time above the exceedance conditions
+S = Layout("WindEnvelopeState", ratio=1, status=1, above=1)
 
 
 @dataclass(frozen=True)
@@ -68,20 +71,20 @@ def envelope_step(p: Vec, state: Vec, tracking_error_m: float, dx: float, dy: fl
     """One in-flight step of :meth:`WindEnvelopeMonitor.update` on floats: the wind acceleration (W5)
     from the horizontal disturbance ``(dx, dy)`` and velocity ``(vx, vy)`` estimates, its utilisation of
     the tilt authority (W6) low-passed, the thresholds and the EXCEEDED hold time. Returns the status."""
-    ax, ay = wind_acceleration_of(p[W_K], dx, dy, vx, vy)
-    rho = hypot(ax, ay) / p[W_AUTHORITY]
-    state[S_RATIO] += p[W_K_LP] * (rho - state[S_RATIO])
-    if state[S_STATUS] == ENVELOPE_EXCEEDED:
+    ax, ay = wind_acceleration_of(p[W.k], dx, dy, vx, vy)
+    rho = hypot(ax, ay) / p[W.authority]
+    state[S.ratio] += p[W.k_lp] * (rho - state[S.ratio])
+    if state[S.status] == ENVELOPE_EXCEEDED:
         return ENVELOPE_EXCEEDED
-    if state[S_RATIO] >= p[W_EXCEEDED] and tracking_error_m >= p[W_DRIFT]:
-        state[S_ABOVE] += p[W_DT]
-        if state[S_ABOVE] >= p[W_HOLD]:
-            state[S_STATUS] = ENVELOPE_EXCEEDED
+    if state[S.ratio] >= p[W.exceeded] and tracking_error_m >= p[W.drift]:
+        state[S.above] += p[W.T]
+        if state[S.above] >= p[W.hold]:
+            state[S.status] = ENVELOPE_EXCEEDED
             return ENVELOPE_EXCEEDED
     else:
-        state[S_ABOVE] = 0.0
-    status = ENVELOPE_TILT_LIMITED if state[S_RATIO] >= p[W_LIMITED] else ENVELOPE_OK
-    state[S_STATUS] = status
+        state[S.above] = 0.0
+    status = ENVELOPE_TILT_LIMITED if state[S.ratio] >= p[W.limited] else ENVELOPE_OK
+    state[S.status] = status
     return status
 
 
@@ -98,23 +101,27 @@ class WindEnvelopeMonitor:
         self.authority = gravity_m_s2 * math.tan(math.radians(max_tilt_deg))
         self._k_lp = min(1.0, control_dt_s / params.filter_s)
         self.dt = control_dt_s
-        self._p = np.array([params.drag_rate_per_s, self.authority, self._k_lp, control_dt_s,
-                            params.limited_ratio, params.exceeded_ratio, params.hold_s, params.drift_m])
-        self._state = np.zeros(3)   # ratio ρ̄, status, time above the exceedance conditions
+        p = np.zeros(W.size)
+        p[W.k], p[W.authority], p[W.k_lp] = params.drag_rate_per_s, self.authority, self._k_lp
+        p[W.T] = control_dt_s
+        p[W.limited], p[W.exceeded] = params.limited_ratio, params.exceeded_ratio
+        p[W.hold], p[W.drift] = params.hold_s, params.drift_m
+        self._p = p
+        self._state = np.zeros(S.size)
 
     @property
     def ratio(self) -> float:
         """Low-passed utilisation ``ρ̄`` of the tilt authority (W6)."""
-        return float(self._state[S_RATIO])
+        return float(self._state[S.ratio])
 
     @property
     def status(self) -> int:
         """The envelope status (``ENVELOPE_*``)."""
-        return int(self._state[S_STATUS])
+        return int(self._state[S.status])
 
     @property
     def _above_s(self) -> float:
-        return float(self._state[S_ABOVE])
+        return float(self._state[S.above])
 
     @property
     def counting(self) -> bool:

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 
 __all__ = ["A_MATRIX", "PolynomialManoeuvre", "chain_state", "choose_manoeuvre_time", "manoeuvre_at",
@@ -34,8 +35,9 @@ __all__ = ["A_MATRIX", "PolynomialManoeuvre", "chain_state", "choose_manoeuvre_t
 
 #: :attr:`PolynomialManoeuvre.packed`: start, duration, end (``t0 + t_m``), target (x, y), then per axis
 #: the initial chain state ``[jerk, acceleration, velocity, position]`` and the coefficients ``a0..a3``.
-M_T0, M_TM, M_END, M_TARGET, M_X0, M_COEFFS = 0, 1, 2, 3, 5, 13
-M_SIZE = 21
+M = Layout("PackedManoeuvre", t0=1, t_m=1, end=1, target=2, x0=2 * 4, coeffs=2 * 4)
+#: one axis of :func:`manoeuvre_at`'s output: the chain (18)–(19) with its command
+CHAIN = Layout("ChainState", snap=1, jerk=1, acceleration=1, velocity=1, position=1)
 
 #: The constant matrix A of eq. (20).
 A_MATRIX = np.array([
@@ -80,10 +82,12 @@ def chain_state(x0: Sequence[float], a: Vec, t: float | Vec) -> Vec:
 
 
 @njit
-def _chain_state_of(w0: float, q0: float, v0: float, p0: float, a0: float, a1: float, a2: float, a3: float,
-                    t: float, t2: float, t3: float, t4: float, t5: float, t6: float, t7: float
-                    ) -> tuple[float, float, float, float, float]:
-    """:func:`chain_state` at one time on floats; ``t2…t7`` the powers of ``t``, same operation order."""
+def _chain_state_of(packed: Vec, x: int, c: int, t: float, t2: float, t3: float, t4: float, t5: float,
+                    t6: float, t7: float) -> tuple[float, float, float, float, float]:
+    """:func:`chain_state` at one time on floats: the chain start ``[Ω, q, v, x]`` at ``packed[x:]``, the
+    coefficients at ``packed[c:]``; ``t2…t7`` the powers of ``t``, same operation order."""
+    w0, q0, v0, p0 = packed[x], packed[x + 1], packed[x + 2], packed[x + 3]
+    a0, a1, a2, a3 = packed[c], packed[c + 1], packed[c + 2], packed[c + 3]
     u = a0 + a1 * t + a2 * t2 + a3 * t3
     w = w0 + a0 * t + a1 * t2 / 2 + a2 * t3 / 3 + a3 * t4 / 4
     q = q0 + w0 * t + a0 * t2 / 2 + a1 * t3 / 6 + a2 * t4 / 12 + a3 * t5 / 20
@@ -102,27 +106,25 @@ def manoeuvre_at(packed: Vec, t: float, out: Vec) -> None:
     ``τ·τ`` (numpy's square), ``τ³…τ⁷`` libm's ``pow`` (numba does not rewrite ``pow(τ, n)`` for
     ``n ≥ 3`` without fastmath; for ``n = 2`` LLVM would, hence the product).
     """
-    t0, t_m = packed[M_T0], packed[M_TM]
+    t0, t_m = packed[M.t0], packed[M.t_m]
     if t - t0 >= t_m:
         for k in range(2):
-            for j in range(4):
-                out[5 * k + j] = 0.0
-            out[5 * k + 4] = packed[M_TARGET + k]
+            for j in range(CHAIN.position):
+                out[CHAIN.size * k + j] = 0.0
+            out[CHAIN.size * k + CHAIN.position] = packed[M.target + k]
         return
     tau = py_min(py_max(t - t0, 0.0), t_m)
     t2 = tau * tau
     t3, t4, t5 = math.pow(tau, 3.0), math.pow(tau, 4.0), math.pow(tau, 5.0)
     t6, t7 = math.pow(tau, 6.0), math.pow(tau, 7.0)
     for k in range(2):
-        x, c = M_X0 + 4 * k, M_COEFFS + 4 * k
-        u, w, q, v, p = _chain_state_of(packed[x], packed[x + 1], packed[x + 2], packed[x + 3], packed[c],
-                                        packed[c + 1], packed[c + 2], packed[c + 3],
-                                        tau, t2, t3, t4, t5, t6, t7)
-        out[5 * k] = u
-        out[5 * k + 1] = w
-        out[5 * k + 2] = q
-        out[5 * k + 3] = v
-        out[5 * k + 4] = p
+        u, w, q, v, p = _chain_state_of(packed, M.x0 + 4 * k, M.coeffs + 4 * k, tau, t2, t3, t4, t5, t6, t7)
+        o = CHAIN.size * k
+        out[o + CHAIN.snap] = u
+        out[o + CHAIN.jerk] = w
+        out[o + CHAIN.acceleration] = q
+        out[o + CHAIN.velocity] = v
+        out[o + CHAIN.position] = p
 
 
 @dataclass(frozen=True)
@@ -148,7 +150,7 @@ class PolynomialManoeuvre:
 
     @cached_property
     def packed(self) -> Vec:
-        """The manoeuvre as :func:`manoeuvre_at` reads it (``M_*`` layout; not to be modified)."""
+        """The manoeuvre as :func:`manoeuvre_at` reads it (layout :data:`M`; not to be modified)."""
         return np.array([self.t0, self.t_m, self.t0 + self.t_m, *self.target, *self.x0[0], *self.x0[1],
                          *self.coeffs[0], *self.coeffs[1]], dtype=float)
 

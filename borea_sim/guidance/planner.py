@@ -26,9 +26,10 @@ import numpy as np
 
 from borea_sim._compiled.jit import njit
 from borea_sim.guidance.envelope import WindEnvelopeMonitor, wind_acceleration_of
-from borea_sim.guidance.horizontal import M_END, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at
+from borea_sim.guidance.horizontal import CHAIN, M, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at
 from borea_sim.guidance.params import GuidanceParams
-from borea_sim.guidance.vertical import V_END, MinimumTimeProfile, plan_minimum_time, profile_at
+from borea_sim.guidance.vertical import MinimumTimeProfile, V, plan_minimum_time, profile_at
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.signals import (
     ENVELOPE_EXCEEDED,
@@ -43,6 +44,10 @@ from borea_sim.signals import (
 __all__ = ["Guidance", "SetpointRejected", "clamp_to_envelope", "reference_at", "validate_setpoint"]
 
 _NO_MANOEUVRE = np.zeros(0)  # the packed manoeuvre of "none planned"
+#: :func:`reference_at`'s output: height, its rate and acceleration; the horizontal position, velocity,
+#: acceleration, jerk and snap (x, y each); the vertical and horizontal phases
+REFERENCE = Layout("GuidanceReference", z=1, vz=1, az=1, xy=2, v_xy=2, a_xy=2, jerk_xy=2, snap_xy=2,
+                   phase_v=1, phase_h=1)
 
 #: Ticks of guidance context kept for estimates not yet observed (normally 1–2 are pending; 1 s at 50 Hz
 #: bounds the memory when no estimate arrives at all, e.g. navigation stopped).
@@ -89,31 +94,35 @@ def clamp_to_envelope(position: Sequence[float], params: GuidanceParams) -> tupl
 
 @njit
 def reference_at(t: float, vertical: Vec, manoeuvre: Vec, hold_x: float, hold_y: float, out: Vec) -> None:
-    """The reference of the planned channels at ``t`` into ``out`` (15,):
-    ``(z, ż, z̈, x, y, ẋ, ẏ, ẍ, ÿ, jerk x, y, snap x, y, vertical phase, horizontal phase)``.
+    """The reference of the planned channels at ``t`` into ``out`` (layout :data:`REFERENCE`).
 
     ``vertical`` is :attr:`MinimumTimeProfile.packed`, ``manoeuvre`` :attr:`PolynomialManoeuvre.packed`
     (empty: none planned). A channel is in MANOEUVRE before its end time, else in HOLD; the horizontal
     HOLD reference is ``(hold_x, hold_y)`` at rest.
     """
+    R = REFERENCE
     z, vz, az = profile_at(vertical, t)
-    out[0] = z
-    out[1] = vz
-    out[2] = az
-    out[13] = PHASE_MANOEUVRE if t < vertical[V_END] else PHASE_HOLD
-    if manoeuvre.shape[0] > 0 and t < manoeuvre[M_END]:
-        st = np.empty(10)  # per axis [snap, jerk, acceleration, velocity, position]
+    out[R.z] = z
+    out[R.vz] = vz
+    out[R.az] = az
+    out[R.phase_v] = PHASE_MANOEUVRE if t < vertical[V.end] else PHASE_HOLD
+    if manoeuvre.shape[0] > 0 and t < manoeuvre[M.end]:
+        st = np.empty(2 * CHAIN.size)  # per axis (x then y): the chain state (layout CHAIN)
         manoeuvre_at(manoeuvre, t, st)
-        for j in range(5):   # position, velocity, acceleration, jerk, snap: x then y
-            out[3 + 2 * j] = st[4 - j]
-            out[4 + 2 * j] = st[9 - j]
-        out[14] = PHASE_MANOEUVRE
+        for k in range(2):
+            o = CHAIN.size * k
+            out[R.xy + k] = st[o + CHAIN.position]
+            out[R.v_xy + k] = st[o + CHAIN.velocity]
+            out[R.a_xy + k] = st[o + CHAIN.acceleration]
+            out[R.jerk_xy + k] = st[o + CHAIN.jerk]
+            out[R.snap_xy + k] = st[o + CHAIN.snap]
+        out[R.phase_h] = PHASE_MANOEUVRE
     else:
-        out[3] = hold_x
-        out[4] = hold_y
-        for j in range(5, 13):
+        out[R.xy] = hold_x
+        out[R.xy + 1] = hold_y
+        for j in range(R.v_xy, R.phase_v):
             out[j] = 0.0
-        out[14] = PHASE_HOLD
+        out[R.phase_h] = PHASE_HOLD
 
 
 @dataclass
@@ -166,7 +175,7 @@ class Guidance:
         self._drift = False   # landing where the wind takes the vehicle (envelope exceeded)
         self.envelope_landed = False   # latched: an envelope landing ends the flight (no re-launch)
         self._last_pos = (0.0, 0.0)    # horizontal reference of the last update (for the monitor)
-        self._ref_out = np.zeros(15)   # reference_at's output
+        self._ref_out = np.zeros(REFERENCE.size)   # reference_at's output
 
     # ------------------------------------------------------------------ wind envelope
     def observe(self, nav: NavEstimate) -> int:
@@ -293,8 +302,11 @@ class Guidance:
         hold_x, hold_y = self._h.hold
         reference_at(t, self._vertical.packed, _NO_MANOEUVRE if m is None else m.packed, hold_x, hold_y,
                      self._ref_out)
-        z, vz, az, px, py, vx, vy, ax, ay, jx, jy, sx, sy, v_ph, h_ph = self._ref_out.tolist()
-        v_phase, h_phase = int(v_ph), int(h_ph)
+        o, R = self._ref_out.tolist(), REFERENCE
+        z, vz, az, px, py = o[R.z], o[R.vz], o[R.az], o[R.xy], o[R.xy + 1]
+        vx, vy, ax, ay = o[R.v_xy], o[R.v_xy + 1], o[R.a_xy], o[R.a_xy + 1]
+        jx, jy, sx, sy = o[R.jerk_xy], o[R.jerk_xy + 1], o[R.snap_xy], o[R.snap_xy + 1]
+        v_phase, h_phase = int(o[R.phase_v]), int(o[R.phase_h])
         t_m = 0.0 if m is None else m.t_m
         if self._drift:
             assert nav is not None  # needs_estimate() is True while drifting

@@ -18,6 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from borea_sim._compiled.jit import njit
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 
 __all__ = ["MinimumTimeProfile", "Segment", "plan_minimum_time", "profile_at"]
@@ -25,7 +26,10 @@ __all__ = ["MinimumTimeProfile", "Segment", "plan_minimum_time", "profile_at"]
 
 #: :attr:`MinimumTimeProfile.packed`: start time, end time (``t0 + duration``), start state, target, then
 #: per segment ``(duration, accel, z at its start, ż at its start)``.
-V_T0, V_END, V_Z0, V_V0, V_TARGET, V_SEG = range(6)
+#: :attr:`MinimumTimeProfile.packed`: this header, then per segment :data:`SEGMENT`
+V = Layout("PackedProfile", t0=1, end=1, z0=1, v0=1, target=1)
+#: one segment of a packed profile: duration, acceleration, start height and speed
+SEGMENT = Layout("ProfileSegment", duration=1, accel=1, z=1, v=1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,7 +56,8 @@ class MinimumTimeProfile:
 
     @cached_property
     def packed(self) -> Vec:
-        """The profile as :func:`profile_at` reads it (``V_*`` layout; not to be modified)."""
+        """The profile as :func:`profile_at` reads it (layout :data:`V` then :data:`SEGMENT`
+        each; not to be modified)."""
         p = [self.t0, self.t0 + self.duration, self.z0, self.v0, self.target]
         z, v = self.z0, self.v0
         for s in self.segments:
@@ -73,15 +78,16 @@ def profile_at(packed: Vec, t: float) -> tuple[float, float, float]:
     Within segment ``k`` (start state ``z_k, ż_k``, acceleration ``a_k``):
     ``z = z_k + ż_k τ + a_k τ²/2``, ``ż = ż_k + a_k τ``, ``τ`` the time into the segment.
     """
-    tau = t - packed[V_T0]
+    tau = t - packed[V.t0]
     if tau <= 0.0:
-        return packed[V_Z0], packed[V_V0], 0.0
-    for k in range(V_SEG, packed.shape[0], 4):
-        d, acc, z, v = packed[k], packed[k + 1], packed[k + 2], packed[k + 3]
+        return packed[V.z0], packed[V.v0], 0.0
+    for k in range(V.size, packed.shape[0], SEGMENT.size):
+        d, acc = packed[k + SEGMENT.duration], packed[k + SEGMENT.accel]
+        z, v = packed[k + SEGMENT.z], packed[k + SEGMENT.v]
         if tau < d:
             return z + v * tau + 0.5 * acc * tau * tau, v + acc * tau, acc
         tau -= d
-    return packed[V_TARGET], 0.0, 0.0
+    return packed[V.target], 0.0, 0.0
 
 
 def plan_minimum_time(t0: float, z0: float, v0: float, target: float, a_max: float,
