@@ -29,6 +29,7 @@ import numpy as np
 
 from borea_sim._compiled.jit import fma, njit
 from borea_sim.config import spec
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.maths.stochastic import (
     gauss_markov_phi,
@@ -40,6 +41,11 @@ from borea_sim.maths.stochastic import (
 from borea_sim.signals import ImuSample, Truth
 
 __all__ = ["Imu", "ImuErrorProcess", "ImuParams", "InertialSensorParams"]
+
+
+#: the columns of the IMU's converter table (6 rows: accel x y z, gyro x y z): the truth-to-code matrix
+#: ``Ms``, the code limits and the step (units per code)
+ADC = Layout("ImuAdc", Ms=6, code_hi=1, code_lo=1, lsb=1)
 
 
 #: Samples pre-generated per block (a block costs ~1 ms; 4096 steps are 20 s at 200 Hz).
@@ -113,16 +119,17 @@ def _adc(y: Vec, block: Vec, k: int, code_hi: Vec, code_lo: Vec, lsb: Vec) -> No
 
 
 @njit
-def _imu_codes(Ms: Vec, sx: float, sy: float, sz: float, wx: float, wy: float, wz: float, block: Vec, k: int,
-               code_hi: Vec, code_lo: Vec, lsb: Vec, y: Vec) -> None:
-    """``y ← ADC(Ms·(f_B, ω_B) + block[k])`` (the model of the module docstring, in ADC codes → units).
+def _imu_codes(adc: Vec, sx: float, sy: float, sz: float, wx: float, wy: float, wz: float, block: Vec, k: int,
+               y: Vec) -> None:
+    """``y ← ADC(Ms·(f_B, ω_B) + block[k])`` (the model of the module docstring, in ADC codes → units);
+    ``adc`` holds ``Ms`` and the converter's limits and step by column (layout :data:`ADC`).
 
     The 6×6 product is summed as numpy's ``Ms @ v`` (OpenBLAS's double-precision ``gemv`` kernel for six
     columns: the first four products pairwise, ``(p0 + p2) + (p1 + p3)``, then ``+ fma(a4, x4, p5)``),
     so a sample is bit for bit the one the matrix product gave (``tests/test_fast_paths.py``).
     """
-    _product6(Ms, sx, sy, sz, wx, wy, wz, y)
-    _adc(y, block, k, code_hi, code_lo, lsb)
+    _product6(adc[:, ADC.Ms:ADC.Ms + 6], sx, sy, sz, wx, wy, wz, y)
+    _adc(y, block, k, adc[:, ADC.code_hi], adc[:, ADC.code_lo], adc[:, ADC.lsb])
 
 
 @njit
@@ -134,26 +141,20 @@ def _product6(M: Vec, x0: float, x1: float, x2: float, x3: float, x4: float, x5:
 
 
 @njit
-def _imu_measure(Ms: Vec, sf: Vec, om: Vec, block: Vec, k: int, code_hi: Vec, code_lo: Vec, lsb: Vec,
-                 y: Vec) -> None:
+def _imu_measure(adc: Vec, sf: Vec, om: Vec, block: Vec, k: int, y: Vec) -> None:
     """:func:`_imu_codes` of a specific force ``sf`` (3,) and a body rate ``om`` (3,)."""
-    _imu_codes(Ms, sf[0], sf[1], sf[2], om[0], om[1], om[2], block, k, code_hi, code_lo, lsb, y)
+    _imu_codes(adc, sf[0], sf[1], sf[2], om[0], om[1], om[2], block, k, y)
 
 
 @njit
 def _imu_measure_rows(adc: Vec, rows: Vec, j0: int, n: int, step: int, i_sf: int, i_om: int, block: Vec,
                       k: int, y: Vec) -> None:
     """:func:`_imu_codes` of rows ``j0, j0 + step, …`` (``n`` of them) of packed truths (specific force
-    at ``i_sf``, rate at ``i_om``) with error rows ``k, k + 1, …`` into ``y[0..n)``; ``adc`` packs
-    ``[Ms | code_hi | code_lo | lsb]`` (6×9)."""
-    Ms = adc[:, :6]
-    hi = adc[:, 6]
-    lo = adc[:, 7]
-    lsb = adc[:, 8]
+    at ``i_sf``, rate at ``i_om``) with error rows ``k, k + 1, …`` into ``y[0..n)`` (``adc``: :data:`ADC`)."""
     for m in range(n):
         j = j0 + m * step
-        _imu_codes(Ms, rows[j, i_sf], rows[j, i_sf + 1], rows[j, i_sf + 2], rows[j, i_om], rows[j, i_om + 1],
-                   rows[j, i_om + 2], block, k + m, hi, lo, lsb, y[m])
+        _imu_codes(adc, rows[j, i_sf], rows[j, i_sf + 1], rows[j, i_sf + 2], rows[j, i_om], rows[j, i_om + 1],
+                   rows[j, i_om + 2], block, k + m, y[m])
 
 
 def _per_axis(accel: float, gyro: float) -> Vec:
@@ -251,7 +252,10 @@ class Imu:
         self._code_lo = _per_axis(-(2.0 ** (a.bits - 1)), -(2.0 ** (g.bits - 1)))
         self._block = np.empty((0, 6))
         self._k = 0
-        self._adc = np.column_stack((self._Ms, self._code_hi, self._code_lo, self._lsb))
+        adc = np.empty((6, ADC.size))
+        adc[:, ADC.Ms:ADC.Ms + 6], adc[:, ADC.lsb] = self._Ms, self._lsb
+        adc[:, ADC.code_hi], adc[:, ADC.code_lo] = self._code_hi, self._code_lo
+        self._adc = adc
 
     @property
     def accel_turn_on_bias_m_s2(self) -> Vec:
@@ -268,8 +272,7 @@ class Imu:
                              np.array(truth.omega_B, dtype=float))
         k = self._next_error()
         y = np.empty(6)
-        _imu_measure(self._Ms, truth.specific_force_B, truth.omega_B, self._block, k, self._code_hi,
-                     self._code_lo, self._lsb, y)
+        _imu_measure(self._adc, truth.specific_force_B, truth.omega_B, self._block, k, y)
         return ImuSample(truth.stamp_ns, y[:3], y[3:])
 
     def measure_rows(self, n: int, rows: Vec, j0: int, step: int, i_sf: int, i_om: int) -> Vec:
