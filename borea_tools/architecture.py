@@ -20,9 +20,9 @@ import grimp
 
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "borea_sim"
-SPEED = ["_compiled/_jit.py", "_compiled/_jit_cache.py", "_compiled/aot.py", "_compiled/disk_cache.py",
-         "_compiled/pymath.py", "_jit.py", "_jit_cache.py", "aot.py", "disk_cache.py", "pymath.py",
-         "mission/log_stream.py"]
+#: the speed machinery before it was grouped (issue 18); after, every file of ``_compiled``
+SPEED_BEFORE = ["_jit.py", "_jit_cache.py", "aot.py", "disk_cache.py", "pymath.py"]
+FORKED_WRITER = "mission/log_stream.py"
 
 
 def code_lines(path: Path) -> int:
@@ -30,11 +30,13 @@ def code_lines(path: Path) -> int:
     return sum(1 for line in lines if line and not line.startswith("#"))
 
 
-def _int_literal(node: ast.AST) -> bool:
-    return isinstance(node, ast.Constant) and type(node.value) is int and node.value >= 0
+def _int_literal(node: ast.AST, least: int = 0) -> bool:
+    return isinstance(node, ast.Constant) and type(node.value) is int and node.value >= least
 
 
-def literal_offsets(tree: ast.Module) -> tuple[int, int]:
+def literal_offsets(tree: ast.Module, least: int = 0) -> tuple[int, int]:
+    """Integer-literal subscripts (of value >= ``least``; a slice counts once) and hand-numbered
+    module-level offset constants."""
     subscripts = 0
     for node in ast.walk(tree):
         if isinstance(node, ast.Subscript):
@@ -42,8 +44,8 @@ def literal_offsets(tree: ast.Module) -> tuple[int, int]:
             parts = s.elts if isinstance(s, ast.Tuple) else [s]
             for p in parts:
                 if isinstance(p, ast.Slice):
-                    subscripts += any(_int_literal(b) and b.value != 0 for b in (p.lower, p.upper) if b)
-                elif _int_literal(p):
+                    subscripts += any(_int_literal(b, max(least, 1)) for b in (p.lower, p.upper) if b)
+                elif _int_literal(p, least):
                     subscripts += 1
     constants = 0
     for node in tree.body:
@@ -70,7 +72,7 @@ def long_signatures(tree: ast.Module, limit: int = 12) -> list[tuple[str, int]]:
 
 
 def import_cycles(package: str = "borea_sim") -> list[set[str]]:
-    graph = grimp.build_graph(package, cache_dir=None)
+    graph = grimp.build_graph(package, cache_dir=None)  # the package on sys.path (PYTHONPATH)
     mods = sorted(graph.modules)
     edges = {m: graph.find_modules_directly_imported_by(m) for m in mods}
     index: dict[str, int] = {}
@@ -109,25 +111,33 @@ def import_cycles(package: str = "borea_sim") -> list[set[str]]:
     return sccs
 
 
-def main() -> int:
-    speed = {p: code_lines(PKG / p) for p in SPEED if (PKG / p).exists()}
-    subs = consts = 0
+def main(argv: list[str] | None = None) -> int:
+    """``python -m borea_tools.architecture [REPO]`` (default this checkout; put REPO first on PYTHONPATH
+    for its import cycles)."""
+    argv = sys.argv[1:] if argv is None else argv
+    pkg = (Path(argv[0]).resolve() if argv else ROOT) / "borea_sim"
+    compiled = sorted((pkg / "_compiled").glob("*.py"))
+    speed = {p.relative_to(pkg).as_posix(): code_lines(p) for p in compiled} or \
+        {n: code_lines(pkg / n) for n in SPEED_BEFORE if (pkg / n).exists()}
+    subs = subs4 = consts = 0
     long: list[str] = []
-    per_file: list[tuple[int, str]] = []
-    for path in sorted(PKG.rglob("*.py")):
+    per_file: list[tuple[int, int, str]] = []
+    for path in sorted(pkg.rglob("*.py")):
         tree = ast.parse(path.read_text())
         s, c = literal_offsets(tree)
-        subs += s
-        consts += c
-        if s + c:
-            per_file.append((s + c, str(path.relative_to(ROOT))))
-        long += [f"{path.relative_to(ROOT)}:{name} ({n})" for name, n in long_signatures(tree)]
+        s4, _ = literal_offsets(tree, least=4)
+        subs, subs4, consts = subs + s, subs4 + s4, consts + c
+        if s4 + c:
+            per_file.append((s4 + c, s, path.relative_to(pkg.parent).as_posix()))
+        long += [f"{path.relative_to(pkg.parent)}:{name} ({n})" for name, n in long_signatures(tree)]
     cycles = import_cycles()
     parts = ", ".join(f"{k} {v}" for k, v in speed.items())
-    print(f"speed-machinery code lines: {sum(speed.values())}  {parts}")
-    print(f"literal offsets: {subs} integer subscripts + {consts} hand-numbered constants = {subs + consts}")
-    for n, f in sorted(per_file, reverse=True)[:25]:
-        print(f"  {n:4d} {f}")
+    print(f"speed-machinery code lines: {sum(speed.values())} ({parts}); forked log writer "
+          f"{code_lines(pkg / FORKED_WRITER)}")
+    print(f"integer-literal subscripts: {subs} (of an index >= 4, i.e. not an x/y/z or quaternion component: "
+          f"{subs4}); hand-numbered offset constants: {consts}")
+    for n4, n, f in sorted(per_file, reverse=True)[:25]:
+        print(f"  {n4:4d} (all subscripts {n:4d}) {f}")
     print(f"functions > 12 parameters: {len(long)}")
     for item in long:
         print(f"  {item}")
