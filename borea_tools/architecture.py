@@ -15,6 +15,7 @@ from __future__ import annotations
 import ast
 import sys
 from pathlib import Path
+from typing import Any
 
 import grimp
 
@@ -71,44 +72,54 @@ def long_signatures(tree: ast.Module, limit: int = 12) -> list[tuple[str, int]]:
     return out
 
 
-def import_cycles(package: str = "borea_sim") -> list[set[str]]:
-    graph = grimp.build_graph(package, cache_dir=None)  # the package on sys.path (PYTHONPATH)
-    mods = sorted(graph.modules)
-    edges = {m: graph.find_modules_directly_imported_by(m) for m in mods}
+def cycles(graph: Any, prefix: str = "borea_sim") -> list[set[str]]:
+    """The import cycles among the modules of ``prefix`` in a grimp graph: its strongly connected
+    components of more than one module (Tarjan's algorithm, iterative)."""
+    mods = sorted(m for m in graph.modules if m.startswith(prefix))
+    edges = {m: sorted(graph.find_modules_directly_imported_by(m)) for m in mods}
     index: dict[str, int] = {}
     low: dict[str, int] = {}
-    stack: list[str] = []
     on: set[str] = set()
-    sccs: list[set[str]] = []
-    counter = [0]
-    sys.setrecursionlimit(10000)
+    stack: list[str] = []
+    out: list[set[str]] = []
+    for root in mods:
+        if root in index:
+            continue
+        work = [(root, 0)]
+        while work:
+            v, i = work.pop()
+            if i == 0:
+                index[v] = low[v] = len(index)
+                stack.append(v)
+                on.add(v)
+            succ = [w for w in edges.get(v, []) if w in edges]
+            if i < len(succ):
+                work.append((v, i + 1))
+                w = succ[i]
+                if w not in index:
+                    work.append((w, 0))
+                elif w in on:
+                    low[v] = min(low[v], index[w])
+                continue
+            if low[v] == index[v]:
+                comp = set()
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.add(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(comp)
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[v])
+    return out
 
-    def visit(v: str) -> None:
-        index[v] = low[v] = counter[0]
-        counter[0] += 1
-        stack.append(v)
-        on.add(v)
-        for w in edges[v]:
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = set()
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.add(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                sccs.append(comp)
 
-    for m in mods:
-        if m not in index:
-            visit(m)
-    return sccs
+def import_cycles(package: str = "borea_sim") -> list[set[str]]:
+    """:func:`cycles` of ``package`` as found on ``sys.path`` (PYTHONPATH)."""
+    return cycles(grimp.build_graph(package, cache_dir=None), package)
 
 
 def main(argv: list[str] | None = None) -> int:

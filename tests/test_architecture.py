@@ -7,6 +7,8 @@ import pytest
 
 grimp = pytest.importorskip("grimp")
 
+from borea_tools.architecture import cycles  # noqa: E402
+
 BLOCKS = ["plant", "sensors", "navigation", "guidance", "control", "supervisor"]
 #: what sits above the blocks: the batch loop, the factories, the campaign and the log/report
 ABOVE = ["simulation", "stack", "campaign"]
@@ -55,53 +57,9 @@ def test_navigation_the_plant_and_the_flight_log_do_not_import_control(graph):
     assert _chain(graph, "borea_sim.plant", "borea_sim.sensors") is None
 
 
-def _cycles(graph) -> list[set[str]]:
-    """Strongly connected components of more than one module (Tarjan, iterative)."""
-    mods = sorted(m for m in graph.modules if m.startswith("borea_sim"))
-    edges = {m: sorted(graph.find_modules_directly_imported_by(m)) for m in mods}
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    on: set[str] = set()
-    stack: list[str] = []
-    out: list[set[str]] = []
-    for root in mods:
-        if root in index:
-            continue
-        work = [(root, 0)]
-        while work:
-            v, i = work.pop()
-            if i == 0:
-                index[v] = low[v] = len(index)
-                stack.append(v)
-                on.add(v)
-            succ = [w for w in edges.get(v, []) if w in edges]
-            if i < len(succ):
-                work.append((v, i + 1))
-                w = succ[i]
-                if w not in index:
-                    work.append((w, 0))
-                elif w in on:
-                    low[v] = min(low[v], index[w])
-                continue
-            if low[v] == index[v]:
-                comp = set()
-                while True:
-                    w = stack.pop()
-                    on.discard(w)
-                    comp.add(w)
-                    if w == v:
-                        break
-                if len(comp) > 1:
-                    out.append(comp)
-            if work:
-                parent = work[-1][0]
-                low[parent] = min(low[parent], low[v])
-    return out
-
-
 def test_no_import_cycles_between_modules(graph):
-    cycles = [c for c in _cycles(graph) if c not in KNOWN_CYCLES]
-    assert cycles == []
+    found = [c for c in cycles(graph) if c not in KNOWN_CYCLES]
+    assert found == []
 
 
 def test_the_cycle_finder_finds_a_cycle():
@@ -111,4 +69,4 @@ def test_the_cycle_finder_finds_a_cycle():
     g.add_import(importer="borea_sim.a", imported="borea_sim.b")
     g.add_import(importer="borea_sim.b", imported="borea_sim.a")
     g.add_import(importer="borea_sim.b", imported="borea_sim.c")
-    assert _cycles(g) == [{"borea_sim.a", "borea_sim.b"}]
+    assert cycles(g) == [{"borea_sim.a", "borea_sim.b"}]
