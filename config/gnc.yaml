@@ -108,7 +108,7 @@ guidance:
   min_altitude_m: 0.0
   max_altitude_m: 50.0
   landing_altitude_m: 0.05   # a target at or below this is a landing: the supervisor's descent to detected touchdown
-  # Wind-envelope monitor (borea_sim/guidance/envelope.py, docs/gnc.md section 7, eqs. W5-W7): the wind's
+  # Wind-envelope monitor (borea_sim/guidance/wind_monitor.py, docs/gnc.md section 7, eqs. W5-W7): the wind's
   # share of the horizontal disturbance estimate, a_w = d + k v, against the tilt authority g tan(tilt_max),
   # tilt_max = control.max_tilt_deg (the demand limit: the tilt control can use; passed in, not repeated here).
   wind_envelope:

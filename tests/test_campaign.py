@@ -299,7 +299,7 @@ def test_turbulence_follows_the_drawn_wind_and_one_intensity_only():
 def test_envelope_classification_against_the_hover_limit():
     from dataclasses import replace
 
-    from borea_sim.campaign.envelope import envelope_wind_limit, worst_wind
+    from borea_sim.campaign.wind_exposure import envelope_wind_limit, worst_wind
     from borea_sim.plant.wind import dryden_low_altitude
 
     cfg = load_sim_config()

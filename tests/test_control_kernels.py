@@ -384,7 +384,7 @@ def test_flight_log_rows_hold_each_quantity_under_its_column_name():
 
 
 def test_wind_envelope_kernel_equals_former_monitor(cfg):
-    from borea_sim.guidance.envelope import WindEnvelopeMonitor
+    from borea_sim.guidance.wind_monitor import WindEnvelopeMonitor
 
     p = dataclasses.replace(cfg.gnc.guidance.wind_envelope, hold_s=0.5)
     rng = np.random.default_rng(50)

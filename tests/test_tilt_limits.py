@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from borea_sim.campaign.dispersions import apply_draw
-from borea_sim.campaign.envelope import envelope_wind_limit
+from borea_sim.campaign.wind_exposure import envelope_wind_limit
 from borea_sim.config import ConfigError, load_dataclass
 from borea_sim.control.horizontal import HorizontalLaw
 from borea_sim.design.wind_envelope import hover_wind_limit
-from borea_sim.guidance.envelope import WindEnvelopeParams
+from borea_sim.guidance.wind_monitor import WindEnvelopeParams
 from borea_sim.mission.scenario import Scenario, Setpoint
 from borea_sim.signals import GuidanceState, NavEstimate
 from borea_sim.simulation import run_batch

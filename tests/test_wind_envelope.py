@@ -19,7 +19,7 @@ from borea_sim.design.wind_envelope import (
     first_order_hover_wind_limit,
     hover_wind_limit,
 )
-from borea_sim.guidance.envelope import WindEnvelopeMonitor
+from borea_sim.guidance.wind_monitor import WindEnvelopeMonitor
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import Scenario, Setpoint, load_scenario

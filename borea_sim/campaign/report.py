@@ -80,7 +80,7 @@ def envelope_lines(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[
               if w_h else "W_h (not computed: no run flew)")
     L = ["", "### Inside / outside the wind envelope", "",
          "The dispersions draw wind beyond what the GNC claims to hold. *Inside*: the worst wind of the run "
-         "(mean + 3 σ_u of the turbulence + gust peaks, `campaign/envelope.py`) is within the hover "
+         "(mean + 3 σ_u of the turbulence + gust peaks, `campaign/wind_exposure.py`) is within the hover "
          "station-keeping limit at the tilt demand limit `control.max_tilt_deg`, computed from the GNC's "
          f"own drag model (`design/wind_envelope.py` `hover_wind_limit`, docs/gnc.md §8): **{figure}**. "
          "Outside, the claim is only "

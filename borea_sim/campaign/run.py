@@ -114,7 +114,7 @@ def _fly(spec: RunSpec) -> tuple[Any, Any, Any, Any, str, Any]:
 
 def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any,
              config_dir: str | None = None) -> dict[str, float]:
-    from borea_sim.campaign.envelope import envelope_wind_limit, worst_wind
+    from borea_sim.campaign.wind_exposure import envelope_wind_limit, worst_wind
     from borea_sim.config import config_file
     from borea_sim.mission.flight_log import COLUMNS
     from borea_sim.mission.metrics import load_criteria, mission_metrics
@@ -166,7 +166,7 @@ def _metrics(result: Any, scenario: Any, cfg: Any, environment: Any,
     row["success"] = int(m["success"] and not strike and tilt_ok)
     for k, a in enumerate("xyz"):
         row[f"final_{a}"] = m["final_position_m"][k]
-    # inside the wind envelope the GNC claims (campaign/envelope.py)? and what the GNC itself reported
+    # inside the wind envelope the GNC claims (campaign/wind_exposure.py)? and what the GNC itself reported
     row["wind_worst_m_s"] = worst_wind(environment)
     row["wind_envelope_m_s"] = envelope_wind_limit(cfg)
     row["inside_envelope"] = int(row["wind_worst_m_s"] <= row["wind_envelope_m_s"])

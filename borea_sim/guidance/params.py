@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from borea_sim.config import ConfigError, spec
-from borea_sim.guidance.envelope import WindEnvelopeParams
+from borea_sim.guidance.wind_monitor import WindEnvelopeParams
 
 __all__ = ["GuidanceParams", "HorizontalGuidanceParams", "VerticalGuidanceParams"]
 

@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from borea_sim._compiled.jit import njit
-from borea_sim.guidance.envelope import WindEnvelopeMonitor, wind_acceleration_of
 from borea_sim.guidance.horizontal import CHAIN, M, PolynomialManoeuvre, choose_manoeuvre_time, manoeuvre_at
 from borea_sim.guidance.params import GuidanceParams
 from borea_sim.guidance.vertical import MinimumTimeProfile, V, plan_minimum_time, profile_at
+from borea_sim.guidance.wind_monitor import WindEnvelopeMonitor, wind_acceleration_of
 from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.signals import (

@@ -63,7 +63,7 @@ parameters:
     dist: uniform
     low: 0.0
     high: 15.0
-    source: "calm to 15 m/s (issue 17: Beaufort 7 'near gale' begins at 13.9 m/s, WMO No. 8), uniform to cover the envelope and beyond it (not a site climatology). The envelope is not written here: each row's wind_envelope_m_s is computed from the GNC's own drag model at its tilt demand limit (campaign/envelope.py, hover_wind_limit) and report.md states it and splits the runs inside / outside it"
+    source: "calm to 15 m/s (issue 17: Beaufort 7 'near gale' begins at 13.9 m/s, WMO No. 8), uniform to cover the envelope and beyond it (not a site climatology). The envelope is not written here: each row's wind_envelope_m_s is computed from the GNC's own drag model at its tilt demand limit (campaign/wind_exposure.py, hover_wind_limit) and report.md states it and splits the runs inside / outside it"
   wind_from_deg:
     dist: uniform
     low: 0.0
