@@ -233,3 +233,8 @@ supervisor:
     ground_range_m: 0.25
     range_fresh_s: 0.5
     dwell_s: 1.0                    # PX4 LNDMC_TRIG_TIME default: all conditions held 1 s
+    # Outside a landing (take-off, mission): the ultrasound reads the ground for dwell_s while the estimate
+    # is this far above the arming point -> on the ground, disarm (PX4 auto-disarms on a detected landing in
+    # any mode, COM_DISARM_LAND). 1 m: 5x the rtk vertical tracking error, 5x the MB1242 minimum range;
+    # seen with the gnss grade on weak propulsion (its estimate climbs with the model, the vehicle not).
+    stranded_height_m: 1.0

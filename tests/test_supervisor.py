@@ -279,3 +279,31 @@ def test_envelope_events_worse_at_once_better_once_it_held():
     texts = [(e.level, e.text.split(":")[0]) for e in sup.drain_events()]
     assert texts == [("WARN", "wind envelope"), ("INFO", "wind envelope"),
                      ("ERROR", "wind envelope exceeded")]
+
+
+
+# ---------------------------------------------------------------------------------------------- stranded
+def _climb_with_echo(echo: float, ticks: int):
+    """Armed, the estimate climbing 0.05 m per tick, every echo reading ``echo``."""
+    g, sup = _supervisor()
+    g.set_target((0.0, 0.0, 10.0))
+    for k in range(ticks):
+        stamp = k * DT
+        sup.observe_range(RangeSample(stamp, echo, 0.2, 7.65, 0.3, 1e-4))
+        sup.update(stamp, _nav(stamp, (0.0, 0.0, 0.05 * k)))
+    return sup
+
+
+def test_on_the_ground_while_the_estimate_climbs_is_detected_and_disarmed():
+    """Weak propulsion with the gnss grade: the vehicle never lifts (or sinks back) while the
+    model-driven estimate climbs with the reference. The ultrasound reading the ground for the dwell
+    with the estimate >= stranded_height_m up disarms it (PX4: auto-disarm on a landing in any mode);
+    before, it sat on the ground with the attitude loop winding up until it tipped over."""
+    dwell = round(LD.dwell_s * 1e9 / DT)
+    up = math.ceil(LD.stranded_height_m / 0.05)           # ticks until the estimate is that high
+    sup = _climb_with_echo(-math.inf, up + dwell + 3)
+    assert not sup.armed and sup.phase == Phase.STANDBY
+    err = [e for e in sup.history if e.level == "ERROR" and "on the ground while flying" in e.text]
+    assert err and "disarmed" in err[-1].text
+    assert _climb_with_echo(-math.inf, up + dwell - 3).armed   # not before the dwell
+    assert _climb_with_echo(3.0, up + 3 * dwell).armed     # an echo that sees height: flying

@@ -44,6 +44,9 @@ class LandDetectorParams:
     ground_range_m: float = spec(ge=0.0)
     range_fresh_s: float = spec(gt=0.0)
     dwell_s: float = spec(gt=0.0)
+    #: outside a landing: the ultrasound reading the ground while the estimate is this far above the
+    #: arming point is ground contact (the vehicle never lifted, or sank back), not flight
+    stranded_height_m: float = spec(gt=0.0, default=1.0)
 
 
 class LandDetector:

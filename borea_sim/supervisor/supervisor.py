@@ -142,6 +142,9 @@ class Supervisor:
         self._overrun_told = False
         self.touchdowns = 0
         self.last_touchdown_s: float | None = None
+        self._arming_z: float | None = None   # estimated altitude at arming
+        self._aloft = False        # the last estimate was stranded_height_m above the arming point
+        self._stranded_s = 0.0     # how long the ultrasound has read the ground since (outside LAND)
 
     # ------------------------------------------------------------------ outside requests
     def request_failsafe(self, source: str, action: FailsafeAction, reason: str) -> None:
@@ -189,6 +192,7 @@ class Supervisor:
         command (:meth:`observe_command`) and the ultrasound samples up to ``stamp_ns``
         (:meth:`observe_range`)."""
         return (self.phase in (Phase.LAND, Phase.FAILSAFE_HOLD) or self._failsafe_new
+                or (self.phase in (Phase.TAKEOFF, Phase.MISSION) and self._aloft)
                 or (self._landing_wanted() and self.phase != Phase.STANDBY))
 
     def command_ready(self, stamp_ns: int) -> bool:
@@ -259,6 +263,9 @@ class Supervisor:
             self._set_phase(stamp_ns, Phase.TAKEOFF, INFO,
                             f"take-off to {tuple(round(v, 2) for v in g.target)}")
             self.detector.reset()
+            self._arming_z = nav.position_m[2]
+            self._aloft = False
+            self._stranded_s = 0.0
         if self.phase == Phase.FAILSAFE_HOLD:
             assert nav is not None and self._hold is not None
             onset, pos, yaw = self._hold
@@ -268,6 +275,13 @@ class Supervisor:
             self._start_landing(stamp_ns, ref,
                                 f"failsafe hold over ({self.params.failsafe_hold_s:g} s): landing")
             return self._land_reference(stamp_ns, nav, ref)
+        if self.phase in (Phase.TAKEOFF, Phase.MISSION) and nav is not None and self._stranded(stamp_ns, nav):
+            self.guidance.landed()
+            up = nav.position_m[2] - (self._arming_z or 0.0)
+            self._disarm(stamp_ns, ERROR, f"on the ground while flying (ultrasound reads the ground for "
+                         f"{self.params.land_detector.dwell_s:g} s, the estimate {up:.1f} m above the arming "
+                         "point: lift-off failed or the vehicle sank back): disarmed")
+            return g.idle_reference(stamp_ns, nav)
         ref = g.update(stamp_ns, nav)
         if self.phase == Phase.TAKEOFF and ref.phase_vertical == PHASE_HOLD:
             self._set_phase(stamp_ns, Phase.MISSION, INFO, "take-off complete: mission")
@@ -281,6 +295,20 @@ class Supervisor:
         return ref
 
     # ------------------------------------------------------------------ phases
+    def _stranded(self, stamp_ns: int, nav: NavEstimate) -> bool:
+        """Outside a landing: the ultrasound has read the ground for ``dwell_s`` while the estimate was
+        ``stranded_height_m`` above the arming point (the echoes are read only on ticks after such an
+        estimate — :meth:`needs_landing_inputs` — so the graph reads what the batch reads)."""
+        ld = self.params.land_detector
+        if self._aloft:
+            grounded = self.detector.ultrasound_ground(self._echo(stamp_ns))
+            self._stranded_s = self._stranded_s + self.dt if grounded else 0.0
+        else:
+            self._stranded_s = 0.0
+        z0 = nav.position_m[2] if self._arming_z is None else self._arming_z
+        self._aloft = nav.position_m[2] - z0 >= ld.stranded_height_m
+        return self._stranded_s >= ld.dwell_s - 1e-9
+
     def _landing_wanted(self) -> bool:
         g = self.guidance
         if g.idle or g.target is None:
