@@ -307,3 +307,9 @@ def test_on_the_ground_while_the_estimate_climbs_is_detected_and_disarmed():
     assert err and "disarmed" in err[-1].text
     assert _climb_with_echo(-math.inf, up + dwell - 3).armed   # not before the dwell
     assert _climb_with_echo(3.0, up + 3 * dwell).armed     # an echo that sees height: flying
+    # ... and the flight is over: a new target does not take off again (each retry was another hop)
+    sup = _climb_with_echo(-math.inf, up + dwell + 3)
+    sup.guidance.set_target((0.0, 0.0, 5.0))
+    stamp = (up + dwell + 4) * DT
+    sup.update(stamp, _nav(stamp))
+    assert not sup.armed and "could not stay airborne" in sup.history[-1].text

@@ -145,6 +145,7 @@ class Supervisor:
         self._arming_z: float | None = None   # estimated altitude at arming
         self._aloft = False        # the last estimate was stranded_height_m above the arming point
         self._stranded_s = 0.0     # how long the ultrasound has read the ground since (outside LAND)
+        self._grounded: str | None = None   # latched after a failed lift-off: no new take-off this flight
 
     # ------------------------------------------------------------------ outside requests
     def request_failsafe(self, source: str, action: FailsafeAction, reason: str) -> None:
@@ -252,7 +253,8 @@ class Supervisor:
             assert nav is not None
             if not (g.idle and g.target is not None and g.takeoff_pending):
                 return g.idle_reference(stamp_ns, nav)
-            blockers = self.prearm + ((f"failsafe active: {self.failsafe}",) if self._failsafe else ())
+            blockers = (self.prearm + ((f"failsafe active: {self.failsafe}",) if self._failsafe else ())
+                        + ((self._grounded,) if self._grounded else ()))
             if blockers:
                 if blockers != self._refused:
                     self._refused = blockers
@@ -277,6 +279,8 @@ class Supervisor:
             return self._land_reference(stamp_ns, nav, ref)
         if self.phase in (Phase.TAKEOFF, Phase.MISSION) and nav is not None and self._stranded(stamp_ns, nav):
             self.guidance.landed()
+            self._grounded = ("the vehicle could not stay airborne this flight (propulsion short of its "
+                              "model?): no new take-off")
             up = nav.position_m[2] - (self._arming_z or 0.0)
             self._disarm(stamp_ns, ERROR, f"on the ground while flying (ultrasound reads the ground for "
                          f"{self.params.land_detector.dwell_s:g} s, the estimate {up:.1f} m above the arming "
