@@ -118,7 +118,7 @@ class ArmVerdict:
 
 
 def decide_arm(arm: bool, *, armed: bool, on_ground: bool, force: bool = False,
-               commander_present: bool = True) -> ArmVerdict:
+               commander_present: bool = True, prearm: str | None = None) -> ArmVerdict:
     """The arming rule of every Borea board (see the module docstring); pure.
 
     Parameters
@@ -131,6 +131,11 @@ def decide_arm(arm: bool, *, armed: bool, on_ground: bool, force: bool = False,
         Forced request (MAV_CMD 400 param2 = 21196): lets a disarm through in flight.
     commander_present : bool
         Somebody will command the rotors (the emulator: a GNC heartbeat fresher than its timeout).
+    prearm : str, optional
+        The GNC supervisor's pre-arm verdict (``"ok"`` or the failing checks, its status value
+        ``prearm``; :func:`borea_sim.supervisor.prearm_failures`). An arm request is refused with it
+        until it is ``"ok"`` (PX4's commander refuses arming on failed pre-flight checks); ``None``:
+        not known (no GNC status seen), not checked.
     """
     if not arm:
         if not armed:
@@ -146,6 +151,8 @@ def decide_arm(arm: bool, *, armed: bool, on_ground: bool, force: bool = False,
         return ArmVerdict(ArmResult.ACCEPTED, True, "already armed")
     if not on_ground:
         return ArmVerdict(ArmResult.DENIED, False, "airborne: the board arms only on the ground")
+    if prearm is not None and prearm != "ok":
+        return ArmVerdict(ArmResult.TEMPORARILY_REJECTED, False, f"GNC pre-arm checks failing: {prearm}")
     return ArmVerdict(ArmResult.ACCEPTED, True, "armed")
 
 
@@ -278,10 +285,10 @@ class FlightBoard:
 
     # -- requests ------------------------------------------------------------------------------------
     def request_arm(self, arm: bool, *, on_ground: bool, force: bool = False,
-                    commander_present: bool = True) -> ArmVerdict:
+                    commander_present: bool = True, prearm: str | None = None) -> ArmVerdict:
         """Apply :func:`decide_arm`; arming or disarming clears the command state."""
         v = decide_arm(arm, armed=self.armed, on_ground=on_ground, force=force,
-                       commander_present=commander_present)
+                       commander_present=commander_present, prearm=prearm)
         c = self.counters
         if not v.accepted:
             c["arm_denied"] += 1

@@ -57,6 +57,18 @@ def test_arming_rule(case, expect):
         ArmResult.TEMPORARILY_REJECTED
 
 
+def test_arming_waits_for_the_gnc_prearm_checks_with_their_reason():
+    """A raw arm request (ArmCommand straight to the board) is refused while the GNC's pre-arm checks
+    fail, with their reason; 'ok' or an unknown verdict (no GNC status seen) arms as before; a disarm is
+    never blocked by them."""
+    why = "navigation not aligned (at-rest gyro-bias / level / heading alignment under way)"
+    v = decide_arm(True, armed=False, on_ground=True, prearm=why)
+    assert v.result == ArmResult.TEMPORARILY_REJECTED and not v.armed and why in v.reason
+    assert decide_arm(True, armed=False, on_ground=True, prearm="ok").accepted
+    assert decide_arm(True, armed=False, on_ground=True, prearm=None).accepted
+    assert decide_arm(False, armed=True, on_ground=True, prearm=why).accepted
+
+
 # -- the same table through both boards --------------------------------------------------------------------
 
 class _AirPlant:
@@ -90,6 +102,27 @@ def _plant_sim_answer(armed: bool, on_ground: bool, arm: bool, force: bool) -> t
         node.plant.truth = lambda: airborne
     node.on_arm(SimpleNamespace(arm=arm, request_id=7, force=force))
     return node.arm_ack["arm_result"] == "acked", node.armed
+
+
+def test_plant_sim_refuses_a_raw_arm_until_the_gnc_prearm_passes():
+    """The simulated board reads the supervisor's ``prearm`` off /borea/status: a raw ArmCommand is
+    denied with the reason (status ``arm_reason``, and logged) until it reads 'ok'."""
+    from borea_ros.nodes.plant_sim import PlantSimNode
+    from borea_ros.params import PlantSimParams, load_node_params
+
+    def status(prearm: str) -> SimpleNamespace:
+        kv = [SimpleNamespace(key="prearm", value=prearm)]
+        return SimpleNamespace(status=[SimpleNamespace(name="guidance", values=kv)])
+
+    node = PlantSimNode("plant_sim", FakeBackend(), load_node_params("plant_sim", None, [], PlantSimParams))
+    node.board.armed = False
+    node.on_status(status("navigation not aligned (at-rest alignment under way)"))
+    node.on_arm(SimpleNamespace(arm=True, request_id=1, force=False))
+    assert not node.armed and node.arm_ack["arm_result"] == "denied"
+    assert "pre-arm" in node.arm_ack["arm_reason"] and "not aligned" in node.arm_ack["arm_reason"]
+    node.on_status(status("ok"))
+    node.on_arm(SimpleNamespace(arm=True, request_id=2, force=False))
+    assert node.armed and node.arm_ack["arm_result"] == "acked"
 
 
 def _emulator_answer(armed: bool, on_ground: bool, arm: bool, force: bool) -> tuple[int, bool]:

@@ -43,6 +43,9 @@ from borea_sim.board import load_board
 from borea_sim.mission.scenario import Scenario, load_scenario
 from borea_sim.simulation import build_board, build_plant
 
+#: the node that hosts the flight supervisor (borea_msgs_schema.graph NODES; its status carries ``prearm``)
+_SUPERVISOR_NODE = "guidance"
+
 
 class PlantSimNode(SimNode):
     params_type = PlantSimParams
@@ -63,6 +66,8 @@ class PlantSimNode(SimNode):
         self.started = self.finished = False
         self.seen: set[str] = set()
         self.arm_ack: dict[str, str] = {}
+        #: the GNC supervisor's pre-arm verdict (guidance node status ``prearm``; None: not seen yet)
+        self.gnc_prearm: str | None = None
         self.p_batch = self.pub("/borea/truth/batch", need=1)
         self.p_truth = self.pub("/borea/truth/state")
         self.p_clock = self.pub("/clock")
@@ -87,7 +92,7 @@ class PlantSimNode(SimNode):
     def on_arm(self, msg) -> None:
         truth = self.plant.truth()
         verdict = self.board.request_arm(bool(msg.arm), on_ground=bool(truth.on_ground),
-                                         force=bool(getattr(msg, "force", False)))
+                                         force=bool(getattr(msg, "force", False)), prearm=self.gnc_prearm)
         self.volts = self.board.voltages(truth.stamp_ns)
         self.arm_ack = {"arm_request_id": str(msg.request_id),
                         "arm_result": "acked" if verdict.accepted else "denied", "arm_reason": verdict.reason}
@@ -101,6 +106,8 @@ class PlantSimNode(SimNode):
         for st in msg.status:
             if any(kv.key == "ready" and kv.value == "true" for kv in st.values):
                 self.seen.add(st.name)
+            if st.name == _SUPERVISOR_NODE:   # the GNC's pre-arm verdict decides an arm request too
+                self.gnc_prearm = next((kv.value for kv in st.values if kv.key == "prearm"), self.gnc_prearm)
         self._maybe_start()
 
     def on_ready(self) -> None:
