@@ -100,6 +100,8 @@ class NavigationParams:
     heading_aiding_memory_s: float = spec(gt=0.0)
     #: ... against a prior of zero bias worth this much information (Σ |Δv_h|², m²/s²)
     heading_aiding_prior_m2_s2: float = spec(gt=0.0)
+    #: ... learning only from windows whose GNSS-vs-IMU tilt error is below this (deg)
+    heading_aiding_max_tilt_error_deg: float = spec(gt=0.0)
 
 
 @dataclass(frozen=True)

@@ -89,6 +89,11 @@ navigation:
   heading_aiding_interval_s: 0.5
   heading_aiding_memory_s: 30.0
   heading_aiding_prior_m2_s2: 0.9
+  # ... and only from windows whose tilt error (the same comparison with gravity) is below 2 deg: read
+  # through a wrong tilt the magnetometer is off by the leak of the 41.7 uT vertical field (1.8 deg of heading
+  # per deg of tilt here), which is not a bias (tests/test_gps_velocity.py: a start 11.5 deg wrong); 2 deg is
+  # above the wind grid's typical tilt-estimate error (p50 1-2 deg) and 3x the window's 0.7 deg noise.
+  heading_aiding_max_tilt_error_deg: 2.0
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of
     # the magnetometer 0.3 rad/s; the bias integral k_I = 0.03 rad/s^2 gives a bias time constant

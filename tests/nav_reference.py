@@ -7,6 +7,7 @@ pre-flight alignment at rest (``Navigation._align_step``, ``NavEstimate.aligned`
 # ruff: noqa
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -18,7 +19,7 @@ from borea_sim.control.feedback_linearisation import euler_rates, tilt_from_eule
 from borea_sim.geodesy import geodetic_to_enu
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.navigation.ahrs import AhrsParams
-from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix
+from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix, velocity_aided_design
 from borea_sim.navigation.initialisation import (below_minimum_height, fuse_heights, initial_attitude,
                                                   mag_reference_heading)
 from borea_sim.pole_placement import (AttitudePredictorGains, PredictorGains, attitude_predictor_gains,
@@ -66,6 +67,8 @@ class Ahrs:
         self._err_B = (0.0, 0.0, 0.0)
         self._aided_L = (0.0, 0.0, 0.0)  # velocity-aided tilt error (L) ...
         self._aided_n = 0.0              # ... for this many more corrections
+        self.mag_bias = 0.0              # the magnetometer's heading bias (GNSS-aided heading)
+        self.mag_error = 0.0             # its last raw heading error
 
     def set_aided(self, e_L: tuple[float, float, float], corrections: float) -> None:
         """The velocity-aided tilt error ``e_L`` for the next ``corrections`` calls of :meth:`correct`."""
@@ -123,7 +126,9 @@ class Ahrs:
             cx, cy, cz = k * ax_, k * ay_, k * az_
             ex, ey, ez = ax_, ay_, az_
         if mag_B is not None and p.mag_gain_rad_s > 0.0:
-            err = _wrap(self.mag_ref_heading - self._heading_of(mag_B))
+            raw = _wrap(self.mag_ref_heading - self._heading_of(mag_B))
+            self.mag_error = raw
+            err = _wrap(raw - self.mag_bias)
             # heading correction about the local vertical (R^T e3 in B): never tilts the estimate
             k = p.mag_gain_rad_s * err
             cx += k * R[2][0]
@@ -264,9 +269,11 @@ class PositionPredictor:
         self.history_steps = history_steps
         self.tick = 0
         self.state = PredictorState()
-        # per past tick: (state at that tick, input applied at that tick, measurement error or None)
-        self._hist: dict[int, tuple[PredictorState, float, float | None]] = {}
+        # per past tick: (state at that tick, input applied at that tick, measurement error or None,
+        # velocity model error or None)
+        self._hist: dict[int, tuple[PredictorState, float, float | None, float | None]] = {}
         self._pending: float | None = None  # model error measured at the current tick
+        self._pending_v: float | None = None  # velocity model error measured at the current tick
         self.last_error = 0.0
 
     def reset(self, z: float, v: float = 0.0, d: float = 0.0, tick: int = 0) -> None:
@@ -275,10 +282,14 @@ class PositionPredictor:
         self.state = PredictorState(z, v, d, 0.0)
         self._hist.clear()
         self._pending = None
+        self._pending_v = None
         self.last_error = 0.0
 
-    def _advance(self, s: PredictorState, u: float, e: float | None) -> PredictorState:
+    def _advance(self, s: PredictorState, u: float, e: float | None, ev: float | None = None) -> PredictorState:
         g = self.gains
+        if ev is not None:  # velocity-aided: v, d from the velocity error, z from its own
+            return PredictorState(s.z + s.v + g.lz * e if e is not None else s.z + s.v,
+                                  s.v + s.d + u + g.kv * ev, s.d + g.kd * ev, 0.0)
         if e is None:
             return PredictorState(s.z + s.v, s.v + s.d + u, s.d, s.p)
         return PredictorState(
@@ -290,11 +301,11 @@ class PositionPredictor:
 
     def propagate(self, u: float) -> None:
         """Advance from the current step to the next with the input ``u`` of the current step."""
-        e = self._pending
-        self._hist[self.tick] = (self.state, u, e)
+        e, ev = self._pending, self._pending_v
+        self._hist[self.tick] = (self.state, u, e, ev)
         self._hist.pop(self.tick - self.history_steps, None)
-        self.state = self._advance(self.state, u, e)
-        self._pending = None
+        self.state = self._advance(self.state, u, e, ev)
+        self._pending = self._pending_v = None
         self.tick += 1
 
     def measure(self, tick: int, y: float) -> float | None:
@@ -315,18 +326,38 @@ class PositionPredictor:
         entry = self._hist.get(tick)
         if entry is None or entry[2] is not None:
             return None
-        s, u, _ = entry
+        s, u, _, ev = entry
         e = y - s.z
-        self._hist[tick] = (s, u, e)
-        # replay from the corrected step to now
-        state = self._advance(s, u, e)
-        for k in range(tick + 1, self.tick):
-            _, u_k, e_k = self._hist[k]
-            self._hist[k] = (state, u_k, e_k)
-            state = self._advance(state, u_k, e_k)
-        self.state = state
+        self._hist[tick] = (s, u, e, ev)
+        self._replay(tick)
         self.last_error = e
         return e
+
+    def _replay(self, tick: int) -> None:
+        """From the corrected step at ``tick`` to now."""
+        s, u, e, ev = self._hist[tick]
+        state = self._advance(s, u, e, ev)
+        for k in range(tick + 1, self.tick):
+            _, u_k, e_k, ev_k = self._hist[k]
+            self._hist[k] = (state, u_k, e_k, ev_k)
+            state = self._advance(state, u_k, e_k, ev_k)
+        self.state = state
+
+    def measure_velocity(self, tick: int, yv: float) -> float | None:
+        """A velocity measurement (m/step) valid at ``tick``: its model error, or None when ignored."""
+        if tick == self.tick:
+            if self._pending_v is not None:
+                return None
+            self._pending_v = yv - self.state.v
+            return self._pending_v
+        entry = self._hist.get(tick)
+        if tick > self.tick or entry is None or entry[3] is not None:
+            return None
+        s, u, e, _ = entry
+        ev = yv - s.v
+        self._hist[tick] = (s, u, e, ev)
+        self._replay(tick)
+        return ev
 
 
 # ---- fusion.py
@@ -380,6 +411,11 @@ class Navigation:
         self._in_flight_start = False
         self._align: list[float] | None = None
         self._vels: dict[int, tuple[tuple[float, float, float], bool]] = {}
+        self._pvels: dict[int, tuple[float, float, float, bool, float, float]] = {}
+        self._aided = (False, False)
+        self._hd_hist: list = []
+        self._hd_sums = [0.0, 0.0, -1]
+        self._hd_tilt2 = math.sin(math.radians(params.heading_aiding_max_tilt_error_deg)) ** 2
         self._vel_base = None
         self._vins = [0.0, 0.0, 0.0]           # specific force integrated in L
         self._vins_at: dict[int, list[float]] = {}  # ... at the end of each tick
@@ -404,7 +440,8 @@ class Navigation:
         #: position measurements applied / ignored by the predictors (older than their history, or a
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
         self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
-                         "velocity_applied": 0, "velocity_dropped": 0}
+                         "velocity_applied": 0, "velocity_dropped": 0, "predictor_velocity_applied": 0,
+                         "predictor_velocity_dropped": 0}
 
     # ------------------------------------------------------------------ inputs
     def ingest(self, sample: SensorSample) -> None:
@@ -426,7 +463,9 @@ class Navigation:
                 self.counters["velocity_dropped"] += 1
                 return
             has_up = math.isfinite(vu) and math.isfinite(sample.v_std_m_s)
-            self._vels[sample.stamp_ns // self.dt_ns] = ((ve, vn, vu if has_up else 0.0), has_up)
+            j = sample.stamp_ns // self.dt_ns
+            self._vels[j] = ((ve, vn, vu if has_up else 0.0), has_up)
+            self._pvels[j] = (ve, vn, vu, has_up, float(sample.h_std_m_s), float(sample.v_std_m_s))
         elif isinstance(sample, RangeSample):
             self._ingest_range(sample)
 
@@ -472,6 +511,7 @@ class Navigation:
         imu, mag = self._imu, self._mag
         self._attitude_step()
         self._position_step(tick)
+        self._predictor_velocity_step(tick)
         self._velocity_step(tick)
         if not self.aligned:
             self._align_step(imu, mag)
@@ -507,8 +547,13 @@ class Navigation:
         self.aligned = self._in_flight_start = False
         self._align = None
         self._vels.clear()
+        self._pvels.clear()
+        self._aided = (False, False)
         self._vel_base = None
         self.ahrs.set_aided((0.0, 0.0, 0.0), 0.0)
+        self._hd_hist.clear()
+        self._hd_sums = [0.0, 0.0, -1]
+        self.ahrs.mag_bias = 0.0
 
     def _align_step(self, imu: list[ImuSample], mag: MagSample | None) -> None:
         """Pre-flight alignment: ``alignment_s`` of still steps at rest, then level and heading by TRIAD of
@@ -579,6 +624,7 @@ class Navigation:
                 self.counters["velocity_dropped"] += 1
                 continue
             self._vel_base = (j, v, has_up, s)
+            self._heading_step(j, v, s)
             if base is None or j - base[0] > round(p.velocity_aiding_max_interval_s / self.T):
                 continue
             j0, v0, has_up0, s0 = base
@@ -597,6 +643,70 @@ class Navigation:
             e = ((b[1] * a[2] - b[2] * a[1]) / d, (b[2] * a[0] - b[0] * a[2]) / d, 0.0)  # b x a, tilt part
             self.ahrs.set_aided(e, float(round(p.velocity_aiding_timeout_s / self.T)))
             self.counters["velocity_applied"] += 1
+
+    def _heading_step(self, j: int, v: tuple[float, float, float], s: list[float]) -> None:
+        """GNSS-aided heading: least-squares magnetometer heading bias, β |b_h|² ≈ e_m |b_h|² − (b_h × a_h)_z."""
+        p = self.params
+        hist = self._hd_hist
+        hist.append((j, v, s))
+        win = round(p.heading_aiding_interval_s / self.T)
+        while j - hist[0][0] > win:
+            hist.pop(0)
+        j0, v0, s0 = hist[0]
+        if 2 * (j - j0) < win:
+            return
+        bx, by = s[0] - s0[0], s[1] - s0[1]
+        ax, ay = v[0] - v0[0], v[1] - v0[1]
+        bb = bx * bx + by * by
+        # the window's tilt error (b × a with gravity, horizontal part): a magnetometer read through a
+        # wrong tilt is off by the vertical field's leak, not biased -- learn only with the tilt right
+        gdt = self.g * (j - j0) * self.T
+        bz, az = s[2] - s0[2] + gdt, v[2] - v0[2] + gdt
+        ex, ey = by * az - bz * ay, bz * ax - bx * az
+        if ex * ex + ey * ey > self._hd_tilt2 * (bx * bx + by * by + bz * bz) * (ax * ax + ay * ay + az * az):
+            return
+        sums = self._hd_sums
+        lam = 1.0 if sums[2] < 0 else math.exp(-(j - sums[2]) * self.T / p.heading_aiding_memory_s)
+        sums[0] = lam * sums[0] + self.ahrs.mag_error * bb - (bx * ay - by * ax)
+        sums[1] = lam * sums[1] + bb
+        sums[2] = j
+        self.ahrs.mag_bias = sums[0] / (sums[1] + p.heading_aiding_prior_m2_s2)
+
+    def _predictor_velocity_step(self, tick: int) -> None:
+        """GNSS velocities as measurements of the position predictors (velocity-aided correction)."""
+        if not self.position_initialised:
+            self._pvels = {j: v for j, v in self._pvels.items() if j > tick}
+            return
+        T = self.T
+        p = self.params
+        for j in sorted(self._pvels):
+            if j > tick:
+                continue
+            ve, vn, vu, has_up, sh, sv = self._pvels.pop(j)
+            if not self._aided[0] and not self._aided[1]:
+                out = []
+                for k, (sd, name) in enumerate(((sh, "horizontal"), (sv if has_up else math.inf, "vertical"))):
+                    d = self.designs.get(name)
+                    if d is None or not (math.isfinite(sd) and sd > 0.0):
+                        out.append(False)
+                        continue
+                    va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T,
+                                               self._fix_std[k], sd, p.velocity_aided_min_position_rad_s)
+                    use = va.velocity_error_std_m_s < d.velocity_error_std_m_s
+                    if use:
+                        preds = self.horiz if k == 0 else (self.vertical,)
+                        g = dataclasses.replace(preds[0].gains, lz=va.lz, kv=va.kv, kd=va.kd)
+                        for pr in preds:
+                            pr.gains = g
+                    out.append(use)
+                self._aided = (out[0], out[1])
+            used = True
+            if self._aided[0]:
+                used &= self.horiz[0].measure_velocity(j, -vn * T) is not None
+                used &= self.horiz[1].measure_velocity(j, ve * T) is not None
+            if self._aided[1] and has_up:
+                used &= self.vertical.measure_velocity(j, vu * T) is not None
+            self.counters["predictor_velocity_applied" if used else "predictor_velocity_dropped"] += 1
 
     def _propagate(self, cmd: EmcCommand) -> None:
         T2 = self.T * self.T
@@ -754,6 +864,7 @@ class Navigation:
 
     def _choose_gains(self, tick: int, h_std: float, v_std: float) -> None:
         p = self.params
+        self._fix_std = (h_std, v_std)
         bound = p.max_velocity_error_std_m_s
         hd = design_for_fix(tuple(p.horizontal_eigenvalues), self._n_fix, self.T, h_std, bound)
         vd = design_for_fix(tuple(p.vertical_eigenvalues), self._n_fix, self.T, v_std, bound)

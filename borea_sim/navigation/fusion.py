@@ -65,7 +65,12 @@ from borea_sim.navigation.attitude_predictor import (
     attitude_propagate,
     attitude_reset,
 )
-from borea_sim.navigation.bandwidth import PredictorDesign, design_for_fix, velocity_aided_design
+from borea_sim.navigation.bandwidth import (
+    PredictorDesign,
+    VelocityAidedDesign,
+    design_for_fix,
+    velocity_aided_design,
+)
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights, initial_attitude
 from borea_sim.navigation.position_predictor import (
     P_D,
@@ -424,6 +429,8 @@ class Navigation:
         # ... and for the velocity-aided predictors: tick -> (east, north, up, has up, σ_h, σ_v)
         self._pvels: dict[int, tuple[float, float, float, bool, float, float]] = {}
         self._aided = (False, False)  # velocity-aided gains set (horizontal, vertical): _choose_aided
+        #: the velocity-aided designs in use (rules V4-V6, docs/gnc.md §3.6), by channel
+        self.velocity_aided_designs: dict[str, VelocityAidedDesign] = {}
         self._vel_base: tuple[int, tuple[float, float, float], bool, list[float]] | None = None
         self._vel_max_ticks = round(params.velocity_aiding_max_interval_s / self.T)
         self._vel_hold = float(round(params.velocity_aiding_timeout_s / self.T))
@@ -432,6 +439,7 @@ class Navigation:
         self._hd_ticks = round(params.heading_aiding_interval_s / self.T)
         self._hd_hist: list[tuple[int, tuple[float, float, float], list[float]]] = []
         self._hd_sums = [0.0, 0.0, -1]
+        self._hd_tilt2 = math.sin(math.radians(params.heading_aiding_max_tilt_error_deg)) ** 2
         X[X_VRING:X_VRING + 4 * VR_N:4] = -1.0  # no tick in the ring yet
         self._imu_v: list[Any] = []   # accel_B, gyro_B, accel_B, ... of the IMU samples of the step
         self._imu_t: list[int] = []   # their stamps
@@ -593,6 +601,7 @@ class Navigation:
         self._vels.clear()
         self._pvels.clear()
         self._aided = (False, False)
+        self.velocity_aided_designs = {}
         self._vel_base = None
         ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
         self._hd_hist.clear()
@@ -735,6 +744,13 @@ class Navigation:
         bx, by = s[0] - s0[0], s[1] - s0[1]
         ax, ay = v[0] - v0[0], v[1] - v0[1]
         bb = bx * bx + by * by
+        # the window's tilt error (b × a with gravity, horizontal part): a magnetometer read through a
+        # wrong tilt is off by the vertical field's leak, not biased -- learn only with the tilt right
+        gdt = self.g * (j - j0) * self.T
+        bz, az = s[2] - s0[2] + gdt, v[2] - v0[2] + gdt
+        ex, ey = by * az - bz * ay, bz * ax - bx * az
+        if ex * ex + ey * ey > self._hd_tilt2 * (bx * bx + by * by + bz * bz) * (ax * ax + ay * ay + az * az):
+            return
         sums = self._hd_sums
         p = self.params
         lam = 1.0 if sums[2] < 0 else math.exp(-(j - sums[2]) * self.T / p.heading_aiding_memory_s)
@@ -819,7 +835,7 @@ class Navigation:
                     self.horiz[0].gains = self.horiz[1].gains = g
                 else:
                     self.vertical.gains = g
-                self.designs[name + "_velocity_aided"] = va  # type: ignore[assignment]
+                self.velocity_aided_designs[name] = va
             out.append(use)
         self._aided = (out[0], out[1])
 
