@@ -28,7 +28,7 @@ import numpy as np
 from borea_sim.navigation.covariance import position_error_covariance
 from borea_sim.pole_placement import PredictorGains, lifted_predictor_gains, velocity_aided_gains
 
-__all__ = ["PredictorDesign", "VelocityAidedDesign", "design_for_fix", "velocity_aided_design",
+__all__ = ["PredictorDesign", "VelocityAidedDesign", "aided_gains", "design_for_fix", "velocity_aided_design",
            "velocity_error_std"]
 
 
@@ -103,3 +103,20 @@ def velocity_aided_design(velocity_eigenvalues: tuple[float, float], n_steps: in
     lam_z = 1.0 - gain
     lz, kv, kd = velocity_aided_gains(velocity_eigenvalues, lam_z, n_steps)
     return VelocityAidedDesign(lz, kv, kd, lam_z, sv)
+
+
+def aided_gains(design: PredictorDesign, gains: PredictorGains, velocity_eigenvalues: tuple[float, float],
+                n_steps: int, dt_s: float, fix_std_m: float, velocity_std_m_s: float,
+                min_position_rad_s: float) -> tuple[PredictorGains, VelocityAidedDesign | None]:
+    """The gains a channel flies with a Doppler velocity of σ ``velocity_std_m_s`` (docs/gnc.md §3.6):
+    ``gains`` (the position-only design ``design``) plus the velocity-aided ones where those estimate the
+    velocity better (σ_v of V4 below σ_v of B1); unchanged (and None) otherwise or without a velocity."""
+    if not (math.isfinite(velocity_std_m_s) and velocity_std_m_s > 0.0):
+        return gains, None
+    va = velocity_aided_design(velocity_eigenvalues, n_steps, dt_s, fix_std_m, velocity_std_m_s,
+                               min_position_rad_s)
+    if not va.velocity_error_std_m_s < design.velocity_error_std_m_s:
+        return gains, None
+    from dataclasses import replace
+
+    return replace(gains, lz=va.lz, kv=va.kv, kd=va.kd), va

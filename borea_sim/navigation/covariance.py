@@ -90,7 +90,8 @@ def _memo_matrix(name: str, args: tuple[object, ...], compute: Callable[[], Mat]
 def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, white_std_m: float,
                               gm_std_m: float, gm_tau_s: float, accel_std_m_s2: float,
                               accel_tau_s: float, tilt_gain_rad_s: float = 0.0,
-                              gravity_m_s2: float = 9.80665, latency_steps: int = 0) -> Mat:
+                              gravity_m_s2: float = 9.80665, latency_steps: int = 0,
+                              velocity_std_m_s: float = 0.0) -> Mat:
     """Period-averaged error covariance of ``(position m, velocity m/s, tilt reference rad)`` of (24)/(26).
 
     Error state (model units, eq. C2) ``ξ = [ε_z, ε_v, ε_d, p, a, b]``: the predictor errors, the
@@ -100,19 +101,22 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     disturbance error ``ε_d`` in its gravity reference, low-passed at its accelerometer crossover
     ``tilt_gain_rad_s`` (0: not modelled). A fix reaches the predictor ``latency_steps`` control steps
     after its time of validity (C7): the estimates published before that are open-loop predictions.
+    With velocity-aided gains (``g.kv > 0``, docs/gnc.md §3.6) the measurement step is the aided one (V1)
+    and the Doppler velocity adds white noise of σ ``velocity_std_m_s`` through ``kv, kd`` (V7).
     Returns the 3×3 covariance averaged over the ``n_steps`` phases of a period (memoised on disk: a
     pure function of its arguments, and scipy.linalg's import is a large part of ``borea sim``'s start-up).
     """
     if not 0 <= latency_steps <= n_steps:
         raise ValueError(f"latency_steps must be in [0, {n_steps}], got {latency_steps}")
     args = (g, n_steps, dt_s, white_std_m, gm_std_m, gm_tau_s, accel_std_m_s2, accel_tau_s, tilt_gain_rad_s,
-            gravity_m_s2, latency_steps)
+            gravity_m_s2, latency_steps, velocity_std_m_s)
     return _memo_matrix("position_error_covariance", args, lambda: _position_error_covariance(*args))
 
 
 def _position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, white_std_m: float,
                                gm_std_m: float, gm_tau_s: float, accel_std_m_s2: float, accel_tau_s: float,
-                               tilt_gain_rad_s: float, gravity_m_s2: float, latency_steps: int) -> Mat:
+                               tilt_gain_rad_s: float, gravity_m_s2: float, latency_steps: int,
+                               velocity_std_m_s: float = 0.0) -> Mat:
     T = dt_s
     phi_a = math.exp(-T / accel_tau_s)
     q_a = (accel_std_m_s2 * T * T) ** 2 * (1.0 - phi_a * phi_a)
@@ -138,6 +142,19 @@ def _position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, whi
     Qa = q_a * np.outer(G, G)
     Qm = Qa + white_std_m ** 2 * np.outer(K, K)
     Qm[5, 5] += q_b
+    if g.kv > 0.0:  # (V7) the velocity-aided step: ẑ += lz e, v̂ += kv e_v, d̂ += kd e_v, p = 0
+        Kz = np.array([-g.lz, 0.0, 0, 0, 0, 0, 0])
+        Kv = np.array([0.0, -g.kv, -g.kd, 0, 0, 0, 0])
+        Fm = F.copy()
+        Fm[0, 0] -= g.lz
+        Fm[0, 5] = -g.lz
+        Fm[1, 1] -= g.kv
+        Fm[2, 1] = -g.kd
+        Fm[3, :] = 0.0
+        Fm[5, 5] = phi_b
+        sv = velocity_std_m_s * T
+        Qm = Qa + white_std_m ** 2 * np.outer(Kz, Kz) + sv * sv * np.outer(Kv, Kv)
+        Qm[5, 5] += q_b
     # lifted over one period (C5): measurement step, then n−1 open-loop steps
     Phi, Q = Fm, Qm
     for _ in range(n_steps - 1):
@@ -197,13 +214,20 @@ def predictor_covariance(cfg) -> OdometryCovariance:
     accel_std = np.array([k_drag * sigma_w[0], k_drag * sigma_w[1],
                           env.air_density_kg_m3 * veh.parasitic_drag_area_m2[2] * math.sqrt(3.0)
                           * sigma_w[2] ** 2 / (2.0 * veh.mass_kg)])
-    from borea_sim.navigation.bandwidth import design_for_fix  # (B2) imports this module
+    from borea_sim.navigation.bandwidth import aided_gains, design_for_fix  # (B2) imports this module
 
-    # the gains navigation flies: rule (B2) at the accuracy the receiver reports (docs/gnc.md §3.5)
+    # the gains navigation flies: rule (B2) at the accuracy the receiver reports (docs/gnc.md §3.5), and the
+    # velocity-aided ones where the receiver's Doppler velocity estimates the velocity better (§3.6)
     bound = nav.max_velocity_error_std_m_s
-    gh = design_for_fix(tuple(nav.horizontal_eigenvalues), n, T, gps.horizontal_std_m, bound).gains
-    gz = design_for_fix(tuple(nav.vertical_eigenvalues), n, T, gps.vertical_std_m, bound).gains
+    flown = []
+    for eig, fix_std, dop_std in ((nav.horizontal_eigenvalues, gps.horizontal_std_m, gps.velocity_std_m_s[0]),
+                                  (nav.vertical_eigenvalues, gps.vertical_std_m, gps.velocity_std_m_s[1])):
+        d = design_for_fix(tuple(eig), n, T, fix_std, bound)
+        flown.append(aided_gains(d, d.gains, tuple(nav.velocity_aided_eigenvalues), n, T, fix_std, dop_std,
+                                 nav.velocity_aided_min_position_rad_s)[0])
+    gh, gz = flown
     gains = (gh, gh, gz)
+    vel_std = (gps.velocity_std_m_s[0], gps.velocity_std_m_s[0], gps.velocity_std_m_s[1])
     ahrs = nav.ahrs
     # (C10) the tilt error from the predictors' disturbance error is the hover-gated fallback's; the receiver
     # gives Doppler velocity, so the filter's gravity reference is the GNSS velocity change (docs/gnc.md §3
@@ -213,7 +237,8 @@ def predictor_covariance(cfg) -> OdometryCovariance:
                                      gm_tau_s=gps.correlation_time_s, accel_std_m_s2=float(accel_std[i]),
                                      accel_tau_s=float(tau_w[i]),
                                      tilt_gain_rad_s=ahrs.accel_gain_rad_s if i < 2 and not aided else 0.0,
-                                     gravity_m_s2=env.gravity_m_s2, latency_steps=latency)
+                                     gravity_m_s2=env.gravity_m_s2, latency_steps=latency,
+                                     velocity_std_m_s=float(vel_std[i]) if gains[i].kv > 0.0 else 0.0)
            for i in range(3)]
     imu = cfg.sensors.imu
     n_g = imu.gyro.noise_density

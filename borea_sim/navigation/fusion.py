@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -68,8 +68,8 @@ from borea_sim.navigation.attitude_predictor import (
 from borea_sim.navigation.bandwidth import (
     PredictorDesign,
     VelocityAidedDesign,
+    aided_gains,
     design_for_fix,
-    velocity_aided_design,
 )
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights, initial_attitude
 from borea_sim.navigation.position_predictor import (
@@ -815,28 +815,23 @@ class Navigation:
             self.counters["predictor_velocity_applied" if used else "predictor_velocity_dropped"] += 1
 
     def _choose_aided(self, h_std_m_s: float, v_std_m_s: float) -> None:
-        """Velocity-aided gains from the reported Doppler σ (rule V4–V6), per channel where they estimate
-        the velocity better than the position-only design (its σ_v of B1, ``self.designs``)."""
+        """Velocity-aided gains from the reported Doppler σ (rules V4–V6, :func:`aided_gains`), per channel
+        where they estimate the velocity better than the position-only design (its σ_v of B1)."""
         p = self.params
         out = []
-        for k, (sd, name, pred) in enumerate(((h_std_m_s, "horizontal", self.horiz[0]),
-                                              (v_std_m_s, "vertical", self.vertical))):
+        for k, (sd, name, preds) in enumerate(((h_std_m_s, "horizontal", self.horiz),
+                                               (v_std_m_s, "vertical", (self.vertical,)))):
             d = self.designs.get(name)
-            if d is None or not (math.isfinite(sd) and sd > 0.0):
+            if d is None:
                 out.append(False)
                 continue
-            fix_std = self._fix_std[k]
-            va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T, fix_std, sd,
-                                       p.velocity_aided_min_position_rad_s)
-            use = va.velocity_error_std_m_s < d.velocity_error_std_m_s
-            if use:
-                g = replace(pred.gains, lz=va.lz, kv=va.kv, kd=va.kd)
-                if k == 0:
-                    self.horiz[0].gains = self.horiz[1].gains = g
-                else:
-                    self.vertical.gains = g
+            g, va = aided_gains(d, preds[0].gains, tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T,
+                                self._fix_std[k], sd, p.velocity_aided_min_position_rad_s)
+            if va is not None:
+                for pr in preds:
+                    pr.gains = g
                 self.velocity_aided_designs[name] = va
-            out.append(use)
+            out.append(va is not None)
         self._aided = (out[0], out[1])
 
     def _measure(self, k: int, tick: int, y: float) -> float | None:
