@@ -93,6 +93,10 @@ class NavigationParams:
     velocity_aided_eigenvalues: tuple[float, float] = spec(gt=-1.0, lt=1.0)
     #: ... and the slowest the position may follow the fix (rule V6, rad/s)
     velocity_aided_min_position_rad_s: float = spec(gt=0.0)
+    #: ground-contact constraint (docs/gnc.md §3.6): below this fraction of g of commanded thrust with the
+    #: specific force at g, the vehicle rests on the ground: its velocity is 0 with this σ (m/s)
+    ground_contact_thrust_ratio: float = spec(gt=0.0, lt=1.0)
+    ground_contact_velocity_std_m_s: float = spec(gt=0.0)
     #: GNSS-aided heading (docs/gnc.md): the magnetometer's heading bias is the least-squares fit of its
     #: heading error to the GNSS one, from horizontal velocity changes over this interval ...
     heading_aiding_interval_s: float = spec(gt=0.0)

@@ -78,6 +78,15 @@ navigation:
   # estimates the velocity better than the position-only design (B1): every grade with Doppler.
   velocity_aided_eigenvalues: [0.7408, 0.6065]
   velocity_aided_min_position_rad_s: 0.5
+  # Ground-contact constraint (docs/gnc.md sec. 3.6): commanded thrust below half of g (the rotors cannot carry
+  # the vehicle: PX4's land detector uses the same ~0.5 of hover, supervisor.land_detector.low_thrust_ratio)
+  # while the mean specific force is g within alignment_accel_tolerance_m_s2 (in flight it would be the thrust,
+  # < g/2): the ground carries the weight, the velocity is 0 -- a velocity measurement of every position
+  # predictor once per fix period, so the embedded model does not integrate the low-thrust command into a
+  # fall on the ground (no ultrasound, no Doppler). 0.02 m/s: ASSUMPTION, a vehicle on its legs with the
+  # rotors idling moves less than 2 cm/s.
+  ground_contact_thrust_ratio: 0.5
+  ground_contact_velocity_std_m_s: 0.02
   # GNSS-aided heading (docs/gnc.md "GNSS-aided heading"): tilted into a wind, a magnetometer heading error
   # leans the tilt estimate by tilt x heading error (the accelerometer cannot see it). The magnetometer's
   # heading bias (its 1 uT hard-iron residual, config/sensors.yaml, seen at the flown attitude) is fitted by

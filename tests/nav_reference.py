@@ -413,6 +413,8 @@ class Navigation:
         self._vels: dict[int, tuple[tuple[float, float, float], bool]] = {}
         self._pvels: dict[int, tuple[float, float, float, bool, float, float]] = {}
         self._aided = (False, False)
+        self._aided_chosen = False
+        self._acc_mean = (0.0, 0.0, 0.0)
         self._hd_hist: list = []
         self._hd_sums = [0.0, 0.0, -1]
         self._hd_tilt2 = math.sin(math.radians(params.heading_aiding_max_tilt_error_deg)) ** 2
@@ -441,7 +443,7 @@ class Navigation:
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
         self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
                          "velocity_applied": 0, "velocity_dropped": 0, "predictor_velocity_applied": 0,
-                         "predictor_velocity_dropped": 0}
+                         "predictor_velocity_dropped": 0, "ground_contact_steps": 0}
 
     # ------------------------------------------------------------------ inputs
     def ingest(self, sample: SensorSample) -> None:
@@ -512,6 +514,14 @@ class Navigation:
         self._attitude_step()
         self._position_step(tick)
         self._predictor_velocity_step(tick)
+        if self.position_initialised and imu and tick % self._n_fix == 0:
+            p = self.params
+            ax, ay, az = self._acc_mean
+            if (self._cmd.thrust_accel_m_s2 < p.ground_contact_thrust_ratio * self.g
+                    and abs(math.sqrt(ax * ax + ay * ay + az * az) - self.g) < p.alignment_accel_tolerance_m_s2):
+                for pr in (self.vertical, *self.horiz):  # the ground-contact constraint: velocity 0
+                    pr.measure_velocity(tick, 0.0)
+                self.counters["ground_contact_steps"] += 1
         self._velocity_step(tick)
         if not self.aligned:
             self._align_step(imu, mag)
@@ -549,6 +559,7 @@ class Navigation:
         self._vels.clear()
         self._pvels.clear()
         self._aided = (False, False)
+        self._aided_chosen = False
         self._vel_base = None
         self.ahrs.set_aided((0.0, 0.0, 0.0), 0.0)
         self._hd_hist.clear()
@@ -683,7 +694,8 @@ class Navigation:
             if j > tick:
                 continue
             ve, vn, vu, has_up, sh, sv = self._pvels.pop(j)
-            if not self._aided[0] and not self._aided[1]:
+            if not self._aided_chosen:
+                self._aided_chosen = True
                 out = []
                 for k, (sd, name) in enumerate(((sh, "horizontal"), (sv if has_up else math.inf, "vertical"))):
                     d = self.designs.get(name)
@@ -736,6 +748,7 @@ class Navigation:
             ay += by
             az += bz
         acc = (ax / n, ay / n, az / n)
+        self._acc_mean = acc
         first = not self.ahrs.initialised
         if first:
             if mag is None:
@@ -870,8 +883,13 @@ class Navigation:
         vd = design_for_fix(tuple(p.vertical_eigenvalues), self._n_fix, self.T, v_std, bound)
         self.designs = {"horizontal": hd, "vertical": vd}
         gh, gz = self._nominal_gains  # s = 1: exactly the configured design
-        self.horiz[0].gains = self.horiz[1].gains = hd.gains if hd.scale < 1.0 else gh
-        self.vertical.gains = vd.gains if vd.scale < 1.0 else gz
+        gh = hd.gains if hd.scale < 1.0 else gh
+        gz = vd.gains if vd.scale < 1.0 else gz
+        for g, std, preds in ((gh, h_std, self.horiz), (gz, v_std, (self.vertical,))):
+            va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T, std,
+                                       p.ground_contact_velocity_std_m_s, p.velocity_aided_min_position_rad_s)
+            for pr in preds:
+                pr.gains = dataclasses.replace(g, lz=va.lz, kv=va.kv, kd=va.kd)
 
     def _gnss_height(self, z_gnss: float, heights: list[tuple[float, float]]) -> float:
         """The GNSS height on the ultrasound's reference: minus the averaged GNSS−ultrasound offset.

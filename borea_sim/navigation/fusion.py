@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -70,6 +70,7 @@ from borea_sim.navigation.bandwidth import (
     VelocityAidedDesign,
     aided_gains,
     design_for_fix,
+    velocity_aided_design,
 )
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights, initial_attitude
 from borea_sim.navigation.position_predictor import (
@@ -429,6 +430,7 @@ class Navigation:
         # ... and for the velocity-aided predictors: tick -> (east, north, up, has up, σ_h, σ_v)
         self._pvels: dict[int, tuple[float, float, float, bool, float, float]] = {}
         self._aided = (False, False)  # velocity-aided gains set (horizontal, vertical): _choose_aided
+        self._aided_chosen = False
         #: the velocity-aided designs in use (rules V4-V6, docs/gnc.md §3.6), by channel
         self.velocity_aided_designs: dict[str, VelocityAidedDesign] = {}
         self._vel_base: tuple[int, tuple[float, float, float], bool, list[float]] | None = None
@@ -459,7 +461,7 @@ class Navigation:
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
         self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
                          "velocity_applied": 0, "velocity_dropped": 0, "predictor_velocity_applied": 0,
-                         "predictor_velocity_dropped": 0}
+                         "predictor_velocity_dropped": 0, "ground_contact_steps": 0}
 
     @property
     def tick(self) -> int:
@@ -568,6 +570,8 @@ class Navigation:
             self._position_step(tick)
         if self._pvels:
             self._predictor_velocity_step(tick)
+        if self.position_initialised and n and tick % self._n_fix == 0 and self._on_ground():
+            self._ground_contact_step(tick)
         if self._vels:
             self._velocity_step(tick)
         if not self.aligned:
@@ -601,6 +605,7 @@ class Navigation:
         self._vels.clear()
         self._pvels.clear()
         self._aided = (False, False)
+        self._aided_chosen = False
         self.velocity_aided_designs = {}
         self._vel_base = None
         ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
@@ -803,7 +808,7 @@ class Navigation:
             if j > tick:
                 continue
             ve, vn, vu, has_up, sh, sv = self._pvels.pop(j)
-            if not self._aided[0] and not self._aided[1]:
+            if not self._aided_chosen:
                 self._choose_aided(sh, sv if has_up else math.inf)
             used = True
             if self._aided[0]:
@@ -833,6 +838,26 @@ class Navigation:
                 self.velocity_aided_designs[name] = va
             out.append(va is not None)
         self._aided = (out[0], out[1])
+        self._aided_chosen = True
+
+    def _on_ground(self) -> bool:
+        """Ground contact (docs/gnc.md §3.6): the command asks less than ``ground_contact_thrust_ratio`` of
+        g of thrust, yet the step's mean specific force is g (within ``alignment_accel_tolerance_m_s2``):
+        the ground carries the rest of the weight (in flight the specific force would be the thrust)."""
+        p = self.params
+        if not self._cmd.thrust_accel_m_s2 < p.ground_contact_thrust_ratio * self.g:
+            return False
+        ax, ay, az = self._x[X_ACC:X_ACC + 3].tolist()
+        return abs(math.sqrt(ax * ax + ay * ay + az * az) - self.g) < p.alignment_accel_tolerance_m_s2
+
+    def _ground_contact_step(self, tick: int) -> None:
+        """The ground-contact constraint: a zero velocity (σ ``ground_contact_velocity_std_m_s``) as the
+        velocity measurement of every position predictor at this step (unless a GNSS velocity holds it),
+        so a vehicle on the ground does not integrate its low-thrust command into a fall."""
+        for k in range(3):
+            velocity_measure(*self._pos_state[k], tick, 0.0)
+        self._fixes_used = True
+        self.counters["ground_contact_steps"] += 1
 
     def _measure(self, k: int, tick: int, y: float) -> float | None:
         """:meth:`PositionPredictor.measure` of predictor ``k`` (0 vertical, 1 paper x, 2 paper y) for a
@@ -867,8 +892,14 @@ class Navigation:
         vd = design_for_fix(tuple(p.vertical_eigenvalues), self._n_fix, self.T, v_std, bound)
         self.designs = {"horizontal": hd, "vertical": vd}
         gh, gz = self._nominal_gains  # s = 1: exactly the configured design
-        self.horiz[0].gains = self.horiz[1].gains = hd.gains if hd.scale < 1.0 else gh
-        self.vertical.gains = vd.gains if vd.scale < 1.0 else gz
+        gh = hd.gains if hd.scale < 1.0 else gh
+        gz = vd.gains if vd.scale < 1.0 else gz
+        # the velocity-aided gains of the ground-contact constraint (a Doppler velocity replaces them)
+        for g, std, preds in ((gh, h_std, self.horiz), (gz, v_std, (self.vertical,))):
+            va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T, std,
+                                       p.ground_contact_velocity_std_m_s, p.velocity_aided_min_position_rad_s)
+            for pr in preds:
+                pr.gains = replace(g, lz=va.lz, kv=va.kv, kd=va.kd)
 
     def _gnss_height(self, z_gnss: float, heights: list[tuple[float, float]]) -> float:
         """The GNSS height on the ultrasound's reference: minus the averaged GNSS−ultrasound offset.
