@@ -165,3 +165,62 @@ def test_ahrs_stationary_gyro_calibration_at_rest():
     b = list(a.bias_B)
     a.propagate(np.array([0.5, 0.0, 0.0]), 0.005, at_rest=True)
     assert np.allclose(a.bias_B, b, atol=1e-6)
+
+
+def _aided_gains(N: int = 5, fix_std: float = 2.12, vel_std: float = 0.042):
+    from dataclasses import replace
+
+    from borea_sim.navigation.bandwidth import velocity_aided_design
+
+    nav = GNC.navigation
+    va = velocity_aided_design(tuple(nav.velocity_aided_eigenvalues), N, 0.02, fix_std, vel_std,
+                               nav.velocity_aided_min_position_rad_s)
+    g = lifted_predictor_gains(nav.horizontal_eigenvalues, N)
+    return replace(g, lz=va.lz, kv=va.kv, kd=va.kd), va
+
+
+def test_velocity_aided_predictor_ignores_a_biased_fix_for_velocity_and_disturbance():
+    """Position fixes 2 m off (a standalone receiver's correlated error) and unbiased Doppler velocity every
+    fix: the velocity-aided predictor (docs/gnc.md §3.6) estimates the unknown disturbance from the velocity
+    exactly and puts the position on the fix, 2 m off — without a velocity the position-only predictor
+    would be just as far off in position but also learns the disturbance only through the position."""
+    N, n = 5, 1500
+    g, _ = _aided_gains(N)
+    u = 1e-3 * np.sin(np.arange(n) / 40.0)
+    d = 3e-4
+    z = _truth_trajectory(n, u + d)
+    v = np.r_[0.0, np.cumsum(u + d)]  # the velocity at each step (m/step): v[i+1] = v[i] + u[i] + d
+    p = PositionPredictor(g)
+    for i in range(n):
+        if i % N == 0:
+            p.measure(i, z[i] + 2.0)
+            p.measure_velocity(i, v[i])
+        p.propagate(u[i])
+    assert p.state.d == pytest.approx(d, rel=1e-3)
+    assert p.state.v == pytest.approx(v[n], abs=1e-6)
+    assert p.state.z - (z[-1] + v[n - 1]) == pytest.approx(2.0, abs=0.02)
+
+
+def test_late_velocity_measurements_equal_on_time_ones():
+    """Rewind–replay is exact for the velocity-aided correction too (a GNSS velocity arrives 3 steps late)."""
+    n, N, lag = 400, 5, 3
+    g, _ = _aided_gains(N, fix_std=0.01)
+    u = 2e-3 * np.cos(np.arange(n) / 20.0)
+    z = _truth_trajectory(n, u + 1e-4)
+    v = np.r_[0.0, np.cumsum(u + 1e-4)]
+    on_time, late = PositionPredictor(g), PositionPredictor(g)
+    for i in range(n):
+        if i % N == 0:
+            on_time.measure(i, z[i])
+            on_time.measure_velocity(i, v[i])
+        j = i - lag
+        if j >= 0 and j % N == 0:
+            late.measure(j, z[j])
+            late.measure_velocity(j, v[j])
+        on_time.propagate(u[i])
+        late.propagate(u[i])
+    assert late.state.z == pytest.approx(on_time.state.z, abs=1e-12)
+    assert late.state.v == pytest.approx(on_time.state.v, abs=1e-12)
+    assert late.state.d == pytest.approx(on_time.state.d, rel=1e-9)
+    assert on_time.measure_velocity(on_time.tick, 0.0) is not None
+    assert on_time.measure_velocity(on_time.tick, 0.0) is None  # a second one for the same step: ignored

@@ -125,3 +125,36 @@ def test_predictors_run_the_embedded_models():
         att.propagate(u)
         x = a.A @ x + a.B[:, 0] * u + L @ e
         np.testing.assert_allclose([att.q, att.w, att.d], x, atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [1, 5, 10])
+def test_velocity_aided_gains_place_the_lifted_eigenvalues(n):
+    """(V3): the closed-form gains put the lifted error matrix of the velocity-aided predictor (V1), rebuilt
+    step by step from the embedded model, exactly on the requested eigenvalues."""
+    from borea_sim.pole_placement import velocity_aided_error_matrix, velocity_aided_gains
+
+    lam_v, lam_z = [0.7408, 0.6065], 0.9
+    lz, kv, kd = velocity_aided_gains(lam_v, lam_z, n)
+    got = np.sort(np.linalg.eigvals(velocity_aided_error_matrix(lz, kv, kd, n)).real)
+    assert got == pytest.approx(np.sort([*lam_v, lam_z]), abs=1e-12)
+    with pytest.raises(PolePlacementError):
+        velocity_aided_gains([1.01, 0.5], lam_z, n)
+
+
+def test_velocity_aided_design_follows_the_accuracies():
+    """(V4–V6): the position eigenvalue is fast for an RTK fix (mm) and at its floor for a standalone fix
+    (metres); the velocity-error σ scales with the Doppler σ and is below the position-only design's."""
+    from borea_sim.gnc_params import load_gnc
+    from borea_sim.navigation.bandwidth import design_for_fix, velocity_aided_design
+
+    nav = load_gnc().navigation
+    eig, w_min = tuple(nav.velocity_aided_eigenvalues), nav.velocity_aided_min_position_rad_s
+    rtk = velocity_aided_design(eig, 5, 0.02, 0.0093, 0.042, w_min)
+    gnss = velocity_aided_design(eig, 5, 0.02, 2.12, 0.042, w_min)
+    assert rtk.position_eigenvalue < 0.9 < gnss.position_eigenvalue
+    assert gnss.position_eigenvalue == pytest.approx(np.exp(-w_min * 0.1))
+    assert velocity_aided_design(eig, 5, 0.02, 2.12, 0.084, w_min).velocity_error_std_m_s == pytest.approx(
+        2.0 * gnss.velocity_error_std_m_s)
+    position_only = design_for_fix(tuple(nav.horizontal_eigenvalues), 5, 0.02, 2.12,
+                                   nav.max_velocity_error_std_m_s)
+    assert gnss.velocity_error_std_m_s < 0.1 * position_only.velocity_error_std_m_s
