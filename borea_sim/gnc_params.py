@@ -88,12 +88,12 @@ class NavigationParams:
     #: the tilt error of one comparison serves the attitude filter this long; without a newer one the
     #: filter falls back to the hover-gated accelerometer correction
     velocity_aiding_timeout_s: float = spec(gt=0.0)
-    #: velocity-aided position predictors (docs/gnc.md §3.6): lifted eigenvalues of the [v, d] chain
+    #: velocity-aided position predictors (docs/gnc.md §3.9): lifted eigenvalues of the [v, d] chain
     #: corrected by the GNSS Doppler velocity ...
     velocity_aided_eigenvalues: tuple[float, float] = spec(gt=-1.0, lt=1.0)
-    #: ... and the slowest the position may follow the fix (rule V6, rad/s)
+    #: ... and the slowest the position may follow the fix (rule D6, rad/s)
     velocity_aided_min_position_rad_s: float = spec(gt=0.0)
-    #: ground-contact constraint (docs/gnc.md §3.6): below this fraction of g of commanded thrust with the
+    #: ground-contact constraint (docs/gnc.md §3.9): below this fraction of g of commanded thrust with the
     #: specific force at g, the vehicle rests on the ground: its velocity is 0 with this σ (m/s)
     ground_contact_thrust_ratio: float = spec(gt=0.0, lt=1.0)
     ground_contact_velocity_std_m_s: float = spec(gt=0.0)

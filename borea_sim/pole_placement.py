@@ -108,7 +108,7 @@ def chain4_closed_loop(gains: Sequence[float], alpha: float) -> NDArray[np.float
 @dataclass(frozen=True, slots=True)
 class PredictorGains:
     """Noise-estimator gains of the position predictors (24) and (26); ``lz, kv, kd``: the velocity-aided
-    correction of a step with a GNSS velocity (:func:`velocity_aided_gains`, docs/gnc.md §3.6; 0: none)."""
+    correction of a step with a GNSS velocity (:func:`velocity_aided_gains`, docs/gnc.md §3.9; 0: none)."""
 
     beta: float
     l0: float
@@ -232,7 +232,7 @@ def _solve_lifted_gains(lam: NDArray[np.complex128], n_steps: int) -> list[float
 
 def velocity_aided_error_matrix(lz: float, kv: float, kd: float, n_steps: int) -> NDArray[np.float64]:
     """Error transition ``[ε_z, ε_v, ε_d]`` over one measurement period of the velocity-aided predictor
-    (docs/gnc.md §3.6, V1): at the measurement step ``ẑ += lz e``, ``v̂ += kv e_v``, ``d̂ += kd e_v``
+    (docs/gnc.md §3.9, D1): at the measurement step ``ẑ += lz e``, ``v̂ += kv e_v``, ``d̂ += kd e_v``
     (``e = ε_z`` (23), ``e_v = ε_v`` the velocity model error), then ``n_steps − 1`` open-loop steps."""
     if n_steps < 1:
         raise PolePlacementError(f"n_steps must be >= 1, got {n_steps}")
@@ -249,8 +249,8 @@ def velocity_aided_gains(velocity_eigenvalues: Sequence[complex], position_eigen
 
     The lifted matrix (:func:`velocity_aided_error_matrix`) is block-triangular: ``ε_z`` does not feed
     ``[ε_v, ε_d]``, whose lifted matrix ``[[1 − kv − (N−1) kd, N], [−kd, 1]]`` has trace
-    ``2 − kv − (N−1) kd`` and determinant ``1 − kv + kd`` (V2); with ``λ_1 + λ_2`` and ``λ_1 λ_2``:
-    ``kd = (1 − λ_1)(1 − λ_2)/N``, ``kv = 1 − λ_1 λ_2 + kd``, and ``lz = 1 − λ_z`` (V3).
+    ``2 − kv − (N−1) kd`` and determinant ``1 − kv + kd`` (D2); with ``λ_1 + λ_2`` and ``λ_1 λ_2``:
+    ``kd = (1 − λ_1)(1 − λ_2)/N``, ``kv = 1 − λ_1 λ_2 + kd``, and ``lz = 1 − λ_z`` (D3).
     """
     lam = _check_eigenvalues(velocity_eigenvalues, 2, "velocity_aided_gains")
     _check_eigenvalues([position_eigenvalue], 1, "velocity_aided_gains (position)")

@@ -68,17 +68,17 @@ navigation:
   # a board that sends none, an outage) the hover-gated correction below takes over.
   velocity_aiding_max_interval_s: 0.5
   velocity_aiding_timeout_s: 0.5
-  # Velocity-aided position predictors (docs/gnc.md sec. 3.6, V1-V6): a step with a GNSS Doppler velocity
+  # Velocity-aided position predictors (docs/gnc.md sec. 3.9, D1-D6): a step with a GNSS Doppler velocity
   # corrects v and the disturbance d from the velocity model error and the position from its own error
   # only (the fix's error is correlated over minutes, the Doppler's is white). [v, d] chain: exp(-w*0.1),
   # w = 2, 3 rad/s (the slow half of the position design above: the disturbance estimate the control
   # rejects keeps its bandwidth). The position eigenvalue follows from the reported fix and Doppler sigmas
-  # (steady-state Kalman gain of a random walk in white noise, V5), no slower than 0.5 rad/s (V6: a 2 s
+  # (steady-state Kalman gain of a random walk in white noise, D5), no slower than 0.5 rad/s (D6: a 2 s
   # time constant; the standalone fix's 0.3 m white part then enters the estimate at 0.05 m). Used where it
   # estimates the velocity better than the position-only design (B1): every grade with Doppler.
   velocity_aided_eigenvalues: [0.7408, 0.6065]
   velocity_aided_min_position_rad_s: 0.5
-  # Ground-contact constraint (docs/gnc.md sec. 3.6): commanded thrust below half of g (the rotors cannot carry
+  # Ground-contact constraint (docs/gnc.md sec. 3.9): commanded thrust below half of g (the rotors cannot carry
   # the vehicle: PX4's land detector uses the same ~0.5 of hover, supervisor.land_detector.low_thrust_ratio)
   # while the mean specific force is g within alignment_accel_tolerance_m_s2 (in flight it would be the thrust,
   # < g/2): the ground carries the weight, the velocity is 0 -- a velocity measurement of every position

@@ -1,5 +1,5 @@
 """Navigation on the ground and at touchdown (issue 17): the velocity-aided predictors and the ground-contact
-constraint (docs/gnc.md §3.6) keep a landed gnss-grade vehicle's estimate from running off, so the land
+constraint (docs/gnc.md §3.9) keep a landed gnss-grade vehicle's estimate from running off, so the land
 detector fires and the vehicle stays down — what an operator sees as "landed: disarmed"."""
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def test_without_doppler_or_ultrasound_the_ground_contact_constraint_still_lands
     descent, thrust drops — and the constraint (low thrust, specific force = g: the ground carries the
     weight) zeroes the predicted velocity, so the detector fires and the vehicle stays down, the estimate
     back at the ground. Without the constraint (ground_contact_thrust_ratio ~0) the same flight never
-    detects a touchdown in 60 s and hops on (measured 2026-12-25). Not met here (docs/gnc.md §3.6): before
+    detects a touchdown in 60 s and hops on (measured 2026-12-25). Not met here (docs/gnc.md §3.9): before
     the backstop the vehicle hops (touchdowns to 2.6 m/s vertical, 7.5 m/s ground speed) — with the GNSS
     velocity (every grade's receiver) it lands on the first contact (tests/test_supervisor.py)."""
     cfg = load_sim_config(sensor_grade="gnss")

@@ -31,7 +31,7 @@ def _tilt_error_p99(prior_m2_s2: float | None) -> float:
 @pytest.mark.slow  # two 100 s batch flights
 def test_the_tilt_estimate_does_not_lean_with_the_magnetometer_heading_error_in_wind():
     """The issue's target, tilt-estimate error ≤ 3° at p99 (rtk, 10 m/s): met with the GNSS-aided heading
-    (measured 1.6-1.8°, 2026-12-25); with the bias never learned the same flight leans 4.4°."""
+    (measured 1.86°, 2026-12-25); with the bias never learned the same flight leans 4.4°."""
     aided = _tilt_error_p99(None)
     unaided = _tilt_error_p99(1e12)
     assert aided <= 3.0, aided

@@ -181,7 +181,7 @@ def _aided_gains(N: int = 5, fix_std: float = 2.12, vel_std: float = 0.042):
 
 def test_velocity_aided_predictor_ignores_a_biased_fix_for_velocity_and_disturbance():
     """Position fixes 2 m off (a standalone receiver's correlated error) and unbiased Doppler velocity every
-    fix: the velocity-aided predictor (docs/gnc.md §3.6) estimates the unknown disturbance from the velocity
+    fix: the velocity-aided predictor (docs/gnc.md §3.9) estimates the unknown disturbance from the velocity
     exactly and puts the position on the fix, 2 m off — without a velocity the position-only predictor
     would be just as far off in position but also learns the disturbance only through the position."""
     N, n = 5, 1500

@@ -129,7 +129,7 @@ def test_predictors_run_the_embedded_models():
 
 @pytest.mark.parametrize("n", [1, 5, 10])
 def test_velocity_aided_gains_place_the_lifted_eigenvalues(n):
-    """(V3): the closed-form gains put the lifted error matrix of the velocity-aided predictor (V1), rebuilt
+    """(D3): the closed-form gains put the lifted error matrix of the velocity-aided predictor (D1), rebuilt
     step by step from the embedded model, exactly on the requested eigenvalues."""
     from borea_sim.pole_placement import velocity_aided_error_matrix, velocity_aided_gains
 
@@ -142,7 +142,7 @@ def test_velocity_aided_gains_place_the_lifted_eigenvalues(n):
 
 
 def test_velocity_aided_design_follows_the_accuracies():
-    """(V4–V6): the position eigenvalue is fast for an RTK fix (mm) and at its floor for a standalone fix
+    """(D4–D6): the position eigenvalue is fast for an RTK fix (mm) and at its floor for a standalone fix
     (metres); the velocity-error σ scales with the Doppler σ and is below the position-only design's."""
     from borea_sim.gnc_params import load_gnc
     from borea_sim.navigation.bandwidth import design_for_fix, velocity_aided_design

@@ -243,7 +243,7 @@ def test_borea_arm_prints_the_prearm_refusal_and_never_sends_it(monkeypatch, pre
 def test_without_the_ultrasound_the_backstop_still_lands_the_gnss_grade():
     """Ultrasound lost to the supervisor, gnss grade (metres of fix error): the vertical estimate must not
     run on below the ground after the contact. The GNSS Doppler velocity in the vertical predictor
-    (docs/gnc.md §3.6) stops it at the contact, the no-motion/low-thrust test detects the touchdown before
+    (docs/gnc.md §3.9) stops it at the contact, the no-motion/low-thrust test detects the touchdown before
     the overrun backstop is needed, and the vehicle stays down: one touchdown, soft, motors idle after.
     (Before the velocity-aided predictor the estimate followed the descent reference 12 m under the
     ground, the backstop held it there and the vehicle lifted off again.)"""

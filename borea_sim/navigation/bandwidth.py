@@ -66,26 +66,26 @@ def design_for_fix(eigenvalues: tuple[float, ...], n_steps: int, dt_s: float, fi
 
 @dataclass(frozen=True, slots=True)
 class VelocityAidedDesign:
-    """The velocity-aided gains chosen for one fix and Doppler accuracy (docs/gnc.md §3.6, V4–V6)."""
+    """The velocity-aided gains chosen for one fix and Doppler accuracy (docs/gnc.md §3.9, D4–D6)."""
 
     lz: float
     kv: float
     kd: float
     position_eigenvalue: float
-    velocity_error_std_m_s: float  #: σ_v of (V4) from the reported Doppler σ (white)
+    velocity_error_std_m_s: float  #: σ_v of (D4) from the reported Doppler σ (white)
 
 
 def velocity_aided_design(velocity_eigenvalues: tuple[float, float], n_steps: int, dt_s: float,
                           fix_std_m: float, velocity_std_m_s: float,
                           min_position_rad_s: float) -> VelocityAidedDesign:
     """Gains of the velocity-aided correction for a fix of reported per-axis σ ``fix_std_m`` and a Doppler
-    velocity of σ ``velocity_std_m_s`` (docs/gnc.md §3.6):
+    velocity of σ ``velocity_std_m_s`` (docs/gnc.md §3.9):
 
-    * the ``[v, d]`` chain at ``velocity_eigenvalues`` (lifted, closed form V3); its velocity-error σ_v
-      from the white Doppler noise, ``P = Φ P Φᵀ + G Gᵀ (σ_dop T)²`` (V4);
+    * the ``[v, d]`` chain at ``velocity_eigenvalues`` (lifted, closed form D3); its velocity-error σ_v
+      from the white Doppler noise, ``P = Φ P Φᵀ + G Gᵀ (σ_dop T)²`` (D4);
     * the position, corrected by its own error only, is a random walk driven by that velocity error
       (``q = σ_v T_fix`` per fix) seen in white fix noise σ_y: the steady-state Kalman gain
-      ``l = (ρ √(ρ² + 4) − ρ²)/2``, ``ρ = q/σ_y`` (V5), no slower than ``min_position_rad_s`` (V6).
+      ``l = (ρ √(ρ² + 4) − ρ²)/2``, ``ρ = q/σ_y`` (D5), no slower than ``min_position_rad_s`` (D6).
     """
     from scipy.linalg import solve_discrete_lyapunov
 
@@ -108,9 +108,9 @@ def velocity_aided_design(velocity_eigenvalues: tuple[float, float], n_steps: in
 def aided_gains(design: PredictorDesign, gains: PredictorGains, velocity_eigenvalues: tuple[float, float],
                 n_steps: int, dt_s: float, fix_std_m: float, velocity_std_m_s: float,
                 min_position_rad_s: float) -> tuple[PredictorGains, VelocityAidedDesign | None]:
-    """The gains a channel flies with a Doppler velocity of σ ``velocity_std_m_s`` (docs/gnc.md §3.6):
+    """The gains a channel flies with a Doppler velocity of σ ``velocity_std_m_s`` (docs/gnc.md §3.9):
     ``gains`` (the position-only design ``design``) plus the velocity-aided ones where those estimate the
-    velocity better (σ_v of V4 below σ_v of B1); unchanged (and None) otherwise or without a velocity."""
+    velocity better (σ_v of D4 below σ_v of B1); unchanged (and None) otherwise or without a velocity."""
     if not (math.isfinite(velocity_std_m_s) and velocity_std_m_s > 0.0):
         return gains, None
     va = velocity_aided_design(velocity_eigenvalues, n_steps, dt_s, fix_std_m, velocity_std_m_s,

@@ -101,8 +101,8 @@ def position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, *, w
     disturbance error ``ε_d`` in its gravity reference, low-passed at its accelerometer crossover
     ``tilt_gain_rad_s`` (0: not modelled). A fix reaches the predictor ``latency_steps`` control steps
     after its time of validity (C7): the estimates published before that are open-loop predictions.
-    With velocity-aided gains (``g.kv > 0``, docs/gnc.md §3.6) the measurement step is the aided one (V1)
-    and the Doppler velocity adds white noise of σ ``velocity_std_m_s`` through ``kv, kd`` (V7).
+    With velocity-aided gains (``g.kv > 0``, docs/gnc.md §3.9) the measurement step is the aided one (D1)
+    and the Doppler velocity adds white noise of σ ``velocity_std_m_s`` through ``kv, kd`` (D7).
     Returns the 3×3 covariance averaged over the ``n_steps`` phases of a period (memoised on disk: a
     pure function of its arguments, and scipy.linalg's import is a large part of ``borea sim``'s start-up).
     """
@@ -142,7 +142,7 @@ def _position_error_covariance(g: PredictorGains, n_steps: int, dt_s: float, whi
     Qa = q_a * np.outer(G, G)
     Qm = Qa + white_std_m ** 2 * np.outer(K, K)
     Qm[5, 5] += q_b
-    if g.kv > 0.0:  # (V7) the velocity-aided step: ẑ += lz e, v̂ += kv e_v, d̂ += kd e_v, p = 0
+    if g.kv > 0.0:  # (D7) the velocity-aided step: ẑ += lz e, v̂ += kv e_v, d̂ += kd e_v, p = 0
         Kz = np.array([-g.lz, 0.0, 0, 0, 0, 0, 0])
         Kv = np.array([0.0, -g.kv, -g.kd, 0, 0, 0, 0])
         Fm = F.copy()

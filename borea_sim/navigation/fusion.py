@@ -431,7 +431,7 @@ class Navigation:
         self._pvels: dict[int, tuple[float, float, float, bool, float, float]] = {}
         self._aided = (False, False)  # velocity-aided gains set (horizontal, vertical): _choose_aided
         self._aided_chosen = False
-        #: the velocity-aided designs in use (rules V4-V6, docs/gnc.md §3.6), by channel
+        #: the velocity-aided designs in use (rules D4-D6, docs/gnc.md §3.9), by channel
         self.velocity_aided_designs: dict[str, VelocityAidedDesign] = {}
         self._vel_base: tuple[int, tuple[float, float, float], bool, list[float]] | None = None
         self._vel_max_ticks = round(params.velocity_aiding_max_interval_s / self.T)
@@ -799,7 +799,7 @@ class Navigation:
 
     def _predictor_velocity_step(self, tick: int) -> None:
         """The GNSS velocities valid up to ``tick`` as measurements of the position predictors (docs/gnc.md
-        §3.6): each step with one takes the velocity-aided correction (a late one rewinds and replays)."""
+        §3.9): each step with one takes the velocity-aided correction (a late one rewinds and replays)."""
         if not self.position_initialised:
             self._pvels = {j: v for j, v in self._pvels.items() if j > tick}
             return
@@ -820,7 +820,7 @@ class Navigation:
             self.counters["predictor_velocity_applied" if used else "predictor_velocity_dropped"] += 1
 
     def _choose_aided(self, h_std_m_s: float, v_std_m_s: float) -> None:
-        """Velocity-aided gains from the reported Doppler σ (rules V4–V6, :func:`aided_gains`), per channel
+        """Velocity-aided gains from the reported Doppler σ (rules D4–D6, :func:`aided_gains`), per channel
         where they estimate the velocity better than the position-only design (its σ_v of B1)."""
         p = self.params
         out = []
@@ -841,7 +841,7 @@ class Navigation:
         self._aided_chosen = True
 
     def _on_ground(self) -> bool:
-        """Ground contact (docs/gnc.md §3.6): the command asks less than ``ground_contact_thrust_ratio`` of
+        """Ground contact (docs/gnc.md §3.9): the command asks less than ``ground_contact_thrust_ratio`` of
         g of thrust, yet the step's mean specific force is g (within ``alignment_accel_tolerance_m_s2``):
         the ground carries the rest of the weight (in flight the specific force would be the thrust)."""
         p = self.params

@@ -19,7 +19,7 @@ noise estimator is silent and ``p`` is frozen; the gains come from the lifted ei
 (:func:`borea_sim.pole_placement.lifted_predictor_gains`).
 
 With a GNSS (Doppler) velocity ``y_v`` of the same step the correction is the velocity-aided one
-(docs/gnc.md §3.6, V1; gains :func:`borea_sim.pole_placement.velocity_aided_gains`):
+(docs/gnc.md §3.9, D1; gains :func:`borea_sim.pole_placement.velocity_aided_gains`):
 
     e_v(i)   = y_v(i) − v̂(i)
     ẑ(i+1)  = ẑ(i) + v̂(i) + lz e(i)
@@ -103,7 +103,7 @@ def _advance(x: NDArray[np.float64], z: float, v: float, d: float, p: float, u: 
     """The state ``x[P_Z:P_P+1]`` becomes one step of (24)/(26) from the state ``(z, v, d, p)`` with
     input ``u`` and, if ``has_e``, the model error ``e`` (23) of that step; with a velocity model error
     ``ev`` (``has_ev``: a GNSS velocity of that step) the velocity-aided correction instead (docs/gnc.md
-    §3.6, V1: ``v̂``, ``d̂`` from ``ev``, ``ẑ`` from ``e``; the filter ``p`` restarts at 0)."""
+    §3.9, D1: ``v̂``, ``d̂`` from ``ev``, ``ẑ`` from ``e``; the filter ``p`` restarts at 0)."""
     if has_ev:
         x[P_Z] = z + v + x[P_LZ] * e if has_e else z + v
         x[P_V] = v + d + u + x[P_KV] * ev
