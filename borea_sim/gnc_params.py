@@ -93,6 +93,9 @@ class NavigationParams:
     velocity_aided_eigenvalues: tuple[float, float] = spec(gt=-1.0, lt=1.0)
     #: ... and the slowest the position may follow the fix (rule D6, rad/s)
     velocity_aided_min_position_rad_s: float = spec(gt=0.0)
+    #: ... and whether the vertical channel takes it also where its position-only design runs at full
+    #: bandwidth (B2 s = 1: an RTK fix); false: only where (B2) slowed it
+    velocity_aided_vertical_at_full_bandwidth: bool = spec()
     #: ground-contact constraint (docs/gnc.md §3.9): below this fraction of g of commanded thrust with the
     #: specific force at g, the vehicle rests on the ground: its velocity is 0 with this σ (m/s)
     ground_contact_thrust_ratio: float = spec(gt=0.0, lt=1.0)

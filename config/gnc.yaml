@@ -78,6 +78,12 @@ navigation:
   # estimates the velocity better than the position-only design (B1): every grade with Doppler.
   velocity_aided_eigenvalues: [0.7408, 0.6065]
   velocity_aided_min_position_rad_s: 0.5
+  # The vertical channel takes it only where rule B2 slowed its position-only design (gnss, paper grades):
+  # at full bandwidth (rtk, 18.7 mm reported, 2-4 mm real white part) the fix gives the vertical velocity
+  # better than the 0.085 m/s vertical Doppler -- measured, paper mission rtk seeds 1-3: z RMS
+  # 0.030-0.035 m aided, 0.017-0.023 m without (x unchanged 0.022-0.024); the horizontal gains from the
+  # faster disturbance estimate (x 0.049-0.054 -> 0.022-0.024 m), the vertical does not.
+  velocity_aided_vertical_at_full_bandwidth: false
   # Ground-contact constraint (docs/gnc.md sec. 3.9): commanded thrust below half of g (the rotors cannot carry
   # the vehicle: PX4's land detector uses the same ~0.5 of hover, supervisor.land_detector.low_thrust_ratio)
   # while the mean specific force is g within alignment_accel_tolerance_m_s2 (in flight it would be the thrust,

@@ -704,7 +704,8 @@ class Navigation:
                         continue
                     va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T,
                                                self._fix_std[k], sd, p.velocity_aided_min_position_rad_s)
-                    use = va.velocity_error_std_m_s < d.velocity_error_std_m_s
+                    use = va.velocity_error_std_m_s < d.velocity_error_std_m_s and not (
+                        k == 1 and not p.velocity_aided_vertical_at_full_bandwidth and d.scale >= 1.0)
                     if use:
                         preds = self.horiz if k == 0 else (self.vertical,)
                         g = dataclasses.replace(preds[0].gains, lz=va.lz, kv=va.kv, kd=va.kd)

@@ -251,12 +251,15 @@ def test_report_shows_touchdowns_against_the_wind_in_a_table_and_a_figure(tmp_pa
     rows = [_row("emc", "rtk", 0.0, 1), _row("emc", "rtk", 0.0, 1),
             _row("emc", "rtk", 10.0, 1, vz=0.4, vh=0.5), _row("emc", "rtk", 10.0, 0, vz=6.1, vh=3.0, hard=1),
             _row("emc", "gnss", 10.0, 0, vz=7.0, vh=0.2, hard=1, reached=0.0)]
+    rows[2]["checkpoints_within_fix_accuracy"] = 1.0  # the gnss criterion (3 σ of the reported fix), one run
     cells = {(e["sensors"], e["wind_m_s"]): e for e in wind_cells(rows, ["emc"], ["rtk", "gnss"])}
     assert cells[("rtk", "10")]["success"] == 1 and cells[("rtk", "10")]["runs"] == 2
     assert cells[("rtk", "10")]["touchdown_vz_max_m_s"] == 6.1
     assert cells[("rtk", "10")]["hard_touchdowns"] == 1
     assert cells[("rtk", "0")]["success"] == 2 and math.isnan(cells[("rtk", "0")]["touchdown_vz_max_m_s"])
     assert cells[("gnss", "10")]["checkpoints"] == 0
+    assert cells[("rtk", "10")]["within_fix_accuracy"] == 1
+    assert cells[("gnss", "10")]["within_fix_accuracy"] == 0
     columns = [*ID_COLUMNS, "wind_speed_m_s", *metric_columns(4), *TIMING_COLUMNS]
     write_table(tmp_path / "results.csv", columns, rows)
     (tmp_path / "campaign.json").write_text(json.dumps(
@@ -266,7 +269,7 @@ def test_report_shows_touchdowns_against_the_wind_in_a_table_and_a_figure(tmp_pa
     assert "![wind_completion_touchdown.png](wind_completion_touchdown.png)" in text
     assert (tmp_path / "wind_completion_touchdown.png").stat().st_size > 10_000
     assert "W_h = 7.60 m/s" in text  # the computed figure of the rows, not a literal of the report
-    assert "| emc | rtk | 10 | 2 | 2/2 | 2/2 | 1/2 |" in text
+    assert "| emc | rtk | 10 | 2 | 2/2 | 2/2 | 1/2 | 1/2 |" in text  # ≤ 1 m, ≤ 0.5 m, ≤ 3 σ fix, success
 
 
 def test_a_bounce_the_rotors_lift_off_from_within_a_log_row_is_a_touchdown(cfg):

@@ -107,11 +107,15 @@ def velocity_aided_design(velocity_eigenvalues: tuple[float, float], n_steps: in
 
 def aided_gains(design: PredictorDesign, gains: PredictorGains, velocity_eigenvalues: tuple[float, float],
                 n_steps: int, dt_s: float, fix_std_m: float, velocity_std_m_s: float,
-                min_position_rad_s: float) -> tuple[PredictorGains, VelocityAidedDesign | None]:
+                min_position_rad_s: float, only_if_slowed: bool = False
+                ) -> tuple[PredictorGains, VelocityAidedDesign | None]:
     """The gains a channel flies with a Doppler velocity of σ ``velocity_std_m_s`` (docs/gnc.md §3.9):
     ``gains`` (the position-only design ``design``) plus the velocity-aided ones where those estimate the
-    velocity better (σ_v of D4 below σ_v of B1); unchanged (and None) otherwise or without a velocity."""
+    velocity better (σ_v of D4 below σ_v of B1) and, with ``only_if_slowed``, only where (B2) had to slow
+    the position-only design (s < 1); unchanged (and None) otherwise or without a velocity."""
     if not (math.isfinite(velocity_std_m_s) and velocity_std_m_s > 0.0):
+        return gains, None
+    if only_if_slowed and design.scale >= 1.0:
         return gains, None
     va = velocity_aided_design(velocity_eigenvalues, n_steps, dt_s, fix_std_m, velocity_std_m_s,
                                min_position_rad_s)

@@ -220,11 +220,13 @@ def predictor_covariance(cfg) -> OdometryCovariance:
     # velocity-aided ones where the receiver's Doppler velocity estimates the velocity better (§3.6)
     bound = nav.max_velocity_error_std_m_s
     flown = []
-    for eig, fix_std, dop_std in ((nav.horizontal_eigenvalues, gps.horizontal_std_m, gps.velocity_std_m_s[0]),
-                                  (nav.vertical_eigenvalues, gps.vertical_std_m, gps.velocity_std_m_s[1])):
+    for eig, fix_std, dop_std, vert in (
+            (nav.horizontal_eigenvalues, gps.horizontal_std_m, gps.velocity_std_m_s[0], False),
+            (nav.vertical_eigenvalues, gps.vertical_std_m, gps.velocity_std_m_s[1], True)):
         d = design_for_fix(tuple(eig), n, T, fix_std, bound)
         flown.append(aided_gains(d, d.gains, tuple(nav.velocity_aided_eigenvalues), n, T, fix_std, dop_std,
-                                 nav.velocity_aided_min_position_rad_s)[0])
+                                 nav.velocity_aided_min_position_rad_s,
+                                 vert and not nav.velocity_aided_vertical_at_full_bandwidth)[0])
     gh, gz = flown
     gains = (gh, gh, gz)
     vel_std = (gps.velocity_std_m_s[0], gps.velocity_std_m_s[0], gps.velocity_std_m_s[1])

@@ -831,7 +831,8 @@ class Navigation:
                 out.append(False)
                 continue
             g, va = aided_gains(d, preds[0].gains, tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T,
-                                self._fix_std[k], sd, p.velocity_aided_min_position_rad_s)
+                                self._fix_std[k], sd, p.velocity_aided_min_position_rad_s,
+                                k == 1 and not p.velocity_aided_vertical_at_full_bandwidth)
             if va is not None:
                 for pr in preds:
                     pr.gains = g
