@@ -102,7 +102,7 @@ def test_covariance_matches_the_errors_of_flown_missions():
     assert np.all((ratio[:3] > 0.25) & (ratio[:3] < 4.0)), ratio
     # attitude errors are mostly per-flight offsets (accelerometer offset, hard iron): two flights are two
     # samples of each, so σ within 2x above and 2.2x below (pitch read 0.25 before the velocity-aided
-    # predictors, 0.24 after; yaw 2.08 -> 0.40 with the GNSS-aided heading, which (C11) does not credit)
+    # predictors, 0.24 after; yaw 2.08 -> 0.44 with the GNSS-aided heading, which (C11) does not credit)
     assert np.all((ratio[6:] > 0.2) & (ratio[6:] < 4.0)), ratio
 
 
