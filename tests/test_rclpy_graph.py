@@ -132,7 +132,12 @@ def test_cli_tools_against_a_realtime_rclpy_graph(tmp_path):
         odom = [d for d in yaml.safe_load_all(r.stdout) if d][-1]  # covariances from the predictors
         want = predictor_covariance(load_sim_config())
         assert np.allclose(np.reshape(odom["pose"]["covariance"], (6, 6)), want.pose)
-        assert np.allclose(np.diag(np.reshape(odom["twist"]["covariance"], (6, 6))), np.diag(want.twist_L))
+        # the twist's linear block is published in base_link (R_LBᵀ C R_LB, at whatever attitude the estimate
+        # has): its eigenvalues are the predictors' (rotation-invariant; the velocity-aided horizontal and the
+        # position-only vertical variance differ, so the diagonal alone moves with a fraction of a degree)
+        got = np.reshape(odom["twist"]["covariance"], (6, 6))
+        assert np.allclose(np.linalg.eigvalsh(got[:3, :3]), np.linalg.eigvalsh(want.twist_L[:3, :3]))
+        assert np.allclose(np.diag(got)[3:], np.diag(want.twist_L)[3:])
 
         r = _borea("topics", env=env)
         assert r.returncode == 0
