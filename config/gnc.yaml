@@ -71,11 +71,11 @@ navigation:
   # Velocity-aided position predictors (docs/gnc.md sec. 3.9, D1-D6): a step with a GNSS Doppler velocity
   # corrects v and the disturbance d from the velocity model error and the position from its own error
   # only (the fix's error is correlated over minutes, the Doppler's is white). [v, d] chain: exp(-w*0.1),
-  # w = 2, 3 rad/s (the slow half of the position design above: the disturbance estimate the control
-  # rejects keeps its bandwidth). The position eigenvalue follows from the reported fix and Doppler sigmas
+  # w = 3, 5 rad/s (inside the position design's 2-5 rad/s; by the sweep on the rtk paper mission, seeds 1-3,
+  # RMS x: 2,3 rad/s 0.036-0.041 m, 3,5 0.022-0.024, 5,8 0.026-0.028). The position eigenvalue follows from the reported fix and Doppler sigmas
   # (steady-state Kalman gain of a random walk in white noise, D5), no slower than 0.5 rad/s (D6: a 2 s
   # time constant; the standalone fix's 0.3 m white part then enters the estimate at 0.05 m). Used where it
-  # estimates the velocity better than the position-only design (B1): every grade with Doppler.
+  # estimates the velocity better than the position-only design (B1): every grade with Doppler, horizontally.
   velocity_aided_eigenvalues: [0.7408, 0.6065]
   velocity_aided_min_position_rad_s: 0.5
   # The vertical channel takes it only where rule B2 slowed its position-only design (gnss, paper grades):
