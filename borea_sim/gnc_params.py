@@ -92,11 +92,18 @@ class NavigationParams:
     #: the tilt error of one comparison serves the attitude filter this long; without a newer one the
     #: filter falls back to the hover-gated accelerometer correction
     velocity_aiding_timeout_s: float = spec(gt=0.0)
-    #: velocity-aided position predictors (docs/gnc.md §3.6): lifted eigenvalues of the [v, d] chain
+    #: velocity-aided position predictors (docs/gnc.md §3.9): lifted eigenvalues of the [v, d] chain
     #: corrected by the GNSS Doppler velocity ...
     velocity_aided_eigenvalues: tuple[float, float] = spec(gt=-1.0, lt=1.0)
-    #: ... and the slowest the position may follow the fix (rule V6, rad/s)
+    #: ... and the slowest the position may follow the fix (rule D6, rad/s)
     velocity_aided_min_position_rad_s: float = spec(gt=0.0)
+    #: ... and whether the vertical channel takes it also where its position-only design runs at full
+    #: bandwidth (B2 s = 1: an RTK fix); false: only where (B2) slowed it
+    velocity_aided_vertical_at_full_bandwidth: bool = spec()
+    #: ground-contact constraint (docs/gnc.md §3.9): below this fraction of g of commanded thrust with the
+    #: specific force at g, the vehicle rests on the ground: its velocity is 0 with this σ (m/s)
+    ground_contact_thrust_ratio: float = spec(gt=0.0, lt=1.0)
+    ground_contact_velocity_std_m_s: float = spec(gt=0.0)
     #: GNSS-aided heading (docs/gnc.md): the magnetometer's heading bias is the least-squares fit of its
     #: heading error to the GNSS one, from horizontal velocity changes over this interval ...
     heading_aiding_interval_s: float = spec(gt=0.0)
@@ -104,6 +111,8 @@ class NavigationParams:
     heading_aiding_memory_s: float = spec(gt=0.0)
     #: ... against a prior of zero bias worth this much information (Σ |Δv_h|², m²/s²)
     heading_aiding_prior_m2_s2: float = spec(gt=0.0)
+    #: ... learning only from windows whose GNSS-vs-IMU tilt error is below this (deg)
+    heading_aiding_max_tilt_error_deg: float = spec(gt=0.0)
 
 
 @dataclass(frozen=True)

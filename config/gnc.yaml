@@ -68,16 +68,31 @@ navigation:
   # a board that sends none, an outage) the hover-gated correction below takes over.
   velocity_aiding_max_interval_s: 0.5
   velocity_aiding_timeout_s: 0.5
-  # Velocity-aided position predictors (docs/gnc.md sec. 3.6, V1-V6): a step with a GNSS Doppler velocity
+  # Velocity-aided position predictors (docs/gnc.md sec. 3.9, D1-D6): a step with a GNSS Doppler velocity
   # corrects v and the disturbance d from the velocity model error and the position from its own error
   # only (the fix's error is correlated over minutes, the Doppler's is white). [v, d] chain: exp(-w*0.1),
-  # w = 2, 3 rad/s (the slow half of the position design above: the disturbance estimate the control
-  # rejects keeps its bandwidth). The position eigenvalue follows from the reported fix and Doppler sigmas
-  # (steady-state Kalman gain of a random walk in white noise, V5), no slower than 0.5 rad/s (V6: a 2 s
+  # w = 3, 5 rad/s (inside the position design's 2-5 rad/s; by the sweep on the rtk paper mission, seeds 1-3,
+  # RMS x: 2,3 rad/s 0.036-0.041 m, 3,5 0.022-0.024, 5,8 0.026-0.028). The position eigenvalue follows from the reported fix and Doppler sigmas
+  # (steady-state Kalman gain of a random walk in white noise, D5), no slower than 0.5 rad/s (D6: a 2 s
   # time constant; the standalone fix's 0.3 m white part then enters the estimate at 0.05 m). Used where it
-  # estimates the velocity better than the position-only design (B1): every grade with Doppler.
+  # estimates the velocity better than the position-only design (B1): every grade with Doppler, horizontally.
   velocity_aided_eigenvalues: [0.7408, 0.6065]
   velocity_aided_min_position_rad_s: 0.5
+  # The vertical channel takes it only where rule B2 slowed its position-only design (gnss, paper grades):
+  # at full bandwidth (rtk, 18.7 mm reported, 2-4 mm real white part) the fix gives the vertical velocity
+  # better than the 0.085 m/s vertical Doppler -- measured, paper mission rtk seeds 1-3: z RMS
+  # 0.030-0.035 m aided, 0.017-0.023 m without (x unchanged 0.022-0.024); the horizontal gains from the
+  # faster disturbance estimate (x 0.049-0.054 -> 0.022-0.024 m), the vertical does not.
+  velocity_aided_vertical_at_full_bandwidth: false
+  # Ground-contact constraint (docs/gnc.md sec. 3.9): commanded thrust below half of g (the rotors cannot carry
+  # the vehicle: PX4's land detector uses the same ~0.5 of hover, supervisor.land_detector.low_thrust_ratio)
+  # while the mean specific force is g within alignment_accel_tolerance_m_s2 (in flight it would be the thrust,
+  # < g/2): the ground carries the weight, the velocity is 0 -- a velocity measurement of every position
+  # predictor once per fix period, so the embedded model does not integrate the low-thrust command into a
+  # fall on the ground (no ultrasound, no Doppler). 0.02 m/s: ASSUMPTION, a vehicle on its legs with the
+  # rotors idling moves less than 2 cm/s.
+  ground_contact_thrust_ratio: 0.5
+  ground_contact_velocity_std_m_s: 0.02
   # GNSS-aided heading (docs/gnc.md "GNSS-aided heading"): tilted into a wind, a magnetometer heading error
   # leans the tilt estimate by tilt x heading error (the accelerometer cannot see it). The magnetometer's
   # heading bias (its 1 uT hard-iron residual, config/sensors.yaml, seen at the flown attitude) is fitted by
@@ -89,6 +104,11 @@ navigation:
   heading_aiding_interval_s: 0.5
   heading_aiding_memory_s: 30.0
   heading_aiding_prior_m2_s2: 0.9
+  # ... and only from windows whose tilt error (the same comparison with gravity) is below 2 deg: read
+  # through a wrong tilt the magnetometer is off by the leak of the 41.7 uT vertical field (1.8 deg of heading
+  # per deg of tilt here), which is not a bias (tests/test_gps_velocity.py: a start 11.5 deg wrong); 2 deg is
+  # above the wind grid's typical tilt-estimate error (p50 1-2 deg) and 3x the window's 0.7 deg noise.
+  heading_aiding_max_tilt_error_deg: 2.0
   ahrs:
     # Complementary filter (Mahony 2008): crossover of the accelerometer correction 0.5 rad/s (2 s), of
     # the magnetometer 0.3 rad/s; the bias integral k_I = 0.03 rad/s^2 gives a bias time constant

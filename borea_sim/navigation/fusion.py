@@ -40,7 +40,13 @@ from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import remainder_port
-from borea_sim.design.bandwidth import PredictorDesign, design_for_fix, velocity_aided_design
+from borea_sim.design.bandwidth import (
+    PredictorDesign,
+    VelocityAidedDesign,
+    aided_gains,
+    design_for_fix,
+    velocity_aided_design,
+)
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.maths import kinematics as _fl
 from borea_sim.maths.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
@@ -424,6 +430,9 @@ class Navigation:
         # ... and for the velocity-aided predictors: tick -> (east, north, up, has up, σ_h, σ_v)
         self._pvels: dict[int, tuple[float, float, float, bool, float, float]] = {}
         self._aided = (False, False)  # velocity-aided gains set (horizontal, vertical): _choose_aided
+        self._aided_chosen = False
+        #: the velocity-aided designs in use (rules D4-D6, docs/gnc.md §3.9), by channel
+        self.velocity_aided_designs: dict[str, VelocityAidedDesign] = {}
         self._vel_base: tuple[int, tuple[float, float, float], bool, list[float]] | None = None
         self._vel_max_ticks = round(params.velocity_aiding_max_interval_s / self.T)
         self._vel_hold = float(round(params.velocity_aiding_timeout_s / self.T))
@@ -432,6 +441,7 @@ class Navigation:
         self._hd_ticks = round(params.heading_aiding_interval_s / self.T)
         self._hd_hist: list[tuple[int, tuple[float, float, float], list[float]]] = []
         self._hd_sums = [0.0, 0.0, -1]
+        self._hd_tilt2 = math.sin(math.radians(params.heading_aiding_max_tilt_error_deg)) ** 2
         X[X_VRING:X_VRING + 4 * VR_N:4] = -1.0  # no tick in the ring yet
         self._imu_v: list[Any] = []   # accel_B, gyro_B, accel_B, ... of the IMU samples of the step
         self._imu_t: list[int] = []   # their stamps
@@ -451,7 +461,7 @@ class Navigation:
         #: second one for an instant already corrected): a live graph's timing health, on /borea/status
         self.counters = {"gnss_applied": 0, "gnss_dropped": 0, "altitude_applied": 0, "altitude_dropped": 0,
                          "velocity_applied": 0, "velocity_dropped": 0, "predictor_velocity_applied": 0,
-                         "predictor_velocity_dropped": 0}
+                         "predictor_velocity_dropped": 0, "ground_contact_steps": 0}
 
     @property
     def tick(self) -> int:
@@ -560,6 +570,8 @@ class Navigation:
             self._position_step(tick)
         if self._pvels:
             self._predictor_velocity_step(tick)
+        if self.position_initialised and n and tick % self._n_fix == 0 and self._on_ground():
+            self._ground_contact_step(tick)
         if self._vels:
             self._velocity_step(tick)
         if not self.aligned:
@@ -593,6 +605,8 @@ class Navigation:
         self._vels.clear()
         self._pvels.clear()
         self._aided = (False, False)
+        self._aided_chosen = False
+        self.velocity_aided_designs = {}
         self._vel_base = None
         ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
         self._hd_hist.clear()
@@ -735,6 +749,13 @@ class Navigation:
         bx, by = s[0] - s0[0], s[1] - s0[1]
         ax, ay = v[0] - v0[0], v[1] - v0[1]
         bb = bx * bx + by * by
+        # the window's tilt error (b × a with gravity, horizontal part): a magnetometer read through a
+        # wrong tilt is off by the vertical field's leak, not biased -- learn only with the tilt right
+        gdt = self.g * (j - j0) * self.T
+        bz, az = s[2] - s0[2] + gdt, v[2] - v0[2] + gdt
+        ex, ey = by * az - bz * ay, bz * ax - bx * az
+        if ex * ex + ey * ey > self._hd_tilt2 * (bx * bx + by * by + bz * bz) * (ax * ax + ay * ay + az * az):
+            return
         sums = self._hd_sums
         p = self.params
         lam = 1.0 if sums[2] < 0 else math.exp(-(j - sums[2]) * self.T / p.heading_aiding_memory_s)
@@ -778,7 +799,7 @@ class Navigation:
 
     def _predictor_velocity_step(self, tick: int) -> None:
         """The GNSS velocities valid up to ``tick`` as measurements of the position predictors (docs/gnc.md
-        §3.6): each step with one takes the velocity-aided correction (a late one rewinds and replays)."""
+        §3.9): each step with one takes the velocity-aided correction (a late one rewinds and replays)."""
         if not self.position_initialised:
             self._pvels = {j: v for j, v in self._pvels.items() if j > tick}
             return
@@ -787,7 +808,7 @@ class Navigation:
             if j > tick:
                 continue
             ve, vn, vu, has_up, sh, sv = self._pvels.pop(j)
-            if not self._aided[0] and not self._aided[1]:
+            if not self._aided_chosen:
                 self._choose_aided(sh, sv if has_up else math.inf)
             used = True
             if self._aided[0]:
@@ -799,29 +820,45 @@ class Navigation:
             self.counters["predictor_velocity_applied" if used else "predictor_velocity_dropped"] += 1
 
     def _choose_aided(self, h_std_m_s: float, v_std_m_s: float) -> None:
-        """Velocity-aided gains from the reported Doppler σ (rule V4–V6), per channel where they estimate
-        the velocity better than the position-only design (its σ_v of B1, ``self.designs``)."""
+        """Velocity-aided gains from the reported Doppler σ (rules D4–D6, :func:`aided_gains`), per channel
+        where they estimate the velocity better than the position-only design (its σ_v of B1)."""
         p = self.params
         out = []
-        for k, (sd, name, pred) in enumerate(((h_std_m_s, "horizontal", self.horiz[0]),
-                                              (v_std_m_s, "vertical", self.vertical))):
+        for k, (sd, name, preds) in enumerate(((h_std_m_s, "horizontal", self.horiz),
+                                               (v_std_m_s, "vertical", (self.vertical,)))):
             d = self.designs.get(name)
-            if d is None or not (math.isfinite(sd) and sd > 0.0):
+            if d is None:
                 out.append(False)
                 continue
-            fix_std = self._fix_std[k]
-            va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T, fix_std, sd,
-                                       p.velocity_aided_min_position_rad_s)
-            use = va.velocity_error_std_m_s < d.velocity_error_std_m_s
-            if use:
-                g = replace(pred.gains, lz=va.lz, kv=va.kv, kd=va.kd)
-                if k == 0:
-                    self.horiz[0].gains = self.horiz[1].gains = g
-                else:
-                    self.vertical.gains = g
-                self.designs[name + "_velocity_aided"] = va  # type: ignore[assignment]
-            out.append(use)
+            g, va = aided_gains(d, preds[0].gains, tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T,
+                                self._fix_std[k], sd, p.velocity_aided_min_position_rad_s,
+                                k == 1 and not p.velocity_aided_vertical_at_full_bandwidth)
+            if va is not None:
+                for pr in preds:
+                    pr.gains = g
+                self.velocity_aided_designs[name] = va
+            out.append(va is not None)
         self._aided = (out[0], out[1])
+        self._aided_chosen = True
+
+    def _on_ground(self) -> bool:
+        """Ground contact (docs/gnc.md §3.9): the command asks less than ``ground_contact_thrust_ratio`` of
+        g of thrust, yet the step's mean specific force is g (within ``alignment_accel_tolerance_m_s2``):
+        the ground carries the rest of the weight (in flight the specific force would be the thrust)."""
+        p = self.params
+        if not self._cmd.thrust_accel_m_s2 < p.ground_contact_thrust_ratio * self.g:
+            return False
+        ax, ay, az = self._x[X_ACC:X_ACC + 3].tolist()
+        return abs(math.sqrt(ax * ax + ay * ay + az * az) - self.g) < p.alignment_accel_tolerance_m_s2
+
+    def _ground_contact_step(self, tick: int) -> None:
+        """The ground-contact constraint: a zero velocity (σ ``ground_contact_velocity_std_m_s``) as the
+        velocity measurement of every position predictor at this step (unless a GNSS velocity holds it),
+        so a vehicle on the ground does not integrate its low-thrust command into a fall."""
+        for k in range(3):
+            velocity_measure(*self._pos_state[k], tick, 0.0)
+        self._fixes_used = True
+        self.counters["ground_contact_steps"] += 1
 
     def _measure(self, k: int, tick: int, y: float) -> float | None:
         """:meth:`PositionPredictor.measure` of predictor ``k`` (0 vertical, 1 paper x, 2 paper y) for a
@@ -856,8 +893,14 @@ class Navigation:
         vd = design_for_fix(tuple(p.vertical_eigenvalues), self._n_fix, self.T, v_std, bound)
         self.designs = {"horizontal": hd, "vertical": vd}
         gh, gz = self._nominal_gains  # s = 1: exactly the configured design
-        self.horiz[0].gains = self.horiz[1].gains = hd.gains if hd.scale < 1.0 else gh
-        self.vertical.gains = vd.gains if vd.scale < 1.0 else gz
+        gh = hd.gains if hd.scale < 1.0 else gh
+        gz = vd.gains if vd.scale < 1.0 else gz
+        # the velocity-aided gains of the ground-contact constraint (a Doppler velocity replaces them)
+        for g, std, preds in ((gh, h_std, self.horiz), (gz, v_std, (self.vertical,))):
+            va = velocity_aided_design(tuple(p.velocity_aided_eigenvalues), self._n_fix, self.T, std,
+                                       p.ground_contact_velocity_std_m_s, p.velocity_aided_min_position_rad_s)
+            for pr in preds:
+                pr.gains = replace(g, lz=va.lz, kv=va.kv, kd=va.kd)
 
     def _gnss_height(self, z_gnss: float, heights: list[tuple[float, float]]) -> float:
         """The GNSS height on the ultrasound's reference: minus the averaged GNSS−ultrasound offset.
