@@ -170,7 +170,7 @@ def test_ahrs_stationary_gyro_calibration_at_rest():
 def _aided_gains(N: int = 5, fix_std: float = 2.12, vel_std: float = 0.042):
     from dataclasses import replace
 
-    from borea_sim.navigation.bandwidth import velocity_aided_design
+    from borea_sim.design.bandwidth import velocity_aided_design
 
     nav = GNC.navigation
     va = velocity_aided_design(tuple(nav.velocity_aided_eigenvalues), N, 0.02, fix_std, vel_std,

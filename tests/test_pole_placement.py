@@ -131,7 +131,7 @@ def test_predictors_run_the_embedded_models():
 def test_velocity_aided_gains_place_the_lifted_eigenvalues(n):
     """(D3): the closed-form gains put the lifted error matrix of the velocity-aided predictor (D1), rebuilt
     step by step from the embedded model, exactly on the requested eigenvalues."""
-    from borea_sim.pole_placement import velocity_aided_error_matrix, velocity_aided_gains
+    from borea_sim.maths.pole_placement import velocity_aided_error_matrix, velocity_aided_gains
 
     lam_v, lam_z = [0.7408, 0.6065], 0.9
     lz, kv, kd = velocity_aided_gains(lam_v, lam_z, n)
@@ -145,7 +145,7 @@ def test_velocity_aided_design_follows_the_accuracies():
     """(D4–D6): the position eigenvalue is fast for an RTK fix (mm) and at its floor for a standalone fix
     (metres); the velocity-error σ scales with the Doppler σ and is below the position-only design's."""
     from borea_sim.gnc_params import load_gnc
-    from borea_sim.navigation.bandwidth import design_for_fix, velocity_aided_design
+    from borea_sim.design.bandwidth import design_for_fix, velocity_aided_design
 
     nav = load_gnc().navigation
     eig, w_min = tuple(nav.velocity_aided_eigenvalues), nav.velocity_aided_min_position_rad_s
