@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max
 from borea_sim.control.dispatch import Dispatcher, dispatch, non_finite_demand
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import quat_to_euler123
 from borea_sim.maths.kinematics import (
@@ -33,52 +34,54 @@ from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate
 if TYPE_CHECKING:
     from borea_sim.sim_config import SimConfig
 
-__all__ = ["A_SIZE", "RotorActuation", "actuate", "actuation_params", "reaction_yaw", "rotor_command",
+__all__ = ["ACT", "DEMAND", "RotorActuation", "actuate", "actuation_params", "reaction_yaw", "rotor_command",
            "rotor_momentum_of"]
 
 
-# Layout of the actuation parameter vector (:func:`actuation_params`) the kernels read.
-A_T, A_W_MIN, A_K2, A_CF, A_JR, A_KAPPA, A_B, A_VMAX, A_DECAY, A_MASS, A_FMIN, A_FMAX = range(12)
-A_SPIN = 12    # s_k, 4 entries (the rotors' spin directions as the yaw row uses them)
-A_SIGMA = 16   # σ_k = −s_k, 4 entries
-A_ROWS = 20    # B⁻¹ row-major, 16 entries
-A_J = 36       # J_x, J_y, J_z
-A_SIZE = 39
+#: The actuation's constants (:func:`actuation_params`) the kernels read: the control period ``T``,
+#: ``0.25 ω_hover``, ``2 c_f``, ``c_f``, ``J_r``, ``κ``, ``b``, ``V_max``, ``exp(−qT)``, the mass, the
+#: thrust bounds, the spin directions ``s_k`` (as the yaw row uses them), ``σ_k = −s_k``, ``B⁻¹``
+#: row-major and ``(J_x, J_y, J_z)``.
+ACT = Layout("ActuationParams", T=1, w_min=1, two_cf=1, c_f=1, J_r=1, kappa=1, b=1, v_max=1, decay=1,
+             mass=1, f_min=1, f_max=1, spin=4, sigma=4, B_inv=16, J=3)
+#: The dispatched demand :func:`actuate` writes: collective thrust (N; after a desaturation the
+#: collective the rotors were given) and body torque (N m).
+DEMAND = Layout("Demand", thrust=1, torque=3)
 _ZERO4 = np.zeros(4)
 _ZERO4.flags.writeable = False
 
 
 def actuation_params(vehicle: VehicleParams, control_dt_s: float, dispatcher: Dispatcher) -> Vec:
-    """The constants of :func:`actuate` and its parts, as a flat vector (``A_*`` layout): the same
+    """The constants of :func:`actuate` and its parts, as a flat vector (:data:`ACT`): the same
     values the scalar code computed per step (``0.25 ω_hover``, ``2 c_f``, ``exp(−qT)``, …)."""
     rotor = vehicle.rotor
-    p = np.zeros(A_SIZE)
-    p[A_T] = control_dt_s
-    p[A_W_MIN] = 0.25 * vehicle.hover_speed_rad_s
-    p[A_K2] = 2.0 * rotor.c_f
-    p[A_CF] = rotor.c_f
-    p[A_JR] = rotor.J_r
-    p[A_KAPPA] = rotor.kappa_m
-    p[A_B] = rotor.b_rad_per_s_per_V
-    p[A_VMAX] = rotor.v_max_V
-    p[A_DECAY] = math.exp(-rotor.q_per_s * control_dt_s)
-    p[A_MASS] = vehicle.mass_kg
-    p[A_FMIN] = dispatcher.f_min_N
-    p[A_FMAX] = dispatcher.f_max_N
+    p = np.zeros(ACT.size)
+    p[ACT.T] = control_dt_s
+    p[ACT.w_min] = 0.25 * vehicle.hover_speed_rad_s
+    p[ACT.two_cf] = 2.0 * rotor.c_f
+    p[ACT.c_f] = rotor.c_f
+    p[ACT.J_r] = rotor.J_r
+    p[ACT.kappa] = rotor.kappa_m
+    p[ACT.b] = rotor.b_rad_per_s_per_V
+    p[ACT.v_max] = rotor.v_max_V
+    p[ACT.decay] = math.exp(-rotor.q_per_s * control_dt_s)
+    p[ACT.mass] = vehicle.mass_kg
+    p[ACT.f_min] = dispatcher.f_min_N
+    p[ACT.f_max] = dispatcher.f_max_N
     sigma = -np.asarray(vehicle.spin_sign, dtype=float)
-    p[A_SPIN:A_SPIN + 4] = -sigma
-    p[A_SIGMA:A_SIGMA + 4] = sigma
-    p[A_ROWS:A_ROWS + 16] = dispatcher.B_inv.reshape(16)
-    p[A_J:A_J + 3] = [float(v) for v in vehicle.inertia_kg_m2]
+    p[ACT.slice("spin")] = -sigma
+    p[ACT.slice("sigma")] = sigma
+    p[ACT.slice("B_inv")] = dispatcher.B_inv.reshape(16)
+    p[ACT.slice("J")] = [float(v) for v in vehicle.inertia_kg_m2]
     return p
 
 
 @njit
 def rotor_momentum_of(p: Vec, omega: Vec) -> float:
     """``h_r = J_r Σ σ_k ω_k``: the rotors' angular momentum along b3 (Euler equation (7))."""
-    s = A_SIGMA
-    return p[A_JR] * (p[s] * omega[0] + p[s + 1] * omega[1] + p[s + 2] * omega[2]  # type: ignore[no-any-return]
-                      + p[s + 3] * omega[3])
+    s = ACT.sigma
+    return p[ACT.J_r] * (p[s] * omega[0] + p[s + 1] * omega[1] + p[s + 2] * omega[2]  # type: ignore[no-any-return]
+                         + p[s + 3] * omega[3])
 
 
 @njit
@@ -91,15 +94,15 @@ def reaction_yaw(p: Vec, omega: Vec, torque_z: float) -> float:
     the dispatcher (yaw coefficient κ) is given the equivalent demand scaled by ``κ/κ_eff``.
     ``omega`` is the rotor-speed model.
     """
-    w_min, k2, T, c_f, J_r = p[A_W_MIN], p[A_K2], p[A_T], p[A_CF], p[A_JR]
+    w_min, k2, T, c_f, J_r = p[ACT.w_min], p[ACT.two_cf], p[ACT.T], p[ACT.c_f], p[ACT.J_r]
     c_sum = 0.0
     cf_sum = 0.0
     for k in range(4):
         w = omega[k]
         c = J_r / (k2 * py_max(w, w_min) * T)                      # per rotor
         c_sum += c
-        cf_sum += p[A_SPIN + k] * c * (c_f * (w * w))
-    kappa = p[A_KAPPA]
+        cf_sum += p[ACT.spin + k] * c * (c_f * (w * w))
+    kappa = p[ACT.kappa]
     kappa_eff = kappa + c_sum / 4.0
     return (torque_z + cf_sum) * kappa / kappa_eff  # type: ignore[no-any-return]
 
@@ -113,7 +116,7 @@ def rotor_command(p: Vec, f: Vec, omega: Vec, omega_next: Vec, target: Vec, norm
     :func:`~borea_sim.plant.rotor.voltage_for_speed` and :func:`~borea_sim.plant.rotor.propagate_speed`
     (same operations in the same order).
     """
-    c_f, b, v_max, decay = p[A_CF], p[A_B], p[A_VMAX], p[A_DECAY]
+    c_f, b, v_max, decay = p[ACT.c_f], p[ACT.b], p[ACT.v_max], p[ACT.decay]
     den = b * (1.0 - decay)
     for k in range(4):
         wk = omega[k]
@@ -136,23 +139,24 @@ def actuate(p: Vec, thrust_N: float, torque_x: float, torque_y: float, torque_z:
     dispatching with saturation priorities (:func:`~borea_sim.control.dispatch.dispatch`), inverse of
     (6) (:func:`rotor_command`).
 
-    ``demand`` (4,) receives the demand ``(F, M_x, M_y, M_z)`` and, when the dispatch saturated, in
-    ``demand[0]`` the collective ``Σ f_k`` the desaturation left. Returns 1 if the dispatch saturated, 0 if
-    not, −1 (nothing else written) if the demand is not finite.
+    ``demand`` (:data:`DEMAND`) receives the demand ``(F, M_x, M_y, M_z)`` and, when the dispatch
+    saturated, in ``demand[DEMAND.thrust]`` the collective ``Σ f_k`` the desaturation left. Returns 1 if
+    the dispatch saturated, 0 if not, −1 (nothing else written) if the demand is not finite.
     """
     m_z = reaction_yaw(p, omega, torque_z)
-    demand[0] = thrust_N
-    demand[1] = torque_x
-    demand[2] = torque_y
-    demand[3] = m_z
+    demand[DEMAND.thrust] = thrust_N
+    demand[DEMAND.torque] = torque_x
+    demand[DEMAND.torque + 1] = torque_y
+    demand[DEMAND.torque + 2] = m_z
     if not (math.isfinite(thrust_N) and math.isfinite(torque_x) and math.isfinite(torque_y)
             and math.isfinite(m_z)):
         return -1
     f = np.empty(4)
-    saturated = dispatch(p[A_ROWS:A_ROWS + 16], p[A_FMIN], p[A_FMAX], thrust_N, torque_x, torque_y, m_z, f)
+    B_inv = p[ACT.B_inv:ACT.B_inv + 16]
+    saturated = dispatch(B_inv, p[ACT.f_min], p[ACT.f_max], thrust_N, torque_x, torque_y, m_z, f)
     rotor_command(p, f, omega, omega_next, target, normalized)
     if saturated:
-        demand[0] = f[0] + f[1] + f[2] + f[3]
+        demand[DEMAND.thrust] = f[0] + f[1] + f[2] + f[3]
     return 1 if saturated else 0
 
 
@@ -178,12 +182,12 @@ class RotorActuation:
         self.w_hover = vehicle.hover_speed_rad_s
         if not control_dt_s > 0.0:
             raise ValueError(f"control_dt_s must be > 0, got {control_dt_s}")
-        #: constants of the control-step kernels (``A_*`` layout), fixed at construction
+        #: constants of the control-step kernels (:data:`ACT`), fixed at construction
         self._act = actuation_params(vehicle, control_dt_s, self.dispatcher)
         # the same constants for applied_command's array path
-        self._spin = tuple(self._act[A_SPIN:A_SPIN + 4].tolist())
-        self._decay = self._act.item(A_DECAY)
-        self._demand = np.zeros(4)   # the kernels' last dispatched demand (for the error message)
+        self._spin = tuple(self._act[ACT.slice("spin")].tolist())
+        self._decay = self._act.item(ACT.decay)
+        self._demand = np.zeros(DEMAND.size)   # the kernels' last dispatched demand (for the error message)
 
     @classmethod
     def from_config(cls, cfg: SimConfig) -> RotorActuation:

@@ -21,7 +21,7 @@ import numpy as np
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min, remainder
-from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
+from borea_sim.control.actuation import ACT, DEMAND, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.horizontal import HorizontalLaw, horizontal_command
 from borea_sim.gnc_params import ControlParams
 from borea_sim.maths.arrays import Vec
@@ -86,15 +86,15 @@ def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, norma
              wx: float, wy: float, wz: float) -> int:
     """One armed, flying EMC step (steps 1–5 of the module docstring) on floats.
 
-    Inputs: the law's constants ``law`` (``E_*``), the actuation's ``act`` (``A_*``), the rotor-speed
-    model ``omega``; the estimate's attitude quaternion ``q``, the reference (L frame; jerk and snap
-    horizontal), the estimate (L; tilt, tilt rate and tilt disturbance on the paper axes (11), spin
+    Inputs: the law's constants ``law`` (``E_*``), the actuation's ``act`` (``ACT``), the
+    rotor-speed model ``omega``; the estimate's attitude quaternion ``q``, the reference (L frame;
+    jerk and snap horizontal), the estimate (L; tilt, tilt rate and tilt disturbance on the paper axes (11), spin
     angle, rate and disturbance, body rate ``ω``). Outputs: ``omega_next``, the command's ``target``
     speeds and ``normalized`` voltages, ``demand`` as :func:`~borea_sim.control.actuation.actuate`
     writes it, and ``out = (a, u_z, q̈_x, q̈_y, ψ̈, tilt_limited)`` of the embedded-model command.
     Returns :func:`~borea_sim.control.actuation.actuate`'s status (−1: non-finite demand).
     """
-    T, g = act[A_T], law[E_G]
+    T, g = act[ACT.T], law[E_G]
     phi, theta, psi = euler123_of(qw, qx, qy, qz)
     # 1. vertical (27) and thrust (12)
     u_z = vertical_law_of(ref_z, ref_vz, ref_az, est_z, est_vz, est_dz, law[E_KZ], law[E_KV], T)
@@ -112,12 +112,12 @@ def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, norma
     dphi, dtheta, dpsi = euler_rates_of(theta, psi, wx, wy, wz)
     ddphi, ddtheta, ddpsi = euler_accelerations_of(phi, theta, dphi, dtheta, q_ddx, q_ddy, u_psi)
     wdx, wdy, wdz = body_angular_acceleration_of(theta, psi, dphi, dtheta, dpsi, ddphi, ddtheta, ddpsi)
-    mx, my, mz = torque_from_acceleration_of(act[A_J], act[A_J + 1], act[A_J + 2], wx, wy, wz, wdx, wdy, wdz,
-                                             rotor_momentum_of(act, omega))
+    mx, my, mz = torque_from_acceleration_of(act[ACT.J], act[ACT.J + 1], act[ACT.J + 2], wx, wy, wz, wdx, wdy,
+                                             wdz, rotor_momentum_of(act, omega))
     # 5. dispatching, rotor speeds and the inverse of (6)
-    status = actuate(act, act[A_MASS] * a, mx, my, mz, omega, omega_next, target, normalized, demand)
+    status = actuate(act, act[ACT.mass] * a, mx, my, mz, omega, omega_next, target, normalized, demand)
     if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
-        a = demand[0] / act[A_MASS]
+        a = demand[DEMAND.thrust] / act[ACT.mass]
     out[0] = a
     out[1] = a * cc - g
     out[2] = q_ddx

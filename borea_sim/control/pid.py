@@ -40,7 +40,7 @@ import numpy as np
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot, py_max, py_min
 from borea_sim.config import ConfigError
-from borea_sim.control.actuation import A_J, A_MASS, A_T, RotorActuation, actuate, rotor_momentum_of
+from borea_sim.control.actuation import ACT, DEMAND, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.design.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
 from borea_sim.gnc_params import ControlParams
@@ -181,7 +181,7 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
              qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> int:
     """One armed, flying PID step (steps 1–6 of the module docstring) on floats.
 
-    ``law`` the constants (``K_*``), ``act`` the actuation's (``A_*``), ``state`` the loop state
+    ``law`` the constants (``K_*``), ``act`` the actuation's (``ACT``), ``state`` the loop state
     (``S_*``, updated in place), ``omega`` the rotor-speed model; reference (horizontal jerk and snap
     for the feed-forward of step 4) and estimate in L, the
     estimate's attitude quaternion ``q`` and body rate ``ω``. Outputs as
@@ -189,7 +189,7 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
     and ``out = (a, u_z, q̈_x, q̈_y, ψ̈)``.
     Returns :func:`~borea_sim.control.actuation.actuate`'s status (−1: non-finite demand).
     """
-    T, g = act[A_T], law[K_G]
+    T, g = act[ACT.T], law[K_G]
     a_min, a_max = law[K_A_MIN], law[K_A_MAX]
     # 1.-2. position P, velocity PI with acceleration feed-forward (L frame)
     k_pos = (law[K_X], law[K_X], law[K_XZ])
@@ -263,20 +263,20 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
         wdot_c = law[K_RATE + i] * e_w + state[S_IRATE + i] - rate_d * state[S_DRATE + i] + wd_ff[i]
         if not frozen:
             state[S_IRATE + i] = py_min(py_max(state[S_IRATE + i] + law[K_IRATE + i] * e_w * T, -lim), lim)
-        torque[i] = act[A_J + i] * wdot_c
+        torque[i] = act[ACT.J + i] * wdot_c
     # 6. the same dispatching and rotor-command inversion as EMC
     h_r = rotor_momentum_of(act, omega)
-    status = actuate(act, act[A_MASS] * a, torque[0], torque[1], torque[2], omega, omega_next, target,
+    status = actuate(act, act[ACT.mass] * a, torque[0], torque[1], torque[2], omega, omega_next, target,
                      normalized, demand)
     if status < 0:
         return status
     state[S_SATURATED] = 1.0 if status > 0 else 0.0
     if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
-        a = demand[0] / act[A_MASS]
+        a = demand[DEMAND.thrust] / act[ACT.mass]
     # what this command does in the embedded models' terms (navigation's propagation input)
     phi, theta, psi = euler123_of(qw, qx, qy, qz)
     dphi, dtheta, dpsi = euler_rates_of(theta, psi, wx, wy, wz)
-    wdx, wdy, wdz = acceleration_from_torque_of(act[A_J], act[A_J + 1], act[A_J + 2], wx, wy, wz,
+    wdx, wdy, wdz = acceleration_from_torque_of(act[ACT.J], act[ACT.J + 1], act[ACT.J + 2], wx, wy, wz,
                                                 torque[0], torque[1], torque[2], h_r)
     ddphi, ddtheta, ddpsi = euler_accelerations_from_body_of(theta, psi, dphi, dtheta, dpsi, wdx, wdy, wdz)
     q_ddx, q_ddy = tilt_accelerations_of(phi, theta, dphi, dtheta, ddphi, ddtheta)
