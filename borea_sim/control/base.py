@@ -17,12 +17,47 @@ import importlib
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from borea_sim.config import ConfigError
+from borea_sim.layout import Layout
+from borea_sim.maths.arrays import Vec
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
 if TYPE_CHECKING:
     from borea_sim.sim_config import SimConfig
 
-__all__ = ["CONTROL_LAWS", "Controller", "build_controller", "control_law_names"]
+__all__ = ["COMMAND", "CONTROL_LAWS", "ESTIMATE", "REFERENCE", "Controller", "build_controller",
+           "control_law_names", "emc_command", "pack_estimate", "pack_reference"]
+
+#: What a law reads of :class:`~borea_sim.signals.NavEstimate` (L frame; tilt, tilt rate and tilt
+#: disturbance on the paper axes of eq. 11; attitude quaternion ``q_LB`` as ``w, x, y, z``; body rate).
+ESTIMATE = Layout("ControlEstimate", position=3, velocity=3, accel_disturbance=3, tilt=2, tilt_rate=2,
+                  tilt_disturbance=2, yaw=1, yaw_rate=1, yaw_disturbance=1, quat=4, omega=3)
+#: What a law reads of :class:`~borea_sim.signals.GuidanceState` (L frame; jerk and snap horizontal).
+REFERENCE = Layout("ControlReference", position=3, velocity=3, acceleration=3, jerk_xy=2, snap_xy=2, yaw=1)
+#: What a law's kernel writes for :class:`~borea_sim.signals.EmcCommand` (:func:`emc_command`): thrust
+#: acceleration ``a``, vertical command ``u_z``, tilt accelerations ``q̈``, spin acceleration ``ψ̈``, and
+#: whether the horizontal demand was bounded (EMC only; 0 or 1).
+COMMAND = Layout("ControlCommand", a=1, u_z=1, tilt_accel=2, spin_accel=1, tilt_limited=1)
+
+
+def pack_estimate(nav: NavEstimate, out: Vec) -> Vec:
+    """``nav`` into ``out`` in :data:`ESTIMATE` order (one assignment per step)."""
+    out[:] = (*nav.position_m, *nav.velocity_m_s, *nav.accel_disturbance_m_s2, *nav.tilt, *nav.tilt_rate_1_s,
+              *nav.tilt_disturbance_1_s2, nav.yaw_rad, nav.yaw_rate_rad_s, nav.yaw_disturbance_rad_s2,
+              *nav.orientation_wxyz, *nav.angular_velocity_rad_s)
+    return out
+
+
+def pack_reference(ref: GuidanceState, out: Vec) -> Vec:
+    """``ref`` into ``out`` in :data:`REFERENCE` order (one assignment per step)."""
+    j, s = ref.jerk_m_s3, ref.snap_m_s4
+    out[:] = (*ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, j[0], j[1], s[0], s[1], ref.yaw_rad)
+    return out
+
+
+def emc_command(stamp_ns: int, out: Vec) -> EmcCommand:
+    """The :class:`~borea_sim.signals.EmcCommand` a kernel wrote into ``out`` (:data:`COMMAND`)."""
+    c, q = out.tolist(), COMMAND.tilt_accel
+    return EmcCommand(stamp_ns, c[COMMAND.a], c[COMMAND.u_z], (c[q], c[q + 1]), c[COMMAND.spin_accel])
 
 
 @runtime_checkable
