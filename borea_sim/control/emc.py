@@ -22,8 +22,10 @@ import numpy as np
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min, remainder
 from borea_sim.control.actuation import ACT, DEMAND, RotorActuation, actuate, rotor_momentum_of
-from borea_sim.control.horizontal import HorizontalLaw, horizontal_command
+from borea_sim.control.base import COMMAND, ESTIMATE, REFERENCE, emc_command, pack_estimate, pack_reference
+from borea_sim.control.horizontal import H, HorizontalLaw, horizontal_command
 from borea_sim.gnc_params import ControlParams
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import euler123_of
 from borea_sim.maths.kinematics import (
@@ -36,12 +38,13 @@ from borea_sim.maths.pole_placement import chain2_feedback
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
-__all__ = ["EmcController", "emc_step", "paper_axes", "thrust_envelope", "vertical_law", "vertical_law_of"]
+__all__ = ["LAW", "EmcController", "emc_step", "thrust_envelope", "vertical_law", "vertical_law_of"]
 
 
-# Layout of the EMC law's constant vector (:meth:`EmcController._law`).
-E_G, E_A_MIN, E_A_MAX, E_KZ, E_KV, E_KPSI, E_KR, E_C1, E_C2, E_C3, E_C4, E_QMAX, E_LIMIT, E_DQMAX = range(14)
-E_SIZE = 14
+#: The EMC law's constants (:meth:`EmcController.__init__`): gravity, the thrust envelope (12), the
+#: vertical and spin gains of (27), the horizontal law's constants
+#: (:data:`~borea_sim.control.horizontal.H`).
+LAW = Layout("EmcLaw", g=1, a_min=1, a_max=1, k_z=1, k_v=1, k_psi=1, k_r=1, horizontal=H.size)
 
 
 def vertical_law(ref_z: float, ref_vz: float, ref_az: float, z: float, vz: float, dz: float,
@@ -61,11 +64,6 @@ def vertical_law_of(ref_z: float, ref_vz: float, ref_az: float, z: float, vz: fl
     return u / (T * T)  # type: ignore[no-any-return]
 
 
-def paper_axes(v_L: tuple[float, float, float] | tuple[float, ...]) -> tuple[float, float]:
-    """Eq. (11): L components ``(r_x, r_y)`` → the paper's ``(x, y) = (−r_y, r_x)``."""
-    return -v_L[1], v_L[0]
-
-
 def thrust_envelope(params: ControlParams, vehicle: VehicleParams) -> tuple[float, float]:
     """``(a_min, a_max)``: bounds of the commanded thrust acceleration (m/s²) as fractions of the four
     rotors' maximum ``4 c_f ω_max² / m``; guidance plans within ``a_max`` too."""
@@ -75,39 +73,34 @@ def thrust_envelope(params: ControlParams, vehicle: VehicleParams) -> tuple[floa
 
 
 @njit
-def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, normalized: Vec, demand: Vec,
-             out: Vec, qw: float, qx: float, qy: float, qz: float,
-             ref_x: float, ref_y: float, ref_z: float, ref_vx: float, ref_vy: float, ref_vz: float,
-             ref_ax: float, ref_ay: float, ref_az: float, ref_jx: float, ref_jy: float, ref_sx: float,
-             ref_sy: float, ref_yaw: float,
-             est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
-             est_dx: float, est_dy: float, est_dz: float, tilt_x: float, tilt_y: float, rate_x: float,
-             rate_y: float, dist_x: float, dist_y: float, yaw: float, yaw_rate: float, yaw_dist: float,
-             wx: float, wy: float, wz: float) -> int:
-    """One armed, flying EMC step (steps 1–5 of the module docstring) on floats.
+def emc_step(law: Vec, act: Vec, est: Vec, ref: Vec, omega: Vec, omega_next: Vec, target: Vec,
+             normalized: Vec, demand: Vec, out: Vec) -> int:
+    """One armed, flying EMC step (steps 1–5 of the module docstring).
 
-    Inputs: the law's constants ``law`` (``E_*``), the actuation's ``act`` (``ACT``), the
-    rotor-speed model ``omega``; the estimate's attitude quaternion ``q``, the reference (L frame;
-    jerk and snap horizontal), the estimate (L; tilt, tilt rate and tilt disturbance on the paper axes (11), spin
-    angle, rate and disturbance, body rate ``ω``). Outputs: ``omega_next``, the command's ``target``
-    speeds and ``normalized`` voltages, ``demand`` as :func:`~borea_sim.control.actuation.actuate`
-    writes it, and ``out = (a, u_z, q̈_x, q̈_y, ψ̈, tilt_limited)`` of the embedded-model command.
-    Returns :func:`~borea_sim.control.actuation.actuate`'s status (−1: non-finite demand).
+    Inputs: the law's constants ``law`` (:data:`LAW`), the actuation's ``act``
+    (:data:`~borea_sim.control.actuation.ACT`), the estimate ``est`` and the reference ``ref``
+    (:data:`~borea_sim.control.base.ESTIMATE`, :data:`~borea_sim.control.base.REFERENCE`), the rotor-speed
+    model ``omega``. Outputs: ``omega_next``, the command's ``target`` speeds and ``normalized`` voltages,
+    ``demand`` as :func:`~borea_sim.control.actuation.actuate` writes it, and ``out`` the embedded-model
+    command (:data:`~borea_sim.control.base.COMMAND`). Returns
+    :func:`~borea_sim.control.actuation.actuate`'s status (−1: non-finite demand).
     """
-    T, g = act[ACT.T], law[E_G]
-    phi, theta, psi = euler123_of(qw, qx, qy, qz)
+    E, R, C = ESTIMATE, REFERENCE, COMMAND
+    T, g = act[ACT.T], law[LAW.g]
+    q = E.quat
+    phi, theta, psi = euler123_of(est[q], est[q + 1], est[q + 2], est[q + 3])
+    wx, wy, wz = est[E.omega], est[E.omega + 1], est[E.omega + 2]
     # 1. vertical (27) and thrust (12)
-    u_z = vertical_law_of(ref_z, ref_vz, ref_az, est_z, est_vz, est_dz, law[E_KZ], law[E_KV], T)
+    u_z = vertical_law_of(ref[R.position + 2], ref[R.velocity + 2], ref[R.acceleration + 2],
+                          est[E.position + 2], est[E.velocity + 2], est[E.accel_disturbance + 2],
+                          law[LAW.k_z], law[LAW.k_v], T)
     cc = math.cos(phi) * math.cos(theta)
-    a = py_min(py_max((g + u_z) / cc, law[E_A_MIN]), law[E_A_MAX])
+    a = py_min(py_max((g + u_z) / cc, law[LAW.a_min]), law[LAW.a_max])
     # 2. horizontal, per paper axis of (16), with α = a T² (17)
-    q_ddx, q_ddy, limited = horizontal_command(
-        law[E_C1], law[E_C2], law[E_C3], law[E_C4], law[E_QMAX], law[E_LIMIT] != 0.0, law[E_DQMAX], a, T,
-        ref_x, ref_y, ref_vx, ref_vy, ref_ax, ref_ay, ref_jx, ref_jy, ref_sx, ref_sy,
-        est_x, est_y, est_vx, est_vy, est_dx, est_dy, tilt_x, tilt_y, rate_x, rate_y, dist_x, dist_y)
+    q_ddx, q_ddy, limited = horizontal_command(law[LAW.horizontal:LAW.horizontal + H.size], a, T, ref, est)
     # 3. spin, same form as (27)
-    e_psi = remainder(ref_yaw - yaw, 2.0 * math.pi)
-    u_psi = (law[E_KPSI] * e_psi - law[E_KR] * yaw_rate * T) / (T * T) - yaw_dist
+    e_psi = remainder(ref[R.yaw] - est[E.yaw], 2.0 * math.pi)
+    u_psi = (law[LAW.k_psi] * e_psi - law[LAW.k_r] * est[E.yaw_rate] * T) / (T * T) - est[E.yaw_disturbance]
     # 4. feedback linearisation → torque (5), (7), (10)
     dphi, dtheta, dpsi = euler_rates_of(theta, psi, wx, wy, wz)
     ddphi, ddtheta, ddpsi = euler_accelerations_of(phi, theta, dphi, dtheta, q_ddx, q_ddy, u_psi)
@@ -118,12 +111,12 @@ def emc_step(law: Vec, act: Vec, omega: Vec, omega_next: Vec, target: Vec, norma
     status = actuate(act, act[ACT.mass] * a, mx, my, mz, omega, omega_next, target, normalized, demand)
     if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
         a = demand[DEMAND.thrust] / act[ACT.mass]
-    out[0] = a
-    out[1] = a * cc - g
-    out[2] = q_ddx
-    out[3] = q_ddy
-    out[4] = u_psi
-    out[5] = 1.0 if limited else 0.0
+    out[C.a] = a
+    out[C.u_z] = a * cc - g
+    out[C.tilt_accel] = q_ddx
+    out[C.tilt_accel + 1] = q_ddy
+    out[C.spin_accel] = u_psi
+    out[C.tilt_limited] = 1.0 if limited else 0.0
     return status  # type: ignore[no-any-return]
 
 
@@ -146,26 +139,21 @@ class EmcController(RotorActuation):
             params.horizontal_eigenvalues, math.radians(params.max_tilt_deg), params.limit_total_tilt,
             None if params.max_tilt_error_deg is None else math.radians(params.max_tilt_error_deg))
 
-        #: constants of :func:`emc_step` (``E_*`` layout), fixed at construction
-        self._law = np.zeros(E_SIZE)
-        h = self.horizontal
-        self._law[:] = (self.g, self.a_min, self.a_max, *self.k_vertical, *self.k_spin, *h.c, h.q_max,
-                        1.0 if h.limit_total_tilt else 0.0, math.nan if h.dq_max is None else h.dq_max)
-        self._out = np.zeros(6)
+        #: constants of :func:`emc_step` (:data:`LAW`), fixed at construction
+        self._law = np.zeros(LAW.size)
+        self._law[:] = (self.g, self.a_min, self.a_max, *self.k_vertical, *self.k_spin,
+                        *self.horizontal.constants.tolist())
+        self._est = np.zeros(ESTIMATE.size)
+        self._ref = np.zeros(REFERENCE.size)
+        self._out = np.zeros(COMMAND.size)
 
     def _step(self, nav: NavEstimate, ref: GuidanceState) -> tuple[RotorCommand, EmcCommand]:
         """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`):
         :func:`emc_step`."""
         old = self.omega_model
         new, target, normalized = np.empty(4), np.empty(4), np.empty(4)
-        rj, rs = ref.jerk_m_s3, ref.snap_m_s4
-        status = emc_step(self._law, self._act, old, new, target, normalized, self._demand, self._out,
-                          *nav.orientation_wxyz, *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2,
-                          rj[0], rj[1], rs[0], rs[1], ref.yaw_rad,
-                          *nav.position_m, *nav.velocity_m_s, *nav.accel_disturbance_m_s2, *nav.tilt,
-                          *nav.tilt_rate_1_s, *nav.tilt_disturbance_1_s2, nav.yaw_rad, nav.yaw_rate_rad_s,
-                          nav.yaw_disturbance_rad_s2, *nav.angular_velocity_rad_s)
-        a, u_z, q_ddx, q_ddy, u_psi, limited = self._out.tolist()
-        self.horizontal.tilt_limited = limited != 0.0
+        status = emc_step(self._law, self._act, pack_estimate(nav, self._est), pack_reference(ref, self._ref),
+                          old, new, target, normalized, self._demand, self._out)
+        self.horizontal.tilt_limited = self._out.item(COMMAND.tilt_limited) != 0.0
         cmd = self._commit(nav.stamp_ns, status, old, new, target, normalized)
-        return cmd, EmcCommand(nav.stamp_ns, a, u_z, (q_ddx, q_ddy), u_psi)
+        return cmd, emc_command(nav.stamp_ns, self._out)

@@ -22,12 +22,30 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot, py_max, py_min
+from borea_sim.control.base import ESTIMATE, REFERENCE, pack_estimate, pack_reference
+from borea_sim.layout import Layout
+from borea_sim.maths.arrays import Vec
+from borea_sim.maths.frames import local_to_paper_xy
 from borea_sim.maths.pole_placement import _check_eigenvalues, s_polynomial
 from borea_sim.signals import GuidanceState, NavEstimate
 
-__all__ = ["HorizontalLaw", "horizontal_command"]
+__all__ = ["H", "HorizontalLaw", "horizontal_command"]
+
+#: The horizontal law's constants (:attr:`HorizontalLaw.constants`): the closed-loop polynomial
+#: ``c_1 … c_4``, ``sin`` of the tilt limit, whether the total tilt is bounded (1/0), ``sin`` of the
+#: tilt-error bound (NaN: none, W9).
+H = Layout("HorizontalLawConstants", c=4, q_max=1, limit_total_tilt=1, dq_max=1)
+
+#: One paper axis (eq. 11) as the axis law reads it: the reference (position, velocity, acceleration,
+#: jerk, snap) and the estimate (position, velocity, acceleration disturbance, tilt, tilt rate, tilt
+#: disturbance).
+Axis = tuple[float, float, float, float, float]
+AxisEstimate = tuple[float, float, float, float, float, float]
+Gains = tuple[float, float, float, float]
 
 
 class HorizontalLaw:
@@ -54,6 +72,12 @@ class HorizontalLaw:
         self.dq_max = None if max_tilt_error_rad is None else math.sin(max_tilt_error_rad)
         #: True when the last command was bounded by the tilt limit (diagnostics)
         self.tilt_limited = False
+        #: the constants of :func:`horizontal_command` (:data:`H`), fixed at construction
+        self.constants = np.zeros(H.size)
+        self.constants[:] = (*self.c, self.q_max, 1.0 if limit_total_tilt else 0.0,
+                             math.nan if self.dq_max is None else self.dq_max)
+        self._ref = np.zeros(REFERENCE.size)
+        self._est = np.zeros(ESTIMATE.size)
 
     def gains(self, alpha: float) -> tuple[float, float, float, float]:
         """``(k_x, k_v, k_q, k_Ω)`` for ``α = a T²`` (same as ``chain4_feedback``, precomputed poly)."""
@@ -63,67 +87,74 @@ class HorizontalLaw:
     def command(self, ref: GuidanceState, nav: NavEstimate, a: float, T: float) -> tuple[float, float]:
         """Tilt accelerations ``(q̈_x, q̈_y)`` in 1/s² for the thrust acceleration ``a``
         (:func:`horizontal_command`)."""
-        c1, c2, c3, c4 = self.c
-        rp, rv, ra = ref.position_m, ref.velocity_m_s, ref.acceleration_m_s2
-        rj, rs = ref.jerk_m_s3, ref.snap_m_s4
-        np_, nv, nd = nav.position_m, nav.velocity_m_s, nav.accel_disturbance_m_s2
-        tq, tr, td = nav.tilt, nav.tilt_rate_1_s, nav.tilt_disturbance_1_s2
-        ux, uy, limited = horizontal_command(
-            c1, c2, c3, c4, self.q_max, self.limit_total_tilt,
-            math.nan if self.dq_max is None else self.dq_max, a, T,
-            rp[0], rp[1], rv[0], rv[1], ra[0], ra[1], rj[0], rj[1], rs[0], rs[1],
-            np_[0], np_[1], nv[0], nv[1], nd[0], nd[1], tq[0], tq[1], tr[0], tr[1], td[0], td[1])
+        ux, uy, limited = horizontal_command(self.constants, a, T, pack_reference(ref, self._ref),
+                                             pack_estimate(nav, self._est))
         self.tilt_limited = bool(limited)
         return ux, uy
 
 
 @njit
-def _axis_demand(sg: float, kx: float, kv: float, kq: float, q_max: float, a: float, T: float, x_r: float,
-                 v_r: float, a_r: float, x_h: float, v_h: float, d_h: float) -> tuple[float, float]:
-    """``(q_t, q_d)`` of one paper axis; inputs in L, ``sg`` the sign of eq. (11) for this axis."""
-    q_t = py_max(-q_max, py_min(q_max, (sg * a_r - sg * d_h) / a))
-    return q_t, q_t + (kx * (sg * x_r - sg * x_h) + kv * (sg * v_r - sg * v_h) * T) / kq
+def _axis_demand(k: Gains, q_max: float, a: float, T: float, r: Axis, e: AxisEstimate) -> tuple[float, float]:
+    """``(q_t, q_d)`` of one paper axis: the reference tilt ``q_t = (a_r − x̂_d)/a`` within the tilt
+    limit and the tilt demand ``q_d = q_t + (k_x δ_x + k_v δ_v)/k_q``."""
+    kx, kv, kq, _ = k
+    x_r, v_r, a_r, _, _ = r
+    x_h, v_h, d_h, _, _, _ = e
+    q_t = py_max(-q_max, py_min(q_max, (a_r - d_h) / a))
+    return q_t, q_t + (kx * (x_r - x_h) + kv * (v_r - v_h) * T) / kq
 
 
 @njit
-def _axis_law(sg: float, kx: float, kv: float, kq: float, kw: float, a: float, T: float, x_r: float,
-              v_r: float, j_r: float, s_r: float, x_h: float, v_h: float, q_t: float, q: float, w: float,
-              d: float) -> float:
-    """Eq. (16) of one paper axis in model units, with the reference's snap and jerk as feed-forward;
-    inputs in L, ``sg`` the sign of eq. (11) for this axis."""
-    return (sg * s_r / a * T * T  # type: ignore[no-any-return]
-            + kx * (sg * x_r - sg * x_h)
-            + kv * (sg * v_r - sg * v_h) * T
+def _axis_law(k: Gains, a: float, T: float, r: Axis, e: AxisEstimate, q_t: float) -> float:
+    """Eq. (16) of one paper axis in model units, with the reference's snap and jerk as feed-forward:
+    ``u = q̈_r T² + k_x δ_x + k_v δ_v + k_q δ_q + k_Ω δ_Ω − x̂_q T²``."""
+    kx, kv, kq, kw = k
+    x_r, v_r, _, j_r, s_r = r
+    x_h, v_h, _, q, w, d = e
+    return (s_r / a * T * T  # type: ignore[no-any-return]
+            + kx * (x_r - x_h)
+            + kv * (v_r - v_h) * T
             + kq * (q_t - q)
-            + kw * (sg * j_r / a - w) * T
+            + kw * (j_r / a - w) * T
             - d * T * T)
 
 
 @njit
-def horizontal_command(c1: float, c2: float, c3: float, c4: float, q_max: float, limit_total_tilt: bool,
-                       dq_max: float, a: float, T: float,
-                       ref_x: float, ref_y: float, ref_vx: float, ref_vy: float, ref_ax: float, ref_ay: float,
-                       ref_jx: float, ref_jy: float, ref_sx: float, ref_sy: float,
-                       est_x: float, est_y: float, est_vx: float, est_vy: float, est_dx: float, est_dy: float,
-                       tilt_x: float, tilt_y: float, rate_x: float, rate_y: float, dist_x: float,
-                       dist_y: float) -> tuple[float, float, bool]:
-    """The horizontal law of :class:`HorizontalLaw` on floats: ``(q̈_x, q̈_y, limited)``.
+def horizontal_command(h: Vec, a: float, T: float, ref: Vec, est: Vec) -> tuple[float, float, bool]:
+    """The horizontal law of :class:`HorizontalLaw`: ``(q̈_x, q̈_y, limited)``.
 
-    ``c1..c4`` the closed-loop polynomial (gains ``k_x = c_4/α``, ``k_v = c_3/α``, ``k_q = c_2``,
-    ``k_Ω = c_1``, ``α = a T²`` of (17)); reference and estimate in L (the paper axes are formed here by
-    eq. (11): ``x = −r_y``, ``y = r_x``); tilt, tilt rate and tilt disturbance on the paper axes.
-    ``dq_max`` NaN: no bound on the tilt error (W9).
+    ``h`` the constants (:data:`H`: the closed-loop polynomial, gains ``k_x = c_4/α``, ``k_v = c_3/α``,
+    ``k_q = c_2``, ``k_Ω = c_1``, ``α = a T²`` of (17); ``dq_max`` NaN: no bound on the tilt error, W9);
+    ``ref`` (:data:`~borea_sim.control.base.REFERENCE`) and ``est``
+    (:data:`~borea_sim.control.base.ESTIMATE`) in L, whose paper axes are formed here by eq. (11)
+    (:func:`~borea_sim.maths.frames.local_to_paper_xy`); tilt, tilt rate and tilt disturbance are on the
+    paper axes already.
     """
+    R, E = REFERENCE, ESTIMATE
     alpha = a * T * T
-    kx, kv, kq, kw = c4 / alpha, c3 / alpha, c2, c1
-    # paper x = -r_y (L index 1, sign -1); paper y = r_x (L index 0, sign +1)
-    sx, sy = -1.0, 1.0
-    q_tx, q_dx = _axis_demand(sx, kx, kv, kq, q_max, a, T, ref_y, ref_vy, ref_ay, est_y, est_vy, est_dy)
-    q_ty, q_dy = _axis_demand(sy, kx, kv, kq, q_max, a, T, ref_x, ref_vx, ref_ax, est_x, est_vx, est_dx)
+    k = (h[H.c + 3] / alpha, h[H.c + 2] / alpha, h[H.c + 1], h[H.c])   # (k_x, k_v, k_q, k_Ω)
+    kq, kw = k[2], k[3]
+    q_max, dq_max = h[H.q_max], h[H.dq_max]
+    # eq. (11): the paper axes of the reference and the estimate
+    xr, yr = local_to_paper_xy(ref[R.position], ref[R.position + 1])
+    xv, yv = local_to_paper_xy(ref[R.velocity], ref[R.velocity + 1])
+    xa, ya = local_to_paper_xy(ref[R.acceleration], ref[R.acceleration + 1])
+    xj, yj = local_to_paper_xy(ref[R.jerk_xy], ref[R.jerk_xy + 1])
+    xs, ys = local_to_paper_xy(ref[R.snap_xy], ref[R.snap_xy + 1])
+    xh, yh = local_to_paper_xy(est[E.position], est[E.position + 1])
+    xvh, yvh = local_to_paper_xy(est[E.velocity], est[E.velocity + 1])
+    xdh, ydh = local_to_paper_xy(est[E.accel_disturbance], est[E.accel_disturbance + 1])
+    tilt_x, tilt_y = est[E.tilt], est[E.tilt + 1]
+    rate_x, rate_y = est[E.tilt_rate], est[E.tilt_rate + 1]
+    dist_x, dist_y = est[E.tilt_disturbance], est[E.tilt_disturbance + 1]
+    r_x, e_x = (xr, xv, xa, xj, xs), (xh, xvh, xdh, tilt_x, rate_x, dist_x)
+    r_y, e_y = (yr, yv, ya, yj, ys), (yh, yvh, ydh, tilt_y, rate_y, dist_y)
+    q_tx, q_dx = _axis_demand(k, q_max, a, T, r_x, e_x)
+    q_ty, q_dy = _axis_demand(k, q_max, a, T, r_y, e_y)
     # bound on the tilt demand (vector: |q| = sin of the total tilt)
     scale = 1.0
     n = hypot(q_dx, q_dy)
-    limited = limit_total_tilt and n > q_max
+    limited = h[H.limit_total_tilt] != 0.0 and n > q_max
     if limited:
         scale = q_max / n
     dqx, dqy = scale * q_dx - tilt_x, scale * q_dy - tilt_y
@@ -140,8 +171,6 @@ def horizontal_command(c1: float, c2: float, c3: float, c4: float, q_max: float,
         ux = kq * dqx - kw * rate_x * T - dist_x * T * T
         uy = kq * dqy - kw * rate_y * T - dist_y * T * T
     else:
-        ux = _axis_law(sx, kx, kv, kq, kw, a, T, ref_y, ref_vy, ref_jy, ref_sy, est_y, est_vy, q_tx, tilt_x,
-                       rate_x, dist_x)
-        uy = _axis_law(sy, kx, kv, kq, kw, a, T, ref_x, ref_vx, ref_jx, ref_sx, est_x, est_vx, q_ty, tilt_y,
-                       rate_y, dist_y)
+        ux = _axis_law(k, a, T, r_x, e_x, q_tx)
+        uy = _axis_law(k, a, T, r_y, e_y, q_ty)
     return ux / TT, uy / TT, limited

@@ -168,8 +168,10 @@ def euler123_rates_matrix(theta: float, psi: float) -> Vec:
     return A @ rot_z(psi)
 
 
+@njit
 def local_to_paper_xy(r_x: float, r_y: float) -> tuple[float, float]:
-    """Eq. (11): the paper's horizontal coordinates ``(x, y) = (-r_y, r_x)``."""
+    """Eq. (11): the paper's horizontal coordinates ``(x, y) = (-r_y, r_x)`` (a kernel: the control laws
+    form their paper axes with it)."""
     return -r_y, r_x
 
 
