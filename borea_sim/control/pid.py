@@ -27,8 +27,8 @@ what it commands in the embedded models' terms (:class:`~borea_sim.signals.EmcCo
 
 Gains: :mod:`borea_sim.design.pid_design` — EMC's control eigenvalues plus the integrators'.
 
-The whole step is one numba kernel, :func:`pid_step`, on floats and flat arrays (constants in ``K_*``
-layout, loop state in ``S_*`` layout); :class:`PidController` is its Python shell.
+The whole step is one numba kernel, :func:`pid_step`, on floats and flat arrays (constants :data:`LAW`,
+loop state :data:`STATE`); :class:`PidController` is its Python shell.
 """
 
 from __future__ import annotations
@@ -41,9 +41,11 @@ from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot, py_max, py_min
 from borea_sim.config import ConfigError
 from borea_sim.control.actuation import ACT, DEMAND, RotorActuation, actuate, rotor_momentum_of
+from borea_sim.control.base import COMMAND, ESTIMATE, REFERENCE, emc_command, pack_estimate, pack_reference
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.design.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
 from borea_sim.gnc_params import ControlParams
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import V3, Vec
 from borea_sim.maths.frames import euler123_of, quat_matrix_entries
 from borea_sim.maths.kinematics import (
@@ -55,18 +57,23 @@ from borea_sim.maths.kinematics import (
 from borea_sim.plant.vehicle import VehicleParams
 from borea_sim.signals import EmcCommand, GuidanceState, NavEstimate, RotorCommand
 
-__all__ = ["PidController", "attitude_error", "attitude_error_of", "attitude_from_thrust",
+__all__ = ["LAW", "STATE", "PidController", "attitude_error", "attitude_error_of", "attitude_from_thrust",
            "attitude_from_thrust_of", "pid_step"]
 
 Q = tuple[float, float, float, float]
 
-# Layout of the law's constant vector (:attr:`PidController._law`).
-(K_G, K_A_MIN, K_A_MAX, K_TAN_TILT, K_X, K_XZ, K_V, K_VZ, K_IV, K_IVZ, K_ARW, K_VEL_LIM, K_YAW_WEIGHT, K_Q,
- K_W_MAX, _, _, K_D_GAIN, K_RATE_LIM, K_RATE_D, K_RATE, _, _, K_IRATE, _, _, K_FF) = range(27)
-K_SIZE = 27
-# Layout of the loop state (:attr:`PidController._state`): integrators, filtered derivative, last rate.
-S_IVEL, S_IRATE, S_DRATE, S_WPREV, S_HAS_PREV, S_SATURATED = 0, 3, 6, 9, 12, 13
-S_SIZE = 14
+#: The law's constants (:attr:`PidController._law`): gravity, the thrust envelope, ``tan`` of the tilt
+#: limit, the position and velocity gains (horizontal, vertical), the velocity integrators' gains, the
+#: anti-windup gain and the integrator limit, the yaw weight, the attitude gain, the rate limits (B), the
+#: derivative filter gain, the rate integrators' limit, the derivative gain, the rate and rate-integrator
+#: gains (B), the jerk/snap feed-forward switch (1/0).
+LAW = Layout("PidLaw", g=1, a_min=1, a_max=1, tan_tilt=1, k_x=1, k_xz=1, k_v=1, k_vz=1, k_iv=1, k_ivz=1,
+             arw=1, vel_lim=1, yaw_weight=1, k_q=1, w_max=3, d_gain=1, rate_lim=1, rate_d=1, k_rate=3,
+             k_irate=3, ff=1)
+#: The loop state (:attr:`PidController._state`): velocity integrators (L), rate integrators (B), the
+#: filtered rate derivative, the last body rate, whether there is one (1/0), whether the last dispatch
+#: saturated (1/0).
+STATE = Layout("PidState", i_vel=3, i_rate=3, d_rate=3, w_prev=3, has_prev=1, saturated=1)
 
 
 @njit
@@ -173,67 +180,64 @@ def attitude_error_of(qw: float, qx: float, qy: float, qz: float, dw: float, dx:
 
 
 @njit
-def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target: Vec, normalized: Vec,
-             demand: Vec, out: Vec, ref_x: float, ref_y: float, ref_z: float, ref_vx: float, ref_vy: float,
-             ref_vz: float, ref_ax: float, ref_ay: float, ref_az: float, ref_jx: float, ref_jy: float,
-             ref_sx: float, ref_sy: float, ref_yaw: float,
-             est_x: float, est_y: float, est_z: float, est_vx: float, est_vy: float, est_vz: float,
-             qw: float, qx: float, qy: float, qz: float, wx: float, wy: float, wz: float) -> int:
-    """One armed, flying PID step (steps 1–6 of the module docstring) on floats.
+def pid_step(law: Vec, act: Vec, state: Vec, est: Vec, ref: Vec, omega: Vec, omega_next: Vec, target: Vec,
+             normalized: Vec, demand: Vec, out: Vec) -> int:
+    """One armed, flying PID step (steps 1–6 of the module docstring).
 
-    ``law`` the constants (``K_*``), ``act`` the actuation's (``ACT``), ``state`` the loop state
-    (``S_*``, updated in place), ``omega`` the rotor-speed model; reference (horizontal jerk and snap
-    for the feed-forward of step 4) and estimate in L, the
-    estimate's attitude quaternion ``q`` and body rate ``ω``. Outputs as
+    ``law`` the constants (:data:`LAW`), ``act`` the actuation's
+    (:data:`~borea_sim.control.actuation.ACT`), ``state`` the loop state (:data:`STATE`, updated in
+    place), the estimate ``est`` and the reference ``ref`` (:data:`~borea_sim.control.base.ESTIMATE`,
+    :data:`~borea_sim.control.base.REFERENCE`: L frame; the reference's horizontal jerk and snap are the
+    feed-forward of step 4), ``omega`` the rotor-speed model. Outputs as
     :func:`~borea_sim.control.emc.emc_step`: ``omega_next``, ``target``, ``normalized``, ``demand``
-    and ``out = (a, u_z, q̈_x, q̈_y, ψ̈)``.
+    and ``out`` (:data:`~borea_sim.control.base.COMMAND`, without ``tilt_limited``).
     Returns :func:`~borea_sim.control.actuation.actuate`'s status (−1: non-finite demand).
     """
-    T, g = act[ACT.T], law[K_G]
-    a_min, a_max = law[K_A_MIN], law[K_A_MAX]
+    E, R, S, C = ESTIMATE, REFERENCE, STATE, COMMAND
+    T, g = act[ACT.T], law[LAW.g]
+    a_min, a_max = law[LAW.a_min], law[LAW.a_max]
+    qw, qx, qy, qz = est[E.quat], est[E.quat + 1], est[E.quat + 2], est[E.quat + 3]
+    wx, wy, wz = est[E.omega], est[E.omega + 1], est[E.omega + 2]
+    ref_jx, ref_jy = ref[R.jerk_xy], ref[R.jerk_xy + 1]
+    ref_sx, ref_sy = ref[R.snap_xy], ref[R.snap_xy + 1]
     # 1.-2. position P, velocity PI with acceleration feed-forward (L frame)
-    k_pos = (law[K_X], law[K_X], law[K_XZ])
-    k_vel = (law[K_V], law[K_V], law[K_VZ])
-    k_ivel = (law[K_IV], law[K_IV], law[K_IVZ])
-    r_p = (ref_x, ref_y, ref_z)
-    r_v = (ref_vx, ref_vy, ref_vz)
-    r_a = (ref_ax, ref_ay, ref_az)
-    e_p = (est_x, est_y, est_z)
-    e_vel = (est_vx, est_vy, est_vz)
+    k_pos = (law[LAW.k_x], law[LAW.k_x], law[LAW.k_xz])
+    k_vel = (law[LAW.k_v], law[LAW.k_v], law[LAW.k_vz])
+    k_ivel = (law[LAW.k_iv], law[LAW.k_iv], law[LAW.k_ivz])
     e_v = np.empty(3)
     a_sp = np.empty(3)
     for i in range(3):
-        v_sp = r_v[i] + k_pos[i] * (r_p[i] - e_p[i])
-        e_v[i] = v_sp - e_vel[i]
-        a_sp[i] = r_a[i] + k_vel[i] * e_v[i] + state[S_IVEL + i]
+        v_sp = ref[R.velocity + i] + k_pos[i] * (ref[R.position + i] - est[E.position + i])
+        e_v[i] = v_sp - est[E.velocity + i]
+        a_sp[i] = ref[R.acceleration + i] + k_vel[i] * e_v[i] + state[S.i_vel + i]
     # 3. thrust vector: vertical priority, tilt limit, thrust envelope
     f_z_raw = a_sp[2] + g
     f_z = py_min(py_max(f_z_raw, a_min), a_max)
-    h_max = py_min(f_z * law[K_TAN_TILT], math.sqrt(py_max(a_max * a_max - f_z * f_z, 0.0)))
+    h_max = py_min(f_z * law[LAW.tan_tilt], math.sqrt(py_max(a_max * a_max - f_z * f_z, 0.0)))
     n_h = hypot(a_sp[0], a_sp[1])
     scale = h_max / n_h if n_h > h_max else 1.0
     f_x, f_y = a_sp[0] * scale, a_sp[1] * scale
     # anti-windup: vertical conditional integration, horizontal tracking (gain 2/K_v, as PX4)
     if (f_z_raw > a_max and e_v[2] > 0.0) or (f_z_raw < a_min and e_v[2] < 0.0):
         e_v[2] = 0.0
-    arw = law[K_ARW]
+    arw = law[LAW.arw]
     e_v[0] -= arw * (a_sp[0] - f_x)
     e_v[1] -= arw * (a_sp[1] - f_y)
-    lim = law[K_VEL_LIM]
+    lim = law[LAW.vel_lim]
     for i in range(3):
-        state[S_IVEL + i] = py_min(py_max(state[S_IVEL + i] + k_ivel[i] * e_v[i] * T, -lim), lim)
+        state[S.i_vel + i] = py_min(py_max(state[S.i_vel + i] + k_ivel[i] * e_v[i] * T, -lim), lim)
     a = math.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
     n_x, n_y, n_z = f_x / a, f_y / a, f_z / a
-    dw, dx, dy, dz = attitude_from_thrust_of(n_x, n_y, n_z, ref_yaw)
+    dw, dx, dy, dz = attitude_from_thrust_of(n_x, n_y, n_z, ref[R.yaw])
     # 4. attitude P on the tilt-prioritised quaternion error, with EMC's jerk/snap feed-forward (P1-P2):
     # the thrust axis n = F/|F| turns at n x j/|F| and accelerates at n x s/|F| (L), read in B through
     # the estimate's R_LB^T; dropped while the thrust vector is clipped, as EMC drops it (W10)
-    e_q = attitude_error_of(qw, qx, qy, qz, dw, dx, dy, dz, law[K_YAW_WEIGHT])
-    k_q = law[K_Q]
+    e_q = attitude_error_of(qw, qx, qy, qz, dw, dx, dy, dz, law[LAW.yaw_weight])
+    k_q = law[LAW.k_q]
     w = (wx, wy, wz)
     w_ff = np.zeros(3)
     wd_ff = np.zeros(3)
-    if law[K_FF] != 0.0 and scale == 1.0 and f_z == f_z_raw:
+    if law[LAW.ff] != 0.0 and scale == 1.0 and f_z == f_z_raw:
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_matrix_entries(qw, qx, qy, qz)
         ox, oy, oz = -n_z * ref_jy / a, n_z * ref_jx / a, (n_x * ref_jy - n_y * ref_jx) / a
         w_ff[0] = r00 * ox + r10 * oy + r20 * oz
@@ -244,25 +248,26 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
         wd_ff[1] = r01 * ox + r11 * oy + r21 * oz
         wd_ff[2] = r02 * ox + r12 * oy + r22 * oz
     # 5. body-rate PID, derivative on the measurement, integrator frozen while saturated
-    if state[S_HAS_PREV] != 0.0:
-        d_gain = law[K_D_GAIN]
+    if state[S.has_prev] != 0.0:
+        d_gain = law[LAW.d_gain]
         for i in range(3):
-            state[S_DRATE + i] += d_gain * ((w[i] - state[S_WPREV + i]) / T - state[S_DRATE + i])
-    state[S_WPREV] = wx
-    state[S_WPREV + 1] = wy
-    state[S_WPREV + 2] = wz
-    state[S_HAS_PREV] = 1.0
-    lim = law[K_RATE_LIM]
-    rate_d = law[K_RATE_D]
-    frozen = state[S_SATURATED] != 0.0
+            state[S.d_rate + i] += d_gain * ((w[i] - state[S.w_prev + i]) / T - state[S.d_rate + i])
+    state[S.w_prev] = wx
+    state[S.w_prev + 1] = wy
+    state[S.w_prev + 2] = wz
+    state[S.has_prev] = 1.0
+    lim = law[LAW.rate_lim]
+    rate_d = law[LAW.rate_d]
+    frozen = state[S.saturated] != 0.0
     torque = np.empty(3)
     for i in range(3):
-        w_max = law[K_W_MAX + i]
+        w_max = law[LAW.w_max + i]
         w_sp = py_min(py_max(k_q * e_q[i] + w_ff[i], -w_max), w_max)
         e_w = w_sp - w[i]
-        wdot_c = law[K_RATE + i] * e_w + state[S_IRATE + i] - rate_d * state[S_DRATE + i] + wd_ff[i]
+        wdot_c = law[LAW.k_rate + i] * e_w + state[S.i_rate + i] - rate_d * state[S.d_rate + i] + wd_ff[i]
         if not frozen:
-            state[S_IRATE + i] = py_min(py_max(state[S_IRATE + i] + law[K_IRATE + i] * e_w * T, -lim), lim)
+            state[S.i_rate + i] = py_min(py_max(state[S.i_rate + i] + law[LAW.k_irate + i] * e_w * T, -lim),
+                                         lim)
         torque[i] = act[ACT.J + i] * wdot_c
     # 6. the same dispatching and rotor-command inversion as EMC
     h_r = rotor_momentum_of(act, omega)
@@ -270,7 +275,7 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
                      normalized, demand)
     if status < 0:
         return status
-    state[S_SATURATED] = 1.0 if status > 0 else 0.0
+    state[S.saturated] = 1.0 if status > 0 else 0.0
     if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
         a = demand[DEMAND.thrust] / act[ACT.mass]
     # what this command does in the embedded models' terms (navigation's propagation input)
@@ -280,11 +285,11 @@ def pid_step(law: Vec, act: Vec, state: Vec, omega: Vec, omega_next: Vec, target
                                                 torque[0], torque[1], torque[2], h_r)
     ddphi, ddtheta, ddpsi = euler_accelerations_from_body_of(theta, psi, dphi, dtheta, dpsi, wdx, wdy, wdz)
     q_ddx, q_ddy = tilt_accelerations_of(phi, theta, dphi, dtheta, ddphi, ddtheta)
-    out[0] = a
-    out[1] = a * math.cos(phi) * math.cos(theta) - g
-    out[2] = q_ddx
-    out[3] = q_ddy
-    out[4] = ddpsi
+    out[C.a] = a
+    out[C.u_z] = a * math.cos(phi) * math.cos(theta) - g
+    out[C.tilt_accel] = q_ddx
+    out[C.tilt_accel + 1] = q_ddy
+    out[C.spin_accel] = ddpsi
     return status
 
 
@@ -319,38 +324,42 @@ class PidController(RotorActuation):
         self.k_rate = (k_w, k_w, self.yaw.k_p)
         self.ki_rate = (self.h.k_iw, self.h.k_iw, self.yaw.k_i)
         self._d_gain = 1.0 - math.exp(-2.0 * math.pi * pid.rate_d_cutoff_hz * T)
-        #: constants of :func:`pid_step` (``K_*`` layout), fixed at construction
-        self._law = np.zeros(K_SIZE)
+        #: constants of :func:`pid_step` (:data:`LAW`), fixed at construction
+        self._law = np.zeros(LAW.size)
         law = self._law
-        law[K_G], law[K_A_MIN], law[K_A_MAX], law[K_TAN_TILT] = g, self.a_min, self.a_max, self.tan_tilt
-        law[K_X], law[K_XZ], law[K_V], law[K_VZ] = self.h.k_x, self.v.k_p_outer, self.h.k_v, self.v.k_p
-        law[K_IV], law[K_IVZ], law[K_ARW] = self.h.k_iv, self.v.k_i, 2.0 / self.h.k_v
-        law[K_VEL_LIM], law[K_YAW_WEIGHT] = pid.velocity_integrator_limit_m_s2, self.yaw_weight
-        law[K_Q] = self.h.k_q
-        law[K_W_MAX:K_W_MAX + 3] = pid.max_rate_rad_s
-        law[K_D_GAIN], law[K_RATE_LIM] = self._d_gain, pid.rate_integrator_limit_rad_s2
-        law[K_RATE_D] = pid.rate_d
-        law[K_FF] = 1.0 if pid.jerk_snap_feedforward else 0.0
-        law[K_RATE:K_RATE + 3] = self.k_rate
-        law[K_IRATE:K_IRATE + 3] = self.ki_rate
-        self._state = np.zeros(S_SIZE)
-        self._out = np.zeros(5)
+        law[LAW.g], law[LAW.a_min], law[LAW.a_max] = g, self.a_min, self.a_max
+        law[LAW.tan_tilt] = self.tan_tilt
+        law[LAW.k_x], law[LAW.k_xz] = self.h.k_x, self.v.k_p_outer
+        law[LAW.k_v], law[LAW.k_vz] = self.h.k_v, self.v.k_p
+        law[LAW.k_iv], law[LAW.k_ivz], law[LAW.arw] = self.h.k_iv, self.v.k_i, 2.0 / self.h.k_v
+        law[LAW.vel_lim], law[LAW.yaw_weight] = pid.velocity_integrator_limit_m_s2, self.yaw_weight
+        law[LAW.k_q] = self.h.k_q
+        law[LAW.slice("w_max")] = pid.max_rate_rad_s
+        law[LAW.d_gain], law[LAW.rate_lim] = self._d_gain, pid.rate_integrator_limit_rad_s2
+        law[LAW.rate_d] = pid.rate_d
+        law[LAW.ff] = 1.0 if pid.jerk_snap_feedforward else 0.0
+        law[LAW.slice("k_rate")] = self.k_rate
+        law[LAW.slice("k_irate")] = self.ki_rate
+        self._state = np.zeros(STATE.size)
+        self._est = np.zeros(ESTIMATE.size)
+        self._ref = np.zeros(REFERENCE.size)
+        self._out = np.zeros(COMMAND.size)
 
     # the loop state as lists (views of the kernel's state vector)
     @property
     def i_vel(self) -> list[float]:
         """Velocity integrators, m/s², L."""
-        return self._state[S_IVEL:S_IVEL + 3].tolist()  # type: ignore[no-any-return]
+        return self._state[STATE.slice("i_vel")].tolist()  # type: ignore[no-any-return]
 
     @property
     def i_rate(self) -> list[float]:
         """Rate integrators, rad/s², B."""
-        return self._state[S_IRATE:S_IRATE + 3].tolist()  # type: ignore[no-any-return]
+        return self._state[STATE.slice("i_rate")].tolist()  # type: ignore[no-any-return]
 
     @property
     def d_rate(self) -> list[float]:
         """Low-passed ``d(ω̂)/dt``, rad/s²."""
-        return self._state[S_DRATE:S_DRATE + 3].tolist()  # type: ignore[no-any-return]
+        return self._state[STATE.slice("d_rate")].tolist()  # type: ignore[no-any-return]
 
     def _reset_loops(self) -> None:
         self._state[:] = 0.0   # integrators, derivative filter, no previous rate, not saturated
@@ -367,11 +376,8 @@ class PidController(RotorActuation):
         :func:`pid_step`."""
         old = self.omega_model
         new, target, normalized = np.empty(4), np.empty(4), np.empty(4)
-        status = pid_step(self._law, self._act, self._state, old, new, target, normalized, self._demand,
-                          self._out, *ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2,
-                          ref.jerk_m_s3[0], ref.jerk_m_s3[1], ref.snap_m_s4[0], ref.snap_m_s4[1], ref.yaw_rad,
-                          *nav.position_m, *nav.velocity_m_s, *nav.orientation_wxyz,
-                          *nav.angular_velocity_rad_s)
+        est, rf = pack_estimate(nav, self._est), pack_reference(ref, self._ref)
+        status = pid_step(self._law, self._act, self._state, est, rf, old, new, target, normalized,
+                          self._demand, self._out)
         cmd = self._commit(nav.stamp_ns, status, old, new, target, normalized)
-        a, u_z, q_ddx, q_ddy, u_psi = self._out.tolist()
-        return cmd, EmcCommand(nav.stamp_ns, a, u_z, (q_ddx, q_ddy), u_psi)
+        return cmd, emc_command(nav.stamp_ns, self._out)
