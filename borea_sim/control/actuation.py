@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max
-from borea_sim.control.dispatch import Dispatcher, dispatch, non_finite_demand
+from borea_sim.control.dispatch import WRENCH, Dispatcher, dispatch, non_finite_demand
 from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.maths.frames import quat_to_euler123
@@ -34,7 +34,7 @@ from borea_sim.signals import PHASE_IDLE, EmcCommand, GuidanceState, NavEstimate
 if TYPE_CHECKING:
     from borea_sim.sim_config import SimConfig
 
-__all__ = ["ACT", "DEMAND", "RotorActuation", "actuate", "actuation_params", "reaction_yaw", "rotor_command",
+__all__ = ["ACT", "RotorActuation", "actuate", "actuation_params", "reaction_yaw", "rotor_command",
            "rotor_momentum_of"]
 
 
@@ -44,9 +44,6 @@ __all__ = ["ACT", "DEMAND", "RotorActuation", "actuate", "actuation_params", "re
 #: row-major and ``(J_x, J_y, J_z)``.
 ACT = Layout("ActuationParams", T=1, w_min=1, two_cf=1, c_f=1, J_r=1, kappa=1, b=1, v_max=1, decay=1,
              mass=1, f_min=1, f_max=1, spin=4, sigma=4, B_inv=16, J=3)
-#: The dispatched demand :func:`actuate` writes: collective thrust (N; after a desaturation the
-#: collective the rotors were given) and body torque (N m).
-DEMAND = Layout("Demand", thrust=1, torque=3)
 _ZERO4 = np.zeros(4)
 _ZERO4.flags.writeable = False
 
@@ -139,15 +136,16 @@ def actuate(p: Vec, thrust_N: float, torque_x: float, torque_y: float, torque_z:
     dispatching with saturation priorities (:func:`~borea_sim.control.dispatch.dispatch`), inverse of
     (6) (:func:`rotor_command`).
 
-    ``demand`` (:data:`DEMAND`) receives the demand ``(F, M_x, M_y, M_z)`` and, when the dispatch
-    saturated, in ``demand[DEMAND.thrust]`` the collective ``Σ f_k`` the desaturation left. Returns 1 if
-    the dispatch saturated, 0 if not, −1 (nothing else written) if the demand is not finite.
+    ``demand`` (:data:`~borea_sim.control.dispatch.WRENCH`) receives the demand ``(F, M_x, M_y, M_z)``
+    and, when the dispatch saturated, in ``demand[WRENCH.thrust]`` the collective ``Σ f_k`` the
+    desaturation left. Returns 1 if the dispatch saturated, 0 if not, −1 (nothing else written) if the
+    demand is not finite.
     """
     m_z = reaction_yaw(p, omega, torque_z)
-    demand[DEMAND.thrust] = thrust_N
-    demand[DEMAND.torque] = torque_x
-    demand[DEMAND.torque + 1] = torque_y
-    demand[DEMAND.torque + 2] = m_z
+    demand[WRENCH.thrust] = thrust_N
+    demand[WRENCH.torque] = torque_x
+    demand[WRENCH.torque + 1] = torque_y
+    demand[WRENCH.torque + 2] = m_z
     if not (math.isfinite(thrust_N) and math.isfinite(torque_x) and math.isfinite(torque_y)
             and math.isfinite(m_z)):
         return -1
@@ -156,7 +154,7 @@ def actuate(p: Vec, thrust_N: float, torque_x: float, torque_y: float, torque_z:
     saturated = dispatch(B_inv, p[ACT.f_min], p[ACT.f_max], thrust_N, torque_x, torque_y, m_z, f)
     rotor_command(p, f, omega, omega_next, target, normalized)
     if saturated:
-        demand[DEMAND.thrust] = f[0] + f[1] + f[2] + f[3]
+        demand[WRENCH.thrust] = f[0] + f[1] + f[2] + f[3]
     return 1 if saturated else 0
 
 
@@ -187,7 +185,7 @@ class RotorActuation:
         # the same constants for applied_command's array path
         self._spin = tuple(self._act[ACT.slice("spin")].tolist())
         self._decay = self._act.item(ACT.decay)
-        self._demand = np.zeros(DEMAND.size)   # the kernels' last dispatched demand (for the error message)
+        self._demand = np.zeros(WRENCH.size)   # the kernels' last dispatched demand (for the error message)
 
     @classmethod
     def from_config(cls, cfg: SimConfig) -> RotorActuation:

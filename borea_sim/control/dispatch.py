@@ -38,10 +38,15 @@ from numpy.typing import ArrayLike
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.plant.vehicle import VehicleParams
 
-__all__ = ["Dispatcher", "dispatch", "non_finite_demand"]
+__all__ = ["WRENCH", "Dispatcher", "dispatch", "non_finite_demand"]
+
+#: The wrench of eq. (8), in the order of ``B``'s rows: collective thrust ``F_z`` (N), body torque (N m)
+#: (the actuation kernels' ``demand``).
+WRENCH = Layout("Wrench", thrust=1, torque=3)
 
 _EPS = 1e-12
 
@@ -149,7 +154,7 @@ class Dispatcher:
     def wrench(self, f: ArrayLike) -> tuple[float, Vec]:
         """``(F_z, torque_B)`` produced by rotor thrusts ``f`` (4,) under the nominal map ``B``."""
         w = self.B @ np.asarray(f, dtype=float)
-        return float(w[0]), w[1:4]
+        return float(w[WRENCH.thrust]), w[WRENCH.slice("torque")]
 
     def thrusts(self, thrust_N: float, torque_B: ArrayLike) -> tuple[Vec, bool]:
         """Rotor thrusts for a commanded collective thrust and body torque, with saturation priority.

@@ -21,8 +21,9 @@ import numpy as np
 
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min, remainder
-from borea_sim.control.actuation import ACT, DEMAND, RotorActuation, actuate, rotor_momentum_of
+from borea_sim.control.actuation import ACT, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.base import COMMAND, ESTIMATE, REFERENCE, emc_command, pack_estimate, pack_reference
+from borea_sim.control.dispatch import WRENCH
 from borea_sim.control.horizontal import H, HorizontalLaw, horizontal_command
 from borea_sim.gnc_params import ControlParams
 from borea_sim.layout import Layout
@@ -110,7 +111,7 @@ def emc_step(law: Vec, act: Vec, est: Vec, ref: Vec, omega: Vec, omega_next: Vec
     # 5. dispatching, rotor speeds and the inverse of (6)
     status = actuate(act, act[ACT.mass] * a, mx, my, mz, omega, omega_next, target, normalized, demand)
     if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
-        a = demand[DEMAND.thrust] / act[ACT.mass]
+        a = demand[WRENCH.thrust] / act[ACT.mass]
     out[C.a] = a
     out[C.u_z] = a * cc - g
     out[C.tilt_accel] = q_ddx

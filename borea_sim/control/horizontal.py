@@ -133,7 +133,7 @@ def horizontal_command(h: Vec, a: float, T: float, ref: Vec, est: Vec) -> tuple[
     R, E = REFERENCE, ESTIMATE
     alpha = a * T * T
     k = (h[H.c + 3] / alpha, h[H.c + 2] / alpha, h[H.c + 1], h[H.c])   # (k_x, k_v, k_q, k_Ω)
-    kq, kw = k[2], k[3]
+    _, _, kq, kw = k
     q_max, dq_max = h[H.q_max], h[H.dq_max]
     # eq. (11): the paper axes of the reference and the estimate
     xr, yr = local_to_paper_xy(ref[R.position], ref[R.position + 1])

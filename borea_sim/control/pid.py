@@ -40,8 +40,9 @@ import numpy as np
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot, py_max, py_min
 from borea_sim.config import ConfigError
-from borea_sim.control.actuation import ACT, DEMAND, RotorActuation, actuate, rotor_momentum_of
+from borea_sim.control.actuation import ACT, RotorActuation, actuate, rotor_momentum_of
 from borea_sim.control.base import COMMAND, ESTIMATE, REFERENCE, emc_command, pack_estimate, pack_reference
+from borea_sim.control.dispatch import WRENCH
 from borea_sim.control.emc import thrust_envelope
 from borea_sim.design.pid_design import PlacementError, place_horizontal, place_vertical, place_yaw
 from borea_sim.gnc_params import ControlParams
@@ -277,7 +278,7 @@ def pid_step(law: Vec, act: Vec, state: Vec, est: Vec, ref: Vec, omega: Vec, ome
         return status
     state[S.saturated] = 1.0 if status > 0 else 0.0
     if status > 0:  # desaturated: the embedded models integrate the collective the rotors were given
-        a = demand[DEMAND.thrust] / act[ACT.mass]
+        a = demand[WRENCH.thrust] / act[ACT.mass]
     # what this command does in the embedded models' terms (navigation's propagation input)
     phi, theta, psi = euler123_of(qw, qx, qy, qz)
     dphi, dtheta, dpsi = euler_rates_of(theta, psi, wx, wy, wz)
