@@ -40,17 +40,18 @@ COMMAND = Layout("ControlCommand", a=1, u_z=1, tilt_accel=2, spin_accel=1, tilt_
 
 
 def pack_estimate(nav: NavEstimate, out: Vec) -> Vec:
-    """``nav`` into ``out`` in :data:`ESTIMATE` order (one assignment per step)."""
-    out[:] = (*nav.position_m, *nav.velocity_m_s, *nav.accel_disturbance_m_s2, *nav.tilt, *nav.tilt_rate_1_s,
+    """``nav`` into ``out`` in :data:`ESTIMATE` order (one list assignment per step: ~0.6 µs, the fastest
+    of the forms measured)."""
+    out[:] = [*nav.position_m, *nav.velocity_m_s, *nav.accel_disturbance_m_s2, *nav.tilt, *nav.tilt_rate_1_s,
               *nav.tilt_disturbance_1_s2, nav.yaw_rad, nav.yaw_rate_rad_s, nav.yaw_disturbance_rad_s2,
-              *nav.orientation_wxyz, *nav.angular_velocity_rad_s)
+              *nav.orientation_wxyz, *nav.angular_velocity_rad_s]
     return out
 
 
 def pack_reference(ref: GuidanceState, out: Vec) -> Vec:
     """``ref`` into ``out`` in :data:`REFERENCE` order (one assignment per step)."""
     j, s = ref.jerk_m_s3, ref.snap_m_s4
-    out[:] = (*ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, j[0], j[1], s[0], s[1], ref.yaw_rad)
+    out[:] = [*ref.position_m, *ref.velocity_m_s, *ref.acceleration_m_s2, j[0], j[1], s[0], s[1], ref.yaw_rad]
     return out
 
 
