@@ -89,8 +89,10 @@ def test_weak_propulsion_takes_off_without_flipping(grade, draw, seconds):
     roll, pitch = d[:, COLUMNS.index("roll")], d[:, COLUMNS.index("pitch")]
     tilt = np.degrees(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1.0, 1.0)))
     assert tilt.max() < 90.0, f"flipped: true tilt {tilt.max():.1f} deg"   # the campaign's flip criterion
-    if grade == "rtk":    # and it flies on, climbing to the first checkpoint (wobbling: its rotors are 1.5x
-        assert d[-1, COLUMNS.index("z")] > 5.0   # slower than modelled, docs/gnc.md sec. 8 "Not covered")
-    if grade == "gnss":   # never lifted: disarmed on the ground with the reason, rotors stopped
-        assert any(e.level == "ERROR" and "on the ground while flying" in e.text for e in r.events)
-        assert np.all(d[-10:, [COLUMNS.index(f"cmd{k}") for k in range(1, 5)]] == 0.0)
+    # and it flies on, climbing towards the first checkpoint. rtk: wobbling, its rotors are 1.5x slower than
+    # modelled (docs/gnc.md sec. 8 "Not covered"). gnss: before the GNSS Doppler velocity was fused in the
+    # predictors this plant never lifted (the height estimate followed the nominal model up while it sat on
+    # the ground) and was disarmed by the "on the ground while flying" rule; the vertical Doppler now shows
+    # the estimate that it is not climbing, so the thrust rises until it does
+    assert d[-1, COLUMNS.index("z")] > 5.0
+    assert not any("on the ground while flying" in e.text for e in r.events)
