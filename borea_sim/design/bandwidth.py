@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from borea_sim.design.covariance import position_error_covariance
+from borea_sim.maths.arrays import Mat
 from borea_sim.maths.pole_placement import PredictorGains, lifted_predictor_gains, velocity_aided_gains
 
 __all__ = ["PredictorDesign", "VelocityAidedDesign", "aided_gains", "design_for_fix", "velocity_aided_design",
@@ -75,6 +76,13 @@ class VelocityAidedDesign:
     velocity_error_std_m_s: float  #: σ_v of (D4) from the reported Doppler σ (white)
 
 
+def _discrete_lyapunov(A: Mat, Q: Mat) -> Mat:
+    """``P = A P Aᵀ + Q`` by the vectorised solve ``(I − A⊗A) vec P = vec Q`` (scipy's direct method for
+    small systems; hand-written because importing scipy.linalg costs a ``borea sim`` more than this 4×4)."""
+    n = A.shape[0]
+    return np.linalg.solve(np.eye(n * n) - np.kron(A, A), Q.reshape(-1)).reshape(n, n)
+
+
 def velocity_aided_design(velocity_eigenvalues: tuple[float, float], n_steps: int, dt_s: float,
                           fix_std_m: float, velocity_std_m_s: float,
                           min_position_rad_s: float) -> VelocityAidedDesign:
@@ -87,15 +95,13 @@ def velocity_aided_design(velocity_eigenvalues: tuple[float, float], n_steps: in
       (``q = σ_v T_fix`` per fix) seen in white fix noise σ_y: the steady-state Kalman gain
       ``l = (ρ √(ρ² + 4) − ρ²)/2``, ``ρ = q/σ_y`` (D5), no slower than ``min_position_rad_s`` (D6).
     """
-    from scipy.linalg import solve_discrete_lyapunov
-
     T_fix = n_steps * dt_s
     _, kv, kd = velocity_aided_gains(velocity_eigenvalues, 0.5, n_steps)
     N = n_steps
     phi = np.array([[1.0 - kv - (N - 1) * kd, float(N)], [-kd, 1.0]])
     G = np.array([[kv + (N - 1) * kd], [kd]])
     sig = velocity_std_m_s * dt_s  # m/step
-    P = solve_discrete_lyapunov(phi, G @ G.T * sig * sig)
+    P = _discrete_lyapunov(phi, G @ G.T * sig * sig)
     sv = math.sqrt(max(float(P[0, 0]), 0.0)) / dt_s
     rho = sv * T_fix / max(fix_std_m, 1e-9)
     gain = 0.5 * (rho * math.sqrt(rho * rho + 4.0) - rho * rho)
