@@ -24,7 +24,7 @@ Pflimlin, IEEE TAC 2008) with two specifics:
 A gyro-bias integral state removes slow gyro bias. Gains are rad/s (inverse time constants) from
 ``config/gnc.yaml``.
 
-The filter's state and gains live in one flat ``float64`` array (layout ``H_*``), worked on by the numba
+The filter's state and gains live in one flat ``float64`` array (layout :data:`AHRS`), worked on by the numba
 kernels :func:`ahrs_correct`, :func:`ahrs_propagate` and :func:`ahrs_euler`, which the navigation kernel
 (:mod:`borea_sim.navigation.fusion`) calls directly; :class:`Ahrs` is the Python view of one such array.
 The kernels use the same operations in the same order as the scalar Python they replace (logs are
@@ -43,10 +43,11 @@ from numpy.typing import NDArray
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import hypot
 from borea_sim.config import spec
+from borea_sim.layout import Layout
 from borea_sim.maths.arrays import Vec
 from borea_sim.navigation.initialisation import initial_attitude, mag_reference_heading
 
-__all__ = ["H_SIZE", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "ahrs_set_aided",
+__all__ = ["AHRS", "Ahrs", "AhrsParams", "ahrs_correct", "ahrs_euler", "ahrs_propagate", "ahrs_set_aided",
            "ahrs_set_mag_bias"]
 
 
@@ -67,11 +68,8 @@ class AhrsParams:
 # then the gains and constants (written from ``params``, ``g`` and the heading reference) and the
 # initialised flag, then the velocity-aided tilt error (L) and how many more corrections it serves, then
 # the magnetometer's heading bias estimate and its last raw heading error (GNSS-aided heading)
-H_Q, H_B, H_C, H_E = 0, 4, 7, 10
-H_KA, H_KM, H_KB, H_REJ, H_GATE, H_KREST, H_REST, H_G, H_MAGREF, H_INIT = range(13, 23)
-H_AID, H_AIDN = 23, 26
-H_MAGB, H_MAGERR = 27, 28
-H_SIZE = 29
+AHRS = Layout("AhrsState", q=4, b=3, c=3, e=3, k_a=1, k_m=1, k_b=1, reject=1, gate=1, k_rest=1, rest=1, g=1,
+              mag_ref=1, init=1, aid=3, aid_n=1, mag_bias=1, mag_err=1)
 
 
 def _floats3(v: Vec | tuple[float, float, float]) -> tuple[float, float, float] | list[float]:
@@ -110,9 +108,9 @@ def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: fl
     correction is gated to near-hover: ``hypot(lx, ly)`` below the gate
     (:func:`borea_sim._compiled.pymath.hypot`, CPython's ``math.hypot`` bit for bit).
     """
-    hover = hypot(lx, ly) < x[H_GATE]
-    R = _rot((x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]))
-    aided = x[H_AIDN] > 0.0
+    hover = hypot(lx, ly) < x[AHRS.gate]
+    R = _rot((x[AHRS.q], x[AHRS.q + 1], x[AHRS.q + 2], x[AHRS.q + 3]))
+    aided = x[AHRS.aid_n] > 0.0
     # gravity ("up") direction measured in B: f_B - R^T a_L
     fx = bx - (R[0][0] * lx + R[1][0] * ly + R[2][0] * lz)
     fy = by - (R[0][1] * lx + R[1][1] * ly + R[2][1] * lz)
@@ -121,63 +119,63 @@ def ahrs_correct(x: NDArray[np.float64], bx: float, by: float, bz: float, lx: fl
     cx = cy = cz = 0.0   # correction rate k_a e_acc + k_m e_mag (rad/s)
     ex = ey = ez = 0.0   # rotation error e_acc + e_mag (dimensionless), drives the bias integral
     if aided:
-        x[H_AIDN] -= 1.0
+        x[AHRS.aid_n] -= 1.0
         # the tilt error e_L of the velocity comparison, in B: R^T e_L
-        e0, e1, e2 = x[H_AID], x[H_AID + 1], x[H_AID + 2]
+        e0, e1, e2 = x[AHRS.aid], x[AHRS.aid + 1], x[AHRS.aid + 2]
         ax_ = R[0][0] * e0 + R[1][0] * e1 + R[2][0] * e2
         ay_ = R[0][1] * e0 + R[1][1] * e1 + R[2][1] * e2
         az_ = R[0][2] * e0 + R[1][2] * e1 + R[2][2] * e2
-        k = x[H_KA]
+        k = x[AHRS.k_a]
         cx, cy, cz = k * ax_, k * ay_, k * az_
         ex, ey, ez = ax_, ay_, az_
-    elif hover and n > 0.0 and abs(n - x[H_G]) < x[H_REJ]:
+    elif hover and n > 0.0 and abs(n - x[AHRS.g]) < x[AHRS.reject]:
         mx_, my_, mz_ = fx / n, fy / n, fz / n
         ux, uy, uz = R[2][0], R[2][1], R[2][2]  # predicted up in B = R^T e3
         # measured × predicted: the rotation that turns the estimate toward the measurement
         ax_ = my_ * uz - mz_ * uy
         ay_ = mz_ * ux - mx_ * uz
         az_ = mx_ * uy - my_ * ux
-        k = x[H_KA]
+        k = x[AHRS.k_a]
         cx, cy, cz = k * ax_, k * ay_, k * az_
         ex, ey, ez = ax_, ay_, az_
-    if has_mag and x[H_KM] > 0.0:
+    if has_mag and x[AHRS.k_m] > 0.0:
         east = R[0][0] * mx + R[0][1] * my + R[0][2] * mz
         north = R[1][0] * mx + R[1][1] * my + R[1][2] * mz
-        raw = _wrap(x[H_MAGREF] - math.atan2(north, east))
-        x[H_MAGERR] = raw
+        raw = _wrap(x[AHRS.mag_ref] - math.atan2(north, east))
+        x[AHRS.mag_err] = raw
         # minus the magnetometer's own heading bias, learned from GNSS (ahrs_set_mag_bias)
-        err = _wrap(raw - x[H_MAGB])
+        err = _wrap(raw - x[AHRS.mag_bias])
         # heading correction about the local vertical (R^T e3 in B): never tilts the estimate
-        k = x[H_KM] * err
+        k = x[AHRS.k_m] * err
         cx += k * R[2][0]
         cy += k * R[2][1]
         cz += k * R[2][2]
         ex += err * R[2][0]
         ey += err * R[2][1]
         ez += err * R[2][2]
-    x[H_C] = cx
-    x[H_C + 1] = cy
-    x[H_C + 2] = cz
-    x[H_E] = ex
-    x[H_E + 1] = ey
-    x[H_E + 2] = ez
+    x[AHRS.c] = cx
+    x[AHRS.c + 1] = cy
+    x[AHRS.c + 2] = cz
+    x[AHRS.e] = ex
+    x[AHRS.e + 1] = ey
+    x[AHRS.e + 2] = ez
 
 
 @njit
 def ahrs_set_aided(x: NDArray[np.float64], ex: float, ey: float, ez: float, corrections: float) -> None:
     """The velocity-aided tilt error ``(ex, ey, ez)`` (L, rad: the rotation that turns the estimate toward
     the measurement) for the next ``corrections`` calls of :func:`ahrs_correct`."""
-    x[H_AID] = ex
-    x[H_AID + 1] = ey
-    x[H_AID + 2] = ez
-    x[H_AIDN] = corrections
+    x[AHRS.aid] = ex
+    x[AHRS.aid + 1] = ey
+    x[AHRS.aid + 2] = ez
+    x[AHRS.aid_n] = corrections
 
 
 @njit
 def ahrs_set_mag_bias(x: NDArray[np.float64], bias_rad: float) -> None:
     """The magnetometer's heading bias (rad: how far its heading leads the truth), subtracted from every
     magnetometer heading error of :func:`ahrs_correct` (docs/gnc.md "GNSS-aided heading")."""
-    x[H_MAGB] = bias_rad
+    x[AHRS.mag_bias] = bias_rad
 
 
 @njit
@@ -187,13 +185,13 @@ def ahrs_propagate(x: NDArray[np.float64], g: NDArray[np.float64], off: int, str
     """Integrate ``n`` gyro samples ``g[off + stride k : off + stride k + 3]`` over ``dts[k]`` in turn
     (:meth:`Ahrs.propagate_samples`); returns the sum of the bias-corrected rates (added in sample order
     from 0.0) and the last sample's rate."""
-    cx, cy, cz = x[H_C], x[H_C + 1], x[H_C + 2]
-    ex, ey, ez = x[H_E], x[H_E + 1], x[H_E + 2]
-    b0, b1, b2 = x[H_B], x[H_B + 1], x[H_B + 2]
-    rest_max2 = x[H_REST] * x[H_REST]
-    kb = x[H_KB]
-    k_rest = x[H_KREST]
-    w, qx, qy, qz = x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]
+    cx, cy, cz = x[AHRS.c], x[AHRS.c + 1], x[AHRS.c + 2]
+    ex, ey, ez = x[AHRS.e], x[AHRS.e + 1], x[AHRS.e + 2]
+    b0, b1, b2 = x[AHRS.b], x[AHRS.b + 1], x[AHRS.b + 2]
+    rest_max2 = x[AHRS.rest] * x[AHRS.rest]
+    kb = x[AHRS.k_b]
+    k_rest = x[AHRS.k_rest]
+    w, qx, qy, qz = x[AHRS.q], x[AHRS.q + 1], x[AHRS.q + 2], x[AHRS.q + 3]
     sx = sy = sz = 0.0
     wx = wy = wz = 0.0
     for i in range(n):
@@ -229,20 +227,20 @@ def ahrs_propagate(x: NDArray[np.float64], g: NDArray[np.float64], off: int, str
         sx += wx
         sy += wy
         sz += wz
-    x[H_Q] = w
-    x[H_Q + 1] = qx
-    x[H_Q + 2] = qy
-    x[H_Q + 3] = qz
-    x[H_B] = b0
-    x[H_B + 1] = b1
-    x[H_B + 2] = b2
+    x[AHRS.q] = w
+    x[AHRS.q + 1] = qx
+    x[AHRS.q + 2] = qy
+    x[AHRS.q + 3] = qz
+    x[AHRS.b] = b0
+    x[AHRS.b + 1] = b1
+    x[AHRS.b + 2] = b2
     return sx, sy, sz, wx, wy, wz
 
 
 @njit
 def ahrs_euler(x: NDArray[np.float64]) -> tuple[float, float, float]:
     """``(phi, theta, psi)`` (eq. 1) of the estimate, from the five entries of ``_rot`` that are needed."""
-    w, qx, qy, qz = x[H_Q], x[H_Q + 1], x[H_Q + 2], x[H_Q + 3]
+    w, qx, qy, qz = x[AHRS.q], x[AHRS.q + 1], x[AHRS.q + 2], x[AHRS.q + 3]
     s = 2 * (qx * qz + w * qy)
     if not s < 1.0:  # Python's max(-1.0, min(1.0, s))
         s = 1.0
@@ -260,18 +258,18 @@ def _scalar(i: int, doc: str) -> property:
 class Ahrs:
     """Body-to-L attitude estimate ``quat`` (w, x, y, z) and gyro bias ``bias_B``.
 
-    ``state`` (optional): the ``H_SIZE`` float64 array to keep the state in (a view into the
+    ``state`` (optional): the ``AHRS.size`` float64 array to keep the state in (a view into the
     navigation's state vector); a new one by default.
     """
 
-    g = _scalar(H_G, "gravity (m/s²)")
-    mag_ref_heading = _scalar(H_MAGREF, "ENU heading of the horizontal Earth field (rad)")
+    g = _scalar(AHRS.g, "gravity (m/s²)")
+    mag_ref_heading = _scalar(AHRS.mag_ref, "ENU heading of the horizontal Earth field (rad)")
 
     def __init__(self, params: AhrsParams, gravity_m_s2: float, mag_declination_rad: float,
                  state: NDArray[np.float64] | None = None) -> None:
-        self._x = np.zeros(H_SIZE) if state is None else state
-        if self._x.shape != (H_SIZE,) or self._x.dtype != np.float64:
-            raise ValueError(f"state must be a float64 array of shape ({H_SIZE},)")
+        self._x = np.zeros(AHRS.size) if state is None else state
+        if self._x.shape != (AHRS.size,) or self._x.dtype != np.float64:
+            raise ValueError(f"state must be a float64 array of shape ({AHRS.size},)")
         self._x[:] = 0.0
         self.params = params
         self.g = gravity_m_s2
@@ -286,38 +284,38 @@ class Ahrs:
     @params.setter
     def params(self, p: AhrsParams) -> None:
         self._params = p
-        self._x[H_KA:H_REST + 1] = (p.accel_gain_rad_s, p.mag_gain_rad_s, p.bias_gain_rad_s2,
+        self._x[AHRS.k_a:AHRS.rest + 1] = (p.accel_gain_rad_s, p.mag_gain_rad_s, p.bias_gain_rad_s2,
                                     p.accel_reject_m_s2, p.accel_gate_m_s2, p.rest_bias_gain_rad_s,
                                     p.rest_gyro_max_rad_s)
 
     @property
     def quat(self) -> tuple[float, float, float, float]:
         """The attitude estimate, body → L, ``(w, x, y, z)``."""
-        w, x, y, z = self._x[H_Q:H_Q + 4].tolist()
+        w, x, y, z = self._x[AHRS.q:AHRS.q + 4].tolist()
         return w, x, y, z
 
     @quat.setter
     def quat(self, q: Sequence[float]) -> None:
         w, x, y, z = _floats4(q)
-        self._x[H_Q:H_Q + 4] = (w, x, y, z)
+        self._x[AHRS.q:AHRS.q + 4] = (w, x, y, z)
 
     @property
     def bias_B(self) -> list[float]:
         """The gyro bias estimate (rad/s, B; a copy)."""
-        return self._x[H_B:H_B + 3].tolist()  # type: ignore[no-any-return]
+        return self._x[AHRS.b:AHRS.b + 3].tolist()  # type: ignore[no-any-return]
 
     @bias_B.setter
     def bias_B(self, b: Sequence[float]) -> None:
-        self._x[H_B:H_B + 3] = _floats3(b)
+        self._x[AHRS.b:AHRS.b + 3] = _floats3(b)
 
     @property
     def initialised(self) -> bool:
         """Whether the attitude has been initialised (:meth:`initialise`)."""
-        return self._x.item(H_INIT) != 0.0
+        return self._x.item(AHRS.init) != 0.0
 
     @initialised.setter
     def initialised(self, v: bool) -> None:
-        self._x[H_INIT] = 1.0 if v else 0.0
+        self._x[AHRS.init] = 1.0 if v else 0.0
 
     # ------------------------------------------------------------------ initialisation
     def initialise(self, accel_B: Vec, mag_B: Vec | None) -> None:

@@ -14,7 +14,7 @@ filter (:mod:`borea_sim.navigation.ahrs`:
 gyro integration corrected by the accelerometer and, at its lower rate,
 the magnetometer); the rate measurement from the gyro through (14).
 
-The state lives in a flat ``float64`` array (layout ``A_*``) so that the navigation kernel
+The state lives in a flat ``float64`` array (layout :data:`ATT`) so that the navigation kernel
 (:mod:`borea_sim.navigation.fusion`) runs :func:`attitude_measure` and :func:`attitude_propagate` on it
 directly; :class:`AttitudePredictor` is the Python view of one such array.
 """
@@ -25,56 +25,56 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
+from borea_sim.layout import Layout
 from borea_sim.maths.pole_placement import AttitudePredictorGains
 
-__all__ = ["A_SIZE", "AttitudePredictor", "attitude_measure", "attitude_propagate", "attitude_reset"]
+__all__ = ["ATT", "AttitudePredictor", "attitude_measure", "attitude_propagate", "attitude_reset"]
 
 # layout of the state array
-A_Q, A_W, A_D, A_EQ, A_EW, A_L0, A_M0, A_M1 = range(8)
-A_SIZE = 8
+ATT = Layout("AttitudePredictorState", q=1, w=1, d=1, e_q=1, e_w=1, l0=1, m0=1, m1=1)
 
 
 @njit
 def attitude_reset(x: NDArray[np.float64], q: float, w: float, d: float) -> None:
     """Restart at ``(q, w, d)`` with no pending model error."""
-    x[A_Q] = q
-    x[A_W] = w
-    x[A_D] = d
-    x[A_EQ] = 0.0
-    x[A_EW] = 0.0
+    x[ATT.q] = q
+    x[ATT.w] = w
+    x[ATT.d] = d
+    x[ATT.e_q] = 0.0
+    x[ATT.e_w] = 0.0
 
 
 @njit
 def attitude_measure(x: NDArray[np.float64], y_q: float, y_w: float) -> None:
     """Model errors ``e_q, e_Ω`` of (25) at the current step (used by the next propagation)."""
-    x[A_EQ] = y_q - x[A_Q]
-    x[A_EW] = y_w - x[A_W]
+    x[ATT.e_q] = y_q - x[ATT.q]
+    x[ATT.e_w] = y_w - x[ATT.w]
 
 
 @njit
 def attitude_propagate(x: NDArray[np.float64], u: float) -> None:
     """One step of (25) with the command ``u`` (model units); the model errors are then used up."""
-    q = x[A_Q]
-    w = x[A_W]
-    d = x[A_D]
-    x[A_Q] = q + w
-    x[A_W] = w + d + u + x[A_M0] * x[A_EQ] + x[A_L0] * x[A_EW]
-    x[A_D] = d + x[A_M1] * x[A_EQ]
-    x[A_EQ] = 0.0
-    x[A_EW] = 0.0
+    q = x[ATT.q]
+    w = x[ATT.w]
+    d = x[ATT.d]
+    x[ATT.q] = q + w
+    x[ATT.w] = w + d + u + x[ATT.m0] * x[ATT.e_q] + x[ATT.l0] * x[ATT.e_w]
+    x[ATT.d] = d + x[ATT.m1] * x[ATT.e_q]
+    x[ATT.e_q] = 0.0
+    x[ATT.e_w] = 0.0
 
 
 class AttitudePredictor:
     """Predictor (25); call :meth:`measure` then :meth:`propagate` once per control step.
 
-    ``state`` (optional): the ``A_SIZE`` float64 array to keep the state in (a view into the
+    ``state`` (optional): the ``ATT.size`` float64 array to keep the state in (a view into the
     navigation's state vector); a new one by default.
     """
 
     def __init__(self, gains: AttitudePredictorGains, state: NDArray[np.float64] | None = None) -> None:
-        self._x = np.zeros(A_SIZE) if state is None else state
-        if self._x.shape != (A_SIZE,) or self._x.dtype != np.float64:
-            raise ValueError(f"state must be a float64 array of shape ({A_SIZE},)")
+        self._x = np.zeros(ATT.size) if state is None else state
+        if self._x.shape != (ATT.size,) or self._x.dtype != np.float64:
+            raise ValueError(f"state must be a float64 array of shape ({ATT.size},)")
         self._x[:] = 0.0
         self.gains = gains
 
@@ -85,13 +85,13 @@ class AttitudePredictor:
     @gains.setter
     def gains(self, g: AttitudePredictorGains) -> None:
         self._gains = g
-        self._x[A_L0], self._x[A_M0], self._x[A_M1] = g.l0, g.m0, g.m1
+        self._x[ATT.l0], self._x[ATT.m0], self._x[ATT.m1] = g.l0, g.m0, g.m1
 
-    q = property(lambda self: self._x.item(A_Q), lambda self, v: self._x.__setitem__(A_Q, v),
+    q = property(lambda self: self._x.item(ATT.q), lambda self, v: self._x.__setitem__(ATT.q, v),
                  doc="tilt (or yaw) estimate q̂")
-    w = property(lambda self: self._x.item(A_W), lambda self, v: self._x.__setitem__(A_W, v),
+    w = property(lambda self: self._x.item(ATT.w), lambda self, v: self._x.__setitem__(ATT.w, v),
                  doc="rate estimate Ω̂ = q̇ T (model units)")
-    d = property(lambda self: self._x.item(A_D), lambda self, v: self._x.__setitem__(A_D, v),
+    d = property(lambda self: self._x.item(ATT.d), lambda self, v: self._x.__setitem__(ATT.d, v),
                  doc="disturbance estimate d̂_q (per step²)")
 
     def reset(self, q: float = 0.0, w: float = 0.0, d: float = 0.0) -> None:
@@ -100,7 +100,7 @@ class AttitudePredictor:
     def measure(self, y_q: float, y_w: float) -> tuple[float, float]:
         """Model errors of the current step (used by the next :meth:`propagate`)."""
         attitude_measure(self._x, float(y_q), float(y_w))
-        return self._x.item(A_EQ), self._x.item(A_EW)
+        return self._x.item(ATT.e_q), self._x.item(ATT.e_w)
 
     def propagate(self, u: float) -> None:
         """Advance one control step with the command ``u`` (model units) of the current step."""

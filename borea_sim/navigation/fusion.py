@@ -48,14 +48,12 @@ from borea_sim.design.bandwidth import (
     velocity_aided_design,
 )
 from borea_sim.gnc_params import NavigationParams, TimingParams
+from borea_sim.layout import Layout
 from borea_sim.maths import kinematics as _fl
 from borea_sim.maths.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
 from borea_sim.maths.pole_placement import attitude_predictor_gains, lifted_predictor_gains
 from borea_sim.navigation.ahrs import (
-    H_INIT,
-    H_MAGERR,
-    H_Q,
-    H_SIZE,
+    AHRS,
     Ahrs,
     _rot,
     ahrs_correct,
@@ -65,10 +63,7 @@ from borea_sim.navigation.ahrs import (
     ahrs_set_mag_bias,
 )
 from borea_sim.navigation.attitude_predictor import (
-    A_D,
-    A_Q,
-    A_SIZE,
-    A_W,
+    ATT,
     AttitudePredictor,
     attitude_measure,
     attitude_propagate,
@@ -76,9 +71,7 @@ from borea_sim.navigation.attitude_predictor import (
 )
 from borea_sim.navigation.initialisation import below_minimum_height, fuse_heights, initial_attitude
 from borea_sim.navigation.position_predictor import (
-    P_D,
-    P_V,
-    P_Z,
+    POS,
     PositionPredictor,
     position_measure,
     position_propagate,
@@ -102,35 +95,32 @@ __all__ = ["Navigation", "nav_attitude", "nav_command", "nav_output", "nav_updat
 _MIN_VARIANCE = 1e-8  # m², floor for inverse-variance weights (ideal sensors report 0)
 
 # ---------------------------------------------------------------------------- state layout
-# float64 state: the attitude filter, the attitude predictors (tilt x, tilt y, spin), the navigation's own
-# values, then the position predictors (vertical, paper x, paper y; position_sizes(history) each)
-X_AHRS = 0
-X_TILT = (X_AHRS + H_SIZE, X_AHRS + H_SIZE + A_SIZE)
-X_SPIN = X_AHRS + H_SIZE + 2 * A_SIZE
-_XN = X_SPIN + A_SIZE
-X_DRAW = _XN           # 3: low-passed raw accelerometer disturbance (paper x, paper y, vertical)
-X_DFAST = _XN + 3      # 3: its high-frequency part, added to the estimated disturbance
-X_GYRO = _XN + 6       # 3: mean bias-corrected body rate of the step
-X_YAW = _XN + 9        # unwrapped yaw (continuous across ±π)
-X_TM = _XN + 10        # 2: the attitude filter's tilt of the last step (input α q of (26))
-X_HAS_TM = _XN + 12    # 1 once X_TM holds a tilt
-X_LP = _XN + 13        # gain of the disturbance channel's low-pass
-X_T = _XN + 14         # control step (s)
-X_G = _XN + 15         # gravity (m/s²)
-X_ACC = _XN + 16       # 3: mean specific force of the step (B)
-X_CMD = _XN + 19       # 5: the command of the last step: a, u_z, u_tilt x, u_tilt y, u_yaw (set_command)
-X_AM = _XN + 24        # 3: its model acceleration a q̂ (paper x, paper y), u_z: the disturbance channel's
-X_VINS = _XN + 27      # 3: the specific force integrated in L, Σ (R̂ f̄_B − g e3) T (velocity-aided attitude)
-X_VRING = _XN + 30     # VR_N rows (tick, X_VINS at the end of that tick): the integral at past ticks
-VR_N = 32              # 0.64 s of ticks: a fix interval (velocity_aiding_max_interval_s) plus its latency
-X_POS = X_VRING + 4 * VR_N  # the position predictors
-# int64 state: tick, last IMU stamp and whether there is one, then the position predictors
-J_TICK, J_LAST, J_HAS_LAST = 0, 1, 2
-J_POS = 3
-# the estimate written by nav_output
-O_POS, O_VEL, O_DIST, O_TILT, O_TILT_RATE, O_TILT_DIST = 0, 3, 6, 9, 11, 13
-O_YAW, O_YAW_RATE, O_YAW_DIST, O_QUAT, O_GYRO = 15, 16, 17, 18, 22
-O_SIZE = 25
+#: The navigation's float64 state: the attitude filter, the attitude predictors (tilt x, tilt y, spin), the
+#: navigation's own values, then (from ``NAV.size`` on) the position predictors (vertical, paper x, paper y;
+#: position_sizes(history) each). Its own values: the low-passed raw accelerometer disturbance (paper x,
+#: paper y, vertical) and its high-frequency part (added to the estimated disturbance), the mean
+#: bias-corrected body rate of the step, the unwrapped yaw (continuous across ±π), the attitude filter's
+#: tilt of the last step (input α q of (26)) and 1 once it holds one, the gain of the disturbance
+#: channel's low-pass, the control step ``T`` (s), gravity (m/s²), the mean specific force of the step (B),
+#: the command of the last step (a, u_z, u_tilt x, u_tilt y, u_yaw; set_command), its model acceleration
+#: a q̂ (paper x, paper y) and u_z (the disturbance channel's), the specific force integrated in L,
+#: Σ (R̂ f̄_B − g e3) T (velocity-aided attitude), and a ring of VR_N rows (tick, that integral at the end
+#: of the tick): the integral at past ticks.
+VR_N = 32  # 0.64 s of ticks: a fix interval (velocity_aiding_max_interval_s) plus its latency
+NAV = Layout("NavigationState", ahrs=AHRS.size, tilt_x=ATT.size, tilt_y=ATT.size, spin=ATT.size, d_raw=3,
+             d_fast=3, gyro=3, yaw=1, tilt_m=2, has_tilt_m=1, lp=1, T=1, g=1, acc=3, cmd=5, a_model=3,
+             v_ins=3, v_ring=4 * VR_N)
+_TILT = (NAV.tilt_x, NAV.tilt_y)
+#: The navigation's int64 state: tick, last IMU stamp and whether there is one, then (from ``NAV_I.size``
+#: on) the position predictors.
+NAV_I = Layout("NavigationTicks", tick=1, last=1, has_last=1)
+#: The estimate written by nav_output (the fields of NavEstimate).
+OUT = Layout("NavOutput", pos=3, vel=3, dist=3, tilt=2, tilt_rate=2, tilt_dist=2, yaw=1, yaw_rate=1,
+             yaw_dist=1, quat=4, gyro=3)
+_OUT_VECTORS = tuple(OUT.slice(n) for n in ("pos", "vel", "dist", "tilt", "tilt_rate", "tilt_dist", "quat",
+                                             "gyro"))
+#: The alignment's sums at rest: accelerometer samples and their sum, magnetometer samples and their sum.
+_ALIGN = Layout("AlignmentSums", n_acc=1, acc=3, n_mag=1, mag=3)
 # return codes of nav_update / nav_attitude
 NAV_DONE = 0
 NAV_NO_ATTITUDE = 1   # the attitude filter is not initialised: the caller initialises it, or waits
@@ -139,30 +129,32 @@ NAV_NO_ATTITUDE = 1   # the attitude filter is not initialised: the caller initi
 @njit
 def _pos_sizes(X: NDArray[np.float64], I: NDArray[np.int64]) -> tuple[int, int]:
     """Lengths of one position predictor's float64 and int64 state: predictor ``k`` (0 vertical, 1 paper x,
-    2 paper y) is ``X[X_POS + k nf : X_POS + (k+1) nf]``, ``I[J_POS + k ni : J_POS + (k+1) ni]``."""
-    return (X.size - X_POS) // 3, (I.size - J_POS) // 3
+    2 paper y) is ``X[NAV.size + k nf : NAV.size + (k+1) nf]``,
+    ``I[NAV_I.size + k ni : NAV_I.size + (k+1) ni]``."""
+    return (X.size - NAV.size) // 3, (I.size - NAV_I.size) // 3
 
 
 @njit
 def _propagate(X: NDArray[np.float64], I: NDArray[np.int64]) -> None:
-    """Predictors (24)–(26) one step ahead with the command of the current step (``X[X_CMD:]``)."""
-    thrust, u_z, u_tx, u_ty, u_yaw = X[X_CMD], X[X_CMD + 1], X[X_CMD + 2], X[X_CMD + 3], X[X_CMD + 4]
-    T = X[X_T]
+    """Predictors (24)–(26) one step ahead with the command of the current step (``X[NAV.cmd:]``)."""
+    u = NAV.cmd
+    thrust, u_z, u_tx, u_ty, u_yaw = X[u], X[u + 1], X[u + 2], X[u + 3], X[u + 4]
+    T = X[NAV.T]
     T2 = T * T
     alpha = thrust * T2
     nf, ni = _pos_sizes(X, I)
-    position_propagate(X[X_POS:X_POS + nf], I[J_POS:J_POS + ni], u_z * T2)
+    position_propagate(X[NAV.size:NAV.size + nf], I[NAV_I.size:NAV_I.size + ni], u_z * T2)
     for k in range(2):
         # the input α q of (26) from the measured tilt, not the predictor (25)'s state: (25) is slow
         # (4-6 rad/s, robustness of the tilt loop, docs/gnc.md R5) and lags the tilt under model error
-        tilt = X[X_TILT[k]:X_TILT[k] + A_SIZE]
-        q = tilt[A_Q] if X[X_HAS_TM] == 0.0 else X[X_TM + k]
-        a = X_POS + (k + 1) * nf
-        c = J_POS + (k + 1) * ni
+        tilt = X[_TILT[k]:_TILT[k] + ATT.size]
+        q = tilt[ATT.q] if X[NAV.has_tilt_m] == 0.0 else X[NAV.tilt_m + k]
+        a = NAV.size + (k + 1) * nf
+        c = NAV_I.size + (k + 1) * ni
         position_propagate(X[a:a + nf], I[c:c + ni], alpha * q)
         attitude_propagate(tilt, (u_tx if k == 0 else u_ty) * T2)
-    attitude_propagate(X[X_SPIN:X_SPIN + A_SIZE], u_yaw * T2)
-    I[J_TICK] += 1
+    attitude_propagate(X[NAV.spin:NAV.spin + ATT.size], u_yaw * T2)
+    I[NAV_I.tick] += 1
 
 
 @njit
@@ -170,7 +162,7 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
                  stamps: NDArray[np.int64], n: int, mag: NDArray[np.float64], has_mag: bool, first: bool,
                  started: bool) -> None:
     """The attitude step of a control step with ``n`` IMU samples (``imu[6k:6k+6]`` specific force and
-    rate of sample ``k``, stamped ``stamps[k]``; mean specific force in ``X[X_ACC:]``): attitude filter
+    rate of sample ``k``, stamped ``stamps[k]``; mean specific force in ``X[NAV.acc:]``): attitude filter
     correction and propagation, accelerometer disturbance channel, and the measurements of the attitude
     predictors (25) (tilt (10), tilt rate (14), yaw and yaw rate (5)).
 
@@ -180,44 +172,44 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     ``first``: the filter has just been initialised; the attitude
     predictors start at the measured attitude.
     """
-    T = X[X_T]
-    ahrs = X[X_AHRS:X_AHRS + H_SIZE]
-    tx = X[X_TILT[0]:X_TILT[0] + A_SIZE]
-    ty = X[X_TILT[1]:X_TILT[1] + A_SIZE]
-    spin = X[X_SPIN:X_SPIN + A_SIZE]
+    T = X[NAV.T]
+    ahrs = X[NAV.ahrs:NAV.ahrs + AHRS.size]
+    tx = X[_TILT[0]:_TILT[0] + ATT.size]
+    ty = X[_TILT[1]:_TILT[1] + ATT.size]
+    spin = X[NAV.spin:NAV.spin + ATT.size]
     nf, _ = _pos_sizes(X, I)
-    xz = X[X_POS:X_POS + nf]
-    xh0 = X[X_POS + nf:X_POS + 2 * nf]
-    xh1 = X[X_POS + 2 * nf:X_POS + 3 * nf]
-    thrust, u_z = X[X_CMD], X[X_CMD + 1]
+    xz = X[NAV.size:NAV.size + nf]
+    xh0 = X[NAV.size + nf:NAV.size + 2 * nf]
+    xh1 = X[NAV.size + 2 * nf:NAV.size + 3 * nf]
+    thrust, u_z = X[NAV.cmd], X[NAV.cmd + 1]
     # translational acceleration estimate in L (command + disturbance), for the attitude filter
     T2 = T * T
-    ax = thrust * tx[A_Q] + xh0[P_D] / T2
-    ay = thrust * ty[A_Q] + xh1[P_D] / T2
-    az = u_z + xz[P_D] / T2
+    ax = thrust * tx[ATT.q] + xh0[POS.d] / T2
+    ay = thrust * ty[ATT.q] + xh1[POS.d] / T2
+    az = u_z + xz[POS.d] / T2
     lx, ly, lz = ay, -ax, az
-    acc_x, acc_y, acc_z = X[X_ACC], X[X_ACC + 1], X[X_ACC + 2]
+    acc_x, acc_y, acc_z = X[NAV.acc], X[NAV.acc + 1], X[NAV.acc + 2]
     ahrs_correct(ahrs, acc_x, acc_y, acc_z, lx, ly, lz, has_mag, mag[0], mag[1], mag[2])
     at_rest = thrust == 0.0  # rotors idle: resting on the ground
     dts = np.empty(n)
-    last = I[J_LAST]
-    has_last = I[J_HAS_LAST] != 0
+    last = I[NAV_I.last]
+    has_last = I[NAV_I.has_last] != 0
     for k in range(n):
         s = stamps[k]
         dts[k] = T / n if not has_last or s <= last else (s - last) * 1e-9
         last = s
         has_last = True
-    I[J_LAST] = last
-    I[J_HAS_LAST] = 1
+    I[NAV_I.last] = last
+    I[NAV_I.has_last] = 1
     row = imu.size // n  # 6: specific force, then rate
     sx, sy, sz, _, _, _ = ahrs_propagate(ahrs, imu, row // 2, row, dts, n, at_rest)
     w = (sx / n, sy / n, sz / n)
-    X[X_GYRO] = w[0]
-    X[X_GYRO + 1] = w[1]
-    X[X_GYRO + 2] = w[2]
+    X[NAV.gyro] = w[0]
+    X[NAV.gyro + 1] = w[1]
+    X[NAV.gyro + 2] = w[2]
     if started:
-        _accel_disturbance(X, acc_x, acc_y, acc_z, X[X_AM], X[X_AM + 1], X[X_AM + 2])
-    _integrate_specific_force(X, I[J_TICK], acc_x, acc_y, acc_z)
+        _accel_disturbance(X, acc_x, acc_y, acc_z, X[NAV.a_model], X[NAV.a_model + 1], X[NAV.a_model + 2])
+    _integrate_specific_force(X, I[NAV_I.tick], acc_x, acc_y, acc_z)
     phi, theta, psi = ahrs_euler(ahrs)
     qx, qy = _fl.tilt_from_euler(phi, theta)  # eq. (10)
     Wx, Wy = _fl.tilt_rate_from_body_rate(phi, theta, psi, w)  # eq. (14)
@@ -225,32 +217,33 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
         attitude_reset(tx, qx, 0.0, 0.0)
         attitude_reset(ty, qy, 0.0, 0.0)
         attitude_reset(spin, psi, 0.0, 0.0)
-        X[X_YAW] = psi
-    X[X_TM] = qx
-    X[X_TM + 1] = qy
-    X[X_HAS_TM] = 1.0
+        X[NAV.yaw] = psi
+    X[NAV.tilt_m] = qx
+    X[NAV.tilt_m + 1] = qy
+    X[NAV.has_tilt_m] = 1.0
     attitude_measure(tx, qx, Wx * T)
     attitude_measure(ty, qy, Wy * T)
     # spin: keep ψ continuous across ±π so the predictor never sees a 2π jump
-    dpsi = remainder_port(psi - X[X_YAW], 2.0 * math.pi)
-    X[X_YAW] += dpsi
-    attitude_measure(spin, X[X_YAW], _fl.euler_rates_of(theta, psi, w[0], w[1], w[2])[2] * T)  # eq. (5)
+    dpsi = remainder_port(psi - X[NAV.yaw], 2.0 * math.pi)
+    X[NAV.yaw] += dpsi
+    attitude_measure(spin, X[NAV.yaw], _fl.euler_rates_of(theta, psi, w[0], w[1], w[2])[2] * T)  # eq. (5)
 
 
 @njit
 def _integrate_specific_force(X: NDArray[np.float64], tick: int, ax: float, ay: float, az: float) -> None:
-    """Add the step's ``(R̂ f̄_B − g e3) T`` to the integral ``X[X_VINS:]`` and keep it as the value at
+    """Add the step's ``(R̂ f̄_B − g e3) T`` to the integral ``X[NAV.v_ins:]`` and keep it as the value at
     ``tick`` in the ring (the velocity the IMU alone says was gained; docs/gnc.md, velocity aiding)."""
-    R = _rot((X[X_AHRS + H_Q], X[X_AHRS + H_Q + 1], X[X_AHRS + H_Q + 2], X[X_AHRS + H_Q + 3]))
-    T = X[X_T]
-    X[X_VINS] += (R[0][0] * ax + R[0][1] * ay + R[0][2] * az) * T
-    X[X_VINS + 1] += (R[1][0] * ax + R[1][1] * ay + R[1][2] * az) * T
-    X[X_VINS + 2] += (R[2][0] * ax + R[2][1] * ay + R[2][2] * az - X[X_G]) * T
-    r = X_VRING + 4 * (tick % VR_N)
+    q = NAV.ahrs + AHRS.q
+    R = _rot((X[q], X[q + 1], X[q + 2], X[q + 3]))
+    T = X[NAV.T]
+    X[NAV.v_ins] += (R[0][0] * ax + R[0][1] * ay + R[0][2] * az) * T
+    X[NAV.v_ins + 1] += (R[1][0] * ax + R[1][1] * ay + R[1][2] * az) * T
+    X[NAV.v_ins + 2] += (R[2][0] * ax + R[2][1] * ay + R[2][2] * az - X[NAV.g]) * T
+    r = NAV.v_ring + 4 * (tick % VR_N)
     X[r] = tick
-    X[r + 1] = X[X_VINS]
-    X[r + 2] = X[X_VINS + 1]
-    X[r + 3] = X[X_VINS + 2]
+    X[r + 1] = X[NAV.v_ins]
+    X[r + 2] = X[NAV.v_ins + 1]
+    X[r + 3] = X[NAV.v_ins + 2]
 
 
 @njit
@@ -263,48 +256,49 @@ def _accel_disturbance(X: NDArray[np.float64], ax: float, ay: float, az: float, 
     complementary split with crossover ``accel_disturbance_crossover_s``. A tilt error enters both
     ``R̂ f̄_B`` and ``a q̂`` with the same sign and cancels.
     """
-    R = _rot((X[X_AHRS + H_Q], X[X_AHRS + H_Q + 1], X[X_AHRS + H_Q + 2], X[X_AHRS + H_Q + 3]))
+    q = NAV.ahrs + AHRS.q
+    R = _rot((X[q], X[q + 1], X[q + 2], X[q + 3]))
     aL0 = R[0][0] * ax + R[0][1] * ay + R[0][2] * az
     aL1 = R[1][0] * ax + R[1][1] * ay + R[1][2] * az
-    aL2 = R[2][0] * ax + R[2][1] * ay + R[2][2] * az - X[X_G]
+    aL2 = R[2][0] * ax + R[2][1] * ay + R[2][2] * az - X[NAV.g]
     meas = (-aL1, aL0, aL2)  # paper x, paper y, vertical
     a_model = (am_x, am_y, am_z)
-    k = X[X_LP]
+    k = X[NAV.lp]
     for i in range(3):
         r = meas[i] - a_model[i]
-        X[X_DRAW + i] += k * (r - X[X_DRAW + i])
-        X[X_DFAST + i] = r - X[X_DRAW + i]
+        X[NAV.d_raw + i] += k * (r - X[NAV.d_raw + i])
+        X[NAV.d_fast + i] = r - X[NAV.d_raw + i]
 
 
 @njit
 def nav_output(X: NDArray[np.float64], I: NDArray[np.int64], out: NDArray[np.float64]) -> None:
     """The estimate in physical units (layout ``O_*``; paper axes → L: ``r_x = y``, ``r_y = −x``)."""
-    T = X[X_T]
+    T = X[NAV.T]
     nf, _ = _pos_sizes(X, I)
-    s = X[X_POS:X_POS + nf]
-    hx = X[X_POS + nf:X_POS + 2 * nf]
-    hy = X[X_POS + 2 * nf:X_POS + 3 * nf]
-    out[O_POS] = hy[P_Z]
-    out[O_POS + 1] = -hx[P_Z]
-    out[O_POS + 2] = s[P_Z]
-    out[O_VEL] = hy[P_V] / T
-    out[O_VEL + 1] = -hx[P_V] / T
-    out[O_VEL + 2] = s[P_V] / T
-    out[O_DIST] = hy[P_D] / (T * T) + X[X_DFAST + 1]
-    out[O_DIST + 1] = -hx[P_D] / (T * T) - X[X_DFAST]
-    out[O_DIST + 2] = s[P_D] / (T * T) + X[X_DFAST + 2]
+    s = X[NAV.size:NAV.size + nf]
+    hx = X[NAV.size + nf:NAV.size + 2 * nf]
+    hy = X[NAV.size + 2 * nf:NAV.size + 3 * nf]
+    out[OUT.pos] = hy[POS.z]
+    out[OUT.pos + 1] = -hx[POS.z]
+    out[OUT.pos + 2] = s[POS.z]
+    out[OUT.vel] = hy[POS.v] / T
+    out[OUT.vel + 1] = -hx[POS.v] / T
+    out[OUT.vel + 2] = s[POS.v] / T
+    out[OUT.dist] = hy[POS.d] / (T * T) + X[NAV.d_fast + 1]
+    out[OUT.dist + 1] = -hx[POS.d] / (T * T) - X[NAV.d_fast]
+    out[OUT.dist + 2] = s[POS.d] / (T * T) + X[NAV.d_fast + 2]
     for k in range(2):
-        o = X_TILT[k]
-        out[O_TILT + k] = X[o + A_Q]
-        out[O_TILT_RATE + k] = X[o + A_W] / T
-        out[O_TILT_DIST + k] = X[o + A_D] / (T * T)
-    out[O_YAW] = X[X_SPIN + A_Q]
-    out[O_YAW_RATE] = X[X_SPIN + A_W] / T
-    out[O_YAW_DIST] = X[X_SPIN + A_D] / (T * T)
+        o = _TILT[k]
+        out[OUT.tilt + k] = X[o + ATT.q]
+        out[OUT.tilt_rate + k] = X[o + ATT.w] / T
+        out[OUT.tilt_dist + k] = X[o + ATT.d] / (T * T)
+    out[OUT.yaw] = X[NAV.spin + ATT.q]
+    out[OUT.yaw_rate] = X[NAV.spin + ATT.w] / T
+    out[OUT.yaw_dist] = X[NAV.spin + ATT.d] / (T * T)
     for k in range(4):
-        out[O_QUAT + k] = X[X_AHRS + H_Q + k]
+        out[OUT.quat + k] = X[NAV.ahrs + AHRS.q + k]
     for k in range(3):
-        out[O_GYRO + k] = X[X_GYRO + k]
+        out[OUT.gyro + k] = X[NAV.gyro + k]
 
 
 @njit
@@ -312,14 +306,14 @@ def nav_command(X: NDArray[np.float64], thrust: float, u_z: float, u_tx: float, 
                 u_yaw: float) -> None:
     """The command of the current step (:meth:`Navigation.set_command`) and its model acceleration
     ``(a q̂_x, a q̂_y, u_z)`` with the tilt predictors' estimate now."""
-    X[X_CMD] = thrust
-    X[X_CMD + 1] = u_z
-    X[X_CMD + 2] = u_tx
-    X[X_CMD + 3] = u_ty
-    X[X_CMD + 4] = u_yaw
-    X[X_AM] = thrust * X[X_TILT[0] + A_Q]
-    X[X_AM + 1] = thrust * X[X_TILT[1] + A_Q]
-    X[X_AM + 2] = u_z
+    X[NAV.cmd] = thrust
+    X[NAV.cmd + 1] = u_z
+    X[NAV.cmd + 2] = u_tx
+    X[NAV.cmd + 3] = u_ty
+    X[NAV.cmd + 4] = u_yaw
+    X[NAV.a_model] = thrust * X[_TILT[0] + ATT.q]
+    X[NAV.a_model + 1] = thrust * X[_TILT[1] + ATT.q]
+    X[NAV.a_model + 2] = u_z
 
 
 @njit
@@ -331,20 +325,20 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
     first fix, the attitude step (:func:`nav_attitude`) and the estimate (:func:`nav_output`).
 
     Returns ``NAV_DONE``, or ``NAV_NO_ATTITUDE`` (the filter is not initialised: the attitude step is left
-    to the caller, the mean specific force in ``X[X_ACC:]``). ``first`` is passed on to
+    to the caller, the mean specific force in ``X[NAV.acc:]``). ``first`` is passed on to
     :func:`nav_attitude` (the caller's ``False``: an argument, not a constant here, see
     :mod:`position_predictor` on literals).
     """
     if started:
-        while I[J_TICK] < tick:
+        while I[NAV_I.tick] < tick:
             _propagate(X, I)
     else:
-        I[J_TICK] = tick
+        I[NAV_I.tick] = tick
     if not position_initialised:
         nf, ni = _pos_sizes(X, I)
         for k in range(3):  # held (at O) until the first fix initialises them
-            a = X_POS + k * nf
-            c = J_POS + k * ni
+            a = NAV.size + k * nf
+            c = NAV_I.size + k * ni
             position_reset(X[a:a + nf], I[c:c + ni], 0.0, 0.0, 0.0, tick)
     if n > 0:
         # mean specific force, summed in sample order (as numpy's sum over axis 0 does)
@@ -353,10 +347,10 @@ def nav_update(X: NDArray[np.float64], I: NDArray[np.int64], tick: int, started:
             ax += imu[6 * k]
             ay += imu[6 * k + 1]
             az += imu[6 * k + 2]
-        X[X_ACC] = ax / n
-        X[X_ACC + 1] = ay / n
-        X[X_ACC + 2] = az / n
-        if X[X_AHRS + H_INIT] == 0.0:
+        X[NAV.acc] = ax / n
+        X[NAV.acc + 1] = ay / n
+        X[NAV.acc + 2] = az / n
+        if X[NAV.ahrs + AHRS.init] == 0.0:
             return NAV_NO_ATTITUDE
         nav_attitude(X, I, imu, stamps, n, mag, has_mag, first, started)
     nav_output(X, I, out)
@@ -392,12 +386,13 @@ class Navigation:
         self._max_late = math.ceil(params.max_latency_s / timing.control_dt_s)
         self._n_fix = n
         nf, ni = position_sizes(hist)
-        self._x = X = np.zeros(X_POS + 3 * nf)
-        self._i = I = np.zeros(J_POS + 3 * ni, dtype=np.int64)
-        self._out = np.zeros(O_SIZE)
+        self._x = X = np.zeros(NAV.size + 3 * nf)
+        self._i = I = np.zeros(NAV_I.size + 3 * ni, dtype=np.int64)
+        self._out = np.zeros(OUT.size)
 
         def pos_view(k: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-            return X[X_POS + k * nf:X_POS + (k + 1) * nf], I[J_POS + k * ni:J_POS + (k + 1) * ni]
+            x0, i0 = NAV.size + k * nf, NAV_I.size + k * ni
+            return X[x0:x0 + nf], I[i0:i0 + ni]
 
         gz = lifted_predictor_gains(params.vertical_eigenvalues, n)
         gh = lifted_predictor_gains(params.horizontal_eigenvalues, n)
@@ -408,12 +403,12 @@ class Navigation:
         self.horiz = (PositionPredictor(gh, hist, *self._pos_state[1]),
                       PositionPredictor(gh, hist, *self._pos_state[2]))
         ga = attitude_predictor_gains(params.attitude_eigenvalues)
-        self.tilt = tuple(AttitudePredictor(ga, X[o:o + A_SIZE]) for o in X_TILT)
+        self.tilt = tuple(AttitudePredictor(ga, X[o:o + ATT.size]) for o in _TILT)
         self.spin = AttitudePredictor(attitude_predictor_gains(params.spin_eigenvalues),
-                                      X[X_SPIN:X_SPIN + A_SIZE])
-        self.ahrs = Ahrs(params.ahrs, gravity_m_s2, mag_declination_rad, X[X_AHRS:X_AHRS + H_SIZE])
+                                      X[NAV.spin:NAV.spin + ATT.size])
+        self.ahrs = Ahrs(params.ahrs, gravity_m_s2, mag_declination_rad, X[NAV.ahrs:NAV.ahrs + AHRS.size])
         self.g = gravity_m_s2
-        X[X_T], X[X_G] = self.T, gravity_m_s2
+        X[NAV.T], X[NAV.g] = self.T, gravity_m_s2
         self.home = home
         self._ltp: tuple[object, LocalTangentPlane] | None = None  # (home, its ENU frame), see _enu
         self._started = False
@@ -442,7 +437,7 @@ class Navigation:
         self._hd_hist: list[tuple[int, tuple[float, float, float], list[float]]] = []
         self._hd_sums = [0.0, 0.0, -1]
         self._hd_tilt2 = math.sin(math.radians(params.heading_aiding_max_tilt_error_deg)) ** 2
-        X[X_VRING:X_VRING + 4 * VR_N:4] = -1.0  # no tick in the ring yet
+        X[NAV.v_ring:NAV.v_ring + 4 * VR_N:4] = -1.0  # no tick in the ring yet
         self._imu_v: list[Any] = []   # accel_B, gyro_B, accel_B, ... of the IMU samples of the step
         self._imu_t: list[int] = []   # their stamps
         self._mag: MagSample | None = None
@@ -451,7 +446,7 @@ class Navigation:
         self._cmd = EmcCommand(0, 0.0, 0.0, (0.0, 0.0), 0.0)  # idle until control says otherwise
         self._model_error = [0.0, 0.0, 0.0]  # L axes
         # accelerometer disturbance channel (complementary to the predictors' disturbance states)
-        X[X_LP] = 1.0 - math.exp(-self.T / params.accel_disturbance_crossover_s)
+        X[NAV.lp] = 1.0 - math.exp(-self.T / params.accel_disturbance_crossover_s)
         # GNSS height offset from the ultrasound (height reference, docs/gnc.md)
         period = params.position_measurement_period_s
         self._z_offset, self._z_offset_n = 0.0, 0
@@ -466,7 +461,7 @@ class Navigation:
     @property
     def tick(self) -> int:
         """The control step the predictors are at."""
-        return self._i.item(J_TICK)  # type: ignore[no-any-return]
+        return self._i.item(NAV_I.tick)  # type: ignore[no-any-return]
 
     # ------------------------------------------------------------------ inputs
     def ingest(self, sample: SensorSample) -> None:
@@ -563,8 +558,8 @@ class Navigation:
                             mag is not None, False, out)
         # not initialised: heading comes from the magnetometer, else wait for its first sample
         if status == NAV_NO_ATTITUDE and mag is not None:
-            self.ahrs.initialise(X[X_ACC:X_ACC + 3].tolist(), mag.field_B)
-            I[J_LAST], I[J_HAS_LAST] = stamps.item(n - 1), 1
+            self.ahrs.initialise(X[NAV.acc:NAV.acc + 3].tolist(), mag.field_B)
+            I[NAV_I.last], I[NAV_I.has_last] = stamps.item(n - 1), 1
             nav_attitude(X, I, imu, stamps, n, _NO_MAG, False, True, self._started)
         if self._fixes:
             self._position_step(tick)
@@ -581,11 +576,11 @@ class Navigation:
             self._fixes_used = False
         self._started = True
         o = out.tolist()
+        pos, vel, dist, tilt, tilt_rate, tilt_dist, quat, gyro = (tuple(o[f]) for f in _OUT_VECTORS)
         return NavEstimate(
-            stamp_ns, (o[0], o[1], o[2]), (o[3], o[4], o[5]), (o[6], o[7], o[8]), (o[9], o[10]),
-            (o[11], o[12]), (o[13], o[14]), o[15], o[16], o[17], (o[18], o[19], o[20], o[21]),
-            (o[22], o[23], o[24]), tuple(self._model_error),
-            X.item(X_AHRS + H_INIT) != 0.0 and self.position_initialised
+            stamp_ns, pos, vel, dist, tilt, tilt_rate, tilt_dist, o[OUT.yaw], o[OUT.yaw_rate],
+            o[OUT.yaw_dist], quat, gyro, tuple(self._model_error),
+            X.item(NAV.ahrs + AHRS.init) != 0.0 and self.position_initialised
             and (self.aligned or self._in_flight_start), self.aligned)
 
     def restart(self) -> None:
@@ -599,7 +594,7 @@ class Navigation:
         self._fixes.clear()
         self._model_error = [0.0, 0.0, 0.0]
         self._z_offset, self._z_offset_n = 0.0, 0
-        self._x[X_HAS_TM] = 0.0  # no measured tilt: (26) takes the predictor's until the next one
+        self._x[NAV.has_tilt_m] = 0.0  # no measured tilt: (26) takes the predictor's until the next one
         self.aligned = self._in_flight_start = False
         self._align = None
         self._vels.clear()
@@ -608,10 +603,10 @@ class Navigation:
         self._aided_chosen = False
         self.velocity_aided_designs = {}
         self._vel_base = None
-        ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
+        ahrs_set_aided(self._x[NAV.ahrs:NAV.ahrs + AHRS.size], 0.0, 0.0, 0.0, 0.0)
         self._hd_hist.clear()
         self._hd_sums = [0.0, 0.0, -1]
-        ahrs_set_mag_bias(self._x[X_AHRS:X_AHRS + H_SIZE], 0.0)
+        ahrs_set_mag_bias(self._x[NAV.ahrs:NAV.ahrs + AHRS.size], 0.0)
 
     # ------------------------------------------------------------------ pre-flight alignment
     def _align_step(self, imu: NDArray[np.float64], n: int, mag: MagSample | None) -> None:
@@ -634,9 +629,9 @@ class Navigation:
             if not rest:
                 self._in_flight_start = True
                 return
-            self._align = [0.0] * 8
+            self._align = [0.0] * _ALIGN.size
         a = self._align
-        ax, ay, az = X[X_ACC:X_ACC + 3].tolist()
+        ax, ay, az = X[NAV.acc:NAV.acc + 3].tolist()
         g_max = self.params.ahrs.rest_gyro_max_rad_s
         still = rest and n > 0 and abs(math.sqrt(ax * ax + ay * ay + az * az) - self.g) \
             < self.params.alignment_accel_tolerance_m_s2
@@ -644,45 +639,46 @@ class Navigation:
             rates = imu.reshape(n, 6)[:, 3:]
             still = bool(np.max(np.sum(rates * rates, axis=1)) < g_max * g_max)
         if not still:
-            a[:] = [0.0] * 8
+            a[:] = [0.0] * _ALIGN.size
             return
-        a[0] += 1.0
-        a[1] += ax
-        a[2] += ay
-        a[3] += az
+        a[_ALIGN.n_acc] += 1.0
+        a[_ALIGN.acc] += ax
+        a[_ALIGN.acc + 1] += ay
+        a[_ALIGN.acc + 2] += az
         if mag is not None:
             mx, my, mz = (float(c) for c in mag.field_B)
-            a[4] += 1.0
-            a[5] += mx
-            a[6] += my
-            a[7] += mz
-        if a[0] < self._align_steps:
+            a[_ALIGN.n_mag] += 1.0
+            a[_ALIGN.mag] += mx
+            a[_ALIGN.mag + 1] += my
+            a[_ALIGN.mag + 2] += mz
+        if a[_ALIGN.n_acc] < self._align_steps:
             return
-        if a[4] > 0.0:
-            k, m = a[0], a[4]
-            self.ahrs.quat = initial_attitude((a[1] / k, a[2] / k, a[3] / k), (a[5] / m, a[6] / m, a[7] / m),
-                                              self.ahrs.mag_ref_heading)
+        if a[_ALIGN.n_mag] > 0.0:
+            k, m = a[_ALIGN.n_acc], a[_ALIGN.n_mag]
+            f, h = _ALIGN.acc, _ALIGN.mag
+            acc, mag_B = (a[f] / k, a[f + 1] / k, a[f + 2] / k), (a[h] / m, a[h + 1] / m, a[h + 2] / m)
+            self.ahrs.quat = initial_attitude(acc, mag_B, self.ahrs.mag_ref_heading)
             self._restart_attitude_predictors()
         self.aligned = True
 
     def _restart_attitude_predictors(self) -> None:
         """The attitude predictors (25) at the filter's attitude, at rest; the velocity aiding restarts."""
         X = self._x
-        phi, theta, psi = ahrs_euler(X[X_AHRS:X_AHRS + H_SIZE])
+        phi, theta, psi = ahrs_euler(X[NAV.ahrs:NAV.ahrs + AHRS.size])
         qx, qy = _fl.tilt_from_euler(phi, theta)
-        attitude_reset(X[X_TILT[0]:X_TILT[0] + A_SIZE], qx, 0.0, 0.0)
-        attitude_reset(X[X_TILT[1]:X_TILT[1] + A_SIZE], qy, 0.0, 0.0)
-        attitude_reset(X[X_SPIN:X_SPIN + A_SIZE], psi, 0.0, 0.0)
-        X[X_YAW] = psi
-        X[X_TM], X[X_TM + 1], X[X_HAS_TM] = qx, qy, 1.0
-        ahrs_set_aided(X[X_AHRS:X_AHRS + H_SIZE], 0.0, 0.0, 0.0, 0.0)
+        attitude_reset(X[_TILT[0]:_TILT[0] + ATT.size], qx, 0.0, 0.0)
+        attitude_reset(X[_TILT[1]:_TILT[1] + ATT.size], qy, 0.0, 0.0)
+        attitude_reset(X[NAV.spin:NAV.spin + ATT.size], psi, 0.0, 0.0)
+        X[NAV.yaw] = psi
+        X[NAV.tilt_m], X[NAV.tilt_m + 1], X[NAV.has_tilt_m] = qx, qy, 1.0
+        ahrs_set_aided(X[NAV.ahrs:NAV.ahrs + AHRS.size], 0.0, 0.0, 0.0, 0.0)
         self._vel_base = None
         self._fixes_used = True  # the estimate is formed again
 
     # ------------------------------------------------------------------ velocity-aided attitude
     def _ins_velocity_at(self, j: int) -> list[float] | None:
-        """The specific-force integral ``X_VINS`` at the end of tick ``j``, if still in the ring."""
-        r = X_VRING + 4 * (j % VR_N)
+        """The specific-force integral ``NAV.v_ins`` at the end of tick ``j``, if still in the ring."""
+        r = NAV.v_ring + 4 * (j % VR_N)
         row = self._x[r:r + 4].tolist()
         return row[1:] if row[0] == j else None
 
@@ -725,7 +721,7 @@ class Navigation:
                 self.counters["velocity_dropped"] += 1
                 continue
             d = na * nb
-            ahrs_set_aided(self._x[X_AHRS:X_AHRS + H_SIZE], (by * az - bz * ay) / d, (bz * ax - bx * az) / d,
+            ahrs_set_aided(self._x[NAV.slice("ahrs")], (by * az - bz * ay) / d, (bz * ax - bx * az) / d,
                            0.0, self._vel_hold)
             self.counters["velocity_applied"] += 1
 
@@ -759,11 +755,11 @@ class Navigation:
         sums = self._hd_sums
         p = self.params
         lam = 1.0 if sums[2] < 0 else math.exp(-(j - sums[2]) * self.T / p.heading_aiding_memory_s)
-        e_m = self._x.item(X_AHRS + H_MAGERR)
+        e_m = self._x.item(NAV.ahrs + AHRS.mag_err)
         sums[0] = lam * sums[0] + e_m * bb - (bx * ay - by * ax)
         sums[1] = lam * sums[1] + bb
         sums[2] = j
-        ahrs_set_mag_bias(self._x[X_AHRS:X_AHRS + H_SIZE], sums[0] / (sums[1] + p.heading_aiding_prior_m2_s2))
+        ahrs_set_mag_bias(self._x[NAV.slice("ahrs")], sums[0] / (sums[1] + p.heading_aiding_prior_m2_s2))
 
     def _position_step(self, tick: int) -> None:
         max_late = self._max_late
@@ -848,7 +844,7 @@ class Navigation:
         p = self.params
         if not self._cmd.thrust_accel_m_s2 < p.ground_contact_thrust_ratio * self.g:
             return False
-        ax, ay, az = self._x[X_ACC:X_ACC + 3].tolist()
+        ax, ay, az = self._x[NAV.acc:NAV.acc + 3].tolist()
         return abs(math.sqrt(ax * ax + ay * ay + az * az) - self.g) < p.alignment_accel_tolerance_m_s2
 
     def _ground_contact_step(self, tick: int) -> None:

@@ -29,8 +29,8 @@ With a GNSS (Doppler) velocity ``y_v`` of the same step the correction is the ve
 (the position corrects only the position: the receiver's position error is correlated over minutes, its
 Doppler velocity is not biased by it).
 
-The state lives in two flat arrays, ``float64`` (layout ``P_*``: state, pending error, gains, then one
-history row ``(z, v, d, p, u, e)`` per slot of a ring of ``history_steps``) and ``int64`` (``I_*``: tick,
+The state lives in two flat arrays, ``float64`` (layout :data:`POS`: state, pending error, gains, then one
+history row (:data:`SLOT`) per slot of a ring of ``history_steps``) and ``int64`` (:data:`POS_I`: tick,
 pending flag, the tick held by each history slot and whether it carries a model error), so the
 navigation kernel (:mod:`borea_sim.navigation.fusion`) runs :func:`position_propagate` on them
 directly; :class:`PositionPredictor` is the Python view of one such pair. (No kernel passes another
@@ -46,27 +46,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from borea_sim._compiled.jit import njit
+from borea_sim.layout import Layout
 from borea_sim.maths.pole_placement import PredictorGains
 
-__all__ = ["PositionPredictor", "PredictorState", "position_measure", "position_propagate", "position_reset",
-           "position_sizes", "velocity_measure"]
+__all__ = ["POS", "POS_I", "SLOT", "PositionPredictor", "PredictorState", "position_measure",
+           "position_propagate", "position_reset", "position_sizes", "velocity_measure"]
 
 # float64 layout: state, pending model error, last model error, gains, pending velocity model error, the
 # velocity-aided gains, then the history ring
-P_Z, P_V, P_D, P_P, P_PEND, P_LAST, P_BETA, P_L0, P_M0, P_M1 = range(10)
-P_PENDV, P_LZ, P_KV, P_KD = 10, 11, 12, 13
-P_HIST = 14
-P_ROW = 7  # z, v, d, p, u, e, e_v of one history slot
+POS = Layout("PositionPredictorState", z=1, v=1, d=1, p=1, pend=1, last=1, beta=1, l0=1, m0=1, m1=1,
+             pend_v=1, l_z=1, k_v=1, k_d=1)
+#: one history slot of the ring after :data:`POS`: the stored state, the input and both model errors
+SLOT = Layout("HistorySlot", z=1, v=1, d=1, p=1, u=1, e=1, e_v=1)
 # int64 layout: current tick, pending flags (position, velocity), then the ring's ticks, has-error and
 # has-velocity-error flags
-I_TICK, I_HAS_PEND, I_HAS_PENDV = 0, 1, 2
-I_SLOT = 3
+POS_I = Layout("PositionPredictorTicks", tick=1, has_pend=1, has_pend_v=1)
 _NO_TICK = np.iinfo(np.int64).min  # an empty history slot
 
 
 def position_sizes(history_steps: int) -> tuple[int, int]:
     """Lengths of the float64 and int64 state arrays of a predictor with ``history_steps``."""
-    return P_HIST + P_ROW * history_steps, I_SLOT + 3 * history_steps
+    return POS.size + SLOT.size * history_steps, POS_I.size + 3 * history_steps
 
 
 @dataclass(slots=True)
@@ -83,95 +83,96 @@ class PredictorState:
 def position_reset(x: NDArray[np.float64], xi: NDArray[np.int64], z: float, v: float, d: float,
                    tick: int) -> None:
     """Restart at ``tick`` with the state ``(z, v, d, p = 0)`` and an empty history."""
-    x[P_Z] = z
-    x[P_V] = v
-    x[P_D] = d
-    x[P_P] = 0.0
-    x[P_PEND] = 0.0
-    x[P_LAST] = 0.0
-    x[P_PENDV] = 0.0
-    xi[I_TICK] = tick
-    xi[I_HAS_PEND] = 0
-    xi[I_HAS_PENDV] = 0
-    for k in range(I_SLOT, xi.size):
+    x[POS.z] = z
+    x[POS.v] = v
+    x[POS.d] = d
+    x[POS.p] = 0.0
+    x[POS.pend] = 0.0
+    x[POS.last] = 0.0
+    x[POS.pend_v] = 0.0
+    xi[POS_I.tick] = tick
+    xi[POS_I.has_pend] = 0
+    xi[POS_I.has_pend_v] = 0
+    for k in range(POS_I.size, xi.size):
         xi[k] = _NO_TICK
 
 
 @njit
 def _advance(x: NDArray[np.float64], z: float, v: float, d: float, p: float, u: float, has_e: bool,
              e: float, has_ev: bool, ev: float) -> None:
-    """The state ``x[P_Z:P_P+1]`` becomes one step of (24)/(26) from the state ``(z, v, d, p)`` with
+    """The state ``x[POS.z:POS.p+1]`` becomes one step of (24)/(26) from the state ``(z, v, d, p)`` with
     input ``u`` and, if ``has_e``, the model error ``e`` (23) of that step; with a velocity model error
     ``ev`` (``has_ev``: a GNSS velocity of that step) the velocity-aided correction instead (docs/gnc.md
     §3.9, D1: ``v̂``, ``d̂`` from ``ev``, ``ẑ`` from ``e``; the filter ``p`` restarts at 0)."""
     if has_ev:
-        x[P_Z] = z + v + x[P_LZ] * e if has_e else z + v
-        x[P_V] = v + d + u + x[P_KV] * ev
-        x[P_D] = d + x[P_KD] * ev
-        x[P_P] = 0.0
+        x[POS.z] = z + v + x[POS.l_z] * e if has_e else z + v
+        x[POS.v] = v + d + u + x[POS.k_v] * ev
+        x[POS.d] = d + x[POS.k_d] * ev
+        x[POS.p] = 0.0
     elif has_e:
-        x[P_Z] = z + v
-        x[P_V] = v + d + u + x[P_L0] * e + x[P_M0] * p
-        x[P_D] = d + x[P_M1] * p
-        x[P_P] = (1.0 - x[P_BETA]) * p + e
+        x[POS.z] = z + v
+        x[POS.v] = v + d + u + x[POS.l0] * e + x[POS.m0] * p
+        x[POS.d] = d + x[POS.m1] * p
+        x[POS.p] = (1.0 - x[POS.beta]) * p + e
     else:
-        x[P_Z] = z + v
-        x[P_V] = v + d + u
-        x[P_D] = d
-        x[P_P] = p
+        x[POS.z] = z + v
+        x[POS.v] = v + d + u
+        x[POS.d] = d
+        x[POS.p] = p
 
 
 @njit
 def _store(x: NDArray[np.float64], row: int) -> None:
     """Copy the current state into the history row at ``x[row:row+4]``."""
-    x[row] = x[P_Z]
-    x[row + 1] = x[P_V]
-    x[row + 2] = x[P_D]
-    x[row + 3] = x[P_P]
+    x[row + SLOT.z] = x[POS.z]
+    x[row + SLOT.v] = x[POS.v]
+    x[row + SLOT.d] = x[POS.d]
+    x[row + SLOT.p] = x[POS.p]
 
 
 @njit
 def position_propagate(x: NDArray[np.float64], xi: NDArray[np.int64], u: float) -> None:
     """Advance from the current step to the next with the input ``u`` of the current step (and the
     model errors measured at it, if any), keeping the step in the history."""
-    h = (xi.size - I_SLOT) // 3
-    tick = xi[I_TICK]
+    h = (xi.size - POS_I.size) // 3
+    tick = xi[POS_I.tick]
     slot = tick % h
-    row = P_HIST + P_ROW * slot
-    has_e = xi[I_HAS_PEND] != 0
-    has_ev = xi[I_HAS_PENDV] != 0
-    e = x[P_PEND]
-    ev = x[P_PENDV]
+    row = POS.size + SLOT.size * slot
+    has_e = xi[POS_I.has_pend] != 0
+    has_ev = xi[POS_I.has_pend_v] != 0
+    e = x[POS.pend]
+    ev = x[POS.pend_v]
     _store(x, row)
-    x[row + 4] = u
-    x[row + 5] = e if has_e else 0.0
-    x[row + 6] = ev if has_ev else 0.0
-    xi[I_SLOT + slot] = tick
-    xi[I_SLOT + h + slot] = 1 if has_e else 0
-    xi[I_SLOT + 2 * h + slot] = 1 if has_ev else 0
-    _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], u, has_e, e, has_ev, ev)
-    xi[I_HAS_PEND] = 0
-    xi[I_HAS_PENDV] = 0
-    x[P_PEND] = 0.0
-    x[P_PENDV] = 0.0
-    xi[I_TICK] = tick + 1
+    x[row + SLOT.u] = u
+    x[row + SLOT.e] = e if has_e else 0.0
+    x[row + SLOT.e_v] = ev if has_ev else 0.0
+    xi[POS_I.size + slot] = tick
+    xi[POS_I.size + h + slot] = 1 if has_e else 0
+    xi[POS_I.size + 2 * h + slot] = 1 if has_ev else 0
+    _advance(x, x[POS.z], x[POS.v], x[POS.d], x[POS.p], u, has_e, e, has_ev, ev)
+    xi[POS_I.has_pend] = 0
+    xi[POS_I.has_pend_v] = 0
+    x[POS.pend] = 0.0
+    x[POS.pend_v] = 0.0
+    xi[POS_I.tick] = tick + 1
 
 
 @njit
 def _replay(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, cur: int) -> None:
     """Redo the step at ``tick`` from its stored state with its (new) model errors, then every later
     stored step up to ``cur`` (exact for this linear predictor)."""
-    h = (xi.size - I_SLOT) // 3
+    h = (xi.size - POS_I.size) // 3
     slot = tick % h
-    row = P_HIST + P_ROW * slot
-    _advance(x, x[row], x[row + 1], x[row + 2], x[row + 3], x[row + 4], xi[I_SLOT + h + slot] != 0,
-             x[row + 5], xi[I_SLOT + 2 * h + slot] != 0, x[row + 6])
+    row = POS.size + SLOT.size * slot
+    _advance(x, x[row + SLOT.z], x[row + SLOT.v], x[row + SLOT.d], x[row + SLOT.p], x[row + SLOT.u],
+             xi[POS_I.size + h + slot] != 0, x[row + SLOT.e], xi[POS_I.size + 2 * h + slot] != 0,
+             x[row + SLOT.e_v])
     for k in range(tick + 1, cur):  # replay from the corrected step to now
         sk = k % h
-        rk = P_HIST + P_ROW * sk
+        rk = POS.size + SLOT.size * sk
         _store(x, rk)
-        _advance(x, x[P_Z], x[P_V], x[P_D], x[P_P], x[rk + 4], xi[I_SLOT + h + sk] != 0, x[rk + 5],
-                 xi[I_SLOT + 2 * h + sk] != 0, x[rk + 6])
+        _advance(x, x[POS.z], x[POS.v], x[POS.d], x[POS.p], x[rk + SLOT.u], xi[POS_I.size + h + sk] != 0,
+                 x[rk + SLOT.e], xi[POS_I.size + 2 * h + sk] != 0, x[rk + SLOT.e_v])
 
 
 @njit
@@ -180,25 +181,25 @@ def position_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y
     """A position measurement ``y`` valid at ``tick`` (≤ the current one): ``(True, e)`` with the model
     error ``e`` (23), or ``(False, 0.0)`` when it is ignored (older than the history, or a second one for
     a step already corrected). A late one rewinds to its step and replays the stored inputs."""
-    cur = xi[I_TICK]
+    cur = xi[POS_I.tick]
     if tick == cur:
-        if xi[I_HAS_PEND] != 0:
+        if xi[POS_I.has_pend] != 0:
             return False, 0.0
-        e = y - x[P_Z]
-        x[P_PEND] = e
-        xi[I_HAS_PEND] = 1
-        x[P_LAST] = e
+        e = y - x[POS.z]
+        x[POS.pend] = e
+        xi[POS_I.has_pend] = 1
+        x[POS.last] = e
         return True, e
-    h = (xi.size - I_SLOT) // 3
+    h = (xi.size - POS_I.size) // 3
     slot = tick % h
-    if tick > cur or xi[I_SLOT + slot] != tick or xi[I_SLOT + h + slot] != 0:
+    if tick > cur or xi[POS_I.size + slot] != tick or xi[POS_I.size + h + slot] != 0:
         return False, 0.0
-    row = P_HIST + P_ROW * slot
-    e = y - x[row]
-    x[row + 5] = e
-    xi[I_SLOT + h + slot] = 1
+    row = POS.size + SLOT.size * slot
+    e = y - x[row + SLOT.z]
+    x[row + SLOT.e] = e
+    xi[POS_I.size + h + slot] = 1
     _replay(x, xi, tick, cur)
-    x[P_LAST] = e
+    x[POS.last] = e
     return True, e
 
 
@@ -208,22 +209,22 @@ def velocity_measure(x: NDArray[np.float64], xi: NDArray[np.int64], tick: int, y
     """A velocity measurement ``yv`` (m/step) valid at ``tick`` (≤ the current one): ``(True, e_v)`` with
     its model error ``e_v = yv − v̂``, used by the velocity-aided correction of that step; ``(False, 0.0)``
     when ignored (as :func:`position_measure`). A late one rewinds and replays."""
-    cur = xi[I_TICK]
+    cur = xi[POS_I.tick]
     if tick == cur:
-        if xi[I_HAS_PENDV] != 0:
+        if xi[POS_I.has_pend_v] != 0:
             return False, 0.0
-        ev = yv - x[P_V]
-        x[P_PENDV] = ev
-        xi[I_HAS_PENDV] = 1
+        ev = yv - x[POS.v]
+        x[POS.pend_v] = ev
+        xi[POS_I.has_pend_v] = 1
         return True, ev
-    h = (xi.size - I_SLOT) // 3
+    h = (xi.size - POS_I.size) // 3
     slot = tick % h
-    if tick > cur or xi[I_SLOT + slot] != tick or xi[I_SLOT + 2 * h + slot] != 0:
+    if tick > cur or xi[POS_I.size + slot] != tick or xi[POS_I.size + 2 * h + slot] != 0:
         return False, 0.0
-    row = P_HIST + P_ROW * slot
-    ev = yv - x[row + 1]
-    x[row + 6] = ev
-    xi[I_SLOT + 2 * h + slot] = 1
+    row = POS.size + SLOT.size * slot
+    ev = yv - x[row + SLOT.v]
+    x[row + SLOT.e_v] = ev
+    xi[POS_I.size + 2 * h + slot] = 1
     _replay(x, xi, tick, cur)
     return True, ev
 
@@ -268,28 +269,28 @@ class PositionPredictor:
     def gains(self, g: PredictorGains) -> None:
         self._gains = g
         x = self._x
-        x[P_BETA], x[P_L0], x[P_M0], x[P_M1] = g.beta, g.l0, g.m0, g.m1
-        x[P_LZ], x[P_KV], x[P_KD] = g.lz, g.kv, g.kd
+        x[POS.beta], x[POS.l0], x[POS.m0], x[POS.m1] = g.beta, g.l0, g.m0, g.m1
+        x[POS.l_z], x[POS.k_v], x[POS.k_d] = g.lz, g.kv, g.kd
 
     @property
     def tick(self) -> int:
         """The current step."""
-        return self._i.item(I_TICK)  # type: ignore[no-any-return]
+        return self._i.item(POS_I.tick)  # type: ignore[no-any-return]
 
     @property
     def state(self) -> PredictorState:
         """The state at the current step (a copy)."""
-        z, v, d, p = self._x[P_Z:P_P + 1].tolist()
+        z, v, d, p = self._x[POS.z:POS.p + 1].tolist()
         return PredictorState(z, v, d, p)
 
     @state.setter
     def state(self, s: PredictorState) -> None:
-        self._x[P_Z:P_P + 1] = (s.z, s.v, s.d, s.p)
+        self._x[POS.z:POS.p + 1] = (s.z, s.v, s.d, s.p)
 
     @property
     def last_error(self) -> float:
         """The model error (23) of the last measurement used (0 after a reset)."""
-        return self._x.item(P_LAST)  # type: ignore[no-any-return]
+        return self._x.item(POS.last)  # type: ignore[no-any-return]
 
     def reset(self, z: float, v: float = 0.0, d: float = 0.0, tick: int = 0) -> None:
         """Restart at ``tick`` with the given state and an empty history."""
