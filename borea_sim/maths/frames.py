@@ -175,6 +175,7 @@ def local_to_paper_xy(r_x: float, r_y: float) -> tuple[float, float]:
     return -r_y, r_x
 
 
+@njit
 def paper_xy_to_local(x: float, y: float) -> tuple[float, float]:
-    """Inverse of eq. (11): ``(r_x, r_y) = (y, -x)``."""
+    """Inverse of eq. (11): ``(r_x, r_y) = (y, -x)`` (a kernel: navigation writes its estimate in L by it)."""
     return y, -x

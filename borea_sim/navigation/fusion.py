@@ -50,6 +50,7 @@ from borea_sim.design.bandwidth import (
 from borea_sim.gnc_params import NavigationParams, TimingParams
 from borea_sim.layout import Layout
 from borea_sim.maths import kinematics as _fl
+from borea_sim.maths.frames import local_to_paper_xy, paper_xy_to_local
 from borea_sim.maths.geodesy import LocalTangentPlane, _home, geodetic_to_ecef
 from borea_sim.maths.pole_placement import attitude_predictor_gains, lifted_predictor_gains
 from borea_sim.navigation.ahrs import (
@@ -187,7 +188,8 @@ def nav_attitude(X: NDArray[np.float64], I: NDArray[np.int64], imu: NDArray[np.f
     ax = thrust * tx[ATT.q] + xh0[POS.d] / T2
     ay = thrust * ty[ATT.q] + xh1[POS.d] / T2
     az = u_z + xz[POS.d] / T2
-    lx, ly, lz = ay, -ax, az
+    lx, ly = paper_xy_to_local(ax, ay)
+    lz = az
     acc_x, acc_y, acc_z = X[NAV.acc], X[NAV.acc + 1], X[NAV.acc + 2]
     ahrs_correct(ahrs, acc_x, acc_y, acc_z, lx, ly, lz, has_mag, mag[0], mag[1], mag[2])
     at_rest = thrust == 0.0  # rotors idle: resting on the ground
@@ -261,7 +263,8 @@ def _accel_disturbance(X: NDArray[np.float64], ax: float, ay: float, az: float, 
     aL0 = R[0][0] * ax + R[0][1] * ay + R[0][2] * az
     aL1 = R[1][0] * ax + R[1][1] * ay + R[1][2] * az
     aL2 = R[2][0] * ax + R[2][1] * ay + R[2][2] * az - X[NAV.g]
-    meas = (-aL1, aL0, aL2)  # paper x, paper y, vertical
+    px, py = local_to_paper_xy(aL0, aL1)
+    meas = (px, py, aL2)  # paper x, paper y, vertical
     a_model = (am_x, am_y, am_z)
     k = X[NAV.lp]
     for i in range(3):
@@ -272,20 +275,21 @@ def _accel_disturbance(X: NDArray[np.float64], ax: float, ay: float, az: float, 
 
 @njit
 def nav_output(X: NDArray[np.float64], I: NDArray[np.int64], out: NDArray[np.float64]) -> None:
-    """The estimate in physical units (layout ``O_*``; paper axes → L: ``r_x = y``, ``r_y = −x``)."""
+    """The estimate in physical units (layout :data:`OUT`; paper axes → L by the inverse of eq. (11))."""
     T = X[NAV.T]
     nf, _ = _pos_sizes(X, I)
     s = X[NAV.size:NAV.size + nf]
     hx = X[NAV.size + nf:NAV.size + 2 * nf]
     hy = X[NAV.size + 2 * nf:NAV.size + 3 * nf]
-    out[OUT.pos] = hy[POS.z]
-    out[OUT.pos + 1] = -hx[POS.z]
+    out[OUT.pos], out[OUT.pos + 1] = paper_xy_to_local(hx[POS.z], hy[POS.z])
     out[OUT.pos + 2] = s[POS.z]
-    out[OUT.vel] = hy[POS.v] / T
-    out[OUT.vel + 1] = -hx[POS.v] / T
+    out[OUT.vel], out[OUT.vel + 1] = paper_xy_to_local(hx[POS.v] / T, hy[POS.v] / T)
     out[OUT.vel + 2] = s[POS.v] / T
-    out[OUT.dist] = hy[POS.d] / (T * T) + X[NAV.d_fast + 1]
-    out[OUT.dist + 1] = -hx[POS.d] / (T * T) - X[NAV.d_fast]
+    # the predictors' disturbance plus its high-frequency part, both turned into L (a + (−b) is a − b)
+    dx, dy = paper_xy_to_local(hx[POS.d] / (T * T), hy[POS.d] / (T * T))
+    fx, fy = paper_xy_to_local(X[NAV.d_fast], X[NAV.d_fast + 1])
+    out[OUT.dist] = dx + fx
+    out[OUT.dist + 1] = dy + fy
     out[OUT.dist + 2] = s[POS.d] / (T * T) + X[NAV.d_fast + 2]
     for k in range(2):
         o = _TILT[k]
@@ -478,7 +482,8 @@ class Navigation:
                 return
             east, north, up = self._enu(sample.latitude_deg, sample.longitude_deg, sample.altitude_m)
             fix = self._fixes.setdefault(sample.stamp_ns // self.dt_ns, _PositionFix())
-            fix.gps = (-north, east, up, max(sample.v_std_m ** 2, _MIN_VARIANCE))
+            px, py = local_to_paper_xy(east, north)
+            fix.gps = (px, py, up, max(sample.v_std_m ** 2, _MIN_VARIANCE))
             fix.h_std = float(sample.h_std_m)
         elif isinstance(sample, GpsVelocitySample):
             ve, vn, vu = (float(c) for c in sample.velocity_L_m_s)
@@ -782,7 +787,7 @@ class Navigation:
                 ex = self._measure(1, j, x)
                 ey = self._measure(2, j, y)
                 if ex is not None and ey is not None:
-                    self._model_error[0], self._model_error[1] = ey, -ex
+                    self._model_error[0], self._model_error[1] = paper_xy_to_local(ex, ey)
                 self.counters["gnss_dropped" if ex is None or ey is None else "gnss_applied"] += 1
                 zs.append((z, var))
             if zs:
