@@ -12,8 +12,8 @@ from borea_tools.architecture import cycles  # noqa: E402
 BLOCKS = ["plant", "sensors", "navigation", "guidance", "control", "supervisor"]
 #: what sits above the blocks: the batch loop, the factories, the campaign and the log/report
 ABOVE = ["simulation", "stack", "campaign"]
-#: cycles still waiting for a move inside a block another branch was editing (docs/architecture.md)
-KNOWN_CYCLES = [{"borea_sim.design.bandwidth", "borea_sim.design.covariance"}]
+#: cycles still waiting for a move (docs/architecture.md); none left
+KNOWN_CYCLES: list[set[str]] = []
 
 
 @pytest.fixture(scope="module")

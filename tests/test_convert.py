@@ -8,7 +8,7 @@ import pytest
 from borea_msgs_schema.cdr import deserialize, serialize
 from borea_msgs_schema.idl.nav_msgs import Odometry
 from borea_ros import convert
-from borea_sim.design.covariance import predictor_covariance
+from borea_sim.design.odometry import predictor_covariance
 from borea_sim.sensors.ultrasound import Ultrasound
 from borea_sim.signals import (
     EmcCommand,

@@ -16,7 +16,7 @@ from borea_ros import convert
 from borea_ros.nodes.navigation import NavigationNode
 from borea_ros.params import load_node_params
 from borea_sim.config import config_dir
-from borea_sim.design.covariance import predictor_covariance
+from borea_sim.design.odometry import predictor_covariance
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import PHASE_HOLD
 from borea_sim.sim_config import load_sim_config

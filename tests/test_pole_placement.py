@@ -144,8 +144,8 @@ def test_velocity_aided_gains_place_the_lifted_eigenvalues(n):
 def test_velocity_aided_design_follows_the_accuracies():
     """(D4–D6): the position eigenvalue is fast for an RTK fix (mm) and at its floor for a standalone fix
     (metres); the velocity-error σ scales with the Doppler σ and is below the position-only design's."""
-    from borea_sim.gnc_params import load_gnc
     from borea_sim.design.bandwidth import design_for_fix, velocity_aided_design
+    from borea_sim.gnc_params import load_gnc
 
     nav = load_gnc().navigation
     eig, w_min = tuple(nav.velocity_aided_eigenvalues), nav.velocity_aided_min_position_rad_s

@@ -22,7 +22,7 @@ import pytest
 import yaml
 
 from borea_ros.middleware.base import rclpy_status
-from borea_sim.design.covariance import predictor_covariance
+from borea_sim.design.odometry import predictor_covariance
 from borea_sim.mission.flight_log import read_log
 from borea_sim.sim_config import load_sim_config
 

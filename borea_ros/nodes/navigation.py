@@ -38,7 +38,7 @@ from borea_ros import convert
 from borea_ros.node import OK, WARN, SimNode, run_node
 from borea_ros.tf import static_tf_message, tf_cdr
 from borea_ros.urdf import urdf_from_config
-from borea_sim.design.covariance import predictor_covariance
+from borea_sim.design.odometry import predictor_covariance
 from borea_sim.navigation.reacquisition import ReacquisitionGate
 from borea_sim.stack import build_navigation
 
