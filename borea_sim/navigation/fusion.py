@@ -813,8 +813,9 @@ class Navigation:
                 self._choose_aided(sh, sv if has_up else math.inf)
             used = True
             if self._aided[0]:
-                used &= velocity_measure(*self._pos_state[1], j, -vn * T)[0]
-                used &= velocity_measure(*self._pos_state[2], j, ve * T)[0]
+                px, py = local_to_paper_xy(ve * T, vn * T)  # m/step, paper axes (eq. 11)
+                used &= velocity_measure(*self._pos_state[1], j, px)[0]
+                used &= velocity_measure(*self._pos_state[2], j, py)[0]
             if self._aided[1] and has_up:
                 used &= velocity_measure(*self._pos_state[0], j, vu * T)[0]
             self._fixes_used = True
