@@ -257,6 +257,10 @@ supervisor:
   # A better wind-envelope status is reported once it held this long (a worse one at once): near its
   # thresholds the monitor flickers several times a second (measured in a realtime take-off at load 30).
   envelope_calm_s: 1.0
+  # Pre-arm "height estimate settled" (PX4 COM_ARM_EKF_HGT): |vertical model error (23)| at rest below this.
+  # 0.5 m: half the land detector's stranded_height_m, so an estimate still moving at take-off cannot read
+  # a grounded vehicle as aloft; 1.7x the gnss grade's 0.3 m epoch noise, so a settled estimate passes.
+  prearm_max_height_model_error_m: 0.5
   land_detector:
     # PX4 LNDMC_Z_VEL_MAX default 0.5 m/s (v1.12; 0.25 in later releases): vertical speed estimate bound.
     # 0.5 for the gnss grade's velocity-estimate noise.

@@ -43,6 +43,10 @@ def test_prearm_reasons_name_each_failing_check():
     assert [r for r in prearm_failures(_nav(aligned=False)) if "not aligned" in r]
     assert any("not finite" in r for r in prearm_failures(_nav(pos=(math.nan, 0.0, 0.0))))
     assert prearm_failures(None) == ("no navigation estimate received",)
+    unsettled = replace(_nav(), model_error_m=(0.0, 0.0, 4.3))   # a vertical predictor still converging
+    assert prearm_failures(unsettled) == ()   # the check needs its limit (config: supervisor)
+    assert any("height estimate not settled" in r for r in prearm_failures(unsettled, 0.5))
+    assert prearm_failures(replace(unsettled, model_error_m=(3.0, 3.0, -0.4)), 0.5) == ()
 
 
 def test_takeoff_is_held_on_the_ground_until_the_checks_pass_and_the_refusal_says_why():

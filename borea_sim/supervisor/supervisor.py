@@ -99,6 +99,7 @@ class SupervisorParams:
     overrun_m: float = spec(gt=0.0)
     failsafe_hold_s: float = spec(ge=0.0)
     envelope_calm_s: float = spec(ge=0.0)
+    prearm_max_height_model_error_m: float = spec(gt=0.0)
     land_detector: LandDetectorParams
 
 
@@ -242,7 +243,7 @@ class Supervisor:
         self._stamp = stamp_ns
         g = self.guidance
         if nav is not None:
-            self.prearm = prearm_failures(nav)
+            self.prearm = prearm_failures(nav, self.params.prearm_max_height_model_error_m)
             self._watch_gap(stamp_ns, nav)
         if self._failsafe_new:
             self._failsafe_new = False
