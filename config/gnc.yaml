@@ -261,6 +261,10 @@ supervisor:
   # 0.5 m: half the land detector's stranded_height_m, so an estimate still moving at take-off cannot read
   # a grounded vehicle as aloft; 1.7x the gnss grade's 0.3 m epoch noise, so a settled estimate passes.
   prearm_max_height_model_error_m: 0.5
+  # The landing descent's reference leads the height estimate by at most this (PX4 land mode flies a velocity
+  # setpoint): 1.5x land_detector.contact_error_m, so the "not following" contact test still fires; chasing
+  # it adds at most k_z/k_v x 0.3 = 0.94 1/s x 0.3 m = 0.28 m/s to land_speed_m_s (control.vertical_eigenvalues).
+  max_descent_lead_m: 0.3
   land_detector:
     # PX4 LNDMC_Z_VEL_MAX default 0.5 m/s (v1.12; 0.25 in later releases): vertical speed estimate bound.
     # 0.5 for the gnss grade's velocity-estimate noise.

@@ -100,6 +100,7 @@ class SupervisorParams:
     failsafe_hold_s: float = spec(ge=0.0)
     envelope_calm_s: float = spec(ge=0.0)
     prearm_max_height_model_error_m: float = spec(gt=0.0)
+    max_descent_lead_m: float = spec(gt=0.0)
     land_detector: LandDetectorParams
 
 
@@ -379,6 +380,12 @@ class Supervisor:
         if echo is not None:
             tilt = math.hypot(*nav.tilt)
             height = min(height, max(echo, 0.0) * math.cos(min(tilt, 1.5)))
+        # the reference waits for the vehicle: it leads the height estimate by at most max_descent_lead_m, so
+        # an estimate held up by its height measurement (gnss grade, ultrasound beyond its tilt in strong
+        # wind) is not chased at the vertical law's position gain -- the descent flies at the scheduled speed
+        # on the velocity estimate, as PX4's land mode flies a velocity setpoint
+        if not d.at_floor:
+            d.z_m = max(d.z_m, z_est - self.params.max_descent_lead_m)
         z, vz_r, az = d.step(height)
         if d.at_floor and not self._overrun_told:
             self._overrun_told = True
