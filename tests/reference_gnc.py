@@ -246,6 +246,12 @@ def horizontal_command(law, ref, nav, a, T):
     c1, c2, c3, c4 = law.c
     alpha = a * T * T
     kx, kv, kq, kw = c4 / alpha, c3 / alpha, c2, c1
+    q_max = law.q_max
+    # W11 (added with the thrust-headroom tilt limit, issue 17): the collective cap balances the weight
+    # and the vertical disturbance only up to cos = (g - d_z)/a_c
+    c_w = (law.g - nav.accel_disturbance_m_s2[2]) / law.a_cap
+    if c_w > 0.0 and math.isfinite(c_w):
+        q_max = min(q_max, math.sqrt(max(0.0, 1.0 - c_w * c_w)))
     terms = []
     q_d = []
     for axis in (0, 1):
@@ -259,15 +265,15 @@ def horizontal_command(law, ref, nav, a, T):
         x_h = sg * nav.position_m[li]
         v_h = sg * nav.velocity_m_s[li]
         d_h = sg * nav.accel_disturbance_m_s2[li]
-        q_t = max(-law.q_max, min(law.q_max, (a_r - d_h) / a))
+        q_t = max(-q_max, min(q_max, (a_r - d_h) / a))
         terms.append((s_r, x_r - x_h, v_r - v_h, q_t, j_r))
         q_d.append(q_t + (kx * (x_r - x_h) + kv * (v_r - v_h) * T) / kq)
     # bound on the tilt demand (vector: |q| = sin of the total tilt)
     scale = 1.0
     n = math.hypot(q_d[0], q_d[1])
-    limited = law.limit_total_tilt and n > law.q_max
+    limited = law.limit_total_tilt and n > q_max
     if limited:
-        scale = law.q_max / n
+        scale = q_max / n
     dq = (scale * q_d[0] - nav.tilt[0], scale * q_d[1] - nav.tilt[1])
     if law.dq_max is not None:
         ne = math.hypot(dq[0], dq[1])

@@ -55,6 +55,6 @@ def tilt_authority(control: ControlParams, vehicle: VehicleParams, gravity_m_s2:
     a_c = 4.0 * (control.max_thrust_ratio * f_max - reserve) / vehicle.mass_kg
     a_v = vertical_authority_g * gravity_m_s2
     ratio = (gravity_m_s2 + a_v) / a_c
-    tilt = math.degrees(math.acos(ratio)) if ratio < 1.0 else 0.0
+    tilt = math.degrees(math.acos(ratio)) if 0.0 < ratio < 1.0 else 0.0   # a_c <= 0: no reserve left
     return TiltAuthority(f_max, reserve, alpha, a_c, a_v, tilt,
                          4.0 * f_max / (vehicle.mass_kg * gravity_m_s2))

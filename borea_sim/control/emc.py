@@ -22,6 +22,7 @@ import numpy as np
 from borea_sim._compiled.jit import njit
 from borea_sim._compiled.pymath import py_max, py_min, remainder
 from borea_sim.control.actuation import ACT, RotorActuation, actuate, rotor_momentum_of
+from borea_sim.control.authority import tilt_authority
 from borea_sim.control.base import COMMAND, ESTIMATE, REFERENCE, emc_command, pack_estimate, pack_reference
 from borea_sim.control.dispatch import WRENCH
 from borea_sim.control.horizontal import H, HorizontalLaw, horizontal_command
@@ -138,7 +139,8 @@ class EmcController(RotorActuation):
         self.k_spin = chain2_feedback(params.spin_eigenvalues)
         self.horizontal = HorizontalLaw(
             params.horizontal_eigenvalues, math.radians(params.max_tilt_deg), params.limit_total_tilt,
-            None if params.max_tilt_error_deg is None else math.radians(params.max_tilt_error_deg))
+            None if params.max_tilt_error_deg is None else math.radians(params.max_tilt_error_deg),
+            gravity_m_s2, self._collective_cap(params, vehicle, gravity_m_s2, control_dt_s))
 
         #: constants of :func:`emc_step` (:data:`LAW`), fixed at construction
         self._law = np.zeros(LAW.size)
@@ -147,6 +149,12 @@ class EmcController(RotorActuation):
         self._est = np.zeros(ESTIMATE.size)
         self._ref = np.zeros(REFERENCE.size)
         self._out = np.zeros(COMMAND.size)
+
+    def _collective_cap(self, params: ControlParams, vehicle: VehicleParams, g: float, dt: float) -> float:
+        """``a_c`` of (A3) for W11; without the W9 tilt-error bound (no attitude reserve defined) the
+        thrust envelope's cap."""
+        a_c = tilt_authority(params, vehicle, g, dt).collective_accel_m_s2
+        return a_c if params.max_tilt_error_deg is not None and a_c > 0.0 else self.a_max
 
     def _step(self, nav: NavEstimate, ref: GuidanceState) -> tuple[RotorCommand, EmcCommand]:
         """One armed, flying control step at ``nav.stamp_ns`` (idle: :meth:`RotorActuation.update`):

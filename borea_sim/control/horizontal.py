@@ -37,8 +37,9 @@ __all__ = ["H", "HorizontalLaw", "horizontal_command"]
 
 #: The horizontal law's constants (:attr:`HorizontalLaw.constants`): the closed-loop polynomial
 #: ``c_1 … c_4``, ``sin`` of the tilt limit, whether the total tilt is bounded (1/0), ``sin`` of the
-#: tilt-error bound (NaN: none, W9).
-H = Layout("HorizontalLawConstants", c=4, q_max=1, limit_total_tilt=1, dq_max=1)
+#: tilt-error bound (NaN: none, W9), gravity and the collective cap ``a_c`` of (A3) for the thrust-headroom
+#: tilt limit (W11; ``inf``: none).
+H = Layout("HorizontalLawConstants", c=4, q_max=1, limit_total_tilt=1, dq_max=1, g=1, a_cap=1)
 
 #: One paper axis (eq. 11) as the axis law reads it: the reference (position, velocity, acceleration,
 #: jerk, snap) and the estimate (position, velocity, acceleration disturbance, tilt, tilt rate, tilt
@@ -61,21 +62,31 @@ class HorizontalLaw:
     While a bound is active the reference's jerk/snap feed-forward is dropped (W10): it describes the
     reference tilt trajectory, not the clipped demand, and would carry the tilt past the demand limit.
     While no bound is active the command is computed by the original expression, term for term.
+
+    Thrust headroom (W11): the configured limit is (A4) for the *model's* thrust. When the vertical
+    disturbance estimate ``x̂_dz`` shows the rotors deliver less (heavy airframe, sagging battery), the
+    collective cap ``a_c`` of (A3) balances the weight only up to ``cos ϑ = (g − x̂_dz)/a_c``; the tilt
+    demand is bounded by that too, so the horizontal demand gives way before the vertical (inactive
+    while ``x̂_dz > a_c cos ϑ_max − g``, i.e. always in the nominal envelope).
     """
 
     def __init__(self, eigenvalues: Sequence[float], max_tilt_rad: float,
-                 limit_total_tilt: bool = True, max_tilt_error_rad: float | None = None) -> None:
+                 limit_total_tilt: bool = True, max_tilt_error_rad: float | None = None,
+                 gravity_m_s2: float = 9.80665, collective_cap_m_s2: float = math.inf) -> None:
         _check_eigenvalues(eigenvalues, 4, "horizontal control")
         self.c = tuple(float(v) for v in s_polynomial(eigenvalues))
         self.q_max = math.sin(max_tilt_rad)
         self.limit_total_tilt = limit_total_tilt
         self.dq_max = None if max_tilt_error_rad is None else math.sin(max_tilt_error_rad)
+        self.g = gravity_m_s2
+        self.a_cap = collective_cap_m_s2   #: a_c of (A3) for W11 (inf: no thrust-headroom bound)
         #: True when the last command was bounded by the tilt limit (diagnostics)
         self.tilt_limited = False
         #: the constants of :func:`horizontal_command` (:data:`H`), fixed at construction
         self.constants = np.zeros(H.size)
         self.constants[:] = (*self.c, self.q_max, 1.0 if limit_total_tilt else 0.0,
-                             math.nan if self.dq_max is None else self.dq_max)
+                             math.nan if self.dq_max is None else self.dq_max, gravity_m_s2,
+                             collective_cap_m_s2)
         self._ref = np.zeros(REFERENCE.size)
         self._est = np.zeros(ESTIMATE.size)
 
@@ -135,6 +146,10 @@ def horizontal_command(h: Vec, a: float, T: float, ref: Vec, est: Vec) -> tuple[
     k = (h[H.c + 3] / alpha, h[H.c + 2] / alpha, h[H.c + 1], h[H.c])   # (k_x, k_v, k_q, k_Ω)
     _, _, kq, kw = k
     q_max, dq_max = h[H.q_max], h[H.dq_max]
+    # W11: the tilt at which the collective cap still balances the weight and the vertical disturbance
+    c_w = (h[H.g] - est[E.accel_disturbance + 2]) / h[H.a_cap]
+    if c_w > 0.0 and math.isfinite(c_w):
+        q_max = py_min(q_max, math.sqrt(py_max(0.0, 1.0 - c_w * c_w)))
     # eq. (11): the paper axes of the reference and the estimate
     xr, yr = local_to_paper_xy(ref[R.position], ref[R.position + 1])
     xv, yv = local_to_paper_xy(ref[R.velocity], ref[R.velocity + 1])
