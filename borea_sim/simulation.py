@@ -25,24 +25,15 @@ from borea_sim.mission.scenario import Scenario
 from borea_sim.plant.dynamics import Plant
 from borea_sim.sensors.suite import IMU_TRUTH, SensorSuite
 from borea_sim.signals import ENVELOPE_OK, RangeSample
-from borea_sim.sim_config import SimConfig, load_sim_config, plant_environment
+from borea_sim.sim_config import SimConfig
 from borea_sim.stack import (
     Stack,
-    build_board,
-    build_control,
-    build_guidance,
-    build_navigation,
     build_plant,
     build_stack,
-    build_supervisor,
 )
 from borea_sim.supervisor import Event
 
-# SimConfig and the factories live in borea_sim.sim_config and borea_sim.stack (issue 18); they are
-# re-exported here only until the branches written against the old layout are merged
-__all__ = ["BatchResult", "SimConfig", "Stack", "build_board", "build_control", "build_guidance",
-           "build_navigation", "build_plant", "build_stack", "build_supervisor", "load_sim_config",
-           "plant_environment", "run_batch"]
+__all__ = ["BatchResult", "run_batch"]
 
 
 @dataclass

@@ -16,7 +16,8 @@ from borea_sim.config import config_dir
 from borea_sim.maths.arrays import Vec
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
 
 DRAWS: dict[str, dict[str, float]] = json.loads(
     (Path(__file__).parent / "data" / "campaign_draws.json").read_text())["draws"]

@@ -14,7 +14,9 @@ from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import load_criteria, touchdowns
 from borea_sim.mission.scenario import load_scenario
 from borea_sim.signals import PHASE_IDLE, GpsVelocitySample
-from borea_sim.simulation import build_stack, load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
+from borea_sim.stack import build_stack
 
 
 def _hop_without(cfg, *, doppler: bool):

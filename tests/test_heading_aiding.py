@@ -12,7 +12,8 @@ from borea_sim.config import config_dir
 from borea_sim.mission.flight_log import COLUMNS
 from borea_sim.mission.metrics import mission_metrics
 from borea_sim.mission.scenario import load_scenario
-from borea_sim.simulation import load_sim_config, run_batch
+from borea_sim.sim_config import load_sim_config
+from borea_sim.simulation import run_batch
 
 
 def _tilt_error_p99(prior_m2_s2: float | None) -> float:

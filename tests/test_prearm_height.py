@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from borea_sim.simulation import load_sim_config
+from borea_sim.sim_config import load_sim_config
 from tests.campaign_draws import fly_draw
 
 

@@ -40,7 +40,7 @@ def test_simulator_and_cli_parser_import_no_plotting_and_no_middleware():
 
 def test_plant_and_sensor_kernels_load_from_numba_cache():
     code = ("import json, gc; from numba.core.registry import CPUDispatcher; "
-            "from borea_sim.simulation import load_sim_config, run_batch; "
+            "from borea_sim.sim_config import load_sim_config; from borea_sim.simulation import run_batch; "
             "from borea_sim.mission.scenario import load_scenario; "
             f"run_batch(load_sim_config(), load_scenario({PAPER!r}), duration_s=0.2); "
             "ds = [d for d in gc.get_objects() if isinstance(d, CPUDispatcher) "
